@@ -1,0 +1,196 @@
+/* Engine benchmark: OBJ read time and throughput, curvature stage times for both methods,
+ * and peak memory per vertex of read + curvature, per mesh; plus a mesh of over a million
+ * vertices made by subdividing armadillo. Figures are medians of several runs.
+ *
+ * usage: bench_engine MESH_DIR [TMP_DIR]  */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "curvature.h"
+#include "mesh.h"
+#include "obj.h"
+#include "sparse.h"
+
+#define RUNS 7
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double median(double *v, int n)
+{
+    qsort(v, (size_t)n, sizeof *v, cmp_double);
+    return v[n / 2];
+}
+
+static meshd_mesh *read_or_die(const char *path)
+{
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *m = NULL;
+    if (meshd_obj_read_file(path, NULL, &m, &run)) {
+        fprintf(stderr, "bench: %s: %s (line %ld)\n", path, run.message, run.line);
+        exit(1);
+    }
+    return m;
+}
+
+static double stat_num(const meshd_stats *s, const char *key)
+{
+    const meshd_stat *e = meshd_stats_get(s, key);
+    return e ? e->number : -1;
+}
+
+/* Peak resident memory of read + curvature (fit) in a child, minus the child's baseline,
+ * per vertex. */
+static double bytes_per_vertex(const char *path, size_t vertices)
+{
+    int fd[2];
+    if (pipe(fd)) return -1;
+    pid_t pid = fork();
+    if (pid == 0) {
+        struct rusage before, after;
+        getrusage(RUSAGE_SELF, &before);
+        meshd_mesh *m = read_or_die(path), *out = NULL;
+        meshd_curvature(m, NULL, &out, NULL, NULL);
+        getrusage(RUSAGE_SELF, &after);
+        double delta = 1024.0 * (double)(after.ru_maxrss - before.ru_maxrss);
+        if (write(fd[1], &delta, sizeof delta) != sizeof delta) _exit(1);
+        _exit(0);
+    }
+    double delta = -1;
+    if (read(fd[0], &delta, sizeof delta) != sizeof delta) delta = -1;
+    waitpid(pid, NULL, 0);
+    close(fd[0]);
+    close(fd[1]);
+    return delta / (double)vertices;
+}
+
+static void bench_mesh(const char *path, const char *label)
+{
+    struct stat sb;
+    if (stat(path, &sb)) {
+        printf("%-22s (missing, skipped)\n", label);
+        return;
+    }
+    double read_t[RUNS];
+    meshd_mesh *m = NULL;
+    for (int i = 0; i < RUNS; i++) {
+        meshd_mesh_free(m);
+        double t0 = meshd_now();
+        m = read_or_die(path);
+        read_t[i] = meshd_now() - t0;
+    }
+    double rt = median(read_t, RUNS);
+    double stage[2][4][RUNS]; /* method x (geometry, adjacency, curvature, total) x run */
+    for (int method = 0; method < 2; method++)
+        for (int i = 0; i < RUNS; i++) {
+            meshd_curvature_params p;
+            meshd_curvature_params_init(&p);
+            p.method = method;
+            meshd_stats *s = meshd_stats_create(NULL);
+            meshd_mesh *out = NULL;
+            double t0 = meshd_now();
+            meshd_curvature(m, &p, &out, s, NULL);
+            stage[method][3][i] = meshd_now() - t0;
+            stage[method][0][i] = stat_num(s, "time_geometry_s");
+            stage[method][1][i] = stat_num(s, "time_adjacency_s");
+            stage[method][2][i] = stat_num(s, "time_curvature_s");
+            meshd_mesh_free(out);
+            meshd_stats_free(s);
+        }
+    double bpv = bytes_per_vertex(path, m->vertex_count);
+    printf("%-22s %9zu %8.2f %7.0f", label, m->vertex_count, 1e3 * rt,
+           (double)sb.st_size / rt / 1e6);
+    for (int method = 0; method < 2; method++)
+        printf(" | %6.2f %6.2f %6.2f %7.2f", 1e3 * median(stage[method][0], RUNS),
+               1e3 * median(stage[method][1], RUNS), 1e3 * median(stage[method][2], RUNS),
+               1e3 * median(stage[method][3], RUNS));
+    printf(" | %5.0f\n", bpv);
+    fflush(stdout);
+    meshd_mesh_free(m);
+}
+
+/* Split every triangle into four at its edge midpoints (shared midpoints, no smoothing). */
+static meshd_mesh *subdivide(const meshd_mesh *m)
+{
+    size_t nv = m->vertex_count, nf = m->face_count;
+    /* edge midpoints found through a hash of (min, max) vertex pairs */
+    size_t cap = 1;
+    while (cap < 4 * nf) cap <<= 1;
+    int64_t *keys = malloc(cap * sizeof *keys);
+    int32_t *vals = malloc(cap * sizeof *vals);
+    memset(keys, 0xff, cap * sizeof *keys);
+    meshd_mesh *s = meshd_mesh_create(nv + 3 * nf / 2 + nf, 4 * nf, NULL);
+    memcpy(s->positions, m->positions, 3 * nv * sizeof(double));
+    size_t next = nv;
+    for (size_t f = 0; f < nf; f++) {
+        int32_t c[3], *t = m->faces + 3 * f;
+        for (int k = 0; k < 3; k++) {
+            int32_t a = t[k], b = t[(k + 1) % 3], lo = a < b ? a : b, hi = a < b ? b : a;
+            int64_t key = ((int64_t)lo << 32) | hi;
+            size_t h = (size_t)((uint64_t)key * 0x9E3779B97F4A7C15ull >> 17) & (cap - 1);
+            while (keys[h] != -1 && keys[h] != key) h = (h + 1) & (cap - 1);
+            if (keys[h] == -1) {
+                keys[h] = key;
+                vals[h] = (int32_t)next;
+                for (int d = 0; d < 3; d++)
+                    s->positions[3 * next + d] = 0.5 * (m->positions[3 * a + d] + m->positions[3 * b + d]);
+                next++;
+            }
+            c[k] = vals[h];
+        }
+        int32_t q[12] = {t[0], c[0], c[2], c[0], t[1], c[1], c[2], c[1], t[2], c[0], c[1], c[2]};
+        memcpy(s->faces + 12 * f, q, sizeof q);
+    }
+    s->vertex_count = next;
+    free(keys);
+    free(vals);
+    return s;
+}
+
+int main(int argc, char **argv)
+{
+    const char *dir = argc > 1 ? argv[1] : "../shared/meshes";
+    const char *tmp = argc > 2 ? argv[2] : "/tmp";
+    static const char *names[] = {"spot.obj", "fandisk.obj", "camelhead.obj", "face.obj",
+                                  "stanford-bunny.obj", "armadillo.obj"};
+    printf("meshd engine benchmark: medians of %d runs; times in ms; BLAS %s\n", RUNS,
+           meshd_sparse_blas_name());
+    printf("%-22s %9s %8s %7s | %-30s | %-30s | %5s\n", "mesh", "vertices", "read", "MB/s",
+           "cotan: geom   adj  curv  total", "fit:   geom   adj  curv  total", "B/vtx");
+    char path[1024];
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        snprintf(path, sizeof path, "%s/%s", dir, names[i]);
+        bench_mesh(path, names[i]);
+    }
+    /* over a million vertices: armadillo split 1-to-4 three times (2.77 M vertices) */
+    snprintf(path, sizeof path, "%s/armadillo.obj", dir);
+    struct stat sb;
+    if (stat(path, &sb) == 0) {
+        meshd_mesh *m = read_or_die(path);
+        for (int level = 0; level < 3; level++) {
+            meshd_mesh *s = subdivide(m);
+            meshd_mesh_free(m);
+            m = s;
+        }
+        char big[1024];
+        snprintf(big, sizeof big, "%s/meshd-bench-armadillo-x64.obj", tmp);
+        FILE *f = fopen(big, "wb");
+        if (!f || meshd_obj_write(f, m, NULL) || fclose(f)) {
+            fprintf(stderr, "bench: cannot write %s\n", big);
+            return 1;
+        }
+        meshd_mesh_free(m);
+        bench_mesh(big, "armadillo x64 (subdiv)");
+        unlink(big);
+    }
+    return 0;
+}

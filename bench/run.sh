@@ -1,0 +1,10 @@
+#!/bin/sh
+# make bench: the engine benchmark on ../shared/meshes (skips what is missing).
+set -eu
+BUILD=${1:-build}
+MESHES=${MESHD_SHARED_MESHES:-../shared/meshes}
+if [ ! -d "$MESHES" ]; then
+    echo "bench: $MESHES not found (../shared/meshes is absent); nothing to measure"
+    exit 0
+fi
+"$BUILD/bench/bench_engine" "$MESHES" "$BUILD"

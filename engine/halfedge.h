@@ -1,0 +1,52 @@
+/* halfedge: mesh connectivity, built on demand in O(V + F).
+ *
+ * Two structures:
+ * - meshd_adjacency: for each vertex, its neighbours (ascending) and, per neighbour, how
+ *   many faces contain that edge (1: boundary, 2: interior, > 2: non-manifold). Small;
+ *   what per-vertex operators need.
+ * - meshd_halfedge: half-edge h = 3f + k is the directed edge faces[3f+k] ->
+ *   faces[3f+(k+1)%3]; next(h) = 3f + (k+1)%3 is implicit; twin[h] is the other half-edge of
+ *   the same edge when the edge has exactly two faces (whatever their orientation), else -1;
+ *   edge[h] the undirected edge index. Edges are numbered in order of first appearance
+ *   (scanning h = 0, 1, ...). About 84 bytes per vertex on a closed mesh.
+ * Both builds are O(V + F) (counting sorts, no hashing; the adjacency also sorts each
+ * vertex's own neighbour row, heapsort for a long one), check the indices (MESHD_E_INPUT naming the face when an index is out of range
+ * or repeated within a face; MESHD_E_LIMIT beyond 357,913,941 faces), poll the run, and
+ * on failure free everything and return NULL with the error in run. */
+#ifndef MESHD_HALFEDGE_H
+#define MESHD_HALFEDGE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mesh.h"
+#include "run.h"
+
+typedef struct meshd_adjacency {
+    size_t vertex_count;
+    uint32_t *start;       /* vertex_count + 1 offsets into neighbor/faces */
+    int32_t *neighbor;     /* neighbours of vertex v: neighbor[start[v] .. start[v+1]) */
+    uint16_t *faces;       /* faces on edge (v, neighbor[i]), saturating at 65535 */
+} meshd_adjacency;
+
+/* Build the adjacency of m (indices are checked). A vertex in no face has an empty row.
+ * About 40 bytes per vertex (68 at peak while building). NULL on failure (in run). */
+meshd_adjacency *meshd_adjacency_build(const meshd_mesh *m, meshd_run *run);
+/* NULL does nothing. */
+void meshd_adjacency_free(meshd_adjacency *a);
+
+typedef struct meshd_halfedge {
+    size_t face_count;
+    size_t edge_count;
+    int32_t *twin;            /* 3 * face_count; -1 on boundary and non-manifold edges */
+    int32_t *edge;            /* 3 * face_count; undirected edge index */
+    int32_t *edge_vertices;   /* 2 * edge_count; endpoints, smaller first */
+    uint32_t *edge_faces;     /* edge_count; faces on the edge */
+} meshd_halfedge;
+
+/* Build the half-edge connectivity of m (indices are checked). NULL on failure (in run). */
+meshd_halfedge *meshd_halfedge_build(const meshd_mesh *m, meshd_run *run);
+/* NULL does nothing. */
+void meshd_halfedge_free(meshd_halfedge *h);
+
+#endif

@@ -1,0 +1,49 @@
+/* io: mesh formats by name, extension and content, and one entry point to read and write.
+ * The CLI and the server both go through here, so a format is added in one place. */
+#ifndef MESHD_IO_H
+#define MESHD_IO_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "mesh.h"
+#include "obj.h"
+#include "run.h"
+#include "stats.h"
+
+typedef enum meshd_format {
+    MESHD_FORMAT_UNKNOWN = 0,
+    MESHD_FORMAT_OBJ,
+    MESHD_FORMAT_PLY,
+    MESHD_FORMAT_DRC,
+    MESHD_FORMAT_JSON
+} meshd_format;
+
+/* "obj", "ply", "drc", "json" (also "draco"); UNKNOWN otherwise. */
+meshd_format meshd_format_from_name(const char *name);
+/* The format of a path's extension (case-insensitive); UNKNOWN otherwise. */
+meshd_format meshd_format_from_path(const char *path);
+/* The format the bytes look like: Draco by its "DRACO" magic, PLY by "ply\n", OBJ when
+ * the start is text; UNKNOWN otherwise. */
+meshd_format meshd_format_sniff(const void *data, size_t size);
+/* "obj", "ply", "drc", "json", or "unknown". */
+const char *meshd_format_name(meshd_format f);
+/* The media type of a format ("model/obj", ...). */
+const char *meshd_format_media_type(meshd_format f);
+
+/* Whether the engine can read / write this format. */
+int meshd_format_readable(meshd_format f);
+int meshd_format_writable(meshd_format f);
+
+/* Read a mesh from memory in the given format (UNKNOWN: sniffed). */
+meshd_status meshd_io_read(const void *data, size_t size, meshd_format format,
+                           const meshd_read_limits *limits, meshd_mesh **out, meshd_run *run);
+/* Read a mesh file; format UNKNOWN means by extension, then by content. */
+meshd_status meshd_io_read_file(const char *path, meshd_format format,
+                                const meshd_read_limits *limits, meshd_mesh **out,
+                                meshd_run *run);
+/* Write a mesh (with its fields; stats for JSON only, may be NULL) in the given format. */
+meshd_status meshd_io_write(FILE *f, meshd_format format, const meshd_mesh *m,
+                            const meshd_stats *stats, meshd_run *run);
+
+#endif

@@ -1,0 +1,41 @@
+/* laplacian: the discrete differential operators of Meyer, Desbrun, Schröder and Barr,
+ * "Discrete Differential-Geometry Operators for Triangulated 2-Manifolds" (2002).
+ *
+ * Conventions: cotangents are computed stably as dot / |cross| with a guarded denominator
+ * (a degenerate corner gets cot 0, never inf or NaN); the mixed Voronoi area gives each
+ * vertex its Voronoi share of non-obtuse triangles and A/2 (obtuse corner) or A/4 (other
+ * corners) of obtuse ones, so the areas sum to the surface area; the cotan Laplacian of the
+ * positions is  Δx_i = 1/(2 A_i) Σ_j (cot α_ij + cot β_ij)(x_j − x_i)  =  −2 H n. */
+#ifndef MESHD_LAPLACIAN_H
+#define MESHD_LAPLACIAN_H
+
+#include <math.h>
+
+#include "mesh.h"
+#include "run.h"
+
+/* Cotangent of the angle at p0 of triangle (p0, p1, p2): dot / |cross|, 0 when the corner
+ * is degenerate (|cross| below 1e-15 |u| |v|, or a zero-length side). */
+static inline double meshd_cot_at(const double *p0, const double *p1, const double *p2)
+{
+    double u[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]};
+    double v[3] = {p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]};
+    double c[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+    double cross = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+    double dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    double scale = sqrt((u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
+    if (!(cross > 1e-15 * scale)) return 0.0;
+    return dot / cross;
+}
+
+/* One pass over the faces that accumulates, per vertex (each output may be NULL):
+ *   normal     3 per vertex: angle-weighted unit normal (Thürmer and Wüthrich 1998);
+ *              a vertex whose faces are all degenerate gets (0, 0, 1);
+ *   area       mixed Voronoi area;
+ *   angle_sum  sum of the corner angles (the angle defect is 2π − angle_sum inside);
+ *   laplace    3 per vertex: ½ Σ_j (cot α_ij + cot β_ij)(x_j − x_i), i.e. A_i Δx_i.
+ * Precondition: valid indices. Arrays hold vertex_count (or 3 x) doubles. */
+void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
+                           double *angle_sum, double *laplace);
+
+#endif

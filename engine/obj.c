@@ -1,0 +1,1201 @@
+/* obj: Wavefront OBJ reader and writer (see obj.h).
+ *
+ * The reader is one pass over the text, in blocks of BLOCK_SIZE bytes: each block is cut
+ * after the last newline that ends a statement (a newline not escaped by a backslash), the
+ * complete statements are parsed, and the partial statement at the end is carried over to
+ * the next block. The parser relies on every block ending with such a newline (the last
+ * block of the input gets one appended), so it needs no bounds checks inside a statement.
+ *
+ * Numbers are parsed without the C library (locale-free and fast): decimal digits are
+ * accumulated into a 64-bit mantissa m and scaled by a power of ten. When m < 2^53 and
+ * |e| <= 22 both m and 10^|e| are exact doubles and one correctly rounded multiplication
+ * or division gives the correctly rounded result (Clinger 1990). Otherwise, on x86, the
+ * same is done in 80-bit extended precision (m < 2^64 and 10^|e| for |e| <= 27 are exact
+ * there) and the result is rounded to double unless it sits exactly on a halfway point
+ * between two doubles, where double rounding could be wrong (and only when long double
+ * really is extended: not under valgrind, which emulates it with doubles). The remaining
+ * cases (more than 19 significant digits, |e| > 27, halfway points) are rare in mesh
+ * files and go to strtod_l with the "C" locale, so the result is always the correctly
+ * rounded double.
+ *
+ * The writer's number formatter uses the same exact operations the other way round
+ * (x * 10^k rounded to an integer of 15, 16 or 17 digits, accepted when it reads back as
+ * x), with snprintf("%.16e") as the exact fallback.
+ *
+ * Faces are resolved as they are read; a positive index may refer to a vertex defined
+ * later, so such forward references are remembered (only those that could be the first
+ * failure: a later face needs an entry only when it reaches further than every earlier
+ * one) and checked once the vertex count is known, reporting the face's line. */
+#include "obj.h"
+
+#include <errno.h>
+#include <float.h>
+#include <locale.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "alloc.h"
+
+#define BLOCK_SIZE ((size_t)1 << 20)       /* bytes read at a time */
+#define MAX_STATEMENT ((size_t)64 << 20)   /* longest statement (with continuations) */
+#define POLL_EVERY 16                      /* statements between progress/cancel polls */
+#define MAX_INDEX INT32_MAX                /* vertices, texcoords and faces are int32 */
+
+/* ---------------------------------------------------------------- numbers */
+
+static const double pow10_d[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                   1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                   1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+#if (defined(__x86_64__) || defined(__i386__)) && LDBL_MANT_DIG == 64
+#define HAVE_X87 1
+static const long double pow10_ld[28] = {
+    1e0L,  1e1L,  1e2L,  1e3L,  1e4L,  1e5L,  1e6L,  1e7L,  1e8L,  1e9L,
+    1e10L, 1e11L, 1e12L, 1e13L, 1e14L, 1e15L, 1e16L, 1e17L, 1e18L, 1e19L,
+    1e20L, 1e21L, 1e22L, 1e23L, 1e24L, 1e25L, 1e26L, 1e27L};
+
+/* Whether long double arithmetic really has a 64-bit significand right now: valgrind, for
+ * one, emulates x87 with doubles, which would make the extended paths silently inexact.
+ * Two operations, paid only on the rare paths that use extended precision. */
+static bool x87_extended(void)
+{
+    volatile long double one = 1.0L, tiny = 0x1p-63L;
+    return one + tiny != one;
+}
+#else
+#define HAVE_X87 0
+#endif
+
+static inline bool is_digit(unsigned char c)
+{
+    return (unsigned)(c - '0') < 10u;
+}
+
+/* Bytes that never occur in a text OBJ file: C0 controls other than whitespace, DEL. */
+static inline bool is_binary(unsigned char c)
+{
+    return (c < 0x20 && c != '\t' && c != '\n' && c != '\r' && c != '\v' && c != '\f') ||
+           c == 0x7f;
+}
+
+/* Bytes that may follow a number or an index: whitespace, a comment, a continuation
+ * backslash, or a NUL (which the caller then reports as binary data). */
+static inline bool ends_token(unsigned char c)
+{
+    return c == ' ' || c == '\n' || c == '\t' || c == '\r' || c == '\v' || c == '\f' ||
+           c == '#' || c == '\\' || c == '\0';
+}
+
+/* strtod in the "C" locale whatever the process locale is. glibc returns its static C
+ * locale object for newlocale(..., "C", 0) without allocating. */
+static double strtod_c(const char *s, char **end)
+{
+    locale_t c = newlocale(LC_ALL_MASK, "C", (locale_t)0);
+    double v = c ? strtod_l(s, end, c) : strtod(s, end);
+    if (c) freelocale(c);
+    return v;
+}
+
+typedef enum num_status { NUM_OK, NUM_BAD, NUM_NONFINITE } num_status;
+
+/* Whether the token at p (up to ends_token) spells nan, inf or infinity. */
+static bool spells_nonfinite(const char *p)
+{
+    static const char *const words[] = {"nan", "inf", "infinity"};
+    if (*p == '-' || *p == '+') p++;
+    size_t n = 0;
+    while (!ends_token((unsigned char)p[n]) && n < 9) n++;
+    if ((n >= 4 && (p[0] | 0x20) == 'n' && (p[1] | 0x20) == 'a' && (p[2] | 0x20) == 'n' &&
+         p[3] == '('))
+        return true;
+    for (size_t w = 0; w < 3; w++) {
+        if (strlen(words[w]) != n) continue;
+        size_t i = 0;
+        while (i < n && (p[i] | 0x20) == words[w][i]) i++;
+        if (i == n) return true;
+    }
+    return false;
+}
+
+/* Parse a decimal number [+-]digits[.digits][(e|E)[+-]digits] (at least one mantissa
+ * digit) that ends at a byte for which ends_token holds. Returns the position after it;
+ * *ns says whether it was a finite number, malformed, or nan/inf/out of range. */
+static const char *parse_number(const char *p, double *out, num_status *ns)
+{
+    const char *start = p;
+    bool neg = false;
+    if (*p == '-') {
+        neg = true;
+        p++;
+    } else if (*p == '+') {
+        p++;
+    }
+    uint64_t m = 0;
+    int nd = 0;       /* significant digits in m */
+    long e10 = 0;     /* value = m * 10^e10 */
+    bool digits = false, inexact = false;
+    for (; *p == '0'; p++) digits = true;
+    for (; is_digit((unsigned char)*p); p++) {
+        digits = true;
+        if (nd < 19) {
+            m = 10 * m + (uint64_t)(*p - '0');
+            nd++;
+        } else {
+            e10++;
+            if (*p != '0') inexact = true;
+        }
+    }
+    if (*p == '.') {
+        p++;
+        if (nd == 0)
+            for (; *p == '0'; p++) {
+                digits = true;
+                e10--;
+            }
+        for (; is_digit((unsigned char)*p); p++) {
+            digits = true;
+            if (nd < 19) {
+                m = 10 * m + (uint64_t)(*p - '0');
+                nd++;
+                e10--;
+            } else if (*p != '0') {
+                inexact = true;
+            }
+        }
+    }
+    if (!digits) {
+        *ns = spells_nonfinite(start) ? NUM_NONFINITE : NUM_BAD;
+        return p;
+    }
+    if (*p == 'e' || *p == 'E') {
+        p++;
+        bool eneg = false;
+        if (*p == '-') {
+            eneg = true;
+            p++;
+        } else if (*p == '+') {
+            p++;
+        }
+        if (!is_digit((unsigned char)*p)) {
+            *ns = NUM_BAD;
+            return p;
+        }
+        long x = 0;
+        for (; is_digit((unsigned char)*p); p++)
+            if (x < 100000) x = 10 * x + (*p - '0');
+        e10 += eneg ? -x : x;
+    }
+    if (!ends_token((unsigned char)*p)) {
+        *ns = NUM_BAD;
+        return p;
+    }
+
+    double v = 0;
+    bool done = false;
+    if (m == 0) {
+        done = true;
+    } else if (!inexact && m <= (UINT64_C(1) << 53) && e10 >= -22 && e10 <= 22) {
+        v = e10 < 0 ? (double)m / pow10_d[-e10] : (double)m * pow10_d[e10];
+        done = true;
+    }
+#if HAVE_X87
+    else if (!inexact && e10 >= -27 && e10 <= 27 && x87_extended()) {
+        long double r = e10 < 0 ? (long double)m / pow10_ld[-e10] : (long double)m * pow10_ld[e10];
+        uint64_t sig;
+        memcpy(&sig, &r, sizeof sig);   /* x87 layout: the 64-bit significand comes first */
+        if ((sig & 0x7ff) != 0x400) {   /* not on a halfway point between two doubles */
+            v = (double)r;
+            done = true;
+        }
+    }
+#endif
+    if (!done) {
+        char *end;
+        v = strtod_c(start, &end);      /* sign included */
+        if (end != p) {
+            *ns = NUM_BAD;
+            return p;
+        }
+    } else if (neg) {
+        v = -v;
+    }
+    *ns = isfinite(v) ? NUM_OK : NUM_NONFINITE;
+    *out = v;
+    return p;
+}
+
+/* [+-]digits as an OBJ index. Returns the position after it, or NULL without digits.
+ * Values beyond the int32 range are clamped just past it so they stay detectable. */
+static inline const char *parse_index(const char *p, int64_t *v)
+{
+    bool neg = *p == '-';
+    if (neg || *p == '+') p++;
+    if (!is_digit((unsigned char)*p)) return NULL;
+    int64_t x = 0;
+    for (; is_digit((unsigned char)*p); p++)
+        if (x <= MAX_INDEX) x = 10 * x + (*p - '0');
+    *v = neg ? -x : x;
+    return p;
+}
+
+/* ---------------------------------------------------------------- parser state */
+
+typedef struct fwd_ref {
+    long line;        /* line of the face */
+    int64_t index;    /* largest 1-based index the face used beyond the count so far */
+} fwd_ref;
+
+typedef struct fwd_list {
+    fwd_ref *items;
+    size_t count, cap;
+} fwd_list;
+
+typedef struct parser {
+    meshd_run *run;
+    size_t max_vertices, max_faces;   /* effective limits */
+    bool user_vlimit, user_flimit;    /* the limit came from the caller */
+    long line;                        /* line where the current statement starts */
+    long cont;                        /* continuation lines inside it so far */
+    unsigned long statements;
+    size_t done_bytes, total_bytes;   /* progress: bytes before the current block */
+    const char *block;                /* start of the current block */
+
+    double *pos;                      /* 3 per vertex */
+    size_t nv, cap_v;
+    double *tc;                       /* 2 per vt, stored only while keep_tex */
+    size_t nt, cap_t;                 /* nt counts every vt line */
+    int32_t *tri;                     /* 3 per triangle, 0-based */
+    size_t nf, cap_f;
+    int32_t *ftc;                     /* 3 per triangle while keep_tex */
+    size_t cap_ftc;
+    bool keep_tex;                    /* every face so far had a vt on every corner */
+    size_t polygons, dropped;
+    fwd_list fv, ft;                  /* forward references to v and vt */
+    meshd_status st;
+} parser;
+
+/* Make room for count + 1 elements of elem bytes in the array *pp points to (doubling).
+ * The pointer is moved through memcpy so that one helper serves every element type. */
+static bool reserve(void *pp, size_t *cap, size_t count, size_t elem)
+{
+    if (count < *cap) return true;
+    size_t nc = *cap ? 2 * *cap : 256;
+    if (nc <= count) nc = count + 1;
+    if (nc > SIZE_MAX / elem) return false;
+    void *arr;
+    memcpy(&arr, pp, sizeof arr);
+    void *q = meshd_realloc(arr, nc * elem);
+    if (!q) return false;
+    memcpy(pp, &q, sizeof q);
+    *cap = nc;
+    return true;
+}
+
+static void parser_free(parser *P)
+{
+    meshd_free(P->pos);
+    meshd_free(P->tc);
+    meshd_free(P->tri);
+    meshd_free(P->ftc);
+    meshd_free(P->fv.items);
+    meshd_free(P->ft.items);
+    P->pos = P->tc = NULL;
+    P->tri = P->ftc = NULL;
+    P->fv.items = P->ft.items = NULL;
+}
+
+/* Record a failure at the current statement's line ("line N: ..."); returns NULL so that
+ * parse functions can `return failf(...)`. */
+static const char *failf(parser *P, meshd_status code, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static const char *failf(parser *P, meshd_status code, const char *fmt, ...)
+{
+    char msg[400];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    P->st = meshd_fail_line(P->run, code, P->line, "line %ld: %s", P->line, msg);
+    return NULL;
+}
+
+static const char *fail_nomem(parser *P)
+{
+    return failf(P, MESHD_E_NOMEM, "out of memory reading OBJ (%zu vertices, %zu faces so far)",
+                 P->nv, P->nf);
+}
+
+static const char *fail_binary(parser *P, unsigned char c)
+{
+    return failf(P, MESHD_E_INPUT, "not a text OBJ file (byte 0x%02x)", c);
+}
+
+/* The token at p for a message: up to ends_token, at most cap - 4 bytes, then "...". */
+static void token_text(char *dst, size_t cap, const char *p)
+{
+    size_t n = 0;
+    while (!ends_token((unsigned char)p[n]) && !is_binary((unsigned char)p[n]) && n + 4 < cap) {
+        dst[n] = p[n];
+        n++;
+    }
+    if (!ends_token((unsigned char)p[n]) && !is_binary((unsigned char)p[n])) {
+        memcpy(dst + n, "...", 3);
+        n += 3;
+    }
+    dst[n] = 0;
+}
+
+/* A malformed token at p: binary data when it holds a control byte, else what/kind. */
+static const char *token_error(parser *P, const char *p, const char *what, const char *kind)
+{
+    for (const char *q = p;; q++) {
+        if (is_binary((unsigned char)*q)) return fail_binary(P, (unsigned char)*q);
+        if (ends_token((unsigned char)*q)) break;
+    }
+    char tok[40];
+    token_text(tok, sizeof tok, p);
+    return failf(P, MESHD_E_INPUT, "%s '%s' %s", what, tok, kind);
+}
+
+static const char *number_error(parser *P, const char *p, num_status ns, const char *what)
+{
+    return token_error(P, p, what, ns == NUM_NONFINITE ? "is not a finite number" : "is not a number");
+}
+
+/* ---------------------------------------------------------------- statements */
+
+/* Skip blanks and line continuations (a backslash right before the newline). */
+static inline const char *skip_blank(parser *P, const char *p)
+{
+    for (;;) {
+        unsigned char c = (unsigned char)*p;
+        if (c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f') {
+            p++;
+        } else if (c == '\\' && p[1] == '\n') {
+            p += 2;
+            P->cont++;
+        } else if (c == '\\' && p[1] == '\r' && p[2] == '\n') {
+            p += 3;
+            P->cont++;
+        } else {
+            return p;
+        }
+    }
+}
+
+/* Skip the rest of the statement (comments, ignored values, unknown statements) up to and
+ * including its newline, checking that it is text. Advances the line count. */
+static const char *end_statement(parser *P, const char *p)
+{
+    for (;;) {
+        unsigned char c = (unsigned char)*p;
+        if (c == '\n') {
+            P->line += 1 + P->cont;
+            P->cont = 0;
+            return p + 1;
+        }
+        if (c == '\\' && p[1] == '\n') {
+            p += 2;
+            P->cont++;
+        } else if (c == '\\' && p[1] == '\r' && p[2] == '\n') {
+            p += 3;
+            P->cont++;
+        } else if (is_binary(c)) {
+            return fail_binary(P, c);
+        } else {
+            p++;
+        }
+    }
+}
+
+static const char *parse_vertex(parser *P, const char *p)
+{
+    double xyz[3];
+    for (int k = 0; k < 3; k++) {
+        p = skip_blank(P, p);
+        if (*p == '\n' || *p == '#')
+            return failf(P, MESHD_E_INPUT, "vertex has %d coordinate%s, expected 3", k,
+                         k == 1 ? "" : "s");
+        num_status ns;
+        const char *q = parse_number(p, &xyz[k], &ns);
+        if (ns != NUM_OK) return number_error(P, p, ns, "vertex coordinate");
+        p = q;
+    }
+    if (P->nv >= P->max_vertices) {
+        if (P->user_vlimit)
+            return failf(P, MESHD_E_LIMIT, "more than %zu vertices (the max_vertices limit)",
+                         P->max_vertices);
+        return failf(P, MESHD_E_LIMIT, "more than %d vertices (int32 indices)", MAX_INDEX);
+    }
+    if (!reserve(&P->pos, &P->cap_v, P->nv, 3 * sizeof(double))) return fail_nomem(P);
+    memcpy(P->pos + 3 * P->nv, xyz, sizeof xyz);
+    P->nv++;
+    return end_statement(P, p);   /* w, or r g b colours, are ignored */
+}
+
+static const char *parse_texcoord(parser *P, const char *p)
+{
+    double uv[2] = {0, 0};
+    for (int k = 0; k < 2; k++) {
+        p = skip_blank(P, p);
+        if (*p == '\n' || *p == '#') {
+            if (k == 0) return failf(P, MESHD_E_INPUT, "texture coordinate has no u value");
+            break;   /* v is optional */
+        }
+        num_status ns;
+        const char *q = parse_number(p, &uv[k], &ns);
+        if (ns != NUM_OK) return number_error(P, p, ns, "texture coordinate");
+        p = q;
+    }
+    if (P->nt >= MAX_INDEX)
+        return failf(P, MESHD_E_LIMIT, "more than %d texture coordinates (int32 indices)",
+                     MAX_INDEX);
+    if (P->keep_tex) {
+        if (!reserve(&P->tc, &P->cap_t, P->nt, 2 * sizeof(double))) return fail_nomem(P);
+        memcpy(P->tc + 2 * P->nt, uv, sizeof uv);
+    }
+    P->nt++;
+    return end_statement(P, p);
+}
+
+/* A face without vt on every corner: texture coordinates are dropped for the whole mesh. */
+static void drop_tex(parser *P)
+{
+    meshd_free(P->tc);
+    meshd_free(P->ftc);
+    P->tc = NULL;
+    P->ftc = NULL;
+    P->cap_t = P->cap_ftc = 0;
+    P->keep_tex = false;
+}
+
+/* Digits of an index token for a message. */
+static void index_text(char *dst, size_t cap, const char *p)
+{
+    size_t n = 0;
+    if (*p == '-' || *p == '+') dst[n++] = *p++;
+    while (is_digit((unsigned char)*p) && n + 4 < cap) dst[n++] = *p++;
+    if (is_digit((unsigned char)*p)) {
+        memcpy(dst + n, "...", 3);
+        n += 3;
+    }
+    dst[n] = 0;
+}
+
+/* Turn a 1-based (or negative, relative) OBJ index into a 0-based one. Indices beyond
+ * the count so far are forward references, checked at the end (largest kept in *fwd).
+ * false when the index can never be valid (failure recorded). */
+static bool resolve(parser *P, int64_t raw, const char *tok, bool tex, int64_t *fwd,
+                    int32_t *out)
+{
+    size_t count = tex ? P->nt : P->nv;
+    const char *what = tex ? "texture index" : "face index";
+    if (raw == 0) {
+        failf(P, MESHD_E_INPUT, "%s 0 is invalid (OBJ indices start at 1)", what);
+        return false;
+    }
+    if (raw > MAX_INDEX || raw < -(int64_t)MAX_INDEX) {
+        char t[40];
+        index_text(t, sizeof t, tok);
+        failf(P, MESHD_E_INPUT, "%s %s is out of range (more than %d)", what, t, MAX_INDEX);
+        return false;
+    }
+    if (raw < 0) {
+        if ((uint64_t)-raw > count) {
+            failf(P, MESHD_E_INPUT, "%s %lld out of range (%zu %s before this line)", what,
+                  (long long)raw, count, tex ? "texture coordinates" : "vertices");
+            return false;
+        }
+        *out = (int32_t)((int64_t)count + raw);
+    } else {
+        if ((uint64_t)raw > count && raw > *fwd) *fwd = raw;
+        *out = (int32_t)(raw - 1);
+    }
+    return true;
+}
+
+static bool note_forward(parser *P, fwd_list *l, int64_t index)
+{
+    /* a face reaching no further than an earlier one can never be the first failure */
+    if (l->count && l->items[l->count - 1].index >= index) return true;
+    if (!reserve(&l->items, &l->cap, l->count, sizeof *l->items)) {
+        fail_nomem(P);
+        return false;
+    }
+    l->items[l->count++] = (fwd_ref){.line = P->line, .index = index};
+    return true;
+}
+
+/* Add triangle (a, b, c) with texcoords (ta, tb, tc) unless it repeats a vertex. */
+static bool emit(parser *P, int32_t a, int32_t b, int32_t c, int32_t ta, int32_t tb, int32_t tc)
+{
+    if (a == b || b == c || a == c) {
+        P->dropped++;
+        return true;
+    }
+    if (P->nf >= P->max_faces) {
+        if (P->user_flimit)
+            failf(P, MESHD_E_LIMIT, "more than %zu triangles (the max_faces limit)", P->max_faces);
+        else
+            failf(P, MESHD_E_LIMIT, "more than %d triangles (int32 indices)", MAX_INDEX);
+        return false;
+    }
+    if (!reserve(&P->tri, &P->cap_f, P->nf, 3 * sizeof(int32_t))) {
+        fail_nomem(P);
+        return false;
+    }
+    int32_t *t = P->tri + 3 * P->nf;
+    t[0] = a;
+    t[1] = b;
+    t[2] = c;
+    if (P->keep_tex) {
+        if (!reserve(&P->ftc, &P->cap_ftc, P->nf, 3 * sizeof(int32_t))) {
+            fail_nomem(P);
+            return false;
+        }
+        t = P->ftc + 3 * P->nf;
+        t[0] = ta;
+        t[1] = tb;
+        t[2] = tc;
+    }
+    P->nf++;
+    return true;
+}
+
+static const char *corner_error(parser *P, const char *tok)
+{
+    return token_error(P, tok, "face corner", "is malformed (expected v, v/vt, v//vn or v/vt/vn)");
+}
+
+/* f v1[/vt1[/vn1]] v2... : polygons are fanned from the first corner. */
+static const char *parse_face(parser *P, const char *p)
+{
+    int32_t v0 = 0, vp = 0, t0 = -1, tp = -1;
+    size_t corners = 0;
+    int64_t fwd_v = 0, fwd_t = 0;
+    for (;;) {
+        p = skip_blank(P, p);
+        if (*p == '\n' || *p == '#') break;
+        const char *tok = p;
+        int64_t raw;
+        int32_t vi, ti = -1;
+        const char *q = parse_index(p, &raw);
+        if (!q) return corner_error(P, tok);
+        if (!resolve(P, raw, p, false, &fwd_v, &vi)) return NULL;
+        p = q;
+        if (*p == '/') {
+            p++;
+            if (*p != '/' && !ends_token((unsigned char)*p)) {
+                q = parse_index(p, &raw);
+                if (!q) return corner_error(P, tok);
+                if (!resolve(P, raw, p, true, &fwd_t, &ti)) return NULL;
+                p = q;
+            }
+            if (*p == '/') {
+                p++;
+                if (!ends_token((unsigned char)*p)) {
+                    q = parse_index(p, &raw);   /* vn: syntax only, normals are not kept */
+                    if (!q) return corner_error(P, tok);
+                    p = q;
+                }
+            }
+        }
+        if (!ends_token((unsigned char)*p)) return corner_error(P, tok);
+        if (ti < 0 && P->keep_tex) drop_tex(P);
+        corners++;
+        if (corners == 1) {
+            v0 = vi;
+            t0 = ti;
+        } else if (corners >= 3 && !emit(P, v0, vp, vi, t0, tp, ti)) {
+            return NULL;
+        }
+        vp = vi;
+        tp = ti;
+    }
+    if (corners < 3)
+        return failf(P, MESHD_E_INPUT, "face has %zu corner%s, at least 3 needed", corners,
+                     corners == 1 ? "" : "s");
+    if (corners > 3) P->polygons++;
+    if (fwd_v && !note_forward(P, &P->fv, fwd_v)) return NULL;
+    if (fwd_t && !note_forward(P, &P->ft, fwd_t)) return NULL;
+    return end_statement(P, p);
+}
+
+/* Parse the complete statements in [p, end); end[-1] is a statement-ending newline. */
+static meshd_status parse_block(parser *P, const char *p, const char *end)
+{
+    P->block = p;
+    while (p < end) {
+        if (++P->statements % POLL_EVERY == 0) {
+            meshd_status st = meshd_run_poll(P->run, P->done_bytes + (size_t)(p - P->block),
+                                             P->total_bytes);
+            if (st != MESHD_OK) return P->st = st;
+        }
+        const char *s = skip_blank(P, p);
+        unsigned char c = (unsigned char)s[0];
+        if (c == 'v') {
+            unsigned char d = (unsigned char)s[1];
+            if (ends_token(d) && d != '\0')
+                p = parse_vertex(P, s + 1);
+            else if (d == 't' && ends_token((unsigned char)s[2]) && s[2] != '\0')
+                p = parse_texcoord(P, s + 2);
+            else
+                p = end_statement(P, s);   /* vn, vp, ... */
+        } else if (c == 'f' && ends_token((unsigned char)s[1]) && s[1] != '\0') {
+            p = parse_face(P, s + 1);
+        } else if (c == '\n') {
+            P->line += 1 + P->cont;
+            P->cont = 0;
+            p = s + 1;
+        } else {
+            p = end_statement(P, s);       /* comments, o g s usemtl mtllib l p ... */
+        }
+        if (!p) return P->st;
+    }
+    return MESHD_OK;
+}
+
+/* ---------------------------------------------------------------- blocks */
+
+typedef struct source {
+    FILE *f;             /* a file, or NULL for memory */
+    const char *data;
+    size_t size, pos;
+} source;
+
+static size_t source_read(source *s, char *dst, size_t n)
+{
+    if (s->f) return fread(dst, 1, n, s->f);
+    size_t k = s->size - s->pos;
+    if (k > n) k = n;
+    if (k) memcpy(dst, s->data + s->pos, k);
+    s->pos += k;
+    return k;
+}
+
+/* Whether the newline at b[i] is escaped by a backslash (a line continuation). */
+static bool escaped(const char *b, size_t i)
+{
+    if (i >= 1 && b[i - 1] == '\\') return true;
+    return i >= 2 && b[i - 1] == '\r' && b[i - 2] == '\\';
+}
+
+/* Length of the prefix of b that ends with a statement-ending newline; 0 when none. */
+static size_t find_cut(const char *b, size_t len)
+{
+    for (size_t i = len; i > 0; i--)
+        if (b[i - 1] == '\n' && !escaped(b, i - 1)) return i;
+    return 0;
+}
+
+/* The parsed arrays become the mesh: unreferenced vertices are dropped (order kept). */
+static meshd_status finish(parser *P, meshd_mesh **out)
+{
+    if (P->nf == 0) {
+        if (P->dropped)
+            return meshd_fail(P->run, MESHD_E_INPUT,
+                              "no faces: all %zu triangles repeat a vertex", P->dropped);
+        return meshd_fail(P->run, MESHD_E_INPUT, "no faces (%zu vertices)", P->nv);
+    }
+    const fwd_ref *bv = NULL, *bt = NULL;
+    for (size_t i = 0; i < P->fv.count && !bv; i++)
+        if ((uint64_t)P->fv.items[i].index > P->nv) bv = &P->fv.items[i];
+    for (size_t i = 0; i < P->ft.count && !bt; i++)
+        if ((uint64_t)P->ft.items[i].index > P->nt) bt = &P->ft.items[i];
+    if (bv && (!bt || bv->line <= bt->line))
+        return meshd_fail_line(P->run, MESHD_E_INPUT, bv->line,
+                               "line %ld: face index %lld out of range (%zu vertices)", bv->line,
+                               (long long)bv->index, P->nv);
+    if (bt)
+        return meshd_fail_line(P->run, MESHD_E_INPUT, bt->line,
+                               "line %ld: texture index %lld out of range (%zu texture "
+                               "coordinates)",
+                               bt->line, (long long)bt->index, P->nt);
+
+    meshd_mesh *m = meshd_calloc(1, sizeof *m);
+    int32_t *remap = meshd_malloc_array(P->nv, sizeof *remap);
+    if (!m || !remap) {
+        meshd_free(m);
+        meshd_free(remap);
+        return meshd_fail(P->run, MESHD_E_NOMEM, "out of memory reading OBJ (%zu vertices)",
+                          P->nv);
+    }
+    memset(remap, 0xff, P->nv * sizeof *remap);
+    for (size_t i = 0; i < 3 * P->nf; i++) remap[P->tri[i]] = 0;
+    size_t used = 0;
+    for (size_t v = 0; v < P->nv; v++) {
+        if (remap[v] < 0) continue;
+        remap[v] = (int32_t)used;
+        if (used != v) memcpy(P->pos + 3 * used, P->pos + 3 * v, 3 * sizeof(double));
+        used++;
+    }
+    for (size_t i = 0; i < 3 * P->nf; i++) P->tri[i] = remap[P->tri[i]];
+    meshd_free(remap);
+
+    m->vertex_count = used;
+    m->face_count = P->nf;
+    m->unreferenced_vertices = P->nv - used;
+    m->polygons_triangulated = P->polygons;
+    m->dropped_faces = P->dropped;
+    /* give the doubling slack back; a failed shrink keeps the larger block */
+    double *pos = meshd_realloc(P->pos, used * 3 * sizeof(double));
+    m->positions = pos ? pos : P->pos;
+    int32_t *tri = meshd_realloc(P->tri, P->nf * 3 * sizeof(int32_t));
+    m->faces = tri ? tri : P->tri;
+    P->pos = NULL;
+    P->tri = NULL;
+    if (P->keep_tex) {
+        m->texcoord_count = P->nt;
+        double *tc = meshd_realloc(P->tc, P->nt * 2 * sizeof(double));
+        m->texcoords = tc ? tc : P->tc;
+        int32_t *ftc = meshd_realloc(P->ftc, P->nf * 3 * sizeof(int32_t));
+        m->face_texcoords = ftc ? ftc : P->ftc;
+        P->tc = NULL;
+        P->ftc = NULL;
+    }
+    *out = m;
+    return MESHD_OK;
+}
+
+static meshd_status read_obj(source *src, size_t total, const char *name,
+                             const meshd_read_limits *limits, meshd_mesh **out, meshd_run *run)
+{
+    parser P = {.run = run, .line = 1, .keep_tex = true, .total_bytes = total};
+    P.max_vertices = P.max_faces = MAX_INDEX;
+    if (limits && limits->max_vertices && limits->max_vertices < P.max_vertices) {
+        P.max_vertices = limits->max_vertices;
+        P.user_vlimit = true;
+    }
+    if (limits && limits->max_faces && limits->max_faces < P.max_faces) {
+        P.max_faces = limits->max_faces;
+        P.user_flimit = true;
+    }
+    meshd_status st = meshd_run_poll(run, 0, total);
+    if (st != MESHD_OK) return st;
+    size_t cap = BLOCK_SIZE;
+    if (total > 0 && total < cap) cap = total + 1;   /* small input: one small block */
+    if (cap < 64) cap = 64;
+    char *buf = meshd_malloc(cap + 2);                /* +2: an appended newline */
+    if (!buf) return meshd_fail(run, MESHD_E_NOMEM, "out of memory reading OBJ");
+
+    size_t len = 0;
+    bool eof = false, bom_checked = false;
+    for (;;) {
+        if (!eof) {
+            size_t want = cap - len, n = source_read(src, buf + len, want);
+            if (n < want) {
+                if (src->f && ferror(src->f)) {
+                    st = meshd_fail(run, MESHD_E_IO, "error reading %s: %s", name,
+                                    strerror(errno));
+                    goto done;
+                }
+                eof = true;
+            }
+            len += n;
+        }
+        if (!bom_checked && (len >= 3 || eof)) {
+            bom_checked = true;
+            if (len >= 3 && memcmp(buf, "\xEF\xBB\xBF", 3) == 0) {
+                memmove(buf, buf + 3, len - 3);
+                len -= 3;
+                P.done_bytes += 3;
+            }
+        }
+        if (eof) {
+            if (len > 0) {
+                if (buf[len - 1] != '\n' || escaped(buf, len - 1)) {
+                    /* a last line without newline, or a continuation into nothing */
+                    if (buf[len - 1] == '\\')
+                        buf[len - 1] = ' ';
+                    else if (len >= 2 && buf[len - 1] == '\r' && buf[len - 2] == '\\')
+                        buf[len - 2] = ' ';
+                    buf[len++] = '\n';
+                }
+                if ((st = parse_block(&P, buf, buf + len)) != MESHD_OK) goto done;
+                P.done_bytes += len;
+            }
+            break;
+        }
+        size_t cut = find_cut(buf, len);
+        if (cut == 0) {
+            if (len < cap) continue;   /* not full yet */
+            /* one statement fills the buffer: binary data, or a huge polygon */
+            for (size_t i = 0; i < len; i++) {
+                if (is_binary((unsigned char)buf[i])) {
+                    fail_binary(&P, (unsigned char)buf[i]);
+                    st = P.st;
+                    goto done;
+                }
+            }
+            if (cap >= MAX_STATEMENT) {
+                failf(&P, MESHD_E_LIMIT, "statement longer than %zu MiB", MAX_STATEMENT >> 20);
+                st = P.st;
+                goto done;
+            }
+            char *nb = meshd_realloc(buf, 2 * cap + 2);
+            if (!nb) {
+                fail_nomem(&P);
+                st = P.st;
+                goto done;
+            }
+            buf = nb;
+            cap *= 2;
+            continue;
+        }
+        if ((st = parse_block(&P, buf, buf + cut)) != MESHD_OK) goto done;
+        P.done_bytes += cut;
+        memmove(buf, buf + cut, len - cut);
+        len -= cut;
+    }
+    if ((st = meshd_run_poll(run, total, total)) != MESHD_OK) goto done;
+    st = finish(&P, out);
+done:
+    meshd_free(buf);
+    parser_free(&P);
+    return st;
+}
+
+meshd_status meshd_obj_read(const char *data, size_t size, const meshd_read_limits *limits,
+                            meshd_mesh **out, meshd_run *run)
+{
+    source src = {.data = data, .size = data ? size : 0};
+    return read_obj(&src, src.size, "OBJ data", limits, out, run);
+}
+
+meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limits,
+                                 meshd_mesh **out, meshd_run *run)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return meshd_fail(run, MESHD_E_IO, "cannot open %s: %s", path, strerror(errno));
+    struct stat sb;
+    size_t total = 0;
+    if (fstat(fileno(f), &sb) == 0 && S_ISREG(sb.st_mode) && sb.st_size > 0)
+        total = (size_t)sb.st_size;
+    source src = {.f = f};
+    meshd_status st = read_obj(&src, total, path, limits, out, run);
+    fclose(f);
+    return st;
+}
+
+/* ---------------------------------------------------------------- number output */
+
+/* value = 0.d[0]d[1]... * 10^(e+1), i.e. d[0] is the digit of 10^e; nd digits. */
+static size_t emit_digits(char *o, const char *d, int nd, int e)
+{
+    char *p = o;
+    while (nd > 1 && d[nd - 1] == '0') nd--;
+    if (e >= -5 && e < 17) {
+        if (e < 0) {
+            *p++ = '0';
+            *p++ = '.';
+            for (int i = -1; i > e; i--) *p++ = '0';
+            memcpy(p, d, (size_t)nd);
+            p += nd;
+        } else {
+            for (int i = 0; i <= e; i++) *p++ = i < nd ? d[i] : '0';
+            if (nd > e + 1) {
+                *p++ = '.';
+                memcpy(p, d + e + 1, (size_t)(nd - e - 1));
+                p += nd - e - 1;
+            }
+        }
+    } else {
+        *p++ = d[0];
+        if (nd > 1) {
+            *p++ = '.';
+            memcpy(p, d + 1, (size_t)(nd - 1));
+            p += nd - 1;
+        }
+        *p++ = 'e';
+        unsigned ue = (unsigned)(e < 0 ? -e : e);
+        if (e < 0) *p++ = '-';
+        char t[8];
+        int n = 0;
+        do t[n++] = (char)('0' + ue % 10); while ((ue /= 10) != 0);
+        while (n) *p++ = t[--n];
+    }
+    *p = 0;
+    return (size_t)(p - o);
+}
+
+/* 10^-5 .. 10^17, for the decimal exponent of numbers in the fast paths */
+static const double dec_pow[23] = {1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1e0,  1e1,  1e2,
+                                   1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10,
+                                   1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17};
+
+/* floor(log10(x)) for x in [1e-5, 1e17): an estimate from the binary exponent, corrected. */
+static int decimal_exponent(double x)
+{
+    uint64_t bits;
+    memcpy(&bits, &x, sizeof bits);
+    int b2 = (int)(bits >> 52) - 1023;          /* x is positive and normal here */
+    int e = (b2 * 1233 - (b2 < 0 ? 4095 : 0)) / 4096;   /* ~ floor(b2 * log10(2)) */
+    if (e < -5) e = -5;
+    if (e > 16) e = 16;
+    while (e < 16 && x >= dec_pow[e + 6]) e++;
+    while (e > -5 && x < dec_pow[e + 5]) e--;
+    return e;
+}
+
+/* The decimal digits of n into d; returns their count. */
+static int utoa_digits(char *d, uint64_t n)
+{
+    char t[24];
+    int nd = 0;
+    do t[nd++] = (char)('0' + n % 10); while ((n /= 10) != 0);
+    for (int i = 0; i < nd; i++) d[i] = t[nd - 1 - i];
+    return nd;
+}
+
+#if HAVE_X87
+/* n = round(x * 10^k) in extended precision (exact operands, one rounding; k may be
+ * negative). 1 when the decimal n * 10^-k reads back as x by the reader's rule (exact for
+ * |k| <= 27), 0 when it does not, -1 when it lies on a halfway point between two doubles,
+ * where only an exact conversion can tell. */
+static int x87_digits(double x, int k, uint64_t *n)
+{
+    long double s = k >= 0 ? (long double)x * pow10_ld[k] : (long double)x / pow10_ld[-k];
+    if (!(s < 1.8e19L)) return 0;
+    uint64_t u = (uint64_t)(s + 0.5L);
+    long double back = k >= 0 ? (long double)u / pow10_ld[k] : (long double)u * pow10_ld[-k];
+    uint64_t sig;
+    memcpy(&sig, &back, sizeof sig);
+    if ((sig & 0x7ff) == 0x400) return -1;
+    if ((double)back != x) return 0;
+    *n = u;
+    return 1;
+}
+#endif
+
+size_t meshd_obj_format_number(char *buf, double x)
+{
+    char *p = buf;
+    if (isnan(x)) {
+        memcpy(buf, "nan", 4);
+        return 3;
+    }
+    if (signbit(x)) {
+        *p++ = '-';
+        x = -x;
+    }
+    if (isinf(x)) {
+        memcpy(p, "inf", 4);
+        return (size_t)(p - buf) + 3;
+    }
+    if (x == 0) {
+        memcpy(p, "0", 2);
+        return (size_t)(p - buf) + 1;
+    }
+    char d[24];
+    if (x >= 1e-5 && x < 1e17) {
+        int e = decimal_exponent(x);
+        if (e <= 14) {
+            /* 15 significant digits as an integer n = round(x * 10^k); when n / 10^k (exact
+             * operands, one rounding) gives x back, the decimal n * 10^-k is the short form
+             * (any shorter one shows up as trailing zeros of n) */
+            int k = 14 - e;
+            double n = floor(x * pow10_d[k] + 0.5);
+            if (n / pow10_d[k] == x) {
+                int nd = utoa_digits(d, (uint64_t)n);
+                return (size_t)(p - buf) + emit_digits(p, d, nd, nd - 1 - k);
+            }
+        }
+#if HAVE_X87
+        for (int want = e <= 14 ? 16 : 15; want <= 17 && x87_extended(); want++) {
+            int k = want - 1 - e;
+            uint64_t n;
+            int r = k >= -27 && k <= 27 ? x87_digits(x, k, &n) : -1;
+            if (r < 0) break;   /* to the exact path below */
+            if (r > 0) {
+                int nd = utoa_digits(d, n);
+                return (size_t)(p - buf) + emit_digits(p, d, nd, nd - 1 - k);
+            }
+        }
+#endif
+    }
+    /* 17 correctly rounded digits from the C library, then the fewest digits that read
+     * back as x (checked with the reader's own parser): 15 or 16 for normal numbers (a
+     * shorter form shows up as trailing zeros), any count for subnormals */
+    char t[48];
+    snprintf(t, sizeof t, "%.16e", x);
+    int nd = 0;
+    const char *q = t;
+    for (; *q && *q != 'e' && *q != 'E'; q++)
+        if (is_digit((unsigned char)*q) && nd < 17) d[nd++] = *q;
+    int e = *q ? atoi(q + 1) : 0;
+    for (int want = x < DBL_MIN ? 1 : 15; want < nd; want++) {
+        /* round half up on the 17-digit string; when the dropped digits are exactly
+         * 5000.., x itself may lie below the half, so rounding down is tried too */
+        bool tie = d[want] == '5';
+        for (int i = want + 1; i < nd && tie; i++) tie = d[i] == '0';
+        for (int down = 0; down <= (tie ? 1 : 0); down++) {
+            char c[24];
+            int ce = e;
+            memcpy(c, d, (size_t)want);
+            if (d[want] >= '5' && !down) {
+                int i = want - 1;
+                while (i >= 0 && c[i] == '9') c[i--] = '0';
+                if (i >= 0) {
+                    c[i]++;
+                } else {
+                    c[0] = '1';
+                    ce++;
+                }
+            }
+            char s[48];
+            int n = 0;
+            s[n++] = c[0];
+            s[n++] = '.';
+            memcpy(s + n, c + 1, (size_t)(want - 1));
+            n += want - 1;
+            snprintf(s + n, sizeof s - (size_t)n, "e%d", ce);
+            double y;
+            num_status ns;
+            parse_number(s, &y, &ns);
+            if (ns == NUM_OK && y == x) return (size_t)(p - buf) + emit_digits(p, c, want, ce);
+        }
+    }
+    return (size_t)(p - buf) + emit_digits(p, d, nd, e);
+}
+
+/* ---------------------------------------------------------------- writer */
+
+typedef struct outbuf {
+    FILE *f;
+    size_t n;
+    bool err;
+    char b[1 << 15];
+} outbuf;
+
+static void ob_flush(outbuf *o)
+{
+    if (o->n && !o->err && fwrite(o->b, 1, o->n, o->f) != o->n) o->err = true;
+    o->n = 0;
+}
+
+/* Room for need bytes (need is small) at o->b + o->n. */
+static inline char *ob_room(outbuf *o, size_t need)
+{
+    if (o->n + need > sizeof o->b) ob_flush(o);
+    return o->b + o->n;
+}
+
+static void ob_str(outbuf *o, const char *s)
+{
+    size_t n = strlen(s);
+    memcpy(ob_room(o, n), s, n);
+    o->n += n;
+}
+
+static void ob_num(outbuf *o, double x)
+{
+    o->n += meshd_obj_format_number(ob_room(o, MESHD_NUMBER_BUF), x);
+}
+
+static void ob_uint(outbuf *o, uint64_t u)
+{
+    char t[24];
+    int n = 0;
+    do t[n++] = (char)('0' + u % 10); while ((u /= 10) != 0);
+    char *p = ob_room(o, (size_t)n);
+    for (int i = 0; i < n; i++) p[i] = t[n - 1 - i];
+    o->n += (size_t)n;
+}
+
+static inline void ob_char(outbuf *o, char c)
+{
+    *ob_room(o, 1) = c;
+    o->n++;
+}
+
+/* A number for vt/vn lines: non-finite values (which OBJ cannot carry) become 0. */
+static void ob_attr(outbuf *o, double x)
+{
+    ob_num(o, isfinite(x) ? x : 0.0);
+}
+
+meshd_status meshd_obj_write(FILE *f, const meshd_mesh *m, meshd_run *run)
+{
+    outbuf *o = meshd_malloc(sizeof *o);   /* 32 KiB: not on a worker thread's stack */
+    if (!o) return meshd_fail(run, MESHD_E_NOMEM, "out of memory writing OBJ");
+    o->f = f;
+    o->n = 0;
+    o->err = false;
+    meshd_status st = MESHD_OK;
+    const meshd_field *uv = meshd_mesh_field(m, false, "uv");
+    if (uv && uv->dims != 2) uv = NULL;
+    const meshd_field *nf = meshd_mesh_field(m, false, "normal");
+    if (nf && nf->dims != 3) nf = NULL;
+    /* a "uv" field is the newer parameterization: it wins over texcoords read from a file */
+    bool corner_tex = !uv && m->texcoords && m->face_texcoords;
+    size_t total = m->vertex_count + m->face_count, done = 0;
+
+    ob_str(o, "# meshd: ");
+    ob_uint(o, m->vertex_count);
+    ob_str(o, " vertices, ");
+    ob_uint(o, m->face_count);
+    ob_str(o, " triangles\n");
+    for (size_t v = 0; v < m->vertex_count; v++, done++) {
+        if ((st = meshd_run_poll(run, done, total)) != MESHD_OK) goto out;
+        const double *x = m->positions + 3 * v;
+        ob_str(o, "v ");
+        ob_num(o, x[0]);
+        ob_char(o, ' ');
+        ob_num(o, x[1]);
+        ob_char(o, ' ');
+        ob_num(o, x[2]);
+        ob_char(o, '\n');
+    }
+    if (uv || corner_tex) {
+        size_t nt = uv ? m->vertex_count : m->texcoord_count;
+        const double *t = uv ? uv->data : m->texcoords;
+        for (size_t i = 0; i < nt; i++) {
+            ob_str(o, "vt ");
+            ob_attr(o, t[2 * i]);
+            ob_char(o, ' ');
+            ob_attr(o, t[2 * i + 1]);
+            ob_char(o, '\n');
+        }
+    }
+    if (nf) {
+        for (size_t v = 0; v < m->vertex_count; v++) {
+            const double *n = nf->data + 3 * v;
+            ob_str(o, "vn ");
+            ob_attr(o, n[0]);
+            ob_char(o, ' ');
+            ob_attr(o, n[1]);
+            ob_char(o, ' ');
+            ob_attr(o, n[2]);
+            ob_char(o, '\n');
+        }
+    }
+    for (size_t fi = 0; fi < m->face_count; fi++, done++) {
+        if ((st = meshd_run_poll(run, done, total)) != MESHD_OK) goto out;
+        ob_char(o, 'f');
+        for (int k = 0; k < 3; k++) {
+            uint64_t v = (uint64_t)m->faces[3 * fi + k] + 1;
+            ob_char(o, ' ');
+            ob_uint(o, v);
+            if (uv || corner_tex) {
+                ob_char(o, '/');
+                ob_uint(o, uv ? v : (uint64_t)m->face_texcoords[3 * fi + k] + 1);
+            }
+            if (nf) {
+                ob_str(o, (uv || corner_tex) ? "/" : "//");
+                ob_uint(o, v);
+            }
+        }
+        ob_char(o, '\n');
+    }
+    ob_flush(o);
+    if (o->err || fflush(f) != 0 || ferror(f))
+        st = meshd_fail(run, MESHD_E_IO, "error writing OBJ: %s", strerror(errno));
+out:
+    meshd_free(o);
+    return st;
+}

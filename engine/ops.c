@@ -1,0 +1,305 @@
+#include "ops.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#include "curvature.h"
+#include "json_io.h"
+
+/* The operations, in the order they are listed. */
+static const meshd_op *const table[] = {
+    &meshd_op_curvature,
+};
+
+size_t meshd_ops_count(void)
+{
+    return sizeof table / sizeof table[0];
+}
+
+const meshd_op *meshd_ops_at(size_t i)
+{
+    return i < meshd_ops_count() ? table[i] : NULL;
+}
+
+const meshd_op *meshd_ops_find(const char *name)
+{
+    if (!name) return NULL;
+    for (size_t i = 0; i < meshd_ops_count(); i++)
+        if (strcmp(table[i]->name, name) == 0) return table[i];
+    return NULL;
+}
+
+void meshd_params_init(meshd_params *p, const meshd_op *op)
+{
+    memset(p, 0, sizeof *p);
+    p->op = op;
+    for (size_t i = 0; i < op->param_count && i < MESHD_MAX_PARAMS; i++)
+        p->value[i] = op->params[i].def;
+}
+
+static int find_param(const meshd_op *op, const char *name)
+{
+    for (size_t i = 0; i < op->param_count; i++)
+        if (strcmp(op->params[i].name, name) == 0) return (int)i;
+    return -1;
+}
+
+static meshd_status unknown_param(const meshd_params *p, const char *name, meshd_run *run)
+{
+    char known[256] = "";
+    size_t len = 0;
+    for (size_t i = 0; i < p->op->param_count && len < sizeof known; i++)
+        len += (size_t)snprintf(known + len, sizeof known - len, "%s%s", i ? ", " : "",
+                                p->op->params[i].name);
+    return meshd_fail_param(run, MESHD_E_PARAM, name,
+                            "unknown parameter '%s' for operation %s (parameters: %s)", name,
+                            p->op->name, p->op->param_count ? known : "none");
+}
+
+static meshd_status bad_choice(const meshd_param_decl *d, const char *s, meshd_run *run)
+{
+    char list[256] = "";
+    size_t len = 0;
+    for (size_t i = 0; d->choices[i] && len < sizeof list; i++)
+        len += (size_t)snprintf(list + len, sizeof list - len, "%s%s", i ? ", " : "",
+                                d->choices[i]);
+    return meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                            "parameter %s: '%.64s' is not one of %s", d->name, s, list);
+}
+
+/* Check range and integrality, then store. */
+static meshd_status store_number(meshd_params *p, int i, double x, meshd_run *run)
+{
+    const meshd_param_decl *d = &p->op->params[i];
+    if (!isfinite(x))
+        return meshd_fail_param(run, MESHD_E_PARAM, d->name, "parameter %s must be finite",
+                                d->name);
+    if (d->type == MESHD_PARAM_INT && x != floor(x))
+        return meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                                "parameter %s must be an integer, got %g", d->name, x);
+    if (x < d->min || x > d->max)
+        return meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                                "parameter %s = %g is out of range [%g, %g]", d->name, x,
+                                d->min, d->max);
+    p->value[i] = x;
+    p->given[i] = true;
+    return MESHD_OK;
+}
+
+static const char *type_name(meshd_param_type t)
+{
+    switch (t) {
+    case MESHD_PARAM_INT: return "integer";
+    case MESHD_PARAM_NUMBER: return "number";
+    case MESHD_PARAM_BOOL: return "boolean";
+    case MESHD_PARAM_ENUM: return "string";
+    }
+    return "?";
+}
+
+meshd_status meshd_params_set_text(meshd_params *p, const char *name, const char *text,
+                                   meshd_run *run)
+{
+    int i = find_param(p->op, name);
+    if (i < 0) return unknown_param(p, name, run);
+    const meshd_param_decl *d = &p->op->params[i];
+    switch (d->type) {
+    case MESHD_PARAM_INT:
+    case MESHD_PARAM_NUMBER: {
+        /* strtod is locale-dependent; the daemon and CLI never call setlocale, so the
+         * decimal point is '.' as the contract says */
+        char *end;
+        errno = 0;
+        double x = strtod(text, &end);
+        if (end == text || *end != 0 || errno == ERANGE)
+            return meshd_fail_param(run, MESHD_E_PARAM, name,
+                                    "parameter %s: '%.64s' is not %s %s", name, text,
+                                    d->type == MESHD_PARAM_INT ? "an" : "a", type_name(d->type));
+        return store_number(p, i, x, run);
+    }
+    case MESHD_PARAM_BOOL: {
+        static const char *yes[] = {"true", "1", "yes", "on"}, *no[] = {"false", "0", "no", "off"};
+        for (int k = 0; k < 4; k++) {
+            if (strcasecmp(text, yes[k]) == 0) return meshd_params_set_bool(p, name, true, run);
+            if (strcasecmp(text, no[k]) == 0) return meshd_params_set_bool(p, name, false, run);
+        }
+        return meshd_fail_param(run, MESHD_E_PARAM, name,
+                                "parameter %s: '%.64s' is not a boolean (true or false)", name,
+                                text);
+    }
+    case MESHD_PARAM_ENUM:
+        return meshd_params_set_string(p, name, text, run);
+    }
+    return meshd_fail(run, MESHD_E_INTERNAL, "parameter %s has no type", name);
+}
+
+static meshd_status wrong_type(const meshd_param_decl *d, const char *got, meshd_run *run)
+{
+    return meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                            "parameter %s must be a %s, got a %s", d->name, type_name(d->type),
+                            got);
+}
+
+meshd_status meshd_params_set_number(meshd_params *p, const char *name, double x, meshd_run *run)
+{
+    int i = find_param(p->op, name);
+    if (i < 0) return unknown_param(p, name, run);
+    const meshd_param_decl *d = &p->op->params[i];
+    if (d->type != MESHD_PARAM_INT && d->type != MESHD_PARAM_NUMBER)
+        return wrong_type(d, "number", run);
+    return store_number(p, i, x, run);
+}
+
+meshd_status meshd_params_set_bool(meshd_params *p, const char *name, bool b, meshd_run *run)
+{
+    int i = find_param(p->op, name);
+    if (i < 0) return unknown_param(p, name, run);
+    const meshd_param_decl *d = &p->op->params[i];
+    if (d->type != MESHD_PARAM_BOOL) return wrong_type(d, "boolean", run);
+    p->value[i] = b ? 1 : 0;
+    p->given[i] = true;
+    return MESHD_OK;
+}
+
+meshd_status meshd_params_set_string(meshd_params *p, const char *name, const char *s,
+                                     meshd_run *run)
+{
+    int i = find_param(p->op, name);
+    if (i < 0) return unknown_param(p, name, run);
+    const meshd_param_decl *d = &p->op->params[i];
+    if (d->type != MESHD_PARAM_ENUM) return wrong_type(d, "string", run);
+    for (int k = 0; d->choices[k]; k++)
+        if (strcmp(d->choices[k], s) == 0) {
+            p->value[i] = k;
+            p->given[i] = true;
+            return MESHD_OK;
+        }
+    return bad_choice(d, s, run);
+}
+
+double meshd_params_get(const meshd_params *p, const char *name)
+{
+    int i = find_param(p->op, name);
+    return i < 0 ? NAN : p->value[i];
+}
+
+const char *meshd_params_choice(const meshd_params *p, const char *name)
+{
+    int i = find_param(p->op, name);
+    if (i < 0 || p->op->params[i].type != MESHD_PARAM_ENUM) return "";
+    return p->op->params[i].choices[(int)p->value[i]];
+}
+
+meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
+                          meshd_mesh **out, meshd_stats *stats, meshd_run *run)
+{
+    meshd_params defaults;
+    if (!params) {
+        meshd_params_init(&defaults, op);
+        params = &defaults;
+    }
+    if (params->op != op)
+        return meshd_fail(run, MESHD_E_INTERNAL, "parameters of %s given to %s",
+                          params->op->name, op->name);
+    if (in->face_count == 0)
+        return meshd_fail(run, MESHD_E_INPUT, "the mesh has no faces");
+    double t0 = meshd_now();
+    if (meshd_stats_set_str(stats, "operation", op->name))
+        return meshd_fail(run, MESHD_E_NOMEM, "out of memory for stats");
+    meshd_status st = op->run(in, params, out, stats, run);
+    if (st == MESHD_OK && meshd_stats_set_num(stats, "time_total_s", meshd_now() - t0)) {
+        meshd_mesh_free(*out);
+        *out = NULL;
+        return meshd_fail(run, MESHD_E_NOMEM, "out of memory for stats");
+    }
+    return st;
+}
+
+static const char *json_type(meshd_param_type t)
+{
+    switch (t) {
+    case MESHD_PARAM_INT: return "integer";
+    case MESHD_PARAM_NUMBER: return "number";
+    case MESHD_PARAM_BOOL: return "boolean";
+    case MESHD_PARAM_ENUM: return "string";
+    }
+    return "?";
+}
+
+/* A parameter value as JSON: the number, true/false, or the choice's name. */
+static void write_value(FILE *f, const meshd_param_decl *d, double v)
+{
+    if (d->type == MESHD_PARAM_BOOL)
+        fputs(v != 0 ? "true" : "false", f);
+    else if (d->type == MESHD_PARAM_ENUM)
+        meshd_json_write_string(f, d->choices[(int)v]);
+    else
+        meshd_json_write_number(f, v);
+}
+
+meshd_status meshd_ops_write_json(FILE *f, meshd_run *run)
+{
+    fputs("{\"operations\": [", f);
+    for (size_t i = 0; i < meshd_ops_count(); i++) {
+        const meshd_op *op = table[i];
+        fputs(i ? ",\n  {\"name\": " : "\n  {\"name\": ", f);
+        meshd_json_write_string(f, op->name);
+        fputs(", \"summary\": ", f);
+        meshd_json_write_string(f, op->summary);
+        fputs(",\n   \"params\": [", f);
+        for (size_t k = 0; k < op->param_count; k++) {
+            const meshd_param_decl *d = &op->params[k];
+            fputs(k ? ",\n     {\"name\": " : "\n     {\"name\": ", f);
+            meshd_json_write_string(f, d->name);
+            fprintf(f, ", \"type\": \"%s\", \"default\": ", json_type(d->type));
+            write_value(f, d, d->def);
+            if (d->type == MESHD_PARAM_INT || d->type == MESHD_PARAM_NUMBER) {
+                fputs(", \"minimum\": ", f);
+                meshd_json_write_number(f, d->min);
+                fputs(", \"maximum\": ", f);
+                meshd_json_write_number(f, d->max);
+            }
+            if (d->type == MESHD_PARAM_ENUM) {
+                fputs(", \"enum\": [", f);
+                for (int c = 0; d->choices[c]; c++) {
+                    if (c) fputs(", ", f);
+                    meshd_json_write_string(f, d->choices[c]);
+                }
+                fputs("]", f);
+            }
+            fputs(", \"description\": ", f);
+            meshd_json_write_string(f, d->description);
+            fputs("}", f);
+        }
+        fputs("],\n   \"fields\": [", f);
+        for (size_t k = 0; k < op->field_count; k++) {
+            const meshd_field_decl *fd = &op->fields[k];
+            fputs(k ? ",\n     {\"name\": " : "\n     {\"name\": ", f);
+            meshd_json_write_string(f, fd->name);
+            fprintf(f, ", \"dims\": %u, \"description\": ", fd->dims);
+            meshd_json_write_string(f, fd->description);
+            fputs("}", f);
+        }
+        fputs("]}", f);
+    }
+    fputs("\n]}\n", f);
+    if (ferror(f)) return meshd_fail(run, MESHD_E_IO, "writing the operation table failed");
+    return MESHD_OK;
+}
+
+meshd_status meshd_params_write_json(FILE *f, const meshd_params *p, meshd_run *run)
+{
+    fputs("{", f);
+    for (size_t i = 0; i < p->op->param_count; i++) {
+        if (i) fputs(", ", f);
+        meshd_json_write_string(f, p->op->params[i].name);
+        fputs(": ", f);
+        write_value(f, &p->op->params[i], p->value[i]);
+    }
+    fputs("}", f);
+    if (ferror(f)) return meshd_fail(run, MESHD_E_IO, "writing parameters failed");
+    return MESHD_OK;
+}

@@ -1,0 +1,107 @@
+/* ops: the operation table, the single source of truth for every operation.
+ *
+ * Each operation declares its name, summary, parameters (type, default, range or choices,
+ * one-line description), the fields it produces, and its run function. From this one
+ * table come parameter validation and defaults, `meshd ops`, GET /v1/operations, the CLI's
+ * --param parsing, and the check that proto/openapi.yaml lists the same parameters. */
+#ifndef MESHD_OPS_H
+#define MESHD_OPS_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdio.h>
+
+#include "mesh.h"
+#include "run.h"
+#include "stats.h"
+
+#define MESHD_MAX_PARAMS 24
+
+typedef enum meshd_param_type {
+    MESHD_PARAM_INT,      /* integer in [min, max] */
+    MESHD_PARAM_NUMBER,   /* finite double in [min, max] */
+    MESHD_PARAM_BOOL,     /* true/false (CLI also 1/0, yes/no, on/off) */
+    MESHD_PARAM_ENUM      /* one of choices */
+} meshd_param_type;
+
+typedef struct meshd_param_decl {
+    const char *name;
+    meshd_param_type type;
+    double def;                   /* default: the value, 0/1 for bool, index for enum */
+    double min, max;              /* inclusive bounds for INT and NUMBER */
+    const char *const *choices;   /* NULL-terminated, for ENUM */
+    const char *description;      /* one line, with the unit for lengths and times */
+} meshd_param_decl;
+
+typedef struct meshd_field_decl {
+    const char *name;
+    unsigned dims;
+    const char *description;
+} meshd_field_decl;
+
+struct meshd_params;
+
+/* Run an operation: read `in` (borrowed), write a new mesh with the result fields to *out
+ * (only on success) and entries to stats. */
+typedef meshd_status (*meshd_op_fn)(const meshd_mesh *in, const struct meshd_params *params,
+                                    meshd_mesh **out, meshd_stats *stats, meshd_run *run);
+
+typedef struct meshd_op {
+    const char *name;
+    const char *summary;
+    const meshd_param_decl *params;
+    size_t param_count;
+    const meshd_field_decl *fields;
+    size_t field_count;
+    meshd_op_fn run;
+} meshd_op;
+
+/* Resolved parameter values of one call, aligned with op->params. */
+typedef struct meshd_params {
+    const meshd_op *op;
+    double value[MESHD_MAX_PARAMS];
+    bool given[MESHD_MAX_PARAMS];   /* set explicitly rather than defaulted */
+} meshd_params;
+
+/* The table. */
+size_t meshd_ops_count(void);
+const meshd_op *meshd_ops_at(size_t i);
+/* The operation of that name, or NULL. */
+const meshd_op *meshd_ops_find(const char *name);
+
+/* Fill p with op's defaults. */
+void meshd_params_init(meshd_params *p, const meshd_op *op);
+
+/* Set a parameter from text (CLI --param NAME=VALUE, query strings): parsed by its type.
+ * MESHD_E_PARAM naming the parameter: unknown name (listing the known ones), not a
+ * number/integer/boolean, out of range (giving the range), not one of the choices
+ * (listing them). */
+meshd_status meshd_params_set_text(meshd_params *p, const char *name, const char *text,
+                                   meshd_run *run);
+
+/* Set a parameter from a typed value (a JSON number, boolean or string): the JSON type
+ * must fit the parameter's (number for INT/NUMBER, boolean for BOOL, string for ENUM),
+ * else MESHD_E_PARAM "wrong type". */
+meshd_status meshd_params_set_number(meshd_params *p, const char *name, double x, meshd_run *run);
+meshd_status meshd_params_set_bool(meshd_params *p, const char *name, bool b, meshd_run *run);
+meshd_status meshd_params_set_string(meshd_params *p, const char *name, const char *s,
+                                     meshd_run *run);
+
+/* The value of a parameter by name (the enum index for ENUM); the name must be declared. */
+double meshd_params_get(const meshd_params *p, const char *name);
+/* The choice name of an ENUM parameter. */
+const char *meshd_params_choice(const meshd_params *p, const char *name);
+
+/* Run op on in with params (NULL: defaults), adding "operation" and "time_total_s" to the
+ * stats. The engine's entry point for the CLI and the workers. */
+meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
+                          meshd_mesh **out, meshd_stats *stats, meshd_run *run);
+
+/* The table as JSON: {"operations": [{"name", "summary", "params": [...], "fields": [...]}]}.
+ * Written by one function so `meshd ops --json` and GET /v1/operations are the same. */
+meshd_status meshd_ops_write_json(FILE *f, meshd_run *run);
+
+/* Write resolved params as a JSON object {"name": value, ...} (enums by name). */
+meshd_status meshd_params_write_json(FILE *f, const meshd_params *p, meshd_run *run);
+
+#endif

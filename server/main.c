@@ -1,0 +1,309 @@
+/* meshd: the command line (DESIGN.md §4).
+ *
+ *   meshd process OPERATION INPUT OUTPUT [--param NAME=VALUE]... [--stats FILE] [--format FMT]
+ *   meshd info    INPUT [--format FMT]
+ *   meshd ops     [--json]
+ *   meshd version
+ *
+ * Exit codes: 0 done, 2 bad usage or parameters, 3 bad input mesh, 4 operation failed on a
+ * valid mesh, 5 internal error (including out of memory and failing to write the output). */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cjson/cJSON.h>
+
+#include "facts.h"
+#include "io.h"
+#include "json_io.h"
+#include "ops.h"
+#include "sparse.h"
+#include "topology.h"
+#include "version.h"
+
+enum { EXIT_DONE = 0, EXIT_USAGE = 2, EXIT_INPUT = 3, EXIT_FAILED = 4, EXIT_INTERNAL = 5 };
+
+static const char usage_text[] =
+    "usage:\n"
+    "  meshd process OPERATION INPUT OUTPUT [--param NAME=VALUE]... [--stats FILE]\n"
+    "                [--format obj|ply|json]\n"
+    "  meshd info    INPUT [--format obj]\n"
+    "  meshd ops     [--json]\n"
+    "  meshd version\n"
+    "Formats follow the file extension (.obj .ply .json); '-' is stdin/stdout, with\n"
+    "--format naming the format there (stdin is sniffed when --format is absent).\n"
+    "`process` prints its stats as one JSON object on stdout (to --stats FILE when\n"
+    "OUTPUT is '-').\n";
+
+static int usage(const char *fmt, const char *arg)
+{
+    if (fmt) {
+        fprintf(stderr, "meshd: ");
+        fprintf(stderr, fmt, arg);
+        fprintf(stderr, "\n");
+    }
+    fputs(usage_text, stderr);
+    return EXIT_USAGE;
+}
+
+/* The exit code of an engine status. */
+static int exit_code(meshd_status st)
+{
+    switch (st) {
+    case MESHD_OK: return EXIT_DONE;
+    case MESHD_E_PARAM: return EXIT_USAGE;
+    case MESHD_E_INPUT:
+    case MESHD_E_IO:
+    case MESHD_E_LIMIT: return EXIT_INPUT;
+    case MESHD_E_TOPOLOGY:
+    case MESHD_E_SOLVER:
+    case MESHD_E_CANCELED:
+    case MESHD_E_TIMEOUT: return EXIT_FAILED;
+    case MESHD_E_NOMEM:
+    case MESHD_E_INTERNAL: return EXIT_INTERNAL;
+    }
+    return EXIT_INTERNAL;
+}
+
+/* Print the run's error as "meshd: WHAT: message" and return its exit code. */
+static int report(const char *what, const meshd_run *run)
+{
+    if (run->line > 0)
+        fprintf(stderr, "meshd: %s: line %ld: %s\n", what, run->line, run->message);
+    else
+        fprintf(stderr, "meshd: %s: %s\n", what, run->message[0] ? run->message
+                                                                  : meshd_status_name(run->status));
+    return exit_code(run->status);
+}
+
+/* Read all of stdin into memory. */
+static char *slurp_stdin(size_t *size)
+{
+    size_t cap = 1 << 20, n = 0;
+    char *buf = malloc(cap);
+    while (buf) {
+        size_t got = fread(buf + n, 1, cap - n, stdin);
+        n += got;
+        if (got == 0) break;
+        if (n == cap) {
+            char *bigger = realloc(buf, cap *= 2);
+            if (!bigger) free(buf);
+            buf = bigger;
+        }
+    }
+    *size = n;
+    return buf;
+}
+
+static meshd_status read_input(const char *path, meshd_format format, meshd_mesh **out,
+                               meshd_run *run)
+{
+    if (strcmp(path, "-") != 0) return meshd_io_read_file(path, format, NULL, out, run);
+    size_t size;
+    char *data = slurp_stdin(&size);
+    if (!data) return meshd_fail(run, MESHD_E_NOMEM, "out of memory reading stdin");
+    meshd_status st = meshd_io_read(data, size, format, NULL, out, run);
+    free(data);
+    return st;
+}
+
+static int cmd_process(int argc, char **argv)
+{
+    if (argc < 4) return usage("process needs OPERATION INPUT OUTPUT", NULL);
+    const meshd_op *op = meshd_ops_find(argv[1]);
+    if (!op) return usage("unknown operation '%s' (see meshd ops)", argv[1]);
+    const char *in_path = argv[2], *out_path = argv[3], *stats_path = NULL;
+    meshd_format format = MESHD_FORMAT_UNKNOWN;
+    meshd_params params;
+    meshd_params_init(&params, op);
+    meshd_run run;
+    meshd_run_init(&run);
+
+    for (int i = 4; i < argc; i++) {
+        const char *a = argv[i], *val = NULL;
+        if (strncmp(a, "--param=", 8) == 0) {
+            val = a + 8;
+        } else if (strcmp(a, "--param") == 0 && i + 1 < argc) {
+            val = argv[++i];
+        } else if (strcmp(a, "--stats") == 0 && i + 1 < argc) {
+            stats_path = argv[++i];
+            continue;
+        } else if (strcmp(a, "--format") == 0 && i + 1 < argc) {
+            format = meshd_format_from_name(argv[++i]);
+            if (format == MESHD_FORMAT_UNKNOWN) return usage("unknown format '%s'", argv[i]);
+            continue;
+        } else {
+            return usage("unexpected argument '%s'", a);
+        }
+        char name[64];
+        const char *eq = strchr(val, '=');
+        if (!eq || eq == val || (size_t)(eq - val) >= sizeof name)
+            return usage("--param takes NAME=VALUE, got '%s'", val);
+        memcpy(name, val, (size_t)(eq - val));
+        name[eq - val] = 0;
+        if (meshd_params_set_text(&params, name, eq + 1, &run)) return report("parameter", &run);
+    }
+
+    bool out_stdout = strcmp(out_path, "-") == 0;
+    meshd_format out_format = out_stdout ? format : meshd_format_from_path(out_path);
+    if (out_format == MESHD_FORMAT_UNKNOWN)
+        return usage(out_stdout ? "output to stdout needs --format" :
+                                  "cannot tell the output format of '%s' (use .obj, .ply or .json)",
+                     out_path);
+    if (!meshd_format_writable(out_format))
+        return usage("writing %s is not supported", meshd_format_name(out_format));
+    meshd_format in_format = strcmp(in_path, "-") == 0 && !out_stdout ? format : MESHD_FORMAT_UNKNOWN;
+
+    meshd_mesh *in = NULL, *result = NULL;
+    meshd_stats *stats = meshd_stats_create(&run);
+    int rc = EXIT_DONE;
+    if (!stats) {
+        rc = report("process", &run);
+        goto done;
+    }
+    if (read_input(in_path, in_format, &in, &run)) {
+        rc = report(in_path, &run);
+        goto done;
+    }
+    if (meshd_op_run(op, in, &params, &result, stats, &run)) {
+        rc = report(op->name, &run);
+        goto done;
+    }
+    FILE *f = out_stdout ? stdout : fopen(out_path, "wb");
+    if (!f) {
+        fprintf(stderr, "meshd: cannot write %s: %s\n", out_path, strerror(errno));
+        rc = EXIT_INTERNAL;
+        goto done;
+    }
+    meshd_status st = meshd_io_write(f, out_format, result, stats, &run);
+    if ((out_stdout ? fflush(f) : fclose(f)) != 0 && st == MESHD_OK)
+        st = meshd_fail(&run, MESHD_E_IO, "writing %s failed: %s", out_path, strerror(errno));
+    if (st) {
+        rc = report(out_path, &run);
+        if (rc == EXIT_INPUT) rc = EXIT_INTERNAL; /* a failed write is not a bad input */
+        goto done;
+    }
+    FILE *sf = stats_path ? fopen(stats_path, "w") : out_stdout ? NULL : stdout;
+    if (stats_path && !sf) {
+        fprintf(stderr, "meshd: cannot write %s: %s\n", stats_path, strerror(errno));
+        rc = EXIT_INTERNAL;
+        goto done;
+    }
+    if (sf) {
+        meshd_json_write_stats(sf, stats, &run);
+        fputc('\n', sf);
+        if (sf != stdout) fclose(sf);
+    }
+done:
+    meshd_mesh_free(in);
+    meshd_mesh_free(result);
+    meshd_stats_free(stats);
+    return rc;
+}
+
+static int cmd_info(int argc, char **argv)
+{
+    if (argc < 2) return usage("info needs INPUT", NULL);
+    meshd_format format = MESHD_FORMAT_UNKNOWN;
+    for (int i = 2; i < argc; i++) {
+        if (strcmp(argv[i], "--format") == 0 && i + 1 < argc) {
+            format = meshd_format_from_name(argv[++i]);
+            if (format == MESHD_FORMAT_UNKNOWN) return usage("unknown format '%s'", argv[i]);
+        } else {
+            return usage("unexpected argument '%s'", argv[i]);
+        }
+    }
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *m = NULL;
+    if (read_input(argv[1], format, &m, &run)) return report(argv[1], &run);
+    meshd_topology *t = meshd_topology_compute(m, &run);
+    if (!t) {
+        meshd_mesh_free(m);
+        return report(argv[1], &run);
+    }
+    cJSON *o = facts_json(m, t);
+    char *text = o ? cJSON_Print(o) : NULL;
+    int rc = EXIT_DONE;
+    if (text)
+        puts(text);
+    else
+        rc = usage("out of memory", NULL), rc = EXIT_INTERNAL;
+    cJSON_free(text);
+    cJSON_Delete(o);
+    meshd_topology_free(t);
+    meshd_mesh_free(m);
+    return rc;
+}
+
+static const char *type_label(const meshd_param_decl *d, char *buf, size_t n)
+{
+    switch (d->type) {
+    case MESHD_PARAM_INT: snprintf(buf, n, "int %g..%g, default %g", d->min, d->max, d->def); break;
+    case MESHD_PARAM_NUMBER: snprintf(buf, n, "number %g..%g, default %g", d->min, d->max, d->def); break;
+    case MESHD_PARAM_BOOL: snprintf(buf, n, "bool, default %s", d->def ? "true" : "false"); break;
+    case MESHD_PARAM_ENUM: {
+        size_t len = 0;
+        for (int c = 0; d->choices[c] && len < n; c++)
+            len += (size_t)snprintf(buf + len, n - len, "%s%s", c ? "|" : "", d->choices[c]);
+        if (len < n) snprintf(buf + len, n - len, ", default %s", d->choices[(int)d->def]);
+        break;
+    }
+    }
+    return buf;
+}
+
+static int cmd_ops(int argc, char **argv)
+{
+    bool json = argc > 1 && strcmp(argv[1], "--json") == 0;
+    if (argc > 2 || (argc == 2 && !json)) return usage("ops takes only --json", NULL);
+    meshd_run run;
+    meshd_run_init(&run);
+    if (json) return meshd_ops_write_json(stdout, &run) ? report("ops", &run) : EXIT_DONE;
+    for (size_t i = 0; i < meshd_ops_count(); i++) {
+        const meshd_op *op = meshd_ops_at(i);
+        printf("%s — %s\n", op->name, op->summary);
+        char buf[256];
+        for (size_t k = 0; k < op->param_count; k++)
+            printf("  %-18s %s\n  %-18s   %s\n", op->params[k].name,
+                   type_label(&op->params[k], buf, sizeof buf), "", op->params[k].description);
+        printf("  fields:");
+        for (size_t k = 0; k < op->field_count; k++)
+            printf(" %s%s", op->fields[k].name, op->fields[k].dims > 1 ? "(3)" : "");
+        printf("\n");
+    }
+    return EXIT_DONE;
+}
+
+static int cmd_version(int argc, char **argv)
+{
+    (void)argv;
+    if (argc > 1) return usage("version takes no arguments", NULL);
+    printf("meshd %s (BLAS: %s)\n", MESHD_VERSION, meshd_sparse_blas_name());
+    return EXIT_DONE;
+}
+
+static const struct {
+    const char *name;
+    int (*run)(int argc, char **argv);
+} commands[] = {
+    {"process", cmd_process},
+    {"info", cmd_info},
+    {"ops", cmd_ops},
+    {"version", cmd_version},
+};
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) return usage(NULL, NULL);
+    if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
+        strcmp(argv[1], "help") == 0) {
+        fputs(usage_text, stdout);
+        return EXIT_DONE;
+    }
+    if (strcmp(argv[1], "--version") == 0) return cmd_version(1, argv + 1);
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (strcmp(argv[1], commands[i].name) == 0) return commands[i].run(argc - 1, argv + 1);
+    return usage("unknown command '%s'", argv[1]);
+}

@@ -1,0 +1,271 @@
+#!/usr/bin/env python3
+"""CLI tests: run build/meshd on files and check outputs, stats and exit codes.
+
+Usage: test_cli.py PATH/TO/meshd. Tests that need ../shared/meshes skip when it is absent.
+Prints one closing line "cli: N passed, N failed, N skipped".
+"""
+import json
+import os
+import struct
+import subprocess
+import sys
+import tempfile
+import traceback
+
+MESHD = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 else "build/meshd")
+SHARED = os.environ.get("MESHD_SHARED_MESHES", os.path.join(os.getcwd(), "..", "shared", "meshes"))
+TMP = tempfile.mkdtemp(prefix="meshd-cli-")
+
+OCTAHEDRON = """# a closed octahedron, outward
+v 1 0 0
+v -1 0 0
+v 0 1 0
+v 0 -1 0
+v 0 0 1
+v 0 0 -1
+f 1 3 5
+f 3 2 5
+f 2 4 5
+f 4 1 5
+f 3 1 6
+f 2 3 6
+f 4 2 6
+f 1 4 6
+"""
+
+
+class Skip(Exception):
+    pass
+
+
+def run(*args, stdin=None):
+    p = subprocess.run([MESHD, *args], input=stdin, capture_output=True, timeout=120)
+    return p.returncode, p.stdout.decode(errors="replace"), p.stderr.decode(errors="replace")
+
+
+def write(name, text):
+    path = os.path.join(TMP, name)
+    with open(path, "wb") as f:
+        f.write(text.encode() if isinstance(text, str) else text)
+    return path
+
+
+def shared(name):
+    path = os.path.join(SHARED, name)
+    if not os.path.exists(path):
+        raise Skip(f"{path} not found (../shared/meshes is absent)")
+    return path
+
+
+def expect(cond, what):
+    if not cond:
+        raise AssertionError(what)
+
+
+# ---- tests ----
+
+def test_version_prints_name_and_version():
+    rc, out, _ = run("version")
+    expect(rc == 0 and out.startswith("meshd "), f"version: rc {rc}, {out!r}")
+
+
+def test_ops_lists_curvature_with_its_parameters():
+    rc, out, _ = run("ops")
+    expect(rc == 0 and "curvature" in out and "fit_rings" in out, out)
+    rc, out, _ = run("ops", "--json")
+    table = json.loads(out)
+    ops = {op["name"]: op for op in table["operations"]}
+    expect("curvature" in ops, "curvature missing")
+    params = {p["name"]: p for p in ops["curvature"]["params"]}
+    expect(params["method"]["enum"] == ["cotan", "fit"], params["method"])
+    expect(params["fit_rings"]["minimum"] == 1 and params["fit_rings"]["maximum"] == 4, params)
+    fields = {f["name"]: f["dims"] for f in ops["curvature"]["fields"]}
+    expect(fields["normal"] == 3 and fields["mean_curvature"] == 1, fields)
+
+
+def test_process_json_output_has_every_field_and_stats():
+    src = write("octa.obj", OCTAHEDRON)
+    dst = os.path.join(TMP, "octa.json")
+    rc, out, err = run("process", "curvature", src, dst, "--param", "method=cotan")
+    expect(rc == 0, f"rc {rc}: {err}")
+    stats = json.loads(out)
+    expect(stats["operation"] == "curvature" and stats["method"] == "cotan", stats)
+    expect("time_total_s" in stats and "conventions" in stats, stats)
+    expect(abs(stats["gauss_bonnet_sum"] - 4 * 3.141592653589793) < 1e-12, stats)
+    mesh = json.load(open(dst))
+    expect(mesh["vertex_count"] == 6 and mesh["face_count"] == 8, mesh.keys())
+    expect(len(mesh["vertices"]) == 18 and len(mesh["faces"]) == 24, "flat arrays")
+    for name in ["normal", "vertex_area", "mean_curvature", "gaussian_curvature", "k_min",
+                 "k_max", "dir_min", "dir_max", "is_boundary"]:
+        f = mesh["fields"][name]
+        expect(len(f["data"]) == f["dims"] * 6, name)
+        expect(all(x is not None for x in f["data"]), f"{name} has null (NaN)")
+    # an octahedron's vertex: angle defect 2pi - 4 * pi/3 over a third of its 4 faces' area
+    k = mesh["fields"]["gaussian_curvature"]["data"][0]
+    expect(k > 0, k)
+
+
+def test_process_ply_has_all_fields_as_properties():
+    src = write("octa.obj", OCTAHEDRON)
+    dst = os.path.join(TMP, "octa.ply")
+    rc, _, err = run("process", "curvature", src, dst)
+    expect(rc == 0, err)
+    data = open(dst, "rb").read()
+    header = data[: data.index(b"end_header\n")].decode()
+    expect("format binary_little_endian 1.0" in header, header)
+    for prop in ["x", "y", "z", "nx", "ny", "nz", "mean_curvature", "dir_min_0", "is_boundary"]:
+        expect(f" {prop}\n" in header, f"property {prop} missing in\n{header}")
+
+
+def test_process_obj_output_reads_back():
+    src = write("octa.obj", OCTAHEDRON)
+    dst = os.path.join(TMP, "octa-out.obj")
+    rc, _, err = run("process", "curvature", src, dst)
+    expect(rc == 0, err)
+    rc, out, err = run("info", dst)
+    facts = json.loads(out)
+    expect(rc == 0 and facts["vertices"] == 6 and facts["faces"] == 8, out + err)
+
+
+def test_stdin_to_stdout_with_format():
+    rc, out, err = run("process", "curvature", "-", "-", "--format", "json",
+                       stdin=OCTAHEDRON.encode())
+    expect(rc == 0, err)
+    mesh = json.loads(out)
+    expect("mean_curvature" in mesh["fields"], mesh.keys())
+
+
+def test_bad_parameter_value_exits_2_naming_it():
+    src = write("octa.obj", OCTAHEDRON)
+    for param, needle in [("method=foo", "cotan, fit"), ("fit_rings=9", "[1, 4]"),
+                          ("fit_rings=1.5", "integer"), ("fit_rings=abc", "fit_rings"),
+                          ("colour=red", "unknown parameter 'colour'"), ("novalue", "NAME=VALUE")]:
+        rc, _, err = run("process", "curvature", src, os.path.join(TMP, "x.json"), "--param", param)
+        expect(rc == 2 and needle in err, f"{param}: rc {rc}, {err!r}")
+
+
+def test_unknown_operation_and_command_exit_2():
+    src = write("octa.obj", OCTAHEDRON)
+    rc, _, err = run("process", "frobnicate", src, os.path.join(TMP, "x.json"))
+    expect(rc == 2 and "frobnicate" in err, err)
+    rc, _, err = run("frobnicate")
+    expect(rc == 2, err)
+    rc, _, err = run("process", "curvature", src, os.path.join(TMP, "x.xyz"))
+    expect(rc == 2 and "output format" in err, err)
+
+
+def test_bad_meshes_exit_3_with_the_line():
+    cases = {
+        "index.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "line 4"),
+        "zero.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "line 4"),
+        "nan.obj": ("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", "line 2"),
+        "empty.obj": ("", "no faces"),
+        "garbage.obj": (bytes(range(256)) * 4, "line"),
+    }
+    for name, (text, needle) in cases.items():
+        src = write(name, text)
+        rc, _, err = run("process", "curvature", src, os.path.join(TMP, "x.json"))
+        expect(rc == 3 and needle in err, f"{name}: rc {rc}, {err!r}")
+        rc, _, err = run("info", src)
+        expect(rc == 3, f"info {name}: rc {rc}")
+    rc, _, err = run("info", os.path.join(TMP, "does-not-exist.obj"))
+    expect(rc == 3 and "does-not-exist" in err, err)
+
+
+def test_info_reports_the_facts_keys():
+    src = write("octa.obj", OCTAHEDRON)
+    rc, out, _ = run("info", src)
+    facts = json.loads(out)
+    expect(rc == 0, out)
+    want = {"vertices": 6, "faces": 8, "edges": 12, "components": 1, "boundary_loops": 0,
+            "nonmanifold_edges": 0, "nonmanifold_vertices": 0, "euler_characteristic": 2,
+            "genus": 0, "degenerate_faces": 0, "unreferenced_vertices": 0,
+            "polygons_triangulated": 0}
+    for k, v in want.items():
+        expect(facts[k] == v, f"{k}: {facts[k]} != {v}")
+    expect(facts["bbox_min"] == [-1, -1, -1] and facts["bbox_max"] == [1, 1, 1], facts)
+
+
+# the reference table of ../shared/meshes/README.md
+SHARED_FACTS = {
+    "stanford-bunny.obj": (34834, 69451, 1, 5, -3),
+    "armadillo.obj": (43243, 86482, 1, 0, 2),
+    "spot.obj": (2930, 5856, 1, 0, 2),
+    "bumpy-cube.obj": (19970, 39936, 1, 0, 2),
+    "fandisk.obj": (6475, 12946, 1, 0, 2),
+    "fertility.obj": (4494, 9000, 1, 0, -6),
+    "camelhead.obj": (11381, 22704, 1, 1, 1),
+    "face.obj": (25905, 51712, 1, 1, 1),
+    "camel_b.obj": (2032, 3576, 1, 1, 1),
+    "alligator.obj": (3208, 5981, 1, 1, 1),
+    "woody.obj": (694, 1267, 1, 1, 1),
+    "beast.obj": (32311, 64618, 1, 0, 4),
+    "suzanne.obj": (507, 968, 3, 4, 3),
+}
+
+
+def test_info_matches_the_shared_meshes_table():
+    for name, (v, f, comps, loops, chi) in SHARED_FACTS.items():
+        rc, out, err = run("info", shared(name))
+        expect(rc == 0, f"{name}: {err}")
+        facts = json.loads(out)
+        got = (facts["vertices"], facts["faces"], facts["components"], facts["boundary_loops"],
+               facts["euler_characteristic"])
+        expect(got == (v, f, comps, loops, chi), f"{name}: {got} != {(v, f, comps, loops, chi)}")
+    facts = json.loads(run("info", shared("stanford-bunny.obj"))[1])
+    expect(facts["unreferenced_vertices"] == 1113 and facts["genus"] == 0, facts)
+    facts = json.loads(run("info", shared("fertility.obj"))[1])
+    expect(facts["genus"] == 4, facts)
+    facts = json.loads(run("info", shared("beast.obj"))[1])
+    expect(facts["nonmanifold_edges"] == 2 and facts["genus"] is None, facts)
+    expect(facts["polygons_triangulated"] > 0, facts)
+    facts = json.loads(run("info", shared("suzanne.obj"))[1])
+    expect(facts["nonmanifold_edges"] == 1 and facts["genus"] is None, facts)
+
+
+def test_bunny_curvature_to_ply_writes_all_fields():
+    src = shared("stanford-bunny.obj")
+    dst = os.path.join(TMP, "bunny.ply")
+    rc, out, err = run("process", "curvature", src, dst)
+    expect(rc == 0, err)
+    stats = json.loads(out)
+    expect(stats["vertices"] == 34834, stats)
+    expect(stats["gauss_bonnet_relative_error"] < 1e-9, stats)
+    data = open(dst, "rb").read()
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    header = data[:end].decode()
+    expect("element vertex 34834" in header and "element face 69451" in header, header)
+    props = [line.split() for line in header.splitlines() if line.startswith("property ")]
+    vprops = [p for p in props if p[1] != "list"]
+    expect(len(vprops) == 3 + 15, f"{len(vprops)} vertex properties")  # xyz + 15 field numbers
+    size = {"double": 8, "float": 4}
+    stride = sum(size[p[1]] for p in vprops)
+    body = data[end:end + stride * 34834]
+    # every float of every vertex is finite
+    fmt = "<" + "".join("d" if p[1] == "double" else "f" for p in vprops)
+    for values in struct.iter_unpack(fmt, body):
+        if any(x != x or x in (float("inf"), float("-inf")) for x in values):
+            raise AssertionError("non-finite value in the PLY")
+
+
+def main():
+    tests = [(n, f) for n, f in sorted(globals().items()) if n.startswith("test_") and callable(f)]
+    passed = failed = skipped = 0
+    for name, fn in tests:
+        try:
+            fn()
+            print(f"[ OK ] {name}")
+            passed += 1
+        except Skip as e:
+            print(f"[SKIP] {name}: {e}")
+            skipped += 1
+        except Exception:
+            print(f"[FAIL] {name}")
+            traceback.print_exc(file=sys.stdout)
+            failed += 1
+    print(f"cli: {passed} passed, {failed} failed, {skipped} skipped")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

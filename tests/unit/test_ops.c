@@ -1,0 +1,133 @@
+/* The operation table: lookup, defaults, validation messages, JSON form, running. */
+#include "testutil.h"
+
+#include <string.h>
+
+#include "ops.h"
+#include "shapes.h"
+
+static const meshd_op *curvature(void)
+{
+    const meshd_op *op = meshd_ops_find("curvature");
+    assert_non_null(op);
+    return op;
+}
+
+static void test_find_knows_curvature_and_not_others(void **state)
+{
+    (void)state;
+    assert_non_null(meshd_ops_find("curvature"));
+    assert_null(meshd_ops_find("frobnicate"));
+    assert_null(meshd_ops_find(NULL));
+    assert_true(meshd_ops_count() >= 1);
+    assert_ptr_equal(meshd_ops_at(0), meshd_ops_find(meshd_ops_at(0)->name));
+    assert_null(meshd_ops_at(meshd_ops_count()));
+}
+
+static void test_defaults_come_from_the_table(void **state)
+{
+    (void)state;
+    meshd_params p;
+    meshd_params_init(&p, curvature());
+    assert_string_equal(meshd_params_choice(&p, "method"), "fit");
+    assert_near(meshd_params_get(&p, "fit_rings"), 2, 0);
+    assert_false(p.given[0]);
+}
+
+static void test_text_values_parse_by_type(void **state)
+{
+    (void)state;
+    meshd_params p;
+    meshd_params_init(&p, curvature());
+    assert_int_equal(meshd_params_set_text(&p, "method", "cotan", NULL), MESHD_OK);
+    assert_string_equal(meshd_params_choice(&p, "method"), "cotan");
+    assert_int_equal(meshd_params_set_text(&p, "fit_rings", "3", NULL), MESHD_OK);
+    assert_near(meshd_params_get(&p, "fit_rings"), 3, 0);
+    assert_true(p.given[1]);
+}
+
+static void expect_error(meshd_status st, const meshd_run *run, const char *param,
+                         const char *needle)
+{
+    assert_int_equal(st, MESHD_E_PARAM);
+    assert_string_equal(run->param, param);
+    if (!strstr(run->message, needle))
+        fail_msg("message '%s' does not mention '%s'", run->message, needle);
+}
+
+static void test_errors_name_the_parameter_and_what_is_accepted(void **state)
+{
+    (void)state;
+    meshd_params p;
+    meshd_params_init(&p, curvature());
+    meshd_run run;
+    meshd_run_init(&run);
+    expect_error(meshd_params_set_text(&p, "method", "quadric", &run), &run, "method", "cotan, fit");
+    meshd_run_clear(&run);
+    expect_error(meshd_params_set_text(&p, "fit_rings", "5", &run), &run, "fit_rings", "[1, 4]");
+    meshd_run_clear(&run);
+    expect_error(meshd_params_set_text(&p, "fit_rings", "2.5", &run), &run, "fit_rings", "integer");
+    meshd_run_clear(&run);
+    expect_error(meshd_params_set_text(&p, "fit_rings", "2x", &run), &run, "fit_rings", "not an integer");
+    meshd_run_clear(&run);
+    expect_error(meshd_params_set_text(&p, "fit_rings", "nan", &run), &run, "fit_rings", "finite");
+    meshd_run_clear(&run);
+    expect_error(meshd_params_set_text(&p, "smoothness", "1", &run), &run, "smoothness",
+                 "parameters: method, fit_rings");
+    meshd_run_clear(&run);
+    /* typed setters: the JSON type must fit */
+    expect_error(meshd_params_set_number(&p, "method", 1, &run), &run, "method", "must be a string");
+    meshd_run_clear(&run);
+    expect_error(meshd_params_set_string(&p, "fit_rings", "2", &run), &run, "fit_rings",
+                 "must be a integer");
+    meshd_run_clear(&run);
+    expect_error(meshd_params_set_bool(&p, "fit_rings", true, &run), &run, "fit_rings", "boolean");
+    /* nothing was changed by the failures */
+    assert_string_equal(meshd_params_choice(&p, "method"), "fit");
+    assert_near(meshd_params_get(&p, "fit_rings"), 2, 0);
+}
+
+static void test_json_table_lists_every_parameter(void **state)
+{
+    (void)state;
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&buf, &len);
+    assert_int_equal(meshd_ops_write_json(f, NULL), MESHD_OK);
+    fclose(f);
+    assert_non_null(strstr(buf, "\"name\": \"curvature\""));
+    assert_non_null(strstr(buf, "\"name\": \"fit_rings\", \"type\": \"integer\", \"default\": 2, "
+                                "\"minimum\": 1, \"maximum\": 4"));
+    assert_non_null(strstr(buf, "\"enum\": [\"cotan\", \"fit\"]"));
+    free(buf);
+}
+
+static void test_run_adds_operation_and_total_time(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_sphere(1, 2, NULL);
+    meshd_stats *s = meshd_stats_create(NULL);
+    meshd_mesh *out = NULL;
+    meshd_run run;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_op_run(curvature(), in, NULL, &out, s, &run), MESHD_OK);
+    assert_string_equal(meshd_stats_get(s, "operation")->text, "curvature");
+    assert_true(meshd_stats_get(s, "time_total_s")->number >= 0);
+    assert_non_null(meshd_mesh_field(out, false, "mean_curvature"));
+    meshd_mesh_free(out);
+    meshd_stats_free(s);
+    meshd_mesh_free(in);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_find_knows_curvature_and_not_others),
+        cmocka_unit_test(test_defaults_come_from_the_table),
+        cmocka_unit_test(test_text_values_parse_by_type),
+        cmocka_unit_test(test_errors_name_the_parameter_and_what_is_accepted),
+        cmocka_unit_test(test_json_table_lists_every_parameter),
+        cmocka_unit_test(test_run_adds_operation_and_total_time),
+    };
+    return cmocka_run_group_tests_name("ops", tests, NULL, NULL);
+}
