@@ -19,7 +19,7 @@ CFLAGS += -std=c11 $(OPT) -g -Wall -Wextra -Wshadow -Wvla -MMD -MP $(SANFLAGS)
 CXXFLAGS += -std=c++17 $(OPT) -g -Wall -Wextra -MMD -MP $(SANFLAGS)
 LDFLAGS += $(SANFLAGS)
 ENGINE_LIBS := -lcholmod -lspqr -lumfpack -lsuitesparseconfig -lopenblas -lm
-SERVER_LIBS := -lcjson -lpthread
+SERVER_LIBS := -lmicrohttpd -lcjson -lpthread
 
 ENGINE_SRC := $(wildcard engine/*.c)
 ENGINE_OBJ := $(ENGINE_SRC:%.c=$(BUILD)/%.o)
@@ -45,6 +45,14 @@ $(BUILD)/%.o: %.c | deps
 $(LIB): $(ENGINE_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
+
+# proto/problems.json, embedded in the server as a C string
+$(BUILD)/gen/problems_json.h: proto/problems.json
+	@mkdir -p $(dir $@)
+	{ echo 'static const char problems_json[] ='; \
+	  sed 's/\\/\\\\/g; s/"/\\"/g; s/^/"/; s/$$/\\n"/' $<; echo ';'; } > $@
+$(BUILD)/server/problems.o: $(BUILD)/gen/problems_json.h
+$(BUILD)/server/%.o: CPPFLAGS += -I$(BUILD)/gen
 
 $(MESHD): $(SERVER_OBJ) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $(SERVER_OBJ) $(LIB) $(ENGINE_LIBS) $(SERVER_LIBS)

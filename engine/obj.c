@@ -1,10 +1,13 @@
 /* obj: Wavefront OBJ reader and writer (see obj.h).
  *
- * The reader is one pass over the text, in blocks of BLOCK_SIZE bytes: each block is cut
- * after the last newline that ends a statement (a newline not escaped by a backslash), the
- * complete statements are parsed, and the partial statement at the end is carried over to
- * the next block. The parser relies on every block ending with such a newline (the last
- * block of the input gets one appended), so it needs no bounds checks inside a statement.
+ * The reader is one pass over the text in blocks. A block always ends right after a
+ * newline that ends a statement (one not escaped by a backslash), so the statement parser
+ * needs no bounds checks: every scan stops at that newline. From memory, everything up to
+ * the data's last such newline is one block parsed in place (no copy); from a file, blocks
+ * of BLOCK_SIZE bytes are read and the partial statement at the end of each is carried
+ * over to the next. The final unterminated statement is copied with a newline appended.
+ * (128 KiB blocks: at this size glibc serves the buffer from its heap instead of a fresh
+ * mmap on every call, and touching fresh pages costs more than a few more read calls.)
  *
  * Numbers are parsed without the C library (locale-free and fast): decimal digits are
  * accumulated into a 64-bit mantissa m and scaled by a power of ten. When m < 2^53 and
@@ -41,7 +44,7 @@
 
 #include "alloc.h"
 
-#define BLOCK_SIZE ((size_t)1 << 20)       /* bytes read at a time */
+#define BLOCK_SIZE ((size_t)1 << 17)       /* bytes read from a file at a time */
 #define MAX_STATEMENT ((size_t)64 << 20)   /* longest statement (with continuations) */
 #define POLL_EVERY 16                      /* statements between progress/cancel polls */
 #define MAX_INDEX INT32_MAX                /* vertices, texcoords and faces are int32 */
@@ -662,22 +665,6 @@ static meshd_status parse_block(parser *P, const char *p, const char *end)
 
 /* ---------------------------------------------------------------- blocks */
 
-typedef struct source {
-    FILE *f;             /* a file, or NULL for memory */
-    const char *data;
-    size_t size, pos;
-} source;
-
-static size_t source_read(source *s, char *dst, size_t n)
-{
-    if (s->f) return fread(dst, 1, n, s->f);
-    size_t k = s->size - s->pos;
-    if (k > n) k = n;
-    if (k) memcpy(dst, s->data + s->pos, k);
-    s->pos += k;
-    return k;
-}
-
 /* Whether the newline at b[i] is escaped by a backslash (a line continuation). */
 static bool escaped(const char *b, size_t i)
 {
@@ -691,6 +678,14 @@ static size_t find_cut(const char *b, size_t len)
     for (size_t i = len; i > 0; i--)
         if (b[i - 1] == '\n' && !escaped(b, i - 1)) return i;
     return 0;
+}
+
+/* Rank of each referenced vertex among the referenced ones, from a bitmap: word w of the
+ * bitmap holds vertices 64w .. 64w+63, before[w] counts the set bits in earlier words. */
+static inline int32_t vertex_rank(const uint64_t *bits, const uint32_t *before, int32_t v)
+{
+    uint64_t w = bits[v >> 6] & ((UINT64_C(2) << (v & 63)) - 1);
+    return (int32_t)(before[v >> 6] + (uint32_t)__builtin_popcountll(w)) - 1;
 }
 
 /* The parsed arrays become the mesh: unreferenced vertices are dropped (order kept). */
@@ -717,25 +712,44 @@ static meshd_status finish(parser *P, meshd_mesh **out)
                                "coordinates)",
                                bt->line, (long long)bt->index, P->nt);
 
+    size_t words = (P->nv + 63) / 64;
     meshd_mesh *m = meshd_calloc(1, sizeof *m);
-    int32_t *remap = meshd_malloc_array(P->nv, sizeof *remap);
-    if (!m || !remap) {
+    uint64_t *bits = meshd_calloc(words, sizeof *bits);
+    if (!m || !bits) {
         meshd_free(m);
-        meshd_free(remap);
+        meshd_free(bits);
         return meshd_fail(P->run, MESHD_E_NOMEM, "out of memory reading OBJ (%zu vertices)",
                           P->nv);
     }
-    memset(remap, 0xff, P->nv * sizeof *remap);
-    for (size_t i = 0; i < 3 * P->nf; i++) remap[P->tri[i]] = 0;
+    for (size_t i = 0; i < 3 * P->nf; i++)
+        bits[(uint32_t)P->tri[i] >> 6] |= UINT64_C(1) << (P->tri[i] & 63);
     size_t used = 0;
-    for (size_t v = 0; v < P->nv; v++) {
-        if (remap[v] < 0) continue;
-        remap[v] = (int32_t)used;
-        if (used != v) memcpy(P->pos + 3 * used, P->pos + 3 * v, 3 * sizeof(double));
-        used++;
+    for (size_t w = 0; w < words; w++) used += (size_t)__builtin_popcountll(bits[w]);
+    if (used < P->nv) {
+        /* new index = rank among the referenced vertices: set bits before it in the
+         * bitmap, from one prefix count per 64 vertices (0.06 bytes per vertex) */
+        uint32_t *before = meshd_malloc_array(words, sizeof *before);
+        if (!before) {
+            meshd_free(m);
+            meshd_free(bits);
+            return meshd_fail(P->run, MESHD_E_NOMEM, "out of memory reading OBJ (%zu vertices)",
+                              P->nv);
+        }
+        uint32_t acc = 0;
+        for (size_t w = 0; w < words; w++) {
+            before[w] = acc;
+            acc += (uint32_t)__builtin_popcountll(bits[w]);
+        }
+        size_t k = 0;
+        for (size_t v = 0; v < P->nv; v++)
+            if (bits[v >> 6] >> (v & 63) & 1) {
+                if (k != v) memcpy(P->pos + 3 * k, P->pos + 3 * v, 3 * sizeof(double));
+                k++;
+            }
+        for (size_t i = 0; i < 3 * P->nf; i++) P->tri[i] = vertex_rank(bits, before, P->tri[i]);
+        meshd_free(before);
     }
-    for (size_t i = 0; i < 3 * P->nf; i++) P->tri[i] = remap[P->tri[i]];
-    meshd_free(remap);
+    meshd_free(bits);
 
     m->vertex_count = used;
     m->face_count = P->nf;
@@ -762,35 +776,73 @@ static meshd_status finish(parser *P, meshd_mesh **out)
     return MESHD_OK;
 }
 
-static meshd_status read_obj(source *src, size_t total, const char *name,
-                             const meshd_read_limits *limits, meshd_mesh **out, meshd_run *run)
+/* Parse the last, unterminated statement tail[0..n): copied with a newline appended (and
+ * a trailing continuation backslash removed) so that it ends like every other block. */
+static meshd_status parse_tail(parser *P, const char *tail, size_t n)
 {
-    parser P = {.run = run, .line = 1, .keep_tex = true, .total_bytes = total};
-    P.max_vertices = P.max_faces = MAX_INDEX;
-    if (limits && limits->max_vertices && limits->max_vertices < P.max_vertices) {
-        P.max_vertices = limits->max_vertices;
-        P.user_vlimit = true;
+    if (n == 0) return MESHD_OK;
+    if (n > MAX_STATEMENT) {
+        for (size_t i = 0; i < n; i++)
+            if (is_binary((unsigned char)tail[i])) {
+                fail_binary(P, (unsigned char)tail[i]);
+                return P->st;
+            }
+        failf(P, MESHD_E_LIMIT, "statement longer than %zu MiB", MAX_STATEMENT >> 20);
+        return P->st;
     }
-    if (limits && limits->max_faces && limits->max_faces < P.max_faces) {
-        P.max_faces = limits->max_faces;
-        P.user_flimit = true;
+    char *b = meshd_malloc(n + 1);
+    if (!b) {
+        fail_nomem(P);
+        return P->st;
     }
-    meshd_status st = meshd_run_poll(run, 0, total);
-    if (st != MESHD_OK) return st;
-    size_t cap = BLOCK_SIZE;
-    if (total > 0 && total < cap) cap = total + 1;   /* small input: one small block */
-    if (cap < 64) cap = 64;
-    char *buf = meshd_malloc(cap + 2);                /* +2: an appended newline */
-    if (!buf) return meshd_fail(run, MESHD_E_NOMEM, "out of memory reading OBJ");
+    memcpy(b, tail, n);
+    if (b[n - 1] == '\\')
+        b[n - 1] = ' ';
+    else if (n >= 2 && b[n - 1] == '\r' && b[n - 2] == '\\')
+        b[n - 2] = ' ';
+    else if (b[n - 1] == '\n')   /* "\\\n" at the very end: the newline is escaped */
+        b[n - 2 - (n >= 3 && b[n - 2] == '\r')] = ' ';
+    b[n] = '\n';
+    meshd_status st = parse_block(P, b, b + n + 1);
+    meshd_free(b);
+    return st;
+}
 
+/* Memory: every complete statement is parsed in place (the data's last statement-ending
+ * newline is the block's end), only the unterminated tail is copied. */
+static meshd_status read_memory(parser *P, const char *data, size_t size)
+{
+    size_t start = 0;
+    if (size >= 3 && memcmp(data, "\xEF\xBB\xBF", 3) == 0) start = 3;
+    P->done_bytes = start;
+    size_t cut = start + find_cut(data + start, size - start);
+    meshd_status st = parse_block(P, data + start, data + cut);
+    if (st != MESHD_OK) return st;
+    P->done_bytes = cut;
+    return parse_tail(P, data + cut, size - cut);
+}
+
+/* File: BLOCK_SIZE bytes at a time; the statement cut at the end of a block is carried
+ * over to the next; a statement longer than a block grows the buffer. */
+static meshd_status read_blocks(parser *P, FILE *f, const char *name)
+{
+    size_t cap = BLOCK_SIZE;
+    if (P->total_bytes > 0 && P->total_bytes < cap) cap = P->total_bytes + 1;
+    if (cap < 64) cap = 64;
+    char *buf = meshd_malloc(cap);
+    if (!buf) {
+        fail_nomem(P);
+        return P->st;
+    }
+    meshd_status st = MESHD_OK;
     size_t len = 0;
     bool eof = false, bom_checked = false;
     for (;;) {
         if (!eof) {
-            size_t want = cap - len, n = source_read(src, buf + len, want);
+            size_t want = cap - len, n = fread(buf + len, 1, want, f);
             if (n < want) {
-                if (src->f && ferror(src->f)) {
-                    st = meshd_fail(run, MESHD_E_IO, "error reading %s: %s", name,
+                if (ferror(f)) {
+                    st = meshd_fail(P->run, MESHD_E_IO, "error reading %s: %s", name,
                                     strerror(errno));
                     goto done;
                 }
@@ -803,59 +855,67 @@ static meshd_status read_obj(source *src, size_t total, const char *name,
             if (len >= 3 && memcmp(buf, "\xEF\xBB\xBF", 3) == 0) {
                 memmove(buf, buf + 3, len - 3);
                 len -= 3;
-                P.done_bytes += 3;
+                P->done_bytes += 3;
             }
-        }
-        if (eof) {
-            if (len > 0) {
-                if (buf[len - 1] != '\n' || escaped(buf, len - 1)) {
-                    /* a last line without newline, or a continuation into nothing */
-                    if (buf[len - 1] == '\\')
-                        buf[len - 1] = ' ';
-                    else if (len >= 2 && buf[len - 1] == '\r' && buf[len - 2] == '\\')
-                        buf[len - 2] = ' ';
-                    buf[len++] = '\n';
-                }
-                if ((st = parse_block(&P, buf, buf + len)) != MESHD_OK) goto done;
-                P.done_bytes += len;
-            }
-            break;
         }
         size_t cut = find_cut(buf, len);
-        if (cut == 0) {
-            if (len < cap) continue;   /* not full yet */
+        if (cut > 0) {
+            if ((st = parse_block(P, buf, buf + cut)) != MESHD_OK) goto done;
+            P->done_bytes += cut;
+            memmove(buf, buf + cut, len - cut);
+            len -= cut;
+        }
+        if (eof) {
+            st = parse_tail(P, buf, len);
+            goto done;
+        }
+        if (cut == 0 && len == cap) {
             /* one statement fills the buffer: binary data, or a huge polygon */
-            for (size_t i = 0; i < len; i++) {
+            for (size_t i = 0; i < len; i++)
                 if (is_binary((unsigned char)buf[i])) {
-                    fail_binary(&P, (unsigned char)buf[i]);
-                    st = P.st;
+                    fail_binary(P, (unsigned char)buf[i]);
+                    st = P->st;
                     goto done;
                 }
-            }
             if (cap >= MAX_STATEMENT) {
-                failf(&P, MESHD_E_LIMIT, "statement longer than %zu MiB", MAX_STATEMENT >> 20);
-                st = P.st;
+                failf(P, MESHD_E_LIMIT, "statement longer than %zu MiB", MAX_STATEMENT >> 20);
+                st = P->st;
                 goto done;
             }
-            char *nb = meshd_realloc(buf, 2 * cap + 2);
+            char *nb = meshd_realloc(buf, 2 * cap);
             if (!nb) {
-                fail_nomem(&P);
-                st = P.st;
+                fail_nomem(P);
+                st = P->st;
                 goto done;
             }
             buf = nb;
             cap *= 2;
-            continue;
         }
-        if ((st = parse_block(&P, buf, buf + cut)) != MESHD_OK) goto done;
-        P.done_bytes += cut;
-        memmove(buf, buf + cut, len - cut);
-        len -= cut;
     }
-    if ((st = meshd_run_poll(run, total, total)) != MESHD_OK) goto done;
-    st = finish(&P, out);
 done:
     meshd_free(buf);
+    return st;
+}
+
+/* Either data/size (f NULL) or the file f. */
+static meshd_status read_obj(const char *data, size_t size, FILE *f, size_t total,
+                             const char *name, const meshd_read_limits *limits,
+                             meshd_mesh **out, meshd_run *run)
+{
+    parser P = {.run = run, .line = 1, .keep_tex = true, .total_bytes = total};
+    P.max_vertices = P.max_faces = MAX_INDEX;
+    if (limits && limits->max_vertices && limits->max_vertices < P.max_vertices) {
+        P.max_vertices = limits->max_vertices;
+        P.user_vlimit = true;
+    }
+    if (limits && limits->max_faces && limits->max_faces < P.max_faces) {
+        P.max_faces = limits->max_faces;
+        P.user_flimit = true;
+    }
+    meshd_status st = meshd_run_poll(run, 0, total);
+    if (st == MESHD_OK) st = f ? read_blocks(&P, f, name) : read_memory(&P, data, size);
+    if (st == MESHD_OK) st = meshd_run_poll(run, total, total);
+    if (st == MESHD_OK) st = finish(&P, out);
     parser_free(&P);
     return st;
 }
@@ -863,8 +923,8 @@ done:
 meshd_status meshd_obj_read(const char *data, size_t size, const meshd_read_limits *limits,
                             meshd_mesh **out, meshd_run *run)
 {
-    source src = {.data = data, .size = data ? size : 0};
-    return read_obj(&src, src.size, "OBJ data", limits, out, run);
+    if (!data) size = 0;
+    return read_obj(data ? data : "", size, NULL, size, "OBJ data", limits, out, run);
 }
 
 meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limits,
@@ -876,8 +936,7 @@ meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limi
     size_t total = 0;
     if (fstat(fileno(f), &sb) == 0 && S_ISREG(sb.st_mode) && sb.st_size > 0)
         total = (size_t)sb.st_size;
-    source src = {.f = f};
-    meshd_status st = read_obj(&src, total, path, limits, out, run);
+    meshd_status st = read_obj(NULL, 0, f, total, path, limits, out, run);
     fclose(f);
     return st;
 }

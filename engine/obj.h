@@ -22,7 +22,8 @@ typedef struct meshd_read_limits {
     size_t max_faces;      /* 0: no limit (counted after triangulation) */
 } meshd_read_limits;
 
-/* Parse OBJ text from memory (need not be NUL-terminated; data may be NULL when size is 0).
+/* Parse OBJ text from memory, in place (need not be NUL-terminated; data may be NULL when
+ * size is 0; only the last, unterminated line is copied).
  * limits may be NULL. On success *out is a new mesh with at least one face, vertices in
  * file order minus the unreferenced ones, triangles in file order (a polygon's fan in
  * corner order: (c0 c1 c2) (c0 c2 c3) ...), and the counts unreferenced_vertices,
@@ -45,9 +46,9 @@ typedef struct meshd_read_limits {
 meshd_status meshd_obj_read(const char *data, size_t size, const meshd_read_limits *limits,
                             meshd_mesh **out, meshd_run *run);
 
-/* Parse an OBJ file, reading it in 1 MiB blocks (never the whole file in memory at once;
- * one statement may grow the block up to 64 MiB, beyond that MESHD_E_LIMIT). Same results
- * as meshd_obj_read, plus MESHD_E_IO when the file cannot be opened or read. */
+/* Parse an OBJ file, reading it in 128 KiB blocks (never the whole file in memory at
+ * once; one statement may grow the block up to 64 MiB, beyond that MESHD_E_LIMIT). Same
+ * results as meshd_obj_read, plus MESHD_E_IO when the file cannot be opened or read. */
 meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limits,
                                  meshd_mesh **out, meshd_run *run);
 

@@ -5,6 +5,8 @@
  *   meshd ops     [--json]
  *   meshd version
  *
+ *   meshd serve   [flags]   (server/serve.c)
+ *
  * Exit codes: 0 done, 2 bad usage or parameters, 3 bad input mesh, 4 operation failed on a
  * valid mesh, 5 internal error (including out of memory and failing to write the output). */
 #include <errno.h>
@@ -18,6 +20,7 @@
 #include "io.h"
 #include "json_io.h"
 #include "ops.h"
+#include "server.h"
 #include "sparse.h"
 #include "topology.h"
 #include "version.h"
@@ -26,6 +29,9 @@ enum { EXIT_DONE = 0, EXIT_USAGE = 2, EXIT_INPUT = 3, EXIT_FAILED = 4, EXIT_INTE
 
 static const char usage_text[] =
     "usage:\n"
+    "  meshd serve   [--listen HOST:PORT] [--workers N] [--queue N] [--max-upload-mb N]\n"
+    "                [--max-vertices N] [--job-timeout S] [--result-ttl S] [--data-dir DIR]\n"
+    "                [--token-file FILE] [--cors-origin ORIGIN]   (each has a MESHD_* twin)\n"
     "  meshd process OPERATION INPUT OUTPUT [--param NAME=VALUE]... [--stats FILE]\n"
     "                [--format obj|ply|json]\n"
     "  meshd info    INPUT [--format obj]\n"
@@ -288,6 +294,7 @@ static const struct {
     const char *name;
     int (*run)(int argc, char **argv);
 } commands[] = {
+    {"serve", serve_main},
     {"process", cmd_process},
     {"info", cmd_info},
     {"ops", cmd_ops},

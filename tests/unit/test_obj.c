@@ -444,6 +444,55 @@ static void test_last_line_without_newline(void **state)
     meshd_mesh_free(m);
 }
 
+static void test_input_ending_in_a_continuation(void **state)
+{
+    (void)state;
+    static const char *cases[] = {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 \\\n",
+                                  "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\\\r\n",
+                                  "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \\\n3",
+                                  "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\\\r"};
+    for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
+        meshd_mesh *m = read_ok(cases[i]);
+        assert_int_equal(m->face_count, 1);
+        meshd_mesh_free(m);
+        char *path = write_temp(cases[i], strlen(cases[i]));
+        m = read_file_ok(path);
+        assert_int_equal(m->face_count, 1);
+        meshd_mesh_free(m);
+        unlink(path);
+    }
+}
+
+/* The reader parses memory in place: with buffers of exactly size bytes (no NUL after
+ * them), the sanitizer build would catch any read past the end. */
+static void test_memory_input_is_not_read_past_its_size(void **state)
+{
+    (void)state;
+    static const char *cases[] = {
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+        "f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0.5", "f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 1e",
+        "f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 na", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3/", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\\",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 # c", "v", "f", "#", "\\", "\r", "\xEF\xBB",
+        "\xEF\xBB\xBF", "v 1 2 3\\\n", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\\\r\n",
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
+        size_t n = strlen(cases[i]);
+        for (size_t len = 0; len <= n; len++) {   /* every prefix, too */
+            char *exact = malloc(len ? len : 1);
+            assert_non_null(exact);
+            memcpy(exact, cases[i], len);
+            meshd_run run;
+            meshd_run_init(&run);
+            meshd_mesh *m = NULL;
+            meshd_status st = meshd_obj_read(exact, len, NULL, &m, &run);
+            assert_true(st == MESHD_OK || st == MESHD_E_INPUT);
+            meshd_mesh_free(m);
+            free(exact);
+        }
+    }
+}
+
 static void test_utf8_byte_order_mark_is_skipped(void **state)
 {
     (void)state;
@@ -1117,6 +1166,8 @@ int main(void)
         cmocka_unit_test(test_texcoords_kept_when_every_corner_has_vt),
         cmocka_unit_test(test_texcoords_dropped_when_a_face_lacks_vt),
         cmocka_unit_test(test_last_line_without_newline),
+        cmocka_unit_test(test_input_ending_in_a_continuation),
+        cmocka_unit_test(test_memory_input_is_not_read_past_its_size),
         cmocka_unit_test(test_utf8_byte_order_mark_is_skipped),
         cmocka_unit_test(test_non_ascii_text_in_names_and_comments_is_fine),
         cmocka_unit_test(test_error_malformed_number_names_line),

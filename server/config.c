@@ -1,0 +1,130 @@
+#include "config.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+enum kind { STRING, INTEGER, SECONDS };
+
+static const struct setting {
+    const char *flag, *env;
+    enum kind kind;
+    size_t offset, size;   /* of the target field in struct config */
+    const char *def;
+    double min, max;
+    const char *help;
+} settings[] = {
+#define S(field) offsetof(struct config, field), sizeof(((struct config *)0)->field)
+    {"--listen", "MESHD_LISTEN", STRING, S(listen), "127.0.0.1:8080", 0, 0, "HOST:PORT to listen on"},
+    {"--workers", "MESHD_WORKERS", INTEGER, S(workers), "0", 0, 256, "worker threads (0 = CPU count)"},
+    {"--queue", "MESHD_QUEUE", INTEGER, S(queue), "64", 1, 1000000, "jobs waiting beyond the running ones"},
+    {"--max-upload-mb", "MESHD_MAX_UPLOAD_MB", INTEGER, S(max_upload_mb), "256", 1, 65536, "largest request body, MiB"},
+    {"--max-vertices", "MESHD_MAX_VERTICES", INTEGER, S(max_vertices), "20000000", 3, 2000000000, "largest mesh, vertices"},
+    {"--job-timeout", "MESHD_JOB_TIMEOUT", SECONDS, S(job_timeout), "300", 0.01, 86400, "seconds a job may run"},
+    {"--result-ttl", "MESHD_RESULT_TTL", SECONDS, S(result_ttl), "3600", 0.5, 31536000, "seconds meshes and finished jobs are kept"},
+    {"--data-dir", "MESHD_DATA_DIR", STRING, S(data_dir), "", 0, 0, "keep meshes and jobs on disk here (survive restarts)"},
+    {"--token-file", "MESHD_TOKEN_FILE", STRING, S(token_file), "", 0, 0, "file holding the bearer token clients must send"},
+    {"--cors-origin", "MESHD_CORS_ORIGIN", STRING, S(cors_origin), "", 0, 0, "origin allowed by CORS (or *)"},
+#undef S
+};
+#define NSETTINGS (sizeof settings / sizeof settings[0])
+
+static int set(struct config *cfg, const struct setting *s, const char *value, const char *from)
+{
+    char *field = (char *)cfg + s->offset;
+    if (s->kind == STRING) {
+        if (strlen(value) >= s->size) {
+            fprintf(stderr, "meshd: %s %s: longer than %zu characters\n", from, s->flag, s->size - 1);
+            return -1;
+        }
+        memcpy(field, value, strlen(value) + 1);
+        return 0;
+    }
+    char *end;
+    errno = 0;
+    double x = strtod(value, &end);
+    if (end == value || *end || errno || (s->kind == INTEGER && x != (double)(long)x)) {
+        fprintf(stderr, "meshd: %s %s: '%s' is not %s\n", from, s->flag, value,
+                s->kind == INTEGER ? "an integer" : "a number of seconds");
+        return -1;
+    }
+    if (x < s->min || x > s->max) {
+        fprintf(stderr, "meshd: %s %s = %s is out of range [%g, %g]\n", from, s->flag, value,
+                s->min, s->max);
+        return -1;
+    }
+    if (s->kind == INTEGER)
+        *(long *)field = (long)x;
+    else
+        *(double *)field = x;
+    return 0;
+}
+
+static int read_token(struct config *cfg)
+{
+    FILE *f = fopen(cfg->token_file, "r");
+    if (!f) {
+        fprintf(stderr, "meshd: --token-file %s: %s\n", cfg->token_file, strerror(errno));
+        return -1;
+    }
+    size_t n = fread(cfg->token, 1, sizeof cfg->token - 1, f);
+    fclose(f);
+    cfg->token[n] = 0;
+    while (n && (cfg->token[n - 1] == '\n' || cfg->token[n - 1] == '\r' || cfg->token[n - 1] == ' '))
+        cfg->token[--n] = 0;
+    if (n == 0) {
+        fprintf(stderr, "meshd: --token-file %s is empty\n", cfg->token_file);
+        return -1;
+    }
+    return 0;
+}
+
+int config_load(struct config *cfg, int argc, char **argv)
+{
+    memset(cfg, 0, sizeof *cfg);
+    for (size_t i = 0; i < NSETTINGS; i++)
+        if (set(cfg, &settings[i], settings[i].def, "default")) return -1;
+    for (size_t i = 0; i < NSETTINGS; i++) {
+        const char *v = getenv(settings[i].env);
+        if (v && set(cfg, &settings[i], v, settings[i].env)) return -1;
+    }
+    for (int a = 1; a < argc; a++) {
+        const char *arg = argv[a], *value = NULL;
+        const struct setting *s = NULL;
+        for (size_t i = 0; i < NSETTINGS && !s; i++) {
+            size_t n = strlen(settings[i].flag);
+            if (strncmp(arg, settings[i].flag, n) == 0 && (arg[n] == 0 || arg[n] == '=')) {
+                s = &settings[i];
+                value = arg[n] == '=' ? arg + n + 1 : NULL;
+            }
+        }
+        if (!s) {
+            fprintf(stderr, "meshd: serve: unknown flag '%s'\n", arg);
+            config_usage(stderr);
+            return -1;
+        }
+        if (!value) {
+            if (a + 1 >= argc) {
+                fprintf(stderr, "meshd: serve: %s needs a value\n", arg);
+                return -1;
+            }
+            value = argv[++a];
+        }
+        if (set(cfg, s, value, "flag")) return -1;
+    }
+    if (cfg->workers == 0) {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        cfg->workers = n > 0 ? n : 1;
+    }
+    if (cfg->token_file[0] && read_token(cfg)) return -1;
+    return 0;
+}
+
+void config_usage(FILE *f)
+{
+    fprintf(f, "meshd serve flags (environment twin, default):\n");
+    for (size_t i = 0; i < NSETTINGS; i++)
+        fprintf(f, "  %-16s %-20s %-16s %s\n", settings[i].flag, settings[i].env,
+                settings[i].def[0] ? settings[i].def : "(none)", settings[i].help);
+}

@@ -1,0 +1,30 @@
+/* config: the settings of `meshd serve`, one table (name, environment twin, type, bounds,
+ * default, help). Environment first, then the command line overrides it. */
+#ifndef MESHD_SERVER_CONFIG_H
+#define MESHD_SERVER_CONFIG_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+struct config {
+    char listen[256];        /* HOST:PORT */
+    long workers;
+    long queue;
+    long max_upload_mb;
+    long max_vertices;
+    double job_timeout;      /* seconds */
+    double result_ttl;       /* seconds */
+    char data_dir[1024];     /* "" = memory store */
+    char token_file[1024];   /* "" = no auth */
+    char cors_origin[256];   /* "" = no CORS */
+    char token[256];         /* read from token_file */
+};
+
+/* Fill cfg from defaults, MESHD_* variables and argv (argv[0] is "serve").
+ * Returns 0, or -1 after printing what is wrong (unknown flag, bad value, range). */
+int config_load(struct config *cfg, int argc, char **argv);
+
+/* Print the flags with their environment twins, defaults and help. */
+void config_usage(FILE *f);
+
+#endif

@@ -1,0 +1,198 @@
+#include "http.h"
+
+#include <arpa/inet.h>
+#include <netdb.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+
+#include "jobs.h"
+#include "log.h"
+#include "metrics.h"
+#include "reply.h"
+#include "router.h"
+
+#define CONNECTION_TIMEOUT_S 30
+#define CONNECTION_MEMORY (64 * 1024)
+#define HTTP_THREADS 4
+
+static size_t upload_limit(const struct server *srv)
+{
+    return (size_t)srv->cfg.max_upload_mb << 20;
+}
+
+static enum MHD_Result too_large(struct request *rq)
+{
+    rq->body_too_large = true;
+    return reply_problem(rq, "payload-too-large", NULL, 0,
+                         "request body over the upload limit of %ld MiB (--max-upload-mb)",
+                         rq->srv->cfg.max_upload_mb);
+}
+
+static struct request *request_create(struct server *srv, struct MHD_Connection *c,
+                                      const char *url, const char *method)
+{
+    struct request *rq = calloc(1, sizeof *rq);
+    if (!rq) return NULL;
+    rq->srv = srv;
+    rq->conn = c;
+    rq->method = method;
+    rq->started = meshd_now();
+    snprintf(rq->path, sizeof rq->path, "%s", url);
+    router_match(rq);
+    return rq;
+}
+
+static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const char *url,
+                                  const char *method, const char *version,
+                                  const char *upload_data, size_t *upload_size, void **con_cls)
+{
+    (void)version;
+    struct server *srv = cls;
+    struct request *rq = *con_cls;
+    if (!rq) {
+        if (!(rq = request_create(srv, c, url, method))) return MHD_NO;
+        *con_cls = rq;
+        if (strlen(url) >= sizeof rq->path)
+            return reply_problem(rq, "not-found", NULL, 0, "path too long");
+        const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND,
+                                                     MHD_HTTP_HEADER_CONTENT_LENGTH);
+        if (cl && strtoull(cl, NULL, 10) > upload_limit(srv)) return too_large(rq);
+        return MHD_YES;
+    }
+    if (rq->done) { /* a response is queued (e.g. 413): drop what still arrives */
+        *upload_size = 0;
+        return MHD_YES;
+    }
+    if (*upload_size) {
+        size_t n = *upload_size;
+        *upload_size = 0;
+        if (rq->body_len + n > upload_limit(srv)) return too_large(rq);
+        if (rq->body_len + n + 1 > rq->body_cap) {
+            size_t cap = rq->body_cap ? rq->body_cap : 64 * 1024;
+            while (cap < rq->body_len + n + 1) cap *= 2;
+            if (cap > upload_limit(srv) + 1) cap = upload_limit(srv) + 1;
+            char *b = realloc(rq->body, cap);
+            if (!b) return reply_problem(rq, "out-of-memory", NULL, 0, "no memory for the body");
+            rq->body = b;
+            rq->body_cap = cap;
+        }
+        memcpy(rq->body + rq->body_len, upload_data, n);
+        rq->body_len += n;
+        rq->body[rq->body_len] = 0;
+        return MHD_YES;
+    }
+    return router_dispatch(rq);
+}
+
+static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
+                         enum MHD_RequestTerminationCode why)
+{
+    (void)c;
+    struct server *srv = cls;
+    struct request *rq = *con_cls;
+    if (!rq) return;
+    *con_cls = NULL;
+    const char *route = rq->route ? rq->route->pattern : "unmatched";
+    unsigned status = rq->status;
+    metrics_request(srv->metrics, route, rq->method, status);
+    log_event("info", "request",
+              "method=%s path=\"%.200s\" route=%s status=%u bytes=%zu body=%zu dur_ms=%.2f%s",
+              rq->method, rq->path, route, status, rq->reply_bytes, rq->body_len,
+              1e3 * (meshd_now() - rq->started),
+              why == MHD_REQUEST_TERMINATED_COMPLETED_OK ? ""
+              : why == MHD_REQUEST_TERMINATED_TIMEOUT_REACHED ? " end=timeout"
+              : why == MHD_REQUEST_TERMINATED_CLIENT_ABORT ? " end=client-abort"
+                                                            : " end=error");
+    if (rq->job) jobs_detach(srv->jobs, rq->job, rq);
+    free(rq->body);
+    free(rq);
+}
+
+static void mhd_log(void *cls, const char *fmt, va_list ap)
+{
+    (void)cls;
+    char msg[512];
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    size_t n = strlen(msg);
+    while (n && (msg[n - 1] == '\n' || msg[n - 1] == '\r')) msg[--n] = 0;
+    for (char *p = msg; *p; p++)
+        if (*p == '"') *p = '\'';
+    log_event("warn", "http", "detail=\"%s\"", msg);
+}
+
+/* HOST:PORT (HOST may be [v6]) into a socket address. */
+static int parse_listen(const char *listen, struct sockaddr_storage *ss)
+{
+    char host[256];
+    const char *colon = strrchr(listen, ':');
+    if (!colon || colon == listen) return -1;
+    size_t n = (size_t)(colon - listen);
+    if (n >= sizeof host) return -1;
+    memcpy(host, listen, n);
+    host[n] = 0;
+    if (host[0] == '[' && host[n - 1] == ']') {
+        memmove(host, host + 1, n - 2);
+        host[n - 2] = 0;
+    }
+    struct addrinfo hints = {.ai_family = AF_UNSPEC, .ai_socktype = SOCK_STREAM,
+                             .ai_flags = AI_NUMERICSERV | AI_PASSIVE}, *res;
+    if (getaddrinfo(host[0] ? host : NULL, colon + 1, &hints, &res)) return -1;
+    memcpy(ss, res->ai_addr, res->ai_addrlen);
+    freeaddrinfo(res);
+    return 0;
+}
+
+int http_start(struct server *srv)
+{
+    struct sockaddr_storage ss;
+    if (parse_listen(srv->cfg.listen, &ss)) {
+        log_event("error", "listen", "listen=%s detail=\"not HOST:PORT\"", srv->cfg.listen);
+        return -1;
+    }
+    unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME |
+                     MHD_USE_ERROR_LOG;
+    if (ss.ss_family == AF_INET6) flags |= MHD_USE_IPv6;
+    srv->mhd = MHD_start_daemon(
+        flags, 0, NULL, NULL, on_request, srv, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss,
+        MHD_OPTION_THREAD_POOL_SIZE, (unsigned)HTTP_THREADS, MHD_OPTION_CONNECTION_TIMEOUT,
+        (unsigned)CONNECTION_TIMEOUT_S, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
+        (size_t)CONNECTION_MEMORY, MHD_OPTION_CONNECTION_LIMIT, (unsigned)1000,
+        MHD_OPTION_NOTIFY_COMPLETED, on_completed, srv, MHD_OPTION_EXTERNAL_LOGGER, mhd_log,
+        NULL, MHD_OPTION_LISTENING_ADDRESS_REUSE, (unsigned)1, MHD_OPTION_END);
+    if (!srv->mhd) {
+        log_event("error", "listen", "listen=%s detail=\"cannot start the HTTP daemon\"",
+                  srv->cfg.listen);
+        return -1;
+    }
+    const union MHD_DaemonInfo *info = MHD_get_daemon_info(srv->mhd, MHD_DAEMON_INFO_BIND_PORT);
+    log_event("info", "listening", "listen=%s port=%u", srv->cfg.listen,
+              info ? (unsigned)info->port : 0u);
+    return 0;
+}
+
+void http_quiesce(struct server *srv)
+{
+    if (srv->mhd) MHD_quiesce_daemon(srv->mhd);
+}
+
+void http_stop(struct server *srv)
+{
+    if (srv->mhd) MHD_stop_daemon(srv->mhd);
+    srv->mhd = NULL;
+}
+
+void http_suspend(struct request *rq)
+{
+    rq->suspended = true;
+    MHD_suspend_connection(rq->conn);
+}
+
+void http_resume(struct request *rq)
+{
+    if (!rq->suspended) return;
+    rq->suspended = false;
+    MHD_resume_connection(rq->conn);
+}

@@ -1,0 +1,681 @@
+#include "jobs.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "http.h"
+#include "log.h"
+#include "metrics.h"
+#include "problems.h"
+#include "reply.h"
+#include "server.h"
+#include "stats.h"
+#include "store.h"
+
+#define BUCKETS 4096
+
+struct jobs {
+    struct server *srv;
+    pthread_mutex_t lock;
+    pthread_cond_t work, idle;
+    struct job *bucket[BUCKETS];
+    size_t count;
+    struct job **queue;           /* ring buffer of queued jobs (each holds a reference) */
+    size_t qcap, qhead, qlen;
+    size_t running;
+    double mean_duration;         /* of recent jobs, for Retry-After */
+    pthread_t *threads;
+    size_t nthreads;
+    bool stopping;
+    char dir[1100];               /* DIR/jobs, "" without a data dir */
+};
+
+const char *jobs_status_name(enum job_status s)
+{
+    static const char *names[] = {"queued", "running", "succeeded", "failed", "canceled"};
+    return names[s];
+}
+
+static bool is_final(enum job_status s)
+{
+    return s == JOB_SUCCEEDED || s == JOB_FAILED || s == JOB_CANCELED;
+}
+
+static size_t hash(const char *id)
+{
+    size_t h = 0;
+    for (int i = 0; i < 8; i++) h = h * 16 + (size_t)(id[i] <= '9' ? id[i] - '0' : id[i] - 'a' + 10);
+    return h % BUCKETS;
+}
+
+static struct job *find(struct jobs *js, const char *id)
+{
+    for (struct job *j = js->bucket[hash(id)]; j; j = j->next)
+        if (strcmp(j->id, id) == 0) return j;
+    return NULL;
+}
+
+static void insert(struct jobs *js, struct job *j)
+{
+    size_t b = hash(j->id);
+    j->next = js->bucket[b];
+    js->bucket[b] = j;
+    js->count++;
+}
+
+static void job_free(struct jobs *js, struct job *j)
+{
+    if (j->input) store_release(js->srv->store, j->input);
+    cJSON_Delete(j->result_fields);
+    cJSON_Delete(j->stats);
+    free(j);
+}
+
+/* Drop a reference (lock held); returns true when the job must be freed by the caller. */
+static bool unref(struct job *j)
+{
+    return --j->refs == 0;
+}
+
+static void set_error(struct job *j, const char *slug, const char *detail, const char *param,
+                      long line)
+{
+    snprintf(j->error_slug, sizeof j->error_slug, "%s", slug);
+    snprintf(j->error_detail, sizeof j->error_detail, "%s", detail);
+    snprintf(j->error_param, sizeof j->error_param, "%s", param ? param : "");
+    j->error_line = line;
+}
+
+static void add_time(cJSON *o, const char *key, double t)
+{
+    if (t <= 0) {
+        cJSON_AddNullToObject(o, key);
+        return;
+    }
+    char buf[32];
+    log_time_rfc3339(t, buf);
+    cJSON_AddStringToObject(o, key, buf);
+}
+
+static cJSON *params_json(const meshd_params *p)
+{
+    char *text = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&text, &len);
+    if (!f) return NULL;
+    meshd_params_write_json(f, p, NULL);
+    fclose(f);
+    cJSON *o = cJSON_Parse(text);
+    free(text);
+    return o;
+}
+
+/* The job object (lock held). */
+static cJSON *describe(const struct job *j)
+{
+    cJSON *o = cJSON_CreateObject();
+    if (!o) return NULL;
+    cJSON_AddStringToObject(o, "id", j->id);
+    cJSON_AddStringToObject(o, "status", jobs_status_name(j->status));
+    cJSON_AddStringToObject(o, "operation", j->op->name);
+    cJSON_AddStringToObject(o, "mesh", j->mesh_id);
+    cJSON_AddItemToObject(o, "params", params_json(&j->params));
+    cJSON_AddNumberToObject(o, "progress", j->progress);
+    cJSON_AddStringToObject(o, "stage", j->stage ? j->stage : "");
+    add_time(o, "created_at", j->created);
+    add_time(o, "started_at", j->started);
+    add_time(o, "finished_at", j->finished);
+    if (j->error_slug[0]) {
+        char instance[64];
+        snprintf(instance, sizeof instance, "/v1/jobs/%s", j->id);
+        cJSON_AddItemToObject(o, "error", reply_problem_object(j->error_slug, j->error_detail,
+                                                                      j->error_param,
+                                                                      j->error_line, instance));
+    } else {
+        cJSON_AddNullToObject(o, "error");
+    }
+    if (j->status == JOB_SUCCEEDED) {
+        cJSON *r = cJSON_AddObjectToObject(o, "result");
+        cJSON_AddStringToObject(r, "mesh", j->result_id);
+        cJSON_AddItemToObject(r, "fields", cJSON_Duplicate(j->result_fields, 1));
+        cJSON_AddItemToObject(r, "stats", cJSON_Duplicate(j->stats, 1));
+    } else {
+        cJSON_AddNullToObject(o, "result");
+    }
+    return o;
+}
+
+/* ---- persistence (data dir) ---- */
+
+static void persist(struct jobs *js, struct job *j)
+{
+    if (!js->dir[0]) return;
+    pthread_mutex_lock(&js->lock);
+    cJSON *o = describe(j);
+    if (o) {
+        cJSON_AddNumberToObject(o, "_created", j->created);
+        cJSON_AddNumberToObject(o, "_started", j->started);
+        cJSON_AddNumberToObject(o, "_finished", j->finished);
+        cJSON_AddNumberToObject(o, "_expires", j->expires);
+    }
+    pthread_mutex_unlock(&js->lock);
+    char *text = o ? cJSON_PrintUnformatted(o) : NULL;
+    cJSON_Delete(o);
+    if (!text) return;
+    char path[1200], tmp[1220];
+    snprintf(path, sizeof path, "%s/%s.json", js->dir, j->id);
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *f = fopen(tmp, "w");
+    if (f && fputs(text, f) >= 0 && fclose(f) == 0)
+        rename(tmp, path);
+    else if (f)
+        fclose(f);
+    cJSON_free(text);
+}
+
+static void unpersist(struct jobs *js, const char *id)
+{
+    if (!js->dir[0]) return;
+    char path[1200];
+    snprintf(path, sizeof path, "%s/%s.json", js->dir, id);
+    unlink(path);
+}
+
+static char *read_file(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) return NULL;
+    char *text = NULL;
+    size_t len = 0;
+    FILE *mem = open_memstream(&text, &len);
+    char buf[8192];
+    size_t got;
+    while ((got = fread(buf, 1, sizeof buf, f)) > 0) fwrite(buf, 1, got, mem);
+    fclose(f);
+    fclose(mem);
+    return text;
+}
+
+static double num(const cJSON *o, const char *key)
+{
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
+    return cJSON_IsNumber(v) ? v->valuedouble : 0;
+}
+
+/* A job record from disk; a job that was queued or running is failed as interrupted. */
+static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
+{
+    const char *id = cJSON_GetStringValue(cJSON_GetObjectItem(o, "id"));
+    const char *opname = cJSON_GetStringValue(cJSON_GetObjectItem(o, "operation"));
+    const char *mesh = cJSON_GetStringValue(cJSON_GetObjectItem(o, "mesh"));
+    const char *status = cJSON_GetStringValue(cJSON_GetObjectItem(o, "status"));
+    const meshd_op *op = meshd_ops_find(opname);
+    if (!id || strlen(id) != 32 || !op || !mesh || !status) return NULL;
+    struct job *j = calloc(1, sizeof *j);
+    if (!j) return NULL;
+    snprintf(j->id, sizeof j->id, "%s", id);
+    snprintf(j->mesh_id, sizeof j->mesh_id, "%s", mesh);
+    j->op = op;
+    meshd_params_init(&j->params, op);
+    const cJSON *p;
+    cJSON_ArrayForEach(p, cJSON_GetObjectItem(o, "params")) {
+        if (cJSON_IsNumber(p)) meshd_params_set_number(&j->params, p->string, p->valuedouble, NULL);
+        if (cJSON_IsBool(p)) meshd_params_set_bool(&j->params, p->string, cJSON_IsTrue(p), NULL);
+        if (cJSON_IsString(p)) meshd_params_set_string(&j->params, p->string, p->valuestring, NULL);
+    }
+    j->created = num(o, "_created");
+    j->started = num(o, "_started");
+    j->finished = num(o, "_finished");
+    j->expires = num(o, "_expires");
+    j->progress = num(o, "progress");
+    j->stage = "";
+    j->refs = 1;
+    for (int s = JOB_QUEUED; s <= JOB_CANCELED; s++)
+        if (strcmp(status, jobs_status_name(s)) == 0) j->status = s;
+    const cJSON *err = cJSON_GetObjectItem(o, "error");
+    if (cJSON_IsObject(err)) {
+        const char *type = cJSON_GetStringValue(cJSON_GetObjectItem(err, "type"));
+        const char *slug = type && strrchr(type, ':') ? strrchr(type, ':') + 1 : "internal";
+        const char *detail = cJSON_GetStringValue(cJSON_GetObjectItem(err, "detail"));
+        set_error(j, slug, detail ? detail : "", cJSON_GetStringValue(cJSON_GetObjectItem(err, "param")),
+                  (long)num(err, "line"));
+    }
+    const cJSON *res = cJSON_GetObjectItem(o, "result");
+    if (j->status == JOB_SUCCEEDED && cJSON_IsObject(res)) {
+        const char *rid = cJSON_GetStringValue(cJSON_GetObjectItem(res, "mesh"));
+        snprintf(j->result_id, sizeof j->result_id, "%s", rid ? rid : "");
+        j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res, "fields"), 1);
+        j->stats = cJSON_Duplicate(cJSON_GetObjectItem(res, "stats"), 1);
+    }
+    *interrupted = !is_final(j->status);
+    if (*interrupted) {
+        j->status = JOB_FAILED;
+        j->finished = log_wall_now();
+        j->expires = j->finished + js->srv->cfg.result_ttl;
+        set_error(j, "job-interrupted", "the daemon stopped while this job was queued or running; "
+                  "submit it again", NULL, 0);
+    }
+    return j;
+}
+
+static void load_dir(struct jobs *js)
+{
+    DIR *d = opendir(js->dir);
+    if (!d) return;
+    struct dirent *de;
+    size_t loaded = 0, interrupted = 0;
+    while ((de = readdir(d))) {
+        if (strlen(de->d_name) != 37 || strcmp(de->d_name + 32, ".json") != 0) continue;
+        char path[1200];
+        snprintf(path, sizeof path, "%s/%s", js->dir, de->d_name);
+        char *text = read_file(path);
+        cJSON *o = text ? cJSON_Parse(text) : NULL;
+        free(text);
+        bool was_running = false;
+        struct job *j = o ? load_job(js, o, &was_running) : NULL;
+        cJSON_Delete(o);
+        if (!j || find(js, j->id)) {
+            free(j);
+            continue;
+        }
+        insert(js, j);
+        loaded++;
+        if (was_running) {
+            interrupted++;
+            persist(js, j);
+            log_event("info", "job", "id=%s op=%s status=failed reason=interrupted", j->id, j->op->name);
+        }
+    }
+    closedir(d);
+    if (loaded) log_event("info", "jobs loaded", "jobs=%zu interrupted=%zu", loaded, interrupted);
+}
+
+/* ---- workers ---- */
+
+struct progress_ctx {
+    struct jobs *js;
+    struct job *job;
+};
+
+static void on_progress(void *user, double fraction, const char *stage)
+{
+    struct progress_ctx *c = user;
+    pthread_mutex_lock(&c->js->lock);
+    if (fraction > c->job->progress) c->job->progress = fraction;
+    c->job->stage = stage;
+    pthread_mutex_unlock(&c->js->lock);
+}
+
+static cJSON *stats_json(const meshd_stats *s)
+{
+    cJSON *o = cJSON_CreateObject();
+    for (size_t i = 0; o && i < s->count; i++) {
+        const meshd_stat *e = &s->items[i];
+        if (e->text)
+            cJSON_AddStringToObject(o, e->key, e->text);
+        else if (isfinite(e->number))
+            cJSON_AddNumberToObject(o, e->key, e->number);
+        else
+            cJSON_AddNullToObject(o, e->key);
+    }
+    return o;
+}
+
+static void run_job(struct jobs *js, struct job *j)
+{
+    struct server *srv = js->srv;
+    struct progress_ctx ctx = {js, j};
+    meshd_run run;
+    meshd_run_init(&run);
+    run.progress = on_progress;
+    run.progress_user = &ctx;
+    run.cancel = &j->cancel;
+    run.deadline = meshd_now() + srv->cfg.job_timeout;
+    double t0 = meshd_now();
+    meshd_stats *stats = meshd_stats_create(&run);
+    meshd_mesh *out = NULL;
+    meshd_status st = stats ? meshd_op_run(j->op, j->input->mesh, &j->params, &out, stats, &run)
+                            : MESHD_E_NOMEM;
+    struct stored *res = NULL;
+    if (st == MESHD_OK) {
+        res = store_put(srv->store, out, j->input->format, 0, j->id, &run);
+        if (!res) st = run.status ? run.status : MESHD_E_NOMEM;
+    }
+    cJSON *sj = st == MESHD_OK ? stats_json(stats) : NULL;
+    meshd_stats_free(stats);
+    double duration = meshd_now() - t0;
+
+    pthread_mutex_lock(&js->lock);
+    if (st == MESHD_OK) {
+        j->status = JOB_SUCCEEDED;
+        j->progress = 1;
+        snprintf(j->result_id, sizeof j->result_id, "%s", res->id);
+        j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "fields"), 1);
+        j->stats = sj;
+    } else {
+        j->status = st == MESHD_E_CANCELED ? JOB_CANCELED : JOB_FAILED;
+        char detail[600];
+        if (run.line > 0)
+            snprintf(detail, sizeof detail, "line %ld: %s", run.line, run.message);
+        else
+            snprintf(detail, sizeof detail, "%s", run.message);
+        set_error(j, problems_for_status(st), detail, run.param, run.line);
+    }
+    j->finished = log_wall_now();
+    j->expires = j->finished + srv->cfg.result_ttl;
+    struct stored *input = j->input;
+    j->input = NULL;
+    js->mean_duration = js->mean_duration > 0 ? 0.8 * js->mean_duration + 0.2 * duration : duration;
+    if (j->waiter) http_resume(j->waiter);
+    pthread_mutex_unlock(&js->lock);
+
+    store_release(srv->store, input);
+    store_release(srv->store, res);
+    persist(js, j);
+    metrics_job(srv->metrics, j->op->name, jobs_status_name(j->status), duration);
+    log_event("info", "job", "id=%s op=%s status=%s dur_ms=%.2f%s%s", j->id, j->op->name,
+              jobs_status_name(j->status), 1e3 * duration, j->error_slug[0] ? " error=" : "",
+              j->error_slug);
+}
+
+static void *worker(void *arg)
+{
+    struct jobs *js = arg;
+    pthread_mutex_lock(&js->lock);
+    for (;;) {
+        while (!js->stopping && js->qlen == 0) pthread_cond_wait(&js->work, &js->lock);
+        if (js->qlen == 0) break;
+        struct job *j = js->queue[js->qhead];
+        js->qhead = (js->qhead + 1) % js->qcap;
+        js->qlen--;
+        if (j->status == JOB_QUEUED) {
+            j->status = JOB_RUNNING;
+            j->started = log_wall_now();
+            js->running++;
+            pthread_mutex_unlock(&js->lock);
+            persist(js, j);
+            log_event("info", "job", "id=%s op=%s status=running", j->id, j->op->name);
+            run_job(js, j);
+            pthread_mutex_lock(&js->lock);
+            js->running--;
+        }
+        bool gone = unref(j); /* the queue's reference */
+        if (js->running == 0 && js->qlen == 0) pthread_cond_broadcast(&js->idle);
+        if (gone) job_free(js, j);
+    }
+    pthread_mutex_unlock(&js->lock);
+    return NULL;
+}
+
+struct jobs *jobs_create(struct server *srv)
+{
+    struct jobs *js = calloc(1, sizeof *js);
+    if (!js) return NULL;
+    js->srv = srv;
+    pthread_mutex_init(&js->lock, NULL);
+    pthread_cond_init(&js->work, NULL);
+    pthread_cond_init(&js->idle, NULL);
+    js->qcap = (size_t)srv->cfg.queue;
+    js->queue = calloc(js->qcap, sizeof *js->queue);
+    js->nthreads = (size_t)srv->cfg.workers;
+    js->threads = calloc(js->nthreads, sizeof *js->threads);
+    if (!js->queue || !js->threads) goto fail;
+    if (srv->cfg.data_dir[0]) {
+        snprintf(js->dir, sizeof js->dir, "%s/jobs", srv->cfg.data_dir);
+        mkdir(srv->cfg.data_dir, 0700);
+        if (mkdir(js->dir, 0700) && errno != EEXIST) {
+            log_event("error", "data dir", "dir=%s detail=\"%s\"", js->dir, strerror(errno));
+            goto fail;
+        }
+        load_dir(js);
+    }
+    for (size_t i = 0; i < js->nthreads; i++)
+        if (pthread_create(&js->threads[i], NULL, worker, js)) {
+            js->nthreads = i;
+            jobs_free(js);
+            return NULL;
+        }
+    return js;
+fail:
+    free(js->queue);
+    free(js->threads);
+    free(js);
+    return NULL;
+}
+
+void jobs_free(struct jobs *js)
+{
+    if (!js) return;
+    pthread_mutex_lock(&js->lock);
+    js->stopping = true;
+    pthread_cond_broadcast(&js->work);
+    pthread_mutex_unlock(&js->lock);
+    for (size_t i = 0; i < js->nthreads; i++) pthread_join(js->threads[i], NULL);
+    for (size_t b = 0; b < BUCKETS; b++)
+        for (struct job *j = js->bucket[b], *next; j; j = next) {
+            next = j->next;
+            job_free(js, j);
+        }
+    free(js->queue);
+    free(js->threads);
+    pthread_cond_destroy(&js->work);
+    pthread_cond_destroy(&js->idle);
+    pthread_mutex_destroy(&js->lock);
+    free(js);
+}
+
+enum submit_result jobs_submit(struct jobs *js, struct stored *input, const meshd_op *op,
+                               const meshd_params *params, struct request *waiter,
+                               struct job **out)
+{
+    if (atomic_load(&js->srv->draining)) {
+        store_release(js->srv->store, input);
+        return SUBMIT_DRAINING;
+    }
+    struct job *j = calloc(1, sizeof *j);
+    if (!j) {
+        store_release(js->srv->store, input);
+        return SUBMIT_QUEUE_FULL;
+    }
+    store_new_id(j->id);
+    j->op = op;
+    j->params = *params;
+    snprintf(j->mesh_id, sizeof j->mesh_id, "%s", input->id);
+    j->input = input;
+    j->status = JOB_QUEUED;
+    j->stage = "queued";
+    j->created = log_wall_now();
+    j->waiter = waiter;
+    j->refs = 3; /* the table, the queue, the caller */
+    pthread_mutex_lock(&js->lock);
+    if (js->qlen == js->qcap) {
+        pthread_mutex_unlock(&js->lock);
+        j->input = NULL;
+        store_release(js->srv->store, input);
+        free(j);
+        return SUBMIT_QUEUE_FULL;
+    }
+    insert(js, j);
+    js->queue[(js->qhead + js->qlen) % js->qcap] = j;
+    js->qlen++;
+    pthread_cond_signal(&js->work);
+    pthread_mutex_unlock(&js->lock);
+    persist(js, j);
+    log_event("info", "job", "id=%s op=%s mesh=%s status=queued", j->id, op->name, j->mesh_id);
+    *out = j;
+    return SUBMIT_OK;
+}
+
+struct job *jobs_get(struct jobs *js, const char *id)
+{
+    pthread_mutex_lock(&js->lock);
+    struct job *j = find(js, id);
+    if (j && is_final(j->status) && j->expires < log_wall_now()) j = NULL;
+    if (j) j->refs++;
+    pthread_mutex_unlock(&js->lock);
+    return j;
+}
+
+void jobs_release(struct jobs *js, struct job *j)
+{
+    if (!j) return;
+    pthread_mutex_lock(&js->lock);
+    bool gone = unref(j);
+    pthread_mutex_unlock(&js->lock);
+    if (gone) job_free(js, j);
+}
+
+/* Cancel a queued job now (lock held). */
+static void cancel_queued(struct jobs *js, struct job *j, const char *why)
+{
+    j->status = JOB_CANCELED;
+    j->finished = log_wall_now();
+    j->expires = j->finished + js->srv->cfg.result_ttl;
+    set_error(j, "job-canceled", why, NULL, 0);
+    if (j->waiter) http_resume(j->waiter);
+}
+
+int jobs_cancel(struct jobs *js, const char *id)
+{
+    pthread_mutex_lock(&js->lock);
+    struct job *j = find(js, id);
+    int r = -1;
+    struct stored *input = NULL;
+    if (j && j->status == JOB_QUEUED) {
+        cancel_queued(js, j, "canceled by a DELETE before it started");
+        input = j->input;
+        j->input = NULL;
+        r = 0;
+    } else if (j && j->status == JOB_RUNNING) {
+        atomic_store(&j->cancel, 1);
+        r = 1;
+    } else if (j) {
+        r = -2;
+    }
+    pthread_mutex_unlock(&js->lock);
+    if (input) {
+        store_release(js->srv->store, input);
+        persist(js, j);
+        metrics_job(js->srv->metrics, j->op->name, "canceled", 0);
+        log_event("info", "job", "id=%s op=%s status=canceled", j->id, j->op->name);
+    }
+    return r;
+}
+
+cJSON *jobs_describe(struct jobs *js, struct job *j)
+{
+    pthread_mutex_lock(&js->lock);
+    cJSON *o = describe(j);
+    pthread_mutex_unlock(&js->lock);
+    return o;
+}
+
+bool jobs_finished(struct jobs *js, struct job *j)
+{
+    pthread_mutex_lock(&js->lock);
+    bool f = is_final(j->status);
+    pthread_mutex_unlock(&js->lock);
+    return f;
+}
+
+bool jobs_wait(struct jobs *js, struct job *j, struct request *rq)
+{
+    pthread_mutex_lock(&js->lock);
+    bool wait = !is_final(j->status);
+    if (wait) {
+        j->waiter = rq;
+        http_suspend(rq);
+    }
+    pthread_mutex_unlock(&js->lock);
+    return wait;
+}
+
+void jobs_detach(struct jobs *js, struct job *j, struct request *rq)
+{
+    pthread_mutex_lock(&js->lock);
+    if (j->waiter == rq) j->waiter = NULL;
+    bool gone = unref(j);
+    pthread_mutex_unlock(&js->lock);
+    if (gone) job_free(js, j);
+}
+
+void jobs_expire(struct jobs *js, double now)
+{
+    struct job *dead = NULL;
+    pthread_mutex_lock(&js->lock);
+    for (size_t b = 0; b < BUCKETS; b++)
+        for (struct job **p = &js->bucket[b]; *p;) {
+            struct job *j = *p;
+            if (is_final(j->status) && j->expires < now && j->refs == 1) {
+                *p = j->next;
+                js->count--;
+                j->next = dead;
+                dead = j;
+            } else {
+                p = &j->next;
+            }
+        }
+    pthread_mutex_unlock(&js->lock);
+    while (dead) {
+        struct job *next = dead->next;
+        unpersist(js, dead->id);
+        job_free(js, dead);
+        dead = next;
+    }
+}
+
+void jobs_drain(struct jobs *js, double grace)
+{
+    pthread_mutex_lock(&js->lock);
+    struct stored *inputs[1024];
+    size_t ninputs = 0;
+    for (size_t i = 0; i < js->qlen; i++) {
+        struct job *j = js->queue[(js->qhead + i) % js->qcap];
+        if (j->status != JOB_QUEUED) continue;
+        cancel_queued(js, j, "the daemon is shutting down");
+        if (ninputs < 1024) inputs[ninputs++] = j->input, j->input = NULL;
+    }
+    struct timespec until;
+    clock_gettime(CLOCK_REALTIME, &until);
+    until.tv_sec += (time_t)grace;
+    while (js->running > 0)
+        if (pthread_cond_timedwait(&js->idle, &js->lock, &until) == ETIMEDOUT) break;
+    if (js->running > 0) {
+        for (size_t b = 0; b < BUCKETS; b++)
+            for (struct job *j = js->bucket[b]; j; j = j->next)
+                if (j->status == JOB_RUNNING) atomic_store(&j->cancel, 1);
+        while (js->running > 0) pthread_cond_wait(&js->idle, &js->lock);
+    }
+    pthread_mutex_unlock(&js->lock);
+    for (size_t i = 0; i < ninputs; i++) store_release(js->srv->store, inputs[i]);
+}
+
+void jobs_counts(struct jobs *js, size_t *queued, size_t *capacity, size_t *running,
+                 size_t *held)
+{
+    pthread_mutex_lock(&js->lock);
+    size_t q = 0;
+    for (size_t i = 0; i < js->qlen; i++)
+        q += js->queue[(js->qhead + i) % js->qcap]->status == JOB_QUEUED;
+    *queued = q;
+    *capacity = js->qcap;
+    *running = js->running;
+    *held = js->count;
+    pthread_mutex_unlock(&js->lock);
+}
+
+double jobs_retry_after(struct jobs *js)
+{
+    pthread_mutex_lock(&js->lock);
+    double t = js->mean_duration * (double)js->qlen / (double)(js->nthreads ? js->nthreads : 1);
+    pthread_mutex_unlock(&js->lock);
+    return t < 1 ? 1 : ceil(t);
+}

@@ -1,0 +1,99 @@
+/* jobs: the job table and the worker pool.
+ *
+ * A job moves queued -> running -> succeeded | failed | canceled, and every accepted job
+ * reaches one of the final states. Workers run the operation through the engine's run
+ * context: progress comes from its callback, DELETE sets its cancel flag, --job-timeout
+ * is its deadline. Results are stored meshes. A /v1/process request can wait on a job:
+ * the worker that finishes it resumes the request's connection. Finished jobs are
+ * forgotten result_ttl seconds after they finished. With a data directory every state
+ * change is written to DIR/jobs/ID.json, and a job found queued or running there at start
+ * is failed as interrupted. */
+#ifndef MESHD_SERVER_JOBS_H
+#define MESHD_SERVER_JOBS_H
+
+#include <stdatomic.h>
+#include <stdbool.h>
+
+#include <cjson/cJSON.h>
+
+#include "ops.h"
+
+struct server;
+struct stored;
+struct request;
+
+enum job_status { JOB_QUEUED, JOB_RUNNING, JOB_SUCCEEDED, JOB_FAILED, JOB_CANCELED };
+
+struct job {
+    char id[33];
+    const meshd_op *op;
+    meshd_params params;
+    char mesh_id[33];
+    struct stored *input;          /* held while queued or running */
+    enum job_status status;
+    double progress;
+    const char *stage;
+    double created, started, finished, expires;   /* wall clock; 0 = not yet */
+    atomic_int cancel;
+    /* failure: a problem */
+    char error_slug[32], error_detail[600], error_param[64];
+    long error_line;
+    /* success */
+    char result_id[33];
+    cJSON *result_fields, *stats;
+    struct request *waiter;        /* a suspended /v1/process request */
+    int refs;
+    struct job *next;
+};
+
+enum submit_result { SUBMIT_OK, SUBMIT_QUEUE_FULL, SUBMIT_DRAINING };
+
+/* Create the table (loading DIR/jobs when there is a data dir) and start the workers. */
+struct jobs *jobs_create(struct server *srv);
+/* Stop the workers (after jobs_drain) and free everything. */
+void jobs_free(struct jobs *js);
+
+/* Queue a job on input (the reference is taken over, also when refused). params are
+ * copied. waiter, when not NULL, is resumed when the job ends. On SUBMIT_OK *out is a
+ * referenced job (release it). */
+enum submit_result jobs_submit(struct jobs *js, struct stored *input, const meshd_op *op,
+                               const meshd_params *params, struct request *waiter,
+                               struct job **out);
+
+/* The job of id, referenced; NULL when unknown or expired. */
+struct job *jobs_get(struct jobs *js, const char *id);
+void jobs_release(struct jobs *js, struct job *j);
+
+/* Cancel: 0 a queued job canceled now, 1 a running job asked to stop, -1 unknown,
+ * -2 already finished. */
+int jobs_cancel(struct jobs *js, const char *id);
+
+/* The job as JSON (the contract's job object). */
+cJSON *jobs_describe(struct jobs *js, struct job *j);
+
+/* Whether the job has reached a final state (under the table's lock). */
+bool jobs_finished(struct jobs *js, struct job *j);
+
+/* Suspend rq on j unless j has already finished: returns true when suspended. */
+bool jobs_wait(struct jobs *js, struct job *j, struct request *rq);
+
+/* The request is going away: forget it as a waiter and release its reference. */
+void jobs_detach(struct jobs *js, struct job *j, struct request *rq);
+
+/* Forget finished jobs past their expiry. */
+void jobs_expire(struct jobs *js, double now);
+
+/* Shutdown: cancel queued jobs, give running ones up to grace seconds, then cancel them
+ * and wait for the workers to become idle. */
+void jobs_drain(struct jobs *js, double grace);
+
+/* Queue depth, capacity, running jobs, jobs held. */
+void jobs_counts(struct jobs *js, size_t *queued, size_t *capacity, size_t *running,
+                 size_t *held);
+
+const char *jobs_status_name(enum job_status s);
+
+/* Seconds a refused client should wait: the queue's expected drain time, at least 1. */
+double jobs_retry_after(struct jobs *js);
+
+#endif

@@ -1,0 +1,122 @@
+#include "reply.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "problems.h"
+
+void reply_header(struct request *rq, const char *name, const char *value)
+{
+    if (rq->header_count == MAX_REPLY_HEADERS) return;
+    char *store = rq->header_store[rq->header_count];
+    snprintf(store, sizeof rq->header_store[0], "%s", value);
+    rq->headers[rq->header_count][0] = name;
+    rq->headers[rq->header_count][1] = store;
+    rq->header_count++;
+}
+
+static enum MHD_Result queue(struct request *rq, unsigned status, const char *content_type,
+                             struct MHD_Response *r, size_t len)
+{
+    if (!r) return MHD_NO;
+    if (content_type) MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, content_type);
+    bool immutable = false;
+    for (size_t i = 0; i < rq->header_count; i++) {
+        MHD_add_response_header(r, rq->headers[i][0], rq->headers[i][1]);
+        immutable |= strcmp(rq->headers[i][0], MHD_HTTP_HEADER_CACHE_CONTROL) == 0;
+    }
+    if (!immutable) MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+    const char *origin = rq->srv->cfg.cors_origin;
+    if (origin[0]) {
+        MHD_add_response_header(r, MHD_HTTP_HEADER_ACCESS_CONTROL_ALLOW_ORIGIN, origin);
+        MHD_add_response_header(r, MHD_HTTP_HEADER_VARY, "Origin");
+        MHD_add_response_header(r, "Access-Control-Expose-Headers",
+                                "Location, Retry-After, ETag, X-Meshd-Job");
+    }
+    enum MHD_Result ret = MHD_queue_response(rq->conn, status, r);
+    MHD_destroy_response(r);
+    rq->status = status;
+    rq->reply_bytes = len;
+    rq->done = true;
+    return ret;
+}
+
+enum MHD_Result reply_bytes(struct request *rq, unsigned status, const char *content_type,
+                            char *data, size_t len)
+{
+    struct MHD_Response *r =
+        MHD_create_response_from_buffer_with_free_callback(len, data, free);
+    if (!r) free(data);
+    return queue(rq, status, content_type, r, len);
+}
+
+enum MHD_Result reply_empty(struct request *rq, unsigned status)
+{
+    struct MHD_Response *r = MHD_create_response_from_buffer(0, "", MHD_RESPMEM_PERSISTENT);
+    return queue(rq, status, NULL, r, 0);
+}
+
+enum MHD_Result reply_json(struct request *rq, unsigned status, cJSON *body)
+{
+    if (!body) return reply_empty(rq, status);
+    char *text = cJSON_PrintUnformatted(body);
+    cJSON_Delete(body);
+    if (!text) return MHD_NO;
+    size_t len = strlen(text);
+    return reply_bytes(rq, status, "application/json", text, len);
+}
+
+cJSON *reply_problem_object(const char *slug, const char *detail, const char *param,
+                            long line, const char *instance)
+{
+    const struct problem *p = problems_get(slug);
+    char type[128];
+    problems_type(p, type, sizeof type);
+    cJSON *o = cJSON_CreateObject();
+    if (!o) return NULL;
+    cJSON_AddStringToObject(o, "type", type);
+    cJSON_AddStringToObject(o, "title", p->title);
+    cJSON_AddNumberToObject(o, "status", p->status);
+    cJSON_AddStringToObject(o, "detail", detail && detail[0] ? detail : p->title);
+    if (instance) cJSON_AddStringToObject(o, "instance", instance);
+    if (param && param[0]) cJSON_AddStringToObject(o, "param", param);
+    if (line > 0) cJSON_AddNumberToObject(o, "line", (double)line);
+    return o;
+}
+
+static enum MHD_Result reply_problem_body(struct request *rq, const char *slug,
+                                          const char *detail, const char *param, long line)
+{
+    const struct problem *p = problems_get(slug);
+    cJSON *o = reply_problem_object(slug, detail, param, line, rq->path);
+    if (!o) return MHD_NO;
+    char *text = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    if (!text) return MHD_NO;
+    size_t len = strlen(text);
+    return reply_bytes(rq, p->status, "application/problem+json", text, len);
+}
+
+enum MHD_Result reply_problem(struct request *rq, const char *slug, const char *param,
+                              long line, const char *fmt, ...)
+{
+    char detail[600];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(detail, sizeof detail, fmt, ap);
+    va_end(ap);
+    return reply_problem_body(rq, slug, detail, param, line);
+}
+
+enum MHD_Result reply_run_error(struct request *rq, const meshd_run *run)
+{
+    char detail[600];
+    if (run->line > 0)
+        snprintf(detail, sizeof detail, "line %ld: %s", run->line, run->message);
+    else
+        snprintf(detail, sizeof detail, "%s", run->message);
+    return reply_problem_body(rq, problems_for_status(run->status), detail, run->param,
+                              run->line);
+}

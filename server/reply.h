@@ -1,0 +1,36 @@
+/* reply: the only code that builds responses. Every reply carries the common headers
+ * (Cache-Control, CORS when configured) and records status and size for the log. */
+#ifndef MESHD_SERVER_REPLY_H
+#define MESHD_SERVER_REPLY_H
+
+#include <cjson/cJSON.h>
+
+#include "http.h"
+#include "run.h"
+
+/* Add a header to the reply about to be made (copied). */
+void reply_header(struct request *rq, const char *name, const char *value);
+
+/* Reply with a JSON body (takes ownership of body, which may be NULL for no body). */
+enum MHD_Result reply_json(struct request *rq, unsigned status, cJSON *body);
+
+/* Reply with bytes (takes ownership of data, a malloc'ed buffer). */
+enum MHD_Result reply_bytes(struct request *rq, unsigned status, const char *content_type,
+                            char *data, size_t len);
+
+/* Reply with an empty body. */
+enum MHD_Result reply_empty(struct request *rq, unsigned status);
+
+/* Reply with a problem of that slug; param and line when not NULL / > 0. */
+enum MHD_Result reply_problem(struct request *rq, const char *slug, const char *param,
+                              long line, const char *fmt, ...)
+    __attribute__((format(printf, 5, 6)));
+
+/* Reply with the problem of an engine failure (status, message, line, param). */
+enum MHD_Result reply_run_error(struct request *rq, const meshd_run *run);
+
+/* A problem object (type, title, status, detail, param, line) as cJSON. */
+cJSON *reply_problem_object(const char *slug, const char *detail, const char *param,
+                            long line, const char *instance);
+
+#endif

@@ -1,0 +1,120 @@
+#include "router.h"
+
+#include <string.h>
+
+#include "reply.h"
+
+static const struct route routes[] = {
+    {"/v1/health", true, routes_health, NULL, NULL},
+    {"/v1/ready", true, routes_ready, NULL, NULL},
+    {"/metrics", true, routes_metrics, NULL, NULL},
+    {"/v1/operations", false, routes_operations, NULL, NULL},
+    {"/v1/meshes", false, NULL, routes_mesh_post, NULL},
+    {"/v1/meshes/{id}", false, routes_mesh_get, NULL, routes_mesh_delete},
+    {"/v1/meshes/{id}/data", false, routes_mesh_data, NULL, NULL},
+    {"/v1/jobs", false, NULL, routes_job_post, NULL},
+    {"/v1/jobs/{id}", false, routes_job_get, NULL, routes_job_delete},
+    {"/v1/process", false, NULL, routes_process, NULL},
+};
+
+static bool is_id(const char *s, size_t n)
+{
+    if (n != 32) return false;
+    for (size_t i = 0; i < n; i++)
+        if (!((s[i] >= '0' && s[i] <= '9') || (s[i] >= 'a' && s[i] <= 'f'))) return false;
+    return true;
+}
+
+/* Whether path matches pattern; the {id} segment must be an id and is copied to id. */
+static bool match(const char *pattern, const char *path, char id[33])
+{
+    while (*pattern && *path) {
+        if (strncmp(pattern, "{id}", 4) == 0) {
+            const char *end = strchr(path, '/');
+            size_t n = end ? (size_t)(end - path) : strlen(path);
+            if (!is_id(path, n)) return false;
+            memcpy(id, path, n);
+            id[n] = 0;
+            pattern += 4;
+            path += n;
+            continue;
+        }
+        if (*pattern++ != *path++) return false;
+    }
+    return *pattern == 0 && *path == 0;
+}
+
+void router_match(struct request *rq)
+{
+    rq->route = NULL;
+    for (size_t i = 0; i < sizeof routes / sizeof routes[0]; i++)
+        if (match(routes[i].pattern, rq->path, rq->id)) {
+            rq->route = &routes[i];
+            return;
+        }
+}
+
+static void allow_list(const struct route *r, char *buf, size_t n)
+{
+    snprintf(buf, n, "%s%s%sOPTIONS", r->get ? "GET, HEAD, " : "", r->post ? "POST, " : "",
+             r->del ? "DELETE, " : "");
+}
+
+static route_fn handler_for(const struct route *r, const char *method)
+{
+    if (strcmp(method, "GET") == 0 || strcmp(method, "HEAD") == 0) return r->get;
+    if (strcmp(method, "POST") == 0) return r->post;
+    if (strcmp(method, "DELETE") == 0) return r->del;
+    return NULL;
+}
+
+bool router_takes_body(const struct request *rq)
+{
+    return rq->route && strcmp(rq->method, "POST") == 0 && rq->route->post;
+}
+
+/* Constant-time comparison of the presented token with the configured one. */
+static bool token_ok(const struct request *rq)
+{
+    const char *auth = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND,
+                                                   MHD_HTTP_HEADER_AUTHORIZATION);
+    const char *want = rq->srv->cfg.token;
+    if (!auth || strncmp(auth, "Bearer ", 7) != 0) return false;
+    const char *got = auth + 7;
+    size_t ng = strlen(got), nw = strlen(want);
+    unsigned char diff = (unsigned char)(ng != nw);
+    for (size_t i = 0; i < nw; i++) diff |= (unsigned char)(want[i] ^ (i < ng ? got[i] : 0));
+    return diff == 0;
+}
+
+enum MHD_Result router_dispatch(struct request *rq)
+{
+    const struct route *r = rq->route;
+    if (!r) return reply_problem(rq, "not-found", NULL, 0, "no route %s", rq->path);
+    char allow[64];
+    allow_list(r, allow, sizeof allow);
+    if (strcmp(rq->method, "OPTIONS") == 0) {
+        reply_header(rq, MHD_HTTP_HEADER_ALLOW, allow);
+        if (rq->srv->cfg.cors_origin[0]) {
+            reply_header(rq, "Access-Control-Allow-Methods", allow);
+            reply_header(rq, "Access-Control-Allow-Headers", "Authorization, Content-Type");
+            reply_header(rq, "Access-Control-Max-Age", "600");
+        }
+        return reply_empty(rq, MHD_HTTP_NO_CONTENT);
+    }
+    if (!r->open && rq->srv->cfg.token[0] && !token_ok(rq)) {
+        reply_header(rq, MHD_HTTP_HEADER_WWW_AUTHENTICATE, "Bearer realm=\"meshd\"");
+        return reply_problem(rq, "unauthorized", NULL, 0,
+                             "this route needs an Authorization: Bearer token");
+    }
+    route_fn fn = handler_for(r, rq->method);
+    if (!fn) {
+        reply_header(rq, MHD_HTTP_HEADER_ALLOW, allow);
+        return reply_problem(rq, "method-not-allowed", NULL, 0, "%s does not take %s (allowed: %s)",
+                             r->pattern, rq->method, allow);
+    }
+    if (rq->body_len && !router_takes_body(rq))
+        return reply_problem(rq, "bad-request", NULL, 0, "%s %s takes no request body",
+                             rq->method, r->pattern);
+    return fn(rq);
+}

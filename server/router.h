@@ -1,0 +1,40 @@
+/* router: the route table and the central checks made before any handler runs:
+ * path matching (ids must be 32 hex characters), bearer token, CORS preflight, 405 with
+ * Allow, and whether the route takes a body. */
+#ifndef MESHD_SERVER_ROUTER_H
+#define MESHD_SERVER_ROUTER_H
+
+#include "http.h"
+
+typedef enum MHD_Result (*route_fn)(struct request *rq);
+
+struct route {
+    const char *pattern;      /* "/v1/jobs/{id}": also the metrics label */
+    bool open;                /* no token needed (health, ready, metrics) */
+    route_fn get, post, del;
+};
+
+/* Match rq->path against the table: sets rq->route (NULL for none) and rq->id. */
+void router_match(struct request *rq);
+
+/* Run the checks and the handler for a complete request. */
+enum MHD_Result router_dispatch(struct request *rq);
+
+/* Whether the route accepts a body with this method (bodies elsewhere are refused). */
+bool router_takes_body(const struct request *rq);
+
+/* The route handlers (routes_*.c). */
+enum MHD_Result routes_health(struct request *rq);
+enum MHD_Result routes_ready(struct request *rq);
+enum MHD_Result routes_metrics(struct request *rq);
+enum MHD_Result routes_operations(struct request *rq);
+enum MHD_Result routes_mesh_post(struct request *rq);
+enum MHD_Result routes_mesh_get(struct request *rq);
+enum MHD_Result routes_mesh_data(struct request *rq);
+enum MHD_Result routes_mesh_delete(struct request *rq);
+enum MHD_Result routes_job_post(struct request *rq);
+enum MHD_Result routes_job_get(struct request *rq);
+enum MHD_Result routes_job_delete(struct request *rq);
+enum MHD_Result routes_process(struct request *rq);
+
+#endif

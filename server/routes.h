@@ -1,0 +1,31 @@
+/* Helpers shared by the route handlers. */
+#ifndef MESHD_SERVER_ROUTES_H
+#define MESHD_SERVER_ROUTES_H
+
+#include "http.h"
+#include "io.h"
+#include "jobs.h"
+#include "stats.h"
+
+struct stored;
+
+/* Parse the request body as a mesh (by Content-Type, sniffed for octet-stream) and store
+ * it. Returns the referenced entry, or NULL after replying with the error (*ret). */
+struct stored *routes_upload(struct request *rq, enum MHD_Result *ret);
+
+/* Reply with the mesh of e in format (stats are added to the JSON form when not NULL). */
+enum MHD_Result routes_reply_mesh(struct request *rq, const struct stored *e,
+                                  meshd_format format, const meshd_stats *stats);
+
+/* The ?format= of the request, or fallback when absent; UNKNOWN after replying 400. */
+meshd_format routes_output_format(struct request *rq, meshd_format fallback, enum MHD_Result *ret);
+
+struct job;
+
+/* Reply 429 (with Retry-After) or 503 for a refused submission. */
+enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r);
+
+/* Add Location: /v1/jobs/{id} to the reply. */
+void routes_job_location(struct request *rq, const struct job *j);
+
+#endif

@@ -1,0 +1,140 @@
+/* POST /v1/jobs, GET /v1/jobs/{id}, DELETE /v1/jobs/{id} */
+#include <stdio.h>
+#include <string.h>
+#include <strings.h>
+
+#include "jobs.h"
+#include "reply.h"
+#include "router.h"
+#include "routes.h"
+#include "store.h"
+
+/* Set params from a JSON object, each value by its JSON type. 0, or -1 with run filled. */
+static int params_from_json(meshd_params *p, const cJSON *obj, meshd_run *run)
+{
+    const cJSON *v;
+    cJSON_ArrayForEach(v, obj) {
+        meshd_status st;
+        if (cJSON_IsNumber(v))
+            st = meshd_params_set_number(p, v->string, v->valuedouble, run);
+        else if (cJSON_IsBool(v))
+            st = meshd_params_set_bool(p, v->string, cJSON_IsTrue(v), run);
+        else if (cJSON_IsString(v))
+            st = meshd_params_set_string(p, v->string, v->valuestring, run);
+        else
+            st = meshd_fail_param(run, MESHD_E_PARAM, v->string,
+                                  "parameter %s must be a number, boolean or string", v->string);
+        if (st) return -1;
+    }
+    return 0;
+}
+
+enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r)
+{
+    if (r == SUBMIT_DRAINING)
+        return reply_problem(rq, "shutting-down", NULL, 0, "the daemon is shutting down; no new jobs");
+    char retry[32];
+    snprintf(retry, sizeof retry, "%.0f", jobs_retry_after(rq->srv->jobs));
+    reply_header(rq, MHD_HTTP_HEADER_RETRY_AFTER, retry);
+    return reply_problem(rq, "queue-full", NULL, 0,
+                         "the job queue is full (%ld waiting); retry after %s s",
+                         rq->srv->cfg.queue, retry);
+}
+
+void routes_job_location(struct request *rq, const struct job *j)
+{
+    char location[64];
+    snprintf(location, sizeof location, "/v1/jobs/%s", j->id);
+    reply_header(rq, MHD_HTTP_HEADER_LOCATION, location);
+}
+
+enum MHD_Result routes_job_post(struct request *rq)
+{
+    const char *ct = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
+    if (ct && strncasecmp(ct, "application/json", 16) != 0)
+        return reply_problem(rq, "unsupported-media-type", NULL, 0,
+                             "POST /v1/jobs takes application/json, not '%.100s'", ct);
+    const char *end = NULL;
+    cJSON *body = rq->body ? cJSON_ParseWithLengthOpts(rq->body, rq->body_len, &end, 0) : NULL;
+    if (!body) {
+        if (!rq->body_len)
+            return reply_problem(rq, "invalid-json", NULL, 0,
+                                 "the body is empty: expected {\"mesh\", \"operation\", \"params\"}");
+        return reply_problem(rq, "invalid-json", NULL, 0, "the body is not valid JSON (near byte %ld)",
+                             end ? (long)(end - rq->body) : 0L);
+    }
+    enum MHD_Result ret;
+    const cJSON *v;
+    if (!cJSON_IsObject(body)) {
+        ret = reply_problem(rq, "bad-request", NULL, 0, "the body must be a JSON object");
+        goto done;
+    }
+    cJSON_ArrayForEach(v, body)
+        if (strcmp(v->string, "mesh") && strcmp(v->string, "operation") && strcmp(v->string, "params")) {
+            ret = reply_problem(rq, "bad-request", v->string, 0,
+                                "unknown member '%.64s' (expected mesh, operation, params)", v->string);
+            goto done;
+        }
+    const cJSON *mesh = cJSON_GetObjectItemCaseSensitive(body, "mesh");
+    const cJSON *opname = cJSON_GetObjectItemCaseSensitive(body, "operation");
+    const cJSON *params = cJSON_GetObjectItemCaseSensitive(body, "params");
+    if (!cJSON_IsString(mesh) || !cJSON_IsString(opname) || (params && !cJSON_IsObject(params))) {
+        ret = reply_problem(rq, "bad-request",
+                            !cJSON_IsString(mesh) ? "mesh" : !cJSON_IsString(opname) ? "operation" : "params", 0,
+                            "expected {\"mesh\": string, \"operation\": string, \"params\": object}");
+        goto done;
+    }
+    const meshd_op *op = meshd_ops_find(opname->valuestring);
+    if (!op) {
+        ret = reply_problem(rq, "unknown-operation", "operation", 0,
+                            "no operation '%.64s' (see GET /v1/operations)", opname->valuestring);
+        goto done;
+    }
+    meshd_params p;
+    meshd_params_init(&p, op);
+    meshd_run run;
+    meshd_run_init(&run);
+    if (params && params_from_json(&p, params, &run)) {
+        ret = reply_run_error(rq, &run);
+        goto done;
+    }
+    struct stored *input = store_get(rq->srv->store, mesh->valuestring);
+    if (!input) {
+        ret = reply_problem(rq, "not-found", "mesh", 0, "no mesh '%.64s' (unknown, deleted or expired)",
+                            mesh->valuestring);
+        goto done;
+    }
+    struct job *j = NULL;
+    enum submit_result r = jobs_submit(rq->srv->jobs, input, op, &p, NULL, &j);
+    if (r != SUBMIT_OK) {
+        ret = routes_queue_refusal(rq, r);
+        goto done;
+    }
+    routes_job_location(rq, j);
+    ret = reply_json(rq, MHD_HTTP_ACCEPTED, jobs_describe(rq->srv->jobs, j));
+    jobs_release(rq->srv->jobs, j);
+done:
+    cJSON_Delete(body);
+    return ret;
+}
+
+enum MHD_Result routes_job_get(struct request *rq)
+{
+    struct job *j = jobs_get(rq->srv->jobs, rq->id);
+    if (!j) return reply_problem(rq, "not-found", NULL, 0, "no job %s (unknown or expired)", rq->id);
+    cJSON *o = jobs_describe(rq->srv->jobs, j);
+    jobs_release(rq->srv->jobs, j);
+    return reply_json(rq, MHD_HTTP_OK, o);
+}
+
+enum MHD_Result routes_job_delete(struct request *rq)
+{
+    int r = jobs_cancel(rq->srv->jobs, rq->id);
+    if (r == -1) return reply_problem(rq, "not-found", NULL, 0, "no job %s (unknown or expired)", rq->id);
+    if (r == -2) return reply_problem(rq, "conflict", NULL, 0, "job %s has already finished", rq->id);
+    struct job *j = jobs_get(rq->srv->jobs, rq->id);
+    if (!j) return reply_empty(rq, MHD_HTTP_NO_CONTENT);
+    cJSON *o = jobs_describe(rq->srv->jobs, j);
+    jobs_release(rq->srv->jobs, j);
+    return reply_json(rq, r == 0 ? MHD_HTTP_OK : MHD_HTTP_ACCEPTED, o);
+}

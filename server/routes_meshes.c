@@ -1,0 +1,154 @@
+/* POST /v1/meshes, GET /v1/meshes/{id}, GET /v1/meshes/{id}/data, DELETE /v1/meshes/{id} */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#include "reply.h"
+#include "router.h"
+#include "routes.h"
+#include "store.h"
+
+/* The format a Content-Type names: UNKNOWN means sniff; -1 means not a mesh type. */
+static int media_format(const char *ct)
+{
+    if (!ct || !ct[0]) return MESHD_FORMAT_UNKNOWN;
+    size_t n = strcspn(ct, "; ");
+    static const struct { const char *type; int format; } types[] = {
+        {"model/obj", MESHD_FORMAT_OBJ}, {"text/plain", MESHD_FORMAT_OBJ},
+        {"application/x-tgif", MESHD_FORMAT_OBJ}, {"application/octet-stream", MESHD_FORMAT_UNKNOWN},
+        /* curl --data-binary's default: sniff, so that the obvious command works */
+        {"application/x-www-form-urlencoded", MESHD_FORMAT_UNKNOWN},
+        {"application/x-ply", MESHD_FORMAT_PLY}, {"application/x-draco", MESHD_FORMAT_DRC},
+    };
+    for (size_t i = 0; i < sizeof types / sizeof types[0]; i++)
+        if (strlen(types[i].type) == n && strncasecmp(ct, types[i].type, n) == 0) return types[i].format;
+    return -1;
+}
+
+struct stored *routes_upload(struct request *rq, enum MHD_Result *ret)
+{
+    const char *ct = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
+    int format = media_format(ct);
+    if (format < 0) {
+        *ret = reply_problem(rq, "unsupported-media-type", NULL, 0,
+                             "Content-Type '%.100s' is not a mesh type (model/obj, "
+                             "application/octet-stream)", ct);
+        return NULL;
+    }
+    if (format == MESHD_FORMAT_UNKNOWN) format = meshd_format_sniff(rq->body, rq->body_len);
+    if (format != MESHD_FORMAT_UNKNOWN && !meshd_format_readable(format)) {
+        *ret = reply_problem(rq, "unsupported-media-type", NULL, 0,
+                             "%s uploads are not supported yet (OBJ is)", meshd_format_name(format));
+        return NULL;
+    }
+    if (rq->body_len == 0) {
+        *ret = reply_problem(rq, "invalid-mesh", NULL, 0, "the request body is empty");
+        return NULL;
+    }
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_read_limits limits = {.max_vertices = (size_t)rq->srv->cfg.max_vertices};
+    meshd_mesh *m = NULL;
+    if (meshd_io_read(rq->body, rq->body_len, format, &limits, &m, &run)) {
+        *ret = reply_run_error(rq, &run);
+        return NULL;
+    }
+    size_t bytes = rq->body_len;
+    /* the body is parsed: give its memory back before the mesh is stored */
+    free(rq->body);
+    rq->body = NULL;
+    rq->body_cap = 0;
+    struct stored *e = store_put(rq->srv->store, m, format, bytes, NULL, &run);
+    if (!e) *ret = reply_run_error(rq, &run);
+    return e;
+}
+
+enum MHD_Result routes_mesh_post(struct request *rq)
+{
+    enum MHD_Result ret = MHD_NO;
+    struct stored *e = routes_upload(rq, &ret);
+    if (!e) return ret;
+    char location[64];
+    snprintf(location, sizeof location, "/v1/meshes/%s", e->id);
+    reply_header(rq, MHD_HTTP_HEADER_LOCATION, location);
+    cJSON *o = store_describe(e);
+    store_release(rq->srv->store, e);
+    return reply_json(rq, MHD_HTTP_CREATED, o);
+}
+
+static enum MHD_Result not_found(struct request *rq)
+{
+    return reply_problem(rq, "not-found", NULL, 0, "no mesh %s (unknown, deleted or expired)", rq->id);
+}
+
+enum MHD_Result routes_mesh_get(struct request *rq)
+{
+    struct stored *e = store_get(rq->srv->store, rq->id);
+    if (!e) return not_found(rq);
+    cJSON *o = store_describe(e);
+    store_release(rq->srv->store, e);
+    return reply_json(rq, MHD_HTTP_OK, o);
+}
+
+meshd_format routes_output_format(struct request *rq, meshd_format fallback, enum MHD_Result *ret)
+{
+    const char *name = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "format");
+    meshd_format f = name ? meshd_format_from_name(name) : fallback;
+    if (!meshd_format_writable(f)) {
+        if (!name) return MESHD_FORMAT_OBJ;
+        *ret = reply_problem(rq, "invalid-parameter", "format", 0,
+                             "format '%.32s' is not one of obj, ply, json", name);
+        return MESHD_FORMAT_UNKNOWN;
+    }
+    return f;
+}
+
+enum MHD_Result routes_reply_mesh(struct request *rq, const struct stored *e,
+                                  meshd_format format, const meshd_stats *stats)
+{
+    char *data = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&data, &len);
+    if (!f) return reply_problem(rq, "out-of-memory", NULL, 0, "no memory to write the mesh");
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_status st = meshd_io_write(f, format, e->mesh, stats, &run);
+    if (fclose(f) && st == MESHD_OK) st = MESHD_E_NOMEM;
+    if (st) {
+        free(data);
+        return reply_problem(rq, st == MESHD_E_NOMEM ? "out-of-memory" : "internal", NULL, 0,
+                             "writing the mesh failed: %s", run.message);
+    }
+    return reply_bytes(rq, MHD_HTTP_OK, meshd_format_media_type(format), data, len);
+}
+
+enum MHD_Result routes_mesh_data(struct request *rq)
+{
+    enum MHD_Result ret = MHD_NO;
+    struct stored *e = store_get(rq->srv->store, rq->id);
+    if (!e) return not_found(rq);
+    meshd_format format = routes_output_format(rq, e->format, &ret);
+    if (format == MESHD_FORMAT_UNKNOWN) {
+        store_release(rq->srv->store, e);
+        return ret;
+    }
+    char etag[64];
+    snprintf(etag, sizeof etag, "\"%s-%s\"", e->id, meshd_format_name(format));
+    reply_header(rq, MHD_HTTP_HEADER_ETAG, etag);
+    reply_header(rq, MHD_HTTP_HEADER_CACHE_CONTROL, "private, max-age=31536000, immutable");
+    const char *inm = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_IF_NONE_MATCH);
+    if (inm && strcmp(inm, etag) == 0) {
+        store_release(rq->srv->store, e);
+        return reply_empty(rq, MHD_HTTP_NOT_MODIFIED);
+    }
+    ret = routes_reply_mesh(rq, e, format, NULL);
+    store_release(rq->srv->store, e);
+    return ret;
+}
+
+enum MHD_Result routes_mesh_delete(struct request *rq)
+{
+    if (store_delete(rq->srv->store, rq->id)) return not_found(rq);
+    return reply_empty(rq, MHD_HTTP_NO_CONTENT);
+}

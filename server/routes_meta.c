@@ -1,0 +1,73 @@
+/* GET /v1/health, GET /v1/ready, GET /metrics, GET /v1/operations */
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "jobs.h"
+#include "metrics.h"
+#include "ops.h"
+#include "reply.h"
+#include "router.h"
+#include "store.h"
+#include "version.h"
+
+enum MHD_Result routes_health(struct request *rq)
+{
+    struct server *srv = rq->srv;
+    size_t queued, capacity, running, held, meshes, bytes;
+    jobs_counts(srv->jobs, &queued, &capacity, &running, &held);
+    store_counts(srv->store, &meshes, &bytes);
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "status", "ok");
+    cJSON_AddStringToObject(o, "version", MESHD_VERSION);
+    cJSON_AddNumberToObject(o, "workers", (double)srv->cfg.workers);
+    cJSON_AddNumberToObject(o, "queue_depth", (double)queued);
+    cJSON_AddNumberToObject(o, "queue_capacity", (double)capacity);
+    cJSON_AddNumberToObject(o, "jobs_running", (double)running);
+    cJSON_AddNumberToObject(o, "jobs_held", (double)held);
+    cJSON_AddNumberToObject(o, "meshes_stored", (double)meshes);
+    cJSON_AddNumberToObject(o, "bytes_stored", (double)bytes);
+    cJSON_AddNumberToObject(o, "uptime_s", meshd_now() - srv->started);
+    cJSON_AddBoolToObject(o, "draining", atomic_load(&srv->draining));
+    return reply_json(rq, MHD_HTTP_OK, o);
+}
+
+enum MHD_Result routes_ready(struct request *rq)
+{
+    struct server *srv = rq->srv;
+    if (atomic_load(&srv->draining))
+        return reply_problem(rq, "shutting-down", NULL, 0, "the daemon is draining");
+    size_t queued, capacity, running, held;
+    jobs_counts(srv->jobs, &queued, &capacity, &running, &held);
+    if (queued >= capacity) {
+        char retry[32];
+        snprintf(retry, sizeof retry, "%.0f", jobs_retry_after(srv->jobs));
+        reply_header(rq, MHD_HTTP_HEADER_RETRY_AFTER, retry);
+        return reply_problem(rq, "queue-full", NULL, 0, "the job queue is full (%zu waiting)", queued);
+    }
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddBoolToObject(o, "ready", 1);
+    return reply_json(rq, MHD_HTTP_OK, o);
+}
+
+enum MHD_Result routes_metrics(struct request *rq)
+{
+    size_t len = 0;
+    char *text = metrics_render(rq->srv->metrics, rq->srv, &len);
+    if (!text) return reply_problem(rq, "internal", NULL, 0, "cannot render the metrics");
+    return reply_bytes(rq, MHD_HTTP_OK, "text/plain; version=0.0.4; charset=utf-8", text, len);
+}
+
+enum MHD_Result routes_operations(struct request *rq)
+{
+    char *text = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&text, &len);
+    if (!f) return reply_problem(rq, "internal", NULL, 0, "out of memory");
+    meshd_status st = meshd_ops_write_json(f, NULL);
+    fclose(f);
+    if (st) {
+        free(text);
+        return reply_problem(rq, "internal", NULL, 0, "cannot write the operation table");
+    }
+    return reply_bytes(rq, MHD_HTTP_OK, "application/json", text, len);
+}

@@ -1,0 +1,100 @@
+/* POST /v1/process?operation=NAME&format=FMT&PARAM=VALUE...: upload, run, wait, answer.
+ * The request is suspended while its job runs (no worker and no HTTP thread is held) and
+ * resumed by the worker that ends the job; the handler then runs again and replies. */
+#include <stdio.h>
+#include <string.h>
+
+#include "jobs.h"
+#include "reply.h"
+#include "router.h"
+#include "routes.h"
+#include "store.h"
+
+struct query {
+    meshd_params *params;
+    meshd_run *run;
+    bool failed;
+};
+
+static enum MHD_Result each_arg(void *cls, enum MHD_ValueKind kind, const char *key, const char *value)
+{
+    (void)kind;
+    struct query *q = cls;
+    if (q->failed || strcmp(key, "operation") == 0 || strcmp(key, "format") == 0) return MHD_YES;
+    if (meshd_params_set_text(q->params, key, value ? value : "", q->run)) q->failed = true;
+    return MHD_YES;
+}
+
+/* Build a meshd_stats from the job's stats JSON, for the JSON form of the result. */
+static meshd_stats *stats_from_json(const cJSON *o)
+{
+    meshd_stats *s = meshd_stats_create(NULL);
+    const cJSON *v;
+    cJSON_ArrayForEach(v, o) {
+        if (cJSON_IsString(v)) meshd_stats_set_str(s, v->string, v->valuestring);
+        if (cJSON_IsNumber(v)) meshd_stats_set_num(s, v->string, v->valuedouble);
+    }
+    return s;
+}
+
+/* The job has ended: answer with its result or its problem. */
+static enum MHD_Result answer(struct request *rq)
+{
+    struct job *j = rq->job;
+    char format_name[16] = "";
+    const char *fmt = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "format");
+    snprintf(format_name, sizeof format_name, "%s", fmt ? fmt : "");
+    reply_header(rq, "X-Meshd-Job", j->id);
+    routes_job_location(rq, j);
+    if (j->status != JOB_SUCCEEDED) {
+        const char *slug = j->error_slug[0] ? j->error_slug : "internal";
+        if (j->status == JOB_CANCELED && atomic_load(&rq->srv->draining)) slug = "shutting-down";
+        return reply_problem(rq, slug, j->error_param, j->error_line, "%s", j->error_detail);
+    }
+    struct stored *e = store_get(rq->srv->store, j->result_id);
+    if (!e) return reply_problem(rq, "not-found", NULL, 0, "the result mesh has expired");
+    enum MHD_Result ret = MHD_NO;
+    meshd_format format = routes_output_format(rq, e->format, &ret);
+    if (format != MESHD_FORMAT_UNKNOWN) {
+        meshd_stats *stats = format == MESHD_FORMAT_JSON ? stats_from_json(j->stats) : NULL;
+        ret = routes_reply_mesh(rq, e, format, stats);
+        meshd_stats_free(stats);
+    }
+    store_release(rq->srv->store, e);
+    return ret;
+}
+
+enum MHD_Result routes_process(struct request *rq)
+{
+    if (rq->job) return answer(rq); /* resumed: the job has ended */
+
+    const char *opname = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "operation");
+    if (!opname)
+        return reply_problem(rq, "invalid-parameter", "operation", 0,
+                             "missing ?operation= (see GET /v1/operations)");
+    const meshd_op *op = meshd_ops_find(opname);
+    if (!op)
+        return reply_problem(rq, "unknown-operation", "operation", 0,
+                             "no operation '%.64s' (see GET /v1/operations)", opname);
+    const char *fmt = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "format");
+    if (fmt && !meshd_format_writable(meshd_format_from_name(fmt)))
+        return reply_problem(rq, "invalid-parameter", "format", 0,
+                             "format '%.32s' is not one of obj, ply, json", fmt);
+    meshd_params p;
+    meshd_params_init(&p, op);
+    meshd_run run;
+    meshd_run_init(&run);
+    struct query q = {&p, &run, false};
+    MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, each_arg, &q);
+    if (q.failed) return reply_run_error(rq, &run);
+
+    enum MHD_Result ret = MHD_NO;
+    struct stored *input = routes_upload(rq, &ret);
+    if (!input) return ret;
+    struct job *j = NULL;
+    enum submit_result r = jobs_submit(rq->srv->jobs, input, op, &p, rq, &j);
+    if (r != SUBMIT_OK) return routes_queue_refusal(rq, r);
+    rq->job = j; /* our reference, given back when the request completes */
+    if (jobs_wait(rq->srv->jobs, j, rq)) return MHD_YES;
+    return answer(rq);
+}

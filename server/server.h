@@ -1,0 +1,27 @@
+/* server: the daemon's parts, passed explicitly (no globals). */
+#ifndef MESHD_SERVER_SERVER_H
+#define MESHD_SERVER_SERVER_H
+
+#include <stdatomic.h>
+
+#include "config.h"
+
+struct MHD_Daemon;
+struct store;
+struct jobs;
+struct metrics;
+
+struct server {
+    struct config cfg;
+    struct MHD_Daemon *mhd;
+    struct store *store;
+    struct jobs *jobs;
+    struct metrics *metrics;
+    atomic_int draining;      /* SIGTERM received: not ready, no new jobs */
+    double started;           /* meshd_now() at start */
+};
+
+/* `meshd serve`: run the daemon until SIGTERM/SIGINT; returns the exit code. */
+int serve_main(int argc, char **argv);
+
+#endif

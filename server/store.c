@@ -1,0 +1,460 @@
+#include "store.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <pthread.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/random.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "alloc.h"
+#include "config.h"
+#include "facts.h"
+#include "log.h"
+#include "topology.h"
+
+#define BUCKETS 4096
+
+struct store {
+    pthread_mutex_t lock;
+    struct stored *bucket[BUCKETS];
+    size_t count, memory;
+    double ttl;
+    char dir[1100];            /* DIR/meshes, "" for memory only */
+};
+
+void store_new_id(char id[33])
+{
+    unsigned char r[16];
+    size_t got = 0;
+    while (got < sizeof r) {
+        ssize_t n = getrandom(r + got, sizeof r - got, 0);
+        if (n > 0) got += (size_t)n;
+    }
+    for (int i = 0; i < 16; i++) snprintf(id + 2 * i, 3, "%02x", r[i]);
+}
+
+static size_t hash(const char *id)
+{
+    return (size_t)strtoul((char[9]){id[0], id[1], id[2], id[3], id[4], id[5], id[6], id[7], 0},
+                           NULL, 16) % BUCKETS;
+}
+
+static size_t mesh_memory(const meshd_mesh *m)
+{
+    size_t b = m->vertex_count * 24 + m->face_count * 12 + m->texcoord_count * 16;
+    if (m->face_texcoords) b += m->face_count * 12;
+    for (size_t i = 0; i < m->vertex_fields.count; i++)
+        b += m->vertex_count * m->vertex_fields.items[i].dims * 8;
+    for (size_t i = 0; i < m->face_fields.count; i++)
+        b += m->face_count * m->face_fields.items[i].dims * 8;
+    return b;
+}
+
+/* ---- the on-disk form: lossless, little-endian as in memory ---- */
+
+static const char magic[8] = {'M', 'E', 'S', 'H', 'D', 1, 0, 0};
+
+static int write_fields(FILE *f, const meshd_fields *fs, size_t elems)
+{
+    for (size_t i = 0; i < fs->count; i++) {
+        uint32_t n = (uint32_t)strlen(fs->items[i].name), d = fs->items[i].dims;
+        if (fwrite(&n, 4, 1, f) != 1 || fwrite(fs->items[i].name, 1, n, f) != n ||
+            fwrite(&d, 4, 1, f) != 1 ||
+            fwrite(fs->items[i].data, 8, elems * d, f) != elems * d)
+            return -1;
+    }
+    return 0;
+}
+
+static int write_mesh_file(const char *path, const meshd_mesh *m)
+{
+    char tmp[1300];
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *f = fopen(tmp, "wb");
+    if (!f) return -1;
+    uint64_t h[8] = {m->vertex_count, m->face_count, m->texcoord_count, m->vertex_fields.count,
+                     m->face_fields.count, m->unreferenced_vertices, m->polygons_triangulated,
+                     m->dropped_faces};
+    int bad = fwrite(magic, 8, 1, f) != 1 || fwrite(h, 8, 8, f) != 8 ||
+              fwrite(m->positions, 8, 3 * m->vertex_count, f) != 3 * m->vertex_count ||
+              fwrite(m->faces, 4, 3 * m->face_count, f) != 3 * m->face_count;
+    if (!bad && m->texcoord_count)
+        bad = fwrite(m->texcoords, 8, 2 * m->texcoord_count, f) != 2 * m->texcoord_count ||
+              fwrite(m->face_texcoords, 4, 3 * m->face_count, f) != 3 * m->face_count;
+    if (!bad) bad = write_fields(f, &m->vertex_fields, m->vertex_count) ||
+                    write_fields(f, &m->face_fields, m->face_count);
+    bad |= fclose(f) != 0;
+    if (bad || rename(tmp, path)) {
+        unlink(tmp);
+        return -1;
+    }
+    return 0;
+}
+
+static int read_fields(FILE *f, meshd_mesh *m, bool per_face, uint64_t count)
+{
+    size_t elems = per_face ? m->face_count : m->vertex_count;
+    for (uint64_t i = 0; i < count; i++) {
+        uint32_t n, d;
+        char name[256];
+        if (fread(&n, 4, 1, f) != 1 || n == 0 || n >= sizeof name || fread(name, 1, n, f) != n ||
+            fread(&d, 4, 1, f) != 1 || d == 0 || d > 64)
+            return -1;
+        name[n] = 0;
+        double *data = meshd_mesh_add_field(m, per_face, name, d, NULL);
+        if (!data || fread(data, 8, elems * d, f) != elems * d) return -1;
+    }
+    return 0;
+}
+
+static meshd_mesh *read_mesh_file(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    struct stat sb;
+    char mg[8];
+    uint64_t h[8];
+    meshd_mesh *m = NULL;
+    if (fstat(fileno(f), &sb) || fread(mg, 8, 1, f) != 1 || memcmp(mg, magic, 8) ||
+        fread(h, 8, 8, f) != 1 * 8)
+        goto bad;
+    /* sizes must fit the file before anything is allocated */
+    if (h[0] > (uint64_t)sb.st_size / 24 || h[1] > (uint64_t)sb.st_size / 12 ||
+        h[2] > (uint64_t)sb.st_size / 16 || h[3] > 1024 || h[4] > 1024)
+        goto bad;
+    if (!(m = meshd_mesh_create(h[0], h[1], NULL))) goto bad;
+    m->unreferenced_vertices = h[5], m->polygons_triangulated = h[6], m->dropped_faces = h[7];
+    if (fread(m->positions, 8, 3 * h[0], f) != 3 * h[0] || fread(m->faces, 4, 3 * h[1], f) != 3 * h[1])
+        goto bad;
+    if (h[2]) {
+        m->texcoord_count = h[2];
+        m->texcoords = meshd_malloc_array(h[2], 16);
+        m->face_texcoords = meshd_malloc_array(h[1], 12);
+        if (!m->texcoords || !m->face_texcoords || fread(m->texcoords, 8, 2 * h[2], f) != 2 * h[2] ||
+            fread(m->face_texcoords, 4, 3 * h[1], f) != 3 * h[1])
+            goto bad;
+        for (size_t i = 0; i < 3 * h[1]; i++)
+            if (m->face_texcoords[i] < 0 || (uint64_t)m->face_texcoords[i] >= h[2]) goto bad;
+    }
+    if (read_fields(f, m, false, h[3]) || read_fields(f, m, true, h[4])) goto bad;
+    if (meshd_mesh_validate(m, NULL)) goto bad;
+    fclose(f);
+    return m;
+bad:
+    fclose(f);
+    meshd_mesh_free(m);
+    return NULL;
+}
+
+static void path_of(const struct store *s, const char *id, const char *ext, char *buf, size_t n)
+{
+    snprintf(buf, n, "%s/%s%s", s->dir, id, ext);
+}
+
+static cJSON *meta_json(const struct stored *e)
+{
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "id", e->id);
+    cJSON_AddStringToObject(o, "format", meshd_format_name(e->format));
+    cJSON_AddNumberToObject(o, "bytes", (double)e->bytes);
+    cJSON_AddNumberToObject(o, "memory", (double)e->memory);
+    cJSON_AddNumberToObject(o, "created", e->created);
+    cJSON_AddNumberToObject(o, "expires", e->expires);
+    cJSON_AddStringToObject(o, "source_job", e->source_job);
+    cJSON_AddItemToObject(o, "facts", cJSON_Duplicate(e->facts, 1));
+    return o;
+}
+
+static void write_meta(const struct store *s, const struct stored *e)
+{
+    char path[1200], tmp[1220];
+    path_of(s, e->id, ".json", path, sizeof path);
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    cJSON *o = meta_json(e);
+    char *text = o ? cJSON_PrintUnformatted(o) : NULL;
+    FILE *f = text ? fopen(tmp, "w") : NULL;
+    if (f && fputs(text, f) >= 0 && fclose(f) == 0)
+        rename(tmp, path);
+    else if (f)
+        fclose(f);
+    cJSON_free(text);
+    cJSON_Delete(o);
+}
+
+static void remove_files(const struct store *s, const char *id)
+{
+    char path[1200];
+    path_of(s, id, ".json", path, sizeof path);
+    unlink(path);
+    path_of(s, id, ".mesh", path, sizeof path);
+    unlink(path);
+}
+
+/* ---- the table ---- */
+
+static void entry_free(struct stored *e)
+{
+    meshd_mesh_free(e->mesh);
+    cJSON_Delete(e->facts);
+    free(e);
+}
+
+static void insert(struct store *s, struct stored *e)
+{
+    size_t b = hash(e->id);
+    e->next = s->bucket[b];
+    s->bucket[b] = e;
+    s->count++;
+    s->memory += e->mesh ? e->memory : 0;
+}
+
+static struct stored *find(struct store *s, const char *id)
+{
+    for (struct stored *e = s->bucket[hash(id)]; e; e = e->next)
+        if (strcmp(e->id, id) == 0 && !e->deleted) return e;
+    return NULL;
+}
+
+/* Unlink e from its bucket (lock held). */
+static void unlink_entry(struct store *s, struct stored *e)
+{
+    struct stored **p = &s->bucket[hash(e->id)];
+    while (*p && *p != e) p = &(*p)->next;
+    if (*p) *p = e->next;
+    s->count--;
+    s->memory -= e->mesh ? e->memory : 0;
+}
+
+static void load_dir(struct store *s)
+{
+    DIR *d = opendir(s->dir);
+    if (!d) return;
+    struct dirent *de;
+    size_t loaded = 0;
+    while ((de = readdir(d))) {
+        size_t n = strlen(de->d_name);
+        if (n != 37 || strcmp(de->d_name + 32, ".json") != 0) continue;
+        char path[1200];
+        snprintf(path, sizeof path, "%s/%s", s->dir, de->d_name);
+        FILE *f = fopen(path, "r");
+        if (!f) continue;
+        char *text = NULL;
+        size_t len = 0;
+        FILE *mem = open_memstream(&text, &len);
+        char buf[8192];
+        size_t got;
+        while ((got = fread(buf, 1, sizeof buf, f)) > 0) fwrite(buf, 1, got, mem);
+        fclose(f);
+        fclose(mem);
+        cJSON *o = cJSON_Parse(text);
+        free(text);
+        const cJSON *id = cJSON_GetObjectItemCaseSensitive(o, "id");
+        const cJSON *facts = cJSON_GetObjectItemCaseSensitive(o, "facts");
+        struct stored *e = calloc(1, sizeof *e);
+        if (!e || !cJSON_IsString(id) || strlen(id->valuestring) != 32 || !cJSON_IsObject(facts)) {
+            free(e);
+            cJSON_Delete(o);
+            continue;
+        }
+        snprintf(e->id, sizeof e->id, "%s", id->valuestring);
+        e->format = meshd_format_from_name(cJSON_GetStringValue(cJSON_GetObjectItem(o, "format")));
+        e->bytes = (size_t)cJSON_GetNumberValue(cJSON_GetObjectItem(o, "bytes"));
+        e->memory = (size_t)cJSON_GetNumberValue(cJSON_GetObjectItem(o, "memory"));
+        e->created = cJSON_GetNumberValue(cJSON_GetObjectItem(o, "created"));
+        e->expires = cJSON_GetNumberValue(cJSON_GetObjectItem(o, "expires"));
+        const char *src = cJSON_GetStringValue(cJSON_GetObjectItem(o, "source_job"));
+        snprintf(e->source_job, sizeof e->source_job, "%s", src ? src : "");
+        e->facts = cJSON_DetachItemFromObject(o, "facts");
+        cJSON_Delete(o);
+        insert(s, e);
+        loaded++;
+    }
+    closedir(d);
+    if (loaded) log_event("info", "store loaded", "meshes=%zu dir=%s", loaded, s->dir);
+}
+
+struct store *store_create(const struct config *cfg)
+{
+    struct store *s = calloc(1, sizeof *s);
+    if (!s) return NULL;
+    pthread_mutex_init(&s->lock, NULL);
+    s->ttl = cfg->result_ttl;
+    if (cfg->data_dir[0]) {
+        snprintf(s->dir, sizeof s->dir, "%s/meshes", cfg->data_dir);
+        mkdir(cfg->data_dir, 0700);
+        if (mkdir(s->dir, 0700) && errno != EEXIST) {
+            log_event("error", "data dir", "dir=%s detail=\"%s\"", s->dir, strerror(errno));
+            free(s);
+            return NULL;
+        }
+        load_dir(s);
+    }
+    return s;
+}
+
+void store_free(struct store *s)
+{
+    if (!s) return;
+    for (size_t b = 0; b < BUCKETS; b++)
+        for (struct stored *e = s->bucket[b], *next; e; e = next) {
+            next = e->next;
+            entry_free(e);
+        }
+    pthread_mutex_destroy(&s->lock);
+    free(s);
+}
+
+struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format, size_t bytes,
+                         const char *source_job, meshd_run *run)
+{
+    meshd_topology *t = meshd_topology_compute(mesh, run);
+    cJSON *facts = t ? facts_json(mesh, t) : NULL;
+    meshd_topology_free(t);
+    cJSON *fields = facts ? cJSON_AddArrayToObject(facts, "fields") : NULL;
+    for (size_t i = 0; fields && i < mesh->vertex_fields.count; i++)
+        cJSON_AddItemToArray(fields, cJSON_CreateString(mesh->vertex_fields.items[i].name));
+    struct stored *e = facts ? calloc(1, sizeof *e) : NULL;
+    if (!e) {
+        if (t && !facts) meshd_fail(run, MESHD_E_NOMEM, "out of memory for the mesh facts");
+        if (facts) meshd_fail(run, MESHD_E_NOMEM, "out of memory for the store");
+        cJSON_Delete(facts);
+        meshd_mesh_free(mesh);
+        return NULL;
+    }
+    store_new_id(e->id);
+    e->mesh = mesh;
+    e->facts = facts;
+    e->format = format;
+    e->bytes = bytes;
+    e->memory = mesh_memory(mesh);
+    e->created = log_wall_now();
+    e->expires = e->created + s->ttl;
+    snprintf(e->source_job, sizeof e->source_job, "%s", source_job ? source_job : "");
+    e->refs = 1;
+    if (s->dir[0]) {
+        char path[1200];
+        path_of(s, e->id, ".mesh", path, sizeof path);
+        if (write_mesh_file(path, mesh))
+            log_event("error", "store write", "id=%s path=%s detail=\"%s\"", e->id, path,
+                      strerror(errno));
+        else
+            write_meta(s, e);
+    }
+    pthread_mutex_lock(&s->lock);
+    insert(s, e);
+    pthread_mutex_unlock(&s->lock);
+    return e;
+}
+
+struct stored *store_get(struct store *s, const char *id)
+{
+    pthread_mutex_lock(&s->lock);
+    struct stored *e = find(s, id);
+    double now = log_wall_now();
+    if (e && e->expires < now) e = NULL;
+    if (e) {
+        e->refs++;
+        e->expires = now + s->ttl;
+    }
+    pthread_mutex_unlock(&s->lock);
+    if (!e || e->mesh || !s->dir[0]) return e;
+    /* on disk only: load it (outside the lock; a concurrent load is resolved below) */
+    char path[1200];
+    path_of(s, id, ".mesh", path, sizeof path);
+    meshd_mesh *m = read_mesh_file(path);
+    pthread_mutex_lock(&s->lock);
+    if (!e->mesh && m) {
+        e->mesh = m;
+        s->memory += e->memory;
+        m = NULL;
+    }
+    bool ok = e->mesh != NULL;
+    pthread_mutex_unlock(&s->lock);
+    meshd_mesh_free(m);
+    if (!ok) {
+        log_event("error", "store read", "id=%s path=%s", id, path);
+        store_release(s, e);
+        return NULL;
+    }
+    return e;
+}
+
+void store_release(struct store *s, struct stored *e)
+{
+    if (!e) return;
+    pthread_mutex_lock(&s->lock);
+    bool gone = --e->refs == 0 && e->deleted;
+    pthread_mutex_unlock(&s->lock);
+    if (gone) entry_free(e);
+}
+
+/* Remove e (lock held): freed now when unused, else when its last user releases it. */
+static bool drop(struct store *s, struct stored *e)
+{
+    unlink_entry(s, e);
+    if (s->dir[0]) remove_files(s, e->id);
+    e->deleted = true;
+    return e->refs == 0;
+}
+
+int store_delete(struct store *s, const char *id)
+{
+    pthread_mutex_lock(&s->lock);
+    struct stored *e = find(s, id);
+    bool free_now = e && drop(s, e);
+    pthread_mutex_unlock(&s->lock);
+    if (free_now) entry_free(e);
+    return e ? 0 : -1;
+}
+
+void store_expire(struct store *s, double now)
+{
+    struct stored *dead = NULL;
+    pthread_mutex_lock(&s->lock);
+    for (size_t b = 0; b < BUCKETS; b++)
+        for (struct stored *e = s->bucket[b], *next; e; e = next) {
+            next = e->next;
+            if (e->expires < now && e->refs == 0 && drop(s, e)) {
+                e->next = dead;
+                dead = e;
+            }
+        }
+    pthread_mutex_unlock(&s->lock);
+    while (dead) {
+        struct stored *next = dead->next;
+        entry_free(dead);
+        dead = next;
+    }
+}
+
+void store_counts(struct store *s, size_t *meshes, size_t *bytes)
+{
+    pthread_mutex_lock(&s->lock);
+    *meshes = s->count;
+    *bytes = s->memory;
+    pthread_mutex_unlock(&s->lock);
+}
+
+cJSON *store_describe(const struct stored *e)
+{
+    cJSON *o = cJSON_Duplicate(e->facts, 1);
+    if (!o) return NULL;
+    char t[32];
+    cJSON_AddStringToObject(o, "id", e->id);
+    cJSON_AddStringToObject(o, "format", meshd_format_name(e->format));
+    cJSON_AddNumberToObject(o, "bytes", (double)e->bytes);
+    log_time_rfc3339(e->created, t);
+    cJSON_AddStringToObject(o, "created_at", t);
+    log_time_rfc3339(e->expires, t);
+    cJSON_AddStringToObject(o, "expires_at", t);
+    if (e->source_job[0])
+        cJSON_AddStringToObject(o, "source_job", e->source_job);
+    else
+        cJSON_AddNullToObject(o, "source_job");
+    return o;
+}

@@ -1,0 +1,64 @@
+/* store: the meshes the daemon holds (uploads and job results), by random 128-bit id.
+ *
+ * Entries are reference-counted: a job holds its input while it is queued or running, so
+ * a DELETE or an expiry never frees a mesh in use. Meshes expire result_ttl seconds after
+ * their last use. With a data directory, every mesh is also written there (DIR/meshes/
+ * ID.mesh, a lossless binary form of the mesh with its fields, and ID.json, its facts) and
+ * loaded again on demand after a restart. */
+#ifndef MESHD_SERVER_STORE_H
+#define MESHD_SERVER_STORE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include <cjson/cJSON.h>
+
+#include "io.h"
+#include "mesh.h"
+#include "run.h"
+
+struct config;
+
+struct stored {
+    char id[33];
+    meshd_mesh *mesh;          /* NULL while only on disk */
+    cJSON *facts;              /* the mesh facts (owned) */
+    meshd_format format;       /* the format it came in (results: their input's) */
+    size_t bytes;              /* size of the upload / of the result as stored */
+    size_t memory;             /* bytes the mesh takes in memory */
+    double created, expires;   /* wall clock */
+    char source_job[33];       /* "" for an upload */
+    int refs;
+    bool deleted;
+    struct stored *next;
+};
+
+struct store *store_create(const struct config *cfg);
+void store_free(struct store *s);
+
+/* Add a mesh (ownership taken, also on failure): computes its facts, gives it an id.
+ * Returns a referenced entry (release it), or NULL with the reason in run. */
+struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format, size_t bytes,
+                         const char *source_job, meshd_run *run);
+
+/* The entry of id with its mesh loaded, referenced and its expiry pushed back; NULL when
+ * unknown, expired, deleted, or (data dir) unreadable. */
+struct stored *store_get(struct store *s, const char *id);
+void store_release(struct store *s, struct stored *e);
+
+/* Delete id: 0, or -1 when unknown. */
+int store_delete(struct store *s, const char *id);
+
+/* The facts of e plus id, format, bytes, fields, created_at, expires_at, source_job. */
+cJSON *store_describe(const struct stored *e);
+
+/* Forget what has expired. */
+void store_expire(struct store *s, double now);
+
+/* Meshes held and the bytes they take in memory. */
+void store_counts(struct store *s, size_t *meshes, size_t *bytes);
+
+/* 32 random hex characters. */
+void store_new_id(char id[33]);
+
+#endif
