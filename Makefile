@@ -32,7 +32,7 @@ BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB := $(BUILD)/libmeshd.a
 MESHD := $(BUILD)/meshd
 
-.PHONY: all deps test unit cli bench fuzz clean
+.PHONY: all deps test unit cli bench fuzz clean run
 all: $(MESHD) $(LIB)
 
 deps:
@@ -68,6 +68,10 @@ $(BUILD)/bench/%: $(BUILD)/bench/%.o $(LIB)
 # Every unit test binary, then the CLI tests; one summary line at the end.
 test: $(UNIT_BIN) $(MESHD)
 	@MESHD=$(MESHD) ./tests/run.sh $(UNIT_BIN)
+
+# The daemon in the foreground, logging to stderr; flags from MESHD_* or ARGS="--workers 4".
+run: $(MESHD)
+	$(MESHD) serve $(ARGS)
 
 bench: $(BENCH_BIN) $(MESHD)
 	@MESHD=$(MESHD) ./bench/run.sh $(BUILD)

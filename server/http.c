@@ -25,7 +25,6 @@ static size_t upload_limit(const struct server *srv)
 
 static enum MHD_Result too_large(struct request *rq)
 {
-    rq->body_too_large = true;
     return reply_problem(rq, "payload-too-large", NULL, 0,
                          "request body over the upload limit of %ld MiB (--max-upload-mb)",
                          rq->srv->cfg.max_upload_mb);
@@ -69,7 +68,19 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
     if (*upload_size) {
         size_t n = *upload_size;
         *upload_size = 0;
-        if (rq->body_len + n > upload_limit(srv)) return too_large(rq);
+        if (rq->body_too_large || rq->body_len + n > upload_limit(srv)) {
+            /* MHD cannot answer in the middle of a body: drop the rest (nothing is kept)
+             * and answer 413 when it ends; a client that keeps sending far past the limit
+             * is cut off */
+            if (!rq->body_too_large) {
+                free(rq->body);
+                rq->body = NULL;
+                rq->body_cap = 0;
+                rq->body_too_large = true;
+            }
+            rq->body_len += n;
+            return rq->body_len > 4 * upload_limit(srv) + (64u << 20) ? MHD_NO : MHD_YES;
+        }
         if (rq->body_len + n + 1 > rq->body_cap) {
             size_t cap = rq->body_cap ? rq->body_cap : 64 * 1024;
             while (cap < rq->body_len + n + 1) cap *= 2;
@@ -84,6 +95,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
         rq->body[rq->body_len] = 0;
         return MHD_YES;
     }
+    if (rq->body_too_large) return too_large(rq);
     return router_dispatch(rq);
 }
 
@@ -156,12 +168,12 @@ int http_start(struct server *srv)
                      MHD_USE_ERROR_LOG;
     if (ss.ss_family == AF_INET6) flags |= MHD_USE_IPv6;
     srv->mhd = MHD_start_daemon(
-        flags, 0, NULL, NULL, on_request, srv, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss,
+        flags, 0, NULL, NULL, on_request, srv, MHD_OPTION_EXTERNAL_LOGGER, mhd_log, NULL,
+        MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss,
         MHD_OPTION_THREAD_POOL_SIZE, (unsigned)HTTP_THREADS, MHD_OPTION_CONNECTION_TIMEOUT,
         (unsigned)CONNECTION_TIMEOUT_S, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
         (size_t)CONNECTION_MEMORY, MHD_OPTION_CONNECTION_LIMIT, (unsigned)1000,
-        MHD_OPTION_NOTIFY_COMPLETED, on_completed, srv, MHD_OPTION_EXTERNAL_LOGGER, mhd_log,
-        NULL, MHD_OPTION_LISTENING_ADDRESS_REUSE, (unsigned)1, MHD_OPTION_END);
+        MHD_OPTION_NOTIFY_COMPLETED, on_completed, srv, MHD_OPTION_LISTENING_ADDRESS_REUSE, (unsigned)1, MHD_OPTION_END);
     if (!srv->mhd) {
         log_event("error", "listen", "listen=%s detail=\"cannot start the HTTP daemon\"",
                   srv->cfg.listen);
