@@ -75,6 +75,7 @@ run: $(MESHD)
 
 bench: $(BENCH_BIN) $(MESHD)
 	@MESHD=$(MESHD) ./bench/run.sh $(BUILD)
+	@MESHD=$(MESHD) ./bench/http.sh $(BUILD)
 
 # libFuzzer targets, clang only: `make fuzz FUZZ_TIME=60` runs each for that many seconds.
 FUZZ_TIME ?= 60

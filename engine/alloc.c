@@ -2,6 +2,8 @@
 
 #include <stdint.h>
 #include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
 
 static _Thread_local long fail_at = -1;
 static _Thread_local long attempts;
@@ -12,9 +14,26 @@ static int should_fail(void)
     return fail_at >= 0 && n >= fail_at;
 }
 
+/* Large arrays (a field of a big mesh) are aligned to 2 MiB and marked for transparent
+ * huge pages: on virtual machines a page fault costs about 10 us, and touching a 300 MB
+ * field page by page costs more than computing it. free() releases them as usual. */
+#define HUGE_ALLOC (4u << 20)
+#define HUGE_PAGE (2u << 20)
+
+static void *big_alloc(size_t size)
+{
+    void *p = NULL;
+    if (posix_memalign(&p, HUGE_PAGE, size)) return NULL;
+#ifdef MADV_HUGEPAGE
+    madvise(p, size, MADV_HUGEPAGE);
+#endif
+    return p;
+}
+
 void *meshd_malloc(size_t size)
 {
     if (should_fail()) return NULL;
+    if (size >= HUGE_ALLOC) return big_alloc(size);
     return malloc(size ? size : 1);
 }
 
@@ -22,6 +41,11 @@ void *meshd_calloc(size_t count, size_t size)
 {
     if (should_fail()) return NULL;
     if (count == 0 || size == 0) count = size = 1;
+    if (count <= SIZE_MAX / size && count * size >= HUGE_ALLOC) {
+        void *p = big_alloc(count * size);
+        if (p) memset(p, 0, count * size);
+        return p;
+    }
     return calloc(count, size);
 }
 

@@ -43,15 +43,16 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
         double n[3];
         cross3(n, e[1], e[2]); /* (p1 - p0) x (p2 - p0): twice the area vector */
         double dbl_area = sqrt(dot3(n, n));
-        double cot[3], angle[3];
+        double cot[3], angle[3], a2 = dbl_area * dbl_area;
         for (int k = 0; k < 3; k++) {
-            /* corner k between sides to k+1 (= -e[k+2]) and to k+2 (= e[k+1]) */
-            const double *a = e[(k + 2) % 3], *b = e[(k + 1) % 3];
-            double d = -dot3(a, b);
-            double scale = sqrt(l2[(k + 2) % 3] * l2[(k + 1) % 3]);
-            cot[k] = dbl_area > 1e-15 * scale ? d / dbl_area : 0.0;
-            angle[k] = atan2(dbl_area, d);
+            /* corner k between sides to k+1 (= e[k+2]) and to k+2 (= -e[k+1]) */
+            double d = -dot3(e[(k + 2) % 3], e[(k + 1) % 3]);
+            /* guarded cot: 0 when |cross| <= 1e-15 |u||v| (compared squared: no sqrt) */
+            cot[k] = a2 > 1e-30 * l2[(k + 2) % 3] * l2[(k + 1) % 3] ? d / dbl_area : 0.0;
+            if (k < 2) angle[k] = atan2(dbl_area, d);
         }
+        /* the angles of a triangle sum to pi: one atan2 fewer per face */
+        angle[2] = fmax(M_PI - angle[0] - angle[1], 0.0);
         if (area) {
             double A = 0.5 * dbl_area;
             int obtuse = -1;

@@ -115,11 +115,14 @@ char *metrics_render(struct metrics *m, struct server *srv, size_t *len)
     jobs_counts(srv->jobs, &queued, &capacity, &running, &held);
     store_counts(srv->store, &meshes, &bytes);
     pthread_mutex_lock(&m->lock);
-    fprintf(f, "# HELP meshd_http_requests_total HTTP requests answered, by route pattern, method and status.\n"
+    fprintf(f, "# HELP meshd_http_requests_total HTTP requests, by route pattern, method and status (aborted: the client left first).\n"
                "# TYPE meshd_http_requests_total counter\n");
-    for (size_t i = 0; i < m->nreq; i++)
-        fprintf(f, "meshd_http_requests_total{route=\"%s\",method=\"%s\",status=\"%u\"} %lu\n",
-                m->req[i].route, m->req[i].method, m->req[i].status, m->req[i].count);
+    for (size_t i = 0; i < m->nreq; i++) {
+        char status[16] = "aborted"; /* the client went away before an answer */
+        if (m->req[i].status) snprintf(status, sizeof status, "%u", m->req[i].status);
+        fprintf(f, "meshd_http_requests_total{route=\"%s\",method=\"%s\",status=\"%s\"} %lu\n",
+                m->req[i].route, m->req[i].method, status, m->req[i].count);
+    }
     fprintf(f, "# HELP meshd_jobs_total Jobs ended, by operation and outcome.\n"
                "# TYPE meshd_jobs_total counter\n");
     for (size_t i = 0; i < m->njob; i++)

@@ -1,6 +1,7 @@
 /* meshd serve: start the store, the workers and the HTTP daemon; expire old results once
  * a second; on SIGTERM or SIGINT drain (ready fails first, new jobs are refused, queued
  * jobs are canceled, running jobs get a grace period) and exit 0. */
+#include <malloc.h>
 #include <signal.h>
 #include <stdio.h>
 #include <string.h>
@@ -35,6 +36,11 @@ int serve_main(int argc, char **argv)
     pthread_sigmask(SIG_BLOCK, &stop, NULL);
     signal(SIGPIPE, SIG_IGN);
 
+    /* page faults are expensive on VMs (about 10 us each here): let malloc keep and reuse
+     * the memory of finished jobs instead of returning it to the kernel each time, up to a
+     * bound so an idle daemon still gives back most of a large job's memory */
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 64 << 20);
     meshd_sparse_init();
     srv.started = meshd_now();
     int rc = 5;

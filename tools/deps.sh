@@ -3,7 +3,7 @@
 # Runs apt-get through sudo when not root. Quiet and fast when everything is there.
 set -eu
 
-PACKAGES="gcc g++ make pkg-config clang libclang-rt-14-dev python3 curl
+PACKAGES="gcc g++ make pkg-config clang libclang-rt-14-dev python3 curl wrk
 libsuitesparse-dev libopenblas-dev libcjson-dev libmicrohttpd-dev libdraco-dev
 libcmocka-dev"
 

@@ -68,6 +68,8 @@ class SchemaCheck:
         self.module = None
         self.why_off = None
         self.errors = []
+        self.by_route = {}  # (method, template, status) -> {error: [count, path, test]}
+        self.current_test = ""
         self.checked = 0
         self.templates = []
         spec_path = os.path.join(ROOT, "proto", "openapi.yaml")
@@ -116,6 +118,9 @@ class SchemaCheck:
 
     def template_of(self, path):
         path = urllib.parse.urlsplit(path).path
+        find = getattr(self.module, "find_route", None)
+        if callable(find):
+            return find(self.spec, path)
         exact = [t for t, rx in self.templates if t == path]
         if exact:
             return exact[0]
@@ -124,20 +129,40 @@ class SchemaCheck:
                 return t
         return None
 
-    def check(self, method, path, status, content_type, body_json):
+    def check(self, resp):
+        """Check one response (status, media type, JSON body, headers) against the document."""
         if self.spec is None:
             return
-        template = self.template_of(path)
-        if template is None:
-            return  # an unknown route (404 tests): nothing in the document to check against
+        template = self.template_of(resp.path)
+        ctype = resp.header("Content-Type")
+        body_json = None
+        if resp.media_type == "application/json" or resp.media_type.endswith("+json"):
+            if resp.body:
+                try:
+                    body_json = json.loads(resp.body)
+                except ValueError:
+                    self._record(resp, template, f"{resp.method} {template} -> {resp.status}: "
+                                 f"says {ctype} but the body is not JSON: {resp.body[:80]!r}")
+                    return
         try:
-            errs = self.module.validate_response(self.spec, method.lower(), template, status,
-                                                 content_type, body_json)
+            errs = self.module.validate_response(self.spec, resp.method, template, resp.status,
+                                                 ctype, body_json, headers=resp.headers)
+        except TypeError:  # an older validate_response without headers=
+            errs = self.module.validate_response(self.spec, resp.method, template, resp.status,
+                                                 ctype, body_json)
         except Exception as e:
             errs = [f"validate_response raised {type(e).__name__}: {e}"]
         self.checked += 1
         for e in errs or []:
-            self.errors.append(f"{method} {path} -> {status} {content_type}: {e}")
+            self._record(resp, template, e)
+
+    def _record(self, resp, template, e):
+        self.errors.append(e)
+        key = (resp.method.upper(), template or "<unknown route>", resp.status)
+        seen = self.by_route.setdefault(key, {})
+        if e not in seen:
+            seen[e] = [0, resp.path[:160], self.current_test]
+        seen[e][0] += 1
 
     def take_errors(self):
         errs, self.errors = self.errors, []
@@ -257,13 +282,9 @@ def iter_chunks(body, size=65536):
 
 
 def validate_json(resp):
-    if resp.media_type in ("application/json", "application/problem+json") and resp.body:
-        try:
-            body = json.loads(resp.body)
-        except ValueError:
-            SCHEMA.errors.append(f"{resp.brief()}: says {resp.media_type} but is not JSON")
-            return
-        SCHEMA.check(resp.method, resp.path, resp.status, resp.media_type, body)
+    """Every response the Client gets goes through the schema check (JSON bodies against
+    their schemas; other bodies for their media type and headers)."""
+    SCHEMA.check(resp)
 
 
 # ---- raw sockets: clients that misbehave ----
@@ -362,7 +383,8 @@ def send_all_tolerant(s, data):
 class Daemon:
     """`meshd serve` on a free loopback port, its stderr in a file."""
 
-    def __init__(self, meshd, name, args=(), env=None, token=None, data_dir=None):
+    def __init__(self, meshd, name, args=(), env=None, token=None, data_dir=None,
+                 env_port=None):
         self.meshd = meshd
         self.name = name
         self.args = list(args)
@@ -373,12 +395,14 @@ class Daemon:
         self.port = None
         self.stderr_path = None
         self.restarts = 0
+        self.env_port = env_port  # the port is in MESHD_LISTEN: pass no --listen flag
 
     def start(self, timeout=20):
-        self.port = free_port()
+        self.port = self.env_port or free_port()
         tag = f"{self.name}-{self.restarts}" if self.restarts else self.name
         self.stderr_path = os.path.join(TMP, f"daemon-{tag}.stderr")
-        args = [self.meshd, "serve", "--listen", f"127.0.0.1:{self.port}", *self.args]
+        args = [self.meshd, "serve", *([] if self.env_port else
+                                       ["--listen", f"127.0.0.1:{self.port}"]), *self.args]
         if self.data_dir:
             args += ["--data-dir", self.data_dir]
         env = dict(os.environ)
@@ -424,12 +448,22 @@ class Daemon:
         text = self.stderr_text()
         return [m for m in SANITIZER_MARKS if m in text]
 
-    def stop(self, timeout=40):
-        """SIGTERM; returns a list of problems (exit code, time, sanitizer reports)."""
+    def stop(self, timeout=40, expect_running=True):
+        """SIGTERM; returns a list of problems (exit code, time, sanitizer reports).
+        expect_running=False: the test already signalled it; only check how it exited."""
         problems = []
         if self.proc is None:
             return problems
-        if self.proc.poll() is None:
+        if not expect_running:
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                problems.append(f"still running {timeout}s after the test's signal; killed")
+                self.proc.kill()
+                self.proc.wait()
+            if self.proc.returncode != 0 and not problems:
+                problems.append(f"exit code {self.proc.returncode} after the signal")
+        elif self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
             t0 = time.monotonic()
             try:
@@ -488,7 +522,8 @@ def expect_problem(resp, status, slug, param=None, line=None, where=""):
     expect(isinstance(p.get("detail"), str) and p["detail"],
            f"problem has no detail: {ctx}")
     inst = urllib.parse.urlsplit(resp.path).path
-    expect(p.get("instance") == inst, f"instance {p.get('instance')!r} != request path {inst!r}")
+    expect(p.get("instance") in (inst, urllib.parse.unquote(inst)),
+           f"instance {p.get('instance')!r} != request path {inst!r}")
     if param is not None:
         expect(p.get("param") == param, f"want param {param!r}; got {ctx}")
     if line is not None:
@@ -496,6 +531,12 @@ def expect_problem(resp, status, slug, param=None, line=None, where=""):
     expect(resp.header("Cache-Control") == "no-store",
            f"problem response Cache-Control {resp.header('Cache-Control')!r} != 'no-store'")
     return p
+
+
+def dict_diff(a, b):
+    """The keys whose values differ between two dicts, as {key: (a, b)}."""
+    return {k: (a.get(k, "<absent>"), b.get(k, "<absent>")) for k in sorted(set(a) | set(b))
+            if a.get(k, "<absent>") != b.get(k, "<absent>")}
 
 
 def expect_problem_object(p, slug, status, where=""):

@@ -29,7 +29,11 @@ Standard library only (no PyYAML: the project must not depend on it). Three part
 
   validate_response(spec, method, path_template, status, content_type, body_json,
                     headers=None) -> [error strings]
-      Whether one real HTTP response matches the document (see its docstring).
+      Whether one real HTTP response matches the document: its status is documented for
+      the operation, its Content-Type is one of the response's media types, a JSON body
+      validates against the schema (and a problem's "status" equals the HTTP status),
+      and, when headers are given, the required headers are there and every documented
+      header present fits its schema. See its docstring.
       find_route(spec, path) maps a concrete request path to its path template.
 
 Run directly (python3 tests/api/schema.py) it runs its own unit tests and prints a closing
@@ -129,6 +133,8 @@ class _Loader:
         if text.startswith("\ufeff"):
             text = text[1:]
         self.raw_lines = text.split("\n")
+        if self.raw_lines and self.raw_lines[-1] == "":
+            self.raw_lines.pop()   # the final newline ends the last line, it adds none
         self.lines = []
         seen_content = False
         for no, raw in enumerate(self.raw_lines, 1):
@@ -651,10 +657,6 @@ def _short(x, n=60):
     return s if len(s) <= n else s[:n - 3] + "..."
 
 
-def _fmt_path(path):
-    return path or "$"
-
-
 # invariants: name -> function(instance, path) -> [errors]; used via "x-meshd-invariant"
 def _inv_json_mesh(m, path):
     errs = []
@@ -717,17 +719,26 @@ def _inv_job(job, path):
     return errs
 
 
-def _inv_problem(p, path):
-    """A problem's type is urn:meshd:problem:<slug> (checked against problems.json by
-    openapi_check.py); its status, when an integer, is an HTTP error status."""
+def _inv_operation_param(p, path):
+    """An operation parameter's default lies in its range / among its choices."""
     errs = []
-    if isinstance(p, dict) and _type_ok("integer", p.get("status")) and \
-            not 400 <= p["status"] <= 599:
-        errs.append(f"{path}.status: {p['status']} is not an error status")
+    if not isinstance(p, dict):
+        return errs
+    d, lo, hi = p.get("default"), p.get("minimum"), p.get("maximum")
+    if _is_number(lo) and _is_number(hi) and lo > hi:
+        errs.append(f"{path}: minimum {lo} is more than maximum {hi}")
+    if _is_number(d) and _is_number(lo) and d < lo:
+        errs.append(f"{path}.default: {d} is less than the minimum {lo}")
+    if _is_number(d) and _is_number(hi) and d > hi:
+        errs.append(f"{path}.default: {d} is more than the maximum {hi}")
+    if isinstance(p.get("enum"), list) and "default" in p and \
+            not any(json_equal(d, e) for e in p["enum"]):
+        errs.append(f"{path}.default: {_short(d)} is not one of its choices {_short(p['enum'])}")
     return errs
 
 
-INVARIANTS = {"json-mesh": _inv_json_mesh, "job": _inv_job, "problem": _inv_problem}
+INVARIANTS = {"json-mesh": _inv_json_mesh, "job": _inv_job,
+              "operation-param": _inv_operation_param}
 
 _SIMPLE_ITEM_TYPES = {"number", "integer", "string", "boolean"}
 
@@ -761,8 +772,12 @@ def _validate(schema, x, root, path, errs, depth):
         _validate(target, x, root, path, errs, depth + 1)
 
     t = schema.get("type")
-    if t is not None:
+    if "type" in schema:
         types = t if isinstance(t, list) else [t]
+        bad = [tt for tt in types if tt not in _TYPES]
+        if bad:
+            errs.append(f"{path}: bad schema: type {bad[0]!r} (quote \"null\" in YAML)")
+            return
         if not any(_type_ok(tt, x) for tt in types):
             want = " or ".join(types)
             errs.append(f"{path}: expected {want}, got {_json_type(x)} {_short(x)}")
@@ -907,18 +922,12 @@ def _deref(spec, node):
     return node
 
 
-def _template_regex(spec, template, path_item):
-    """A regex for a path template; each {name} matches what its path parameter's schema
-    pattern allows (without anchors), or one segment."""
-    params = {}
-    for p in (path_item.get("parameters") or []):
-        p = _deref(spec, p)
-        if isinstance(p, dict) and p.get("in") == "path":
-            params[p.get("name")] = p
+def _template_regex(template):
+    """A regex for a path template: each {name} matches one path segment."""
     out = "^"
     for part in re.split(r"(\{[^}]+\})", template):
         if part.startswith("{") and part.endswith("}"):
-            out += f"(?P<{re.sub(r'[^A-Za-z0-9_]', '_', part[1:-1])}>[^/]+)"
+            out += "[^/]+"
         else:
             out += re.escape(part)
     return re.compile(out + "$")
@@ -934,7 +943,7 @@ def find_route(spec, path):
     for template, item in (spec.get("paths") or {}).items():
         if template == path:
             return template
-        if "{" in template and _template_regex(spec, template, item or {}).match(path):
+        if "{" in template and _template_regex(template).match(path):
             best = best or template
     return best
 
@@ -1003,7 +1012,8 @@ def validate_response(spec, method, path_template, status, content_type, body_js
     """Errors (a list of strings; [] when it matches) of one HTTP response against spec.
 
     spec           the document, as load_spec("proto/openapi.yaml") returns it
-    method         "GET", "POST", ... (any case)
+    method         "GET", "POST", ... (any case); HEAD is checked as the path's GET
+                   without a body
     path_template  the key of spec["paths"] ("/v1/jobs/{id}"; find_route() maps a concrete
                    path to it), or None for a request to an unknown route
     status         the HTTP status code (int)
@@ -1011,8 +1021,9 @@ def validate_response(spec, method, path_template, status, content_type, body_js
     body_json      the body parsed as JSON when the media type is JSON (application/json,
                    application/problem+json); None for other or empty bodies (OBJ, PLY,
                    metrics text, 204): those are checked for their media type only
-    headers        optional mapping of response headers (names in any case; a list of
-                   (name, value) pairs also works). When given, every header the document
+    headers        optional response headers: a dict, an http.client HTTPMessage
+                   (resp.headers / resp.msg) or a list of (name, value) pairs such as
+                   resp.getheaders(); names in any case. When given, every header the document
                    marks required must be present and every documented header present
                    must match its schema (Retry-After an integer, Location a job path...).
                    Omit it to check the body only.
@@ -1020,28 +1031,39 @@ def validate_response(spec, method, path_template, status, content_type, body_js
     Which response: the operation (path, method) in spec and its response for the status
     (exact code, then "4XX"-style, then "default"). Requests to an unknown route, and
     methods a route does not have, are checked against the document-level
-    "x-meshd-routing-responses" (404 not-found, 405 method-not-allowed). Beyond the
+    "x-meshd-routing-responses": an unknown route must be 404 not-found; a method the
+    route lacks 405 method-not-allowed (or 401 unauthorized on a route that needs a
+    token). Beyond the
     schema, a problem+json body's "status" member must equal the HTTP status.
     """
     errs = []
     method = method.lower()
     paths = spec.get("paths") or {}
     op = None
+    head = False
     if path_template is not None:
         if path_template not in paths:
             return [f"path {path_template!r} is not in the document (use find_route())"]
         item = paths[path_template] or {}
         op = item.get(method)
+        if op is None and method == "head" and item.get("get") is not None:
+            op, head = item["get"], True   # HEAD is GET without the body
     where = f"{method.upper()} {path_template or '<unknown route>'} -> {status}"
     if op is not None:
         responses = op.get("responses") or {}
     else:
         responses = spec.get("x-meshd-routing-responses") or {}
-        if path_template is not None and str(status) != "405":
-            return [f"{where}: the document has no {method.upper()} on {path_template} "
-                    f"(a method a route does not have must answer 405)"]
-        if path_template is None and str(status) != "404":
-            return [f"{where}: an unknown route must answer 404"]
+        if path_template is None:
+            allowed = ["404"]
+            why = "an unknown route must answer 404"
+        else:
+            public = any(isinstance(o, dict) and o.get("security") == []
+                         for m, o in item.items() if m in _METHODS and m != "options")
+            allowed = ["405"] if public else ["401", "405"]
+            why = (f"the document has no {method.upper()} on {path_template}: a method a "
+                   f"route does not have answers {' or '.join(allowed)}")
+        if str(status) not in allowed:
+            return [f"{where}: {why}"]
     resp = _lookup_response(responses, status)
     if resp is None:
         return [f"{where}: status {status} is not documented (documented: "
@@ -1064,7 +1086,9 @@ def validate_response(spec, method, path_template, status, content_type, body_js
                         f"{', '.join(content)}")
         else:
             media = content[key] or {}
-            if _is_json_media(content_type):
+            if head:
+                pass   # no body to check
+            elif _is_json_media(content_type):
                 if body_json is None:
                     errs.append(f"{where}: a {key} body was expected (body_json is None)")
                 elif "schema" in media:
@@ -1076,10 +1100,7 @@ def validate_response(spec, method, path_template, status, content_type, body_js
                                 f"the HTTP status {status}")
 
     if headers is not None:
-        if isinstance(headers, dict):
-            items = headers.items()
-        else:
-            items = headers
+        items = headers.items() if hasattr(headers, "items") else headers
         got = {}
         for k, v in items:
             got.setdefault(k.lower(), v)
@@ -1159,6 +1180,8 @@ def _selftest():
        {"a": "one two\nthree", "b": "x"})
     eq("yaml folded keeps # inside", load_yaml("a: >-\n  x # not a comment\n"),
        {"a": "x # not a comment"})
+    eq("yaml keep chomping", load_yaml("a: >+\n  x\n\n"), {"a": "x\n\n"})
+    eq("yaml literal keep", load_yaml("a: |+\n  x\n\n\nb: 1\n"), {"a": "x\n\n\n", "b": 1})
     eq("yaml literal strip", load_yaml("- |-\n  a\n  b\n- c\n"), ["a\nb", "c"])
     eq("yaml hash inside quotes", load_yaml("a: 'x # y'\nb: \"#z\"\nc: x#y\n"),
        {"a": "x # y", "b": "#z", "c": "x#y"})
@@ -1247,6 +1270,12 @@ def _selftest():
     fails("invariant job", {"x-meshd-invariant": ["job"]},
           {"created_at": "2026-01-01T00:00:01.000Z", "started_at": "2026-01-01T00:00:00.000Z"},
           "is after")
+    param_schema = {"x-meshd-invariant": "operation-param"}
+    eq("invariant param good", validate(param_schema, {"default": 2, "minimum": 1, "maximum": 4}), [])
+    fails("invariant param range", param_schema, {"default": 5, "minimum": 1, "maximum": 4},
+          "more than the maximum")
+    fails("invariant param enum", param_schema, {"default": "x", "enum": ["a", "b"]},
+          "not one of its choices")
     fails("invariant unknown", {"x-meshd-invariant": "nope"}, 1, "unknown x-meshd-invariant")
     eq("json_equal", [json_equal(1, 1.0), json_equal(True, 1), json_equal({"a": [1]}, {"a": [1.0]}),
                       json_equal("1", 1)], [True, False, True, False])
@@ -1303,6 +1332,17 @@ def _selftest():
                                   dict(problem, status=405)), [])
     rfails("response undocumented method", "no PUT on /v1/things",
            "PUT", "/v1/things", 200, "application/json", {})
+    eq("response 401 for a method a secured route lacks",
+       vr(spec, "PUT", "/v1/things", 401, "application/problem+json", dict(problem, status=401)), [])
+    rfails("response 401 not on a public route", "answers 405",
+           "PUT", "/v1/open", 401, "application/problem+json", dict(problem, status=401))
+    eq("response HEAD like GET", vr(spec, "HEAD", "/v1/things/{id}", 200, "application/json",
+                                    None, {"Cache-Control": "no-store"}), [])
+    import email.message
+    msg = email.message.Message()
+    msg["Cache-Control"] = "no-store"
+    eq("response headers as HTTPMessage", vr(spec, "GET", "/v1/things/{id}", 200,
+                                             "application/json", {"id": "0123", "n": 1}, msg), [])
     eq("response unknown route 404", vr(spec, "GET", None, 404, "application/problem+json",
                                         problem), [])
     rfails("response unknown route not 404", "unknown route must answer 404",
@@ -1384,6 +1424,12 @@ x-meshd-routing-responses:
           $ref: "#/components/schemas/Problem"
   '404':
     $ref: "#/components/responses/NotFound"
+  '401':
+    description: no token
+    content:
+      application/problem+json:
+        schema:
+          $ref: "#/components/schemas/Problem"
 paths:
   /v1/things:
     get:
@@ -1406,6 +1452,12 @@ paths:
               schema:
                 type: integer
                 minimum: 1
+  /v1/open:
+    get:
+      security: []
+      responses:
+        '200':
+          description: no token needed
   "/v1/things/{id}":
     parameters:
       - name: id

@@ -1,0 +1,2051 @@
+# proto/openapi.yaml: the meshd HTTP API v1, the machine-readable form of docs/http.md.
+#
+# Written in a plain YAML subset that tests/api/schema.py reads (no PyYAML in the project):
+# block mappings and sequences, flow [..]/{..} collections, 'single' or "double" quoted
+# strings, >- and | block scalars, comments. No anchors, aliases, tags or multiple
+# documents. Quote response codes ('200'), $refs ("#/..."), the type name "null", and any
+# string with ": " or " #" in it.
+#
+# Checked by tests/api/openapi_check.py (python3 tests/api/openapi_check.py build/meshd):
+# OpenAPI 3.1 structure, every route of docs/http.md, every problem type of
+# proto/problems.json, only schema keywords tests/api/schema.py enforces, the examples
+# against their schemas, and x-meshd-operations (at the end) == `meshd ops --json`.
+#
+# Problem types: each error response names the problem types it may carry in an enum of
+# "urn:meshd:problem:<slug>" (under allOf, next to the Problem $ref); the check requires
+# every slug of proto/problems.json to be named somewhere, each with the HTTP status
+# problems.json gives it (exceptions are listed in x-meshd-problem-status-exceptions on
+# the response). Titles are not repeated here: proto/problems.json is their one place.
+openapi: "3.1.0"
+info:
+  title: meshd
+  version: "0.1.0"
+  summary: Geometry processing over HTTP - triangle meshes in, processed meshes and per-vertex fields out.
+  description: >-
+    The meshd daemon (`meshd serve`) stores uploaded triangle meshes, runs operations on
+    them as jobs in a worker pool and serves the results as stored meshes. The detailed
+    contract is docs/http.md; this document is its machine-readable form. The operations
+    and their parameters come from the engine's operation table (GET /v1/operations, `meshd
+    ops --json`), mirrored in x-meshd-operations below.
+
+
+    Errors are RFC 9457 `application/problem+json` objects (schema Problem); the problem
+    types are listed in proto/problems.json. Every response carries `Cache-Control:
+    no-store` except mesh data (immutable). With `--cors-origin`, every response carries
+    the CORS headers and OPTIONS on any route answers a preflight. A method a route does not
+    have answers 405 with `Allow`, an unknown route (or a malformed id) 404; both are in
+    x-meshd-routing-responses. An unknown route is 404 before authentication; on a route
+    that needs a token, authentication (401) comes before 405. HEAD is answered like GET
+    without the body. A request body on a method that takes none is 400 bad-request.
+    Request headers over 64 KiB are refused by the HTTP layer (431 or a closed connection).
+servers:
+  - url: "http://127.0.0.1:8080"
+    description: the default --listen address
+tags:
+  - name: service
+    description: liveness, readiness, metrics
+  - name: operations
+    description: the operation table
+  - name: meshes
+    description: stored meshes (uploads and job results)
+  - name: jobs
+    description: operations run on stored meshes
+security:
+  - bearer: []
+
+paths:
+  "/v1/health":
+    get:
+      operationId: getHealth
+      tags: [service]
+      summary: Liveness and facts
+      description: Always 200 while the daemon runs, draining or not (`draining` says which). No token needed.
+      security: []
+      responses:
+        '200':
+          description: the daemon is alive
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/Health"
+        '400':
+          $ref: "#/components/responses/UnexpectedBody"
+        '500':
+          $ref: "#/components/responses/Internal"
+    options:
+      operationId: optionsHealth
+      tags: [service]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+
+  "/v1/ready":
+    get:
+      operationId: getReady
+      tags: [service]
+      summary: Readiness
+      description: 200 when accepting work; 503 while draining (shutting-down) or while the job queue is full (queue-full, with Retry-After). No token needed.
+      security: []
+      responses:
+        '200':
+          description: accepting work
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/Ready"
+        '400':
+          $ref: "#/components/responses/UnexpectedBody"
+        '503':
+          description: >-
+            Not accepting work: `shutting-down` while draining, `queue-full` while the queue
+            is full (then with Retry-After). The queue-full problem here has status 503 (the
+            HTTP status of this answer), not the 429 POST /v1/jobs gives it.
+          x-meshd-problem-status-exceptions: [queue-full]
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+            Retry-After:
+              description: seconds; present with queue-full, absent with shutting-down
+              required: false
+              schema:
+                type: integer
+                minimum: 1
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - properties:
+                      type:
+                        enum: ["urn:meshd:problem:shutting-down", "urn:meshd:problem:queue-full"]
+        '500':
+          $ref: "#/components/responses/Internal"
+    options:
+      operationId: optionsReady
+      tags: [service]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+
+  "/metrics":
+    get:
+      operationId: getMetrics
+      tags: [service]
+      summary: Prometheus metrics
+      description: >-
+        Prometheus text format 0.0.4: meshd_http_requests_total{route,method,status},
+        meshd_jobs_total{operation,outcome} (outcome succeeded, failed or canceled),
+        meshd_job_duration_seconds{operation} (histogram: _bucket{le}, _sum, _count),
+        meshd_queue_depth, meshd_queue_capacity, meshd_jobs_running, meshd_meshes_stored,
+        meshd_stored_bytes. The route label is the route pattern (/v1/jobs/{id}), never a
+        raw path. No token needed.
+      security: []
+      responses:
+        '200':
+          description: the metrics
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            "text/plain; version=0.0.4":
+              schema:
+                type: string
+        '400':
+          $ref: "#/components/responses/UnexpectedBody"
+        '500':
+          $ref: "#/components/responses/Internal"
+    options:
+      operationId: optionsMetrics
+      tags: [service]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+
+  "/v1/operations":
+    get:
+      operationId: getOperations
+      tags: [operations]
+      summary: The operation table
+      description: The same JSON as `meshd ops --json` (one writer in the engine). x-meshd-operations mirrors it.
+      responses:
+        '200':
+          description: every operation with its parameters and fields
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/OperationTable"
+        '400':
+          $ref: "#/components/responses/UnexpectedBody"
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '500':
+          $ref: "#/components/responses/Internal"
+    options:
+      operationId: optionsOperations
+      tags: [operations]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+
+  "/v1/meshes":
+    post:
+      operationId: uploadMesh
+      tags: [meshes]
+      summary: Upload a mesh
+      description: >-
+        The body is the raw mesh file. The size limit (--max-upload-mb) is checked from
+        Content-Length before reading and again while streaming; the vertex limit
+        (--max-vertices) while reading. A request without Content-Type is sniffed like
+        application/octet-stream; a media type meshd cannot read (PLY and Draco until their
+        readers land) is 415.
+      requestBody:
+        $ref: "#/components/requestBodies/MeshFile"
+      responses:
+        '201':
+          description: stored; the body is the mesh's facts
+          headers:
+            Location:
+              $ref: "#/components/headers/LocationMesh"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/MeshFacts"
+        '400':
+          description: "the file does not parse (`invalid-mesh`, with `line` for OBJ), or the request is malformed (`bad-request`)"
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - properties:
+                      type:
+                        enum: ["urn:meshd:problem:invalid-mesh", "urn:meshd:problem:bad-request"]
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '413':
+          $ref: "#/components/responses/UploadTooLarge"
+        '415':
+          $ref: "#/components/responses/UnsupportedMediaType"
+        '500':
+          $ref: "#/components/responses/Internal"
+        '503':
+          $ref: "#/components/responses/Unavailable"
+    options:
+      operationId: optionsMeshes
+      tags: [meshes]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+
+  "/v1/meshes/{id}":
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+    get:
+      operationId: getMesh
+      tags: [meshes]
+      summary: A stored mesh's facts
+      responses:
+        '200':
+          description: the same object as the upload response
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/MeshFacts"
+        '400':
+          $ref: "#/components/responses/UnexpectedBody"
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '404':
+          $ref: "#/components/responses/NotFound"
+        '500':
+          $ref: "#/components/responses/Internal"
+    delete:
+      operationId: deleteMesh
+      tags: [meshes]
+      summary: Remove a stored mesh
+      description: Jobs that already hold the mesh finish normally.
+      responses:
+        '204':
+          description: removed
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+        '400':
+          $ref: "#/components/responses/UnexpectedBody"
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '404':
+          $ref: "#/components/responses/NotFound"
+        '500':
+          $ref: "#/components/responses/Internal"
+    options:
+      operationId: optionsMesh
+      tags: [meshes]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+
+  "/v1/meshes/{id}/data":
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+    get:
+      operationId: getMeshData
+      tags: [meshes]
+      summary: The mesh itself, with its fields
+      description: >-
+        The mesh in `format` (default: the mesh's own `format`). Stored meshes never
+        change, so the answer is cacheable for good and carries an ETag; a request whose
+        If-None-Match names the current ETag answers 304.
+      parameters:
+        - $ref: "#/components/parameters/DataFormat"
+        - $ref: "#/components/parameters/IfNoneMatch"
+      responses:
+        '200':
+          description: the mesh in the requested format
+          headers:
+            ETag:
+              $ref: "#/components/headers/ETag"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlImmutable"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            model/obj:
+              schema:
+                $ref: "#/components/schemas/ObjFile"
+            application/x-ply:
+              schema:
+                $ref: "#/components/schemas/PlyFile"
+            application/json:
+              schema:
+                $ref: "#/components/schemas/JsonMesh"
+        '304':
+          description: If-None-Match matched; no body
+          headers:
+            ETag:
+              $ref: "#/components/headers/ETag"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlImmutable"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+        '400':
+          description: "unknown `format` (`invalid-parameter` with param `format`), or a request body (`bad-request`)"
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - oneOf:
+                      - required: [param]
+                        properties:
+                          type:
+                            const: "urn:meshd:problem:invalid-parameter"
+                          param:
+                            const: format
+                      - properties:
+                          type:
+                            const: "urn:meshd:problem:bad-request"
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '404':
+          $ref: "#/components/responses/NotFound"
+        '500':
+          $ref: "#/components/responses/Internal"
+        '503':
+          $ref: "#/components/responses/OutOfMemory"
+    options:
+      operationId: optionsMeshData
+      tags: [meshes]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+
+  "/v1/jobs":
+    post:
+      operationId: createJob
+      tags: [jobs]
+      summary: Run an operation on a stored mesh
+      description: >-
+        Parameters are JSON typed (number for integer and number parameters, boolean,
+        string for enums) and checked against the operation table before the job is queued;
+        the job's `params` are the resolved values (every parameter, defaults filled in).
+        A malformed mesh id counts as unknown (404). A body over --max-upload-mb is 413.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: "#/components/schemas/JobRequest"
+      responses:
+        '202':
+          description: queued; the body is the job
+          headers:
+            Location:
+              $ref: "#/components/headers/LocationJob"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/Job"
+        '400':
+          description: >-
+            `invalid-json` (the body is not JSON), `bad-request` (not an object, `mesh` or
+            `operation` missing or not strings, `params` not an object, any other member),
+            `unknown-operation`, `invalid-parameter` (wrong type, unknown name, out of
+            range, not one of the choices; with `param`)
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - properties:
+                      type:
+                        enum:
+                          - "urn:meshd:problem:invalid-json"
+                          - "urn:meshd:problem:bad-request"
+                          - "urn:meshd:problem:unknown-operation"
+                          - "urn:meshd:problem:invalid-parameter"
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '404':
+          $ref: "#/components/responses/NotFound"
+        '413':
+          $ref: "#/components/responses/BodyTooLarge"
+        '415':
+          $ref: "#/components/responses/UnsupportedMediaType"
+        '429':
+          $ref: "#/components/responses/QueueFull"
+        '500':
+          $ref: "#/components/responses/Internal"
+        '503':
+          $ref: "#/components/responses/Unavailable"
+    options:
+      operationId: optionsJobs
+      tags: [jobs]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+
+  "/v1/jobs/{id}":
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      operationId: getJob
+      tags: [jobs]
+      summary: A job's state
+      responses:
+        '200':
+          description: the job
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/Job"
+        '400':
+          $ref: "#/components/responses/UnexpectedBody"
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '404':
+          $ref: "#/components/responses/NotFound"
+        '500':
+          $ref: "#/components/responses/Internal"
+    delete:
+      operationId: cancelJob
+      tags: [jobs]
+      summary: Cancel a queued or running job
+      description: >-
+        A queued job is canceled at once (200). A running job has its cancel flag set (202;
+        its status stays `running` until the engine stops at its next progress point; asking
+        again answers 202 again). A finished job (succeeded, failed or canceled) is 409.
+      responses:
+        '200':
+          description: the job was queued and is now canceled
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Job"
+                  - properties:
+                      status:
+                        const: canceled
+        '202':
+          description: the job is running; cancellation was requested
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/Job"
+        '400':
+          $ref: "#/components/responses/UnexpectedBody"
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '404':
+          $ref: "#/components/responses/NotFound"
+        '409':
+          $ref: "#/components/responses/Conflict"
+        '500':
+          $ref: "#/components/responses/Internal"
+    options:
+      operationId: optionsJob
+      tags: [jobs]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+
+  "/v1/process":
+    post:
+      operationId: process
+      tags: [jobs]
+      summary: Upload, run and answer with the result in one round trip
+      description: >-
+        The body is a mesh file as for POST /v1/meshes. The query names the operation, the
+        result format and the operation's parameters as NAME=VALUE text, parsed like the
+        CLI's --param (typed by the operation table; `operation` and `format` are reserved
+        and never parameter names; a parameter given twice is 400 invalid-parameter). The
+        request waits, without holding a worker or an HTTP thread, until the job ends. The
+        job id is in X-Meshd-Job (and Location) on the answer, also on the answer of a
+        failed job. A job canceled by a shutdown answers 503 shutting-down.
+      parameters:
+        - $ref: "#/components/parameters/ProcessOperation"
+        - $ref: "#/components/parameters/ProcessFormat"
+        - $ref: "#/components/parameters/ProcessParams"
+      requestBody:
+        $ref: "#/components/requestBodies/MeshFile"
+      responses:
+        '200':
+          description: the job succeeded; the body is the result mesh in `format`
+          headers:
+            X-Meshd-Job:
+              $ref: "#/components/headers/XMeshdJob"
+            Location:
+              $ref: "#/components/headers/LocationJob"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            model/obj:
+              schema:
+                $ref: "#/components/schemas/ObjFile"
+            application/x-ply:
+              schema:
+                $ref: "#/components/schemas/PlyFile"
+            application/json:
+              schema:
+                $ref: "#/components/schemas/JsonMesh"
+        '400':
+          description: >-
+            `bad-request`, `unknown-operation`, `invalid-parameter` (with `param`; also for a
+            missing `operation`, an unknown `format`, an unknown parameter), `invalid-mesh`
+            (with `line` for OBJ)
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - properties:
+                      type:
+                        enum:
+                          - "urn:meshd:problem:bad-request"
+                          - "urn:meshd:problem:unknown-operation"
+                          - "urn:meshd:problem:invalid-parameter"
+                          - "urn:meshd:problem:invalid-mesh"
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '404':
+          description: the result mesh expired before the answer could be written (a --result-ttl shorter than the job)
+          headers:
+            X-Meshd-Job:
+              $ref: "#/components/headers/XMeshdJob"
+            Location:
+              $ref: "#/components/headers/LocationJob"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - properties:
+                      type:
+                        enum: ["urn:meshd:problem:not-found"]
+        '413':
+          $ref: "#/components/responses/UploadTooLarge"
+        '415':
+          $ref: "#/components/responses/UnsupportedMediaType"
+        '422':
+          description: the job failed because the operation refused the mesh
+          headers:
+            X-Meshd-Job:
+              $ref: "#/components/headers/XMeshdJob"
+            Location:
+              $ref: "#/components/headers/LocationJob"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - properties:
+                      type:
+                        enum: ["urn:meshd:problem:unprocessable-mesh"]
+        '429':
+          $ref: "#/components/responses/QueueFull"
+        '500':
+          description: "an internal error; X-Meshd-Job and Location when a job was created"
+          headers:
+            X-Meshd-Job:
+              $ref: "#/components/headers/XMeshdJobIfAny"
+            Location:
+              $ref: "#/components/headers/LocationJobIfAny"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - properties:
+                      type:
+                        enum: ["urn:meshd:problem:internal"]
+        '503':
+          description: >-
+            `out-of-memory` (the job ran out of memory), `shutting-down` (draining: refused
+            before the upload, or the job was canceled by the shutdown); X-Meshd-Job and
+            Location when a job was created
+          headers:
+            X-Meshd-Job:
+              $ref: "#/components/headers/XMeshdJobIfAny"
+            Location:
+              $ref: "#/components/headers/LocationJobIfAny"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - properties:
+                      type:
+                        enum: ["urn:meshd:problem:out-of-memory", "urn:meshd:problem:shutting-down"]
+        '504':
+          description: the job ran longer than --job-timeout
+          headers:
+            X-Meshd-Job:
+              $ref: "#/components/headers/XMeshdJob"
+            Location:
+              $ref: "#/components/headers/LocationJob"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - properties:
+                      type:
+                        enum: ["urn:meshd:problem:job-timeout"]
+    options:
+      operationId: optionsProcess
+      tags: [jobs]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+
+# Answers that belong to no documented operation: an unknown route (404, before
+# authentication) and a method a route does not have (405; 401 first on a route that needs
+# a token). tests/api/schema.py validate_response uses them for path_template None and for
+# a method the path item lacks.
+x-meshd-routing-responses:
+  '401':
+    $ref: "#/components/responses/Unauthorized"
+  '404':
+    $ref: "#/components/responses/NotFound"
+  '405':
+    $ref: "#/components/responses/MethodNotAllowed"
+
+components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: >-
+        Only when the daemon runs with --token-file: then every route except /v1/health,
+        /v1/ready, /metrics and OPTIONS preflights needs `Authorization: Bearer <token>`
+        (compared in constant time), else 401 `unauthorized` with `WWW-Authenticate:
+        Bearer`. Without --token-file no route needs a token.
+
+  parameters:
+    MeshId:
+      name: id
+      in: path
+      required: true
+      description: a mesh id; anything that is not 32 lowercase hex characters is 404 not-found
+      schema:
+        $ref: "#/components/schemas/Id"
+    JobId:
+      name: id
+      in: path
+      required: true
+      description: a job id; anything that is not 32 lowercase hex characters is 404 not-found
+      schema:
+        $ref: "#/components/schemas/Id"
+    DataFormat:
+      name: format
+      in: query
+      required: false
+      description: "the format to answer in (default: the mesh's `format`); anything else is 400 invalid-parameter (param `format`); drc joins when Draco lands"
+      schema:
+        $ref: "#/components/schemas/OutputFormat"
+    IfNoneMatch:
+      name: If-None-Match
+      in: header
+      required: false
+      description: an ETag of an earlier answer; when it is the current one the answer is 304
+      schema:
+        type: string
+    ProcessOperation:
+      name: operation
+      in: query
+      required: true
+      description: "the operation's name, one of x-meshd-operations / GET /v1/operations; missing is 400 invalid-parameter (param `operation`), unknown is 400 unknown-operation"
+      schema:
+        type: string
+    ProcessFormat:
+      name: format
+      in: query
+      required: false
+      description: "the result's format (default: the upload's format)"
+      schema:
+        $ref: "#/components/schemas/OutputFormat"
+    ProcessParams:
+      name: params
+      in: query
+      required: false
+      description: >-
+        The operation's parameters, each as its own NAME=VALUE query parameter (for
+        example `method=cotan&fit_rings=3`), parsed like `meshd process --param`: numbers
+        in C locale, booleans true/false/1/0/yes/no/on/off, enums by choice name. Unknown
+        names, bad values and out-of-range values are 400 invalid-parameter with `param`.
+      style: form
+      explode: true
+      schema:
+        type: object
+        additionalProperties:
+          type: string
+
+  requestBodies:
+    MeshFile:
+      required: true
+      description: >-
+        The raw mesh file. model/obj, text/plain and application/x-tgif are OBJ;
+        application/octet-stream, application/x-www-form-urlencoded (what `curl
+        --data-binary` sends by default) and no Content-Type are sniffed (Draco by its
+        magic, PLY by "ply", OBJ when text); application/x-ply and application/x-draco are
+        accepted media types, answered 415 until the PLY and Draco readers land (so is a
+        sniffed PLY or Draco file). Any other media type is 415. An empty body is 400
+        invalid-mesh.
+      content:
+        model/obj:
+          schema:
+            $ref: "#/components/schemas/ObjFile"
+        text/plain:
+          schema:
+            $ref: "#/components/schemas/ObjFile"
+        application/x-tgif:
+          schema:
+            $ref: "#/components/schemas/ObjFile"
+        application/octet-stream:
+          schema:
+            type: string
+            contentMediaType: application/octet-stream
+        application/x-www-form-urlencoded:
+          schema:
+            type: string
+            contentMediaType: application/octet-stream
+        application/x-ply:
+          schema:
+            $ref: "#/components/schemas/PlyFile"
+        application/x-draco:
+          schema:
+            type: string
+            contentMediaType: application/x-draco
+
+  headers:
+    CacheControlNoStore:
+      description: every response except mesh data
+      required: true
+      schema:
+        const: no-store
+    CacheControlImmutable:
+      description: mesh data never changes under its id
+      required: true
+      schema:
+        const: "private, max-age=31536000, immutable"
+    AccessControlAllowOrigin:
+      description: "with --cors-origin: the configured origin, or *"
+      required: false
+      schema:
+        type: string
+        minLength: 1
+    Vary:
+      description: "with --cors-origin: Origin"
+      required: false
+      schema:
+        type: string
+        pattern: '(^|,) *Origin *(,|$)'
+    AccessControlExposeHeaders:
+      description: "with --cors-origin: Location, Retry-After, ETag, X-Meshd-Job"
+      required: false
+      schema:
+        type: string
+        pattern: '^(?=.*\bLocation\b)(?=.*\bRetry-After\b)(?=.*\bETag\b)(?=.*\bX-Meshd-Job\b)'
+    AccessControlAllowMethods:
+      description: "with --cors-origin: the route's methods"
+      required: false
+      schema:
+        type: string
+        pattern: '^[A-Z]+( *, *[A-Z]+)*$'
+    AccessControlAllowHeaders:
+      description: "with --cors-origin: Authorization, Content-Type"
+      required: false
+      schema:
+        type: string
+        pattern: '^(?=.*\bAuthorization\b)(?=.*\bContent-Type\b)'
+    AccessControlMaxAge:
+      description: "with --cors-origin: 600 (seconds)"
+      required: false
+      schema:
+        type: integer
+        const: 600
+    Allow:
+      description: the methods of the route, OPTIONS included (e.g. "GET, DELETE, OPTIONS")
+      required: true
+      schema:
+        type: string
+        pattern: '^[A-Z]+( *, *[A-Z]+)*$'
+    LocationMesh:
+      description: the new mesh, /v1/meshes/{id}
+      required: true
+      schema:
+        type: string
+        pattern: '^/v1/meshes/[0-9a-f]{32}$'
+    LocationJob:
+      description: the job, /v1/jobs/{id}
+      required: true
+      schema:
+        type: string
+        pattern: '^/v1/jobs/[0-9a-f]{32}$'
+    LocationJobIfAny:
+      description: the job, /v1/jobs/{id}, when one was created
+      required: false
+      schema:
+        type: string
+        pattern: '^/v1/jobs/[0-9a-f]{32}$'
+    XMeshdJob:
+      description: the job's id
+      required: true
+      schema:
+        $ref: "#/components/schemas/Id"
+    XMeshdJobIfAny:
+      description: the job's id, when one was created
+      required: false
+      schema:
+        $ref: "#/components/schemas/Id"
+    RetryAfter:
+      description: seconds to wait before trying again
+      required: true
+      schema:
+        type: integer
+        minimum: 1
+    WWWAuthenticate:
+      description: Bearer
+      required: true
+      schema:
+        type: string
+        pattern: '^Bearer( |$)'
+    ETag:
+      description: '"<id>-<format>" (a strong ETag: the mesh id and the format of the body)'
+      required: true
+      schema:
+        type: string
+        pattern: '^"[0-9a-f]{32}-(obj|ply|drc|json)"$'
+
+  responses:
+    Preflight:
+      description: >-
+        OPTIONS on any route (no token needed): 204 with Allow; with --cors-origin also the
+        CORS preflight headers.
+      headers:
+        Allow:
+          $ref: "#/components/headers/Allow"
+        Access-Control-Allow-Methods:
+          $ref: "#/components/headers/AccessControlAllowMethods"
+        Access-Control-Allow-Headers:
+          $ref: "#/components/headers/AccessControlAllowHeaders"
+        Access-Control-Max-Age:
+          $ref: "#/components/headers/AccessControlMaxAge"
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+    Unauthorized:
+      description: "a token is configured and the request has none or a wrong one"
+      headers:
+        WWW-Authenticate:
+          $ref: "#/components/headers/WWWAuthenticate"
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:unauthorized"]
+    NotFound:
+      description: "unknown, expired or malformed id; or an unknown route"
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:not-found"]
+    MethodNotAllowed:
+      description: a method the route does not have
+      headers:
+        Allow:
+          $ref: "#/components/headers/Allow"
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:method-not-allowed"]
+    Conflict:
+      description: the job has already finished (succeeded, failed or canceled)
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:conflict"]
+    UploadTooLarge:
+      description: "over --max-upload-mb (`payload-too-large`) or over --max-vertices (`mesh-too-large`)"
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:payload-too-large", "urn:meshd:problem:mesh-too-large"]
+    BodyTooLarge:
+      description: a request body over --max-upload-mb
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:payload-too-large"]
+    UnsupportedMediaType:
+      description: a request body Content-Type the route does not take (or cannot read yet)
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:unsupported-media-type"]
+    QueueFull:
+      description: the job queue is full; try again after Retry-After seconds
+      headers:
+        Retry-After:
+          $ref: "#/components/headers/RetryAfter"
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:queue-full"]
+    Unavailable:
+      description: "draining (`shutting-down`), or not enough memory for the request (`out-of-memory`)"
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:shutting-down", "urn:meshd:problem:out-of-memory"]
+    UnexpectedBody:
+      description: a request body on a method that takes none (`bad-request`)
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:bad-request"]
+    OutOfMemory:
+      description: not enough memory to write the answer (`out-of-memory`)
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:out-of-memory"]
+    Internal:
+      description: an internal error (a bug, or an allocation failure outside a job)
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:internal"]
+
+  schemas:
+    Id:
+      description: a mesh or job id, 128 random bits as 32 lowercase hex characters
+      type: string
+      pattern: '^[0-9a-f]{32}$'
+      example: "3f2a9c0d5e6b47a18c9d0e1f2a3b4c5d"
+    Timestamp:
+      description: RFC 3339, UTC, with milliseconds
+      type: string
+      format: date-time
+      pattern: '^[0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}:[0-9]{2}\.[0-9]{3}Z$'
+      example: "2026-12-12T20:05:00.123Z"
+    MeshFormat:
+      description: a stored mesh's format (that of its upload; a result takes its input's)
+      type: string
+      enum: [obj, ply, drc, json]
+    OutputFormat:
+      description: the formats meshd writes
+      type: string
+      enum: [obj, ply, json]
+    ObjFile:
+      description: a Wavefront OBJ file
+      type: string
+      contentMediaType: model/obj
+    PlyFile:
+      description: a binary PLY file, every field a vertex property
+      type: string
+      contentMediaType: application/x-ply
+
+    Problem:
+      description: >-
+        An RFC 9457 problem. `type` is "urn:meshd:problem:<slug>" with a slug of
+        proto/problems.json, whose `title` and `status` it carries (`status` equals the HTTP
+        status of the answer; in a job's `error`, the status the problem type has).
+        `instance` is the request path (in a job's `error`, the job's path /v1/jobs/{id}).
+        `param` names the parameter of an invalid-parameter problem, `line` the OBJ line of
+        an invalid-mesh problem (1-based), `offset` the byte offset in a binary file.
+      type: object
+      required: [type, title, status, detail, instance]
+      properties:
+        type:
+          type: string
+          pattern: '^urn:meshd:problem:[a-z0-9]+(-[a-z0-9]+)*$'
+        title:
+          type: string
+          minLength: 1
+        status:
+          type: integer
+          minimum: 400
+          maximum: 599
+        detail:
+          type: string
+          minLength: 1
+        instance:
+          type: string
+          pattern: '^/'
+        param:
+          type: string
+          minLength: 1
+        line:
+          type: integer
+          minimum: 1
+        offset:
+          type: integer
+          minimum: 0
+      example:
+        type: "urn:meshd:problem:invalid-parameter"
+        title: Invalid parameter
+        status: 400
+        detail: "parameter fit_rings = 9 is out of range [1, 4]"
+        instance: /v1/jobs
+        param: fit_rings
+
+    JobError:
+      description: the problem of a failed or canceled job, with the status its type has in proto/problems.json
+      allOf:
+        - $ref: "#/components/schemas/Problem"
+        - oneOf:
+            - description: the operation refused the mesh
+              properties:
+                type:
+                  const: "urn:meshd:problem:unprocessable-mesh"
+                status:
+                  const: 422
+            - description: the job ran longer than --job-timeout
+              properties:
+                type:
+                  const: "urn:meshd:problem:job-timeout"
+                status:
+                  const: 504
+            - description: the job ran out of memory
+              properties:
+                type:
+                  const: "urn:meshd:problem:out-of-memory"
+                status:
+                  const: 503
+            - description: an internal error
+              properties:
+                type:
+                  const: "urn:meshd:problem:internal"
+                status:
+                  const: 500
+            - description: the daemon stopped while the job was queued or running
+              properties:
+                type:
+                  const: "urn:meshd:problem:job-interrupted"
+                status:
+                  const: 500
+            - description: the job was canceled (DELETE /v1/jobs/{id}, or a shutdown)
+              properties:
+                type:
+                  const: "urn:meshd:problem:job-canceled"
+                status:
+                  const: 409
+
+    Health:
+      type: object
+      additionalProperties: false
+      required: [status, version, workers, queue_depth, queue_capacity, jobs_running, meshes_stored, bytes_stored, uptime_s, draining]
+      properties:
+        status:
+          description: always "ok" while the daemon answers (liveness); `draining` tells readiness apart
+          const: ok
+        version:
+          type: string
+          minLength: 1
+        workers:
+          type: integer
+          minimum: 1
+        queue_depth:
+          description: jobs waiting (not running)
+          type: integer
+          minimum: 0
+        queue_capacity:
+          description: --queue
+          type: integer
+          minimum: 0
+        jobs_running:
+          type: integer
+          minimum: 0
+        meshes_stored:
+          type: integer
+          minimum: 0
+        bytes_stored:
+          type: integer
+          minimum: 0
+        uptime_s:
+          type: number
+          minimum: 0
+        draining:
+          type: boolean
+      example:
+        status: ok
+        version: "0.1.0"
+        workers: 2
+        queue_depth: 0
+        queue_capacity: 64
+        jobs_running: 0
+        meshes_stored: 0
+        bytes_stored: 0
+        uptime_s: 12.5
+        draining: false
+
+    Ready:
+      type: object
+      additionalProperties: false
+      required: [ready]
+      properties:
+        ready:
+          const: true
+      example:
+        ready: true
+
+    OperationTable:
+      description: the engine's operation table (GET /v1/operations, `meshd ops --json`)
+      type: object
+      additionalProperties: false
+      required: [operations]
+      properties:
+        operations:
+          type: array
+          items:
+            $ref: "#/components/schemas/Operation"
+    Operation:
+      type: object
+      additionalProperties: false
+      required: [name, summary, params, fields]
+      properties:
+        name:
+          type: string
+          pattern: '^[a-z][a-z0-9_]*$'
+        summary:
+          type: string
+          minLength: 1
+        params:
+          type: array
+          items:
+            $ref: "#/components/schemas/Param"
+        fields:
+          type: array
+          items:
+            $ref: "#/components/schemas/Field"
+    ParamName:
+      description: "a parameter name; `operation` and `format` are reserved (query names of POST /v1/process)"
+      type: string
+      pattern: '^[a-z][a-z0-9_]*$'
+      not:
+        enum: [operation, format]
+    Param:
+      description: >-
+        One parameter of an operation: its JSON type, default, inclusive range (integer and
+        number) or choices (string), and a one-line description.
+      x-meshd-invariant: operation-param
+      oneOf:
+        - type: object
+          additionalProperties: false
+          required: [name, type, default, minimum, maximum, description]
+          properties:
+            name:
+              $ref: "#/components/schemas/ParamName"
+            type:
+              const: integer
+            default:
+              type: integer
+            minimum:
+              type: number
+            maximum:
+              type: number
+            description:
+              type: string
+              minLength: 1
+        - type: object
+          additionalProperties: false
+          required: [name, type, default, minimum, maximum, description]
+          properties:
+            name:
+              $ref: "#/components/schemas/ParamName"
+            type:
+              const: number
+            default:
+              type: number
+            minimum:
+              type: number
+            maximum:
+              type: number
+            description:
+              type: string
+              minLength: 1
+        - type: object
+          additionalProperties: false
+          required: [name, type, default, description]
+          properties:
+            name:
+              $ref: "#/components/schemas/ParamName"
+            type:
+              const: boolean
+            default:
+              type: boolean
+            description:
+              type: string
+              minLength: 1
+        - type: object
+          additionalProperties: false
+          required: [name, type, default, enum, description]
+          properties:
+            name:
+              $ref: "#/components/schemas/ParamName"
+            type:
+              const: string
+            default:
+              type: string
+            enum:
+              type: array
+              minItems: 1
+              uniqueItems: true
+              items:
+                type: string
+            description:
+              type: string
+              minLength: 1
+    Field:
+      description: a per-vertex field an operation produces, with its number of components
+      type: object
+      additionalProperties: false
+      required: [name, dims, description]
+      properties:
+        name:
+          type: string
+          pattern: '^[a-z][a-z0-9_]*$'
+        dims:
+          type: integer
+          minimum: 1
+        description:
+          type: string
+          minLength: 1
+
+    MeshFacts:
+      description: >-
+        A stored mesh: its topology and quality facts (DESIGN.md section 3, as `meshd info`
+        prints them; counts are after reading: unreferenced vertices dropped, polygons
+        fan-triangulated) and the store's facts (id, format, bytes, fields, times, source).
+      type: object
+      additionalProperties: false
+      required: [id, format, bytes, fields, created_at, expires_at, source_job, vertices, faces, edges, components, boundary_loops, nonmanifold_edges, nonmanifold_vertices, euler_characteristic, genus, orientable, degenerate_faces, unreferenced_vertices, polygons_triangulated, dropped_faces, has_texcoords, bbox_min, bbox_max]
+      properties:
+        id:
+          $ref: "#/components/schemas/Id"
+        format:
+          $ref: "#/components/schemas/MeshFormat"
+        bytes:
+          description: size of the upload, or of the result as first written
+          type: integer
+          minimum: 0
+        fields:
+          description: names of the per-vertex fields, in order
+          type: array
+          items:
+            type: string
+        created_at:
+          $ref: "#/components/schemas/Timestamp"
+        expires_at:
+          description: "when --result-ttl forgets it (uploads: counted from their last use by a job); null when it never expires"
+          type: [string, "null"]
+          pattern: '^[0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}:[0-9]{2}\.[0-9]{3}Z$'
+        source_job:
+          description: the job that produced it; null for an upload
+          type: [string, "null"]
+          pattern: '^[0-9a-f]{32}$'
+        vertices:
+          type: integer
+          minimum: 1
+        faces:
+          description: triangles (an upload without faces is 400 invalid-mesh)
+          type: integer
+          minimum: 1
+        edges:
+          type: integer
+          minimum: 0
+        components:
+          type: integer
+          minimum: 1
+        boundary_loops:
+          type: integer
+          minimum: 0
+        nonmanifold_edges:
+          type: integer
+          minimum: 0
+        nonmanifold_vertices:
+          type: integer
+          minimum: 0
+        euler_characteristic:
+          type: integer
+        genus:
+          description: null where undefined (boundary, non-manifold or non-orientable)
+          type: [integer, "null"]
+          minimum: 0
+        orientable:
+          type: boolean
+        degenerate_faces:
+          description: zero-area triangles
+          type: integer
+          minimum: 0
+        unreferenced_vertices:
+          description: vertices no face uses, dropped on read
+          type: integer
+          minimum: 0
+        polygons_triangulated:
+          type: integer
+          minimum: 0
+        dropped_faces:
+          description: faces dropped on read (repeated vertex indices)
+          type: integer
+          minimum: 0
+        has_texcoords:
+          type: boolean
+        bbox_min:
+          type: array
+          minItems: 3
+          maxItems: 3
+          items:
+            type: number
+        bbox_max:
+          type: array
+          minItems: 3
+          maxItems: 3
+          items:
+            type: number
+      example:
+        id: "3f2a9c0d5e6b47a18c9d0e1f2a3b4c5d"
+        format: obj
+        bytes: 2048
+        fields: []
+        created_at: "2026-12-12T20:05:00.123Z"
+        expires_at: "2026-12-12T21:05:00.123Z"
+        source_job: null
+        vertices: 6
+        faces: 8
+        edges: 12
+        components: 1
+        boundary_loops: 0
+        nonmanifold_edges: 0
+        nonmanifold_vertices: 0
+        euler_characteristic: 2
+        genus: 0
+        orientable: true
+        degenerate_faces: 0
+        unreferenced_vertices: 0
+        polygons_triangulated: 0
+        dropped_faces: 0
+        has_texcoords: false
+        bbox_min: [-1, -1, -1]
+        bbox_max: [1, 1, 1]
+
+    JobRequest:
+      type: object
+      additionalProperties: false
+      required: [mesh, operation]
+      properties:
+        mesh:
+          description: the input mesh's id (an upload or an earlier job's result)
+          type: string
+        operation:
+          description: an operation's name (x-meshd-operations)
+          type: string
+        params:
+          description: "parameter values by name, JSON typed: numbers for integer and number parameters, booleans, strings for enums"
+          type: object
+          additionalProperties:
+            type: [number, boolean, string]
+      example:
+        mesh: "3f2a9c0d5e6b47a18c9d0e1f2a3b4c5d"
+        operation: curvature
+        params:
+          method: cotan
+
+    Job:
+      description: >-
+        A job. `progress` is 0 while queued and 1 once succeeded; `stage` is the current
+        stage's name ("queued" before it starts). `error` is set exactly when the job
+        failed or was canceled, `result` exactly when it succeeded.
+      type: object
+      additionalProperties: false
+      required: [id, status, operation, mesh, params, progress, stage, created_at, started_at, finished_at, error, result]
+      x-meshd-invariant: job
+      properties:
+        id:
+          $ref: "#/components/schemas/Id"
+        status:
+          type: string
+          enum: [queued, running, succeeded, failed, canceled]
+        operation:
+          type: string
+        mesh:
+          description: the input mesh
+          $ref: "#/components/schemas/Id"
+        params:
+          description: "the resolved parameters: every parameter of the operation with its value (enums by name)"
+          type: object
+          additionalProperties:
+            type: [number, boolean, string]
+        progress:
+          type: number
+          minimum: 0
+          maximum: 1
+        stage:
+          type: string
+        created_at:
+          $ref: "#/components/schemas/Timestamp"
+        started_at:
+          type: [string, "null"]
+          pattern: '^[0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}:[0-9]{2}\.[0-9]{3}Z$'
+        finished_at:
+          type: [string, "null"]
+          pattern: '^[0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}:[0-9]{2}\.[0-9]{3}Z$'
+        error:
+          anyOf:
+            - $ref: "#/components/schemas/JobError"
+            - type: "null"
+        result:
+          anyOf:
+            - $ref: "#/components/schemas/JobResult"
+            - type: "null"
+      oneOf:
+        - description: queued
+          properties:
+            status:
+              const: queued
+            progress:
+              const: 0
+            started_at:
+              type: "null"
+            finished_at:
+              type: "null"
+            error:
+              type: "null"
+            result:
+              type: "null"
+        - description: running (also after a cancel request, until the engine stops)
+          properties:
+            status:
+              const: running
+            started_at:
+              type: string
+            finished_at:
+              type: "null"
+            error:
+              type: "null"
+            result:
+              type: "null"
+        - description: succeeded
+          properties:
+            status:
+              const: succeeded
+            progress:
+              const: 1
+            started_at:
+              type: string
+            finished_at:
+              type: string
+            error:
+              type: "null"
+            result:
+              type: object
+        - description: "failed (started_at null when it failed before it started: job-interrupted)"
+          properties:
+            status:
+              const: failed
+            finished_at:
+              type: string
+            error:
+              type: object
+              properties:
+                type:
+                  not:
+                    const: "urn:meshd:problem:job-canceled"
+            result:
+              type: "null"
+        - description: "canceled (started_at null when it was canceled while queued)"
+          properties:
+            status:
+              const: canceled
+            finished_at:
+              type: string
+            error:
+              type: object
+              properties:
+                type:
+                  const: "urn:meshd:problem:job-canceled"
+            result:
+              type: "null"
+      example:
+        id: "9b1c2d3e4f5a46b7a8c9d0e1f2a3b4c5"
+        status: succeeded
+        operation: curvature
+        mesh: "3f2a9c0d5e6b47a18c9d0e1f2a3b4c5d"
+        params:
+          method: fit
+          fit_rings: 2
+        progress: 1
+        stage: curvature
+        created_at: "2026-12-12T20:05:00.123Z"
+        started_at: "2026-12-12T20:05:00.125Z"
+        finished_at: "2026-12-12T20:05:00.250Z"
+        error: null
+        result:
+          mesh: "0a1b2c3d4e5f46a7b8c9d0e1f2a3b4c5"
+          fields: [normal, vertex_area, mean_curvature, gaussian_curvature, k_min, k_max, dir_min, dir_max, is_boundary]
+          stats:
+            operation: curvature
+            method: fit
+            time_total_s: 0.12
+
+    JobResult:
+      type: object
+      additionalProperties: false
+      required: [mesh, fields, stats]
+      properties:
+        mesh:
+          description: the output, a stored mesh (it can be the input of the next job)
+          $ref: "#/components/schemas/Id"
+        fields:
+          description: names of the output's per-vertex fields
+          type: array
+          items:
+            type: string
+        stats:
+          $ref: "#/components/schemas/ResultStats"
+
+    Stats:
+      description: a flat object of numbers and short strings (a number that is not finite is null)
+      type: object
+      additionalProperties:
+        type: [number, string, "null"]
+    ResultStats:
+      description: an operation's stats; always with the operation's name and its total wall time
+      allOf:
+        - $ref: "#/components/schemas/Stats"
+        - required: [operation, time_total_s]
+          properties:
+            operation:
+              type: string
+            time_total_s:
+              type: number
+              minimum: 0
+
+    JsonField:
+      type: object
+      additionalProperties: false
+      required: [dims, data]
+      properties:
+        dims:
+          type: integer
+          minimum: 1
+        data:
+          description: "dims x count numbers, element by element; null where the field is undefined (only where the operation's contract says so)"
+          type: array
+          items:
+            type: [number, "null"]
+    JsonMesh:
+      description: >-
+        The JSON mesh form (DESIGN.md section 3): flat arrays a browser can turn into typed
+        arrays; vertex order is the mesh's; each field's `data` has dims x vertex_count
+        numbers. `texcoords` (u, v pairs) and `face_texcoords` (3 indices per face) come
+        together when the mesh has texture coordinates; `face_fields` (dims x face_count
+        numbers each) when it has per-face fields. `stats` are the job's for a result, {}
+        for an upload.
+      type: object
+      additionalProperties: false
+      required: [vertex_count, face_count, vertices, faces, fields, stats]
+      x-meshd-invariant: json-mesh
+      properties:
+        vertex_count:
+          type: integer
+          minimum: 0
+        face_count:
+          type: integer
+          minimum: 0
+        vertices:
+          description: x, y, z of each vertex
+          type: array
+          items:
+            type: number
+        faces:
+          description: three vertex indices (0-based) per triangle
+          type: array
+          items:
+            type: integer
+        texcoords:
+          type: array
+          items:
+            type: number
+        face_texcoords:
+          type: array
+          items:
+            type: integer
+        fields:
+          type: object
+          additionalProperties:
+            $ref: "#/components/schemas/JsonField"
+        face_fields:
+          type: object
+          additionalProperties:
+            $ref: "#/components/schemas/JsonField"
+        stats:
+          $ref: "#/components/schemas/Stats"
+      example:
+        vertex_count: 3
+        face_count: 1
+        vertices: [0, 0, 0, 1, 0, 0, 0, 1, 0]
+        faces: [0, 1, 2]
+        fields:
+          mean_curvature:
+            dims: 1
+            data: [0, 0, 0]
+          normal:
+            dims: 3
+            data: [0, 0, 1, 0, 0, 1, 0, 0, 1]
+        stats:
+          time_total_s: 0.001
+
+# The operation table, mirrored from the engine: must equal `meshd ops --json`'s
+# "operations" exactly (names, summaries, params with type, default, minimum, maximum,
+# enum and description, fields with dims and description, all in order);
+# tests/api/openapi_check.py compares them. When an operation or parameter is added in
+# the engine, copy it here (the check prints the difference).
+x-meshd-operations:
+  - name: curvature
+    summary: "normals, vertex areas, mean, Gaussian and principal curvatures and directions"
+    params:
+      - name: method
+        type: string
+        default: fit
+        enum: [cotan, fit]
+        description: "cotan: Meyer et al. 2002 discrete operators; fit: cubic jet fit, accurate on irregular triangulations such as scans"
+      - name: fit_rings
+        type: integer
+        default: 2
+        minimum: 1
+        maximum: 4
+        description: "neighbourhood of the jet fit in rings of neighbours (grown until it holds enough points to fit)"
+    fields:
+      - name: normal
+        dims: 3
+        description: "angle-weighted unit vertex normal, outward on oriented closed meshes"
+      - name: vertex_area
+        dims: 1
+        description: "mixed Voronoi area (Meyer et al. 2002); the areas sum to the surface area"
+      - name: mean_curvature
+        dims: 1
+        description: "H = (k_min + k_max)/2, positive on a sphere (1/r)"
+      - name: gaussian_curvature
+        dims: 1
+        description: "K = k_min k_max; angle defect / area for method cotan"
+      - name: k_min
+        dims: 1
+        description: "smaller principal curvature"
+      - name: k_max
+        dims: 1
+        description: "larger principal curvature"
+      - name: dir_min
+        dims: 3
+        description: "unit principal direction of k_min (sign arbitrary)"
+      - name: dir_max
+        dims: 3
+        description: "unit principal direction of k_max, normal x dir_min"
+      - name: is_boundary
+        dims: 1
+        description: "1 on a boundary vertex (an edge with one face), else 0"

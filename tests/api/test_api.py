@@ -1,0 +1,1996 @@
+#!/usr/bin/env python3
+"""API tests: real `meshd serve` daemons on free loopback ports, checked against
+docs/http.md (the contract), proto/problems.json and, when tests/api/schema.py exists,
+proto/openapi.yaml.
+
+Usage: python3 tests/api/test_api.py build/meshd [-k SUBSTRING]...
+Tests that need ../shared/meshes skip when it is absent. Each group of tests runs against
+its own daemon with the flags it needs; after every test the daemon must still answer
+/v1/health, and each daemon must exit 0 on SIGTERM with no sanitizer report on stderr.
+Prints one closing line "api: N passed, N failed, N skipped"; exits 1 on any failure.
+Stdlib only.
+"""
+import atexit
+import datetime
+import json
+import os
+import random
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import traceback
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from api_harness import (HEX32, RFC3339_MS, ROOT, SCHEMA, TMP, Daemon, Failure, Skip,  # noqa
+                         dict_diff, expect, expect_problem, expect_problem_object, free_port, metric,
+                         metrics_samples, poll_job, raw_connect, read_response, rst_close,
+                         send_all_tolerant)
+import api_meshes as M  # noqa: E402
+
+MESHD = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("-")
+                        else os.path.join(ROOT, "build", "meshd"))
+SHARED = os.environ.get("MESHD_SHARED_MESHES", os.path.join(ROOT, "..", "shared", "meshes"))
+FAN_N = int(os.environ.get("MESHD_API_FAN", "300000"))      # ~5 s of curvature, method=fit
+FAN_SMALL_N = int(os.environ.get("MESHD_API_FAN_SMALL", "60000"))  # ~1 s
+CANCEL_WITHIN_S = 2.0     # a running job must reach `canceled` this soon after DELETE
+SLOW_CLIENT_BUDGET_S = 60  # a 1 byte/s client must be cut off within this
+FILTERS = [a for i, a in enumerate(sys.argv) if i > 0 and sys.argv[i - 1] == "-k"]
+
+FACT_KEYS = ["vertices", "faces", "edges", "components", "boundary_loops", "nonmanifold_edges",
+             "nonmanifold_vertices", "euler_characteristic", "genus", "orientable",
+             "degenerate_faces", "unreferenced_vertices", "polygons_triangulated",
+             "dropped_faces", "has_texcoords", "bbox_min", "bbox_max", "id", "format", "bytes",
+             "fields", "created_at", "expires_at", "source_job"]
+JOB_KEYS = ["id", "status", "operation", "mesh", "params", "progress", "stage", "created_at",
+            "started_at", "finished_at", "error", "result"]
+FINAL = ("succeeded", "failed", "canceled")
+EXPOSED = {"location", "retry-after", "etag", "x-meshd-job"}
+
+_cache = {}
+
+
+def cached(key, make):
+    if key not in _cache:
+        _cache[key] = make()
+    return _cache[key]
+
+
+def fan():
+    return cached(("fan", FAN_N), lambda: M.fan(FAN_N))
+
+
+def fan_small():
+    return cached(("fan", FAN_SMALL_N), lambda: M.fan(FAN_SMALL_N))
+
+
+def ops_table():
+    def make():
+        p = subprocess.run([MESHD, "ops", "--json"], capture_output=True, timeout=30)
+        expect(p.returncode == 0, f"meshd ops --json: rc {p.returncode} {p.stderr!r}")
+        return json.loads(p.stdout)
+    return cached("ops", make)
+
+
+def op_spec(name):
+    for op in ops_table()["operations"]:
+        if op["name"] == name:
+            return op
+    raise Skip(f"operation {name} is not in `meshd ops --json`")
+
+
+def shared(name):
+    path = os.path.join(SHARED, name)
+    if not os.path.exists(path):
+        raise Skip(f"{path} not found (../shared/meshes is absent)")
+    with open(path, "rb") as f:
+        return f.read()
+
+
+def ts(s):
+    expect(isinstance(s, str) and RFC3339_MS.match(s), f"timestamp {s!r} is not RFC 3339 UTC "
+           "with milliseconds (2026-12-12T20:05:00.123Z)")
+    return datetime.datetime.strptime(s, "%Y-%m-%dT%H:%M:%S.%fZ").replace(
+        tzinfo=datetime.timezone.utc).timestamp()
+
+
+def random_id():
+    return "%032x" % random.getrandbits(128)
+
+
+# ---- requests used by many tests ----
+
+def upload(c, body, ctype="model/obj", where="upload"):
+    r = c.post("/v1/meshes", body, ctype)
+    expect(r.status == 201, f"{where}: want 201; got {r.brief()}")
+    facts = r.json
+    expect(HEX32.match(str(facts.get("id"))), f"{where}: id {facts.get('id')!r} is not 32 hex")
+    expect(r.header("Location") == f"/v1/meshes/{facts['id']}",
+           f"{where}: Location {r.header('Location')!r}")
+    return facts
+
+
+def submit(c, mesh, params=None, operation="curvature", where="submit"):
+    body = {"mesh": mesh, "operation": operation}
+    if params is not None:
+        body["params"] = params
+    r = c.post_json("/v1/jobs", body)
+    expect(r.status == 202, f"{where}: want 202; got {r.brief()}")
+    job = r.json
+    expect(HEX32.match(str(job.get("id"))), f"{where}: job id {job.get('id')!r}")
+    expect(r.header("Location") == f"/v1/jobs/{job['id']}", f"{where}: Location "
+           f"{r.header('Location')!r}")
+    return job
+
+
+def run_job(c, mesh, params=None, timeout=60):
+    job = submit(c, mesh, params)
+    return poll_job(c, job["id"], timeout=timeout)
+
+
+def wait_status(c, job_id, statuses, timeout=20):
+    return poll_job(c, job_id, until=statuses, timeout=timeout, interval=0.02)
+
+
+def health(c):
+    r = c.health()
+    expect(r.status == 200, f"health: {r.brief()}")
+    return r.json
+
+
+def wait_until(cond, timeout, interval=0.05, what="condition"):
+    deadline = time.monotonic() + timeout
+    while True:
+        v = cond()
+        if v:
+            return v
+        if time.monotonic() > deadline:
+            raise Failure(f"{what} not reached within {timeout}s")
+        time.sleep(interval)
+
+
+# ---- the runner ----
+
+class Group:
+    def __init__(self, name, args=(), env=None, token=None, own=False, setup=None):
+        self.name, self.args, self.env, self.token = name, list(args), env, token
+        self.own, self.setup = own, setup
+        self.tests = []
+
+
+GROUPS = []
+DAEMONS = []
+CTX = {}
+
+
+def group(name, **kw):
+    g = Group(name, **kw)
+    GROUPS.append(g)
+    return g
+
+
+def case(g):
+    def deco(fn):
+        g.tests.append(fn)
+        return fn
+    return deco
+
+
+def spawn(name, args=(), env=None, token=None, data_dir=None, start=True, listen=None):
+    d = Daemon(MESHD, name, args, env=env, token=token, data_dir=data_dir, env_port=listen)
+    DAEMONS.append(d)
+    return d.start() if start else d
+
+
+@atexit.register
+def _kill_leftovers():
+    for d in DAEMONS:
+        try:
+            d.kill()
+        except Exception:
+            pass
+    if os.environ.get("MESHD_API_KEEP_TMP") is None:
+        shutil.rmtree(TMP, ignore_errors=True)
+
+
+def stop_clean(d, where="daemon", expect_running=True):
+    problems = d.stop(expect_running=expect_running)
+    expect(not problems, f"{where}: " + "; ".join(problems))
+
+
+# ================================================================================
+# basic: one daemon with default-ish flags
+# ================================================================================
+
+BASIC = group("basic", args=["--workers", "2", "--queue", "16", "--max-upload-mb", "64"])
+
+
+@case(BASIC)
+def test_health_reports_version_workers_and_queue(d):
+    r = d.client.health()
+    expect(r.status == 200 and r.media_type == "application/json", r.brief())
+    h = r.json
+    for k in ["status", "version", "workers", "queue_depth", "queue_capacity", "jobs_running",
+              "meshes_stored", "bytes_stored", "uptime_s", "draining"]:
+        expect(k in h, f"health has no {k!r}: {h}")
+    expect(h["status"] == "ok" and h["draining"] is False, h)
+    expect(h["workers"] == 2 and h["queue_capacity"] == 16, f"--workers 2 --queue 16: {h}")
+    expect(h["queue_depth"] == 0 and h["jobs_running"] == 0, h)
+    out = subprocess.run([MESHD, "version"], capture_output=True, text=True).stdout.split()
+    expect(len(out) > 1 and h["version"] == out[1], f"version {h['version']!r} vs `meshd "
+           f"version` {out}")
+    expect(isinstance(h["uptime_s"], (int, float)) and h["uptime_s"] >= 0, h)
+    expect(r.header("Cache-Control") == "no-store", f"Cache-Control {r.header('Cache-Control')!r}")
+
+
+@case(BASIC)
+def test_ready_is_200_true_when_idle(d):
+    r = d.client.get("/v1/ready")
+    expect(r.status == 200 and r.json == {"ready": True}, r.brief())
+
+
+@case(BASIC)
+def test_operations_equal_meshd_ops_json(d):
+    r = d.client.get("/v1/operations")
+    expect(r.status == 200 and r.media_type == "application/json", r.brief())
+    expect(r.json == ops_table(), "GET /v1/operations differs from `meshd ops --json`:\n"
+           f"{json.dumps(r.json)[:600]}\nvs\n{json.dumps(ops_table())[:600]}")
+
+
+@case(BASIC)
+def test_upload_obj_is_201_with_location_and_facts(d):
+    body = M.OCTAHEDRON.encode()
+    facts = upload(d.client, body)
+    missing = [k for k in FACT_KEYS if k not in facts]
+    expect(not missing, f"upload response lacks {missing}: {facts}")
+    want = {"vertices": 6, "faces": 8, "edges": 12, "components": 1, "boundary_loops": 0,
+            "nonmanifold_edges": 0, "nonmanifold_vertices": 0, "euler_characteristic": 2,
+            "genus": 0, "degenerate_faces": 0, "unreferenced_vertices": 0,
+            "polygons_triangulated": 0, "format": "obj", "bytes": len(body), "fields": [],
+            "source_job": None, "has_texcoords": False, "orientable": True}
+    bad = {k: (facts.get(k), v) for k, v in want.items() if facts.get(k) != v}
+    expect(not bad, f"facts (got, want): {bad}")
+    expect(facts["bbox_min"] == [-1, -1, -1] and facts["bbox_max"] == [1, 1, 1], facts)
+    expect(ts(facts["expires_at"]) > ts(facts["created_at"]), facts)
+    r = d.client.get(f"/v1/meshes/{facts['id']}")
+    expect(r.status == 200, f"GET facts again: {r.brief()}")
+    diff = {k: v for k, v in dict_diff(r.json, facts).items() if k != "expires_at"}
+    expect(not diff, f"GET facts differ from the upload response (GET, upload): {diff}")
+    expect(r.header("Cache-Control") == "no-store", r.header("Cache-Control"))
+
+
+@case(BASIC)
+def test_upload_media_types_and_sniffing(d):
+    c = d.client
+    obj = M.OCTAHEDRON.encode()
+    for ctype in ["model/obj", "text/plain", "text/plain; charset=utf-8",
+                  "application/octet-stream"]:
+        f = upload(c, obj, ctype, where=ctype)
+        expect(f["format"] == "obj" and f["vertices"] == 6, f"{ctype}: {f}")
+
+
+@case(BASIC)
+def test_upload_ply_binary_and_its_round_trips(d):
+    c = d.client
+    ply = M.ply_binary(M.OCTAHEDRON_V, M.OCTAHEDRON_F)
+    for ctype in ["application/x-ply", "application/octet-stream"]:
+        f = upload(c, ply, ctype, where=f"binary PLY as {ctype}")
+        expect(f["format"] == "ply" and f["vertices"] == 6 and f["faces"] == 8, f"{ctype}: {f}")
+    r = c.get(f"/v1/meshes/{f['id']}/data")
+    expect(r.status == 200 and r.media_type == "application/x-ply",
+           f"default data format of a PLY upload: {r.brief()[:120]}")
+    r = c.post("/v1/process?operation=curvature", ply, "application/x-ply")
+    expect(r.status == 200 and r.media_type == "application/x-ply",
+           f"/v1/process default format of a PLY upload: {r.brief()[:200]}")
+    expect(M.ply_element_count(M.ply_header(r.body) or [], "vertex") == 6, r.body[:300])
+    r = c.post("/v1/meshes", b"ply\nformat binary_little_endian 1.0\nelement vertex 3\n",
+               "application/x-ply")
+    expect_problem(r, 400, "invalid-mesh", where="truncated PLY header")
+
+
+@case(BASIC)
+def test_upload_other_media_type_is_415(d):
+    for ctype in ["image/png", "application/x-www-form-urlencoded", "video/mp4"]:
+        r = d.client.post("/v1/meshes", M.OCTAHEDRON, ctype)
+        expect_problem(r, 415, "unsupported-media-type", where=ctype)
+
+
+BAD_OBJS = [
+    ("index out of range", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", 4),
+    ("zero index", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", 4),
+    ("nan coordinate", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", 2),
+    ("inf coordinate", "v 0 0 0\nv 1 0 0\nv 0 1 inf\nf 1 2 3\n", 3),
+    ("bad number", "v 0 0 0\nv 1 0 0\nv 0 1 0x\nf 1 2 3\n", 3),
+]
+
+
+@case(BASIC)
+def test_upload_bad_obj_is_400_invalid_mesh_with_line(d):
+    for what, text, line in BAD_OBJS:
+        r = d.client.post("/v1/meshes", text, "model/obj")
+        expect_problem(r, 400, "invalid-mesh", line=line, where=what)
+    r = d.client.post("/v1/meshes", bytes(range(256)) * 4, "model/obj")
+    p = expect_problem(r, 400, "invalid-mesh", where="binary garbage as OBJ")
+    expect(isinstance(p.get("line"), int) and p["line"] >= 1, f"garbage: no line in {p}")
+    r = d.client.post("/v1/meshes", b"", "model/obj")
+    expect_problem(r, 400, "invalid-mesh", where="empty body")
+    r = d.client.post("/v1/meshes", b"\x00\x01\x02garbage", "application/octet-stream")
+    expect(r.status in (400, 415), f"unsniffable octet-stream: {r.brief()}")
+
+
+@case(BASIC)
+def test_upload_draco(d):
+    data = shared("spot.drc")
+    r = d.client.post("/v1/meshes", data, "application/x-draco")
+    if r.status == 415:
+        raise Skip("application/x-draco is 415: Draco is not in this build yet")
+    expect(r.status == 201, r.brief())
+    expect(r.json["format"] == "drc" and r.json["faces"] == 5856, r.json)
+
+
+@case(BASIC)
+def test_upload_shared_bunny_facts_match_the_table(d):
+    facts = upload(d.client, shared("stanford-bunny.obj"))
+    got = {k: facts[k] for k in ["vertices", "faces", "components", "boundary_loops",
+                                 "euler_characteristic", "unreferenced_vertices"]}
+    want = {"vertices": 34834, "faces": 69451, "components": 1, "boundary_loops": 5,
+            "euler_characteristic": -3, "unreferenced_vertices": 1113}
+    expect(got == want, f"bunny facts {got} != {want}")
+    CTX["bunny"] = facts["id"]
+
+
+@case(BASIC)
+def test_mesh_data_in_obj_ply_json_with_content_types_and_cache_headers(d):
+    c = d.client
+    mid = upload(c, M.OCTAHEDRON)["id"]
+    for fmt, ctype in [(None, "model/obj"), ("obj", "model/obj"), ("ply", "application/x-ply"),
+                       ("json", "application/json")]:
+        path = f"/v1/meshes/{mid}/data" + (f"?format={fmt}" if fmt else "")
+        r = c.get(path)
+        expect(r.status == 200 and r.media_type == ctype, f"want {ctype}: {r.brief()}")
+        expect(r.header("Cache-Control") == "private, max-age=31536000, immutable",
+               f"{path}: Cache-Control {r.header('Cache-Control')!r}")
+        expect(r.header("ETag") == f'"{mid}-{fmt or "obj"}"', f"{path}: ETag {r.header('ETag')!r}")
+        if ctype == "model/obj":
+            expect(M.obj_counts(r.text) == (6, 8), f"OBJ counts {M.obj_counts(r.text)}")
+        elif fmt == "ply":
+            h = M.ply_header(r.body)
+            expect(h and M.ply_element_count(h, "vertex") == 6 and
+                   M.ply_element_count(h, "face") == 8, f"PLY header {h}")
+        else:
+            j = r.json
+            expect(j["vertex_count"] == 6 and j["face_count"] == 8 and len(j["vertices"]) == 18
+                   and len(j["faces"]) == 24, f"JSON mesh {j}")
+
+
+@case(BASIC)
+def test_mesh_data_unknown_format_is_400_param_format(d):
+    mid = upload(d.client, M.OCTAHEDRON)["id"]
+    for fmt in ["xyz", "OBJ%20", "", "..%2Fobj", "obj&format=json"]:
+        r = d.client.get(f"/v1/meshes/{mid}/data?format={fmt}")
+        expect_problem(r, 400, "invalid-parameter", param="format", where=f"format={fmt!r}")
+
+
+@case(BASIC)
+def test_delete_mesh_is_204_then_404(d):
+    c = d.client
+    before = health(c)
+    mid = upload(c, M.OCTAHEDRON)["id"]
+    r = c.delete(f"/v1/meshes/{mid}")
+    expect(r.status == 204 and r.body == b"", f"DELETE: {r.brief()}")
+    for path in [f"/v1/meshes/{mid}", f"/v1/meshes/{mid}/data"]:
+        expect_problem(c.get(path), 404, "not-found", where=f"GET {path} after DELETE")
+    expect_problem(c.delete(f"/v1/meshes/{mid}"), 404, "not-found", where="second DELETE")
+    after = health(c)
+    expect(after["meshes_stored"] == before["meshes_stored"] and
+           after["bytes_stored"] == before["bytes_stored"], f"store {before} -> {after}")
+
+
+@case(BASIC)
+def test_health_counts_stored_meshes_and_bytes(d):
+    c = d.client
+    before = health(c)
+    f = upload(c, M.icosphere(2))
+    mid = health(c)
+    expect(mid["meshes_stored"] == before["meshes_stored"] + 1, f"{before} -> {mid}")
+    expect(mid["bytes_stored"] > before["bytes_stored"], f"{before} -> {mid}")
+    c.delete(f"/v1/meshes/{f['id']}")
+    after = health(c)
+    expect(after["meshes_stored"] == before["meshes_stored"], f"{before} -> {after}")
+
+
+@case(BASIC)
+def test_unknown_ids_are_404(d):
+    c = d.client
+    real = upload(c, M.OCTAHEDRON)["id"]
+    rid = random_id()
+    for method, path in [("GET", f"/v1/meshes/{rid}"), ("GET", f"/v1/meshes/{rid}/data"),
+                         ("DELETE", f"/v1/meshes/{rid}"), ("GET", f"/v1/jobs/{rid}"),
+                         ("DELETE", f"/v1/jobs/{rid}"), ("GET", f"/v1/meshes/{real.upper()}"),
+                         ("GET", f"/v1/meshes/{real[:31]}"), ("GET", f"/v1/meshes/{real}0"),
+                         ("GET", "/v1/meshes/xyz"), ("GET", f"/v1/jobs/{real}"),
+                         ("GET", f"/v1/meshes/{'g' * 32}"), ("DELETE", "/v1/jobs/1")]:
+        expect_problem(c.request(method, path), 404, "not-found", where=f"{method} {path}")
+
+
+PATH_TRICKS = ["/v1/meshes/../../etc/passwd", "/v1/meshes/..%2F..%2Fetc%2Fpasswd",
+               "/v1/meshes/%2e%2e%2f%2e%2e%2fetc%2fpasswd", "/v1/meshes/%2e%2e/%2e%2e/etc/passwd",
+               "/v1/meshes/..%2f..%2f..%2f..%2fetc%2fpasswd/data",
+               "/v1/meshes/%2e%2e%2f%2e%2e%2fetc%2fpasswd/data?format=obj",
+               "/v1/jobs/..%2F..%2F..%2Fetc%2Fpasswd", "/v1/meshes/%00", "/v1/meshes/a%00b/data",
+               "/v1/meshes/" + "a" * 4000, "/v1/meshes/%252e%252e%252f", "/v1/meshes/~root",
+               "/v1/meshes/.", "/v1/meshes/..", "/v1/../../../../etc/passwd"]
+
+
+@case(BASIC)
+def test_path_tricks_are_404_and_never_reach_a_file(d):
+    for path in PATH_TRICKS:
+        for method in ["GET", "DELETE"]:
+            r = d.client.request(method, path)
+            expect(b"root:" not in r.body, f"{method} {path} leaked a file: {r.brief()}")
+            expect_problem(r, 404, "not-found", where=f"{method} {path}")
+
+
+@case(BASIC)
+def test_unknown_routes_are_404(d):
+    for path in ["/", "/v1", "/v1/nope", "/v2/health", "/v1/healthz", "/v1/health/x",
+                 "/v1/meshes/{id}", "/metrics/x", "/v1/operations/curvature/x"]:
+        expect_problem(d.client.get(path), 404, "not-found", where=path)
+
+
+@case(BASIC)
+def test_wrong_method_is_405_with_allow(d):
+    c = d.client
+    mid = upload(c, M.OCTAHEDRON)["id"]
+    job = run_job(c, mid, {"method": "cotan"})
+    jid = job["id"]
+    table = [("PUT", "/v1/health", {"GET"}), ("POST", "/v1/ready", {"GET"}),
+             ("DELETE", "/metrics", {"GET"}), ("POST", "/v1/operations", {"GET"}),
+             ("PUT", "/v1/meshes", {"POST"}), ("PUT", f"/v1/meshes/{mid}", {"GET", "DELETE"}),
+             ("POST", f"/v1/meshes/{mid}/data", {"GET"}), ("PUT", "/v1/jobs", {"POST"}),
+             ("PATCH", f"/v1/jobs/{jid}", {"GET", "DELETE"}), ("GET", "/v1/process", {"POST"})]
+    for method, path, allowed in table:
+        r = c.request(method, path, body=b"" if method in ("PUT", "POST", "PATCH") else None)
+        expect_problem(r, 405, "method-not-allowed", where=f"{method} {path}")
+        allow = {m.strip().upper() for m in (r.header("Allow") or "").split(",") if m.strip()}
+        expect(allow - {"HEAD", "OPTIONS"} == allowed, f"{method} {path}: Allow "
+               f"{r.header('Allow')!r}, want {sorted(allowed)}")
+
+
+@case(BASIC)
+def test_no_cors_headers_without_cors_origin(d):
+    r = d.client.get("/v1/health", headers={"Origin": "https://evil.example"})
+    expect(r.header("Access-Control-Allow-Origin") is None,
+           f"ACAO {r.header('Access-Control-Allow-Origin')!r} without --cors-origin")
+
+
+@case(BASIC)
+def test_job_lifecycle_queued_to_succeeded_with_result(d):
+    c = d.client
+    mesh = upload(c, M.icosphere(2))["id"]
+    op = op_spec("curvature")
+    job = submit(c, mesh, {"method": "cotan"})
+    missing = [k for k in JOB_KEYS if k not in job]
+    expect(not missing, f"job lacks {missing}: {job}")
+    expect(job["status"] in ("queued", "running", "succeeded"), job)
+    expect(job["operation"] == "curvature" and job["mesh"] == mesh, job)
+    want_params = {p["name"]: p["default"] for p in op["params"]}
+    want_params["method"] = "cotan"
+    expect(job["params"] == want_params, f"resolved params {job['params']} != {want_params}")
+    expect(0 <= job["progress"] <= 1, job)
+    ts(job["created_at"])
+    if job["status"] == "queued":
+        expect(job["started_at"] is None and job["finished_at"] is None, job)
+    expect(job["error"] is None, job)
+    done = poll_job(c, job["id"])
+    expect(done["status"] == "succeeded", f"job ended {done['status']}: {done.get('error')}")
+    expect(done["progress"] == 1, f"succeeded with progress {done['progress']}")
+    t0, t1, t2 = ts(done["created_at"]), ts(done["started_at"]), ts(done["finished_at"])
+    expect(t0 <= t1 <= t2, f"timestamps out of order: {done}")
+    expect(done["error"] is None, done)
+    res = done["result"]
+    expect(isinstance(res, dict) and HEX32.match(str(res.get("mesh"))) and res["mesh"] != mesh,
+           f"result {res}")
+    names = [f["name"] for f in op["fields"]]
+    expect(sorted(res["fields"]) == sorted(names), f"result fields {res['fields']} != {names}")
+    expect(isinstance(res["stats"], dict) and "time_total_s" in res["stats"], res["stats"])
+    r = c.get(f"/v1/meshes/{res['mesh']}")
+    expect(r.status == 200, r.brief())
+    facts = r.json
+    expect(facts["source_job"] == job["id"] and sorted(facts["fields"]) == sorted(names) and
+           facts["vertices"] == 162, f"result mesh facts {facts}")
+    CTX["lifecycle"] = (mesh, done)
+
+
+@case(BASIC)
+def test_result_data_in_every_format_carries_the_fields(d):
+    if "lifecycle" not in CTX:
+        raise Skip("needs the lifecycle test's result")
+    c = d.client
+    res = CTX["lifecycle"][1]["result"]
+    op = op_spec("curvature")
+    dims = {f["name"]: f["dims"] for f in op["fields"]}
+    r = c.get(f"/v1/meshes/{res['mesh']}/data?format=json")
+    expect(r.status == 200 and r.media_type == "application/json", r.brief())
+    j = r.json
+    expect(j["vertex_count"] == 162 and j["face_count"] == 320, {k: j.get(k) for k in
+           ("vertex_count", "face_count")})
+    expect(len(j["vertices"]) == 3 * 162 and len(j["faces"]) == 3 * 320, "array lengths")
+    expect(set(j["fields"]) == set(dims), f"JSON fields {sorted(j['fields'])}")
+    for name, f in j["fields"].items():
+        expect(f["dims"] == dims[name] and len(f["data"]) == dims[name] * 162,
+               f"field {name}: dims {f['dims']}, {len(f['data'])} numbers")
+        expect(all(isinstance(x, (int, float)) for x in f["data"]), f"{name} has non-numbers")
+    r = c.get(f"/v1/meshes/{res['mesh']}/data?format=ply")
+    h = M.ply_header(r.body)
+    expect(r.status == 200 and h and M.ply_element_count(h, "vertex") == 162, r.brief()[:200])
+    props = [ln for ln in h if ln.startswith("property ") and " list " not in ln]
+    expect(len(props) == 3 + sum(dims.values()), f"PLY has {len(props)} vertex properties, "
+           f"want 3 + {sum(dims.values())}")
+    r = c.get(f"/v1/meshes/{res['mesh']}/data?format=obj")
+    expect(r.status == 200 and M.obj_counts(r.text) == (162, 320), r.brief()[:200])
+
+
+@case(BASIC)
+def test_result_mesh_is_the_input_of_a_second_job(d):
+    if "lifecycle" not in CTX:
+        raise Skip("needs the lifecycle test's result")
+    c = d.client
+    first = CTX["lifecycle"][1]
+    second = run_job(c, first["result"]["mesh"], {"method": "fit", "fit_rings": 1})
+    expect(second["status"] == "succeeded", second)
+    expect(second["mesh"] == first["result"]["mesh"], second)
+    expect(second["result"]["mesh"] not in (first["result"]["mesh"], first["mesh"]), second)
+
+
+@case(BASIC)
+def test_same_job_twice_gives_byte_identical_results(d):
+    c = d.client
+    mesh = upload(c, M.icosphere(3))["id"]
+    a = submit(c, mesh, {"method": "fit"})
+    b = submit(c, mesh, {"method": "fit"})
+    a, b = poll_job(c, a["id"]), poll_job(c, b["id"])
+    for fmt in ["ply", "obj"]:
+        ra = c.get(f"/v1/meshes/{a['result']['mesh']}/data?format={fmt}")
+        rb = c.get(f"/v1/meshes/{b['result']['mesh']}/data?format={fmt}")
+        expect(ra.status == rb.status == 200 and ra.body == rb.body,
+               f"{fmt}: two runs of the same job differ")
+
+
+BAD_PARAMS = [({"method": 5}, "method"), ({"method": "foo"}, "method"),
+              ({"method": None}, "method"), ({"fit_rings": 9}, "fit_rings"),
+              ({"fit_rings": 0}, "fit_rings"), ({"fit_rings": 1.5}, "fit_rings"),
+              ({"fit_rings": "2"}, "fit_rings"), ({"fit_rings": True}, "fit_rings"),
+              ({"fit_rings": [2]}, "fit_rings"), ({"fit_rings": 1e300}, "fit_rings"),
+              ({"colour": "red"}, "colour")]
+
+
+@case(BASIC)
+def test_job_parameter_errors_are_400_naming_the_param(d):
+    c = d.client
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    for params, name in BAD_PARAMS:
+        r = c.post_json("/v1/jobs", {"mesh": mesh, "operation": "curvature", "params": params})
+        expect_problem(r, 400, "invalid-parameter", param=name, where=f"params {params}")
+
+
+@case(BASIC)
+def test_job_request_errors(d):
+    c = d.client
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    cases = [
+        ({"mesh": mesh, "operation": "frobnicate"}, 400, {"unknown-operation"}),
+        ({"mesh": random_id(), "operation": "curvature"}, 404, {"not-found"}),
+        ({"mesh": "../../etc/passwd", "operation": "curvature"}, 404, {"not-found"}),
+        ({"mesh": mesh, "operation": "curvature", "priority": 1}, 400, {"bad-request"}),
+        ({"mesh": mesh}, 400, {"bad-request", "unknown-operation"}),
+        ({"operation": "curvature"}, 400, {"bad-request"}),
+        ({"mesh": 12, "operation": "curvature"}, 400, {"bad-request"}),
+        ({"mesh": mesh, "operation": 7}, 400, {"bad-request", "unknown-operation"}),
+        ({"mesh": mesh, "operation": "curvature", "params": "x"}, 400,
+         {"bad-request", "invalid-parameter"}),
+        ({"mesh": mesh, "operation": "curvature", "params": [1]}, 400,
+         {"bad-request", "invalid-parameter"}),
+        ([], 400, {"bad-request"}), ("just a string", 400, {"bad-request"}),
+        (42, 400, {"bad-request"}), (None, 400, {"bad-request"}),
+    ]
+    for body, status, slugs in cases:
+        r = c.post_json("/v1/jobs", json.dumps(body))
+        expect(r.status == status, f"body {body!r}: want {status} {slugs}; got {r.brief()}")
+        slug = str(r.json.get("type", "")).rsplit(":", 1)[-1]
+        expect(slug in slugs, f"body {body!r}: type {r.json.get('type')!r}, want one of {slugs}")
+        expect_problem(r, status, slug, where=f"body {body!r}")
+
+
+MALFORMED_JSON = [b'{"mesh": ', b"{mesh: 1}", b"{'mesh': 'x'}", b'{"mesh": "a",}', b"",
+                  b"\xff\xfe\x00{", b'{"mesh": "a"} trailing', b"[" * 100000,
+                  b'{"a":' * 50000, b'"\\ud800"', b"NaN", b'{"mesh": "\x00"}']
+
+
+@case(BASIC)
+def test_malformed_json_is_400_and_does_not_crash(d):
+    for body in MALFORMED_JSON:
+        r = d.client.post("/v1/jobs", body, "application/json")
+        expect(r.status == 400, f"body {body[:40]!r}: {r.brief()}")
+        slug = str(r.json.get("type", "")).rsplit(":", 1)[-1]
+        expect(slug in ("invalid-json", "bad-request"), f"body {body[:40]!r}: {r.brief()}")
+        expect_problem(r, 400, slug, where=f"body {body[:40]!r}")
+        expect(d.client.health().status == 200, f"health after {body[:40]!r}")
+
+
+@case(BASIC)
+def test_process_round_trip_answers_the_result_in_the_upload_format(d):
+    c = d.client
+    r = c.post("/v1/process?operation=curvature&method=cotan", M.OCTAHEDRON, "model/obj")
+    expect(r.status == 200 and r.media_type == "model/obj", r.brief()[:300])
+    expect(M.obj_counts(r.text) == (6, 8), f"OBJ counts {M.obj_counts(r.text)}")
+    jid = r.header("X-Meshd-Job")
+    expect(jid and HEX32.match(jid), f"X-Meshd-Job {jid!r}")
+    expect(r.header("Location") == f"/v1/jobs/{jid}", f"Location {r.header('Location')!r}")
+    job = c.get(f"/v1/jobs/{jid}").json
+    expect(job["status"] == "succeeded" and job["params"]["method"] == "cotan", job)
+
+
+@case(BASIC)
+def test_process_format_json_has_fields_and_stats(d):
+    c = d.client
+    r = c.post("/v1/process?operation=curvature&format=json&fit_rings=3", M.icosphere(1),
+               "model/obj")
+    expect(r.status == 200 and r.media_type == "application/json", r.brief()[:300])
+    j = r.json
+    dims = {f["name"]: f["dims"] for f in op_spec("curvature")["fields"]}
+    expect(j["vertex_count"] == 42 and set(j.get("fields", {})) == set(dims), sorted(j))
+    for name, f in j["fields"].items():
+        expect(len(f["data"]) == dims[name] * 42, f"{name}: {len(f['data'])} numbers")
+    expect(isinstance(j.get("stats"), dict) and "time_total_s" in j["stats"], j.get("stats"))
+    job = c.get(f"/v1/jobs/{r.header('X-Meshd-Job')}").json
+    expect(job["params"]["fit_rings"] == 3, f"fit_rings=3 as text: {job['params']}")
+    r = c.post("/v1/process?operation=curvature&format=ply", M.OCTAHEDRON, "model/obj")
+    expect(r.status == 200 and r.media_type == "application/x-ply", r.brief()[:200])
+
+
+@case(BASIC)
+def test_process_errors(d):
+    c = d.client
+    oct_ = M.OCTAHEDRON
+    for query, status, slug, param in [
+            ("operation=frobnicate", 400, "unknown-operation", None),
+            ("operation=curvature&fit_rings=abc", 400, "invalid-parameter", "fit_rings"),
+            ("operation=curvature&fit_rings=9", 400, "invalid-parameter", "fit_rings"),
+            ("operation=curvature&fit_rings=1.5", 400, "invalid-parameter", "fit_rings"),
+            ("operation=curvature&method=foo", 400, "invalid-parameter", "method"),
+            ("operation=curvature&colour=red", 400, "invalid-parameter", "colour"),
+            ("operation=curvature&format=xyz", 400, "invalid-parameter", "format")]:
+        r = c.post(f"/v1/process?{query}", oct_, "model/obj")
+        expect_problem(r, status, slug, param=param, where=query)
+    r = c.post("/v1/process", oct_, "model/obj")
+    expect(r.status == 400 and r.media_type == "application/problem+json",
+           f"no operation: {r.brief()}")
+    r = c.post("/v1/process?operation=curvature", BAD_OBJS[0][1], "model/obj")
+    expect_problem(r, 400, "invalid-mesh", line=4, where="process with a bad OBJ")
+    r = c.post("/v1/process?operation=curvature", oct_, "image/png")
+    expect_problem(r, 415, "unsupported-media-type", where="process image/png")
+
+
+@case(BASIC)
+def test_unprocessable_mesh_is_422(d):
+    ops = {op["name"]: op for op in ops_table()["operations"]}
+    op = ops.get("parameterize")
+    if op is None:
+        raise Skip("no operation can return 422 yet (parameterize is not in the operation "
+                   "table): a closed mesh for fixed-boundary parameterization will be the case")
+    params = {}
+    for p in op["params"]:
+        if p["name"] == "method":
+            fixed = [m for m in p.get("enum", []) if m in ("tutte", "harmonic", "mean_value",
+                                                          "shape_preserving")]
+            if not fixed:
+                raise Skip(f"parameterize has no fixed-boundary method: {p}")
+            params["method"] = fixed[0]
+        elif p["type"] == "boolean" and "cut" in p["name"]:
+            params[p["name"]] = False
+    c = d.client
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    job = poll_job(c, submit(c, mesh, params, operation="parameterize")["id"])
+    expect(job["status"] == "failed", f"closed mesh, {params}: {job['status']}")
+    expect_problem_object(job["error"], "unprocessable-mesh", 422, "job error")
+    q = "&".join(f"{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in params.items())
+    r = c.post(f"/v1/process?operation=parameterize&{q}", M.OCTAHEDRON, "model/obj")
+    expect_problem(r, 422, "unprocessable-mesh", where="process")
+
+
+@case(BASIC)
+def test_metrics_names_types_and_counts_go_up(d):
+    c = d.client
+    r = c.get("/metrics")
+    expect(r.status == 200 and r.media_type == "text/plain" and
+           "version=0.0.4" in (r.header("Content-Type") or ""), r.brief()[:200])
+    text = r.text
+    for name, kind in [("meshd_http_requests_total", "counter"), ("meshd_jobs_total", "counter"),
+                       ("meshd_job_duration_seconds", "histogram"),
+                       ("meshd_queue_depth", "gauge"), ("meshd_queue_capacity", "gauge"),
+                       ("meshd_jobs_running", "gauge"), ("meshd_meshes_stored", "gauge"),
+                       ("meshd_stored_bytes", "gauge")]:
+        expect(re.search(rf"^# TYPE {name} {kind}$", text, re.M),
+               f"/metrics lacks '# TYPE {name} {kind}'")
+    s0 = metrics_samples(text)
+    h0 = metric(s0, "meshd_http_requests_total", route="/v1/health", method="GET", status="200")
+    j0 = metric(s0, "meshd_jobs_total", operation="curvature", outcome="succeeded")
+    n0 = metric(s0, "meshd_job_duration_seconds_count", operation="curvature")
+    for _ in range(3):
+        c.health()
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    c.get(f"/v1/meshes/{mesh}")
+    expect(run_job(c, mesh)["status"] == "succeeded", "job")
+    text = c.get("/metrics").text
+    s1 = metrics_samples(text)
+    h1 = metric(s1, "meshd_http_requests_total", route="/v1/health", method="GET", status="200")
+    j1 = metric(s1, "meshd_jobs_total", operation="curvature", outcome="succeeded")
+    n1 = metric(s1, "meshd_job_duration_seconds_count", operation="curvature")
+    expect(h1 >= h0 + 3, f"requests_total for GET /v1/health 200: {h0} -> {h1}")
+    expect(j1 == j0 + 1, f"jobs_total curvature succeeded: {j0} -> {j1}")
+    expect(n1 == n0 + 1, f"job_duration_seconds_count curvature: {n0} -> {n1}")
+    inf = metric(s1, "meshd_job_duration_seconds_bucket", operation="curvature", le="+Inf")
+    expect(inf == n1, f"+Inf bucket {inf} != count {n1}")
+    expect(metric(s1, "meshd_http_requests_total", route="/v1/meshes/{id}", method="GET") >= 1,
+           "no requests_total sample with route=\"/v1/meshes/{id}\"")
+    raw = [ls for (n, ls) in s1 if n == "meshd_http_requests_total"
+           for k, v in ls if k == "route" and re.search(r"[0-9a-f]{32}", v)]
+    expect(not raw, f"route label holds a raw path: {raw[:2]}")
+    stored = metric(s1, "meshd_meshes_stored")
+    expect(stored == health(c)["meshes_stored"], f"meshd_meshes_stored {stored} vs health")
+
+
+@case(BASIC)
+def test_json_responses_are_no_store(d):
+    c = d.client
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    job = run_job(c, mesh)
+    for path in ["/v1/health", "/v1/ready", "/v1/operations", f"/v1/meshes/{mesh}",
+                 f"/v1/jobs/{job['id']}", "/metrics"]:
+        r = c.get(path)
+        expect(r.header("Cache-Control") == "no-store", f"{path}: Cache-Control "
+               f"{r.header('Cache-Control')!r}")
+
+
+@case(BASIC)
+def test_chunked_upload_without_content_length_is_accepted(d):
+    r = d.client.post("/v1/meshes", M.icosphere(3), "model/obj", chunked=True)
+    expect(r.status == 201 and r.json["vertices"] == 642, r.brief())
+
+
+# ---- clients that misbehave: after each the runner checks /v1/health ----
+
+@case(BASIC)
+def test_truncated_upload_client_closes_mid_body(d):
+    c = d.client
+    before = health(c)["meshes_stored"]
+    body = M.icosphere(3).encode()
+    for close in (lambda s: s.close(), rst_close):
+        s = raw_connect(d.port)
+        s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+                  b"Content-Length: %d\r\n\r\n" % len(body) + body[: len(body) // 3])
+        time.sleep(0.1)
+        close(s)
+        s = raw_connect(d.port)  # chunked, stops without the last chunk
+        s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+                  b"Transfer-Encoding: chunked\r\n\r\n" + b"%x\r\n" % 5000 + body[:5000] + b"\r\n")
+        time.sleep(0.1)
+        close(s)
+    time.sleep(0.3)
+    expect(health(c)["meshes_stored"] == before, "a truncated upload was stored")
+    expect(upload(c, body)["vertices"] == 642, "upload after truncated ones")
+
+
+@case(BASIC)
+def test_client_disconnects_mid_download(d):
+    c = d.client
+    mesh = upload(c, fan_small())["id"]
+    for fmt in ["json", "obj", "ply"]:
+        for close in (lambda s: s.close(), rst_close):
+            s = raw_connect(d.port)
+            s.sendall(f"GET /v1/meshes/{mesh}/data?format={fmt} HTTP/1.1\r\nHost: x\r\n\r\n"
+                      .encode())
+            got = s.recv(4096)
+            expect(got.startswith(b"HTTP/1.1 200"), f"{fmt}: {got[:100]!r}")
+            close(s)
+    r = c.get(f"/v1/meshes/{mesh}/data?format=json", timeout=60)
+    expect(r.status == 200 and r.json["vertex_count"] == FAN_SMALL_N + 2,
+           "full download after aborted ones")
+    c.delete(f"/v1/meshes/{mesh}")
+
+
+@case(BASIC)
+def test_oversized_headers_are_refused_and_the_daemon_keeps_serving(d):
+    for what, req in [
+            ("100 KB header", b"GET /v1/health HTTP/1.1\r\nHost: x\r\nX-Big: " + b"a" * 102400 +
+             b"\r\n\r\n"),
+            ("100 KB request target", b"GET /v1/meshes/" + b"a" * 102400 +
+             b" HTTP/1.1\r\nHost: x\r\n\r\n"),
+            ("2000 headers", b"GET /v1/health HTTP/1.1\r\nHost: x\r\n" +
+             b"".join(b"X-H%d: %s\r\n" % (i, b"v" * 40) for i in range(2000)) + b"\r\n")]:
+        s = raw_connect(d.port)
+        send_all_tolerant(s, req)
+        r = read_response(s, timeout=10)
+        s.close()
+        expect(r is None or r.status in (400, 413, 414, 431),
+               f"{what}: want 431 or a closed connection; got {r and r.brief()}")
+
+
+@case(BASIC)
+def test_malformed_http_does_not_wedge_the_daemon(d):
+    for what, req in [("garbage request line", b"GARBAGE\r\n\r\n"),
+                      ("binary junk", bytes(range(256)) * 8),
+                      ("bad Content-Length", b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\n"
+                       b"Content-Length: abc\r\n\r\nv 0 0 0\n"),
+                      ("negative Content-Length", b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\n"
+                       b"Content-Length: -5\r\n\r\n"),
+                      ("two Content-Lengths", b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\n"
+                       b"Content-Length: 5\r\nContent-Length: 500\r\n\r\nv 0 0"),
+                      ("HTTP/9", b"GET /v1/health HTTP/9.9\r\nHost: x\r\n\r\n")]:
+        s = raw_connect(d.port)
+        send_all_tolerant(s, req)
+        r = read_response(s, timeout=5)
+        s.close()
+        expect(r is None or 400 <= r.status < 600, f"{what}: {r and r.brief()}")
+        expect(d.client.health().status == 200, f"health after {what}")
+    s = raw_connect(d.port)  # no Host: RFC 9112 wants 400, but any answer will do here
+    s.sendall(b"GET /v1/health HTTP/1.1\r\n\r\n")
+    read_response(s, timeout=5)
+    s.close()
+
+
+@case(BASIC)
+def test_pipelined_requests_are_answered_in_order(d):
+    s = raw_connect(d.port)
+    s.sendall(b"GET /v1/health HTTP/1.1\r\nHost: x\r\n\r\nGET /v1/ready HTTP/1.1\r\nHost: x\r\n"
+              b"\r\nGET /v1/nope HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+    data = b""
+    s.settimeout(10)
+    try:
+        while True:
+            chunk = s.recv(65536)
+            if not chunk:
+                break
+            data += chunk
+    except socket.timeout:
+        pass
+    s.close()
+    codes = re.findall(rb"HTTP/1\.1 (\d{3})", data)
+    expect(codes == [b"200", b"200", b"404"], f"pipelined statuses {codes}")
+
+
+@case(BASIC)
+def test_many_idle_connections_do_not_block_requests(d):
+    socks = [raw_connect(d.port) for _ in range(64)]
+    try:
+        t0 = time.monotonic()
+        for _ in range(5):
+            expect(d.client.health(timeout=3).status == 200, "health with 64 idle connections")
+        expect(time.monotonic() - t0 < 3, f"5 health requests took {time.monotonic() - t0:.1f}s")
+    finally:
+        for s in socks:
+            s.close()
+
+
+@case(BASIC)
+def test_curl_scripts_upload_job_and_process(d):
+    if shutil.which("curl") is None:
+        raise Skip("curl is not installed")
+    env = dict(os.environ, MESHD_URL=d.client.base)
+    env.pop("MESHD_TOKEN", None)
+    src = os.path.join(TMP, "octa.obj")
+    with open(src, "w") as f:
+        f.write(M.OCTAHEDRON)
+    bad = os.path.join(TMP, "bad.obj")
+    with open(bad, "w") as f:
+        f.write(BAD_OBJS[0][1])
+    sh = os.path.join(ROOT, "clients", "curl")
+
+    def run(script, *args, **kw):
+        p = subprocess.run(["sh", os.path.join(sh, script), *args], capture_output=True,
+                           text=True, env=kw.get("env", env), timeout=60)
+        return p.returncode, p.stdout, p.stderr
+
+    rc, out, err = run("upload.sh", src)
+    expect(rc == 0 and HEX32.match(out.strip()), f"upload.sh: rc {rc}, {out!r}, {err!r}")
+    expect(d.client.get(f"/v1/meshes/{out.strip()}").status == 200, "uploaded mesh")
+    for fmt in ["json", "ply", "obj"]:
+        dst = os.path.join(TMP, f"job-out.{fmt}")
+        rc, out, err = run("job.sh", src, "curvature", dst, "method=cotan", "fit_rings=3")
+        expect(rc == 0 and os.path.exists(dst), f"job.sh {fmt}: rc {rc}, {out!r}, {err!r}")
+        data = open(dst, "rb").read()
+        if fmt == "json":
+            j = json.loads(data)
+            expect(j["vertex_count"] == 6 and "mean_curvature" in j["fields"], sorted(j))
+        elif fmt == "ply":
+            expect(M.ply_element_count(M.ply_header(data) or [], "vertex") == 6, data[:200])
+        else:
+            expect(M.obj_counts(data.decode()) == (6, 8), data[:200])
+        jid = [w for w in (out + err).split() if HEX32.match(w)]
+        expect(jid, f"job.sh printed no job id: {out!r} {err!r}")
+    dst = os.path.join(TMP, "proc-out.json")
+    rc, out, err = run("process.sh", src, "curvature", dst, "method=cotan")
+    expect(rc == 0 and json.loads(open(dst).read())["vertex_count"] == 6,
+           f"process.sh: rc {rc}, {out!r}, {err!r}")
+    rc, out, err = run("upload.sh", bad)
+    expect(rc != 0 and "line 4" in err, f"upload.sh bad: rc {rc}, {err!r}")
+    rc, out, err = run("process.sh", src, "curvature", dst, "fit_rings=9")
+    expect(rc != 0 and "fit_rings" in err, f"process.sh fit_rings=9: rc {rc}, {err!r}")
+    rc, out, err = run("job.sh", src, "frobnicate", dst)
+    expect(rc != 0 and "frobnicate" in err, f"job.sh frobnicate: rc {rc}, {err!r}")
+    down = dict(env, MESHD_URL=f"http://127.0.0.1:{free_port()}")
+    rc, out, err = run("upload.sh", src, env=down)
+    expect(rc != 0 and err.strip(), f"upload.sh to a closed port: rc {rc}, {err!r}")
+
+
+# ================================================================================
+# long: jobs that run for seconds (the fan), a small queue
+# ================================================================================
+
+LONG = group("long", args=["--workers", "2", "--queue", "4", "--max-upload-mb", "64",
+                           "--job-timeout", "60"])
+SLOW = {"method": "fit", "fit_rings": 4}
+
+
+@case(LONG)
+def test_progress_stays_in_0_1_and_grows_while_running(d):
+    c = d.client
+    mesh = upload(c, fan(), where="fan upload")["id"]
+    CTX["fan"] = mesh
+    job = submit(c, mesh, SLOW)
+    seen = []
+    done = poll_job(c, job["id"], timeout=90, interval=0.05, seen=seen)
+    expect(done["status"] == "succeeded", done)
+    CTX["long_done"] = done["id"]
+    progress = [j["progress"] for _, j in seen]
+    expect(all(isinstance(p, (int, float)) and 0 <= p <= 1 for p in progress),
+           f"progress outside [0, 1]: {[p for p in progress if not 0 <= p <= 1][:5]}")
+    expect(all(a <= b for a, b in zip(progress, progress[1:])), f"progress went down: {progress}")
+    running = [j for _, j in seen if j["status"] == "running"]
+    expect(running, "never saw the job running")
+    expect(all(isinstance(j["stage"], str) and j["stage"] for j in running),
+           f"running without a stage: {[j['stage'] for j in running][:3]}")
+    inner = sorted({round(j["progress"], 3) for j in running if 0 < j["progress"] < 1})
+    expect(len(inner) >= 3, f"over a {len(running) * 0.05:.1f}s run, the progress took only "
+           f"these values strictly between 0 and 1: {inner}")
+
+
+def _fill(c):
+    """Two running fan jobs and a full queue of four; CTX['fill'] = (running, queued)."""
+    if "fan" not in CTX:
+        CTX["fan"] = upload(c, fan())["id"]
+    running = [submit(c, CTX["fan"], SLOW)["id"] for _ in range(2)]
+    for jid in running:
+        wait_status(c, jid, ("running",) + FINAL, timeout=20)
+    queued = [submit(c, CTX["fan"], SLOW, where=f"queued job {i}") for i in range(4)]
+    for j in queued:
+        expect(j["status"] == "queued", f"with both workers busy, a new job is {j['status']}")
+    CTX["fill"] = (running, [j["id"] for j in queued])
+    return CTX["fill"]
+
+
+@case(LONG)
+def test_queue_full_is_429_with_retry_after(d):
+    c = d.client
+    _fill(c)
+    h = health(c)
+    expect(h["queue_depth"] == 4 and h["queue_capacity"] == 4 and h["jobs_running"] == 2, h)
+    r = c.post_json("/v1/jobs", {"mesh": CTX["fan"], "operation": "curvature"})
+    expect_problem(r, 429, "queue-full", where="7th job")
+    ra = r.header("Retry-After")
+    expect(ra is not None and ra.isdigit() and int(ra) >= 1, f"Retry-After {ra!r}")
+    r = c.post("/v1/process?operation=curvature", M.OCTAHEDRON, "model/obj")
+    expect_problem(r, 429, "queue-full", where="/v1/process with a full queue")
+    expect((r.header("Retry-After") or "").isdigit(), f"process Retry-After "
+           f"{r.header('Retry-After')!r}")
+
+
+@case(LONG)
+def test_ready_is_503_queue_full_while_the_queue_is_full(d):
+    if "fill" not in CTX:
+        raise Skip("needs the filled queue of the 429 test")
+    r = d.client.get("/v1/ready")
+    expect_problem(r, 503, "queue-full", where="/v1/ready with a full queue")
+    expect((r.header("Retry-After") or "").isdigit(), f"Retry-After {r.header('Retry-After')!r}")
+
+
+@case(LONG)
+def test_cancel_queued_job_is_200_canceled_at_once(d):
+    if "fill" not in CTX:
+        raise Skip("needs the filled queue of the 429 test")
+    c = d.client
+    jid = CTX["fill"][1][0]
+    r = c.delete(f"/v1/jobs/{jid}")
+    expect(r.status == 200, f"DELETE queued: {r.brief()}")
+    job = r.json
+    expect(job["status"] == "canceled", f"status after DELETE of a queued job: {job['status']}")
+    expect_problem_object(job["error"], "job-canceled", 409, "canceled job error")
+    expect(job["result"] is None and job["finished_at"] is not None, job)
+    expect(c.get(f"/v1/jobs/{jid}").json["status"] == "canceled", "GET after cancel")
+    expect(health(c)["queue_depth"] == 3, "queue depth after one cancel")
+    CTX["refill"] = submit(c, CTX["fan"], SLOW, where="a job in the freed slot")["id"]
+
+
+@case(LONG)
+def test_cancel_finished_job_is_409(d):
+    c = d.client
+    if "fill" in CTX:
+        jid = CTX["fill"][1][0]
+        expect_problem(c.delete(f"/v1/jobs/{jid}"), 409, "conflict", where="DELETE canceled job")
+    if "long_done" not in CTX:
+        raise Skip("needs the succeeded job of the progress test")
+    r = c.delete(f"/v1/jobs/{CTX['long_done']}")
+    expect_problem(r, 409, "conflict", where="DELETE succeeded job")
+    expect(c.get(f"/v1/jobs/{CTX['long_done']}").json["status"] == "succeeded", "still succeeded")
+
+
+@case(LONG)
+def test_cancel_running_job_reaches_canceled_quickly(d):
+    if "fill" not in CTX:
+        raise Skip("needs the running jobs")
+    c = d.client
+    running, queued = CTX["fill"]
+    jid = running[0]
+    cur = c.get(f"/v1/jobs/{jid}").json
+    if cur["status"] != "running":
+        raise Failure(f"the first fan job is already {cur['status']} (the machine is faster "
+                      "than the test assumes: raise MESHD_API_FAN)")
+    t0 = time.monotonic()
+    r = c.delete(f"/v1/jobs/{jid}")
+    expect(r.status == 202, f"DELETE running: {r.brief()}")
+    expect(r.json["status"] in ("running", "canceled"), r.json)
+    job = poll_job(c, jid, timeout=90, interval=0.02)
+    took = time.monotonic() - t0
+    expect(job["status"] == "canceled", f"running job ended {job['status']}")
+    expect_problem_object(job["error"], "job-canceled", 409, "canceled running job")
+    expect(job["result"] is None, job)
+    expect(took <= CANCEL_WITHIN_S, f"a running job took {took:.1f}s to stop after DELETE "
+           f"(want <= {CANCEL_WITHIN_S}s); started {job['started_at']}, finished "
+           f"{job['finished_at']}, stage {job.get('stage')!r}")
+
+
+@case(LONG)
+def test_drain_the_long_queue(d):
+    """Not a contract check: cancels what the tests above left, so the next run quickly."""
+    if "fill" not in CTX:
+        raise Skip("nothing to drain")
+    c = d.client
+    running, queued = CTX["fill"]
+    ids = running[1:] + queued[1:] + ([CTX["refill"]] if "refill" in CTX else [])
+    for jid in ids:
+        r = c.delete(f"/v1/jobs/{jid}")
+        expect(r.status in (200, 202, 409), f"DELETE {jid}: {r.brief()}")
+    for jid in ids:
+        poll_job(c, jid, timeout=90)
+    h = health(c)
+    expect(h["queue_depth"] == 0 and h["jobs_running"] == 0, h)
+
+
+@case(LONG)
+def test_deleting_a_mesh_lets_its_running_job_finish(d):
+    c = d.client
+    mesh = upload(c, fan_small())["id"]
+    job = submit(c, mesh, SLOW)
+    wait_status(c, job["id"], ("running",) + FINAL)
+    r = c.delete(f"/v1/meshes/{mesh}")
+    expect(r.status == 204, r.brief())
+    done = poll_job(c, job["id"], timeout=60)
+    expect(done["status"] == "succeeded", f"job on a deleted mesh: {done['status']} "
+           f"{done.get('error')}")
+    expect(c.get(f"/v1/meshes/{done['result']['mesh']}").status == 200, "its result")
+
+
+@case(LONG)
+def test_waiting_process_requests_hold_no_http_thread(d):
+    c = d.client
+    body = fan_small()
+    results = []
+
+    def one():
+        try:
+            results.append(c.post("/v1/process?operation=curvature&method=fit&fit_rings=4"
+                                  "&format=ply", body, "model/obj", timeout=120))
+        except Exception as e:
+            results.append(e)
+    threads = [threading.Thread(target=one) for _ in range(6)]
+    for t in threads:
+        t.start()
+    wait_until(lambda: health(c)["jobs_running"] == 2, 20, what="two /v1/process jobs running")
+    slow = []
+    for _ in range(10):
+        t0 = time.monotonic()
+        r = c.health(timeout=5)
+        slow.append(time.monotonic() - t0)
+        expect(r.status == 200, r.brief())
+        time.sleep(0.05)
+    expect(max(slow) < 1.0, f"with 6 /v1/process requests waiting, health took up to "
+           f"{max(slow):.2f}s")
+    for t in threads:
+        t.join(150)
+    codes = [r.status if hasattr(r, "status") else repr(r) for r in results]
+    expect(all(x in (200, 429) for x in codes) and codes.count(200) >= 4,
+           f"/v1/process answers: {codes}")
+
+
+# ================================================================================
+# timeout and expiry
+# ================================================================================
+
+TIMEOUT = group("timeout", args=["--workers", "1", "--job-timeout", "1", "--result-ttl", "2",
+                                 "--max-upload-mb", "64"])
+
+
+@case(TIMEOUT)
+def test_job_over_job_timeout_fails_with_job_timeout(d):
+    c = d.client
+    mesh = upload(c, fan())["id"]
+    job = poll_job(c, submit(c, mesh, SLOW)["id"], timeout=90)
+    expect(job["status"] == "failed", f"a job over --job-timeout ended {job['status']}")
+    expect_problem_object(job["error"], "job-timeout", 504, "timed-out job")
+    ran = ts(job["finished_at"]) - ts(job["started_at"])
+    expect(ran <= 1 + 1.5, f"--job-timeout 1 but the job ran {ran:.2f}s before it was stopped")
+
+
+@case(TIMEOUT)
+def test_process_over_job_timeout_is_504(d):
+    r = d.client.post("/v1/process?operation=curvature&method=fit&fit_rings=4", fan(),
+                      "model/obj", timeout=90)
+    expect_problem(r, 504, "job-timeout", where="/v1/process over --job-timeout")
+
+
+@case(TIMEOUT)
+def test_meshes_and_jobs_expire_after_result_ttl(d):
+    c = d.client
+    base = health(c)
+    lone = upload(c, M.OCTAHEDRON)["id"]
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    job = run_job(c, mesh, {"method": "cotan"})
+    expect(job["status"] == "succeeded", job)
+    res = job["result"]["mesh"]
+    paths = [f"/v1/meshes/{lone}", f"/v1/meshes/{mesh}", f"/v1/jobs/{job['id']}",
+             f"/v1/meshes/{res}", f"/v1/meshes/{res}/data"]
+    time.sleep(2 + 1.5)  # --result-ttl 2, untouched meanwhile
+    live = {p: c.get(p).status for p in paths}
+    expect(all(v == 404 for v in live.values()), f"3.5 s after, with --result-ttl 2: {live}")
+    for p in paths:
+        expect_problem(c.get(p), 404, "not-found", where=f"{p} after expiry")
+    h = health(c)
+    expect(h["meshes_stored"] == base["meshes_stored"] and
+           h["bytes_stored"] == base["bytes_stored"], f"store {base} -> {h}")
+
+
+@case(TIMEOUT)
+def test_reading_a_mesh_does_not_extend_its_ttl(d):
+    """http.md: meshes are forgotten S seconds after they were created (uploads: after their
+    last use by a job). A GET is not a use by a job."""
+    c = d.client
+    facts = upload(c, M.OCTAHEDRON)
+    t0 = time.monotonic()
+    statuses = []
+    while time.monotonic() - t0 < 2 + 1.5:
+        r = c.get(f"/v1/meshes/{facts['id']}")
+        statuses.append((round(time.monotonic() - t0, 1), r.status,
+                         r.json.get("expires_at") if r.status == 200 else None))
+        time.sleep(0.25)
+    late = [x for x in statuses if x[0] >= 2 + 0.5 and x[1] == 200]
+    expect(not late, f"upload created {facts['created_at']}, expires_at {facts['expires_at']}"
+           f" (--result-ttl 2) still served {late[-1][0]}s later while being read every "
+           f"0.25 s; expires_at moved to {late[-1][2]}")
+
+
+# ================================================================================
+# limits: --max-upload-mb 1 --max-vertices 100
+# ================================================================================
+
+LIMITS = group("limits", args=["--max-upload-mb", "1", "--max-vertices", "100"])
+MIB = 1024 * 1024
+
+
+@case(LIMITS)
+def test_413_from_content_length_before_the_body_is_sent(d):
+    for path in ["/v1/meshes", "/v1/process?operation=curvature"]:
+        for expect_100 in (False, True):
+            s = raw_connect(d.port)
+            s.sendall(f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+                      f"Content-Length: {2 * MIB}\r\n".encode() +
+                      (b"Expect: 100-continue\r\n" if expect_100 else b"") + b"\r\n")
+            r = read_response(s, timeout=5, method="POST", path=path)
+            s.close()
+            expect(r is not None, f"{path}: no answer to a 2 MiB Content-Length within 5s "
+                   "without sending the body")
+            expect_problem(r, 413, "payload-too-large",
+                           where=f"{path} Content-Length 2 MiB{', Expect' if expect_100 else ''}")
+
+
+@case(LIMITS)
+def test_413_while_streaming_a_chunked_body(d):
+    line = b"# " + b"x" * 1000 + b"\n"
+    for path in ["/v1/meshes", "/v1/process?operation=curvature"]:
+        s = raw_connect(d.port)
+        s.sendall(f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+                  "Transfer-Encoding: chunked\r\n\r\n".encode())
+        sent = 0
+        t0 = time.monotonic()
+        while sent < 4 * MIB and time.monotonic() - t0 < 10:
+            chunk = line * 64
+            if not send_all_tolerant(s, b"%x\r\n" % len(chunk) + chunk + b"\r\n"):
+                break
+            sent += len(chunk)
+        send_all_tolerant(s, b"0\r\n\r\n")
+        r = read_response(s, timeout=5, method="POST", path=path)
+        s.close()
+        expect(r is not None, f"{path}: no answer after streaming {sent} bytes chunked")
+        expect_problem(r, 413, "payload-too-large", where=f"{path} chunked, {sent} bytes sent")
+
+
+@case(LIMITS)
+def test_exactly_the_upload_limit_is_accepted(d):
+    body = M.OCTAHEDRON.encode()
+    pad = MIB - len(body) - 1
+    body = body + b"#" + b" " * (pad - 1) + b"\n"
+    expect(len(body) == MIB, len(body))
+    r = d.client.post("/v1/meshes", body, "model/obj")
+    expect(r.status == 201, f"a body of exactly 1 MiB with --max-upload-mb 1: {r.brief()}")
+    s = raw_connect(d.port)
+    send_all_tolerant(s, b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+                      b"Content-Length: %d\r\n\r\n" % (MIB + 1) + body + b"\n")
+    r = read_response(s, timeout=5, method="POST", path="/v1/meshes")
+    s.close()
+    expect(r is not None, "no answer to a body of 1 MiB + 1 byte")
+    expect_problem(r, 413, "payload-too-large", where="1 MiB + 1 byte")
+
+
+@case(LIMITS)
+def test_over_max_vertices_is_413_mesh_too_large(d):
+    r = d.client.post("/v1/meshes", M.grid(9), "model/obj")  # 100 vertices: at the limit
+    expect(r.status == 201 and r.json["vertices"] == 100, f"100 vertices: {r.brief()}")
+    for what, body in [("121 vertices", M.grid(10)), ("162 vertices", M.icosphere(2))]:
+        expect_problem(d.client.post("/v1/meshes", body, "model/obj"), 413, "mesh-too-large",
+                       where=what)
+        r = d.client.post("/v1/process?operation=curvature", body, "model/obj")
+        expect_problem(r, 413, "mesh-too-large", where=f"process {what}")
+
+
+# ================================================================================
+# auth (with CORS, to check that preflights need no token)
+# ================================================================================
+
+TOKEN = "s3cret-Token_123"
+
+
+def _auth_setup(g):
+    path = os.path.join(TMP, "token")
+    with open(path, "w") as f:
+        f.write(TOKEN + "\n")  # as `echo TOKEN > file` writes it
+    os.chmod(path, 0o600)
+    g.args = ["--token-file", path, "--cors-origin", "https://app.example"]
+
+
+AUTH = group("auth", token=TOKEN, setup=_auth_setup)
+PROTECTED = [("GET", "/v1/operations"), ("POST", "/v1/meshes"), ("GET", "/v1/meshes/ID"),
+             ("GET", "/v1/meshes/ID/data"), ("DELETE", "/v1/meshes/ID"), ("POST", "/v1/jobs"),
+             ("GET", "/v1/jobs/ID"), ("DELETE", "/v1/jobs/ID"),
+             ("POST", "/v1/process?operation=curvature")]
+
+
+def _protected(d):
+    c = d.client
+    if "auth_mesh" not in CTX:
+        mesh = upload(c, M.OCTAHEDRON)["id"]
+        CTX["auth_mesh"] = mesh
+        CTX["auth_job"] = submit(c, mesh)["id"]
+    for method, path in PROTECTED:
+        real = CTX["auth_job"] if "/jobs/" in path else CTX["auth_mesh"]
+        yield method, path.replace("ID", real)
+
+
+@case(AUTH)
+def test_missing_token_is_401_with_www_authenticate(d):
+    for method, path in _protected(d):
+        body = M.OCTAHEDRON if method == "POST" else None
+        r = d.client.request(method, path, body=body, token=False,
+                             headers={"Content-Type": "model/obj"} if body else None)
+        expect_problem(r, 401, "unauthorized", where=f"{method} {path} without a token")
+        expect((r.header("WWW-Authenticate") or "").startswith("Bearer"),
+               f"{method} {path}: WWW-Authenticate {r.header('WWW-Authenticate')!r}")
+        expect(r.header("Access-Control-Allow-Origin") == "https://app.example",
+               f"{method} {path}: a 401 without CORS headers cannot be read by the browser")
+
+
+@case(AUTH)
+def test_wrong_token_is_401(d):
+    wrong = ["Bearer nope", f"Bearer {TOKEN[:-1]}", f"Bearer {TOKEN}x", f"Bearer  {TOKEN}x",
+             "Bearer", "Bearer ", f"Basic {TOKEN}", TOKEN, f"Bearer {TOKEN.upper()}",
+             f"Token {TOKEN}", f"Bearer {TOKEN},{TOKEN}"]
+    for value in wrong:
+        for method, path in [("GET", "/v1/operations"), ("GET", f"/v1/meshes/{random_id()}")]:
+            r = d.client.request(method, path, headers={"Authorization": value}, token=False)
+            expect_problem(r, 401, "unauthorized", where=f"Authorization {value!r}")
+
+
+@case(AUTH)
+def test_right_token_works(d):
+    c = d.client
+    expect(c.get("/v1/operations").status == 200, "operations with the token")
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    job = run_job(c, mesh)
+    expect(job["status"] == "succeeded", job)
+    r = c.get(f"/v1/meshes/{job['result']['mesh']}/data?format=json")
+    expect(r.status == 200, r.brief())
+    r = c.post("/v1/process?operation=curvature", M.OCTAHEDRON, "model/obj")
+    expect(r.status == 200, r.brief())
+    expect(c.delete(f"/v1/meshes/{mesh}").status == 204, "DELETE with the token")
+
+
+@case(AUTH)
+def test_health_ready_metrics_need_no_token(d):
+    for path in ["/v1/health", "/v1/ready", "/metrics"]:
+        r = d.client.get(path, token=False)
+        expect(r.status == 200, f"{path} without a token: {r.brief()}")
+        r = d.client.get(path, token=False, headers={"Authorization": "Bearer wrong"})
+        expect(r.status == 200, f"{path} with a wrong token: {r.brief()}")
+
+
+@case(AUTH)
+def test_preflight_needs_no_token(d):
+    r = d.client.request("OPTIONS", "/v1/meshes", token=False, headers={
+        "Origin": "https://app.example", "Access-Control-Request-Method": "POST",
+        "Access-Control-Request-Headers": "authorization, content-type"})
+    expect(r.status == 204, f"preflight without a token: {r.brief()}")
+
+
+@case(AUTH)
+def test_curl_scripts_send_the_token(d):
+    if shutil.which("curl") is None:
+        raise Skip("curl is not installed")
+    src = os.path.join(TMP, "octa-auth.obj")
+    with open(src, "w") as f:
+        f.write(M.OCTAHEDRON)
+    script = os.path.join(ROOT, "clients", "curl", "upload.sh")
+    env = dict(os.environ, MESHD_URL=d.client.base, MESHD_TOKEN=TOKEN)
+    p = subprocess.run(["sh", script, src], capture_output=True, text=True, env=env, timeout=30)
+    expect(p.returncode == 0 and HEX32.match(p.stdout.strip()), f"with MESHD_TOKEN: {p}")
+    env.pop("MESHD_TOKEN")
+    p = subprocess.run(["sh", script, src], capture_output=True, text=True, env=env, timeout=30)
+    expect(p.returncode != 0 and ("401" in p.stderr or "token" in p.stderr.lower()),
+           f"without MESHD_TOKEN: rc {p.returncode}, {p.stderr!r}")
+
+
+# ================================================================================
+# CORS
+# ================================================================================
+
+ORIGIN = "https://viewer.example.org"
+CORS = group("cors", args=["--cors-origin", ORIGIN])
+
+
+def _expect_cors(r, origin, where):
+    expect(r.header("Access-Control-Allow-Origin") == origin,
+           f"{where}: Access-Control-Allow-Origin {r.header('Access-Control-Allow-Origin')!r}")
+    vary = {v.strip().lower() for h in r.header_all("Vary") for v in h.split(",")}
+    expect("origin" in vary, f"{where}: Vary {r.header_all('Vary')}")
+    exposed = {v.strip().lower() for h in r.header_all("Access-Control-Expose-Headers")
+               for v in h.split(",")}
+    expect(EXPOSED <= exposed, f"{where}: Access-Control-Expose-Headers lacks "
+           f"{sorted(EXPOSED - exposed)}")
+
+
+@case(CORS)
+def test_cors_headers_on_every_response(d):
+    c = d.client
+    o = {"Origin": ORIGIN}
+    r = c.post("/v1/meshes", M.OCTAHEDRON, "model/obj", headers=o)
+    _expect_cors(r, ORIGIN, "201 upload")
+    mesh = r.json["id"]
+    r = c.post_json("/v1/jobs", {"mesh": mesh, "operation": "curvature"}, headers=o)
+    _expect_cors(r, ORIGIN, "202 job")
+    poll_job(c, r.json["id"])
+    for what, resp in [
+            ("health", c.get("/v1/health", headers=o)),
+            ("health without Origin", c.get("/v1/health")),
+            ("metrics", c.get("/metrics", headers=o)),
+            ("mesh data", c.get(f"/v1/meshes/{mesh}/data", headers=o)),
+            ("404", c.get("/v1/nope", headers=o)),
+            ("405", c.request("PUT", "/v1/health", body=b"", headers=o)),
+            ("400", c.post("/v1/jobs", b"{", "application/json", headers=o)),
+            ("415", c.post("/v1/meshes", b"x", "image/png", headers=o)),
+            ("process", c.post("/v1/process?operation=curvature", M.OCTAHEDRON, "model/obj",
+                               headers=o))]:
+        _expect_cors(resp, ORIGIN, what)
+
+
+@case(CORS)
+def test_preflight_is_204_with_methods_headers_and_max_age(d):
+    for path, method in [("/v1/meshes", "POST"), (f"/v1/jobs/{random_id()}", "DELETE"),
+                         ("/v1/process?operation=curvature", "POST"), ("/v1/health", "GET"),
+                         (f"/v1/meshes/{random_id()}/data", "GET")]:
+        r = d.client.request("OPTIONS", path, headers={
+            "Origin": ORIGIN, "Access-Control-Request-Method": method,
+            "Access-Control-Request-Headers": "Authorization, Content-Type"})
+        expect(r.status == 204 and r.body == b"", f"OPTIONS {path}: {r.brief()}")
+        expect(r.header("Access-Control-Allow-Origin") == ORIGIN, f"OPTIONS {path}: ACAO")
+        methods = {m.strip().upper() for m in
+                   (r.header("Access-Control-Allow-Methods") or "").split(",")}
+        expect(method in methods, f"OPTIONS {path}: Allow-Methods "
+               f"{r.header('Access-Control-Allow-Methods')!r} lacks {method}")
+        hdrs = {h.strip().lower() for h in
+                (r.header("Access-Control-Allow-Headers") or "").split(",")}
+        expect({"authorization", "content-type"} <= hdrs, f"OPTIONS {path}: Allow-Headers "
+               f"{r.header('Access-Control-Allow-Headers')!r}")
+        expect(r.header("Access-Control-Max-Age") == "600",
+               f"OPTIONS {path}: Max-Age {r.header('Access-Control-Max-Age')!r}")
+
+
+CORS_STAR = group("cors_star", args=["--cors-origin", "*"])
+
+
+@case(CORS_STAR)
+def test_cors_origin_star(d):
+    r = d.client.get("/v1/health", headers={"Origin": "https://anywhere.example"})
+    _expect_cors(r, "*", "health with --cors-origin '*'")
+    r = d.client.request("OPTIONS", "/v1/jobs", headers={"Origin": "https://x.example",
+                                                         "Access-Control-Request-Method": "POST"})
+    expect(r.status == 204 and r.header("Access-Control-Allow-Origin") == "*", r.brief())
+
+
+# ================================================================================
+# load: 200 jobs from 16 threads against --workers 2 --queue 8
+# ================================================================================
+
+LOAD = group("load", args=["--workers", "2", "--queue", "8", "--result-ttl", "2"])
+
+
+@case(LOAD)
+def test_load_every_202_succeeds_and_every_refusal_is_429(d):
+    c = d.client
+    base = health(c)
+    CTX["load_base"] = base
+    mesh = upload(c, M.icosphere(4))["id"]
+    lock = threading.Lock()
+    accepted, refused, other = [], [], []
+    budget = [200]  # jobs to get accepted; a refused one is retried after a short pause
+    samples = []
+    stop = threading.Event()
+
+    def submitter():
+        while True:
+            with lock:
+                if budget[0] == 0:
+                    return
+                budget[0] -= 1
+            while True:
+                try:
+                    r = c.post_json("/v1/jobs", {"mesh": mesh, "operation": "curvature",
+                                                 "params": {"method": "fit", "fit_rings": 4}})
+                except Exception as e:
+                    with lock:
+                        other.append(repr(e))
+                    break
+                with lock:
+                    if r.status == 202:
+                        accepted.append(r.json["id"])
+                    elif r.status == 429:
+                        refused.append(r)
+                    else:
+                        other.append(r.brief())
+                if r.status != 429 or time.monotonic() - t0 > 60:
+                    break
+                time.sleep(0.02)  # Retry-After is whole seconds; these jobs take milliseconds
+
+    def monitor():
+        while not stop.is_set():
+            try:
+                r = c.health(timeout=5)
+                samples.append(r.json if r.status == 200 else r.brief())
+            except Exception as e:
+                samples.append(repr(e))
+            time.sleep(0.05)
+    mon = threading.Thread(target=monitor)
+    mon.start()
+    t0 = time.monotonic()
+    threads = [threading.Thread(target=submitter) for _ in range(16)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    finals = {}
+    for jid in accepted:
+        finals[jid] = poll_job(c, jid, timeout=max(5, 60 - (time.monotonic() - t0)))
+    stop.set()
+    mon.join()
+    expect(not other, f"{len(other)} answers neither 202 nor 429: {other[:3]}")
+    expect(len(accepted) == 200, f"only {len(accepted)} of 200 jobs accepted within 60 s "
+           f"({len(refused)} refusals)")
+    bad = {j: f["status"] for j, f in finals.items() if f["status"] != "succeeded"}
+    expect(not bad, f"{len(bad)} accepted jobs did not succeed: {list(bad.items())[:3]}")
+    for r in refused:
+        expect_problem(r, 429, "queue-full", where="refused under load")
+        ra = r.header("Retry-After")
+        expect(ra is not None and ra.isdigit(), f"429 without a numeric Retry-After: {ra!r}")
+    expect(refused, "200 jobs from 16 threads against --workers 2 --queue 8 were all accepted "
+           "at the first try: the queue bound never showed")
+    unhealthy = [s for s in samples if not isinstance(s, dict)]
+    expect(not unhealthy, f"health failed during the load: {unhealthy[:3]}")
+    over = [s for s in samples if s["queue_depth"] > 8 or s["jobs_running"] > 2]
+    expect(not over, f"queue_depth > 8 or jobs_running > 2 under load: {over[:2]}")
+    s = metrics_samples(c.get("/metrics").text)
+    n = metric(s, "meshd_jobs_total", operation="curvature", outcome="succeeded")
+    expect(n == len(accepted), f"meshd_jobs_total succeeded {n} != {len(accepted)} accepted")
+    CTX["load_jobs"] = accepted
+    CTX["load_mesh"] = mesh
+    print(f"      load: {len(accepted)} accepted, {len(refused)} refused with 429, "
+          f"{time.monotonic() - t0:.1f}s")
+
+
+@case(LOAD)
+def test_load_store_returns_to_baseline_after_result_ttl(d):
+    if "load_jobs" not in CTX:
+        raise Skip("needs the load test")
+    c = d.client
+    base = CTX["load_base"]
+    t0 = time.monotonic()
+    try:
+        wait_until(lambda: (lambda h: h["meshes_stored"] == base["meshes_stored"] and
+                            h["bytes_stored"] == base["bytes_stored"])(health(c)), 2 + 6,
+                   interval=0.2)
+    except Failure:
+        raise Failure(f"{time.monotonic() - t0:.1f}s after the load, with --result-ttl 2: "
+                      f"health {health(c)} vs baseline {base}")
+    for jid in CTX["load_jobs"][:5] + CTX["load_jobs"][-5:]:
+        expect_problem(c.get(f"/v1/jobs/{jid}"), 404, "not-found", where="expired job")
+    expect_problem(c.get(f"/v1/meshes/{CTX['load_mesh']}"), 404, "not-found",
+                   where="expired upload")
+    s = metrics_samples(c.get("/metrics").text)
+    expect(metric(s, "meshd_meshes_stored") == base["meshes_stored"], "meshd_meshes_stored")
+
+
+# ================================================================================
+# configuration: environment twins and bad flags (daemons of their own)
+# ================================================================================
+
+CONFIG = group("config", own=True)
+
+
+@case(CONFIG)
+def test_environment_twins_configure_the_daemon(d):
+    token = os.path.join(TMP, "env-token")
+    with open(token, "w") as f:
+        f.write("env-token-42\n")
+    port = free_port()
+    env = {"MESHD_LISTEN": f"127.0.0.1:{port}", "MESHD_WORKERS": "3", "MESHD_QUEUE": "5",
+           "MESHD_CORS_ORIGIN": "https://env.example", "MESHD_TOKEN_FILE": token,
+           "MESHD_MAX_UPLOAD_MB": "1", "MESHD_MAX_VERTICES": "100"}
+    # no --listen flag: MESHD_LISTEN must be used
+    dm = spawn("env", env=env, token="env-token-42", listen=port)
+    h = health(dm.client)
+    expect(h["workers"] == 3 and h["queue_capacity"] == 5, f"MESHD_WORKERS=3 MESHD_QUEUE=5: {h}")
+    r = dm.client.get("/v1/operations", token=False)
+    expect(r.status == 401, f"MESHD_TOKEN_FILE: {r.brief()}")
+    expect(r.header("Access-Control-Allow-Origin") == "https://env.example", "MESHD_CORS_ORIGIN")
+    expect(dm.client.post("/v1/meshes", M.grid(10), "model/obj").status == 413,
+           "MESHD_MAX_VERTICES=100")
+    stop_clean(dm, "env-configured daemon")
+    dm2 = spawn("env-flag", ["--workers", "1"], env={"MESHD_WORKERS": "3"})
+    expect(health(dm2.client)["workers"] == 1, "--workers 1 must beat MESHD_WORKERS=3")
+    stop_clean(dm2, "daemon with flag and env")
+
+
+@case(CONFIG)
+def test_bad_serve_flags_exit_2_with_a_message(d):
+    for args, env, needle in [(["--workers", "abc"], {}, "--workers"),
+                              (["--queue", "0"], {}, "--queue"),
+                              (["--frobnicate", "1"], {}, "--frobnicate"),
+                              (["--job-timeout", "-1"], {}, "--job-timeout"),
+                              ([], {"MESHD_QUEUE": "lots"}, "MESHD_QUEUE"),
+                              (["--token-file", os.path.join(TMP, "no-such-file")], {},
+                               "no-such-file"),
+                              (["--listen", "127.0.0.1:notaport"], {}, "listen")]:
+        p = subprocess.run([MESHD, "serve", "--listen", f"127.0.0.1:{free_port()}", *args],
+                           env=dict(os.environ, **env), capture_output=True, text=True,
+                           timeout=10)
+        expect(p.returncode == 2 and needle in p.stderr,
+               f"serve {args} {env}: rc {p.returncode}, stderr {p.stderr[:300]!r}")
+
+
+@case(CONFIG)
+def test_port_in_use_exits_non_zero(d):
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen(1)
+    port = s.getsockname()[1]
+    try:
+        p = subprocess.run([MESHD, "serve", "--listen", f"127.0.0.1:{port}"],
+                           capture_output=True, text=True, timeout=10)
+        expect(p.returncode != 0 and p.stderr.strip(), f"port in use: rc {p.returncode}, "
+               f"{p.stderr[:200]!r}")
+    except subprocess.TimeoutExpired:
+        raise Failure("serve on a port in use kept running for 10s")
+    finally:
+        s.close()
+
+
+# ================================================================================
+# drain: SIGTERM with work in flight
+# ================================================================================
+
+DRAIN = group("drain", own=True)
+
+
+@case(DRAIN)
+def test_sigterm_drains_503_then_exits_0(d):
+    grace = 2
+    dm = spawn("drain", ["--workers", "1", "--queue", "4", "--job-timeout", str(grace),
+                         "--max-upload-mb", "64"])
+    c = dm.client
+    mesh = upload(c, fan())["id"]
+    octa = upload(c, M.OCTAHEDRON)["id"]
+    a = submit(c, mesh, SLOW)["id"]
+    wait_status(c, a, ("running",) + FINAL)
+    b = submit(c, octa)["id"]
+    answers = []
+
+    def process():
+        try:
+            answers.append(c.post("/v1/process?operation=curvature", M.OCTAHEDRON, "model/obj",
+                                  timeout=60))
+        except Exception as e:
+            answers.append(e)
+    t = threading.Thread(target=process)
+    t.start()
+    wait_until(lambda: health(c)["queue_depth"] == 2, 10, what="job and /v1/process queued")
+    t0 = time.monotonic()
+    dm.proc.send_signal(signal.SIGTERM)
+    time.sleep(0.2)
+    try:
+        r = c.get("/v1/ready")
+        expect_problem(r, 503, "shutting-down", where="/v1/ready after SIGTERM")
+        h = health(c)
+        expect(h["draining"] is True, f"health while draining: {h}")
+        r = c.post_json("/v1/jobs", {"mesh": octa, "operation": "curvature"})
+        expect_problem(r, 503, "shutting-down", where="POST /v1/jobs while draining")
+        r = c.post("/v1/process?operation=curvature", M.OCTAHEDRON, "model/obj")
+        expect_problem(r, 503, "shutting-down", where="POST /v1/process while draining")
+        jb = c.get(f"/v1/jobs/{b}").json
+        expect(jb["status"] == "canceled", f"queued job while draining: {jb['status']}")
+    except OSError as e:
+        raise Failure(f"the daemon stopped answering {time.monotonic() - t0:.2f}s after "
+                      f"SIGTERM while a job was still running ({e!r}); http.md says /v1/ready "
+                      "turns 503 and new jobs get 503 during the drain")
+    t.join(60)
+    expect(answers and hasattr(answers[0], "status"), f"the waiting /v1/process got no "
+           f"answer: {answers}")
+    expect(answers[0].media_type in ("application/problem+json", "model/obj"),
+           f"waiting /v1/process answered {answers[0].brief()}")
+    try:
+        dm.proc.wait(grace + 30)
+    except subprocess.TimeoutExpired:
+        pass
+    took = time.monotonic() - t0
+    stop_clean(dm, "drained daemon", expect_running=False)
+    limit = grace + CANCEL_WITHIN_S + 1
+    expect(took <= limit, f"exited {took:.1f}s after SIGTERM with a job running and "
+           f"--job-timeout {grace} (grace {grace} s, then cancel: want <= {limit:.0f}s)")
+
+
+@case(DRAIN)
+def test_sigint_exits_0_like_sigterm(d):
+    dm = spawn("sigint")
+    dm.proc.send_signal(signal.SIGINT)
+    try:
+        dm.proc.wait(10)
+    except subprocess.TimeoutExpired:
+        raise Failure("idle daemon still running 10s after SIGINT")
+    stop_clean(dm, "SIGINT daemon", expect_running=False)
+
+
+# ================================================================================
+# restart with --data-dir
+# ================================================================================
+
+RESTART = group("restart", own=True)
+
+
+@case(RESTART)
+def test_meshes_and_jobs_survive_a_restart(d):
+    ddir = os.path.join(TMP, "data")
+    os.makedirs(ddir, exist_ok=True)
+    dm = spawn("data1", ["--workers", "1", "--max-upload-mb", "64"], data_dir=ddir)
+    c = dm.client
+    facts = upload(c, M.icosphere(2))
+    job = run_job(c, facts["id"], {"method": "cotan"})
+    expect(job["status"] == "succeeded", job)
+    res_facts = c.get(f"/v1/meshes/{job['result']['mesh']}").json
+    data = c.get(f"/v1/meshes/{job['result']['mesh']}/data?format=ply").body
+    stop_clean(dm, "first daemon")
+    dm = spawn("data2", ["--workers", "1", "--max-upload-mb", "64"], data_dir=ddir)
+    c = dm.client
+    r = c.get(f"/v1/meshes/{facts['id']}")
+    expect(r.status == 200, f"upload after restart: {r.brief()}")
+    diff = {k: v for k, v in dict_diff(r.json, facts).items() if k != "expires_at"}
+    expect(not diff, f"upload facts after restart (after, before): {diff}")
+    r = c.get(f"/v1/jobs/{job['id']}")
+    expect(r.status == 200 and not dict_diff(r.json, job),
+           f"job after restart (after, before): {r.status} {dict_diff(r.json, job)}")
+    r = c.get(f"/v1/meshes/{job['result']['mesh']}")
+    diff = {k: v for k, v in dict_diff(r.json, res_facts).items() if k != "expires_at"}
+    expect(r.status == 200 and not diff, f"result facts after restart (after, before): {diff}")
+    r = c.get(f"/v1/meshes/{job['result']['mesh']}/data?format=ply")
+    expect(r.status == 200 and r.body == data, "result data differs after restart")
+    expect(health(c)["meshes_stored"] >= 2, health(c))
+    again = run_job(c, facts["id"], {"method": "cotan"})
+    expect(again["status"] == "succeeded", again)
+    CTX["restart"] = (dm, ddir)
+
+
+@case(RESTART)
+def test_job_killed_mid_run_is_failed_job_interrupted(d):
+    if "restart" not in CTX:
+        ddir = os.path.join(TMP, "data-kill")
+        os.makedirs(ddir, exist_ok=True)
+        dm = spawn("data-kill", ["--workers", "1", "--max-upload-mb", "64"], data_dir=ddir)
+    else:
+        dm, ddir = CTX["restart"]
+    c = dm.client
+    mesh = upload(c, fan())["id"]
+    a = submit(c, mesh, SLOW)["id"]
+    wait_status(c, a, ("running",) + FINAL)
+    b = submit(c, mesh, SLOW)["id"]
+    expect(c.get(f"/v1/jobs/{a}").json["status"] == "running", "job a not running at the kill")
+    dm.kill()
+    sans = dm.sanitizer_reports()
+    expect(not sans, f"sanitizer report before the kill: {sans}")
+    dm = spawn("data3", ["--workers", "1", "--max-upload-mb", "64"], data_dir=ddir)
+    c = dm.client
+    for jid, was in [(a, "running"), (b, "queued")]:
+        r = c.get(f"/v1/jobs/{jid}")
+        expect(r.status == 200, f"{was} job after SIGKILL + restart: {r.brief()}")
+        job = r.json
+        expect(job["status"] == "failed", f"{was} job after SIGKILL + restart: {job['status']}")
+        expect_problem_object(job["error"], "job-interrupted", 500, f"{was} job")
+        expect(job["finished_at"] is not None and job["result"] is None, job)
+    expect(c.get(f"/v1/meshes/{mesh}").status == 200, "the upload stored before the kill")
+    h = health(c)
+    expect(h["queue_depth"] == 0 and h["jobs_running"] == 0, f"after restart: {h}")
+    stop_clean(dm, "restarted daemon")
+
+
+# ================================================================================
+# slow clients: started first, checked last, on a daemon of their own
+# ================================================================================
+
+SLOW_START = group("slow_clients_start", own=True)
+SLOW_END = group("slow_clients_end", own=True)
+
+
+def _trickle(port, payload, budget, out):
+    """Send `payload` one byte per second; out['closed_after'] = when the server hung up."""
+    t0 = time.monotonic()
+    try:
+        s = raw_connect(port, timeout=2)
+        i = 0
+        while time.monotonic() - t0 < budget:
+            try:
+                s.send(payload[i % len(payload):i % len(payload) + 1])
+                i += 1
+                s.settimeout(1.0)
+                got = s.recv(4096)
+                if got == b"":
+                    out["closed_after"] = time.monotonic() - t0
+                    return
+                out.setdefault("answer", got[:120])
+            except socket.timeout:
+                continue
+            except (BrokenPipeError, ConnectionResetError):
+                out["closed_after"] = time.monotonic() - t0
+                return
+        out["still_open_after"] = time.monotonic() - t0
+        s.close()
+    except Exception as e:
+        out["error"] = repr(e)
+
+
+@case(SLOW_START)
+def test_slow_clients_do_not_block_others(d):
+    dm = spawn("slowloris")
+    CTX["slow_daemon"] = dm
+    CTX["slow"] = []
+    for what, payload in [("headers", b"GET /v1/health HTTP/1.1\r\nHost: x\r\nX-Slow: " +
+                           b"a" * 4000),
+                          ("body", None)]:
+        out = {"what": what}
+        if payload is None:  # complete headers, then the body one byte per second
+            s = raw_connect(dm.port)
+            s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+                      b"Content-Length: 100000\r\n\r\n")
+            out["sock"] = s
+            t = threading.Thread(target=_trickle_sock, args=(s, M.OCTAHEDRON.encode() * 1000,
+                                                              SLOW_CLIENT_BUDGET_S, out),
+                                 daemon=True)
+        else:
+            t = threading.Thread(target=_trickle, args=(dm.port, payload, SLOW_CLIENT_BUDGET_S,
+                                                        out), daemon=True)
+        t.start()
+        CTX["slow"].append((t, out))
+    time.sleep(2.5)
+    for _ in range(5):
+        t0 = time.monotonic()
+        expect(dm.client.health(timeout=3).status == 200, "health beside slow clients")
+        expect(time.monotonic() - t0 < 1, "health slow beside slow clients")
+    CTX["slow_t0"] = time.monotonic()
+
+
+def _trickle_sock(s, payload, budget, out):
+    t0 = time.monotonic()
+    i = 0
+    s.settimeout(1.0)
+    while time.monotonic() - t0 < budget:
+        try:
+            s.send(payload[i:i + 1])
+            i += 1
+            got = s.recv(4096)
+            if got == b"":
+                out["closed_after"] = time.monotonic() - t0
+                return
+            out.setdefault("answer", got[:120])
+        except socket.timeout:
+            continue
+        except (BrokenPipeError, ConnectionResetError, OSError):
+            out["closed_after"] = time.monotonic() - t0
+            return
+    out["still_open_after"] = time.monotonic() - t0
+    s.close()
+
+
+@case(SLOW_END)
+def test_slow_clients_are_cut_off(d):
+    if "slow" not in CTX:
+        raise Skip("the slow clients did not start")
+    dm = CTX["slow_daemon"]
+    for t, _ in CTX["slow"]:
+        t.join(SLOW_CLIENT_BUDGET_S + 5)
+    try:
+        msgs = []
+        for _, out in CTX["slow"]:
+            if "closed_after" not in out:
+                msgs.append(f"a client sending its {out['what']} one byte per second was "
+                            f"{'still connected after %.0fs' % out['still_open_after'] if 'still_open_after' in out else out}")
+            elif out.get("answer") and not out["answer"].startswith(b"HTTP/1.1 4") and \
+                    not out["answer"].startswith(b"HTTP/1.1 5"):
+                msgs.append(f"slow {out['what']}: answered {out['answer']!r}")
+        expect(dm.client.health().status == 200, "health after the slow clients")
+        expect(not msgs, "; ".join(msgs) + f" (budget {SLOW_CLIENT_BUDGET_S}s; the MHD "
+               "connection timeout is an idle timeout, which one byte a second never reaches)")
+    finally:
+        stop_clean(dm, "slowloris daemon")
+
+
+# the slow clients run through every other group: move their groups to both ends
+GROUPS.remove(SLOW_START)
+GROUPS.insert(0, SLOW_START)
+GROUPS.remove(SLOW_END)
+GROUPS.append(SLOW_END)
+
+
+# ================================================================================
+
+def run_group(g, results):
+    tests = [t for t in g.tests if not FILTERS or any(f in f"{g.name}/{t.__name__}"
+                                                      for f in FILTERS)]
+    if not tests:
+        return
+    if g.setup:
+        g.setup(g)
+    d = None
+    if not g.own:
+        d = Daemon(MESHD, g.name, g.args, env=g.env, token=g.token)
+        DAEMONS.append(d)
+        try:
+            d.start()
+        except Failure as e:
+            for t in tests:
+                report(results, f"{g.name}/{t.__name__}", "fail", f"daemon did not start: {e}")
+            d.kill()
+            return
+    for t in tests:
+        name = f"{g.name}/{t.__name__}"
+        SCHEMA.current_test = name
+        t0 = time.monotonic()
+        status, msg = "pass", ""
+        try:
+            t(d)
+        except Skip as e:
+            status, msg = "skip", str(e)
+        except Failure as e:
+            status, msg = "fail", str(e)
+        except Exception as e:
+            status, msg = "fail", f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=4)}"
+        SCHEMA.take_errors()  # reported per route at the end (schema/...)
+        if d is not None:
+            ok, why = True, ""
+            if not d.alive():
+                ok, why = False, f"the daemon died (exit {d.proc.returncode})"
+            else:
+                try:
+                    r = d.client.health(timeout=5)
+                    if r.status != 200:
+                        ok, why = False, f"/v1/health answered {r.brief()}"
+                except OSError as e:
+                    ok, why = False, f"/v1/health did not answer: {e!r}"
+            if not ok:
+                status = "fail"
+                msg = (msg + "\n        " if msg else "") + f"after this test {why}; " + \
+                    d.stderr_tail(1500)
+                stopped = d.stop(timeout=10)
+                msg += "".join(f"\n        {p}" for p in stopped[:-1])
+                d.restarts += 1
+                try:
+                    d.start()
+                except Failure as e:
+                    report(results, name, status, msg, time.monotonic() - t0)
+                    for rest in tests[tests.index(t) + 1:]:
+                        report(results, f"{g.name}/{rest.__name__}", "fail",
+                               f"daemon did not restart: {e}")
+                    return
+        report(results, name, status, msg, time.monotonic() - t0)
+    if d is not None:
+        t0 = time.monotonic()
+        problems = d.stop()
+        report(results, f"{g.name}/sigterm_exits_0_without_sanitizer_reports",
+               "fail" if problems else "pass", "; ".join(problems), time.monotonic() - t0)
+
+
+def report_schema(results):
+    """One test per (method, route, status) whose responses did not match openapi.yaml."""
+    if SCHEMA.spec is None:
+        report(results, "schema/responses_match_openapi", "skip", SCHEMA.why_off)
+        return
+    if not SCHEMA.by_route:
+        report(results, "schema/responses_match_openapi", "pass")
+        return
+    for (method, template, status), errs in sorted(SCHEMA.by_route.items(),
+                                                   key=lambda kv: (kv[0][1], kv[0][0], kv[0][2])):
+        lines = [f"{e} [{n}x, e.g. {path} in {test}]" for e, (n, path, test) in errs.items()]
+        report(results, f"schema/{method} {template} -> {status}", "fail",
+               "\n        ".join(lines[:6]) + (f"\n        (+{len(lines) - 6} more)"
+                                               if len(lines) > 6 else ""))
+
+
+def report(results, name, status, msg="", secs=0.0):
+    results.append((name, status, msg))
+    tag = {"pass": "ok  ", "fail": "FAIL", "skip": "skip"}[status]
+    line = f"  {tag} {name} ({secs:.1f}s)"
+    if msg and status != "pass":
+        line += f": {msg}"
+    print(line, flush=True)
+
+
+def main():
+    if not os.access(MESHD, os.X_OK):
+        print(f"api: {MESHD} is not an executable")
+        print("api: 0 passed, 1 failed, 0 skipped")
+        return 1
+    print(f"api: {MESHD}; tmp {TMP}")
+    print(f"api: schema check {'on (' + SCHEMA.module.__file__ + ')' if SCHEMA.spec else 'off: ' + str(SCHEMA.why_off)}")
+    results = []
+    t0 = time.monotonic()
+    for g in GROUPS:
+        print(f"== {g.name}", flush=True)
+        run_group(g, results)
+    report_schema(results)
+    passed = sum(1 for _, s, _ in results if s == "pass")
+    failed = sum(1 for _, s, _ in results if s == "fail")
+    skipped = sum(1 for _, s, _ in results if s == "skip")
+    if SCHEMA.spec is not None:
+        print(f"api: {SCHEMA.checked} JSON responses checked against proto/openapi.yaml")
+    print(f"api: {time.monotonic() - t0:.0f}s")
+    print(f"api: {passed} passed, {failed} failed, {skipped} skipped")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
