@@ -99,3 +99,4 @@ clean:
 	rm -rf build build-san build-fuzz
 
 -include $(ENGINE_OBJ:.o=.d) $(SERVER_OBJ:.o=.d) $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/unit/%.d)
+.SECONDARY:

@@ -340,7 +340,7 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
     size_t fitted = 0, reduced = 0, unfitted = 0;
     int32_t nb[MAX_FIT_POINTS];
     for (size_t v = 0; v < nv; v++) {
-        if ((v & 1023) == 0 && (st = meshd_run_poll(run, v, nv))) goto done;
+        if ((v & 63) == 0 && (st = meshd_run_poll(run, v, nv))) goto done;
         const double *n = normal + 3 * v;
         double t1[3], t2[3], w[3] = {-n[0], -n[1], -n[2]};
         tangent_frame(w, t1, t2);

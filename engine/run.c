@@ -79,8 +79,10 @@ double meshd_now(void)
 meshd_status meshd_run_poll(meshd_run *run, size_t done, size_t total)
 {
     if (!run) return MESHD_OK;
-    /* real work every 4096 calls, at the start and at the end of a loop */
-    if ((++run->polls & 4095) != 0 && done != 0 && done != total) return MESHD_OK;
+    /* real work every 256 calls, at the start and at the end of a loop: cheap enough for a
+     * per-element call, and a loop that polls every few dozen elements still sees a cancel
+     * within milliseconds */
+    if ((++run->polls & 255) != 0 && done != 0 && done != total) return MESHD_OK;
     if (run->cancel && atomic_load_explicit(run->cancel, memory_order_relaxed))
         return meshd_fail(run, MESHD_E_CANCELED, "canceled during %s", run->stage);
     if (run->deadline > 0 && meshd_now() > run->deadline)

@@ -66,7 +66,7 @@ void meshd_run_clear(meshd_run *run);
 void meshd_run_stage(meshd_run *run, const char *name, double lo, double hi);
 
 /* Report progress done/total within the current stage and check cancel and deadline.
- * Cheap enough to call every element: it does real work only every few thousand calls
+ * Cheap enough to call every element: it does real work only every 256 calls
  * and whenever done == 0 or done == total.
  * Returns MESHD_OK, or MESHD_E_CANCELED / MESHD_E_TIMEOUT (also recorded in run). */
 meshd_status meshd_run_poll(meshd_run *run, size_t done, size_t total);

@@ -931,21 +931,18 @@ components:
     MeshFile:
       required: true
       description: >-
-        The raw mesh file. model/obj, text/plain and application/x-tgif are OBJ;
-        application/octet-stream, application/x-www-form-urlencoded (what `curl
-        --data-binary` sends by default) and no Content-Type are sniffed (Draco by its
-        magic, PLY by "ply", OBJ when text); application/x-ply and application/x-draco are
-        accepted media types, answered 415 until the PLY and Draco readers land (so is a
-        sniffed PLY or Draco file). Any other media type is 415. An empty body is 400
-        invalid-mesh.
+        The raw mesh file. model/obj and text/plain are OBJ; application/octet-stream and
+        no Content-Type are sniffed (Draco by its magic, PLY by "ply", OBJ when text);
+        application/x-ply and application/x-draco are accepted media types, answered 415
+        until the PLY and Draco readers land (so is a sniffed PLY or Draco file).
+        application/x-www-form-urlencoded (what `curl --data-binary` sends unless told
+        otherwise) is sniffed like application/octet-stream, so the obvious curl command
+        works. Any other media type is 415. An empty body is 400 invalid-mesh.
       content:
         model/obj:
           schema:
             $ref: "#/components/schemas/ObjFile"
         text/plain:
-          schema:
-            $ref: "#/components/schemas/ObjFile"
-        application/x-tgif:
           schema:
             $ref: "#/components/schemas/ObjFile"
         application/octet-stream:
@@ -1439,7 +1436,7 @@ components:
     Health:
       type: object
       additionalProperties: false
-      required: [status, version, workers, queue_depth, queue_capacity, jobs_running, meshes_stored, bytes_stored, uptime_s, draining]
+      required: [status, version, workers, queue_depth, queue_capacity, jobs_running, jobs_held, meshes_stored, bytes_stored, uptime_s, draining]
       properties:
         status:
           description: always "ok" while the daemon answers (liveness); `draining` tells readiness apart
@@ -1461,6 +1458,10 @@ components:
         jobs_running:
           type: integer
           minimum: 0
+        jobs_held:
+          description: jobs the daemon remembers (queued, running, and finished ones until their TTL)
+          type: integer
+          minimum: 0
         meshes_stored:
           type: integer
           minimum: 0
@@ -1479,6 +1480,7 @@ components:
         queue_depth: 0
         queue_capacity: 64
         jobs_running: 0
+        jobs_held: 0
         meshes_stored: 0
         bytes_stored: 0
         uptime_s: 12.5

@@ -113,6 +113,14 @@ int config_load(struct config *cfg, int argc, char **argv)
         }
         if (set(cfg, s, value, "flag")) return -1;
     }
+    const char *colon = strrchr(cfg->listen, ':');
+    char *end = NULL;
+    long port = colon ? strtol(colon + 1, &end, 10) : -1;
+    if (!colon || colon == cfg->listen || !end || *end || end == colon + 1 || port < 0 || port > 65535) {
+        fprintf(stderr, "meshd: serve: --listen '%s' is not HOST:PORT (e.g. 127.0.0.1:8080)\n",
+                cfg->listen);
+        return -1;
+    }
     if (cfg->workers == 0) {
         long n = sysconf(_SC_NPROCESSORS_ONLN);
         cfg->workers = n > 0 ? n : 1;

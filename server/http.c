@@ -2,11 +2,13 @@
 
 #include <arpa/inet.h>
 #include <netdb.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <time.h>
 
 #include "jobs.h"
 #include "log.h"
@@ -17,6 +19,112 @@
 #define CONNECTION_TIMEOUT_S 30
 #define CONNECTION_MEMORY (64 * 1024)
 #define HTTP_THREADS 4
+
+/* ---- the slow-client watchdog ----
+ * libmicrohttpd's connection timeout is an idle timeout: a client that sends one byte a
+ * second never reaches it. Each connection is tracked here; one thread shuts down a
+ * connection whose request headers have not all arrived SLOW_HEADERS_S after it started
+ * waiting for them, or whose body arrives slower than SLOW_BODY_RATE bytes/s once it has
+ * taken SLOW_BODY_S. */
+#define SLOW_HEADERS_S 20.0
+#define SLOW_BODY_S 20.0
+#define SLOW_BODY_RATE 4096.0
+
+enum phase { WAIT_HEADERS, READ_BODY, BUSY };
+
+struct tracked {
+    int fd;
+    enum phase phase;
+    double since;
+    size_t bytes;
+    struct tracked *prev, *next;
+};
+
+struct http_watch {
+    pthread_mutex_t lock;
+    pthread_cond_t wake;
+    struct tracked *list;
+    bool stop;
+    pthread_t thread;
+};
+
+static struct tracked *tracked_of(struct MHD_Connection *c)
+{
+    const union MHD_ConnectionInfo *ci = MHD_get_connection_info(c, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    return ci ? ci->socket_context : NULL;
+}
+
+static void track_phase(struct server *srv, struct MHD_Connection *c, enum phase phase, size_t add)
+{
+    struct tracked *t = tracked_of(c);
+    if (!t || !srv->watch) return;
+    pthread_mutex_lock(&srv->watch->lock);
+    if (t->phase != phase) {
+        t->phase = phase;
+        t->since = meshd_now();
+        t->bytes = 0;
+    }
+    t->bytes += add;
+    pthread_mutex_unlock(&srv->watch->lock);
+}
+
+static void on_connection(void *cls, struct MHD_Connection *c, void **socket_context,
+                          enum MHD_ConnectionNotificationCode code)
+{
+    struct server *srv = cls;
+    struct http_watch *w = srv->watch;
+    if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+        const union MHD_ConnectionInfo *ci = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+        struct tracked *t = calloc(1, sizeof *t);
+        if (!t || !ci) {
+            free(t);
+            return;
+        }
+        t->fd = ci->connect_fd;
+        t->phase = WAIT_HEADERS;
+        t->since = meshd_now();
+        pthread_mutex_lock(&w->lock);
+        t->next = w->list;
+        if (w->list) w->list->prev = t;
+        w->list = t;
+        pthread_mutex_unlock(&w->lock);
+        *socket_context = t;
+    } else if (code == MHD_CONNECTION_NOTIFY_CLOSED && *socket_context) {
+        struct tracked *t = *socket_context;
+        pthread_mutex_lock(&w->lock);
+        if (t->prev) t->prev->next = t->next; else w->list = t->next;
+        if (t->next) t->next->prev = t->prev;
+        pthread_mutex_unlock(&w->lock);
+        free(t);
+        *socket_context = NULL;
+    }
+}
+
+static void *watchdog(void *arg)
+{
+    struct http_watch *w = arg;
+    pthread_mutex_lock(&w->lock);
+    while (!w->stop) {
+        struct timespec until;
+        clock_gettime(CLOCK_REALTIME, &until);
+        until.tv_sec += 1;
+        pthread_cond_timedwait(&w->wake, &w->lock, &until);
+        double now = meshd_now();
+        for (struct tracked *t = w->list; t; t = t->next) {
+            double age = now - t->since;
+            bool slow = (t->phase == WAIT_HEADERS && age > SLOW_HEADERS_S) ||
+                        (t->phase == READ_BODY && age > SLOW_BODY_S && (double)t->bytes / age < SLOW_BODY_RATE);
+            if (slow && t->fd >= 0) {
+                log_event("warn", "slow client", "phase=%s age_s=%.1f bytes=%zu",
+                          t->phase == WAIT_HEADERS ? "headers" : "body", age, t->bytes);
+                shutdown(t->fd, SHUT_RDWR);
+                t->fd = -1;
+            }
+        }
+    }
+    pthread_mutex_unlock(&w->lock);
+    return NULL;
+}
 
 static size_t upload_limit(const struct server *srv)
 {
@@ -54,6 +162,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
     if (!rq) {
         if (!(rq = request_create(srv, c, url, method))) return MHD_NO;
         *con_cls = rq;
+        track_phase(srv, c, READ_BODY, 0);
         if (strlen(url) >= sizeof rq->path)
             return reply_problem(rq, "not-found", NULL, 0, "path too long");
         const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND,
@@ -68,6 +177,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
     if (*upload_size) {
         size_t n = *upload_size;
         *upload_size = 0;
+        track_phase(srv, c, READ_BODY, n);
         if (rq->body_too_large || rq->body_len + n > upload_limit(srv)) {
             /* MHD cannot answer in the middle of a body: drop the rest (nothing is kept)
              * and answer 413 when it ends; a client that keeps sending far past the limit
@@ -95,6 +205,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
         rq->body[rq->body_len] = 0;
         return MHD_YES;
     }
+    track_phase(srv, c, BUSY, 0);
     if (rq->body_too_large) return too_large(rq);
     return router_dispatch(rq);
 }
@@ -102,7 +213,6 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
 static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
                          enum MHD_RequestTerminationCode why)
 {
-    (void)c;
     struct server *srv = cls;
     struct request *rq = *con_cls;
     if (!rq) return;
@@ -119,6 +229,7 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
               : why == MHD_REQUEST_TERMINATED_CLIENT_ABORT ? " end=client-abort"
                                                             : " end=error");
     if (rq->job) jobs_detach(srv->jobs, rq->job, rq);
+    track_phase(srv, c, WAIT_HEADERS, 0); /* keep-alive: the next request's headers */
     free(rq->body);
     free(rq);
 }
@@ -164,6 +275,15 @@ int http_start(struct server *srv)
         log_event("error", "listen", "listen=%s detail=\"not HOST:PORT\"", srv->cfg.listen);
         return -1;
     }
+    struct http_watch *w = calloc(1, sizeof *w);
+    if (!w) return -1;
+    pthread_mutex_init(&w->lock, NULL);
+    pthread_cond_init(&w->wake, NULL);
+    if (pthread_create(&w->thread, NULL, watchdog, w)) {
+        free(w);
+        return -1;
+    }
+    srv->watch = w;
     unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME |
                      MHD_USE_ERROR_LOG;
     if (ss.ss_family == AF_INET6) flags |= MHD_USE_IPv6;
@@ -173,7 +293,8 @@ int http_start(struct server *srv)
         MHD_OPTION_THREAD_POOL_SIZE, (unsigned)HTTP_THREADS, MHD_OPTION_CONNECTION_TIMEOUT,
         (unsigned)CONNECTION_TIMEOUT_S, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
         (size_t)CONNECTION_MEMORY, MHD_OPTION_CONNECTION_LIMIT, (unsigned)1000,
-        MHD_OPTION_NOTIFY_COMPLETED, on_completed, srv, MHD_OPTION_LISTENING_ADDRESS_REUSE, (unsigned)1, MHD_OPTION_END);
+        MHD_OPTION_NOTIFY_COMPLETED, on_completed, srv, MHD_OPTION_NOTIFY_CONNECTION,
+        on_connection, srv, MHD_OPTION_LISTENING_ADDRESS_REUSE, (unsigned)1, MHD_OPTION_END);
     if (!srv->mhd) {
         log_event("error", "listen", "listen=%s detail=\"cannot start the HTTP daemon\"",
                   srv->cfg.listen);
@@ -194,6 +315,22 @@ void http_stop(struct server *srv)
 {
     if (srv->mhd) MHD_stop_daemon(srv->mhd);
     srv->mhd = NULL;
+    struct http_watch *w = srv->watch;
+    if (!w) return;
+    pthread_mutex_lock(&w->lock);
+    w->stop = true;
+    pthread_cond_signal(&w->wake);
+    pthread_mutex_unlock(&w->lock);
+    pthread_join(w->thread, NULL);
+    while (w->list) {
+        struct tracked *t = w->list;
+        w->list = t->next;
+        free(t);
+    }
+    pthread_cond_destroy(&w->wake);
+    pthread_mutex_destroy(&w->lock);
+    free(w);
+    srv->watch = NULL;
 }
 
 void http_suspend(struct request *rq)

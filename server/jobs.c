@@ -236,7 +236,9 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
     j->finished = num(o, "_finished");
     j->expires = num(o, "_expires");
     j->progress = num(o, "progress");
-    j->stage = "";
+    snprintf(j->stage_buf, sizeof j->stage_buf, "%s",
+             cJSON_GetStringValue(cJSON_GetObjectItem(o, "stage")) ? cJSON_GetStringValue(cJSON_GetObjectItem(o, "stage")) : "");
+    j->stage = j->stage_buf;
     j->refs = 1;
     for (int s = JOB_QUEUED; s <= JOB_CANCELED; s++)
         if (strcmp(status, jobs_status_name(s)) == 0) j->status = s;
@@ -367,7 +369,10 @@ static void run_job(struct jobs *js, struct job *j)
             snprintf(detail, sizeof detail, "line %ld: %s", run.line, run.message);
         else
             snprintf(detail, sizeof detail, "%s", run.message);
-        set_error(j, problems_for_status(st), detail, run.param, run.line);
+        /* inside a job, a mesh or parameter the operation refuses is "unprocessable" */
+        const char *slug = problems_for_status(st);
+        if (st == MESHD_E_INPUT || st == MESHD_E_PARAM || st == MESHD_E_LIMIT) slug = "unprocessable-mesh";
+        set_error(j, slug, detail, run.param, run.line);
     }
     j->finished = log_wall_now();
     j->expires = j->finished + srv->cfg.result_ttl;
@@ -533,6 +538,19 @@ void jobs_release(struct jobs *js, struct job *j)
     if (gone) job_free(js, j);
 }
 
+/* Take j out of the queue (lock held), so that its slot is free at once; drops the
+ * queue's reference (the caller holds another). */
+static void dequeue(struct jobs *js, struct job *j)
+{
+    size_t at = 0;
+    while (at < js->qlen && js->queue[(js->qhead + at) % js->qcap] != j) at++;
+    if (at == js->qlen) return;
+    for (size_t i = at; i + 1 < js->qlen; i++)
+        js->queue[(js->qhead + i) % js->qcap] = js->queue[(js->qhead + i + 1) % js->qcap];
+    js->qlen--;
+    j->refs--;
+}
+
 /* Cancel a queued job now (lock held). */
 static void cancel_queued(struct jobs *js, struct job *j, const char *why)
 {
@@ -551,6 +569,7 @@ int jobs_cancel(struct jobs *js, const char *id)
     struct stored *input = NULL;
     if (j && j->status == JOB_QUEUED) {
         cancel_queued(js, j, "canceled by a DELETE before it started");
+        dequeue(js, j);
         input = j->input;
         j->input = NULL;
         r = 0;

@@ -32,7 +32,8 @@ struct job {
     struct stored *input;          /* held while queued or running */
     enum job_status status;
     double progress;
-    const char *stage;
+    const char *stage;             /* the engine's static stage names */
+    char stage_buf[32];            /* the stage of a job loaded from disk */
     double created, started, finished, expires;   /* wall clock; 0 = not yet */
     atomic_int cancel;
     /* failure: a problem */

@@ -86,17 +86,18 @@ cJSON *reply_problem_object(const char *slug, const char *detail, const char *pa
     return o;
 }
 
-static enum MHD_Result reply_problem_body(struct request *rq, const char *slug,
+static enum MHD_Result reply_problem_body(struct request *rq, unsigned status, const char *slug,
                                           const char *detail, const char *param, long line)
 {
     const struct problem *p = problems_get(slug);
     cJSON *o = reply_problem_object(slug, detail, param, line, rq->path);
+    if (o && status) cJSON_SetNumberValue(cJSON_GetObjectItem(o, "status"), status);
     if (!o) return MHD_NO;
     char *text = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);
     if (!text) return MHD_NO;
     size_t len = strlen(text);
-    return reply_bytes(rq, p->status, "application/problem+json", text, len);
+    return reply_bytes(rq, status ? status : p->status, "application/problem+json", text, len);
 }
 
 enum MHD_Result reply_problem(struct request *rq, const char *slug, const char *param,
@@ -107,7 +108,18 @@ enum MHD_Result reply_problem(struct request *rq, const char *slug, const char *
     va_start(ap, fmt);
     vsnprintf(detail, sizeof detail, fmt, ap);
     va_end(ap);
-    return reply_problem_body(rq, slug, detail, param, line);
+    return reply_problem_body(rq, 0, slug, detail, param, line);
+}
+
+enum MHD_Result reply_problem_status(struct request *rq, unsigned status, const char *slug,
+                                     const char *fmt, ...)
+{
+    char detail[600];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(detail, sizeof detail, fmt, ap);
+    va_end(ap);
+    return reply_problem_body(rq, status, slug, detail, NULL, 0);
 }
 
 enum MHD_Result reply_run_error(struct request *rq, const meshd_run *run)
@@ -117,6 +129,6 @@ enum MHD_Result reply_run_error(struct request *rq, const meshd_run *run)
         snprintf(detail, sizeof detail, "line %ld: %s", run->line, run->message);
     else
         snprintf(detail, sizeof detail, "%s", run->message);
-    return reply_problem_body(rq, problems_for_status(run->status), detail, run->param,
+    return reply_problem_body(rq, 0, problems_for_status(run->status), detail, run->param,
                               run->line);
 }

@@ -26,6 +26,11 @@ enum MHD_Result reply_problem(struct request *rq, const char *slug, const char *
                               long line, const char *fmt, ...)
     __attribute__((format(printf, 5, 6)));
 
+/* Same, answered with another status than the problem type's (GET /v1/ready: 503 with
+ * the type queue-full). */
+enum MHD_Result reply_problem_status(struct request *rq, unsigned status, const char *slug,
+                                     const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+
 /* Reply with the problem of an engine failure (status, message, line, param). */
 enum MHD_Result reply_run_error(struct request *rq, const meshd_run *run);
 

@@ -98,7 +98,7 @@ enum MHD_Result routes_job_post(struct request *rq)
         ret = reply_run_error(rq, &run);
         goto done;
     }
-    struct stored *input = store_get(rq->srv->store, mesh->valuestring);
+    struct stored *input = store_get(rq->srv->store, mesh->valuestring, true);
     if (!input) {
         ret = reply_problem(rq, "not-found", "mesh", 0, "no mesh '%.64s' (unknown, deleted or expired)",
                             mesh->valuestring);

@@ -84,7 +84,7 @@ static enum MHD_Result not_found(struct request *rq)
 
 enum MHD_Result routes_mesh_get(struct request *rq)
 {
-    struct stored *e = store_get(rq->srv->store, rq->id);
+    struct stored *e = store_get(rq->srv->store, rq->id, false);
     if (!e) return not_found(rq);
     cJSON *o = store_describe(e);
     store_release(rq->srv->store, e);
@@ -126,7 +126,7 @@ enum MHD_Result routes_reply_mesh(struct request *rq, const struct stored *e,
 enum MHD_Result routes_mesh_data(struct request *rq)
 {
     enum MHD_Result ret = MHD_NO;
-    struct stored *e = store_get(rq->srv->store, rq->id);
+    struct stored *e = store_get(rq->srv->store, rq->id, false);
     if (!e) return not_found(rq);
     meshd_format format = routes_output_format(rq, e->format, &ret);
     if (format == MESHD_FORMAT_UNKNOWN) {

@@ -42,7 +42,8 @@ enum MHD_Result routes_ready(struct request *rq)
         char retry[32];
         snprintf(retry, sizeof retry, "%.0f", jobs_retry_after(srv->jobs));
         reply_header(rq, MHD_HTTP_HEADER_RETRY_AFTER, retry);
-        return reply_problem(rq, "queue-full", NULL, 0, "the job queue is full (%zu waiting)", queued);
+        return reply_problem_status(rq, MHD_HTTP_SERVICE_UNAVAILABLE, "queue-full",
+                                    "not ready: the job queue is full (%zu waiting)", queued);
     }
     cJSON *o = cJSON_CreateObject();
     cJSON_AddBoolToObject(o, "ready", 1);

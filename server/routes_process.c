@@ -14,13 +14,28 @@ struct query {
     meshd_params *params;
     meshd_run *run;
     bool failed;
+    int seen[2]; /* operation, format */
 };
 
 static enum MHD_Result each_arg(void *cls, enum MHD_ValueKind kind, const char *key, const char *value)
 {
     (void)kind;
     struct query *q = cls;
-    if (q->failed || strcmp(key, "operation") == 0 || strcmp(key, "format") == 0) return MHD_YES;
+    if (q->failed) return MHD_YES;
+    if (strcmp(key, "operation") == 0 || strcmp(key, "format") == 0) {
+        if (++q->seen[strcmp(key, "format") == 0] > 1) {
+            meshd_fail_param(q->run, MESHD_E_PARAM, key, "parameter %s is given twice", key);
+            q->failed = true;
+        }
+        return MHD_YES;
+    }
+    const meshd_op *op = q->params->op;
+    for (size_t i = 0; i < op->param_count; i++)
+        if (strcmp(op->params[i].name, key) == 0 && q->params->given[i]) {
+            meshd_fail_param(q->run, MESHD_E_PARAM, key, "parameter %s is given twice", key);
+            q->failed = true;
+            return MHD_YES;
+        }
     if (meshd_params_set_text(q->params, key, value ? value : "", q->run)) q->failed = true;
     return MHD_YES;
 }
@@ -51,7 +66,7 @@ static enum MHD_Result answer(struct request *rq)
         if (j->status == JOB_CANCELED && atomic_load(&rq->srv->draining)) slug = "shutting-down";
         return reply_problem(rq, slug, j->error_param, j->error_line, "%s", j->error_detail);
     }
-    struct stored *e = store_get(rq->srv->store, j->result_id);
+    struct stored *e = store_get(rq->srv->store, j->result_id, false);
     if (!e) return reply_problem(rq, "not-found", NULL, 0, "the result mesh has expired");
     enum MHD_Result ret = MHD_NO;
     meshd_format format = routes_output_format(rq, e->format, &ret);
@@ -84,7 +99,7 @@ enum MHD_Result routes_process(struct request *rq)
     meshd_params_init(&p, op);
     meshd_run run;
     meshd_run_init(&run);
-    struct query q = {&p, &run, false};
+    struct query q = {&p, &run, false, {0, 0}};
     MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, each_arg, &q);
     if (q.failed) return reply_run_error(rq, &run);
 

@@ -1,8 +1,12 @@
 /* meshd serve: start the store, the workers and the HTTP daemon; expire old results once
  * a second; on SIGTERM or SIGINT drain (ready fails first, new jobs are refused, queued
  * jobs are canceled, running jobs get a grace period) and exit 0. */
+#include <errno.h>
+#include <fcntl.h>
 #include <malloc.h>
+#include <poll.h>
 #include <signal.h>
+#include <unistd.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
@@ -19,6 +23,22 @@
 
 #define MAX_GRACE_S 30.0
 
+/* SIGTERM/SIGINT may be delivered to any thread (libraries start threads before main), so
+ * they are caught by a handler, not left to their default action: it records the signal
+ * and wakes the main loop through a pipe. */
+static volatile sig_atomic_t stop_signal;
+static int wake_pipe[2] = {-1, -1};
+
+static void on_stop_signal(int sig)
+{
+    int saved = errno;
+    stop_signal = sig;
+    if (wake_pipe[1] >= 0 && write(wake_pipe[1], "x", 1) < 0) {
+        /* the pipe is full: the main loop is awake anyway */
+    }
+    errno = saved;
+}
+
 int serve_main(int argc, char **argv)
 {
     struct server srv;
@@ -28,12 +48,16 @@ int serve_main(int argc, char **argv)
         log_event("error", "startup", "detail=\"proto/problems.json is malformed\"");
         return 5;
     }
-    /* signals are taken by sigtimedwait in this thread only: block them before any thread */
-    sigset_t stop;
-    sigemptyset(&stop);
-    sigaddset(&stop, SIGTERM);
-    sigaddset(&stop, SIGINT);
-    pthread_sigmask(SIG_BLOCK, &stop, NULL);
+    if (pipe2(wake_pipe, O_CLOEXEC | O_NONBLOCK)) {
+        log_event("error", "startup", "detail=\"cannot create a pipe\"");
+        return 5;
+    }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGINT, &sa, NULL);
     signal(SIGPIPE, SIG_IGN);
 
     /* page faults are expensive on VMs (about 10 us each here): let malloc keep and reuse
@@ -55,15 +79,15 @@ int serve_main(int argc, char **argv)
               srv.cfg.max_vertices, srv.cfg.job_timeout, srv.cfg.result_ttl, srv.cfg.data_dir,
               srv.cfg.token[0] ? "bearer" : "none", srv.cfg.cors_origin, meshd_sparse_blas_name());
 
-    int sig;
-    for (;;) {
-        struct timespec tick = {1, 0};
-        sig = sigtimedwait(&stop, NULL, &tick);
-        if (sig == SIGTERM || sig == SIGINT) break;
+    while (!stop_signal) {
+        struct pollfd pfd = {.fd = wake_pipe[0], .events = POLLIN};
+        poll(&pfd, 1, 1000);
+        if (stop_signal) break;
         double now = log_wall_now();
         jobs_expire(srv.jobs, now);
         store_expire(srv.store, now);
     }
+    int sig = stop_signal;
     atomic_store(&srv.draining, 1);
     double grace = srv.cfg.job_timeout < MAX_GRACE_S ? srv.cfg.job_timeout : MAX_GRACE_S;
     log_event("info", "draining", "signal=%s grace_s=%g", sig == SIGTERM ? "SIGTERM" : "SIGINT", grace);
@@ -79,6 +103,8 @@ done:
     store_free(srv.store);
     metrics_free(srv.metrics);
     problems_free();
+    close(wake_pipe[0]);
+    close(wake_pipe[1]);
     log_event("info", "stopped", "exit=%d", rc);
     return rc;
 }

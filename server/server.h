@@ -10,6 +10,7 @@ struct MHD_Daemon;
 struct store;
 struct jobs;
 struct metrics;
+struct http_watch;
 
 struct server {
     struct config cfg;
@@ -17,6 +18,7 @@ struct server {
     struct store *store;
     struct jobs *jobs;
     struct metrics *metrics;
+    struct http_watch *watch;  /* the slow-client watchdog (http.c) */
     atomic_int draining;      /* SIGTERM received: not ready, no new jobs */
     double started;           /* meshd_now() at start */
 };

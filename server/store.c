@@ -330,8 +330,8 @@ struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format,
     e->mesh = mesh;
     e->facts = facts;
     e->format = format;
-    e->bytes = bytes;
     e->memory = mesh_memory(mesh);
+    e->bytes = bytes ? bytes : e->memory; /* a result: its size in memory */
     e->created = log_wall_now();
     e->expires = e->created + s->ttl;
     snprintf(e->source_job, sizeof e->source_job, "%s", source_job ? source_job : "");
@@ -351,7 +351,7 @@ struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format,
     return e;
 }
 
-struct stored *store_get(struct store *s, const char *id)
+struct stored *store_get(struct store *s, const char *id, bool use)
 {
     pthread_mutex_lock(&s->lock);
     struct stored *e = find(s, id);
@@ -359,7 +359,7 @@ struct stored *store_get(struct store *s, const char *id)
     if (e && e->expires < now) e = NULL;
     if (e) {
         e->refs++;
-        e->expires = now + s->ttl;
+        if (use && e->expires < now + s->ttl) e->expires = now + s->ttl;
     }
     pthread_mutex_unlock(&s->lock);
     if (!e || e->mesh || !s->dir[0]) return e;

@@ -41,9 +41,10 @@ void store_free(struct store *s);
 struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format, size_t bytes,
                          const char *source_job, meshd_run *run);
 
-/* The entry of id with its mesh loaded, referenced and its expiry pushed back; NULL when
- * unknown, expired, deleted, or (data dir) unreadable. */
-struct stored *store_get(struct store *s, const char *id);
+/* The entry of id with its mesh loaded and referenced; NULL when unknown, expired,
+ * deleted, or (data dir) unreadable. use: a job takes it, which pushes its expiry back
+ * (reading it over HTTP does not). */
+struct stored *store_get(struct store *s, const char *id, bool use);
 void store_release(struct store *s, struct stored *e);
 
 /* Delete id: 0, or -1 when unknown. */

@@ -1,5 +1,6 @@
 #!/bin/sh
-# Run every unit test binary given as arguments, then the CLI tests against $MESHD.
+# Run every unit test binary given as arguments, then the CLI, openapi and API suites
+# against $MESHD.
 # Prints each suite's output and one closing line "tests: N passed, N failed".
 set -u
 passed=0
@@ -30,15 +31,20 @@ for t in "$@"; do
     fi
 done
 
-echo "== tests/cli"
-python3 tests/cli/test_cli.py "$MESHD" >"$log" 2>&1
-rc=$?
-cat "$log"
-count
-if [ $rc -ne 0 ] && ! grep -q ' failed' "$log"; then
-    echo "cli tests exited with status $rc"
-    failed=$((failed + 1))
-fi
+# the suites that talk to build/meshd: CLI, the openapi document, the API against a daemon
+for suite in "tests/cli/test_cli.py $MESHD" "tests/api/schema.py" \
+             "tests/api/openapi_check.py $MESHD" "tests/api/test_api.py $MESHD"; do
+    echo "== $suite"
+    # shellcheck disable=SC2086
+    python3 $suite >"$log" 2>&1
+    rc=$?
+    cat "$log"
+    count
+    if [ $rc -ne 0 ] && ! grep -q ' [1-9][0-9]* failed' "$log"; then
+        echo "$suite exited with status $rc"
+        failed=$((failed + 1))
+    fi
+done
 
 echo "tests: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

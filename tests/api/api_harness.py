@@ -5,10 +5,12 @@ response against proto/openapi.yaml (through tests/api/schema.py, when it exists
 
 Stdlib only. Used by test_api.py; nothing here knows about a particular test.
 """
+import atexit
 import http.client
 import json
 import os
 import re
+import shutil
 import signal
 import socket
 import subprocess
@@ -19,6 +21,12 @@ import urllib.parse
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 TMP = tempfile.mkdtemp(prefix="meshd-api-")
+
+
+@atexit.register
+def _remove_tmp():
+    if not os.environ.get("MESHD_API_KEEP_TMP"):
+        shutil.rmtree(TMP, ignore_errors=True)
 HEX32 = re.compile(r"^[0-9a-f]{32}$")
 RFC3339_MS = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z$")
 SANITIZER_MARKS = ("ERROR: AddressSanitizer", "LeakSanitizer", "runtime error:",
@@ -174,6 +182,10 @@ SCHEMA = SchemaCheck()
 
 # ---- responses and the client ----
 
+def _no_constants(name):
+    raise ValueError(f"{name} is not JSON")
+
+
 class Response:
     def __init__(self, status, reason, headers, body, method="GET", path=""):
         self.status = status
@@ -207,7 +219,7 @@ class Response:
     def json(self):
         if self._json is None:
             try:
-                self._json = json.loads(self.body)
+                self._json = json.loads(self.body, parse_constant=_no_constants)
             except ValueError as e:
                 raise Failure(f"{self.method} {self.path} -> {self.status}: body is not JSON "
                               f"({e}): {self.body[:200]!r}")
@@ -503,8 +515,10 @@ class Daemon:
 
 # ---- checks shared by many tests ----
 
-def expect_problem(resp, status, slug, param=None, line=None, where=""):
-    """The response is the problem `slug` with every documented member."""
+def expect_problem(resp, status, slug, param=None, line=None, where="", table_status=True):
+    """The response is the problem `slug` with every documented member.
+    table_status=False: a documented exception where the HTTP status is not the one
+    problems.json gives the slug (queue-full on /v1/ready is 503)."""
     ctx = f"{where + ': ' if where else ''}{resp.brief()}"
     expect(resp.status == status, f"want {status} {slug}; got {ctx}")
     expect(resp.media_type == "application/problem+json",
@@ -516,14 +530,20 @@ def expect_problem(resp, status, slug, param=None, line=None, where=""):
     if slug in PROBLEMS:
         expect(p.get("title") == PROBLEMS[slug]["title"],
                f"title {p.get('title')!r} is not problems.json's {PROBLEMS[slug]['title']!r}")
-        expect(PROBLEMS[slug]["status"] == status, f"problems.json says {slug} is "
-               f"{PROBLEMS[slug]['status']}, the test expects {status}")
+        if table_status:
+            expect(PROBLEMS[slug]["status"] == status, f"problems.json says {slug} is "
+                   f"{PROBLEMS[slug]['status']}, the test expects {status}")
     expect(p.get("status") == status, f"problem status member {p.get('status')!r} != {status}")
     expect(isinstance(p.get("detail"), str) and p["detail"],
            f"problem has no detail: {ctx}")
     inst = urllib.parse.urlsplit(resp.path).path
-    expect(p.get("instance") in (inst, urllib.parse.unquote(inst)),
-           f"instance {p.get('instance')!r} != request path {inst!r}")
+    # the raw or the decoded path (cut at a NUL; a very long one may be shortened)
+    decoded = urllib.parse.unquote(inst).split("\0")[0]
+    got = p.get("instance")
+    expect(got in (inst, urllib.parse.unquote(inst), decoded) or
+           (isinstance(got, str) and len(inst) > 256 and len(got) >= 64 and
+            (inst.startswith(got) or decoded.startswith(got))),
+           f"instance {str(got)[:100]!r} != request path {inst[:100]!r}")
     if param is not None:
         expect(p.get("param") == param, f"want param {param!r}; got {ctx}")
     if line is not None:

@@ -629,7 +629,8 @@ def check_routes(c, spec):
         got = S.find_route(spec, concrete)
         if got != p:
             errs.append(f"find_route({concrete!r}) = {got!r}, expected {p!r}")
-    for bad in ("/v1/nothing", "/v1/meshes/x/y/z", "/v1"):
+    for bad in ("/v1/nothing", "/v1/meshes/x/y/z", "/v1", "/v1/meshes/zz",
+                "/v1/jobs/" + "A" * 32, "/v1/meshes/..%2f..%2fetc%2fpasswd/data"):
         if S.find_route(spec, bad) is not None:
             errs.append(f"find_route({bad!r}) should be None")
     c.check("routes: find_route resolves every route", errs)

@@ -922,29 +922,56 @@ def _deref(spec, node):
     return node
 
 
-def _template_regex(template):
-    """A regex for a path template: each {name} matches one path segment."""
-    out = "^"
+def _path_param_patterns(spec, path_item):
+    """{name: pattern} of the path parameters of a path item (its own and its operations')."""
+    out = {}
+    lists = [path_item.get("parameters") or []]
+    lists += [(op or {}).get("parameters") or [] for m, op in path_item.items()
+              if m in _METHODS and isinstance(op, dict)]
+    for params in lists:
+        for p in params:
+            try:
+                p = _deref(spec, p)
+                sch = _deref(spec, p.get("schema") or {})
+            except KeyError:
+                continue
+            if isinstance(p, dict) and p.get("in") == "path" and isinstance(sch, dict) \
+                    and isinstance(sch.get("pattern"), str):
+                out[p.get("name")] = sch["pattern"]
+    return out
+
+
+def _template_match(spec, template, path_item, path):
+    """Whether a concrete path fills the template: one segment per {name}, matching the
+    path parameter's schema pattern when it has one."""
+    names = []
+    rx = "^"
     for part in re.split(r"(\{[^}]+\})", template):
         if part.startswith("{") and part.endswith("}"):
-            out += "[^/]+"
+            rx += "([^/]+)"
+            names.append(part[1:-1])
         else:
-            out += re.escape(part)
-    return re.compile(out + "$")
+            rx += re.escape(part)
+    m = re.match(rx + "$", path)
+    if not m:
+        return False
+    patterns = _path_param_patterns(spec, path_item or {})
+    return all(re.search(patterns[n], v) for n, v in zip(names, m.groups()) if n in patterns)
 
 
 def find_route(spec, path):
     """The path template of spec['paths'] that a concrete request path (no query string)
-    belongs to, or None for an unknown route. A segment fills a {param} whatever its
-    value (an id that fails the pattern is a 404 of that route, not an unknown route);
-    literal templates win over templated ones."""
+    belongs to, or None for an unknown route. A segment fills a {param} only when it
+    matches the parameter's schema pattern: an id that is not 32 lowercase hex characters
+    ("zz", "..%2f..") is no route, answered 404 like any unknown path (docs/http.md).
+    Literal templates win over templated ones."""
     path = path.split("?", 1)[0]
     best = None
     for template, item in (spec.get("paths") or {}).items():
         if template == path:
             return template
-        if "{" in template and _template_regex(template).match(path):
-            best = best or template
+        if best is None and "{" in template and _template_match(spec, template, item, path):
+            best = template
     return best
 
 
@@ -1284,7 +1311,8 @@ def _selftest():
     spec = load_yaml(_SELFTEST_SPEC)
     eq("find_route literal", find_route(spec, "/v1/things"), "/v1/things")
     eq("find_route template", find_route(spec, "/v1/things/0123?x=1"), "/v1/things/{id}")
-    eq("find_route bad id still the route", find_route(spec, "/v1/things/..%2F"), "/v1/things/{id}")
+    eq("find_route bad id is no route", find_route(spec, "/v1/things/..%2F"), None)
+    eq("find_route id pattern", find_route(spec, "/v1/things/01234"), None)
     eq("find_route unknown", find_route(spec, "/v1/nothing"), None)
     eq("find_route deeper unknown", find_route(spec, "/v1/things/0123/x"), None)
     vr = validate_response

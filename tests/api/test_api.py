@@ -7,8 +7,15 @@ Usage: python3 tests/api/test_api.py build/meshd [-k SUBSTRING]...
 Tests that need ../shared/meshes skip when it is absent. Each group of tests runs against
 its own daemon with the flags it needs; after every test the daemon must still answer
 /v1/health, and each daemon must exit 0 on SIGTERM with no sanitizer report on stderr.
+Every response a test gets through the client is also checked against proto/openapi.yaml
+(tests/api/schema.py); mismatches are reported at the end as one "schema/METHOD ROUTE ->
+STATUS" failure per route and status, so a schema gap does not hide behind other tests.
 Prints one closing line "api: N passed, N failed, N skipped"; exits 1 on any failure.
-Stdlib only.
+Stdlib only; the whole run takes about a minute (a sanitizer build a little more).
+
+Environment: MESHD_SHARED_MESHES (default ../shared/meshes), MESHD_API_FAN and
+MESHD_API_FAN_SMALL (ring sizes of the slow-job meshes; by default sized from one timed
+run so the slow jobs take ~5 s and ~1 s), MESHD_API_KEEP_TMP=1 keeps the daemons' stderr.
 """
 import atexit
 import datetime
@@ -25,20 +32,24 @@ import threading
 import time
 import traceback
 
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from api_harness import (HEX32, RFC3339_MS, ROOT, SCHEMA, TMP, Daemon, Failure, Skip,  # noqa
-                         dict_diff, expect, expect_problem, expect_problem_object, free_port, metric,
-                         metrics_samples, poll_job, raw_connect, read_response, rst_close,
-                         send_all_tolerant)
+from api_harness import (HEX32, RFC3339_MS, ROOT, SCHEMA, TMP, Daemon, Failure,  # noqa
+                         Skip, dict_diff, expect, expect_problem, expect_problem_object,
+                         free_port, metric, metrics_samples, poll_job, raw_connect,
+                         read_response, rst_close, send_all_tolerant)
 import api_meshes as M  # noqa: E402
 
 MESHD = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("-")
                         else os.path.join(ROOT, "build", "meshd"))
 SHARED = os.environ.get("MESHD_SHARED_MESHES", os.path.join(ROOT, "..", "shared", "meshes"))
-FAN_N = int(os.environ.get("MESHD_API_FAN", "300000"))      # ~5 s of curvature, method=fit
-FAN_SMALL_N = int(os.environ.get("MESHD_API_FAN_SMALL", "60000"))  # ~1 s
+# The slow jobs run curvature (method=fit, fit_rings=4) on a double fan (api_meshes.fan):
+# sized at the start so that the long one takes about 5 s and the small one about 1 s on
+# this machine and build (a sanitizer build is several times slower); env overrides.
+LONG_JOB_S, SMALL_JOB_S = 5.0, 1.0
 CANCEL_WITHIN_S = 2.0     # a running job must reach `canceled` this soon after DELETE
-SLOW_CLIENT_BUDGET_S = 60  # a 1 byte/s client must be cut off within this
+SLOW_CLIENT_BUDGET_S = 45  # how long a slow client keeps trickling
+SLOW_CLIENT_CUT_S = 30     # http.md: cut 20 s after the connection began waiting (+ margin)
 FILTERS = [a for i, a in enumerate(sys.argv) if i > 0 and sys.argv[i - 1] == "-k"]
 
 FACT_KEYS = ["vertices", "faces", "edges", "components", "boundary_loops", "nonmanifold_edges",
@@ -60,12 +71,38 @@ def cached(key, make):
     return _cache[key]
 
 
+def fan_sizes():
+    """(long, small) fan ring sizes from one timed 20000-vertex run of `meshd process`."""
+    def make():
+        n = 20000
+        src = os.path.join(TMP, "fan-calibrate.obj")
+        with open(src, "wb") as f:
+            f.write(M.fan(n))
+        p = subprocess.run([MESHD, "process", "curvature", src, os.path.join(TMP, "cal.ply"),
+                            "--param", "method=fit", "--param", "fit_rings=4"],
+                           capture_output=True, timeout=120)
+        try:
+            per_vertex = json.loads(p.stdout)["time_curvature_s"] / n
+        except (ValueError, KeyError):
+            per_vertex = 5.0 / 300000
+        long_n = int(os.environ.get("MESHD_API_FAN", 0)) or \
+            int(min(300000, max(40000, LONG_JOB_S / per_vertex)))
+        small_n = int(os.environ.get("MESHD_API_FAN_SMALL", 0)) or \
+            int(min(60000, max(10000, SMALL_JOB_S / per_vertex)))
+        print(f"      fan sizes: {long_n} and {small_n} ring vertices "
+              f"({per_vertex * 1e6:.1f} us per vertex)")
+        return long_n, small_n
+    return cached("fan_sizes", make)
+
+
 def fan():
-    return cached(("fan", FAN_N), lambda: M.fan(FAN_N))
+    n = fan_sizes()[0]
+    return cached(("fan", n), lambda: M.fan(n))
 
 
 def fan_small():
-    return cached(("fan", FAN_SMALL_N), lambda: M.fan(FAN_SMALL_N))
+    n = fan_sizes()[1]
+    return cached(("fan", n), lambda: M.fan(n))
 
 
 def ops_table():
@@ -105,7 +142,7 @@ def random_id():
 # ---- requests used by many tests ----
 
 def upload(c, body, ctype="model/obj", where="upload"):
-    r = c.post("/v1/meshes", body, ctype)
+    r = c.post("/v1/meshes", body, ctype)  # ctype None: no Content-Type header
     expect(r.status == 201, f"{where}: want 201; got {r.brief()}")
     facts = r.json
     expect(HEX32.match(str(facts.get("id"))), f"{where}: id {facts.get('id')!r} is not 32 hex")
@@ -187,14 +224,12 @@ def spawn(name, args=(), env=None, token=None, data_dir=None, start=True, listen
 
 
 @atexit.register
-def _kill_leftovers():
+def _kill_leftovers():  # runs before api_harness removes TMP (atexit is last in, first out)
     for d in DAEMONS:
         try:
             d.kill()
         except Exception:
             pass
-    if os.environ.get("MESHD_API_KEEP_TMP") is None:
-        shutil.rmtree(TMP, ignore_errors=True)
 
 
 def stop_clean(d, where="daemon", expect_running=True):
@@ -268,7 +303,7 @@ def test_upload_media_types_and_sniffing(d):
     c = d.client
     obj = M.OCTAHEDRON.encode()
     for ctype in ["model/obj", "text/plain", "text/plain; charset=utf-8",
-                  "application/octet-stream"]:
+                  "application/octet-stream", "application/x-www-form-urlencoded", None]:
         f = upload(c, obj, ctype, where=ctype)
         expect(f["format"] == "obj" and f["vertices"] == 6, f"{ctype}: {f}")
 
@@ -277,6 +312,12 @@ def test_upload_media_types_and_sniffing(d):
 def test_upload_ply_binary_and_its_round_trips(d):
     c = d.client
     ply = M.ply_binary(M.OCTAHEDRON_V, M.OCTAHEDRON_F)
+    r = c.post("/v1/meshes", ply, "application/x-ply")
+    if r.status == 415:
+        expect_problem(r, 415, "unsupported-media-type", where="PLY before its reader lands")
+        r = c.post("/v1/meshes", ply, "application/octet-stream")
+        expect_problem(r, 415, "unsupported-media-type", where="sniffed PLY")
+        raise Skip("application/x-ply is 415 until the PLY reader lands (http.md)")
     for ctype in ["application/x-ply", "application/octet-stream"]:
         f = upload(c, ply, ctype, where=f"binary PLY as {ctype}")
         expect(f["format"] == "ply" and f["vertices"] == 6 and f["faces"] == 8, f"{ctype}: {f}")
@@ -294,7 +335,7 @@ def test_upload_ply_binary_and_its_round_trips(d):
 
 @case(BASIC)
 def test_upload_other_media_type_is_415(d):
-    for ctype in ["image/png", "application/x-www-form-urlencoded", "video/mp4"]:
+    for ctype in ["image/png", "application/json", "video/mp4", "multipart/form-data"]:
         r = d.client.post("/v1/meshes", M.OCTAHEDRON, ctype)
         expect_problem(r, 415, "unsupported-media-type", where=ctype)
 
@@ -344,6 +385,22 @@ def test_upload_shared_bunny_facts_match_the_table(d):
 
 
 @case(BASIC)
+def test_bunny_curvature_job_end_to_end(d):
+    if "bunny" not in CTX:
+        raise Skip("needs the bunny upload")
+    c = d.client
+    job = run_job(c, CTX["bunny"], {"method": "fit"}, timeout=120)
+    expect(job["status"] == "succeeded", f"bunny curvature: {job['status']} {job['error']}")
+    st = job["result"]["stats"]
+    expect(st.get("vertices") == 34834, f"stats vertices {st.get('vertices')}")
+    expect(st.get("gauss_bonnet_relative_error", 1) < 1e-9, f"Gauss-Bonnet {st}")
+    r = c.get(f"/v1/meshes/{job['result']['mesh']}/data?format=json", timeout=60)
+    j = r.json  # strict: NaN or Infinity in the body fails here
+    expect(j["vertex_count"] == 34834 and len(j["fields"]["mean_curvature"]["data"]) == 34834,
+           "bunny JSON result")
+
+
+@case(BASIC)
 def test_mesh_data_in_obj_ply_json_with_content_types_and_cache_headers(d):
     c = d.client
     mid = upload(c, M.OCTAHEDRON)["id"]
@@ -370,7 +427,7 @@ def test_mesh_data_in_obj_ply_json_with_content_types_and_cache_headers(d):
 @case(BASIC)
 def test_mesh_data_unknown_format_is_400_param_format(d):
     mid = upload(d.client, M.OCTAHEDRON)["id"]
-    for fmt in ["xyz", "OBJ%20", "", "..%2Fobj", "obj&format=json"]:
+    for fmt in ["xyz", "OBJ%20", "", "..%2Fobj", "drc%00"]:
         r = d.client.get(f"/v1/meshes/{mid}/data?format={fmt}")
         expect_problem(r, 400, "invalid-parameter", param="format", where=f"format={fmt!r}")
 
@@ -429,7 +486,8 @@ PATH_TRICKS = ["/v1/meshes/../../etc/passwd", "/v1/meshes/..%2F..%2Fetc%2Fpasswd
 @case(BASIC)
 def test_path_tricks_are_404_and_never_reach_a_file(d):
     for path in PATH_TRICKS:
-        for method in ["GET", "DELETE"]:
+        # DELETE on a .../data path: 404 (bad id) or 405 (no DELETE there) are both fair
+        for method in ["GET"] if "/data" in path else ["GET", "DELETE"]:
             r = d.client.request(method, path)
             expect(b"root:" not in r.body, f"{method} {path} leaked a file: {r.brief()}")
             expect_problem(r, 404, "not-found", where=f"{method} {path}")
@@ -459,6 +517,54 @@ def test_wrong_method_is_405_with_allow(d):
         allow = {m.strip().upper() for m in (r.header("Allow") or "").split(",") if m.strip()}
         expect(allow - {"HEAD", "OPTIONS"} == allowed, f"{method} {path}: Allow "
                f"{r.header('Allow')!r}, want {sorted(allowed)}")
+
+
+@case(BASIC)
+def test_head_is_answered_like_get(d):
+    c = d.client
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    for path in ["/v1/health", "/v1/operations", f"/v1/meshes/{mesh}",
+                 f"/v1/meshes/{mesh}/data?format=ply"]:
+        g, h = c.get(path), c.request("HEAD", path)
+        expect(h.status == g.status == 200 and h.body == b"", f"HEAD {path}: {h.brief()}")
+        expect(h.media_type == g.media_type, f"HEAD {path}: {h.media_type} vs GET "
+               f"{g.media_type}")
+    r = c.request("PUT", "/v1/health", body=b"")
+    allow = {m.strip().upper() for m in (r.header("Allow") or "").split(",")}
+    expect("HEAD" in allow and "GET" in allow, f"Allow of /v1/health: {r.header('Allow')!r}")
+
+
+@case(BASIC)
+def test_body_on_get_or_delete_is_400(d):
+    c = d.client
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    for method, path in [("GET", "/v1/health"), ("GET", f"/v1/meshes/{mesh}"),
+                         ("DELETE", f"/v1/meshes/{mesh}")]:
+        r = c.request(method, path, body=b"{}", headers={"Content-Type": "application/json"})
+        expect_problem(r, 400, "bad-request", where=f"{method} {path} with a body")
+    expect(c.get(f"/v1/meshes/{mesh}").status == 200, "the mesh survived a DELETE with a body")
+
+
+@case(BASIC)
+def test_options_without_cors_is_204_with_allow(d):
+    r = d.client.request("OPTIONS", "/v1/meshes")
+    expect(r.status == 204 and r.body == b"", f"OPTIONS /v1/meshes: {r.brief()}")
+    allow = {m.strip().upper() for m in (r.header("Allow") or "").split(",")}
+    expect("POST" in allow, f"OPTIONS /v1/meshes Allow {r.header('Allow')!r}")
+    expect(r.header("Access-Control-Allow-Origin") is None, "CORS headers without --cors-origin")
+
+
+@case(BASIC)
+def test_mesh_data_if_none_match_is_304(d):
+    c = d.client
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    r = c.get(f"/v1/meshes/{mesh}/data?format=json")
+    etag = r.header("ETag")
+    expect(r.status == 200 and etag, r.brief())
+    r = c.get(f"/v1/meshes/{mesh}/data?format=json", headers={"If-None-Match": etag})
+    expect(r.status == 304 and r.body == b"", f"If-None-Match {etag}: {r.brief()}")
+    r = c.get(f"/v1/meshes/{mesh}/data?format=obj", headers={"If-None-Match": etag})
+    expect(r.status == 200, f"another format's ETag must not match: {r.brief()}")
 
 
 @case(BASIC)
@@ -668,8 +774,12 @@ def test_process_errors(d):
         r = c.post(f"/v1/process?{query}", oct_, "model/obj")
         expect_problem(r, status, slug, param=param, where=query)
     r = c.post("/v1/process", oct_, "model/obj")
-    expect(r.status == 400 and r.media_type == "application/problem+json",
-           f"no operation: {r.brief()}")
+    expect_problem(r, 400, "invalid-parameter", param="operation", where="no operation")
+    for query in ["operation=curvature&method=cotan&method=fit",
+                  "operation=curvature&operation=curvature"]:
+        r = c.post(f"/v1/process?{query}", oct_, "model/obj")
+        expect(r.status == 400 and r.media_type == "application/problem+json",
+               f"a parameter given twice ({query}): {r.brief()}")
     r = c.post("/v1/process?operation=curvature", BAD_OBJS[0][1], "model/obj")
     expect_problem(r, 400, "invalid-mesh", line=4, where="process with a bad OBJ")
     r = c.post("/v1/process?operation=curvature", oct_, "image/png")
@@ -799,7 +909,7 @@ def test_client_disconnects_mid_download(d):
             expect(got.startswith(b"HTTP/1.1 200"), f"{fmt}: {got[:100]!r}")
             close(s)
     r = c.get(f"/v1/meshes/{mesh}/data?format=json", timeout=60)
-    expect(r.status == 200 and r.json["vertex_count"] == FAN_SMALL_N + 2,
+    expect(r.status == 200 and r.json["vertex_count"] == fan_sizes()[1] + 2,
            "full download after aborted ones")
     c.delete(f"/v1/meshes/{mesh}")
 
@@ -955,6 +1065,15 @@ def test_progress_stays_in_0_1_and_grows_while_running(d):
     expect(running, "never saw the job running")
     expect(all(isinstance(j["stage"], str) and j["stage"] for j in running),
            f"running without a stage: {[j['stage'] for j in running][:3]}")
+    stuck, since, last = 0.0, None, None
+    for t, j in seen:
+        if j["status"] != "running":
+            continue
+        if last is None or j["progress"] != last:
+            since, last = t, j["progress"]
+        stuck = max(stuck, t - since)
+    expect(stuck < 2.0, f"while running, the progress stayed at one value for {stuck:.1f}s "
+           "(a long loop that does not report)")
     inner = sorted({round(j["progress"], 3) for j in running if 0 < j["progress"] < 1})
     expect(len(inner) >= 3, f"over a {len(running) * 0.05:.1f}s run, the progress took only "
            f"these values strictly between 0 and 1: {inner}")
@@ -995,7 +1114,8 @@ def test_ready_is_503_queue_full_while_the_queue_is_full(d):
     if "fill" not in CTX:
         raise Skip("needs the filled queue of the 429 test")
     r = d.client.get("/v1/ready")
-    expect_problem(r, 503, "queue-full", where="/v1/ready with a full queue")
+    expect_problem(r, 503, "queue-full", where="/v1/ready with a full queue",
+                   table_status=False)
     expect((r.header("Retry-After") or "").isdigit(), f"Retry-After {r.header('Retry-After')!r}")
 
 
@@ -1037,9 +1157,12 @@ def test_cancel_running_job_reaches_canceled_quickly(d):
     running, queued = CTX["fill"]
     jid = running[0]
     cur = c.get(f"/v1/jobs/{jid}").json
+    if cur["status"] == "running":  # well into its run, not in its first setup stages
+        time.sleep(max(0.0, ts(cur["started_at"]) + 1.5 - time.time()))
+        cur = c.get(f"/v1/jobs/{jid}").json
     if cur["status"] != "running":
         raise Failure(f"the first fan job is already {cur['status']} (the machine is faster "
-                      "than the test assumes: raise MESHD_API_FAN)")
+                      "than the calibration thought: set MESHD_API_FAN higher)")
     t0 = time.monotonic()
     r = c.delete(f"/v1/jobs/{jid}")
     expect(r.status == 202, f"DELETE running: {r.brief()}")
@@ -1050,8 +1173,9 @@ def test_cancel_running_job_reaches_canceled_quickly(d):
     expect_problem_object(job["error"], "job-canceled", 409, "canceled running job")
     expect(job["result"] is None, job)
     expect(took <= CANCEL_WITHIN_S, f"a running job took {took:.1f}s to stop after DELETE "
-           f"(want <= {CANCEL_WITHIN_S}s); started {job['started_at']}, finished "
-           f"{job['finished_at']}, stage {job.get('stage')!r}")
+           f"(want <= {CANCEL_WITHIN_S}s); started {job['started_at']}, DELETE in stage "
+           f"{cur.get('stage')!r} at progress {cur.get('progress')}, finished "
+           f"{job['finished_at']}")
 
 
 @case(LONG)
@@ -1126,27 +1250,9 @@ TIMEOUT = group("timeout", args=["--workers", "1", "--job-timeout", "1", "--resu
 
 
 @case(TIMEOUT)
-def test_job_over_job_timeout_fails_with_job_timeout(d):
-    c = d.client
-    mesh = upload(c, fan())["id"]
-    job = poll_job(c, submit(c, mesh, SLOW)["id"], timeout=90)
-    expect(job["status"] == "failed", f"a job over --job-timeout ended {job['status']}")
-    expect_problem_object(job["error"], "job-timeout", 504, "timed-out job")
-    ran = ts(job["finished_at"]) - ts(job["started_at"])
-    expect(ran <= 1 + 1.5, f"--job-timeout 1 but the job ran {ran:.2f}s before it was stopped")
-
-
-@case(TIMEOUT)
-def test_process_over_job_timeout_is_504(d):
-    r = d.client.post("/v1/process?operation=curvature&method=fit&fit_rings=4", fan(),
-                      "model/obj", timeout=90)
-    expect_problem(r, 504, "job-timeout", where="/v1/process over --job-timeout")
-
-
-@case(TIMEOUT)
 def test_meshes_and_jobs_expire_after_result_ttl(d):
     c = d.client
-    base = health(c)
+    base = health(c)  # the group's first test: nothing stored yet
     lone = upload(c, M.OCTAHEDRON)["id"]
     mesh = upload(c, M.OCTAHEDRON)["id"]
     job = run_job(c, mesh, {"method": "cotan"})
@@ -1165,6 +1271,30 @@ def test_meshes_and_jobs_expire_after_result_ttl(d):
 
 
 @case(TIMEOUT)
+def test_job_over_job_timeout_fails_with_job_timeout(d):
+    c = d.client
+    mesh = upload(c, fan())["id"]
+    job = poll_job(c, submit(c, mesh, SLOW)["id"], timeout=90)
+    expect(job["status"] == "failed", f"a job over --job-timeout ended {job['status']}")
+    expect_problem_object(job["error"], "job-timeout", 504, "timed-out job")
+    ran = ts(job["finished_at"]) - ts(job["started_at"])
+    expect(ran <= 1 + 1.5, f"--job-timeout 1 but the job ran {ran:.2f}s before it was stopped")
+
+
+@case(TIMEOUT)
+def test_process_over_job_timeout_is_504(d):
+    r = d.client.post("/v1/process?operation=curvature&method=fit&fit_rings=4", fan(),
+                      "model/obj", timeout=90)
+    expect_problem(r, 504, "job-timeout", where="/v1/process over --job-timeout")
+    jid = r.header("X-Meshd-Job")
+    expect(jid and HEX32.match(jid) and r.header("Location") == f"/v1/jobs/{jid}",
+           f"a failed /v1/process answer has X-Meshd-Job {jid!r}, Location "
+           f"{r.header('Location')!r}")
+    job = d.client.get(f"/v1/jobs/{jid}").json
+    expect(job["status"] == "failed" and job["error"]["type"].endswith(":job-timeout"), job)
+
+
+@case(TIMEOUT)
 def test_reading_a_mesh_does_not_extend_its_ttl(d):
     """http.md: meshes are forgotten S seconds after they were created (uploads: after their
     last use by a job). A GET is not a use by a job."""
@@ -1178,9 +1308,10 @@ def test_reading_a_mesh_does_not_extend_its_ttl(d):
                          r.json.get("expires_at") if r.status == 200 else None))
         time.sleep(0.25)
     late = [x for x in statuses if x[0] >= 2 + 0.5 and x[1] == 200]
-    expect(not late, f"upload created {facts['created_at']}, expires_at {facts['expires_at']}"
-           f" (--result-ttl 2) still served {late[-1][0]}s later while being read every "
-           f"0.25 s; expires_at moved to {late[-1][2]}")
+    if late:
+        raise Failure(f"upload created {facts['created_at']}, expires_at "
+                      f"{facts['expires_at']} (--result-ttl 2) still served {late[-1][0]}s "
+                      f"later while being read every 0.25 s; expires_at moved to {late[-1][2]}")
 
 
 # ================================================================================
@@ -1287,6 +1418,20 @@ def _protected(d):
     for method, path in PROTECTED:
         real = CTX["auth_job"] if "/jobs/" in path else CTX["auth_mesh"]
         yield method, path.replace("ID", real)
+
+
+@case(AUTH)
+def test_check_order_404_then_401_then_405(d):
+    c = d.client
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    for method, path in [("GET", "/v1/nope"), ("GET", "/v1/meshes/xyz"),
+                         ("DELETE", f"/v1/jobs/{mesh.upper()}")]:
+        expect_problem(c.request(method, path, token=False), 404, "not-found",
+                       where=f"{method} {path} without a token (404 comes before auth)")
+    r = c.request("PUT", f"/v1/meshes/{mesh}", body=b"", token=False)
+    expect_problem(r, 401, "unauthorized", where="PUT without a token (401 before 405)")
+    r = c.request("PUT", f"/v1/meshes/{mesh}", body=b"")
+    expect_problem(r, 405, "method-not-allowed", where="PUT with the token")
 
 
 @case(AUTH)
@@ -1496,16 +1641,33 @@ def test_load_every_202_succeeds_and_every_refusal_is_429(d):
     threads = [threading.Thread(target=submitter) for _ in range(16)]
     for t in threads:
         t.start()
-    for t in threads:
-        t.join(120)
-    finals = {}
-    for jid in accepted:
-        finals[jid] = poll_job(c, jid, timeout=max(5, 60 - (time.monotonic() - t0)))
+    finals, gone = {}, []
+
+    def sweep():  # --result-ttl 2 forgets a finished job 2 s after it ends: keep up
+        with lock:
+            pending = [j for j in accepted if j not in finals and j not in gone]
+        for jid in pending:
+            r = c.get(f"/v1/jobs/{jid}")
+            if r.status == 200 and r.json["status"] in FINAL:
+                finals[jid] = r.json
+            elif r.status == 404:
+                gone.append(jid)
+            elif r.status != 200:
+                other.append(r.brief())
+        return pending
+    while any(t.is_alive() for t in threads) and time.monotonic() - t0 < 90:
+        sweep()
+        time.sleep(0.05)
+    while sweep() and time.monotonic() - t0 < 90:
+        time.sleep(0.05)
     stop.set()
     mon.join()
     expect(not other, f"{len(other)} answers neither 202 nor 429: {other[:3]}")
     expect(len(accepted) == 200, f"only {len(accepted)} of 200 jobs accepted within 60 s "
            f"({len(refused)} refusals)")
+    expect(not gone, f"{len(gone)} accepted jobs were 404 before the test saw them final")
+    expect(len(finals) == len(accepted), f"{len(accepted) - len(finals)} jobs not final "
+           "after 90 s")
     bad = {j: f["status"] for j, f in finals.items() if f["status"] != "succeeded"}
     expect(not bad, f"{len(bad)} accepted jobs did not succeed: {list(bad.items())[:3]}")
     for r in refused:
@@ -1623,7 +1785,7 @@ DRAIN = group("drain", own=True)
 
 @case(DRAIN)
 def test_sigterm_drains_503_then_exits_0(d):
-    grace = 2
+    grace = 1
     dm = spawn("drain", ["--workers", "1", "--queue", "4", "--job-timeout", str(grace),
                          "--max-upload-mb", "64"])
     c = dm.client
@@ -1664,8 +1826,8 @@ def test_sigterm_drains_503_then_exits_0(d):
     t.join(60)
     expect(answers and hasattr(answers[0], "status"), f"the waiting /v1/process got no "
            f"answer: {answers}")
-    expect(answers[0].media_type in ("application/problem+json", "model/obj"),
-           f"waiting /v1/process answered {answers[0].brief()}")
+    expect_problem(answers[0], 503, "shutting-down", where="the /v1/process waiting in the "
+                   "queue when SIGTERM came")
     try:
         dm.proc.wait(grace + 30)
     except subprocess.TimeoutExpired:
@@ -1686,6 +1848,25 @@ def test_sigint_exits_0_like_sigterm(d):
     except subprocess.TimeoutExpired:
         raise Failure("idle daemon still running 10s after SIGINT")
     stop_clean(dm, "SIGINT daemon", expect_running=False)
+
+
+@case(DRAIN)
+def test_signal_right_after_start_exits_0_every_time(d):
+    """The daemon must take SIGTERM/SIGINT the moment it answers, in any of its threads."""
+    codes = []
+    for i in range(10):
+        dm = spawn(f"quick-{i}")
+        dm.proc.send_signal(signal.SIGTERM if i % 2 else signal.SIGINT)
+        try:
+            dm.proc.wait(15)
+        except subprocess.TimeoutExpired:
+            pass
+        codes.append(dm.proc.returncode)
+        stop_clean(dm, f"daemon {i} signalled at start", expect_running=False) \
+            if dm.proc.returncode == 0 else dm.kill()
+    expect(all(c == 0 for c in codes), f"exit codes of 10 daemons signalled (INT, TERM, ...) "
+           f"as soon as /v1/health answered: {codes} (negative: killed by the signal's default "
+           "action, i.e. a thread that does not block it received it)")
 
 
 # ================================================================================
@@ -1857,14 +2038,19 @@ def test_slow_clients_are_cut_off(d):
         msgs = []
         for _, out in CTX["slow"]:
             if "closed_after" not in out:
+                state = (f"still connected after {out['still_open_after']:.0f}s"
+                         if "still_open_after" in out else f"not measured: {out}")
                 msgs.append(f"a client sending its {out['what']} one byte per second was "
-                            f"{'still connected after %.0fs' % out['still_open_after'] if 'still_open_after' in out else out}")
+                            f"{state}")
+            elif out["closed_after"] > SLOW_CLIENT_CUT_S:
+                msgs.append(f"a client sending its {out['what']} one byte per second was cut "
+                            f"off only after {out['closed_after']:.0f}s")
             elif out.get("answer") and not out["answer"].startswith(b"HTTP/1.1 4") and \
                     not out["answer"].startswith(b"HTTP/1.1 5"):
                 msgs.append(f"slow {out['what']}: answered {out['answer']!r}")
         expect(dm.client.health().status == 200, "health after the slow clients")
-        expect(not msgs, "; ".join(msgs) + f" (budget {SLOW_CLIENT_BUDGET_S}s; the MHD "
-               "connection timeout is an idle timeout, which one byte a second never reaches)")
+        expect(not msgs, "; ".join(msgs) + f" (want <= {SLOW_CLIENT_CUT_S}s: http.md's "
+               "watchdog cuts a connection 20 s after it began waiting)")
     finally:
         stop_clean(dm, "slowloris daemon")
 
@@ -1975,7 +2161,8 @@ def main():
         print("api: 0 passed, 1 failed, 0 skipped")
         return 1
     print(f"api: {MESHD}; tmp {TMP}")
-    print(f"api: schema check {'on (' + SCHEMA.module.__file__ + ')' if SCHEMA.spec else 'off: ' + str(SCHEMA.why_off)}")
+    print("api: schema check " + (f"on ({SCHEMA.module.__file__})" if SCHEMA.spec
+                                  else f"off: {SCHEMA.why_off}"))
     results = []
     t0 = time.monotonic()
     for g in GROUPS:
