@@ -6,6 +6,7 @@
 #include "alloc.h"
 #include "halfedge.h"
 #include "laplacian.h"
+#include "vec3.h"
 
 /* A neighbourhood larger than this (a vertex of huge valence) is cut at this many points,
  * taken ring by ring; the fit needs a dozen. */
@@ -62,35 +63,15 @@ void meshd_curvature_params_init(meshd_curvature_params *p)
 
 /* ---- small dense algebra ---- */
 
-static inline double dot3(const double *a, const double *b)
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-static inline void cross3(double *r, const double *a, const double *b)
-{
-    r[0] = a[1] * b[2] - a[2] * b[1];
-    r[1] = a[2] * b[0] - a[0] * b[2];
-    r[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static inline int normalize3(double *a)
-{
-    double n = sqrt(dot3(a, a));
-    if (!(n > 0) || !isfinite(n)) return -1;
-    a[0] /= n, a[1] /= n, a[2] /= n;
-    return 0;
-}
-
 /* An orthonormal tangent frame (t1, t2) of the unit normal n. */
 static void tangent_frame(const double *n, double *t1, double *t2)
 {
     double a[3] = {1, 0, 0};
     if (fabs(n[0]) > 0.6) a[0] = 0, a[1] = 1;
-    double d = dot3(a, n);
+    double d = meshd_dot3(a, n);
     for (int k = 0; k < 3; k++) t1[k] = a[k] - d * n[k];
-    normalize3(t1);
-    cross3(t2, n, t1);
+    meshd_normalize3(t1);
+    meshd_cross3(t2, n, t1);
 }
 
 /* Solve the n x n symmetric positive definite system A c = b in place (Cholesky).
@@ -169,7 +150,7 @@ static int fit_jet(const double *x, int32_t c, const int32_t *nb, size_t count, 
     for (size_t i = 0; i < count; i++) {
         const double *q = x + 3 * nb[i];
         double d[3] = {q[0] - o[0], q[1] - o[1], q[2] - o[2]};
-        h += sqrt(dot3(d, d));
+        h += sqrt(meshd_dot3(d, d));
     }
     if (!(h > 0)) return -1;
     h /= (double)count;
@@ -177,7 +158,7 @@ static int fit_jet(const double *x, int32_t c, const int32_t *nb, size_t count, 
     for (size_t i = 0; i < count; i++) {
         const double *q = x + 3 * nb[i];
         double d[3] = {(q[0] - o[0]) / h, (q[1] - o[1]) / h, (q[2] - o[2]) / h};
-        double X = dot3(d, t1), Y = dot3(d, t2), Z = dot3(d, w);
+        double X = meshd_dot3(d, t1), Y = meshd_dot3(d, t2), Z = meshd_dot3(d, w);
         double r[9];
         if (nterms == 3) {
             r[0] = X * X, r[1] = X * Y, r[2] = Y * Y;
@@ -358,7 +339,7 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
             }
         } else {
             /* cotan values; the one-ring fit only gives the directions */
-            double hv = -0.5 * dot3(lap + 3 * v, n) / area[v];
+            double hv = -0.5 * meshd_dot3(lap + 3 * v, n) / area[v];
             double kv = (2 * M_PI - angle_sum[v]) / area[v];
             size_t count = gather_rings(adj, (int32_t)v, 1, stamp, nb);
             shape dir;
@@ -370,10 +351,10 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
         }
         /* the direction: tangent to the output normal, unit; dir_max completes the frame */
         double *a = dmin + 3 * v, *c = dmax + 3 * v;
-        double d = dot3(s.dmin, n);
+        double d = meshd_dot3(s.dmin, n);
         for (int k = 0; k < 3; k++) a[k] = s.dmin[k] - d * n[k];
-        if (normalize3(a)) memcpy(a, t1, sizeof t1);
-        cross3(c, n, a);
+        if (meshd_normalize3(a)) memcpy(a, t1, sizeof t1);
+        meshd_cross3(c, n, a);
         H[v] = s.H, K[v] = s.K, kmin[v] = s.kmin, kmax[v] = s.kmax;
     }
     if ((st = meshd_run_poll(run, nv, nv))) goto done;

@@ -2,24 +2,7 @@
 
 #include <string.h>
 
-static inline void sub3(double *r, const double *a, const double *b)
-{
-    r[0] = a[0] - b[0];
-    r[1] = a[1] - b[1];
-    r[2] = a[2] - b[2];
-}
-
-static inline double dot3(const double *a, const double *b)
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-static inline void cross3(double *r, const double *a, const double *b)
-{
-    r[0] = a[1] * b[2] - a[2] * b[1];
-    r[1] = a[2] * b[0] - a[0] * b[2];
-    r[2] = a[0] * b[1] - a[1] * b[0];
-}
+#include "vec3.h"
 
 void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
                            double *angle_sum, double *laplace)
@@ -37,16 +20,16 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
         /* e[k]: the side opposite corner k, from corner k+1 to corner k+2 */
         double e[3][3], l2[3];
         for (int k = 0; k < 3; k++) {
-            sub3(e[k], p[(k + 2) % 3], p[(k + 1) % 3]);
-            l2[k] = dot3(e[k], e[k]);
+            meshd_sub3(e[k], p[(k + 2) % 3], p[(k + 1) % 3]);
+            l2[k] = meshd_dot3(e[k], e[k]);
         }
         double n[3];
-        cross3(n, e[1], e[2]); /* (p1 - p0) x (p2 - p0): twice the area vector */
-        double dbl_area = sqrt(dot3(n, n));
+        meshd_cross3(n, e[1], e[2]); /* (p1 - p0) x (p2 - p0): twice the area vector */
+        double dbl_area = sqrt(meshd_dot3(n, n));
         double cot[3], angle[3], a2 = dbl_area * dbl_area;
         for (int k = 0; k < 3; k++) {
             /* corner k between sides to k+1 (= e[k+2]) and to k+2 (= -e[k+1]) */
-            double d = -dot3(e[(k + 2) % 3], e[(k + 1) % 3]);
+            double d = -meshd_dot3(e[(k + 2) % 3], e[(k + 1) % 3]);
             /* guarded cot: 0 when |cross| <= 1e-15 |u||v| (compared squared: no sqrt) */
             cot[k] = a2 > 1e-30 * l2[(k + 2) % 3] * l2[(k + 1) % 3] ? d / dbl_area : 0.0;
             if (k < 2) angle[k] = atan2(dbl_area, d);
@@ -87,7 +70,7 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
     if (!normal) return;
     for (size_t v = 0; v < nv; v++) {
         double *nv3 = normal + 3 * v;
-        double len = sqrt(dot3(nv3, nv3));
+        double len = sqrt(meshd_dot3(nv3, nv3));
         if (len > 0 && isfinite(len)) {
             nv3[0] /= len, nv3[1] /= len, nv3[2] /= len;
         } else {

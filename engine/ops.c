@@ -138,8 +138,9 @@ meshd_status meshd_params_set_text(meshd_params *p, const char *name, const char
 
 static meshd_status wrong_type(const meshd_param_decl *d, const char *got, meshd_run *run)
 {
-    return meshd_fail_param(run, MESHD_E_PARAM, d->name,
-                            "parameter %s must be a %s, got a %s", d->name, type_name(d->type),
+    const char *want = type_name(d->type);
+    return meshd_fail_param(run, MESHD_E_PARAM, d->name, "parameter %s must be %s %s, got %s %s",
+                            d->name, want[0] == 'i' ? "an" : "a", want, got[0] == 'i' ? "an" : "a",
                             got);
 }
 
@@ -218,17 +219,6 @@ meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_
     return st;
 }
 
-static const char *json_type(meshd_param_type t)
-{
-    switch (t) {
-    case MESHD_PARAM_INT: return "integer";
-    case MESHD_PARAM_NUMBER: return "number";
-    case MESHD_PARAM_BOOL: return "boolean";
-    case MESHD_PARAM_ENUM: return "string";
-    }
-    return "?";
-}
-
 /* A parameter value as JSON: the number, true/false, or the choice's name. */
 static void write_value(FILE *f, const meshd_param_decl *d, double v)
 {
@@ -254,7 +244,7 @@ meshd_status meshd_ops_write_json(FILE *f, meshd_run *run)
             const meshd_param_decl *d = &op->params[k];
             fputs(k ? ",\n     {\"name\": " : "\n     {\"name\": ", f);
             meshd_json_write_string(f, d->name);
-            fprintf(f, ", \"type\": \"%s\", \"default\": ", json_type(d->type));
+            fprintf(f, ", \"type\": \"%s\", \"default\": ", type_name(d->type));
             write_value(f, d, d->def);
             if (d->type == MESHD_PARAM_INT || d->type == MESHD_PARAM_NUMBER) {
                 fputs(", \"minimum\": ", f);

@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "files.h"
 #include "http.h"
 #include "log.h"
 #include "metrics.h"
@@ -167,18 +168,10 @@ static void persist(struct jobs *js, struct job *j)
         cJSON_AddNumberToObject(o, "_expires", j->expires);
     }
     pthread_mutex_unlock(&js->lock);
-    char *text = o ? cJSON_PrintUnformatted(o) : NULL;
-    cJSON_Delete(o);
-    if (!text) return;
-    char path[1200], tmp[1220];
+    char path[1200];
     snprintf(path, sizeof path, "%s/%s.json", js->dir, j->id);
-    snprintf(tmp, sizeof tmp, "%s.tmp", path);
-    FILE *f = fopen(tmp, "w");
-    if (f && fputs(text, f) >= 0 && fclose(f) == 0)
-        rename(tmp, path);
-    else if (f)
-        fclose(f);
-    cJSON_free(text);
+    if (!o || files_write_json(path, o)) log_event("error", "job write", "id=%s path=%s", j->id, path);
+    cJSON_Delete(o);
 }
 
 static void unpersist(struct jobs *js, const char *id)
@@ -187,21 +180,6 @@ static void unpersist(struct jobs *js, const char *id)
     char path[1200];
     snprintf(path, sizeof path, "%s/%s.json", js->dir, id);
     unlink(path);
-}
-
-static char *read_file(const char *path)
-{
-    FILE *f = fopen(path, "r");
-    if (!f) return NULL;
-    char *text = NULL;
-    size_t len = 0;
-    FILE *mem = open_memstream(&text, &len);
-    char buf[8192];
-    size_t got;
-    while ((got = fread(buf, 1, sizeof buf, f)) > 0) fwrite(buf, 1, got, mem);
-    fclose(f);
-    fclose(mem);
-    return text;
 }
 
 static double num(const cJSON *o, const char *key)
@@ -278,7 +256,7 @@ static void load_dir(struct jobs *js)
         if (strlen(de->d_name) != 37 || strcmp(de->d_name + 32, ".json") != 0) continue;
         char path[1200];
         snprintf(path, sizeof path, "%s/%s", js->dir, de->d_name);
-        char *text = read_file(path);
+        char *text = files_read(path);
         cJSON *o = text ? cJSON_Parse(text) : NULL;
         free(text);
         bool was_running = false;

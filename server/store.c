@@ -14,6 +14,7 @@
 #include "alloc.h"
 #include "config.h"
 #include "facts.h"
+#include "files.h"
 #include "log.h"
 #include "topology.h"
 
@@ -172,17 +173,10 @@ static cJSON *meta_json(const struct stored *e)
 
 static void write_meta(const struct store *s, const struct stored *e)
 {
-    char path[1200], tmp[1220];
+    char path[1200];
     path_of(s, e->id, ".json", path, sizeof path);
-    snprintf(tmp, sizeof tmp, "%s.tmp", path);
     cJSON *o = meta_json(e);
-    char *text = o ? cJSON_PrintUnformatted(o) : NULL;
-    FILE *f = text ? fopen(tmp, "w") : NULL;
-    if (f && fputs(text, f) >= 0 && fclose(f) == 0)
-        rename(tmp, path);
-    else if (f)
-        fclose(f);
-    cJSON_free(text);
+    if (!o || files_write_json(path, o)) log_event("error", "store write", "id=%s path=%s", e->id, path);
     cJSON_Delete(o);
 }
 
@@ -241,17 +235,8 @@ static void load_dir(struct store *s)
         if (n != 37 || strcmp(de->d_name + 32, ".json") != 0) continue;
         char path[1200];
         snprintf(path, sizeof path, "%s/%s", s->dir, de->d_name);
-        FILE *f = fopen(path, "r");
-        if (!f) continue;
-        char *text = NULL;
-        size_t len = 0;
-        FILE *mem = open_memstream(&text, &len);
-        char buf[8192];
-        size_t got;
-        while ((got = fread(buf, 1, sizeof buf, f)) > 0) fwrite(buf, 1, got, mem);
-        fclose(f);
-        fclose(mem);
-        cJSON *o = cJSON_Parse(text);
+        char *text = files_read(path);
+        cJSON *o = text ? cJSON_Parse(text) : NULL;
         free(text);
         const cJSON *id = cJSON_GetObjectItemCaseSensitive(o, "id");
         const cJSON *facts = cJSON_GetObjectItemCaseSensitive(o, "facts");

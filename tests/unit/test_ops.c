@@ -79,7 +79,7 @@ static void test_errors_name_the_parameter_and_what_is_accepted(void **state)
     expect_error(meshd_params_set_number(&p, "method", 1, &run), &run, "method", "must be a string");
     meshd_run_clear(&run);
     expect_error(meshd_params_set_string(&p, "fit_rings", "2", &run), &run, "fit_rings",
-                 "must be a integer");
+                 "must be an integer");
     meshd_run_clear(&run);
     expect_error(meshd_params_set_bool(&p, "fit_rings", true, &run), &run, "fit_rings", "boolean");
     /* nothing was changed by the failures */
