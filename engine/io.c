@@ -64,7 +64,7 @@ const char *meshd_format_media_type(meshd_format f)
 
 int meshd_format_readable(meshd_format f)
 {
-    return f == MESHD_FORMAT_OBJ;
+    return f == MESHD_FORMAT_OBJ || f == MESHD_FORMAT_PLY;
 }
 
 int meshd_format_writable(meshd_format f)
@@ -75,8 +75,8 @@ int meshd_format_writable(meshd_format f)
 static meshd_status unreadable(meshd_format f, meshd_run *run)
 {
     if (f == MESHD_FORMAT_UNKNOWN)
-        return meshd_fail(run, MESHD_E_INPUT, "not a mesh file meshd can read (OBJ expected)");
-    return meshd_fail(run, MESHD_E_INPUT, "reading %s is not supported (OBJ is)",
+        return meshd_fail(run, MESHD_E_INPUT, "not a mesh file meshd can read (OBJ or PLY expected)");
+    return meshd_fail(run, MESHD_E_INPUT, "reading %s is not supported (OBJ and PLY are)",
                       meshd_format_name(f));
 }
 
@@ -85,6 +85,7 @@ meshd_status meshd_io_read(const void *data, size_t size, meshd_format format,
 {
     if (format == MESHD_FORMAT_UNKNOWN) format = meshd_format_sniff(data, size);
     if (format == MESHD_FORMAT_OBJ) return meshd_obj_read(data, size, limits, out, run);
+    if (format == MESHD_FORMAT_PLY) return meshd_ply_read(data, size, limits, out, run);
     return unreadable(format, run);
 }
 
@@ -102,6 +103,7 @@ meshd_status meshd_io_read_file(const char *path, meshd_format format,
         format = meshd_format_sniff(head, n);
     }
     if (format == MESHD_FORMAT_OBJ) return meshd_obj_read_file(path, limits, out, run);
+    if (format == MESHD_FORMAT_PLY) return meshd_ply_read_file(path, limits, out, run);
     return unreadable(format, run);
 }
 

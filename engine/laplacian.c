@@ -2,6 +2,8 @@
 
 #include <string.h>
 
+#include "alloc.h"
+#include "halfedge.h"
 #include "vec3.h"
 
 void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
@@ -77,4 +79,74 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
             nv3[0] = 0, nv3[1] = 0, nv3[2] = 1;
         }
     }
+}
+
+/* Add w to (i, j) and (j, i) and -w to both diagonals: one edge of a Laplacian. */
+static meshd_status add_edge(meshd_triplets *t, int32_t i, int32_t j, double w)
+{
+    meshd_status st = meshd_triplets_add(t, (size_t)i, (size_t)j, w);
+    if (!st) st = meshd_triplets_add(t, (size_t)j, (size_t)i, w);
+    if (!st) st = meshd_triplets_add(t, (size_t)i, (size_t)i, -w);
+    if (!st) st = meshd_triplets_add(t, (size_t)j, (size_t)j, -w);
+    return st;
+}
+
+meshd_status meshd_laplacian_cotan_matrix(const meshd_mesh *m, meshd_sparse **out,
+                                          meshd_run *run)
+{
+    meshd_status st = MESHD_OK;
+    meshd_triplets *t = meshd_triplets_create(m->vertex_count, m->vertex_count,
+                                              12 * m->face_count, run);
+    if (!t) return MESHD_E_NOMEM;
+    const double *x = m->positions;
+    for (size_t f = 0; f < m->face_count; f++) {
+        if ((st = meshd_run_poll(run, f, m->face_count))) goto done;
+        const int32_t *v = m->faces + 3 * f;
+        for (int k = 0; k < 3; k++) {
+            int32_t a = v[k], b = v[(k + 1) % 3], c = v[(k + 2) % 3];
+            /* the corner at a faces the edge bc; a failed add is reported by the conversion */
+            if (add_edge(t, b, c, 0.5 * meshd_cot_at(x + 3 * a, x + 3 * b, x + 3 * c))) goto convert;
+        }
+    }
+convert:
+    st = meshd_sparse_from_triplets_sym(t, out, run);
+done:
+    meshd_triplets_free(t);
+    return st;
+}
+
+meshd_status meshd_laplacian_uniform_matrix(const meshd_mesh *m, meshd_sparse **out,
+                                            meshd_run *run)
+{
+    meshd_adjacency *adj = meshd_adjacency_build(m, run);
+    if (!adj) return run && run->status ? run->status : MESHD_E_NOMEM;
+    meshd_status st = MESHD_OK;
+    meshd_triplets *t = meshd_triplets_create(m->vertex_count, m->vertex_count,
+                                              2 * (size_t)adj->start[m->vertex_count], run);
+    if (!t) st = MESHD_E_NOMEM; /* recorded in run by meshd_triplets_create */
+    bool failed = false; /* a failed add is reported by the conversion */
+    for (size_t i = 0; t && i < m->vertex_count && !failed; i++)
+        for (uint32_t e = adj->start[i]; e < adj->start[i + 1] && !failed; e++)
+            if ((size_t)adj->neighbor[e] > i) failed = add_edge(t, (int32_t)i, adj->neighbor[e], 1.0);
+    if (t) st = meshd_sparse_from_triplets_sym(t, out, run);
+    meshd_triplets_free(t);
+    meshd_adjacency_free(adj);
+    return st;
+}
+
+meshd_status meshd_mass_matrix(const meshd_mesh *m, meshd_sparse **out, meshd_run *run)
+{
+    double *area = meshd_malloc_array(m->vertex_count, sizeof(double));
+    meshd_triplets *t = area ? meshd_triplets_create(m->vertex_count, m->vertex_count,
+                                                     m->vertex_count, run) : NULL;
+    meshd_status st = t ? MESHD_OK : meshd_fail(run, MESHD_E_NOMEM, "mass matrix: out of memory");
+    if (!st) {
+        meshd_vertex_geometry(m, NULL, area, NULL, NULL);
+        for (size_t i = 0; i < m->vertex_count; i++)
+            if (meshd_triplets_add(t, i, i, area[i])) break; /* reported by the conversion */
+        st = meshd_sparse_from_triplets_sym(t, out, run);
+    }
+    meshd_triplets_free(t);
+    meshd_free(area);
+    return st;
 }

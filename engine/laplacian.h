@@ -13,6 +13,7 @@
 
 #include "mesh.h"
 #include "run.h"
+#include "sparse.h"
 
 /* Cotangent of the angle at p0 of triangle (p0, p1, p2): dot / |cross|, 0 when the corner
  * is degenerate (|cross| below 1e-15 |u| |v|, or a zero-length side). */
@@ -37,5 +38,19 @@ static inline double meshd_cot_at(const double *p0, const double *p1, const doub
  * Precondition: valid indices. Arrays hold vertex_count (or 3 x) doubles. */
 void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
                            double *angle_sum, double *laplace);
+
+/* The matrices (symmetric, for CHOLMOD; stored as their upper triangle).
+ *
+ * Cotan Laplacian: L_ij = ½ (cot α_ij + cot β_ij) for each edge ij, L_ii = −Σ_j L_ij, so
+ * (L x)_i = A_i Δx_i with the Δ above; L is negative semidefinite, rows sum to zero.
+ * Uniform (graph) Laplacian: L_ij = 1 for each edge, L_ii = −(valence of i).
+ * Mass matrix: the diagonal of mixed Voronoi areas A_i (its trace is the surface area).
+ * pre: valid indices. Returns MESHD_OK or MESHD_E_NOMEM / MESHD_E_CANCELED (run polled
+ * per face); *out untouched on failure. */
+meshd_status meshd_laplacian_cotan_matrix(const meshd_mesh *m, meshd_sparse **out,
+                                          meshd_run *run);
+meshd_status meshd_laplacian_uniform_matrix(const meshd_mesh *m, meshd_sparse **out,
+                                            meshd_run *run);
+meshd_status meshd_mass_matrix(const meshd_mesh *m, meshd_sparse **out, meshd_run *run);
 
 #endif

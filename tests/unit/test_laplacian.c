@@ -1,0 +1,158 @@
+/* The discrete operators: per-vertex geometry and the Laplacian and mass matrices. */
+#include "testutil.h"
+
+#include <string.h>
+
+#include "alloc.h"
+#include "laplacian.h"
+#include "shapes.h"
+
+/* x, y, z of the positions as three columns (column-major V x 3). */
+static double *columns(const meshd_mesh *m)
+{
+    double *c = malloc(3 * m->vertex_count * sizeof(double));
+    for (size_t v = 0; v < m->vertex_count; v++)
+        for (int k = 0; k < 3; k++) c[k * m->vertex_count + v] = m->positions[3 * v + k];
+    return c;
+}
+
+static double surface_area(const meshd_mesh *m)
+{
+    double total = 0;
+    for (size_t f = 0; f < m->face_count; f++) {
+        const double *a = m->positions + 3 * m->faces[3 * f], *b = m->positions + 3 * m->faces[3 * f + 1],
+                     *c = m->positions + 3 * m->faces[3 * f + 2];
+        double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+        double n[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
+        total += 0.5 * sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    }
+    return total;
+}
+
+static void test_mixed_areas_sum_to_the_surface_area(void **state)
+{
+    (void)state;
+    meshd_mesh *shapes[] = {meshd_shape_torus(1, 0.4, 40, 20, 0.35, true, 3, NULL),
+                            meshd_shape_sphere(1, 3, NULL), meshd_shape_grid(7, NULL)};
+    for (int i = 0; i < 3; i++) {
+        meshd_mesh *m = shapes[i];
+        double *area = malloc(m->vertex_count * sizeof(double)), total = 0;
+        meshd_vertex_geometry(m, NULL, area, NULL, NULL);
+        for (size_t v = 0; v < m->vertex_count; v++) {
+            assert_true(area[v] > 0);
+            total += area[v];
+        }
+        assert_near(total, surface_area(m), 1e-12 * total);
+        free(area);
+        meshd_mesh_free(m);
+    }
+}
+
+static void test_cotan_matrix_matches_the_geometry_pass_and_is_a_laplacian(void **state)
+{
+    (void)state;
+    meshd_mesh *m = meshd_shape_torus(1, 0.4, 48, 24, 0.35, true, 9, NULL);
+    size_t n = m->vertex_count;
+    meshd_sparse *L = NULL;
+    assert_int_equal(meshd_laplacian_cotan_matrix(m, &L, NULL), MESHD_OK);
+    assert_true(meshd_sparse_is_symmetric(L));
+    double *x = columns(m), *y = malloc(3 * n * sizeof(double));
+    double *lap = malloc(3 * n * sizeof(double));
+    assert_int_equal(meshd_sparse_multiply(L, false, x, 3, y, NULL), MESHD_OK);
+    meshd_vertex_geometry(m, NULL, NULL, NULL, lap);
+    for (size_t v = 0; v < n; v++)
+        for (int k = 0; k < 3; k++) assert_near(y[k * n + v], lap[3 * v + k], 1e-12);
+    /* rows sum to zero: L 1 = 0 */
+    double *ones = malloc(n * sizeof(double)), *z = malloc(n * sizeof(double));
+    for (size_t v = 0; v < n; v++) ones[v] = 1;
+    assert_int_equal(meshd_sparse_multiply(L, false, ones, 1, z, NULL), MESHD_OK);
+    for (size_t v = 0; v < n; v++) assert_near(z[v], 0, 1e-12);
+    /* negative semidefinite on a Delaunay-ish surface: x^T L x <= 0 for the positions */
+    double q = 0;
+    for (size_t i = 0; i < 3 * n; i++) q += x[i] * y[i];
+    assert_true(q < 0);
+    free(x), free(y), free(lap), free(ones), free(z);
+    meshd_sparse_free(L);
+    meshd_mesh_free(m);
+}
+
+static void test_uniform_matrix_has_valence_on_the_diagonal(void **state)
+{
+    (void)state;
+    meshd_mesh *m = meshd_shape_sphere(1, 0, NULL); /* icosahedron: valence 5 everywhere */
+    meshd_sparse *L = NULL;
+    assert_int_equal(meshd_laplacian_uniform_matrix(m, &L, NULL), MESHD_OK);
+    for (size_t i = 0; i < m->vertex_count; i++) assert_near(meshd_sparse_get(L, i, i), -5, 0);
+    assert_near(meshd_sparse_get(L, 0, 11), 1, 0); /* an edge of the table */
+    assert_near(meshd_sparse_get(L, 0, 3), 0, 0);  /* opposite vertices */
+    meshd_sparse_free(L);
+    meshd_mesh_free(m);
+}
+
+static void test_mass_matrix_trace_is_the_area(void **state)
+{
+    (void)state;
+    meshd_mesh *m = meshd_shape_grid(9, NULL);
+    meshd_sparse *M = NULL;
+    assert_int_equal(meshd_mass_matrix(m, &M, NULL), MESHD_OK);
+    double trace = 0;
+    for (size_t i = 0; i < m->vertex_count; i++) trace += meshd_sparse_get(M, i, i);
+    assert_near(trace, 1.0, 1e-12);
+    assert_int_equal(meshd_sparse_nnz(M), m->vertex_count);
+    meshd_sparse_free(M);
+    meshd_mesh_free(m);
+}
+
+static void test_degenerate_faces_give_finite_matrices(void **state)
+{
+    (void)state;
+    meshd_mesh *m = meshd_shape_grid(4, NULL);
+    memcpy(m->positions + 3 * 6, m->positions + 3 * 7, 3 * sizeof(double)); /* two coincide */
+    meshd_sparse *L = NULL;
+    assert_int_equal(meshd_laplacian_cotan_matrix(m, &L, NULL), MESHD_OK);
+    for (size_t i = 0; i < m->vertex_count; i++)
+        for (size_t j = 0; j < m->vertex_count; j++) assert_true(isfinite(meshd_sparse_get(L, i, j)));
+    meshd_sparse_free(L);
+    meshd_mesh_free(m);
+}
+
+static void test_each_allocation_failure_is_reported(void **state)
+{
+    (void)state;
+    meshd_mesh *m = meshd_shape_sphere(1, 1, NULL);
+    for (int which = 0; which < 3; which++) {
+        long n;
+        for (n = 0; n < 5000; n++) {
+            meshd_run run;
+            meshd_run_init(&run);
+            meshd_sparse *A = (meshd_sparse *)0x1;
+            meshd_alloc_fail_at(n);
+            meshd_status st = which == 0 ? meshd_laplacian_cotan_matrix(m, &A, &run)
+                              : which == 1 ? meshd_laplacian_uniform_matrix(m, &A, &run)
+                                           : meshd_mass_matrix(m, &A, &run);
+            meshd_alloc_fail_at(-1);
+            if (st == MESHD_OK) {
+                meshd_sparse_free(A);
+                break;
+            }
+            assert_int_equal(st, MESHD_E_NOMEM);
+            assert_int_equal(run.status, MESHD_E_NOMEM);
+            assert_ptr_equal(A, (meshd_sparse *)0x1);
+        }
+        assert_true(n > 0 && n < 5000);
+    }
+    meshd_mesh_free(m);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_mixed_areas_sum_to_the_surface_area),
+        cmocka_unit_test(test_cotan_matrix_matches_the_geometry_pass_and_is_a_laplacian),
+        cmocka_unit_test(test_uniform_matrix_has_valence_on_the_diagonal),
+        cmocka_unit_test(test_mass_matrix_trace_is_the_area),
+        cmocka_unit_test(test_degenerate_faces_give_finite_matrices),
+        cmocka_unit_test(test_each_allocation_failure_is_reported),
+    };
+    return cmocka_run_group_tests_name("laplacian", tests, NULL, NULL);
+}
