@@ -742,7 +742,7 @@ static bool grow(void *pp, size_t *cap, size_t need, size_t elem)
 static meshd_status read_vertex(reader *R, const pelem *e, uint64_t i)
 {
     const unsigned char *start = R->p;
-    double *pos = R->pos + 3 * i, *row = R->vrow + (size_t)e->ncols * i;
+    double *pos = R->pos + 3 * i, *row = R->vrow ? R->vrow + (size_t)e->ncols * i : NULL;
     for (size_t k = 0; k < e->nprops; k++) {
         const pprop *pr = &e->props[k];
         double x;

@@ -15,6 +15,7 @@
 #include "metrics.h"
 #include "reply.h"
 #include "router.h"
+#include "store.h"
 
 #define CONNECTION_TIMEOUT_S 30
 #define CONNECTION_MEMORY (64 * 1024)
@@ -229,6 +230,7 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
               : why == MHD_REQUEST_TERMINATED_CLIENT_ABORT ? " end=client-abort"
                                                             : " end=error");
     if (rq->job) jobs_detach(srv->jobs, rq->job, rq);
+    if (rq->upload) store_release(srv->store, rq->upload);
     track_phase(srv, c, WAIT_HEADERS, 0); /* keep-alive: the next request's headers */
     free(rq->body);
     free(rq);

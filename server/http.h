@@ -13,6 +13,7 @@
 
 #include <microhttpd.h>
 
+#include "run.h"
 #include "server.h"
 
 #define MAX_PATH_PARTS 8
@@ -20,6 +21,7 @@
 
 struct route;
 struct job;
+struct stored;
 
 struct request {
     struct server *srv;
@@ -41,6 +43,11 @@ struct request {
     const char *headers[MAX_REPLY_HEADERS][2];  /* extra headers for the next reply */
     char header_store[MAX_REPLY_HEADERS][160];
     size_t header_count;
+
+    /* an upload being parsed (parse.c): its result, or the reason it failed */
+    bool parsing, parsed;
+    struct stored *upload;
+    meshd_run upload_error;
 
     /* /v1/process: the job it waits for (a reference), and whether it is suspended */
     struct job *job;

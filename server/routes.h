@@ -9,9 +9,12 @@
 
 struct stored;
 
-/* Parse the request body as a mesh (by Content-Type, sniffed for octet-stream) and store
- * it. Returns the referenced entry, or NULL after replying with the error (*ret). */
-struct stored *routes_upload(struct request *rq, enum MHD_Result *ret);
+/* The request body as a stored mesh (by Content-Type, sniffed for octet-stream), parsed
+ * on the parse threads: the first call suspends the request (UPLOAD_PENDING, return *ret);
+ * when it is resumed, a second call gives UPLOAD_DONE with the referenced entry in *out,
+ * or UPLOAD_FAILED after replying with the error (return *ret). */
+enum upload_state { UPLOAD_PENDING, UPLOAD_DONE, UPLOAD_FAILED };
+enum upload_state routes_upload(struct request *rq, struct stored **out, enum MHD_Result *ret);
 
 /* Reply with the mesh of e in format (stats are added to the JSON form when not NULL). */
 enum MHD_Result routes_reply_mesh(struct request *rq, const struct stored *e,

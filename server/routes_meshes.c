@@ -7,6 +7,7 @@
 #include "reply.h"
 #include "router.h"
 #include "routes.h"
+#include "parse.h"
 #include "store.h"
 
 /* The format a Content-Type names: UNKNOWN means sniff; -1 means not a mesh type. */
@@ -26,49 +27,53 @@ static int media_format(const char *ct)
     return -1;
 }
 
-struct stored *routes_upload(struct request *rq, enum MHD_Result *ret)
+enum upload_state routes_upload(struct request *rq, struct stored **out, enum MHD_Result *ret)
 {
+    if (rq->parsing) { /* resumed by the parser */
+        *ret = MHD_YES;
+        if (!rq->parsed) return UPLOAD_PENDING;
+        if (!rq->upload) {
+            *ret = reply_run_error(rq, &rq->upload_error);
+            return UPLOAD_FAILED;
+        }
+        *out = rq->upload;
+        rq->upload = NULL;
+        return UPLOAD_DONE;
+    }
     const char *ct = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
     int format = media_format(ct);
     if (format < 0) {
         *ret = reply_problem(rq, "unsupported-media-type", NULL, 0,
                              "Content-Type '%.100s' is not a mesh type (model/obj, "
                              "application/octet-stream)", ct);
-        return NULL;
+        return UPLOAD_FAILED;
     }
     if (format == MESHD_FORMAT_UNKNOWN) format = meshd_format_sniff(rq->body, rq->body_len);
     if (format != MESHD_FORMAT_UNKNOWN && !meshd_format_readable(format)) {
         *ret = reply_problem(rq, "unsupported-media-type", NULL, 0,
                              "%s uploads are not supported yet (OBJ is)", meshd_format_name(format));
-        return NULL;
+        return UPLOAD_FAILED;
     }
     if (rq->body_len == 0) {
         *ret = reply_problem(rq, "invalid-mesh", NULL, 0, "the request body is empty");
-        return NULL;
+        return UPLOAD_FAILED;
     }
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_read_limits limits = {.max_vertices = (size_t)rq->srv->cfg.max_vertices};
-    meshd_mesh *m = NULL;
-    if (meshd_io_read(rq->body, rq->body_len, format, &limits, &m, &run)) {
-        *ret = reply_run_error(rq, &run);
-        return NULL;
+    rq->parsing = true;
+    if (parsers_submit(rq->srv->parsers, rq, format)) {
+        *ret = atomic_load(&rq->srv->draining)
+                   ? reply_problem(rq, "shutting-down", NULL, 0, "the daemon is shutting down")
+                   : reply_problem(rq, "out-of-memory", NULL, 0, "no memory to queue the upload");
+        return UPLOAD_FAILED;
     }
-    size_t bytes = rq->body_len;
-    /* the body is parsed: give its memory back before the mesh is stored */
-    free(rq->body);
-    rq->body = NULL;
-    rq->body_cap = 0;
-    struct stored *e = store_put(rq->srv->store, m, format, bytes, NULL, &run);
-    if (!e) *ret = reply_run_error(rq, &run);
-    return e;
+    *ret = MHD_YES;
+    return UPLOAD_PENDING;
 }
 
 enum MHD_Result routes_mesh_post(struct request *rq)
 {
     enum MHD_Result ret = MHD_NO;
-    struct stored *e = routes_upload(rq, &ret);
-    if (!e) return ret;
+    struct stored *e = NULL;
+    if (routes_upload(rq, &e, &ret) != UPLOAD_DONE) return ret;
     char location[64];
     snprintf(location, sizeof location, "/v1/meshes/%s", e->id);
     reply_header(rq, MHD_HTTP_HEADER_LOCATION, location);

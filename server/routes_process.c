@@ -104,8 +104,8 @@ enum MHD_Result routes_process(struct request *rq)
     if (q.failed) return reply_run_error(rq, &run);
 
     enum MHD_Result ret = MHD_NO;
-    struct stored *input = routes_upload(rq, &ret);
-    if (!input) return ret;
+    struct stored *input = NULL;
+    if (routes_upload(rq, &input, &ret) != UPLOAD_DONE) return ret;
     struct job *j = NULL;
     enum submit_result r = jobs_submit(rq->srv->jobs, input, op, &p, rq, &j);
     if (r != SUBMIT_OK) return routes_queue_refusal(rq, r);

@@ -15,6 +15,7 @@
 #include "jobs.h"
 #include "log.h"
 #include "metrics.h"
+#include "parse.h"
 #include "problems.h"
 #include "server.h"
 #include "sparse.h"
@@ -22,6 +23,7 @@
 #include "version.h"
 
 #define MAX_GRACE_S 30.0
+#define PARSE_THREADS 2
 
 /* SIGTERM/SIGINT may be delivered to any thread (libraries start threads before main), so
  * they are caught by a handler, not left to their default action: it records the signal
@@ -71,7 +73,8 @@ int serve_main(int argc, char **argv)
     srv.metrics = metrics_create();
     srv.store = srv.metrics ? store_create(&srv.cfg) : NULL;
     srv.jobs = srv.store ? jobs_create(&srv) : NULL;
-    if (!srv.jobs || http_start(&srv)) goto done;
+    srv.parsers = srv.jobs ? parsers_create(&srv, PARSE_THREADS) : NULL;
+    if (!srv.parsers || http_start(&srv)) goto done;
     log_event("info", "started",
               "version=%s workers=%ld queue=%ld max_upload_mb=%ld max_vertices=%ld job_timeout_s=%g "
               "result_ttl_s=%g data_dir=\"%s\" auth=%s cors=\"%s\" blas=\"%s\"",
@@ -91,6 +94,7 @@ int serve_main(int argc, char **argv)
     atomic_store(&srv.draining, 1);
     double grace = srv.cfg.job_timeout < MAX_GRACE_S ? srv.cfg.job_timeout : MAX_GRACE_S;
     log_event("info", "draining", "signal=%s grace_s=%g", sig == SIGTERM ? "SIGTERM" : "SIGINT", grace);
+    parsers_drain(srv.parsers);
     jobs_drain(srv.jobs, grace);
     /* waiting /v1/process requests have been resumed; let them write their answers */
     struct timespec settle = {0, 200 * 1000 * 1000};
@@ -98,7 +102,9 @@ int serve_main(int argc, char **argv)
     http_quiesce(&srv);
     rc = 0;
 done:
+    if (srv.parsers) parsers_drain(srv.parsers); /* no request may stay suspended */
     http_stop(&srv);
+    parsers_free(srv.parsers);
     jobs_free(srv.jobs);
     store_free(srv.store);
     metrics_free(srv.metrics);

@@ -11,12 +11,14 @@ struct store;
 struct jobs;
 struct metrics;
 struct http_watch;
+struct parsers;
 
 struct server {
     struct config cfg;
     struct MHD_Daemon *mhd;
     struct store *store;
     struct jobs *jobs;
+    struct parsers *parsers;   /* upload parsing threads */
     struct metrics *metrics;
     struct http_watch *watch;  /* the slow-client watchdog (http.c) */
     atomic_int draining;      /* SIGTERM received: not ready, no new jobs */
