@@ -339,10 +339,6 @@ static bool is_int_type(ptype t)
 
 static meshd_status add_prop(reader *R, pelem *e, const pprop *pr, long line)
 {
-    for (size_t i = 0; i < e->nprops; i++)
-        if (strcmp(e->props[i].name, pr->name) == 0)
-            return header_fail(R->run, line, MESHD_E_INPUT, "element %s has two properties %s",
-                               e->name, pr->name);
     if (e->nprops >= MAX_PROPS)
         return header_fail(R->run, line, MESHD_E_INPUT, "element %s has more than %d properties",
                            e->name, MAX_PROPS);
@@ -529,6 +525,16 @@ static meshd_status make_groups(reader *R, pelem *e, bool vertex)
         if (clash) {
             memcpy(g->name, n, NAME_CAP);
             g->dims = 1;
+        }
+        /* property names may repeat (the writer maps "a#0" and "a_0" to the same name):
+         * the later field gets the column number appended so that both are kept */
+        clash = false;
+        for (size_t k = 0; k + 1 < e->ngroups && !clash; k++)
+            clash = strcmp(e->groups[k].name, g->name) == 0;
+        if (clash) {
+            size_t len = strlen(g->name);
+            if (len > NAME_CAP - 12) len = NAME_CAP - 12;
+            snprintf(g->name + len, NAME_CAP - len, "#%u", (unsigned)c);
         }
         c += g->dims;
     }

@@ -243,8 +243,8 @@ paths:
         The body is the raw mesh file. The size limit (--max-upload-mb) is checked from
         Content-Length before reading and again while streaming; the vertex limit
         (--max-vertices) while reading. A request without Content-Type is sniffed like
-        application/octet-stream; a media type meshd cannot read (PLY and Draco until their
-        readers land) is 415.
+        application/octet-stream; a media type meshd cannot read (Draco until its reader
+        lands) is 415.
       requestBody:
         $ref: "#/components/requestBodies/MeshFile"
       responses:
@@ -933,8 +933,8 @@ components:
       description: >-
         The raw mesh file. model/obj and text/plain are OBJ; application/octet-stream and
         no Content-Type are sniffed (Draco by its magic, PLY by "ply", OBJ when text);
-        application/x-ply and application/x-draco are accepted media types, answered 415
-        until the PLY and Draco readers land (so is a sniffed PLY or Draco file).
+        application/x-ply is PLY (ascii or binary); application/x-draco is recognized and
+        answered 415 until the Draco reader lands (so is a sniffed Draco file).
         application/x-www-form-urlencoded (what `curl --data-binary` sends unless told
         otherwise) is sniffed like application/octet-stream, so the obvious curl command
         works. Any other media type is 415. An empty body is 400 invalid-mesh.

@@ -34,11 +34,11 @@ static const char usage_text[] =
     "                [--token-file FILE] [--cors-origin ORIGIN]   (each has a MESHD_* twin)\n"
     "  meshd process OPERATION INPUT OUTPUT [--param NAME=VALUE]... [--stats FILE]\n"
     "                [--format obj|ply|json]\n"
-    "  meshd info    INPUT [--format obj]\n"
+    "  meshd info    INPUT [--format obj|ply]\n"
     "  meshd ops     [--json]\n"
     "  meshd version\n"
-    "Formats follow the file extension (.obj .ply .json); '-' is stdin/stdout, with\n"
-    "--format naming the format there (stdin is sniffed when --format is absent).\n"
+    "Formats follow the file extension (input .obj .ply; output .obj .ply .json); '-' is\n"
+    "stdin/stdout, with --format naming the format there (stdin is sniffed without it).\n"
     "`process` prints its stats as one JSON object on stdout (to --stats FILE when\n"
     "OUTPUT is '-').\n";
 

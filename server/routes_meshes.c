@@ -45,13 +45,13 @@ enum upload_state routes_upload(struct request *rq, struct stored **out, enum MH
     if (format < 0) {
         *ret = reply_problem(rq, "unsupported-media-type", NULL, 0,
                              "Content-Type '%.100s' is not a mesh type (model/obj, "
-                             "application/octet-stream)", ct);
+                             "application/x-ply, application/octet-stream)", ct);
         return UPLOAD_FAILED;
     }
     if (format == MESHD_FORMAT_UNKNOWN) format = meshd_format_sniff(rq->body, rq->body_len);
     if (format != MESHD_FORMAT_UNKNOWN && !meshd_format_readable(format)) {
         *ret = reply_problem(rq, "unsupported-media-type", NULL, 0,
-                             "%s uploads are not supported yet (OBJ is)", meshd_format_name(format));
+                             "%s uploads are not supported yet (OBJ and PLY are)", meshd_format_name(format));
         return UPLOAD_FAILED;
     }
     if (rq->body_len == 0) {

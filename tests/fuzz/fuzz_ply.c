@@ -60,13 +60,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (meshd_ply_read(bin, len, NULL, &r, &run) != MESHD_OK) __builtin_trap();
         same_or_trap(m, r);
         /* field names that the writer's naming maps onto each other may regroup
-         * ("a_0" next to a field "a" of 2 dims); compare only when names are plain */
+         * ("a_0" next to a field "a" of 2 dims, "a#0" and "a_0"); compare names and dims
+         * only when every name is plain [A-Za-z0-9] */
         bool plain = true;
         for (size_t i = 0; i < m->vertex_fields.count + m->face_fields.count; i++) {
             const meshd_field *fd = i < m->vertex_fields.count
                                         ? &m->vertex_fields.items[i]
                                         : &m->face_fields.items[i - m->vertex_fields.count];
-            if (strchr(fd->name, '_') || strcmp(fd->name, "nx") == 0 || strcmp(fd->name, "ny") == 0 ||
+            for (const char *c = fd->name; *c; c++)
+                if (!((*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') || (*c >= '0' && *c <= '9')))
+                    plain = false;   /* the writer turns other bytes into '_' */
+            if (strcmp(fd->name, "nx") == 0 || strcmp(fd->name, "ny") == 0 ||
                 strcmp(fd->name, "nz") == 0 || strcmp(fd->name, "normal") == 0)
                 plain = false;
         }

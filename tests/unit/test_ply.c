@@ -633,7 +633,6 @@ static void test_read_errors_name_line_or_offset(void **state)
     read_err_s(HDR FACE "end_header\n3 0 1 2\n", MESHD_E_INPUT, 5, "no vertex element");
     read_err_s(HDR "element vertex 3\n" XYZ FACE, MESHD_E_INPUT, 8, "no end_header");
     read_err_s(HDR "element vertex 3x\n", MESHD_E_INPUT, 3, "bad element count");
-    read_err_s(HDR "element vertex 3\n" XYZ "property float x\n", MESHD_E_INPUT, 7, "two properties x");
     read_err_s(HDR "bogus line\n", MESHD_E_INPUT, 3, "unknown header line");
     /* declared counts that cannot fit the body: the element's line */
     read_err_s(HDR "element vertex 30\n" XYZ FACE "end_header\n" TRI "3 0 1 2\n", MESHD_E_INPUT,
