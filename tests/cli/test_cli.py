@@ -127,6 +127,24 @@ def test_process_obj_output_reads_back():
     expect(rc == 0 and facts["vertices"] == 6 and facts["faces"] == 8, out + err)
 
 
+def test_ply_output_reads_back_as_input_with_its_fields():
+    src = write("octa.obj", OCTAHEDRON)
+    ply = os.path.join(TMP, "octa-fields.ply")
+    rc, _, err = run("process", "curvature", src, ply, "--param", "method=cotan")
+    expect(rc == 0, err)
+    rc, out, err = run("info", ply)
+    facts = json.loads(out)
+    expect(rc == 0 and facts["vertices"] == 6 and facts["faces"] == 8, out + err)
+    # the fields come back by name; running again on the PLY gives the same curvature
+    dst = os.path.join(TMP, "octa-again.json")
+    rc, _, err = run("process", "curvature", ply, dst, "--param", "method=cotan")
+    expect(rc == 0, err)
+    mesh = json.load(open(dst))
+    expect("dir_min" in mesh["fields"] and mesh["fields"]["dir_min"]["dims"] == 3, mesh["fields"].keys())
+    k = mesh["fields"]["gaussian_curvature"]["data"][0]
+    expect(abs(k - (2 * 3.141592653589793 - 4 * 3.141592653589793 / 3) / (4 * (3 ** 0.5 / 2) / 3)) < 1e-5, k)
+
+
 def test_stdin_to_stdout_with_format():
     rc, out, err = run("process", "curvature", "-", "-", "--format", "json",
                        stdin=OCTAHEDRON.encode())
