@@ -268,7 +268,6 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
     }
     meshd_status st = MESHD_OK;
     meshd_adjacency *adj = NULL;
-    double *lap = NULL, *angle_sum = NULL;
     int32_t *stamp = NULL;
     size_t nv = in->vertex_count;
     double t0 = meshd_now();
@@ -284,14 +283,16 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
     double *dmin = meshd_mesh_add_field(m, false, "dir_min", 3, run);
     double *dmax = meshd_mesh_add_field(m, false, "dir_max", 3, run);
     double *boundary = meshd_mesh_add_field(m, false, "is_boundary", 1, run);
-    lap = meshd_malloc_array(nv, 3 * sizeof(double));
-    angle_sum = meshd_malloc_array(nv, sizeof(double));
-    if (!normal || !area || !H || !K || !kmin || !kmax || !dmin || !dmax || !boundary || !lap ||
-        !angle_sum) {
+    if (!normal || !area || !H || !K || !kmin || !kmax || !dmin || !dmax || !boundary) {
         st = meshd_fail(run, MESHD_E_NOMEM, "curvature: out of memory for %zu vertices", nv);
         goto done;
     }
 
+    /* The Laplacian of the positions and the angle sums live in dir_max and k_min until
+     * the loop below overwrites them: vertex v reads its own entries before writing its
+     * results there, and nothing else reads them (32 bytes per vertex not allocated, nor
+     * faulted in, which on a VM costs more than computing them). */
+    double *lap = dmax, *angle_sum = kmin;
     meshd_run_stage(run, "geometry", 0.0, 0.2);
     meshd_vertex_geometry(m, normal, area, angle_sum, lap);
     double t1_geometry = meshd_now();
@@ -396,8 +397,6 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
     }
 done:
     meshd_adjacency_free(adj);
-    meshd_free(lap);
-    meshd_free(angle_sum);
     meshd_free(stamp);
     if (st == MESHD_OK)
         *out = m;
