@@ -14,6 +14,7 @@
 #include "curvature.h"
 #include "mesh.h"
 #include "obj.h"
+#include "smooth.h"
 #include "sparse.h"
 
 #define RUNS 7
@@ -118,6 +119,45 @@ static void bench_mesh(const char *path, const char *label)
     meshd_mesh_free(m);
 }
 
+/* Smoothing: per method, the median time per iteration; for implicit also the CHOLMOD
+ * phases (analyze once, factorize and solve per step) from the stats. */
+static void bench_smooth(const meshd_mesh *m, const char *label, int runs)
+{
+    static const char *names[] = {"laplacian", "taubin", "implicit", "lmo"};
+    printf("%-22s %9zu", label, m->vertex_count);
+    double phases[3][RUNS];
+    for (int method = 0; method < 4; method++) {
+        double per_it[RUNS];
+        for (int i = 0; i < runs; i++) {
+            meshd_smooth_params p;
+            meshd_smooth_params_init(&p);
+            p.method = method;
+            p.iterations = method <= MESHD_SMOOTH_TAUBIN ? 10 : 2;
+            meshd_stats *s = meshd_stats_create(NULL);
+            meshd_mesh *out = NULL;
+            meshd_run run;
+            meshd_run_init(&run);
+            if (meshd_smooth(m, &p, &out, s, &run)) {
+                printf(" | %s failed: %s\n", names[method], run.message);
+                meshd_stats_free(s);
+                return;
+            }
+            per_it[i] = stat_num(s, "time_smooth_s") / stat_num(s, "iterations_run");
+            if (method == MESHD_SMOOTH_IMPLICIT) {
+                phases[0][i] = stat_num(s, "time_analyze_s");
+                phases[1][i] = stat_num(s, "time_factorize_s") / stat_num(s, "iterations_run");
+                phases[2][i] = stat_num(s, "time_solve_s") / stat_num(s, "iterations_run");
+            }
+            meshd_mesh_free(out);
+            meshd_stats_free(s);
+        }
+        printf(" | %s %8.2f", names[method], 1e3 * median(per_it, runs));
+    }
+    printf(" | implicit analyze %.2f factorize %.2f solve %.2f\n", 1e3 * median(phases[0], runs),
+           1e3 * median(phases[1], runs), 1e3 * median(phases[2], runs));
+    fflush(stdout);
+}
+
 /* Split every triangle into four at its edge midpoints (shared midpoints, no smoothing). */
 static meshd_mesh *subdivide(const meshd_mesh *m)
 {
@@ -192,5 +232,24 @@ int main(int argc, char **argv)
         bench_mesh(big, "armadillo x64 (subdiv)");
         unlink(big);
     }
+    printf("\nsmoothing, ms per iteration (10 explicit iterations, 2 implicit steps / lmo solves; "
+           "default parameters, cotan weights)\n");
+    snprintf(path, sizeof path, "%s/stanford-bunny.obj", dir);
+    struct stat bst;
+    if (stat(path, &bst) == 0) {
+        meshd_mesh *m = read_or_die(path);
+        bench_smooth(m, "stanford-bunny.obj", RUNS);
+        meshd_mesh_free(m);
+        snprintf(path, sizeof path, "%s/armadillo.obj", dir);
+        m = read_or_die(path);
+        for (int level = 0; level < 2; level++) {
+            meshd_mesh *sub = subdivide(m);
+            meshd_mesh_free(m);
+            m = sub;
+        }
+        bench_smooth(m, "armadillo x16 (subdiv)", 3);
+        meshd_mesh_free(m);
+    }
+    printf("\n");
     return 0;
 }

@@ -8,10 +8,12 @@
 
 #include "curvature.h"
 #include "json_io.h"
+#include "smooth.h"
 
 /* The operations, in the order they are listed. */
 static const meshd_op *const table[] = {
     &meshd_op_curvature,
+    &meshd_op_smooth,
 };
 
 size_t meshd_ops_count(void)
@@ -194,6 +196,11 @@ const char *meshd_params_choice(const meshd_params *p, const char *name)
     return p->op->params[i].choices[(int)p->value[i]];
 }
 
+meshd_status meshd_op_check(const meshd_op *op, const meshd_params *params, meshd_run *run)
+{
+    return op->check ? op->check(params, run) : MESHD_OK;
+}
+
 meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
                           meshd_mesh **out, meshd_stats *stats, meshd_run *run)
 {
@@ -207,6 +214,8 @@ meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_
                           params->op->name, op->name);
     if (in->face_count == 0)
         return meshd_fail(run, MESHD_E_INPUT, "the mesh has no faces");
+    meshd_status checked = meshd_op_check(op, params, run);
+    if (checked) return checked;
     double t0 = meshd_now();
     if (meshd_stats_set_str(stats, "operation", op->name))
         return meshd_fail(run, MESHD_E_NOMEM, "out of memory for stats");

@@ -54,6 +54,9 @@ typedef struct meshd_op {
     const meshd_field_decl *fields;
     size_t field_count;
     meshd_op_fn run;
+    /* Checks between parameters that one range cannot say (e.g. Taubin's mu < -lambda);
+     * NULL when there are none. MESHD_E_PARAM naming the parameter. */
+    meshd_status (*check)(const struct meshd_params *params, meshd_run *run);
 } meshd_op;
 
 /* Resolved parameter values of one call, aligned with op->params. */
@@ -91,6 +94,9 @@ meshd_status meshd_params_set_string(meshd_params *p, const char *name, const ch
 double meshd_params_get(const meshd_params *p, const char *name);
 /* The choice name of an ENUM parameter. */
 const char *meshd_params_choice(const meshd_params *p, const char *name);
+
+/* Validate the parameters as a whole (op->check), before a job is queued or run. */
+meshd_status meshd_op_check(const meshd_op *op, const meshd_params *params, meshd_run *run);
 
 /* Run op on in with params (NULL: defaults), adding "operation" and "time_total_s" to the
  * stats. The engine's entry point for the CLI and the workers. */

@@ -2014,7 +2014,7 @@ x-meshd-operations:
     params:
       - name: method
         type: string
-        default: fit
+        default: "fit"
         enum: [cotan, fit]
         description: "cotan: Meyer et al. 2002 discrete operators; fit: cubic jet fit, accurate on irregular triangulations such as scans"
       - name: fit_rings
@@ -2051,3 +2051,80 @@ x-meshd-operations:
       - name: is_boundary
         dims: 1
         description: "1 on a boundary vertex (an edge with one face), else 0"
+  - name: smooth
+    summary: "smoothing: explicit Laplacian, Taubin lambda/mu, implicit fairing, Laplacian mesh optimization"
+    params:
+      - name: method
+        type: string
+        default: "implicit"
+        enum: [laplacian, taubin, implicit, lmo]
+        description: "laplacian: explicit steps; taubin: lambda/mu steps that do not shrink; implicit: Desbrun et al. 1999 backward Euler; lmo: Nealen et al. 2006 least squares"
+      - name: weights
+        type: string
+        default: "cotan"
+        enum: [uniform, cotan]
+        description: "Laplacian weights: uniform (umbrella) or cotan"
+      - name: iterations
+        type: integer
+        default: 5
+        minimum: 1
+        maximum: 10000
+        description: "steps (laplacian: steps; taubin: lambda/mu pairs; implicit: time steps; lmo: solves)"
+      - name: fix_boundary
+        type: boolean
+        default: true
+        description: "boundary vertices stay where they are"
+      - name: lambda
+        type: number
+        default: 0.5
+        minimum: 1.0e-06
+        maximum: 1
+        description: "laplacian, taubin: step factor (cotan steps are lambda * mean_edge^2 / 4 times the area-normalized Laplacian, the umbrella step on a regular mesh)"
+      - name: mu
+        type: number
+        default: 0
+        minimum: -1
+        maximum: 0
+        description: "taubin: the shrink-compensating factor, < -lambda; 0 = from pass_band (1/lambda + 1/mu = pass_band)"
+      - name: pass_band
+        type: number
+        default: 0.1
+        minimum: 0.001
+        maximum: 0.999
+        description: "taubin: pass-band frequency k_pb used to choose mu (Taubin 1995)"
+      - name: time_step
+        type: number
+        default: 1
+        minimum: 1.0e-06
+        maximum: 1000000
+        description: "implicit: h in units of the mean edge length squared (cotan); dimensionless (uniform)"
+      - name: preserve_volume
+        type: boolean
+        default: true
+        description: "implicit: rescale a closed mesh to its original volume after each step"
+      - name: lmo_mode
+        type: string
+        default: "smooth"
+        enum: [smooth, shape]
+        description: "lmo: smooth (L x = 0) or shape (L_uniform x = L_cot x0: better triangles, same surface)"
+      - name: smoothness_weight
+        type: number
+        default: 1
+        minimum: 0
+        maximum: 1000000
+        description: "lmo: weight W_L of the Laplacian rows"
+      - name: position_weight
+        type: number
+        default: 1
+        minimum: 1.0e-06
+        maximum: 1000000
+        description: "lmo: weight W_P of the positional rows"
+      - name: position_weighting
+        type: string
+        default: "constant"
+        enum: [constant, curvature]
+        description: "lmo: positional weights constant, or growing with |mean curvature| so features stay"
+    fields:
+      - name: displacement
+        dims: 3
+        description: "new position minus old position"

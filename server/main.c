@@ -151,6 +151,7 @@ static int cmd_process(int argc, char **argv)
         if (meshd_params_set_text(&params, name, eq + 1, &run)) return report("parameter", &run);
     }
 
+    if (meshd_op_check(op, &params, &run)) return report("parameter", &run);
     bool out_stdout = strcmp(out_path, "-") == 0;
     meshd_format out_format = out_stdout ? format : meshd_format_from_path(out_path);
     if (out_format == MESHD_FORMAT_UNKNOWN)

@@ -94,7 +94,7 @@ enum MHD_Result routes_job_post(struct request *rq)
     meshd_params_init(&p, op);
     meshd_run run;
     meshd_run_init(&run);
-    if (params && params_from_json(&p, params, &run)) {
+    if ((params && params_from_json(&p, params, &run)) || meshd_op_check(op, &p, &run)) {
         ret = reply_run_error(rq, &run);
         goto done;
     }

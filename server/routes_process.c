@@ -101,7 +101,7 @@ enum MHD_Result routes_process(struct request *rq)
     meshd_run_init(&run);
     struct query q = {&p, &run, false, {0, 0}};
     MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, each_arg, &q);
-    if (q.failed) return reply_run_error(rq, &run);
+    if (q.failed || meshd_op_check(op, &p, &run)) return reply_run_error(rq, &run);
 
     enum MHD_Result ret = MHD_NO;
     struct stored *input = NULL;

@@ -334,6 +334,67 @@ def test_upload_ply_binary_and_its_round_trips(d):
 
 
 @case(BASIC)
+def test_smooth_every_method_through_process_and_jobs(d):
+    op_spec("smooth")
+    c = d.client
+    mesh = upload(c, M.icosphere(2))["id"]
+    for method in ["laplacian", "taubin", "implicit", "lmo"]:
+        r = c.post(f"/v1/process?operation=smooth&format=json&method={method}&iterations=2",
+                   M.icosphere(2), "model/obj")
+        expect(r.status == 200, f"process smooth {method}: {r.brief()[:300]}")
+        out = r.json
+        disp = out["fields"]["displacement"]
+        expect(disp["dims"] == 3 and len(disp["data"]) == 3 * out["vertex_count"], f"{method}: {disp['dims']}")
+        expect(all(x is not None for x in disp["data"]), f"{method}: null (NaN) displacement")
+        expect(out["stats"]["method"] == method and out["stats"]["iterations_run"] == 2, out["stats"])
+        job = poll_job(c, submit(c, mesh, {"method": method, "iterations": 1}, operation="smooth")["id"])
+        expect(job["status"] == "succeeded", f"job smooth {method}: {job}")
+        expect("displacement" in job["result"]["fields"], job["result"])
+    r = c.post_json("/v1/jobs", {"mesh": mesh, "operation": "smooth",
+                                 "params": {"method": "taubin", "mu": -0.1}})
+    expect_problem(r, 400, "invalid-parameter", where="taubin with mu > -lambda")
+    expect(r.json.get("param") == "mu", r.json)
+
+
+@case(BASIC)
+def test_smooth_every_method_on_every_shared_mesh(d):
+    op_spec("smooth")
+    names = ["stanford-bunny.obj", "armadillo.obj", "spot.obj", "bumpy-cube.obj", "fandisk.obj",
+             "fertility.obj", "camelhead.obj", "face.obj", "camel_b.obj", "alligator.obj",
+             "woody.obj", "beast.obj", "suzanne.obj"]
+    bodies = {n: shared(n) for n in names}
+    c = d.client
+    for name, body in bodies.items():
+        mesh = upload(c, body, where=name)["id"]
+        for method in ["laplacian", "taubin", "implicit", "lmo"]:
+            job = poll_job(c, submit(c, mesh, {"method": method, "iterations": 1},
+                                     operation="smooth", where=f"{name} {method}")["id"], timeout=120)
+            expect(job["status"] == "succeeded", f"{name} {method}: {job['status']} {job['error']}")
+            st = job["result"]["stats"]
+            expect(st["volume_after"] is not None and st["displacement_max_relative"] is not None,
+                   f"{name} {method}: {st}")
+
+
+@case(BASIC)
+def test_long_taubin_run_is_canceled_promptly(d):
+    op_spec("smooth")
+    c = d.client
+    mesh = upload(c, M.icosphere(5))["id"]
+    job = submit(c, mesh, {"method": "taubin", "iterations": 10000}, operation="smooth")
+    cur = wait_status(c, job["id"], ("running",), timeout=30)
+    time.sleep(0.3)
+    cur = c.get(f"/v1/jobs/{job['id']}").json
+    expect(cur["status"] == "running" and 0 < cur["progress"] < 1, f"a long Taubin run: {cur}")
+    t0 = time.monotonic()
+    r = c.delete(f"/v1/jobs/{job['id']}")
+    expect(r.status == 202, f"DELETE running Taubin: {r.brief()}")
+    done = poll_job(c, job["id"], timeout=60, interval=0.02)
+    took = time.monotonic() - t0
+    expect(done["status"] == "canceled", f"Taubin ended {done['status']}")
+    expect(took <= CANCEL_WITHIN_S, f"Taubin took {took:.2f}s to stop after DELETE")
+
+
+@case(BASIC)
 def test_upload_other_media_type_is_415(d):
     for ctype in ["image/png", "application/json", "video/mp4", "multipart/form-data"]:
         r = d.client.post("/v1/meshes", M.OCTAHEDRON, ctype)

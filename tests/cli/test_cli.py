@@ -145,6 +145,39 @@ def test_ply_output_reads_back_as_input_with_its_fields():
     expect(abs(k - (2 * 3.141592653589793 - 4 * 3.141592653589793 / 3) / (4 * (3 ** 0.5 / 2) / 3)) < 1e-5, k)
 
 
+SMOOTH_METHODS = ["laplacian", "taubin", "implicit", "lmo"]
+
+
+def test_smooth_every_method_writes_displacement_and_volume_stats():
+    src = write("octa.obj", OCTAHEDRON)
+    for method in SMOOTH_METHODS:
+        dst = os.path.join(TMP, f"octa-{method}.json")
+        rc, out, err = run("process", "smooth", src, dst, "--param", f"method={method}")
+        expect(rc == 0, f"{method}: rc {rc}: {err}")
+        stats = json.loads(out)
+        expect(stats["method"] == method and "volume_before" in stats and "volume_after" in stats, stats)
+        mesh = json.load(open(dst))
+        d = mesh["fields"]["displacement"]
+        expect(d["dims"] == 3 and len(d["data"]) == 18 and all(x is not None for x in d["data"]), d)
+    rc, _, err = run("process", "smooth", src, os.path.join(TMP, "x.json"), "--param", "method=taubin",
+                     "--param", "mu=-0.2")
+    expect(rc == 2 and "mu" in err, f"rc {rc}: {err}")
+
+
+def test_smooth_runs_on_every_shared_mesh():
+    names = sorted(SHARED_FACTS)
+    shared(names[0])
+    for name in names:
+        for method in SMOOTH_METHODS:
+            dst = os.path.join(TMP, "smoothed.ply")
+            rc, out, err = run("process", "smooth", shared(name), dst, "--param", f"method={method}",
+                               "--param", "iterations=1")
+            expect(rc == 0, f"{name} {method}: rc {rc}: {err}")
+            stats = json.loads(out)
+            expect(stats["iterations_run"] == 1, f"{name} {method}: {stats}")
+            expect(stats["volume_after"] is not None, f"{name} {method}: non-finite volume")
+
+
 def test_stdin_to_stdout_with_format():
     rc, out, err = run("process", "curvature", "-", "-", "--format", "json",
                        stdin=OCTAHEDRON.encode())

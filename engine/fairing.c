@@ -1,0 +1,298 @@
+/* fairing: implicit fairing, the method "implicit" of the operation "smooth".
+ *
+ * Desbrun, Meyer, Schröder, Barr, "Implicit fairing of irregular meshes using diffusion
+ * and curvature flow", SIGGRAPH 1999: backward Euler steps  (M - h L) x' = M x.
+ * - cotan weights: L the cotan Laplacian and M the mixed Voronoi areas, both of the
+ *   current positions (curvature flow, §5), rebuilt every step; the pattern never
+ *   changes, so the system is analyzed once and refactorized per step;
+ *   h = time_step * mean_edge^2.
+ * - uniform weights: L the graph Laplacian and M = diag(valence), so that M^-1 L is the
+ *   umbrella operator (§4) and h = time_step is dimensionless; factorized once.
+ * Fixed vertices (and vertices in no face, which no Laplacian moves) are eliminated: the
+ * unknowns are the free vertices, renumbered in order, and the fixed ones' columns go to
+ * the right-hand side, so the system stays symmetric positive definite.
+ * The matrices are assembled here from s->x directly (the same guarded cotangents and
+ * mixed areas as laplacian.c), which avoids a mesh copy per step and gives the eliminated
+ * system without extracting blocks of L. */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "alloc.h"
+#include "halfedge.h"
+#include "laplacian.h"
+#include "smooth.h"
+
+struct fairing {
+    const meshd_mesh *m;
+    const double *x;          /* current positions, interleaved */
+    size_t nv, nfree;
+    int32_t *index;           /* nv: free index, or -1 for a fixed (eliminated) vertex */
+    double h;
+    double *mass;             /* nv: mixed areas (cotan) or valences (uniform) */
+    double *b;                /* nfree x 3, column-major */
+    meshd_triplets *t;        /* the system, upper triangle */
+};
+
+/* The edge (i, j) with weight w of h L: into A = M - h L (free-free and diagonal parts)
+ * and, when one end is fixed, its column into the right-hand side (b may be NULL). */
+static void couple(struct fairing *fw, int32_t i, int32_t j, double hw, double *b)
+{
+    int32_t fi = fw->index[i], fj = fw->index[j];
+    size_t n = fw->nfree;
+    /* a failed add is recorded in the list and reported by the conversion */
+    if (fi >= 0) {
+        meshd_triplets_add(fw->t, (size_t)fi, (size_t)fi, hw);
+        if (fj < 0 && b)
+            for (int c = 0; c < 3; c++) b[c * n + (size_t)fi] += hw * fw->x[3 * (size_t)j + c];
+    }
+    if (fj >= 0) {
+        meshd_triplets_add(fw->t, (size_t)fj, (size_t)fj, hw);
+        if (fi < 0 && b)
+            for (int c = 0; c < 3; c++) b[c * n + (size_t)fj] += hw * fw->x[3 * (size_t)i + c];
+    }
+    if (fi >= 0 && fj >= 0)
+        meshd_triplets_add(fw->t, (size_t)(fi < fj ? fi : fj), (size_t)(fi < fj ? fj : fi), -hw);
+}
+
+/* The mass part of the system and of the right-hand side: A_ii = M_ii, b_i = M_ii x_i. */
+static void add_mass(struct fairing *fw, double *b)
+{
+    for (size_t v = 0; v < fw->nv; v++) {
+        int32_t fv = fw->index[v];
+        if (fv < 0) continue;
+        meshd_triplets_add(fw->t, (size_t)fv, (size_t)fv, fw->mass[v]);
+        if (b)
+            for (int c = 0; c < 3; c++) b[c * fw->nfree + (size_t)fv] = fw->mass[v] * fw->x[3 * v + c];
+    }
+}
+
+/* The cotan system of the current positions and its right-hand side. The entries added
+ * depend only on the faces and the fixed set (zeros are stored too), so the pattern is
+ * the same every step. */
+static meshd_status assemble_cotan(struct fairing *fw, meshd_sparse **a, meshd_run *run)
+{
+    const meshd_mesh *m = fw->m;
+    meshd_mesh view = *m; /* borrowed connectivity, current positions; never freed */
+    view.positions = (double *)fw->x;
+    meshd_vertex_geometry(&view, NULL, fw->mass, NULL, NULL);
+    meshd_triplets_clear(fw->t);
+    add_mass(fw, fw->b);
+    for (size_t f = 0; f < m->face_count; f++) {
+        meshd_status st = meshd_run_poll(run, f, m->face_count);
+        if (st) return st;
+        const int32_t *v = m->faces + 3 * f;
+        for (int k = 0; k < 3; k++) {
+            int32_t p = v[k], q = v[(k + 1) % 3], r = v[(k + 2) % 3];
+            /* the corner at p faces the edge qr: L_qr += cot / 2 */
+            double w = 0.5 * meshd_cot_at(fw->x + 3 * (size_t)p, fw->x + 3 * (size_t)q,
+                                          fw->x + 3 * (size_t)r);
+            couple(fw, q, r, fw->h * w, fw->b);
+        }
+    }
+    return meshd_sparse_from_triplets_sym(fw->t, a, run);
+}
+
+/* The uniform system (once): A = D - h L_graph on the free vertices. */
+static meshd_status assemble_uniform(struct fairing *fw, const meshd_adjacency *adj,
+                                     meshd_sparse **a, meshd_run *run)
+{
+    meshd_triplets_clear(fw->t);
+    add_mass(fw, NULL);
+    for (size_t v = 0; v < fw->nv; v++) {
+        meshd_status st = meshd_run_poll(run, v, fw->nv);
+        if (st) return st;
+        for (uint32_t e = adj->start[v]; e < adj->start[v + 1]; e++)
+            if ((size_t)adj->neighbor[e] > v) couple(fw, (int32_t)v, adj->neighbor[e], fw->h, NULL);
+    }
+    return meshd_sparse_from_triplets_sym(fw->t, a, run);
+}
+
+/* The uniform right-hand side of the current positions: D x + h (columns of the fixed). */
+static void rhs_uniform(struct fairing *fw, const meshd_adjacency *adj)
+{
+    size_t n = fw->nfree;
+    for (size_t v = 0; v < fw->nv; v++) {
+        int32_t fv = fw->index[v];
+        if (fv < 0) continue;
+        for (int c = 0; c < 3; c++) fw->b[c * n + (size_t)fv] = fw->mass[v] * fw->x[3 * v + c];
+        for (uint32_t e = adj->start[v]; e < adj->start[v + 1]; e++) {
+            size_t j = (size_t)adj->neighbor[e];
+            if (fw->index[j] < 0)
+                for (int c = 0; c < 3; c++) fw->b[c * n + (size_t)fv] += fw->h * fw->x[3 * j + c];
+        }
+    }
+}
+
+/* Scale x about its vertex centroid so that the enclosed volume is v0 again; fixed
+ * vertices stay where they are. Returns false (x untouched) when the volume vanished or
+ * changed sign, where no scaling can restore it. */
+static bool rescale_volume(const struct fairing *fw, double *x, double v0)
+{
+    double v = meshd_smooth_volume(fw->m, x);
+    double ratio = v0 / v;
+    if (!(ratio > 0) || !isfinite(ratio)) return false;
+    double scale = cbrt(ratio), centroid[3] = {0, 0, 0};
+    for (size_t i = 0; i < fw->nv; i++)
+        for (int c = 0; c < 3; c++) centroid[c] += x[3 * i + c];
+    for (int c = 0; c < 3; c++) centroid[c] /= (double)fw->nv;
+    for (size_t i = 0; i < fw->nv; i++)
+        if (fw->index[i] >= 0)
+            for (int c = 0; c < 3; c++) x[3 * i + c] = centroid[c] + scale * (x[3 * i + c] - centroid[c]);
+    return true;
+}
+
+/* Enter the part [a, b] of step `it` of n within the caller's stage [lo, hi]. */
+static void step_stage(meshd_run *run, const char *name, double lo, double hi, unsigned it,
+                       unsigned n, double a, double b)
+{
+    double w = (hi - lo) / n;
+    meshd_run_stage(run, name, lo + w * (it + a), lo + w * (it + b));
+}
+
+/* Implicit fairing steps on s->x (see smooth.h and the comment at the top).
+ * On failure s->x and s->iterations_run are restored (a copy of x is kept for that). */
+meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_params *p,
+                                   meshd_run *run)
+{
+    meshd_smooth_params defaults;
+    if (!p) {
+        meshd_smooth_params_init(&defaults);
+        p = &defaults;
+    }
+    const meshd_mesh *m = s->mesh;
+    size_t nv = m->vertex_count;
+    bool cotan = p->weights == MESHD_WEIGHTS_COTAN;
+    if (!(p->time_step > 0) || !isfinite(p->time_step))
+        return meshd_fail_param(run, MESHD_E_PARAM, "time_step",
+                                "implicit fairing: time_step = %g must be positive", p->time_step);
+    if (p->iterations == 0 || nv == 0) return MESHD_OK;
+
+    /* the caller's stage, which is split over the steps and restored at the end */
+    double lo = run ? run->stage_lo : 0, hi = run ? run->stage_hi : 1;
+    const char *outer = run ? run->stage : "";
+    meshd_status st = MESHD_OK;
+    struct fairing fw = {.m = m, .x = s->x, .nv = nv};
+    meshd_adjacency *adj = NULL;
+    meshd_sparse *a = NULL;
+    meshd_cholesky *ch = NULL;
+    double *backup = NULL, *sol = NULL;
+    unsigned iterations_before = s->iterations_run;
+    double t_analyze = 0, t_factorize = 0, t_solve = 0, t;
+    bool closed = true, rescaled = true;
+
+    step_stage(run, "implicit fairing: setup", lo, hi, 0, p->iterations, 0, 0.1);
+    if (!(adj = meshd_adjacency_build(m, run))) {
+        st = run && run->status ? run->status : MESHD_E_NOMEM;
+        goto done;
+    }
+    fw.index = meshd_malloc_array(nv, sizeof(int32_t));
+    fw.mass = meshd_malloc_array(nv, sizeof(double));
+    backup = meshd_malloc_array(nv, 3 * sizeof(double));
+    if (!fw.index || !fw.mass || !backup) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "implicit fairing: out of memory for %zu vertices", nv);
+        goto done;
+    }
+    memcpy(backup, s->x, nv * 3 * sizeof(double));
+    for (size_t v = 0; v < nv; v++) {
+        uint32_t deg = adj->start[v + 1] - adj->start[v];
+        bool pinned = (s->fixed && s->fixed[v]) || deg == 0;
+        fw.index[v] = pinned ? -1 : (int32_t)fw.nfree++;
+        fw.mass[v] = deg; /* the uniform mass; the cotan one is set per step */
+        for (uint32_t e = adj->start[v]; e < adj->start[v + 1]; e++)
+            if (adj->faces[e] == 1) closed = false;
+    }
+    if (fw.nfree == 0) goto done; /* everything fixed: nothing moves */
+    fw.h = cotan ? p->time_step * s->mean_edge * s->mean_edge : p->time_step;
+    fw.b = meshd_malloc_array(fw.nfree, 3 * sizeof(double));
+    sol = meshd_malloc_array(fw.nfree, 3 * sizeof(double));
+    if (!fw.b || !sol) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "implicit fairing: out of memory for %zu unknowns", fw.nfree);
+        goto done;
+    }
+    /* per face: three off-diagonal entries and six diagonal ones, plus the masses */
+    size_t hint = cotan ? 9 * m->face_count + nv : 3 * (size_t)adj->start[nv] / 2 + nv;
+    if (!(fw.t = meshd_triplets_create(fw.nfree, fw.nfree, hint, run))) {
+        st = MESHD_E_NOMEM;
+        goto done;
+    }
+    double v0 = p->preserve_volume && closed ? meshd_smooth_volume(m, s->x) : 0;
+
+    for (unsigned it = 0; it < p->iterations; it++) {
+        if (cotan || it == 0) {
+            step_stage(run, "implicit fairing: assemble", lo, hi, it, p->iterations, it ? 0 : 0.1, 0.5);
+            if ((st = meshd_run_poll(run, 0, 1))) goto done;
+            meshd_sparse_free(a);
+            a = NULL;
+            st = cotan ? assemble_cotan(&fw, &a, run) : assemble_uniform(&fw, adj, &a, run);
+            if (st) goto done;
+            step_stage(run, "implicit fairing: factorize", lo, hi, it, p->iterations, 0.5, 0.8);
+            if (!ch) {
+                t = meshd_now();
+                st = meshd_cholesky_analyze(a, &ch, run);
+                t_analyze += meshd_now() - t;
+                if (st) goto done;
+            }
+            t = meshd_now();
+            st = meshd_cholesky_factorize(ch, a, run);
+            t_factorize += meshd_now() - t;
+            if (st) goto done;
+        }
+        if (!cotan) rhs_uniform(&fw, adj);
+        step_stage(run, "implicit fairing: solve", lo, hi, it, p->iterations, 0.8, 1.0);
+        if ((st = meshd_run_poll(run, 0, 1))) goto done;
+        t = meshd_now();
+        st = meshd_cholesky_solve(ch, fw.b, 3, sol, run);
+        t_solve += meshd_now() - t;
+        if (st) goto done;
+        for (size_t v = 0; v < nv; v++) {
+            int32_t fv = fw.index[v];
+            if (fv >= 0)
+                for (int c = 0; c < 3; c++) s->x[3 * v + c] = sol[(size_t)c * fw.nfree + (size_t)fv];
+        }
+        if (p->preserve_volume && closed && !rescale_volume(&fw, s->x, v0)) rescaled = false;
+        for (size_t i = 0; i < 3 * nv; i++)
+            if (!isfinite(s->x[i])) {
+                st = meshd_fail(run, MESHD_E_SOLVER,
+                                "implicit step %u produced non-finite positions (degenerate triangles?)",
+                                it + 1);
+                goto done;
+            }
+        s->iterations_run = iterations_before + it + 1;
+        if ((st = meshd_run_poll(run, 1, 1))) goto done;
+    }
+    const char *preserved = !closed ? "no (open mesh)" : rescaled ? "yes" : "no (volume vanished)";
+    if (p->preserve_volume && s->stats && meshd_stats_set_str(s->stats, "volume_preserved", preserved)) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "implicit fairing: out of memory for stats");
+        goto done;
+    }
+    if (s->stats &&
+        (meshd_stats_set_num(s->stats, "time_analyze_s", t_analyze) ||
+         meshd_stats_set_num(s->stats, "time_factorize_s", t_factorize) ||
+         meshd_stats_set_num(s->stats, "time_solve_s", t_solve) ||
+         meshd_stats_set_num(s->stats, "factor_nnz", (double)meshd_cholesky_factor_nnz(ch)))) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "implicit fairing: out of memory for stats");
+        goto done;
+    }
+done:
+    s->solver_time += t_analyze + t_factorize + t_solve;
+    if (st && backup) {
+        memcpy(s->x, backup, nv * 3 * sizeof(double));
+        s->iterations_run = iterations_before;
+    }
+    if (run) { /* the caller's stage again, without reporting its start (no step back) */
+        run->stage = outer;
+        run->stage_lo = lo;
+        run->stage_hi = hi;
+    }
+    meshd_triplets_free(fw.t);
+    meshd_sparse_free(a);
+    meshd_cholesky_free(ch);
+    meshd_adjacency_free(adj);
+    meshd_free(fw.index);
+    meshd_free(fw.mass);
+    meshd_free(fw.b);
+    meshd_free(sol);
+    meshd_free(backup);
+    return st;
+}

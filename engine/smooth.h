@@ -1,0 +1,99 @@
+/* smooth: mesh smoothing, the operation "smooth".
+ *
+ * Methods:
+ * - laplacian: explicit steps x <- x + lambda L x (Taubin 1995, §2): uniform weights
+ *   (L x)_i = mean of the neighbours - x_i, or cotan weights normalized by the vertex area,
+ *   (L x)_i = (1 / (2 A_i)) sum (cot a + cot b)(x_j - x_i) with the mixed Voronoi area.
+ * - taubin: alternating steps with lambda > 0 and mu < -lambda (Taubin, "A signal
+ *   processing approach to fair surface design", SIGGRAPH 1995), mu from the pass-band
+ *   frequency k_pb = 1/lambda + 1/mu unless given: the low frequencies pass, the high ones
+ *   are damped, and a sphere does not shrink as under plain Laplacian smoothing.
+ * - implicit: backward Euler (M - h L) x' = M x (Desbrun, Meyer, Schröder, Barr,
+ *   "Implicit fairing of irregular meshes using diffusion and curvature flow", SIGGRAPH
+ *   1999) with the cotan L and mixed-area M rebuilt each step (analyzed once, factorized
+ *   per step), h = time_step x (mean edge length)^2; or the graph Laplacian with
+ *   M = diag(valence), h = time_step (dimensionless), factorized once; x, y, z solved
+ *   together; preserve_volume rescales a closed mesh about its centroid to its volume.
+ * - lmo: Laplacian mesh optimization (Nealen, Igarashi, Sorkine, Alexa, "Laplacian mesh
+ *   optimization", GRAPHITE 2006): least squares over [W_L L; W_P] x = [W_L b; W_P x0],
+ *   smoothing mode b = 0, triangle-shape mode L = L_uniform and b = L_cot x0 (which
+ *   improves triangle shapes while keeping the surface); positional weights constant or
+ *   growing with the curvature so features stay.
+ * Every method: fix_boundary keeps boundary vertices where they are; the output has the
+ * field "displacement" (3) = x' - x; stats give iterations, volume before and after,
+ * mean and max displacement relative to the bbox diagonal, time per stage, solver time. */
+#ifndef MESHD_SMOOTH_H
+#define MESHD_SMOOTH_H
+
+#include <stdbool.h>
+
+#include "mesh.h"
+#include "ops.h"
+#include "run.h"
+#include "sparse.h"
+#include "stats.h"
+
+typedef enum { MESHD_SMOOTH_LAPLACIAN, MESHD_SMOOTH_TAUBIN, MESHD_SMOOTH_IMPLICIT, MESHD_SMOOTH_LMO } meshd_smooth_method;
+typedef enum { MESHD_WEIGHTS_UNIFORM, MESHD_WEIGHTS_COTAN } meshd_smooth_weights;
+typedef enum { MESHD_LMO_SMOOTH, MESHD_LMO_SHAPE } meshd_lmo_mode;
+typedef enum { MESHD_POSITION_CONSTANT, MESHD_POSITION_CURVATURE } meshd_position_weighting;
+
+typedef struct meshd_smooth_params {
+    meshd_smooth_method method;
+    meshd_smooth_weights weights;
+    unsigned iterations;
+    bool fix_boundary;
+    double lambda;            /* laplacian, taubin */
+    double mu;                /* taubin; 0 = from pass_band */
+    double pass_band;         /* taubin */
+    double time_step;         /* implicit, in units of the mean edge length squared */
+    bool preserve_volume;     /* implicit (closed meshes) */
+    meshd_lmo_mode lmo_mode;  /* lmo */
+    double smoothness_weight; /* lmo: W_L */
+    double position_weight;   /* lmo: W_P */
+    meshd_position_weighting position_weighting; /* lmo */
+} meshd_smooth_params;
+
+/* Defaults (those of the operation table). */
+void meshd_smooth_params_init(meshd_smooth_params *p);
+
+/* Smooth `in` into a new mesh with the field "displacement".
+ * pre: valid triangle mesh. p: NULL for defaults. stats may be NULL.
+ * Returns MESHD_OK, MESHD_E_PARAM (inconsistent parameters, e.g. mu >= -lambda),
+ * MESHD_E_SOLVER (a system CHOLMOD cannot factor), MESHD_E_NOMEM, MESHD_E_CANCELED,
+ * MESHD_E_TIMEOUT; *out untouched on failure. */
+meshd_status meshd_smooth(const meshd_mesh *in, const meshd_smooth_params *p, meshd_mesh **out,
+                          meshd_stats *stats, meshd_run *run);
+
+/* The operation table entry "smooth". */
+extern const meshd_op meshd_op_smooth;
+
+/* ---- shared by the methods (smooth.c), for fairing.c and lmo.c ---- */
+
+/* What a method gets: the positions to update in place (3 per vertex, interleaved), which
+ * vertices are fixed (NULL: none), and the stats to add its own entries to. */
+typedef struct meshd_smooth_state {
+    const meshd_mesh *mesh;   /* the input (connectivity and original positions) */
+    double *x;                /* current positions, 3 * vertex_count, updated in place */
+    const bool *fixed;        /* vertex_count, or NULL */
+    meshd_stats *stats;       /* may be NULL */
+    double mean_edge;         /* of the input */
+    double solver_time;       /* seconds in CHOLMOD (analyze + factorize + solve), summed */
+    unsigned iterations_run;
+} meshd_smooth_state;
+
+/* Implicit fairing (fairing.c). */
+meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_params *p,
+                                   meshd_run *run);
+/* Laplacian mesh optimization (lmo.c). */
+meshd_status meshd_smooth_lmo(meshd_smooth_state *s, const meshd_smooth_params *p,
+                              meshd_run *run);
+
+/* The mesh with positions x instead of its own (shares nothing; caller frees). */
+meshd_mesh *meshd_smooth_with_positions(const meshd_mesh *m, const double *x, meshd_run *run);
+
+/* Enclosed volume of the mesh with positions x (divergence theorem; meaningful for closed
+ * oriented meshes). */
+double meshd_smooth_volume(const meshd_mesh *m, const double *x);
+
+#endif

@@ -1,0 +1,280 @@
+/* The smooth operation: explicit Laplacian and Taubin steps, and what every method shares
+ * (fixed boundary, displacement field, stats, parameter checks, cancel, allocation). */
+#include "testutil.h"
+
+#include <string.h>
+
+#include "alloc.h"
+#include "shapes.h"
+#include "smooth.h"
+
+/* A unit icosphere with radial noise of +-amp (fixed seed). */
+static meshd_mesh *noisy_sphere(unsigned subdiv, double amp)
+{
+    meshd_mesh *m = meshd_shape_sphere(1, subdiv, NULL);
+    uint64_t rng = 42;
+    for (size_t v = 0; v < m->vertex_count; v++) {
+        double f = 1 + amp * (2 * meshd_shape_random(&rng) - 1);
+        for (int k = 0; k < 3; k++) m->positions[3 * v + k] *= f;
+    }
+    return m;
+}
+
+/* Standard deviation of |x| over the vertices, relative to the mean. */
+static double radius_spread(const meshd_mesh *m, double *mean_out)
+{
+    double sum = 0, sq = 0;
+    for (size_t v = 0; v < m->vertex_count; v++) {
+        const double *p = m->positions + 3 * v;
+        double r = sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+        sum += r, sq += r * r;
+    }
+    double n = (double)m->vertex_count, mean = sum / n;
+    if (mean_out) *mean_out = mean;
+    return sqrt(fmax(sq / n - mean * mean, 0)) / mean;
+}
+
+static meshd_mesh *smooth(const meshd_mesh *in, const meshd_smooth_params *p, meshd_stats **stats)
+{
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_stats *s = meshd_stats_create(NULL);
+    meshd_mesh *out = NULL;
+    if (meshd_smooth(in, p, &out, s, &run)) fail_msg("smooth failed: %s", run.message);
+    if (stats)
+        *stats = s;
+    else
+        meshd_stats_free(s);
+    return out;
+}
+
+static double stat(const meshd_stats *s, const char *key)
+{
+    const meshd_stat *e = meshd_stats_get(s, key);
+    if (!e) fail_msg("no stat %s", key);
+    return e->number;
+}
+
+static void test_laplacian_smooths_and_shrinks_a_noisy_sphere(void **state)
+{
+    (void)state;
+    meshd_mesh *in = noisy_sphere(4, 0.02);
+    double before = radius_spread(in, NULL);
+    for (int w = 0; w < 2; w++) {
+        meshd_smooth_params p;
+        meshd_smooth_params_init(&p);
+        p.method = MESHD_SMOOTH_LAPLACIAN;
+        p.weights = w;
+        p.iterations = 10;
+        meshd_stats *s;
+        meshd_mesh *out = smooth(in, &p, &s);
+        double mean, after = radius_spread(out, &mean);
+        print_message("laplacian %s: radius spread %.4f -> %.4f, volume %+.2f%%\n",
+                      w ? "cotan" : "uniform", before, after, 100 * stat(s, "volume_change_relative"));
+        assert_true(after < before / 4);
+        assert_true(stat(s, "volume_change_relative") < -0.01); /* it shrinks */
+        meshd_stats_free(s);
+        meshd_mesh_free(out);
+    }
+    meshd_mesh_free(in);
+}
+
+static void test_taubin_smooths_without_shrinking(void **state)
+{
+    (void)state;
+    meshd_mesh *in = noisy_sphere(4, 0.02);
+    double before = radius_spread(in, NULL);
+    for (int w = 0; w < 2; w++) {
+        meshd_smooth_params p;
+        meshd_smooth_params_init(&p);
+        p.method = MESHD_SMOOTH_TAUBIN;
+        p.weights = w;
+        p.iterations = 10;
+        meshd_stats *s;
+        meshd_mesh *out = smooth(in, &p, &s);
+        double after = radius_spread(out, NULL);
+        double dv = stat(s, "volume_change_relative");
+        print_message("taubin %s: radius spread %.4f -> %.4f, volume %+.3f%%, mu %.4f\n",
+                      w ? "cotan" : "uniform", before, after, 100 * dv, stat(s, "mu"));
+        assert_true(after < before / 2.5);
+        assert_true(fabs(dv) < 0.02); /* within 2 % where plain Laplacian loses more */
+        assert_near(stat(s, "mu"), 1.0 / (0.1 - 2.0), 1e-12);
+        meshd_stats_free(s);
+        meshd_mesh_free(out);
+    }
+    meshd_mesh_free(in);
+}
+
+static void test_fixed_boundary_stays_and_noisy_plane_flattens(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_grid(20, NULL);
+    uint64_t rng = 7;
+    double zmax = 0;
+    for (size_t v = 0; v < in->vertex_count; v++) {
+        double x = in->positions[3 * v], y = in->positions[3 * v + 1];
+        if (x > 0 && x < 1 && y > 0 && y < 1) in->positions[3 * v + 2] = 0.01 * (2 * meshd_shape_random(&rng) - 1);
+        zmax = fmax(zmax, fabs(in->positions[3 * v + 2]));
+    }
+    for (int method = MESHD_SMOOTH_LAPLACIAN; method <= MESHD_SMOOTH_TAUBIN; method++) {
+        meshd_smooth_params p;
+        meshd_smooth_params_init(&p);
+        p.method = method;
+        p.iterations = 30;
+        meshd_mesh *out = smooth(in, &p, NULL);
+        const meshd_field *d = meshd_mesh_field(out, false, "displacement");
+        assert_non_null(d);
+        double after = 0;
+        for (size_t v = 0; v < out->vertex_count; v++) {
+            double x = in->positions[3 * v], y = in->positions[3 * v + 1];
+            bool rim = x == 0 || x == 1 || y == 0 || y == 1;
+            if (rim) /* boundary vertices do not move at all */
+                for (int k = 0; k < 3; k++) assert_true(out->positions[3 * v + k] == in->positions[3 * v + k]);
+            after = fmax(after, fabs(out->positions[3 * v + 2]));
+            for (int k = 0; k < 3; k++)
+                assert_near(d->data[3 * v + k], out->positions[3 * v + k] - in->positions[3 * v + k], 0);
+        }
+        print_message("%s: max |z| %.4f -> %.4f\n", method ? "taubin" : "laplacian", zmax, after);
+        /* Taubin passes low frequencies by design: it flattens less in the max norm */
+        assert_true(after < zmax / (method == MESHD_SMOOTH_TAUBIN ? 2 : 5));
+        meshd_mesh_free(out);
+    }
+    meshd_mesh_free(in);
+}
+
+static void test_explicit_steps_blow_up_where_the_implicit_step_is_stable(void **state)
+{
+    (void)state;
+    /* explicit cotan steps are only conditionally stable: on needle triangles a factor
+     * that is fine on a regular mesh overshoots; the run must end in a clear error, never
+     * with NaN in the output */
+    meshd_mesh *in = meshd_shape_torus(1, 0.4, 48, 24, 0.38, true, 11, NULL);
+    meshd_smooth_params p;
+    meshd_smooth_params_init(&p);
+    p.method = MESHD_SMOOTH_LAPLACIAN;
+    p.lambda = 1;
+    p.iterations = 10000;
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *out = NULL;
+    meshd_status st = meshd_smooth(in, &p, &out, NULL, &run);
+    if (st == MESHD_OK) {
+        for (size_t i = 0; i < 3 * out->vertex_count; i++) assert_true(isfinite(out->positions[i]));
+        meshd_mesh_free(out);
+    } else {
+        assert_int_equal(st, MESHD_E_SOLVER);
+        assert_non_null(strstr(run.message, "implicit"));
+    }
+    meshd_mesh_free(in);
+}
+
+static void test_taubin_rejects_mu_not_below_minus_lambda(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_sphere(1, 1, NULL);
+    meshd_smooth_params p;
+    meshd_smooth_params_init(&p);
+    p.method = MESHD_SMOOTH_TAUBIN;
+    p.mu = -0.3; /* lambda 0.5 */
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *out = (meshd_mesh *)0x1;
+    assert_int_equal(meshd_smooth(in, &p, &out, NULL, &run), MESHD_E_PARAM);
+    assert_string_equal(run.param, "mu");
+    assert_ptr_equal(out, (meshd_mesh *)0x1);
+    meshd_mesh_free(in);
+}
+
+static void test_defaults_come_from_the_table(void **state)
+{
+    (void)state;
+    meshd_smooth_params p;
+    meshd_smooth_params_init(&p);
+    assert_int_equal(p.method, MESHD_SMOOTH_IMPLICIT);
+    assert_int_equal(p.weights, MESHD_WEIGHTS_COTAN);
+    assert_true(p.fix_boundary && p.preserve_volume);
+    assert_near(p.lambda, 0.5, 0);
+    assert_near(p.pass_band, 0.1, 0);
+}
+
+static void test_cancel_stops_between_iterations(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_sphere(1, 3, NULL);
+    meshd_smooth_params p;
+    meshd_smooth_params_init(&p);
+    p.method = MESHD_SMOOTH_TAUBIN;
+    p.iterations = 1000;
+    atomic_int cancel = 1;
+    meshd_run run;
+    meshd_run_init(&run);
+    run.cancel = &cancel;
+    meshd_mesh *out = (meshd_mesh *)0x1;
+    assert_int_equal(meshd_smooth(in, &p, &out, NULL, &run), MESHD_E_CANCELED);
+    assert_ptr_equal(out, (meshd_mesh *)0x1);
+    meshd_mesh_free(in);
+}
+
+static void test_each_allocation_failure_is_reported(void **state)
+{
+    (void)state;
+    meshd_mesh *in = noisy_sphere(1, 0.02);
+    for (int method = MESHD_SMOOTH_LAPLACIAN; method <= MESHD_SMOOTH_TAUBIN; method++) {
+        meshd_smooth_params p;
+        meshd_smooth_params_init(&p);
+        p.method = method;
+        long n;
+        for (n = 0; n < 10000; n++) {
+            meshd_run run;
+            meshd_run_init(&run);
+            meshd_stats *s = meshd_stats_create(NULL);
+            meshd_mesh *out = (meshd_mesh *)0x1;
+            meshd_alloc_fail_at(n);
+            meshd_status st = meshd_smooth(in, &p, &out, s, &run);
+            meshd_alloc_fail_at(-1);
+            meshd_stats_free(s);
+            if (st == MESHD_OK) {
+                meshd_mesh_free(out);
+                break;
+            }
+            assert_int_equal(st, MESHD_E_NOMEM);
+            assert_ptr_equal(out, (meshd_mesh *)0x1);
+        }
+        assert_true(n > 0 && n < 10000);
+    }
+    meshd_mesh_free(in);
+}
+
+static void test_degenerate_triangles_give_finite_output(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_grid(6, NULL);
+    memcpy(in->positions + 3 * 8, in->positions + 3 * 9, 3 * sizeof(double));
+    for (int method = MESHD_SMOOTH_LAPLACIAN; method <= MESHD_SMOOTH_TAUBIN; method++)
+        for (int w = 0; w < 2; w++) {
+            meshd_smooth_params p;
+            meshd_smooth_params_init(&p);
+            p.method = method;
+            p.weights = w;
+            meshd_mesh *out = smooth(in, &p, NULL);
+            for (size_t i = 0; i < 3 * out->vertex_count; i++) assert_true(isfinite(out->positions[i]));
+            meshd_mesh_free(out);
+        }
+    meshd_mesh_free(in);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_laplacian_smooths_and_shrinks_a_noisy_sphere),
+        cmocka_unit_test(test_taubin_smooths_without_shrinking),
+        cmocka_unit_test(test_fixed_boundary_stays_and_noisy_plane_flattens),
+        cmocka_unit_test(test_explicit_steps_blow_up_where_the_implicit_step_is_stable),
+        cmocka_unit_test(test_taubin_rejects_mu_not_below_minus_lambda),
+        cmocka_unit_test(test_defaults_come_from_the_table),
+        cmocka_unit_test(test_cancel_stops_between_iterations),
+        cmocka_unit_test(test_each_allocation_failure_is_reported),
+        cmocka_unit_test(test_degenerate_triangles_give_finite_output),
+    };
+    return cmocka_run_group_tests_name("smooth", tests, NULL, NULL);
+}
