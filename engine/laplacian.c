@@ -15,6 +15,7 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
     if (angle_sum) memset(angle_sum, 0, nv * sizeof(double));
     if (laplace) memset(laplace, 0, 3 * nv * sizeof(double));
     const double *x = m->positions;
+    bool need_angles = normal || angle_sum; /* atan2 is most of the cost of a face */
 
     for (size_t f = 0; f < m->face_count; f++) {
         const int32_t *t = m->faces + 3 * f;
@@ -28,16 +29,16 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
         double n[3];
         meshd_cross3(n, e[1], e[2]); /* (p1 - p0) x (p2 - p0): twice the area vector */
         double dbl_area = sqrt(meshd_dot3(n, n));
-        double cot[3], angle[3], a2 = dbl_area * dbl_area;
+        double cot[3], angle[3] = {0, 0, 0}, a2 = dbl_area * dbl_area;
         for (int k = 0; k < 3; k++) {
             /* corner k between sides to k+1 (= e[k+2]) and to k+2 (= -e[k+1]) */
             double d = -meshd_dot3(e[(k + 2) % 3], e[(k + 1) % 3]);
             /* guarded cot: 0 when |cross| <= 1e-15 |u||v| (compared squared: no sqrt) */
             cot[k] = a2 > 1e-30 * l2[(k + 2) % 3] * l2[(k + 1) % 3] ? d / dbl_area : 0.0;
-            if (k < 2) angle[k] = atan2(dbl_area, d);
+            if (k < 2 && need_angles) angle[k] = atan2(dbl_area, d);
         }
         /* the angles of a triangle sum to pi: one atan2 fewer per face */
-        angle[2] = fmax(M_PI - angle[0] - angle[1], 0.0);
+        if (need_angles) angle[2] = fmax(M_PI - angle[0] - angle[1], 0.0);
         if (area) {
             double A = 0.5 * dbl_area;
             int obtuse = -1;
