@@ -125,13 +125,14 @@ static void rhs_uniform(struct fairing *fw, const meshd_adjacency *adj)
 }
 
 /* Scale x about its vertex centroid so that the enclosed volume is v0 again; fixed
- * vertices stay where they are. Returns false (x untouched) when the volume vanished or
- * changed sign, where no scaling can restore it. */
+ * vertices stay where they are. Returns false (x untouched) when the volume vanished,
+ * changed sign or fell below 1/8 of v0 in one step (a coarse mesh collapsing toward a
+ * sheet): scaling that back would blow the mesh up rather than restore its shape. */
 static bool rescale_volume(const struct fairing *fw, double *x, double v0)
 {
     double v = meshd_smooth_volume(fw->m, x);
     double ratio = v0 / v;
-    if (!(ratio > 0) || !isfinite(ratio)) return false;
+    if (!(ratio > 0) || !isfinite(ratio) || ratio > 8) return false;
     double scale = cbrt(ratio), centroid[3] = {0, 0, 0};
     for (size_t i = 0; i < fw->nv; i++)
         for (int c = 0; c < 3; c++) centroid[c] += x[3 * i + c];
@@ -259,9 +260,12 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
                 goto done;
             }
         s->iterations_run = iterations_before + it + 1;
+        /* the mesh collapsed (a coarse closed mesh under curvature flow): further steps would
+         * only factor a singular system; keep what there is and say so in the stats */
+        if (!rescaled) break;
         if ((st = meshd_run_poll(run, 1, 1))) goto done;
     }
-    const char *preserved = !closed ? "no (open mesh)" : rescaled ? "yes" : "no (volume vanished)";
+    const char *preserved = !closed ? "no (open mesh)" : rescaled ? "yes" : "no (the volume collapsed: stopped early)";
     if (p->preserve_volume && s->stats && meshd_stats_set_str(s->stats, "volume_preserved", preserved)) {
         st = meshd_fail(run, MESHD_E_NOMEM, "implicit fairing: out of memory for stats");
         goto done;

@@ -36,6 +36,8 @@ struct jobs {
     pthread_t *threads;
     size_t nthreads;
     bool stopping;
+    bool draining;                /* set under the lock by jobs_drain: no new job after it */
+    pthread_mutex_t persist_lock; /* records are written in the order of their snapshots */
     char dir[1100];               /* DIR/jobs, "" without a data dir */
 };
 
@@ -48,6 +50,15 @@ const char *jobs_status_name(enum job_status s)
 static bool is_final(enum job_status s)
 {
     return s == JOB_SUCCEEDED || s == JOB_FAILED || s == JOB_CANCELED;
+}
+
+/* 32 lowercase hex characters: an id, and so a safe file name. */
+static bool is_id(const char *s)
+{
+    size_t n = 0;
+    for (; s[n]; n++)
+        if (!((s[n] >= '0' && s[n] <= '9') || (s[n] >= 'a' && s[n] <= 'f'))) return false;
+    return n == 32;
 }
 
 static size_t hash(const char *id)
@@ -159,6 +170,7 @@ static cJSON *describe(const struct job *j)
 static void persist(struct jobs *js, struct job *j)
 {
     if (!js->dir[0]) return;
+    pthread_mutex_lock(&js->persist_lock);
     pthread_mutex_lock(&js->lock);
     cJSON *o = describe(j);
     if (o) {
@@ -171,6 +183,7 @@ static void persist(struct jobs *js, struct job *j)
     char path[1200];
     snprintf(path, sizeof path, "%s/%s.json", js->dir, j->id);
     if (!o || files_write_json(path, o)) log_event("error", "job write", "id=%s path=%s", j->id, path);
+    pthread_mutex_unlock(&js->persist_lock);
     cJSON_Delete(o);
 }
 
@@ -196,15 +209,17 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
     const char *mesh = cJSON_GetStringValue(cJSON_GetObjectItem(o, "mesh"));
     const char *status = cJSON_GetStringValue(cJSON_GetObjectItem(o, "status"));
     const meshd_op *op = meshd_ops_find(opname);
-    if (!id || strlen(id) != 32 || !op || !mesh || !status) return NULL;
+    if (!id || !is_id(id) || !op || !mesh || !is_id(mesh) || !status) return NULL;
     struct job *j = calloc(1, sizeof *j);
     if (!j) return NULL;
     snprintf(j->id, sizeof j->id, "%s", id);
     snprintf(j->mesh_id, sizeof j->mesh_id, "%s", mesh);
     j->op = op;
     meshd_params_init(&j->params, op);
-    const cJSON *p;
-    cJSON_ArrayForEach(p, cJSON_GetObjectItem(o, "params")) {
+    const cJSON *p, *params = cJSON_GetObjectItem(o, "params");
+    if (!cJSON_IsObject(params)) params = NULL;
+    cJSON_ArrayForEach(p, params) {
+        if (!p->string) continue;
         if (cJSON_IsNumber(p)) meshd_params_set_number(&j->params, p->string, p->valuedouble, NULL);
         if (cJSON_IsBool(p)) meshd_params_set_bool(&j->params, p->string, cJSON_IsTrue(p), NULL);
         if (cJSON_IsString(p)) meshd_params_set_string(&j->params, p->string, p->valuestring, NULL);
@@ -262,7 +277,7 @@ static void load_dir(struct jobs *js)
         bool was_running = false;
         struct job *j = o ? load_job(js, o, &was_running) : NULL;
         cJSON_Delete(o);
-        if (!j || find(js, j->id)) {
+        if (!j || strncmp(j->id, de->d_name, 32) != 0 || find(js, j->id)) {
             free(j);
             continue;
         }
@@ -404,6 +419,7 @@ struct jobs *jobs_create(struct server *srv)
     if (!js) return NULL;
     js->srv = srv;
     pthread_mutex_init(&js->lock, NULL);
+    pthread_mutex_init(&js->persist_lock, NULL);
     pthread_cond_init(&js->work, NULL);
     pthread_cond_init(&js->idle, NULL);
     js->qcap = (size_t)srv->cfg.queue;
@@ -452,6 +468,7 @@ void jobs_free(struct jobs *js)
     pthread_cond_destroy(&js->work);
     pthread_cond_destroy(&js->idle);
     pthread_mutex_destroy(&js->lock);
+    pthread_mutex_destroy(&js->persist_lock);
     free(js);
 }
 
@@ -479,12 +496,13 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const mesh
     j->waiter = waiter;
     j->refs = 3; /* the table, the queue, the caller */
     pthread_mutex_lock(&js->lock);
-    if (js->qlen == js->qcap) {
+    if (js->qlen == js->qcap || js->draining) {
+        enum submit_result why = js->draining ? SUBMIT_DRAINING : SUBMIT_QUEUE_FULL;
         pthread_mutex_unlock(&js->lock);
         j->input = NULL;
         store_release(js->srv->store, input);
         free(j);
-        return SUBMIT_QUEUE_FULL;
+        return why;
     }
     insert(js, j);
     js->queue[(js->qhead + js->qlen) % js->qcap] = j;
@@ -557,12 +575,14 @@ int jobs_cancel(struct jobs *js, const char *id)
     } else if (j) {
         r = -2;
     }
+    if (input) j->refs++; /* held while it is written and logged below */
     pthread_mutex_unlock(&js->lock);
     if (input) {
         store_release(js->srv->store, input);
         persist(js, j);
         metrics_job(js->srv->metrics, j->op->name, "canceled", 0);
         log_event("info", "job", "id=%s op=%s status=canceled", j->id, j->op->name);
+        jobs_release(js, j);
     }
     return r;
 }
@@ -632,12 +652,16 @@ void jobs_expire(struct jobs *js, double now)
 void jobs_drain(struct jobs *js, double grace)
 {
     pthread_mutex_lock(&js->lock);
+    js->draining = true;
     struct stored *inputs[1024];
-    size_t ninputs = 0;
+    size_t ninputs = 0, canceled = 0;
+    const char *op = NULL;
     for (size_t i = 0; i < js->qlen; i++) {
         struct job *j = js->queue[(js->qhead + i) % js->qcap];
         if (j->status != JOB_QUEUED) continue;
         cancel_queued(js, j, "the daemon is shutting down");
+        canceled++;
+        op = j->op->name;
         if (ninputs < 1024) inputs[ninputs++] = j->input, j->input = NULL;
     }
     struct timespec until;
@@ -653,6 +677,7 @@ void jobs_drain(struct jobs *js, double grace)
     }
     pthread_mutex_unlock(&js->lock);
     for (size_t i = 0; i < ninputs; i++) store_release(js->srv->store, inputs[i]);
+    for (size_t i = 0; i < canceled; i++) metrics_job(js->srv->metrics, op, "canceled", 0);
 }
 
 void jobs_counts(struct jobs *js, size_t *queued, size_t *capacity, size_t *running,

@@ -241,7 +241,9 @@ static void load_dir(struct store *s)
         const cJSON *id = cJSON_GetObjectItemCaseSensitive(o, "id");
         const cJSON *facts = cJSON_GetObjectItemCaseSensitive(o, "facts");
         struct stored *e = calloc(1, sizeof *e);
-        if (!e || !cJSON_IsString(id) || strlen(id->valuestring) != 32 || !cJSON_IsObject(facts)) {
+        if (!e || !cJSON_IsString(id) || strlen(id->valuestring) != 32 ||
+            strspn(id->valuestring, "0123456789abcdef") != 32 ||
+            strncmp(id->valuestring, de->d_name, 32) != 0 || !cJSON_IsObject(facts)) {
             free(e);
             cJSON_Delete(o);
             continue;
@@ -353,7 +355,7 @@ struct stored *store_get(struct store *s, const char *id, bool use)
     path_of(s, id, ".mesh", path, sizeof path);
     meshd_mesh *m = read_mesh_file(path);
     pthread_mutex_lock(&s->lock);
-    if (!e->mesh && m) {
+    if (!e->mesh && m && !e->deleted) { /* a deleted entry is no longer counted */
         e->mesh = m;
         s->memory += e->memory;
         m = NULL;
