@@ -76,3 +76,22 @@ long meshd_alloc_count(void)
 {
     return attempts;
 }
+
+bool meshd_array_reserve(void *pp, size_t *cap, size_t need, size_t elem)
+{
+    if (need <= *cap) return true;
+    size_t nc = *cap ? *cap : 16;
+    while (nc < need) {
+        if (nc > SIZE_MAX / 2) return false;
+        nc *= 2;
+    }
+    if (nc > SIZE_MAX / elem) return false;
+    /* the pointer moves through memcpy so that one helper serves every element type */
+    void *arr;
+    memcpy(&arr, pp, sizeof arr);
+    void *q = meshd_realloc(arr, nc * elem);
+    if (!q) return false;
+    memcpy(pp, &q, sizeof q);
+    *cap = nc;
+    return true;
+}

@@ -282,23 +282,6 @@ typedef struct parser {
     meshd_status st;
 } parser;
 
-/* Make room for count + 1 elements of elem bytes in the array *pp points to (doubling).
- * The pointer is moved through memcpy so that one helper serves every element type. */
-static bool reserve(void *pp, size_t *cap, size_t count, size_t elem)
-{
-    if (count < *cap) return true;
-    size_t nc = *cap ? 2 * *cap : 256;
-    if (nc <= count) nc = count + 1;
-    if (nc > SIZE_MAX / elem) return false;
-    void *arr;
-    memcpy(&arr, pp, sizeof arr);
-    void *q = meshd_realloc(arr, nc * elem);
-    if (!q) return false;
-    memcpy(pp, &q, sizeof q);
-    *cap = nc;
-    return true;
-}
-
 static void parser_free(parser *P)
 {
     meshd_free(P->pos);
@@ -435,7 +418,7 @@ static const char *parse_vertex(parser *P, const char *p)
                          P->max_vertices);
         return failf(P, MESHD_E_LIMIT, "more than %d vertices (int32 indices)", MAX_INDEX);
     }
-    if (!reserve(&P->pos, &P->cap_v, P->nv, 3 * sizeof(double))) return fail_nomem(P);
+    if (!meshd_array_reserve(&P->pos, &P->cap_v, P->nv + 1, 3 * sizeof(double))) return fail_nomem(P);
     memcpy(P->pos + 3 * P->nv, xyz, sizeof xyz);
     P->nv++;
     return end_statement(P, p);   /* w, or r g b colours, are ignored */
@@ -459,7 +442,7 @@ static const char *parse_texcoord(parser *P, const char *p)
         return failf(P, MESHD_E_LIMIT, "more than %d texture coordinates (int32 indices)",
                      MAX_INDEX);
     if (P->keep_tex) {
-        if (!reserve(&P->tc, &P->cap_t, P->nt, 2 * sizeof(double))) return fail_nomem(P);
+        if (!meshd_array_reserve(&P->tc, &P->cap_t, P->nt + 1, 2 * sizeof(double))) return fail_nomem(P);
         memcpy(P->tc + 2 * P->nt, uv, sizeof uv);
     }
     P->nt++;
@@ -526,7 +509,7 @@ static bool note_forward(parser *P, fwd_list *l, int64_t index)
 {
     /* a face reaching no further than an earlier one can never be the first failure */
     if (l->count && l->items[l->count - 1].index >= index) return true;
-    if (!reserve(&l->items, &l->cap, l->count, sizeof *l->items)) {
+    if (!meshd_array_reserve(&l->items, &l->cap, l->count + 1, sizeof *l->items)) {
         fail_nomem(P);
         return false;
     }
@@ -548,7 +531,7 @@ static bool emit(parser *P, int32_t a, int32_t b, int32_t c, int32_t ta, int32_t
             failf(P, MESHD_E_LIMIT, "more than %d triangles (int32 indices)", MAX_INDEX);
         return false;
     }
-    if (!reserve(&P->tri, &P->cap_f, P->nf, 3 * sizeof(int32_t))) {
+    if (!meshd_array_reserve(&P->tri, &P->cap_f, P->nf + 1, 3 * sizeof(int32_t))) {
         fail_nomem(P);
         return false;
     }
@@ -557,7 +540,7 @@ static bool emit(parser *P, int32_t a, int32_t b, int32_t c, int32_t ta, int32_t
     t[1] = b;
     t[2] = c;
     if (P->keep_tex) {
-        if (!reserve(&P->ftc, &P->cap_ftc, P->nf, 3 * sizeof(int32_t))) {
+        if (!meshd_array_reserve(&P->ftc, &P->cap_ftc, P->nf + 1, 3 * sizeof(int32_t))) {
             fail_nomem(P);
             return false;
         }

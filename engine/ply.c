@@ -728,21 +728,6 @@ static bool get_count(reader *R, const pprop *pr, uint64_t *n)
     return true;
 }
 
-static bool grow(void *pp, size_t *cap, size_t need, size_t elem)
-{
-    if (need <= *cap) return true;
-    size_t nc = *cap ? *cap : 16;
-    while (nc < need) nc *= 2;
-    if (nc > SIZE_MAX / elem) return false;
-    void *arr;
-    memcpy(&arr, pp, sizeof arr);
-    void *q = meshd_realloc(arr, nc * elem);
-    if (!q) return false;
-    memcpy(pp, &q, sizeof q);
-    *cap = nc;
-    return true;
-}
-
 /* ---------------------------------------------------------------- body */
 
 static meshd_status read_vertex(reader *R, const pelem *e, uint64_t i)
@@ -786,9 +771,9 @@ static meshd_status emit(reader *R, int32_t a, int32_t b, int32_t c, size_t t0, 
     if (R->nf == cap) {
         size_t want = cap ? 2 * cap : 256;
         size_t c1 = cap, c2 = cap, c3 = cap;
-        if (!grow(&R->tri, &c1, want, 3 * sizeof(int32_t)) ||
-            (nc && !grow(&R->frow, &c2, want, nc * sizeof(double))) ||
-            (R->keep_tex && !grow(&R->ftc, &c3, want, 3 * sizeof(int32_t))))
+        if (!meshd_array_reserve(&R->tri, &c1, want, 3 * sizeof(int32_t)) ||
+            (nc && !meshd_array_reserve(&R->frow, &c2, want, nc * sizeof(double))) ||
+            (R->keep_tex && !meshd_array_reserve(&R->ftc, &c3, want, 3 * sizeof(int32_t))))
             return nomem(R);
         R->cap_f = want;
     }
@@ -829,7 +814,7 @@ static meshd_status read_face(reader *R, const pelem *e, uint64_t i)
                                   "PLY: face %llu has %llu corners (at least 3 needed) "
                                   "(offset %zu)",
                                   (unsigned long long)i, (unsigned long long)n, offset(R, at));
-            if (!grow(&R->corners, &R->cap_corners, (size_t)n, sizeof *R->corners))
+            if (!meshd_array_reserve(&R->corners, &R->cap_corners, (size_t)n, sizeof *R->corners))
                 return nomem(R);
             for (uint64_t j = 0; j < n; j++) {
                 if (!get_value(R, pr->type, &x)) return value_fail(R, e, i, start);
@@ -843,7 +828,7 @@ static meshd_status read_face(reader *R, const pelem *e, uint64_t i)
             }
             ncorners = (size_t)n;
         } else if (pr->role == R_TEXCOORD) {
-            if (!grow(&R->ftex, &R->cap_ftex, (size_t)n, sizeof *R->ftex)) return nomem(R);
+            if (!meshd_array_reserve(&R->ftex, &R->cap_ftex, (size_t)n, sizeof *R->ftex)) return nomem(R);
             for (uint64_t j = 0; j < n; j++)
                 if (!get_value(R, pr->type, &R->ftex[j])) return value_fail(R, e, i, start);
             R->nftex = (size_t)n;
@@ -858,7 +843,7 @@ static meshd_status read_face(reader *R, const pelem *e, uint64_t i)
         R->keep_tex = false;
     size_t t0 = R->ntc;
     if (R->keep_tex) {
-        if (!grow(&R->tc, &R->cap_tc, 2 * (R->ntc + ncorners), sizeof *R->tc)) return nomem(R);
+        if (!meshd_array_reserve(&R->tc, &R->cap_tc, 2 * (R->ntc + ncorners), sizeof *R->tc)) return nomem(R);
         memcpy(R->tc + 2 * R->ntc, R->ftex, 2 * ncorners * sizeof(double));
         R->ntc += ncorners;
     }

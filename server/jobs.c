@@ -52,15 +52,6 @@ static bool is_final(enum job_status s)
     return s == JOB_SUCCEEDED || s == JOB_FAILED || s == JOB_CANCELED;
 }
 
-/* 32 lowercase hex characters: an id, and so a safe file name. */
-static bool is_id(const char *s)
-{
-    size_t n = 0;
-    for (; s[n]; n++)
-        if (!((s[n] >= '0' && s[n] <= '9') || (s[n] >= 'a' && s[n] <= 'f'))) return false;
-    return n == 32;
-}
-
 static size_t hash(const char *id)
 {
     size_t h = 0;
@@ -209,7 +200,7 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
     const char *mesh = cJSON_GetStringValue(cJSON_GetObjectItem(o, "mesh"));
     const char *status = cJSON_GetStringValue(cJSON_GetObjectItem(o, "status"));
     const meshd_op *op = meshd_ops_find(opname);
-    if (!id || !is_id(id) || !op || !mesh || !is_id(mesh) || !status) return NULL;
+    if (!id || !store_is_id(id, strlen(id)) || !op || !mesh || !store_is_id(mesh, strlen(mesh)) || !status) return NULL;
     struct job *j = calloc(1, sizeof *j);
     if (!j) return NULL;
     snprintf(j->id, sizeof j->id, "%s", id);

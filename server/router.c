@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "reply.h"
+#include "store.h"
 
 static const struct route routes[] = {
     {"/v1/health", true, routes_health, NULL, NULL},
@@ -17,14 +18,6 @@ static const struct route routes[] = {
     {"/v1/process", false, NULL, routes_process, NULL},
 };
 
-static bool is_id(const char *s, size_t n)
-{
-    if (n != 32) return false;
-    for (size_t i = 0; i < n; i++)
-        if (!((s[i] >= '0' && s[i] <= '9') || (s[i] >= 'a' && s[i] <= 'f'))) return false;
-    return true;
-}
-
 /* Whether path matches pattern; the {id} segment must be an id and is copied to id. */
 static bool match(const char *pattern, const char *path, char id[33])
 {
@@ -32,7 +25,7 @@ static bool match(const char *pattern, const char *path, char id[33])
         if (strncmp(pattern, "{id}", 4) == 0) {
             const char *end = strchr(path, '/');
             size_t n = end ? (size_t)(end - path) : strlen(path);
-            if (!is_id(path, n)) return false;
+            if (!store_is_id(path, n)) return false;
             memcpy(id, path, n);
             id[n] = 0;
             pattern += 4;

@@ -39,6 +39,14 @@ void store_new_id(char id[33])
     for (int i = 0; i < 16; i++) snprintf(id + 2 * i, 3, "%02x", r[i]);
 }
 
+bool store_is_id(const char *s, size_t n)
+{
+    if (n != 32) return false;
+    for (size_t i = 0; i < n; i++)
+        if (!((s[i] >= '0' && s[i] <= '9') || (s[i] >= 'a' && s[i] <= 'f'))) return false;
+    return true;
+}
+
 static size_t hash(const char *id)
 {
     return (size_t)strtoul((char[9]){id[0], id[1], id[2], id[3], id[4], id[5], id[6], id[7], 0},
@@ -241,8 +249,7 @@ static void load_dir(struct store *s)
         const cJSON *id = cJSON_GetObjectItemCaseSensitive(o, "id");
         const cJSON *facts = cJSON_GetObjectItemCaseSensitive(o, "facts");
         struct stored *e = calloc(1, sizeof *e);
-        if (!e || !cJSON_IsString(id) || strlen(id->valuestring) != 32 ||
-            strspn(id->valuestring, "0123456789abcdef") != 32 ||
+        if (!e || !cJSON_IsString(id) || !store_is_id(id->valuestring, strlen(id->valuestring)) ||
             strncmp(id->valuestring, de->d_name, 32) != 0 || !cJSON_IsObject(facts)) {
             free(e);
             cJSON_Delete(o);

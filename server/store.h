@@ -62,4 +62,8 @@ void store_counts(struct store *s, size_t *meshes, size_t *bytes);
 /* 32 random hex characters. */
 void store_new_id(char id[33]);
 
+/* Whether the n characters at s are an id: 32 lowercase hex characters (so also a safe
+ * file name). */
+bool store_is_id(const char *s, size_t n);
+
 #endif
