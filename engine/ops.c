@@ -8,12 +8,14 @@
 
 #include "curvature.h"
 #include "json_io.h"
+#include "param.h"
 #include "smooth.h"
 
 /* The operations, in the order they are listed. */
 static const meshd_op *const table[] = {
     &meshd_op_curvature,
     &meshd_op_smooth,
+    &meshd_op_parameterize,
 };
 
 size_t meshd_ops_count(void)

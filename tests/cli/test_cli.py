@@ -178,6 +178,65 @@ def test_smooth_runs_on_every_shared_mesh():
             expect(stats["volume_after"] is not None, f"{name} {method}: non-finite volume")
 
 
+PARAM_METHODS = ["tutte", "shape_preserving", "mean_value", "harmonic", "lscm"]
+DISKS = ["camelhead.obj", "face.obj", "camel_b.obj", "alligator.obj", "woody.obj"]
+
+
+def test_parameterize_obj_output_carries_uv_as_vt():
+    src = shared("woody.obj")
+    dst = os.path.join(TMP, "woody-uv.obj")
+    rc, out, err = run("process", "parameterize", src, dst)
+    expect(rc == 0, f"rc {rc}: {err}")
+    stats = json.loads(out)
+    expect(stats["method"] == "lscm" and stats["flipped_triangles"] == 0, stats)
+    vt = [list(map(float, l.split()[1:3])) for l in open(dst) if l.startswith("vt ")]
+    v = [l for l in open(dst) if l.startswith("v ")]
+    f = [l for l in open(dst) if l.startswith("f ")]
+    expect(len(vt) == len(v) == 694, f"{len(vt)} vt for {len(v)} v")
+    expect(all(0 <= x <= 1 for t in vt for x in t), "vt outside [0,1]")
+    expect(all("/" in l for l in f), "faces without vt indices")
+    # and it reads back with its texture coordinates
+    rc, out, err = run("info", dst)
+    expect(rc == 0 and json.loads(out)["has_texcoords"], f"rc {rc}: {err} {out}")
+
+
+def test_parameterize_every_method_on_every_disk_without_flips():
+    shared(DISKS[0])
+    for name in DISKS:
+        for method in PARAM_METHODS:
+            dst = os.path.join(TMP, "p.json")
+            rc, out, err = run("process", "parameterize", shared(name), dst, "--param", f"method={method}")
+            expect(rc == 0, f"{name} {method}: rc {rc}: {err}")
+            stats = json.loads(out)
+            mesh = json.load(open(dst))
+            uv = mesh["fields"]["uv"]
+            expect(uv["dims"] == 2 and len(uv["data"]) == 2 * mesh["vertex_count"], f"{name}: uv")
+            expect(all(x is not None and 0 <= x <= 1 for x in uv["data"]), f"{name} {method}: uv range")
+            for key in ("angle_distortion", "area_distortion", "source_vertex"):
+                expect(key in mesh["fields"], f"{name} {method}: no {key}")
+            if method != "harmonic":  # harmonic may fold; it is reported, not required
+                expect(stats["flipped_triangles"] == 0, f"{name} {method}: {stats['flipped_triangles']} flips")
+            for key in ("angle_distortion_mean", "area_distortion_max", "stretch_l2", "stretch_linf",
+                        "boundary_length", "time_solver_s"):
+                expect(isinstance(stats.get(key), (int, float)), f"{name} {method}: stat {key}")
+
+
+def test_parameterize_closed_mesh_cut_auto_and_none():
+    src = write("octa.obj", OCTAHEDRON)
+    dst = os.path.join(TMP, "octa-uv.json")
+    rc, out, err = run("process", "parameterize", src, dst)
+    expect(rc == 0, f"rc {rc}: {err}")
+    stats = json.loads(out)
+    mesh = json.load(open(dst))
+    expect(mesh["vertex_count"] > 6 and stats["seam_edges"] >= 2, stats)
+    src_v = mesh["fields"]["source_vertex"]["data"]
+    expect(sorted(set(int(x) for x in src_v)) == list(range(6)), src_v)
+    rc, _, err = run("process", "parameterize", src, dst, "--param", "cut=none")
+    expect(rc == 4 and "0 boundary loops" in err and "genus 0" in err, f"rc {rc}: {err}")
+    rc, _, err = run("process", "parameterize", src, dst, "--param", "pin_a=1")
+    expect(rc == 2 and "pin_b" in err, f"rc {rc}: {err}")
+
+
 def test_stdin_to_stdout_with_format():
     rc, out, err = run("process", "curvature", "-", "-", "--format", "json",
                        stdin=OCTAHEDRON.encode())

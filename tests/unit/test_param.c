@@ -1,0 +1,518 @@
+/* Tests of engine/param: the guarantees of the parameterize operation. */
+#include "testutil.h"
+
+#include <string.h>
+
+#include "alloc.h"
+#include "obj.h"
+#include "param.h"
+#include "shapes.h"
+#include "topology.h"
+
+static meshd_param_params params(meshd_param_method method)
+{
+    meshd_param_params p;
+    meshd_param_params_init(&p);
+    p.method = method;
+    return p;
+}
+
+/* Parameterize or fail the test; stats kept in *stats when given. */
+static meshd_mesh *flatten(const meshd_mesh *in, const meshd_param_params *p, meshd_stats **stats)
+{
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_stats *s = meshd_stats_create(NULL);
+    meshd_mesh *out = NULL;
+    if (meshd_parameterize(in, p, &out, s, &run) != MESHD_OK) fail_msg("parameterize: %s", run.message);
+    if (stats)
+        *stats = s;
+    else
+        meshd_stats_free(s);
+    return out;
+}
+
+static double stat(const meshd_stats *s, const char *key)
+{
+    const meshd_stat *e = meshd_stats_get(s, key);
+    if (!e) fail_msg("no stat %s", key);
+    return e->number;
+}
+
+static const double *uv_of(const meshd_mesh *m)
+{
+    const meshd_field *f = meshd_mesh_field(m, false, "uv");
+    assert_non_null(f);
+    assert_int_equal(f->dims, 2);
+    return f->data;
+}
+
+/* Folded triangles counted here, from the output alone. */
+static size_t count_flips(const meshd_mesh *m)
+{
+    const double *uv = uv_of(m);
+    size_t n = 0;
+    for (size_t f = 0; f < m->face_count; f++) {
+        const int32_t *t = m->faces + 3 * f;
+        const double *a = uv + 2 * t[0], *b = uv + 2 * t[1], *c = uv + 2 * t[2];
+        n += (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]) < 0;
+    }
+    return n;
+}
+
+/* Every uv finite, inside [0,1]^2, the longer side spanning it. */
+static void assert_uv_normalized(const meshd_mesh *m)
+{
+    const double *uv = uv_of(m);
+    double hi[2] = {0, 0};
+    for (size_t i = 0; i < 2 * m->vertex_count; i++) {
+        if (!isfinite(uv[i]) || uv[i] < 0 || uv[i] > 1) fail_msg("uv[%zu] = %g", i, uv[i]);
+        hi[i % 2] = fmax(hi[i % 2], uv[i]);
+    }
+    assert_near(fmax(hi[0], hi[1]), 1.0, 1e-12);
+}
+
+/* The flat grid, jittered (irregular, still planar) with random diagonals. */
+static meshd_mesh *planar_disk(unsigned n, double jitter, uint64_t seed)
+{
+    meshd_mesh *m = meshd_shape_grid(n, NULL);
+    uint64_t st = seed;
+    for (size_t v = 0; v < m->vertex_count; v++) {
+        double *p = m->positions + 3 * v;
+        bool edge = p[0] == 0 || p[0] == 1 || p[1] == 0 || p[1] == 1;
+        if (!edge)
+            for (int c = 0; c < 2; c++) p[c] += jitter / n * (meshd_shape_random(&st) - 0.5);
+        p[0] *= 2; /* not a square: the aspect ratio must survive */
+    }
+    return m;
+}
+
+/* A curved disk: the grid lifted onto a bump, z = 0.4 sin(pi x) sin(pi y). */
+static meshd_mesh *bumpy_disk(unsigned n, double jitter)
+{
+    meshd_mesh *m = planar_disk(n, jitter, 7);
+    for (size_t v = 0; v < m->vertex_count; v++) {
+        double *p = m->positions + 3 * v;
+        p[2] = 0.4 * sin(M_PI * p[0] / 2) * sin(M_PI * p[1]);
+    }
+    return m;
+}
+
+static meshd_mesh *read_shared(const char *name)
+{
+    const char *path = shared_mesh(name);
+    if (!path) return NULL;
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *m = NULL;
+    if (meshd_obj_read_file(path, NULL, &m, &run)) fail_msg("%s: %s", path, run.message);
+    return m;
+}
+
+/* harmonic and lscm reproduce a planar mesh up to a similarity: every triangle conformal
+ * and every edge scaled by one factor. */
+static void test_planar_similarity(void **state)
+{
+    (void)state;
+    meshd_mesh *in = planar_disk(24, 0.6, 1);
+    meshd_param_method methods[] = {MESHD_PARAM_LSCM, MESHD_PARAM_HARMONIC};
+    for (size_t i = 0; i < 2; i++) {
+        meshd_param_params p = params(methods[i]);
+        meshd_stats *s;
+        meshd_mesh *out = flatten(in, &p, &s);
+        if (methods[i] == MESHD_PARAM_LSCM) {
+            assert_near(stat(s, "angle_distortion_mean"), 1.0, 1e-9);
+            assert_near(stat(s, "angle_distortion_max"), 1.0, 1e-7);
+            assert_near(stat(s, "area_distortion_max"), 0.0, 1e-7);
+            /* one scale for every edge */
+            const double *uv = uv_of(out);
+            double lo = INFINITY, hi = 0;
+            for (size_t f = 0; f < out->face_count; f++)
+                for (int k = 0; k < 3; k++) {
+                    int32_t a = out->faces[3 * f + k], b = out->faces[3 * f + (k + 1) % 3];
+                    double l3 = hypot(in->positions[3 * a] - in->positions[3 * b],
+                                      in->positions[3 * a + 1] - in->positions[3 * b + 1]);
+                    double l2 = hypot(uv[2 * a] - uv[2 * b], uv[2 * a + 1] - uv[2 * b + 1]);
+                    lo = fmin(lo, l2 / l3), hi = fmax(hi, l2 / l3);
+                }
+            assert_near(hi / lo, 1.0, 1e-7);
+            /* the 2 x 1 rectangle turned back square to the axes: longer side to [0,1] */
+            assert_near(lo, 0.5, 1e-7);
+        } else {
+            /* harmonic with the boundary on a circle: not a similarity of a rectangle, but
+             * the interior is conformal where the boundary lets it; it must not fold */
+            assert_int_equal(count_flips(out), 0);
+        }
+        assert_int_equal(stat(s, "flipped_triangles"), 0);
+        assert_uv_normalized(out);
+        meshd_stats_free(s);
+        meshd_mesh_free(out);
+    }
+    meshd_mesh_free(in);
+}
+
+/* Convex weights on a convex boundary: an embedding, on generated disks (regular,
+ * irregular and curved) with both boundary shapes. */
+static void test_convex_weights_no_flips_generated(void **state)
+{
+    (void)state;
+    meshd_mesh *disks[] = {planar_disk(20, 0, 1), planar_disk(20, 0.8, 2), bumpy_disk(30, 0.8)};
+    meshd_param_method methods[] = {MESHD_PARAM_TUTTE, MESHD_PARAM_SHAPE_PRESERVING, MESHD_PARAM_MEAN_VALUE};
+    for (size_t d = 0; d < 3; d++)
+        for (size_t i = 0; i < 3; i++)
+            for (int b = 0; b < 2; b++) {
+                meshd_param_params p = params(methods[i]);
+                p.boundary = b ? MESHD_BOUNDARY_SQUARE : MESHD_BOUNDARY_CIRCLE;
+                meshd_stats *s;
+                meshd_mesh *out = flatten(disks[d], &p, &s);
+                assert_int_equal(count_flips(out), 0);
+                assert_int_equal(stat(s, "flipped_triangles"), 0);
+                assert_uv_normalized(out);
+                meshd_stats_free(s);
+                meshd_mesh_free(out);
+            }
+    for (size_t d = 0; d < 3; d++) meshd_mesh_free(disks[d]);
+}
+
+/* The boundary lands on the circle or the square, spaced by arc length. */
+static void test_boundary_shapes(void **state)
+{
+    (void)state;
+    meshd_mesh *in = bumpy_disk(16, 0.5);
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_topology *t = meshd_topology_compute(in, &run);
+    assert_non_null(t);
+    for (int b = 0; b < 2; b++) {
+        meshd_param_params p = params(MESHD_PARAM_TUTTE);
+        p.boundary = b ? MESHD_BOUNDARY_SQUARE : MESHD_BOUNDARY_CIRCLE;
+        meshd_mesh *out = flatten(in, &p, NULL);
+        const double *uv = uv_of(out);
+        for (size_t k = 0; k < t->loop_start[1]; k++) {
+            const double *q = uv + 2 * t->loop_vertices[k];
+            if (b) {
+                double to_side = fmin(fmin(q[0], 1 - q[0]), fmin(q[1], 1 - q[1]));
+                assert_near(to_side, 0.0, 1e-12);
+            } else {
+                assert_near(hypot(q[0] - 0.5, q[1] - 0.5), 0.5, 1e-12);
+            }
+        }
+        meshd_mesh_free(out);
+    }
+    meshd_topology_free(t);
+    meshd_mesh_free(in);
+}
+
+/* Every disk mesh of ../shared/meshes: the convex-weight methods and LSCM never fold. */
+static void test_shared_disks_no_flips(void **state)
+{
+    (void)state;
+    const char *names[] = {"camelhead.obj", "face.obj", "camel_b.obj", "alligator.obj", "woody.obj"};
+    meshd_param_method methods[] = {MESHD_PARAM_TUTTE, MESHD_PARAM_SHAPE_PRESERVING,
+                                    MESHD_PARAM_MEAN_VALUE, MESHD_PARAM_LSCM};
+    for (size_t n = 0; n < 5; n++) {
+        meshd_mesh *in = read_shared(names[n]);
+        if (!in) continue;
+        for (size_t i = 0; i < 4; i++) {
+            meshd_param_params p = params(methods[i]);
+            meshd_stats *s;
+            meshd_mesh *out = flatten(in, &p, &s);
+            if (count_flips(out) != 0) fail_msg("%s, method %zu: %zu flips", names[n], i, count_flips(out));
+            assert_int_equal(stat(s, "flipped_triangles"), 0);
+            assert_int_equal(out->vertex_count, in->vertex_count);
+            assert_uv_normalized(out);
+            meshd_stats_free(s);
+            meshd_mesh_free(out);
+        }
+        meshd_mesh_free(in);
+    }
+}
+
+/* The quality anchors of the issue (CGAL 5.5, same measure): LSCM <= 1.08 on camelhead and
+ * <= 1.05 on face; harmonic no worse than CGAL's 1.084 and 1.034; LSCM below Tutte. */
+static void test_distortion_anchors(void **state)
+{
+    (void)state;
+    struct { const char *name; double lscm, harmonic; } cases[] = {
+        {"camelhead.obj", 1.08, 1.0845},
+        {"face.obj", 1.05, 1.0345},
+    };
+    for (size_t c = 0; c < 2; c++) {
+        meshd_mesh *in = read_shared(cases[c].name);
+        if (!in) continue;
+        double got[3];
+        meshd_param_method methods[] = {MESHD_PARAM_LSCM, MESHD_PARAM_HARMONIC, MESHD_PARAM_TUTTE};
+        for (int i = 0; i < 3; i++) {
+            meshd_param_params p = params(methods[i]);
+            meshd_stats *s;
+            meshd_mesh *out = flatten(in, &p, &s);
+            got[i] = stat(s, "angle_distortion_mean");
+            meshd_stats_free(s);
+            meshd_mesh_free(out);
+        }
+        print_message("%s: lscm %.4f harmonic %.4f tutte %.4f\n", cases[c].name, got[0], got[1], got[2]);
+        assert_true(got[0] <= cases[c].lscm);
+        assert_true(got[1] <= cases[c].harmonic);
+        assert_true(got[0] < got[2]);
+        meshd_mesh_free(in);
+    }
+}
+
+/* Harmonic weights can be negative: whatever folds is counted, the same as a recount. */
+static void test_harmonic_flips_reported(void **state)
+{
+    (void)state;
+    meshd_mesh *in = bumpy_disk(12, 1.9); /* heavy jitter: obtuse triangles */
+    meshd_param_params p = params(MESHD_PARAM_HARMONIC);
+    meshd_stats *s;
+    meshd_mesh *out = flatten(in, &p, &s);
+    assert_int_equal((size_t)stat(s, "flipped_triangles"), count_flips(out));
+    assert_uv_normalized(out);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+    meshd_mesh_free(in);
+}
+
+/* Per-vertex fields: the distortion fields are per vertex and sensible; source_vertex is
+ * the identity on a disk; OBJ texcoords of the input are replaced. */
+static void test_fields(void **state)
+{
+    (void)state;
+    meshd_mesh *in = bumpy_disk(10, 0.3);
+    meshd_param_params p = params(MESHD_PARAM_TUTTE);
+    meshd_mesh *out = flatten(in, &p, NULL);
+    const meshd_field *angle = meshd_mesh_field(out, false, "angle_distortion");
+    const meshd_field *area = meshd_mesh_field(out, false, "area_distortion");
+    const meshd_field *src = meshd_mesh_field(out, false, "source_vertex");
+    assert_non_null(angle);
+    assert_non_null(area);
+    assert_non_null(src);
+    for (size_t v = 0; v < out->vertex_count; v++) {
+        assert_true(angle->data[v] >= 1.0 && isfinite(angle->data[v]));
+        assert_true(isfinite(area->data[v]));
+        assert_near(src->data[v], (double)v, 0);
+    }
+    assert_null(out->texcoords);
+    meshd_mesh_free(out);
+    meshd_mesh_free(in);
+}
+
+/* The caller's pins are the ones used. */
+static void test_given_pins(void **state)
+{
+    (void)state;
+    meshd_mesh *in = bumpy_disk(10, 0.3);
+    meshd_param_params p = params(MESHD_PARAM_LSCM);
+    p.pin_a = 0;
+    p.pin_b = 10;
+    meshd_stats *s;
+    meshd_mesh *out = flatten(in, &p, &s);
+    assert_int_equal(stat(s, "pin_a"), 0);
+    assert_int_equal(stat(s, "pin_b"), 10);
+    assert_int_equal(count_flips(out), 0);
+    assert_true(stat(s, "angle_distortion_mean") < 1.05);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+
+    meshd_run run;
+    meshd_run_init(&run);
+    p.pin_b = 1000000;
+    out = NULL;
+    assert_int_equal(meshd_parameterize(in, &p, &out, NULL, &run), MESHD_E_PARAM);
+    assert_string_equal(run.param, "pin_b");
+    assert_non_null(strstr(run.message, "not a vertex"));
+    assert_null(out);
+    meshd_run_init(&run);
+    p.pin_b = -1;
+    assert_int_equal(meshd_parameterize(in, &p, &out, NULL, &run), MESHD_E_PARAM);
+    meshd_mesh_free(in);
+}
+
+/* The free (pin-free) formulation also flattens without folds. */
+static void test_free_pinning(void **state)
+{
+    (void)state;
+    meshd_mesh *in = bumpy_disk(20, 0.5);
+    meshd_param_params p = params(MESHD_PARAM_LSCM);
+    p.pinning = MESHD_PINNING_FREE;
+    meshd_stats *s;
+    meshd_mesh *out = flatten(in, &p, &s);
+    assert_int_equal(count_flips(out), 0);
+    assert_true(stat(s, "angle_distortion_mean") < 1.05);
+    assert_int_equal(stat(s, "pin_b"), -1);
+    assert_uv_normalized(out);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+    meshd_mesh_free(in);
+}
+
+/* Two copies of a disk side by side. */
+static meshd_mesh *two_components(void)
+{
+    meshd_mesh *a = meshd_shape_grid(4, NULL);
+    meshd_mesh *m = meshd_mesh_create(2 * a->vertex_count, 2 * a->face_count, NULL);
+    for (size_t i = 0; i < 2; i++) {
+        for (size_t v = 0; v < a->vertex_count; v++)
+            for (int c = 0; c < 3; c++)
+                m->positions[3 * (v + i * a->vertex_count) + c] = a->positions[3 * v + c] + (c == 0 ? 2.0 * i : 0);
+        for (size_t f = 0; f < 3 * a->face_count; f++)
+            m->faces[f + i * 3 * a->face_count] = a->faces[f] + (int32_t)(i * a->vertex_count);
+    }
+    meshd_mesh_free(a);
+    return m;
+}
+
+/* What cannot be flattened is refused with what the mesh is. */
+static void test_refusals(void **state)
+{
+    (void)state;
+    meshd_run run;
+    meshd_mesh *out = NULL;
+
+    meshd_mesh *sphere = meshd_shape_sphere(1, 2, NULL);
+    meshd_param_params p = params(MESHD_PARAM_LSCM);
+    p.cut = MESHD_CUT_NONE;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_parameterize(sphere, &p, &out, NULL, &run), MESHD_E_TOPOLOGY);
+    assert_non_null(strstr(run.message, "0 boundary loops"));
+    assert_non_null(strstr(run.message, "genus 0"));
+    assert_null(out);
+    meshd_mesh_free(sphere);
+
+    meshd_mesh *two = two_components();
+    p.cut = MESHD_CUT_AUTO;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_parameterize(two, &p, &out, NULL, &run), MESHD_E_TOPOLOGY);
+    assert_non_null(strstr(run.message, "2 components"));
+    meshd_mesh_free(two);
+
+    /* one face turned over: orientable, not oriented */
+    meshd_mesh *grid = meshd_shape_grid(4, NULL);
+    int32_t t = grid->faces[3 * 5 + 1];
+    grid->faces[3 * 5 + 1] = grid->faces[3 * 5 + 2];
+    grid->faces[3 * 5 + 2] = t;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_parameterize(grid, &p, &out, NULL, &run), MESHD_E_TOPOLOGY);
+    assert_non_null(strstr(run.message, "oriented"));
+    meshd_mesh_free(grid);
+    assert_null(out);
+}
+
+/* cut = auto: closed surfaces of genus 0 and 4 and a multiply-bounded scan come out as one
+ * disk with a source map, unfolded by LSCM. */
+static void test_cut_auto(void **state)
+{
+    (void)state;
+    const char *names[] = {"spot.obj", "fertility.obj", "bumpy-cube.obj", "armadillo.obj", "stanford-bunny.obj"};
+    meshd_mesh *torus = meshd_shape_torus(1, 0.4, 40, 16, 0.2, true, 3, NULL);
+    for (size_t n = 0; n <= 5; n++) {
+        meshd_mesh *in = n < 5 ? read_shared(names[n]) : torus;
+        if (!in) continue;
+        meshd_param_params p = params(MESHD_PARAM_LSCM);
+        meshd_stats *s;
+        meshd_mesh *out = flatten(in, &p, &s);
+        meshd_run run;
+        meshd_run_init(&run);
+        meshd_topology *t = meshd_topology_compute(out, &run);
+        assert_non_null(t);
+        assert_int_equal(t->components, 1);
+        assert_int_equal(t->boundary_loops, 1);
+        assert_int_equal(t->euler_characteristic, 1);
+        assert_true(out->vertex_count > in->vertex_count);
+        const meshd_field *src = meshd_mesh_field(out, false, "source_vertex");
+        assert_non_null(src);
+        for (size_t v = 0; v < out->vertex_count; v++) {
+            size_t w = (size_t)src->data[v];
+            assert_true(w < in->vertex_count);
+            assert_memory_equal(out->positions + 3 * v, in->positions + 3 * w, 3 * sizeof(double));
+        }
+        size_t flips = count_flips(out);
+        print_message("%s: %zu vertices added, %g seam edges, %zu flips, distortion %.4f\n",
+                      n < 5 ? names[n] : "torus", out->vertex_count - in->vertex_count,
+                      stat(s, "seam_edges"), flips, stat(s, "angle_distortion_mean"));
+        assert_int_equal(flips, 0);
+        assert_uv_normalized(out);
+        meshd_topology_free(t);
+        meshd_stats_free(s);
+        meshd_mesh_free(out);
+        meshd_mesh_free(in);
+    }
+}
+
+/* Every allocation failing in turn: MESHD_E_NOMEM, nothing written, nothing leaked. */
+static void test_allocation_failures(void **state)
+{
+    (void)state;
+    meshd_mesh *disk = bumpy_disk(6, 0.3);
+    meshd_mesh *sphere = meshd_shape_sphere(1, 1, NULL);
+    meshd_param_method methods[] = {MESHD_PARAM_TUTTE, MESHD_PARAM_SHAPE_PRESERVING,
+                                    MESHD_PARAM_MEAN_VALUE, MESHD_PARAM_LSCM, MESHD_PARAM_LSCM};
+    for (size_t i = 0; i < 5; i++) {
+        meshd_param_params p = params(methods[i]);
+        if (i == 4) p.pinning = MESHD_PINNING_FREE;
+        const meshd_mesh *in = i == 3 ? sphere : disk;
+        long n;
+        for (n = 0; n < 100000; n++) {
+            meshd_run run;
+            meshd_run_init(&run);
+            meshd_stats *s = meshd_stats_create(NULL);
+            meshd_mesh *out = (meshd_mesh *)0x1;
+            meshd_alloc_fail_at(n);
+            meshd_status st = meshd_parameterize(in, &p, &out, s, &run);
+            meshd_alloc_fail_at(-1);
+            meshd_stats_free(s);
+            if (st == MESHD_OK) {
+                meshd_mesh_free(out);
+                break;
+            }
+            if (st != MESHD_E_NOMEM) fail_msg("method %zu, allocation %ld: %s", i, n, run.message);
+            assert_ptr_equal(out, (meshd_mesh *)0x1);
+        }
+        assert_true(n > 10 && n < 100000);
+    }
+    meshd_mesh_free(disk);
+    meshd_mesh_free(sphere);
+}
+
+/* The operation table entry: defaults and the pin check. */
+static void test_op_table(void **state)
+{
+    (void)state;
+    const meshd_op *op = meshd_ops_find("parameterize");
+    assert_non_null(op);
+    meshd_params t;
+    meshd_params_init(&t, op);
+    assert_string_equal(meshd_params_choice(&t, "method"), "lscm");
+    assert_string_equal(meshd_params_choice(&t, "boundary"), "circle");
+    assert_string_equal(meshd_params_choice(&t, "cut"), "auto");
+    meshd_run run;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_params_set_text(&t, "pin_a", "3", &run), MESHD_OK);
+    assert_int_equal(meshd_op_check(op, &t, &run), MESHD_E_PARAM);
+    assert_string_equal(run.param, "pin_b");
+    meshd_run_init(&run);
+    assert_int_equal(meshd_params_set_text(&t, "pin_b", "3", &run), MESHD_OK);
+    assert_int_equal(meshd_op_check(op, &t, &run), MESHD_E_PARAM);
+    meshd_run_init(&run);
+    assert_int_equal(meshd_params_set_text(&t, "method", "conformal", &run), MESHD_E_PARAM);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_planar_similarity),
+        cmocka_unit_test(test_convex_weights_no_flips_generated),
+        cmocka_unit_test(test_boundary_shapes),
+        cmocka_unit_test(test_shared_disks_no_flips),
+        cmocka_unit_test(test_distortion_anchors),
+        cmocka_unit_test(test_harmonic_flips_reported),
+        cmocka_unit_test(test_fields),
+        cmocka_unit_test(test_given_pins),
+        cmocka_unit_test(test_free_pinning),
+        cmocka_unit_test(test_refusals),
+        cmocka_unit_test(test_cut_auto),
+        cmocka_unit_test(test_allocation_failures),
+        cmocka_unit_test(test_op_table),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
