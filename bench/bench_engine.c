@@ -16,38 +16,9 @@
 #include "obj.h"
 #include "smooth.h"
 #include "sparse.h"
+#include "bench_util.h"
 
 #define RUNS 7
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof *v, cmp_double);
-    return v[n / 2];
-}
-
-static meshd_mesh *read_or_die(const char *path)
-{
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    if (meshd_obj_read_file(path, NULL, &m, &run)) {
-        fprintf(stderr, "bench: %s: %s (line %ld)\n", path, run.message, run.line);
-        exit(1);
-    }
-    return m;
-}
-
-static double stat_num(const meshd_stats *s, const char *key)
-{
-    const meshd_stat *e = meshd_stats_get(s, key);
-    return e ? e->number : -1;
-}
 
 /* Peak resident memory of read + curvature (fit) in a child, minus the child's baseline,
  * per vertex. */
@@ -156,44 +127,6 @@ static void bench_smooth(const meshd_mesh *m, const char *label, int runs)
     printf(" | implicit analyze %.2f factorize %.2f solve %.2f\n", 1e3 * median(phases[0], runs),
            1e3 * median(phases[1], runs), 1e3 * median(phases[2], runs));
     fflush(stdout);
-}
-
-/* Split every triangle into four at its edge midpoints (shared midpoints, no smoothing). */
-static meshd_mesh *subdivide(const meshd_mesh *m)
-{
-    size_t nv = m->vertex_count, nf = m->face_count;
-    /* edge midpoints found through a hash of (min, max) vertex pairs */
-    size_t cap = 1;
-    while (cap < 4 * nf) cap <<= 1;
-    int64_t *keys = malloc(cap * sizeof *keys);
-    int32_t *vals = malloc(cap * sizeof *vals);
-    memset(keys, 0xff, cap * sizeof *keys);
-    meshd_mesh *s = meshd_mesh_create(nv + 3 * nf / 2 + nf, 4 * nf, NULL);
-    memcpy(s->positions, m->positions, 3 * nv * sizeof(double));
-    size_t next = nv;
-    for (size_t f = 0; f < nf; f++) {
-        int32_t c[3], *t = m->faces + 3 * f;
-        for (int k = 0; k < 3; k++) {
-            int32_t a = t[k], b = t[(k + 1) % 3], lo = a < b ? a : b, hi = a < b ? b : a;
-            int64_t key = ((int64_t)lo << 32) | hi;
-            size_t h = (size_t)((uint64_t)key * 0x9E3779B97F4A7C15ull >> 17) & (cap - 1);
-            while (keys[h] != -1 && keys[h] != key) h = (h + 1) & (cap - 1);
-            if (keys[h] == -1) {
-                keys[h] = key;
-                vals[h] = (int32_t)next;
-                for (int d = 0; d < 3; d++)
-                    s->positions[3 * next + d] = 0.5 * (m->positions[3 * a + d] + m->positions[3 * b + d]);
-                next++;
-            }
-            c[k] = vals[h];
-        }
-        int32_t q[12] = {t[0], c[0], c[2], c[0], t[1], c[1], c[2], c[1], t[2], c[0], c[1], c[2]};
-        memcpy(s->faces + 12 * f, q, sizeof q);
-    }
-    s->vertex_count = next;
-    free(keys);
-    free(vals);
-    return s;
 }
 
 int main(int argc, char **argv)

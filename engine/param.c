@@ -6,7 +6,6 @@
 
 #include "alloc.h"
 #include "cut.h"
-#include "halfedge.h"
 #include "laplacian.h"
 #include "sparse.h"
 #include "topology.h"
@@ -110,7 +109,8 @@ void meshd_param_params_init(meshd_param_params *p)
 
 typedef struct disk {
     const meshd_mesh *m;
-    const meshd_halfedge *he;
+    uint32_t *cstart;         /* the corners of vertex v: corner[cstart[v] .. cstart[v+1]) */
+    uint32_t *corner;         /* corner h = 3 f + k is vertex faces[h] of face f */
     const int32_t *loop;      /* boundary vertices in order (the half-edges' direction) */
     size_t nb;
     int32_t *index;           /* per vertex: its unknown's number, -1 when fixed */
@@ -280,7 +280,6 @@ static meshd_status solve_fixed(disk *d, meshd_param_method method, meshd_param_
     double *x = meshd_malloc_array(2 * n, sizeof(double));
     int32_t *ring = NULL;
     double *q = NULL, *lambda = NULL;
-    int32_t *corner = NULL;
     meshd_sparse *a = NULL;
     meshd_cholesky *ch = NULL;
     meshd_lu *lu = NULL;
@@ -290,24 +289,24 @@ static meshd_status solve_fixed(disk *d, meshd_param_method method, meshd_param_
     }
     meshd_run_stage(run, "assemble", 0.15, 0.35);
     if (method == MESHD_PARAM_SHAPE_PRESERVING) {
-        /* one-rings in order: from a corner of v, the next outgoing half-edge is
-         * twin(prev(h)); the mesh is manifold and oriented here */
-        if (!(corner = meshd_malloc_array(nv, sizeof(int32_t)))) goto nomem;
-        for (size_t h = 0; h < 3 * nf; h++) corner[m->faces[h]] = (int32_t)h;
+        /* one-rings in order: after the corner (v, j, l) comes the corner (v, l, .); the
+         * mesh is manifold and consistently oriented here */
         size_t cap = 0;
         for (size_t v = 0; v < nv; v++) {
             if (d->index[v] < 0) continue;
-            size_t deg = 0;
-            int32_t h0 = corner[v], h = h0;
-            do {
-                if (!meshd_array_reserve(&ring, &cap, deg + 1, sizeof(int32_t))) goto nomem;
-                int32_t f = h / 3, k = h % 3;
-                ring[deg++] = m->faces[3 * f + (k + 1) % 3];
-                h = d->he->twin[3 * f + (k + 2) % 3];
-            } while (h >= 0 && h != h0 && deg <= 3 * nf);
-            if (h != h0) {
-                st = meshd_fail(run, MESHD_E_INTERNAL, "parameterize: the one-ring of interior vertex %zu is open", v);
-                goto done;
+            uint32_t first = d->cstart[v], deg = d->cstart[v + 1] - first;
+            if (!meshd_array_reserve(&ring, &cap, deg, sizeof(int32_t))) goto nomem;
+            uint32_t h = d->corner[first];
+            for (uint32_t r = 0; r < deg; r++) {
+                int32_t l = m->faces[3 * (h / 3) + (h % 3 + 2) % 3];
+                ring[r] = m->faces[3 * (h / 3) + (h % 3 + 1) % 3];
+                uint32_t i = first;
+                while (i < first + deg && m->faces[3 * (d->corner[i] / 3) + (d->corner[i] % 3 + 1) % 3] != l) i++;
+                if (i == first + deg) {
+                    st = meshd_fail(run, MESHD_E_INTERNAL, "parameterize: the one-ring of interior vertex %zu is open", v);
+                    goto done;
+                }
+                h = d->corner[i];
             }
             meshd_free(q);
             meshd_free(lambda);
@@ -316,7 +315,7 @@ static meshd_status solve_fixed(disk *d, meshd_param_method method, meshd_param_
             if (!q || !lambda) goto nomem;
             shape_preserving_weights(m, (int32_t)v, ring, deg, q, lambda);
             for (size_t l = 0; l < deg; l++) add_weight(d, t, rhs, (int32_t)v, ring[l], lambda[l]);
-            if ((st = meshd_run_poll(run, v, nv))) goto done;
+            if ((v & 4095) == 0 && (st = meshd_run_poll(run, v, nv))) goto done;
         }
     } else {
         for (size_t f = 0; f < nf; f++) {
@@ -339,7 +338,7 @@ static meshd_status solve_fixed(disk *d, meshd_param_method method, meshd_param_
                     if (ll > 0) add_weight(d, t, rhs, i, l, th / ll);
                 }
             }
-            if ((st = meshd_run_poll(run, f, nf))) goto done;
+            if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) goto done;
         }
     }
     bool symmetric = method == MESHD_PARAM_TUTTE || method == MESHD_PARAM_HARMONIC;
@@ -381,7 +380,6 @@ done:
     meshd_free(ring);
     meshd_free(q);
     meshd_free(lambda);
-    meshd_free(corner);
     return st;
 }
 
@@ -558,7 +556,7 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
                 q_add(d, t, rhs, j, c, i, c, -w);
             }
         }
-        if ((st = meshd_run_poll(run, f, nf))) goto done;
+        if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) goto done;
     }
     if (spectral) {
         /* lumped boundary mass B; a shift of 1e-7 B (Q's entries are cotangents, O(1))
@@ -665,12 +663,12 @@ typedef struct kernel_buf {
 
 /* Move vertex v into the kernel of its faces (the points from which every one of its
  * triangles has positive uv area), to the kernel's centroid; false (nothing moved) when
- * the kernel is empty or has no area. The faces of v are corner[cstart[v] .. cstart[v+1]). */
-static bool move_into_kernel(const meshd_mesh *m, double *uv, int32_t v, const uint32_t *cstart,
-                             const uint32_t *corner, kernel_buf *kb)
+ * the kernel is empty or has no area, -1 when out of memory. The faces of v are corner[cstart[v] .. cstart[v+1]). */
+static int move_into_kernel(const meshd_mesh *m, double *uv, int32_t v, const uint32_t *cstart,
+                            const uint32_t *corner, kernel_buf *kb)
 {
     size_t deg = cstart[v + 1] - cstart[v];
-    if (!meshd_array_reserve(&kb->data, &kb->cap, 4 * (deg + 5), sizeof(double))) return false;
+    if (!meshd_array_reserve(&kb->data, &kb->cap, 4 * (deg + 5), sizeof(double))) return -1;
     double *poly = kb->data, *next = kb->data + 2 * (deg + 5);
     /* start from a box around the neighbours (a boundary vertex's kernel is unbounded) */
     double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
@@ -693,7 +691,7 @@ static bool move_into_kernel(const meshd_mesh *m, double *uv, int32_t v, const u
         double *t = poly;
         poly = next, next = t;
     }
-    if (n < 3) return false;
+    if (n < 3) return 0;
     double area = 0, cx = 0, cy = 0;
     for (size_t i = 0; i < n; i++) {
         const double *p = poly + 2 * i, *q = poly + 2 * ((i + 1) % n);
@@ -702,10 +700,10 @@ static bool move_into_kernel(const meshd_mesh *m, double *uv, int32_t v, const u
         cx += (p[0] + q[0]) * c;
         cy += (p[1] + q[1]) * c;
     }
-    if (!(area > 1e-12 * pad * pad)) return false;
+    if (!(area > 1e-12 * pad * pad)) return 0;
     uv[2 * v] = cx / (3 * area);
     uv[2 * v + 1] = cy / (3 * area);
-    return true;
+    return 1;
 }
 
 /* Folded triangles of a free-boundary map are unfolded locally: a vertex of a fold is moved
@@ -716,33 +714,25 @@ static bool move_into_kernel(const meshd_mesh *m, double *uv, int32_t v, const u
 static meshd_status repair_flips(disk *d, meshd_run *run)
 {
     const meshd_mesh *m = d->m;
-    size_t nv = m->vertex_count, nf = m->face_count;
+    size_t nf = m->face_count;
     size_t before = count_folds(m, d->uv);
     if (before == 0) return MESHD_OK;
-    uint32_t *cstart = meshd_calloc(nv + 1, sizeof(uint32_t));
-    uint32_t *corner = meshd_malloc_array(3 * nf, sizeof(uint32_t));
     kernel_buf kb = {0};
-    if (!cstart || !corner) {
-        meshd_free(cstart);
-        meshd_free(corner);
-        return meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory repairing folds");
-    }
-    /* the corners of each vertex: counts, running ends, then filled from the ends */
-    for (size_t h = 0; h < 3 * nf; h++) cstart[m->faces[h]]++;
-    for (size_t v = 1; v < nv; v++) cstart[v] += cstart[v - 1];
-    cstart[nv] = (uint32_t)(3 * nf);
-    for (size_t h = 3 * nf; h-- > 0;) corner[--cstart[m->faces[h]]] = (uint32_t)h;
     for (int pass = 0; pass < 10; pass++) {
         bool moved = false;
         for (size_t f = 0; f < nf; f++)
-            for (int c = 0; c < 3 && uv_area2(m, d->uv, f) < 0; c++)
-                moved |= move_into_kernel(m, d->uv, m->faces[3 * f + c], cstart, corner, &kb);
+            for (int c = 0; c < 3 && uv_area2(m, d->uv, f) < 0; c++) {
+                int r = move_into_kernel(m, d->uv, m->faces[3 * f + c], d->cstart, d->corner, &kb);
+                if (r < 0) {
+                    meshd_free(kb.data);
+                    return meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory repairing folds");
+                }
+                moved |= r > 0;
+            }
         if (!moved) break;
     }
     d->repaired = before - count_folds(m, d->uv);
     meshd_free(kb.data);
-    meshd_free(cstart);
-    meshd_free(corner);
     return MESHD_OK;
 }
 
@@ -877,17 +867,20 @@ static meshd_status check_surface(const meshd_topology *t, meshd_run *run)
     return MESHD_OK;
 }
 
-/* Faces must be oriented consistently: every two-face edge traversed both ways. */
-static meshd_status check_oriented(const meshd_mesh *m, const meshd_halfedge *he, meshd_run *run)
+/* The corners of each vertex (counts, running ends, then filled from the ends), so that
+ * corner[cstart[v] .. cstart[v+1]) are the corners h = 3 f + k with faces[h] = v. */
+static meshd_status build_corners(disk *d, meshd_run *run)
 {
-    for (size_t h = 0; h < 3 * m->face_count; h++) {
-        int32_t t = he->twin[h];
-        if (t >= 0 && m->faces[h] == m->faces[t])
-            return meshd_fail(run, MESHD_E_TOPOLOGY,
-                              "the faces must be consistently oriented; faces %zu and %d "
-                              "traverse edge (%d, %d) in the same direction",
-                              h / 3, t / 3, m->faces[h], m->faces[3 * (h / 3) + (h % 3 + 1) % 3]);
-    }
+    const meshd_mesh *m = d->m;
+    size_t nv = m->vertex_count, nc = 3 * m->face_count;
+    d->cstart = meshd_calloc(nv + 1, sizeof(uint32_t));
+    d->corner = meshd_malloc_array(nc, sizeof(uint32_t));
+    if (!d->cstart || !d->corner)
+        return meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for the corners");
+    for (size_t h = 0; h < nc; h++) d->cstart[m->faces[h]]++;
+    for (size_t v = 1; v < nv; v++) d->cstart[v] += d->cstart[v - 1];
+    d->cstart[nv] = (uint32_t)nc;
+    for (size_t h = nc; h-- > 0;) d->corner[--d->cstart[m->faces[h]]] = (uint32_t)h;
     return MESHD_OK;
 }
 
@@ -983,7 +976,6 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
     meshd_mesh *work = NULL;     /* the disk: the cut mesh, or a copy of the input */
     int32_t *source = NULL;
     meshd_topology *topo = NULL;
-    meshd_halfedge *he = NULL;
     disk d = {0};
     size_t seam_edges = 0;
     double t_cut = 0;
@@ -1023,12 +1015,15 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
     work->texcoord_count = 0;
 
     size_t nv = work->vertex_count;
-    meshd_run_stage(run, "topology", 0.12, 0.15);
-    if (!(he = meshd_halfedge_build(work, run))) goto failed;
-    if ((st = check_oriented(work, he, run))) goto done;
+    if (topo->misoriented_edges) {
+        st = meshd_fail(run, MESHD_E_TOPOLOGY,
+                        "the faces must be consistently oriented; %zu edges have both their faces "
+                        "running them the same way", topo->misoriented_edges);
+        goto done;
+    }
+    d = (disk){.m = work, .loop = topo->loop_vertices, .nb = topo->loop_start[1]};
+    if ((st = build_corners(&d, run))) goto done;
     double t_topology = meshd_now() - t0 - t_cut;
-
-    d = (disk){.m = work, .he = he, .loop = topo->loop_vertices, .nb = topo->loop_start[1]};
     d.index = meshd_malloc_array(nv, sizeof(int32_t));
     d.uv = meshd_calloc(2 * nv, sizeof(double));
     if (!d.index || !d.uv) {
@@ -1058,9 +1053,10 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
 
     meshd_run_stage(run, "distortion", 0.9, 1.0);
     double t3 = meshd_now();
+    double signed_area = 0;
+    for (size_t f = 0; f < work->face_count; f++) signed_area += uv_area2(work, d.uv, f);
+    normalize_uv(d.uv, nv, signed_area < 0);
     meshd_uv_quality quality;
-    if ((st = meshd_uv_measure(work, d.uv, &quality, NULL, NULL, run))) goto done;
-    normalize_uv(d.uv, nv, quality.signed_area < 0);
     double *uv = meshd_mesh_add_field(work, false, "uv", 2, run);
     double *angle = meshd_mesh_add_field(work, false, "angle_distortion", 1, run);
     double *area = meshd_mesh_add_field(work, false, "area_distortion", 1, run);
@@ -1116,7 +1112,8 @@ failed:
     st = run && run->status ? run->status : MESHD_E_NOMEM;
 done:
     meshd_topology_free(topo);
-    meshd_halfedge_free(he);
+    meshd_free(d.cstart);
+    meshd_free(d.corner);
     meshd_free(d.index);
     meshd_free(d.uv);
     meshd_free(d.bw);

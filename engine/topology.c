@@ -256,6 +256,7 @@ meshd_topology *meshd_topology_compute(const meshd_mesh *m, meshd_run *run)
                 int32_t tw = he->twin[h];
                 if (tw < 0) continue;
                 size_t n = (size_t)tw / 3;
+                if (fv[tw] == fv[h] && (size_t)tw > h) t->misoriented_edges++;
                 uint8_t want = fv[tw] == fv[h] ? (uint8_t)(1 - ori[g]) : ori[g];
                 if (ori[n] == 2) {
                     ori[n] = want;

@@ -43,6 +43,8 @@ typedef struct meshd_topology {
     size_t degenerate_faces;
     long euler_characteristic;
     bool orientable;           /* faces can be oriented consistently (per component) */
+    size_t misoriented_edges;  /* two-face edges whose faces run it the same way (0: the
+                                  faces are consistently oriented as given) */
     bool genus_defined;
     long genus;
     double bbox_min[3], bbox_max[3];

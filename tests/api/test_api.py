@@ -357,6 +357,33 @@ def test_smooth_every_method_through_process_and_jobs(d):
 
 
 @case(BASIC)
+def test_parameterize_every_method_on_the_disks_and_cut_on_closed(d):
+    op_spec("parameterize")
+    c = d.client
+    for name in ["camelhead.obj", "face.obj", "camel_b.obj", "alligator.obj", "woody.obj"]:
+        mesh = upload(c, shared(name), where=name)["id"]
+        for method in ["tutte", "shape_preserving", "mean_value", "harmonic", "lscm"]:
+            job = poll_job(c, submit(c, mesh, {"method": method}, operation="parameterize",
+                                     where=f"{name} {method}")["id"], timeout=120)
+            expect(job["status"] == "succeeded", f"{name} {method}: {job['status']} {job['error']}")
+            st = job["result"]["stats"]
+            if method != "harmonic":
+                expect(st["flipped_triangles"] == 0, f"{name} {method}: {st['flipped_triangles']} flips")
+            expect(sorted(job["result"]["fields"]) ==
+                   ["angle_distortion", "area_distortion", "source_vertex", "uv"], job["result"])
+    # a closed mesh is cut (one-shot process, OBJ out: uv as vt), or refused with cut=none
+    r = c.post("/v1/process?operation=parameterize&format=obj", shared("spot.obj"), "model/obj")
+    expect(r.status == 200, f"process spot: {r.brief()[:300]}")
+    lines = r.body.decode().splitlines()
+    nv = sum(1 for l in lines if l.startswith("v "))
+    nt = sum(1 for l in lines if l.startswith("vt "))
+    expect(nv == nt and nv > 2930, f"spot cut: {nv} v, {nt} vt")
+    r = c.post("/v1/process?operation=parameterize&cut=none", shared("spot.obj"), "model/obj")
+    expect_problem(r, 422, "unprocessable-mesh", where="spot cut=none")
+    expect("genus 0" in r.json["detail"] and "0 boundary loops" in r.json["detail"], r.json)
+
+
+@case(BASIC)
 def test_smooth_every_method_on_every_shared_mesh(d):
     op_spec("smooth")
     names = ["stanford-bunny.obj", "armadillo.obj", "spot.obj", "bumpy-cube.obj", "fandisk.obj",
@@ -556,7 +583,8 @@ def test_path_tricks_are_404_and_never_reach_a_file(d):
 
 @case(BASIC)
 def test_unknown_routes_are_404(d):
-    for path in ["/", "/v1", "/v1/nope", "/v2/health", "/v1/healthz", "/v1/health/x",
+    # ("/" is the web viewer's index, tests/api/test_static.py; these are no file there)
+    for path in ["/v1", "/v1/nope", "/v2/health", "/v1/healthz", "/v1/health/x",
                  "/v1/meshes/{id}", "/metrics/x", "/v1/operations/curvature/x"]:
         expect_problem(d.client.get(path), 404, "not-found", where=path)
 
@@ -862,8 +890,9 @@ def test_unprocessable_mesh_is_422(d):
             if not fixed:
                 raise Skip(f"parameterize has no fixed-boundary method: {p}")
             params["method"] = fixed[0]
-        elif p["type"] == "boolean" and "cut" in p["name"]:
-            params[p["name"]] = False
+        elif p["name"] == "cut":
+            expect("none" in p.get("enum", []), f"parameterize cut has no 'none': {p}")
+            params["cut"] = "none"
     c = d.client
     mesh = upload(c, M.OCTAHEDRON)["id"]
     job = poll_job(c, submit(c, mesh, params, operation="parameterize")["id"])

@@ -323,6 +323,25 @@ static void test_tetrahedron_is_closed_genus_0(void **state)
     meshd_mesh_free(m);
 }
 
+/* One face of the octahedron turned over: still orientable, but its three edges are each
+ * run the same way by both their faces; consistently oriented meshes count none. */
+static void test_misoriented_edges_are_counted(void **state)
+{
+    (void)state;
+    meshd_mesh *m = octahedron();
+    meshd_topology *t = facts(m);
+    assert_int_equal(t->misoriented_edges, 0);
+    meshd_topology_free(t);
+    int32_t k = m->faces[1];
+    m->faces[1] = m->faces[2];
+    m->faces[2] = k;
+    t = facts(m);
+    assert_true(t->orientable);
+    assert_int_equal(t->misoriented_edges, 3);
+    meshd_topology_free(t);
+    meshd_mesh_free(m);
+}
+
 static void test_octahedron_is_closed_genus_0(void **state)
 {
     (void)state;
@@ -786,6 +805,7 @@ int main(void)
         cmocka_unit_test(test_single_triangle_is_a_disk_with_one_loop),
         cmocka_unit_test(test_tetrahedron_is_closed_genus_0),
         cmocka_unit_test(test_octahedron_is_closed_genus_0),
+        cmocka_unit_test(test_misoriented_edges_are_counted),
         cmocka_unit_test(test_square_of_two_triangles_has_loop_0123),
         cmocka_unit_test(test_cube_is_closed_genus_0),
         cmocka_unit_test(test_disk_fan_has_ring_as_its_loop),
