@@ -6,6 +6,7 @@
 
 #include "alloc.h"
 #include "cut.h"
+#include "halfedge.h"
 #include "laplacian.h"
 #include "sparse.h"
 #include "topology.h"
@@ -109,6 +110,7 @@ void meshd_param_params_init(meshd_param_params *p)
 
 typedef struct disk {
     const meshd_mesh *m;
+    const meshd_adjacency *adj; /* sorted neighbours; the linear systems' pattern */
     uint32_t *cstart;         /* the corners of vertex v: corner[cstart[v] .. cstart[v+1]) */
     uint32_t *corner;         /* corner h = 3 f + k is vertex faces[h] of face f */
     const int32_t *loop;      /* boundary vertices in order (the half-edges' direction) */
@@ -246,27 +248,98 @@ static void shape_preserving_weights(const meshd_mesh *m, int32_t v, const int32
     for (size_t l = 0; l < d; l++) lambda[l] = used && sum > 0 ? lambda[l] / sum : 1.0 / (double)d;
 }
 
-/* Add w (u_j - u_i) to the row of interior vertex i: the diagonal, the neighbour's column
- * or, for a fixed neighbour, the right-hand side. */
-static void add_weight(const disk *d, meshd_triplets *t, double *rhs, int32_t i, int32_t j, double w)
+/* The slot of neighbour j in vertex i's row of the adjacency (rows are sorted). */
+static uint32_t slot_of(const meshd_adjacency *a, int32_t i, int32_t j)
 {
-    int32_t ri = d->index[i], rj = d->index[j];
-    if (ri < 0 || w == 0) return;
-    meshd_triplets_add(t, (size_t)ri, (size_t)ri, w);
-    if (rj >= 0) {
-        meshd_triplets_add(t, (size_t)ri, (size_t)rj, -w);
-    } else {
-        rhs[ri] += w * d->uv[2 * j];
-        rhs[ri + d->nfree] += w * d->uv[2 * j + 1];
+    uint32_t lo = a->start[i], hi = a->start[i + 1];
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (a->neighbor[mid] < j) lo = mid + 1; else hi = mid;
     }
+    return lo;
 }
 
-/* The interior of a fixed-boundary map. */
+/* The weights w_ij of a fixed-boundary method on the adjacency slots: w[s] for slot s =
+ * (row i, neighbour j). Tutte 1, harmonic (cot a + cot b)/2, mean value from the corners at
+ * i, shape-preserving from the ordered one-ring of each interior vertex. */
+static meshd_status fixed_weights(disk *d, meshd_param_method method, double *w, meshd_run *run)
+{
+    const meshd_mesh *m = d->m;
+    const meshd_adjacency *adj = d->adj;
+    size_t nv = m->vertex_count, nf = m->face_count;
+    meshd_status st = MESHD_OK;
+    if (method == MESHD_PARAM_TUTTE) {
+        for (uint32_t s = 0; s < adj->start[nv]; s++) w[s] = 1;
+        return MESHD_OK;
+    }
+    if (method == MESHD_PARAM_SHAPE_PRESERVING) {
+        /* one-rings in order: after the corner (v, j, l) comes the corner (v, l, .); the
+         * mesh is manifold and consistently oriented here */
+        int32_t *ring = NULL;
+        double *q = NULL, *lambda = NULL;
+        size_t cap = 0, qcap = 0, lcap = 0;
+        for (size_t v = 0; v < nv && !st; v++) {
+            if (d->index[v] < 0) continue;
+            uint32_t first = d->cstart[v], deg = d->cstart[v + 1] - first;
+            if (!meshd_array_reserve(&ring, &cap, deg, sizeof(int32_t)) ||
+                !meshd_array_reserve(&q, &qcap, 2 * deg, sizeof(double)) ||
+                !meshd_array_reserve(&lambda, &lcap, deg, sizeof(double))) {
+                st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for the one-rings");
+                break;
+            }
+            uint32_t h = d->corner[first];
+            for (uint32_t r = 0; r < deg && !st; r++) {
+                int32_t l = m->faces[3 * (h / 3) + (h % 3 + 2) % 3];
+                ring[r] = m->faces[3 * (h / 3) + (h % 3 + 1) % 3];
+                uint32_t i = first;
+                while (i < first + deg && m->faces[3 * (d->corner[i] / 3) + (d->corner[i] % 3 + 1) % 3] != l) i++;
+                if (i == first + deg)
+                    st = meshd_fail(run, MESHD_E_INTERNAL, "parameterize: the one-ring of interior vertex %zu is open", v);
+                else
+                    h = d->corner[i];
+            }
+            if (st) break;
+            shape_preserving_weights(m, (int32_t)v, ring, deg, q, lambda);
+            for (uint32_t r = 0; r < deg; r++) w[slot_of(adj, (int32_t)v, ring[r])] += lambda[r];
+            if ((v & 4095) == 0) st = meshd_run_poll(run, v, nv);
+        }
+        meshd_free(ring);
+        meshd_free(q);
+        meshd_free(lambda);
+        return st;
+    }
+    for (size_t f = 0; f < nf; f++) {
+        const int32_t *tri = m->faces + 3 * f;
+        for (int k = 0; k < 3; k++) {
+            int32_t i = tri[k], j = tri[(k + 1) % 3], l = tri[(k + 2) % 3];
+            const double *pi = pos(m, i), *pj = pos(m, j), *pl = pos(m, l);
+            if (method == MESHD_PARAM_HARMONIC) {
+                double c = 0.5 * meshd_cot_at(pl, pi, pj); /* edge ij, opposite corner l */
+                w[slot_of(adj, i, j)] += c;
+                w[slot_of(adj, j, i)] += c;
+            } else { /* mean value: the corner at i weighs its two edges */
+                double th = tan_half_at(pi, pj, pl);
+                double lj = dist3(pi, pj), ll = dist3(pi, pl);
+                if (lj > 0) w[slot_of(adj, i, j)] += th / lj;
+                if (ll > 0) w[slot_of(adj, i, l)] += th / ll;
+            }
+        }
+        if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) return st;
+    }
+    return MESHD_OK;
+}
+
+/* The interior of a fixed-boundary map: rows sum_j w_ij (u_i - u_j) = 0 for the interior
+ * vertices, boundary neighbours moved to the right-hand side, assembled straight into
+ * compressed columns from the adjacency (column J = interior vertex v; its rows are v's
+ * interior neighbours and v, ascending because unknowns are numbered in vertex order).
+ * Symmetric weights keep the upper triangle for CHOLMOD; the others go to UMFPACK whole. */
 static meshd_status solve_fixed(disk *d, meshd_param_method method, meshd_param_boundary shape,
                                 meshd_run *run)
 {
     const meshd_mesh *m = d->m;
-    size_t nv = m->vertex_count, nf = m->face_count;
+    const meshd_adjacency *adj = d->adj;
+    size_t nv = m->vertex_count;
     meshd_status st = place_boundary(d, shape, run);
     if (st) return st;
     size_t n = 0;
@@ -275,75 +348,57 @@ static meshd_status solve_fixed(disk *d, meshd_param_method method, meshd_param_
     if (n == 0) return MESHD_OK;
 
     double t0 = meshd_now();
-    meshd_triplets *t = meshd_triplets_create(n, n, 7 * n, run);
+    bool symmetric = method == MESHD_PARAM_TUTTE || method == MESHD_PARAM_HARMONIC;
+    double *w = meshd_calloc(adj->start[nv] + 1, sizeof(double));
     double *rhs = meshd_calloc(2 * n, sizeof(double));
     double *x = meshd_malloc_array(2 * n, sizeof(double));
-    int32_t *ring = NULL;
-    double *q = NULL, *lambda = NULL;
     meshd_sparse *a = NULL;
     meshd_cholesky *ch = NULL;
     meshd_lu *lu = NULL;
-    if (!t || !rhs || !x) {
+    if (!w || !rhs || !x) {
         st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for the linear system");
         goto done;
     }
     meshd_run_stage(run, "assemble", 0.15, 0.35);
-    if (method == MESHD_PARAM_SHAPE_PRESERVING) {
-        /* one-rings in order: after the corner (v, j, l) comes the corner (v, l, .); the
-         * mesh is manifold and consistently oriented here */
-        size_t cap = 0;
-        for (size_t v = 0; v < nv; v++) {
-            if (d->index[v] < 0) continue;
-            uint32_t first = d->cstart[v], deg = d->cstart[v + 1] - first;
-            if (!meshd_array_reserve(&ring, &cap, deg, sizeof(int32_t))) goto nomem;
-            uint32_t h = d->corner[first];
-            for (uint32_t r = 0; r < deg; r++) {
-                int32_t l = m->faces[3 * (h / 3) + (h % 3 + 2) % 3];
-                ring[r] = m->faces[3 * (h / 3) + (h % 3 + 1) % 3];
-                uint32_t i = first;
-                while (i < first + deg && m->faces[3 * (d->corner[i] / 3) + (d->corner[i] % 3 + 1) % 3] != l) i++;
-                if (i == first + deg) {
-                    st = meshd_fail(run, MESHD_E_INTERNAL, "parameterize: the one-ring of interior vertex %zu is open", v);
-                    goto done;
-                }
-                h = d->corner[i];
-            }
-            meshd_free(q);
-            meshd_free(lambda);
-            q = meshd_malloc_array(2 * deg, sizeof(double));
-            lambda = meshd_malloc_array(deg, sizeof(double));
-            if (!q || !lambda) goto nomem;
-            shape_preserving_weights(m, (int32_t)v, ring, deg, q, lambda);
-            for (size_t l = 0; l < deg; l++) add_weight(d, t, rhs, (int32_t)v, ring[l], lambda[l]);
-            if ((v & 4095) == 0 && (st = meshd_run_poll(run, v, nv))) goto done;
-        }
-    } else {
-        for (size_t f = 0; f < nf; f++) {
-            const int32_t *tri = m->faces + 3 * f;
-            for (int k = 0; k < 3; k++) {
-                int32_t i = tri[k], j = tri[(k + 1) % 3], l = tri[(k + 2) % 3];
-                const double *pi = pos(m, i), *pj = pos(m, j), *pl = pos(m, l);
-                if (method == MESHD_PARAM_TUTTE) {
-                    /* every interior edge is in two faces: 1/2 from each */
-                    add_weight(d, t, rhs, i, j, 0.5);
-                    add_weight(d, t, rhs, j, i, 0.5);
-                } else if (method == MESHD_PARAM_HARMONIC) {
-                    double w = 0.5 * meshd_cot_at(pl, pi, pj); /* edge ij, opposite corner l */
-                    add_weight(d, t, rhs, i, j, w);
-                    add_weight(d, t, rhs, j, i, w);
-                } else { /* mean value: the corner at i weighs its two edges */
-                    double th = tan_half_at(pi, pj, pl);
-                    double lj = dist3(pi, pj), ll = dist3(pi, pl);
-                    if (lj > 0) add_weight(d, t, rhs, i, j, th / lj);
-                    if (ll > 0) add_weight(d, t, rhs, i, l, th / ll);
-                }
-            }
-            if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) goto done;
+    if ((st = fixed_weights(d, method, w, run))) goto done;
+    size_t nnz = 0;
+    for (size_t v = 0; v < nv; v++) {
+        if (d->index[v] < 0) continue;
+        nnz++;
+        for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) {
+            int32_t j = adj->neighbor[s];
+            nnz += d->index[j] >= 0 && (!symmetric || j < (int32_t)v);
         }
     }
-    bool symmetric = method == MESHD_PARAM_TUTTE || method == MESHD_PARAM_HARMONIC;
-    st = symmetric ? meshd_sparse_from_triplets_sym(t, &a, run) : meshd_sparse_from_triplets(t, &a, run);
-    if (st) goto done;
+    meshd_csc A;
+    if ((st = meshd_sparse_create_csc(n, n, nnz, symmetric, &a, &A, run))) goto done;
+    int64_t e = 0;
+    for (size_t v = 0; v < nv; v++) {
+        int32_t col = d->index[v];
+        if (col < 0) continue;
+        A.colptr[col] = e;
+        double diag = 0;
+        for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) diag += w[s];
+        bool placed = false;
+        for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) {
+            int32_t j = adj->neighbor[s], row = d->index[j];
+            if (row < 0) { /* a boundary neighbour: row v's right-hand side */
+                rhs[col] += w[s] * d->uv[2 * j];
+                rhs[col + n] += w[s] * d->uv[2 * j + 1];
+                continue;
+            }
+            if (symmetric && j > (int32_t)v) continue; /* the upper triangle only */
+            if (!placed && j > (int32_t)v) {
+                A.rowind[e] = col, A.values[e++] = diag;
+                placed = true;
+            }
+            /* entry (row j, column v) = -w_jv: the weight in row j of its neighbour v */
+            A.rowind[e] = row;
+            A.values[e++] = -(symmetric ? w[s] : w[slot_of(adj, j, (int32_t)v)]);
+        }
+        if (!placed) A.rowind[e] = col, A.values[e++] = diag;
+    }
+    A.colptr[n] = e;
     double t1 = meshd_now();
     d->t_assemble += t1 - t0;
 
@@ -367,21 +422,16 @@ static meshd_status solve_fixed(disk *d, meshd_param_method method, meshd_param_
         d->uv[2 * v] = x[r];
         d->uv[2 * v + 1] = x[r + n];
     }
-    goto done;
-nomem:
-    st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory assembling the system");
 done:
-    meshd_triplets_free(t);
     meshd_sparse_free(a);
     meshd_cholesky_free(ch);
     meshd_lu_free(lu);
+    meshd_free(w);
     meshd_free(rhs);
     meshd_free(x);
-    meshd_free(ring);
-    meshd_free(q);
-    meshd_free(lambda);
     return st;
 }
+
 
 /* The two boundary vertices farthest apart (exact up to 4096 boundary vertices, else the
  * best of a few double sweeps). */
@@ -411,22 +461,6 @@ static void farthest_pair(const disk *d, int32_t *pa, int32_t *pb)
     }
     *pa = d->loop[best_i];
     *pb = d->loop[best_j];
-}
-
-/* LSCM: minimize E_D(u, v) - A(u, v) with two vertices pinned. With x = (u, v) and K the
- * cotan stiffness matrix (K_ij = -(cot a + cot b)/2, rows summing to 0), E_D = 1/2 (u'Ku +
- * v'Kv) and the signed area A = 1/2 sum over boundary half-edges i->j of (u_i v_j - u_j v_i),
- * so the energy is 1/2 x' Q x with Q = [K, -M; M, K]; unknowns interleaved (u_i, v_i). */
-static void q_add(const disk *d, meshd_triplets *t, double *rhs, int32_t vi, int ci, int32_t vj,
-                  int cj, double w)
-{
-    int32_t ri = d->index[vi], rj = d->index[vj];
-    if (ri < 0) return;
-    size_t row = 2 * (size_t)ri + (size_t)ci;
-    if (rj >= 0)
-        meshd_triplets_add(t, row, 2 * (size_t)rj + (size_t)cj, w);
-    else
-        rhs[row] -= w * d->uv[2 * vj + cj];
 }
 
 /* B-centred boundary product: z = B_c X over the boundary (B the lumped boundary
@@ -510,9 +544,17 @@ static meshd_status spectral_iterate(disk *d, meshd_cholesky *ch, double *z, dou
     return st;
 }
 
+/* LSCM: minimize E_D(u, v) - A(u, v) with two vertices pinned (or, pin-free, one). With
+ * x = (u, v) and K the cotan stiffness matrix (K_ij = -(cot a + cot b)/2, rows summing to
+ * 0), E_D = 1/2 (u'Ku + v'Kv) and the signed area A = 1/2 sum over boundary half-edges
+ * i->j of (u_i v_j - u_j v_i), so the energy is 1/2 x' Q x with Q = [K, -M; M, K], M
+ * antisymmetric on the boundary edges. Unknowns interleaved (u_i, v_i) in vertex order,
+ * assembled straight into compressed columns from the adjacency: w[s] = -K_ij and
+ * mq[s] = Q[u_i, v_j] on slot s = (row i, neighbour j). */
 static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *run)
 {
     const meshd_mesh *m = d->m;
+    const meshd_adjacency *adj = d->adj;
     size_t nv = m->vertex_count, nf = m->face_count;
     int32_t pa = (int32_t)p->pin_a, pb = (int32_t)p->pin_b;
     /* free: one vertex pinned at 0 only removes the translations */
@@ -534,12 +576,15 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
 
     double t0 = meshd_now();
     meshd_status st = MESHD_OK;
-    meshd_triplets *t = meshd_triplets_create(2 * n, 2 * n, 26 * n, run);
+    size_t slots = adj->start[nv];
+    double *w = meshd_calloc(slots + 1, sizeof(double));
+    double *mq = meshd_calloc(slots + 1, sizeof(double));
+    double *shift = meshd_calloc(nv, sizeof(double));
     double *rhs = meshd_calloc(2 * n, sizeof(double));
     double *x = meshd_malloc_array(2 * n, sizeof(double));
     meshd_sparse *a = NULL;
     meshd_cholesky *ch = NULL;
-    if (!t || !rhs || !x) {
+    if (!w || !mq || !shift || !rhs || !x) {
         st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for the linear system");
         goto done;
     }
@@ -548,15 +593,17 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
         const int32_t *tri = m->faces + 3 * f;
         for (int k = 0; k < 3; k++) {
             int32_t i = tri[k], j = tri[(k + 1) % 3], l = tri[(k + 2) % 3];
-            double w = 0.5 * meshd_cot_at(pos(m, l), pos(m, i), pos(m, j));
-            for (int c = 0; c < 2; c++) {
-                q_add(d, t, rhs, i, c, i, c, w);
-                q_add(d, t, rhs, j, c, j, c, w);
-                q_add(d, t, rhs, i, c, j, c, -w);
-                q_add(d, t, rhs, j, c, i, c, -w);
-            }
+            double c = 0.5 * meshd_cot_at(pos(m, l), pos(m, i), pos(m, j));
+            w[slot_of(adj, i, j)] += c;
+            w[slot_of(adj, j, i)] += c;
         }
         if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) goto done;
+    }
+    for (size_t k = 0; k < d->nb; k++) {
+        /* -A has -1/2 (u_i v_j - u_j v_i) per boundary half-edge i -> j */
+        int32_t i = d->loop[k], j = d->loop[(k + 1) % d->nb];
+        mq[slot_of(adj, i, j)] += -0.5;
+        mq[slot_of(adj, j, i)] += 0.5;
     }
     if (spectral) {
         /* lumped boundary mass B; a shift of 1e-7 B (Q's entries are cotangents, O(1))
@@ -573,19 +620,60 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
                               dist3(pk, pos(m, d->loop[(k + d->nb - 1) % d->nb])));
             mean += d->bw[k] / (double)d->nb;
         }
-        for (size_t k = 0; k < d->nb && mean > 0; k++)
-            for (int c = 0; c < 2; c++)
-                q_add(d, t, rhs, d->loop[k], c, d->loop[k], c, 1e-7 * d->bw[k] / mean);
+        for (size_t k = 0; k < d->nb && mean > 0; k++) shift[d->loop[k]] = 1e-7 * d->bw[k] / mean;
     }
-    for (size_t k = 0; k < d->nb; k++) {
-        int32_t i = d->loop[k], j = d->loop[(k + 1) % d->nb];
-        /* -1/2 (u_i v_j - u_j v_i): Q[u_i, v_j] = -1/2, Q[u_j, v_i] = +1/2, symmetric */
-        q_add(d, t, rhs, i, 0, j, 1, -0.5);
-        q_add(d, t, rhs, j, 1, i, 0, -0.5);
-        q_add(d, t, rhs, j, 0, i, 1, 0.5);
-        q_add(d, t, rhs, i, 1, j, 0, 0.5);
+    /* columns 2J (u) and 2J+1 (v) of free vertex v: rows u_i and v_i of its free
+     * neighbours before it, then the diagonal. The u-v couplings exist on boundary edges
+     * only, and only those are stored: the pattern stays two copies of the mesh graph
+     * joined along the boundary, whose factor is about twice a Laplacian's rather than the
+     * four times of full 2 x 2 blocks. */
+    size_t nnz = 0;
+    for (size_t v = 0; v < nv; v++) {
+        if (d->index[v] < 0) continue;
+        nnz += 2;
+        for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) {
+            int32_t j = adj->neighbor[s];
+            if (j < (int32_t)v && d->index[j] >= 0) nnz += adj->faces[s] == 1 ? 4 : 2;
+        }
     }
-    if ((st = meshd_sparse_from_triplets_sym(t, &a, run))) goto done;
+    meshd_csc A;
+    if ((st = meshd_sparse_create_csc(2 * n, 2 * n, nnz, true, &a, &A, run))) goto done;
+    int64_t e = 0;
+    for (size_t v = 0; v < nv; v++) {
+        int32_t J = d->index[v];
+        if (J < 0) continue;
+        double diag = shift[v];
+        for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) diag += w[s];
+        for (int c = 0; c < 2; c++) {
+            A.colptr[2 * J + c] = e;
+            for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) {
+                int32_t j = adj->neighbor[s], I = d->index[j];
+                if (I < 0 || j > (int32_t)v) continue;
+                /* u column: Q[u_i, u_v] = -w, Q[v_i, u_v] = Q[u_v, v_i] = mq(v, i);
+                 * v column: Q[u_i, v_v] = mq(i, v), Q[v_i, v_v] = -w */
+                bool boundary = adj->faces[s] == 1;
+                if (c == 0 || boundary) {
+                    A.rowind[e] = 2 * I;
+                    A.values[e++] = c == 0 ? -w[s] : mq[slot_of(adj, j, (int32_t)v)];
+                }
+                if (c == 1 || boundary) {
+                    A.rowind[e] = 2 * I + 1;
+                    A.values[e++] = c == 0 ? mq[s] : -w[s];
+                }
+            }
+            A.rowind[e] = 2 * J + c;
+            A.values[e++] = diag;
+        }
+        /* pinned neighbours to the right-hand side: rows u_v and v_v */
+        for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) {
+            int32_t j = adj->neighbor[s];
+            if (d->index[j] >= 0) continue;
+            const double *q = d->uv + 2 * j;
+            rhs[2 * J] -= -w[s] * q[0] + mq[s] * q[1];      /* Q[u_v,u_j] u_j + Q[u_v,v_j] v_j */
+            rhs[2 * J + 1] -= -mq[s] * q[0] - w[s] * q[1];  /* Q[v_v,u_j] = mq(j,v) = -mq(v,j) */
+        }
+    }
+    A.colptr[2 * n] = e;
     double t1 = meshd_now();
     d->t_assemble += t1 - t0;
     meshd_run_stage(run, "factorize", 0.35, 0.8);
@@ -609,9 +697,11 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
         d->uv[2 * v + 1] = x[2 * r + 1];
     }
 done:
-    meshd_triplets_free(t);
     meshd_sparse_free(a);
     meshd_cholesky_free(ch);
+    meshd_free(w);
+    meshd_free(mq);
+    meshd_free(shift);
     meshd_free(rhs);
     meshd_free(x);
     return st;
@@ -976,6 +1066,7 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
     meshd_mesh *work = NULL;     /* the disk: the cut mesh, or a copy of the input */
     int32_t *source = NULL;
     meshd_topology *topo = NULL;
+    meshd_adjacency *adj = NULL;
     disk d = {0};
     size_t seam_edges = 0;
     double t_cut = 0;
@@ -1023,6 +1114,8 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
     }
     d = (disk){.m = work, .loop = topo->loop_vertices, .nb = topo->loop_start[1]};
     if ((st = build_corners(&d, run))) goto done;
+    if (!(adj = meshd_adjacency_build(work, run))) goto failed;
+    d.adj = adj;
     double t_topology = meshd_now() - t0 - t_cut;
     d.index = meshd_malloc_array(nv, sizeof(int32_t));
     d.uv = meshd_calloc(2 * nv, sizeof(double));
@@ -1114,6 +1207,7 @@ done:
     meshd_topology_free(topo);
     meshd_free(d.cstart);
     meshd_free(d.corner);
+    meshd_adjacency_free(adj);
     meshd_free(d.index);
     meshd_free(d.uv);
     meshd_free(d.bw);

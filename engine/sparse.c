@@ -452,6 +452,31 @@ done:
     return st;
 }
 
+meshd_status meshd_sparse_create_csc(size_t nrow, size_t ncol, size_t nnz, bool symmetric,
+                                    meshd_sparse **out, meshd_csc *csc, meshd_run *run)
+{
+    _Static_assert(sizeof(ss_long) == sizeof(int64_t), "CHOLMOD_LONG indices are 64-bit");
+    if (symmetric && nrow != ncol)
+        return meshd_fail(run, MESHD_E_INTERNAL, "sparse matrix: a symmetric matrix must be square (%zu x %zu)",
+                          nrow, ncol);
+    cholmod_common c;
+    ss_start(&c);
+    ss_reset();
+    cholmod_sparse *m = cholmod_l_allocate_sparse(nrow, ncol, nnz, 1, 1, symmetric ? 1 : 0,
+                                                  CHOLMOD_REAL, &c);
+    meshd_status st;
+    if (!m) {
+        st = ss_fail(run, &c, "sparse matrix");
+    } else {
+        memset(m->p, 0, (ncol + 1) * sizeof(ss_long));
+        memset(m->x, 0, nnz * sizeof(double));
+        *csc = (meshd_csc){.colptr = m->p, .rowind = m->i, .values = m->x};
+        st = wrap(m, &c, out, run, "sparse matrix");
+    }
+    cholmod_l_finish(&c);
+    return st;
+}
+
 meshd_status meshd_sparse_from_triplets(const meshd_triplets *t, meshd_sparse **out,
                                         meshd_run *run)
 {

@@ -43,6 +43,7 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "run.h"
 
@@ -110,6 +111,21 @@ meshd_status meshd_sparse_from_triplets(const meshd_triplets *t, meshd_sparse **
  * pre: nrow == ncol. Otherwise as meshd_sparse_from_triplets. */
 meshd_status meshd_sparse_from_triplets_sym(const meshd_triplets *t, meshd_sparse **out,
                                             meshd_run *run);
+
+/* The arrays of a compressed-column matrix, for a caller that knows its pattern. */
+typedef struct meshd_csc {
+    int64_t *colptr;   /* ncol + 1 offsets */
+    int64_t *rowind;   /* row of each entry, ascending and unique within a column */
+    double *values;
+} meshd_csc;
+
+/* An nrow x ncol matrix of nnz entries that the caller fills in place through *csc
+ * (allocated zero: colptr, values): column j's entries are colptr[j] .. colptr[j+1], its
+ * rows ascending and unique; a symmetric matrix holds its upper triangle only (row <=
+ * column). Faster than triplets where the pattern is known (a mesh's adjacency).
+ * Returns MESHD_OK, MESHD_E_NOMEM, MESHD_E_INTERNAL (symmetric and not square). */
+meshd_status meshd_sparse_create_csc(size_t nrow, size_t ncol, size_t nnz, bool symmetric,
+                                    meshd_sparse **out, meshd_csc *csc, meshd_run *run);
 
 /* Free a matrix; NULL does nothing. */
 void meshd_sparse_free(meshd_sparse *a);
