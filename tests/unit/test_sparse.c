@@ -202,6 +202,49 @@ static void test_triplets_bad_entries_are_reported_at_conversion(void **state)
     meshd_triplets_free(t);
 }
 
+/* A matrix filled in place through meshd_sparse_create_csc equals the same one from
+ * triplets, entry by entry, general and symmetric. */
+static void test_create_csc_matches_triplets(void **state)
+{
+    (void)state;
+    /* the 1D Poisson matrix tridiag(-1, 2, -1) of order 5 */
+    const size_t n = 5;
+    for (int sym = 0; sym < 2; sym++) {
+        meshd_sparse *a = NULL, *b = NULL;
+        meshd_csc c;
+        size_t nnz = sym ? 2 * n - 1 : 3 * n - 2;
+        assert_int_equal(meshd_sparse_create_csc(n, n, nnz, sym, &a, &c, NULL), MESHD_OK);
+        int64_t e = 0;
+        for (size_t j = 0; j < n; j++) {
+            c.colptr[j] = e;
+            if (j > 0) c.rowind[e] = (int64_t)j - 1, c.values[e++] = -1;
+            c.rowind[e] = (int64_t)j, c.values[e++] = 2;
+            if (!sym && j + 1 < n) c.rowind[e] = (int64_t)j + 1, c.values[e++] = -1;
+        }
+        c.colptr[n] = e;
+        assert_int_equal((size_t)e, nnz);
+        meshd_triplets *t = meshd_triplets_create(n, n, 0, NULL);
+        for (size_t i = 0; i < n; i++) {
+            meshd_triplets_add(t, i, i, 2);
+            if (i + 1 < n) meshd_triplets_add(t, i, i + 1, -1), meshd_triplets_add(t, i + 1, i, -1);
+        }
+        assert_int_equal(sym ? meshd_sparse_from_triplets_sym(t, &b, NULL) : meshd_sparse_from_triplets(t, &b, NULL), MESHD_OK);
+        assert_int_equal(meshd_sparse_is_symmetric(a), sym);
+        assert_int_equal(meshd_sparse_nnz(a), meshd_sparse_nnz(b));
+        for (size_t i = 0; i < n; i++)
+            for (size_t j = 0; j < n; j++) assert_near(meshd_sparse_get(a, i, j), meshd_sparse_get(b, i, j), 0);
+        meshd_triplets_free(t);
+        meshd_sparse_free(a);
+        meshd_sparse_free(b);
+    }
+    meshd_sparse *a = NULL;
+    meshd_csc c;
+    meshd_run run;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_sparse_create_csc(3, 2, 1, true, &a, &c, &run), MESHD_E_INTERNAL);
+    assert_null(a);
+}
+
 static void test_multiply_transpose_ata_and_add(void **state)
 {
     (void)state;
@@ -1111,6 +1154,7 @@ int main(void)
         cmocka_unit_test(test_triplets_duplicates_are_summed),
         cmocka_unit_test(test_symmetric_conversion_keeps_upper_triangle),
         cmocka_unit_test(test_triplets_bad_entries_are_reported_at_conversion),
+        cmocka_unit_test(test_create_csc_matches_triplets),
         cmocka_unit_test(test_multiply_transpose_ata_and_add),
         cmocka_unit_test(test_cholesky_poisson_three_rhs_known_solution),
         cmocka_unit_test(test_cholesky_refactorize_with_new_values),
