@@ -16,13 +16,15 @@ CXX ?= c++
 OPT ?= -O2
 CPPFLAGS += -Iengine -I/usr/include/suitesparse -D_GNU_SOURCE
 CFLAGS += -std=c11 $(OPT) -g -Wall -Wextra -Wshadow -Wvla -MMD -MP $(SANFLAGS)
-CXXFLAGS += -std=c++17 $(OPT) -g -Wall -Wextra -MMD -MP $(SANFLAGS)
+# C++23 for engine/draco.cc: the engine headers use C11 <stdatomic.h>, which C++ has from C++23
+CXXFLAGS += -std=c++2b $(OPT) -g -Wall -Wextra -MMD -MP $(SANFLAGS)
 LDFLAGS += $(SANFLAGS)
-ENGINE_LIBS := -lcholmod -lspqr -lumfpack -lsuitesparseconfig -lopenblas -lm
+ENGINE_LIBS := -ldraco -lcholmod -lspqr -lumfpack -lsuitesparseconfig -lopenblas -lm
 SERVER_LIBS := -lmicrohttpd -lcjson -lpthread
 
 ENGINE_SRC := $(wildcard engine/*.c)
-ENGINE_OBJ := $(ENGINE_SRC:%.c=$(BUILD)/%.o)
+ENGINE_CXX_SRC := $(wildcard engine/*.cc)
+ENGINE_OBJ := $(ENGINE_SRC:%.c=$(BUILD)/%.o) $(ENGINE_CXX_SRC:%.cc=$(BUILD)/%.o)
 SERVER_SRC := $(wildcard server/*.c)
 SERVER_OBJ := $(SERVER_SRC:%.c=$(BUILD)/%.o)
 UNIT_SRC := $(wildcard tests/unit/test_*.c)
@@ -32,7 +34,7 @@ BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB := $(BUILD)/libmeshd.a
 MESHD := $(BUILD)/meshd
 
-.PHONY: all deps test unit cli bench fuzz clean run
+.PHONY: all deps test unit cli bench fuzz clean run web screenshot container-test
 all: $(MESHD) $(LIB)
 
 deps:
@@ -41,6 +43,11 @@ deps:
 $(BUILD)/%.o: %.c | deps
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+
+# engine/draco.cc, the one C++ file (over libdraco); everything links with $(CXX) for libstdc++
+$(BUILD)/%.o: %.cc | deps
+	@mkdir -p $(dir $@)
+	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -c $< -o $@
 
 $(LIB): $(ENGINE_OBJ)
 	@rm -f $@
@@ -55,18 +62,34 @@ $(BUILD)/server/problems.o: $(BUILD)/gen/problems_json.h
 $(BUILD)/server/%.o: CPPFLAGS += -I$(BUILD)/gen
 
 $(MESHD): $(SERVER_OBJ) $(LIB)
-	$(CC) $(LDFLAGS) -o $@ $(SERVER_OBJ) $(LIB) $(ENGINE_LIBS) $(SERVER_LIBS)
+	$(CXX) $(LDFLAGS) -o $@ $(SERVER_OBJ) $(LIB) $(ENGINE_LIBS) $(SERVER_LIBS)
 
 $(BUILD)/tests/%: $(BUILD)/tests/unit/%.o $(LIB)
 	@mkdir -p $(dir $@)
-	$(CC) $(LDFLAGS) -o $@ $< $(LIB) $(ENGINE_LIBS) -lcmocka
+	$(CXX) $(LDFLAGS) -o $@ $< $(LIB) $(ENGINE_LIBS) -lcmocka
 
 $(BUILD)/bench/%: $(BUILD)/bench/%.o $(LIB)
 	@mkdir -p $(dir $@)
-	$(CC) $(LDFLAGS) -o $@ $< $(LIB) $(ENGINE_LIBS)
+	$(CXX) $(LDFLAGS) -o $@ $< $(LIB) $(ENGINE_LIBS)
+
+# The web viewer (clients/web), bundled by esbuild into $(BUILD)/web, beside the binary,
+# where `meshd serve` finds it (see --web-dir). npm ci first when node_modules is missing.
+WEB_SRC := $(wildcard clients/web/src/*) clients/web/build.mjs clients/web/package-lock.json
+web: $(BUILD)/web/index.html
+$(BUILD)/web/index.html: $(WEB_SRC) | deps
+	@cd clients/web && { [ -d node_modules ] || npm ci --no-audit --no-fund --loglevel=error; }
+	node clients/web/build.mjs $(BUILD)/web
+
+# The README's screenshot (docs/img/viewer.png), made by the viewer's end-to-end test.
+screenshot: $(MESHD) web
+	MESHD=$(MESHD) SCREENSHOT=docs/img/viewer.png node clients/web/test/viewer.test.mjs
+
+# The container (docker/): build the image with podman, run it, run the curl workflow.
+container-test: $(MESHD) web
+	@MESHD=$(MESHD) ./tests/container/run.sh
 
 # Every unit test binary, then the CLI tests; one summary line at the end.
-test: $(UNIT_BIN) $(MESHD)
+test: $(UNIT_BIN) $(MESHD) web
 	@MESHD=$(MESHD) ./tests/run.sh $(UNIT_BIN)
 
 # The daemon in the foreground, logging to stderr; flags from MESHD_* or ARGS="--workers 4".
@@ -82,9 +105,15 @@ FUZZ_TIME ?= 60
 FUZZ_SRC := $(wildcard tests/fuzz/fuzz_*.c)
 FUZZ_BIN := $(FUZZ_SRC:tests/fuzz/%.c=build-fuzz/%)
 FUZZ_FLAGS := -std=c11 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-build-fuzz/%: tests/fuzz/%.c $(ENGINE_SRC) | deps
+FUZZ_CXX_OBJ := $(ENGINE_CXX_SRC:engine/%.cc=build-fuzz/engine/%.o)
+build-fuzz/engine/%.o: engine/%.cc $(wildcard engine/*.h) | deps
+	@mkdir -p build-fuzz/engine
+	clang++ -std=c++2b -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined \
+	  $(CPPFLAGS) -c $< -o $@
+build-fuzz/%: tests/fuzz/%.c $(ENGINE_SRC) $(FUZZ_CXX_OBJ) | deps
 	@mkdir -p build-fuzz
-	clang $(FUZZ_FLAGS) $(CPPFLAGS) -o $@ $< $(ENGINE_SRC) $(ENGINE_LIBS)
+	clang $(FUZZ_FLAGS) -fsanitize-link-c++-runtime $(CPPFLAGS) -o $@ $< $(ENGINE_SRC) $(FUZZ_CXX_OBJ) \
+	  $(ENGINE_LIBS) -lstdc++
 fuzz: $(FUZZ_BIN)
 	@for f in $(FUZZ_BIN); do \
 	  name=$$(basename $$f); corpus=build-fuzz/corpus-$$name; mkdir -p $$corpus; \

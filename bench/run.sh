@@ -8,3 +8,7 @@ if [ ! -d "$MESHES" ]; then
     exit 0
 fi
 "$BUILD/bench/bench_engine" "$MESHES" "$BUILD"
+echo
+"$BUILD/bench/bench_param" "$MESHES"
+echo
+"$BUILD/bench/bench_draco" "$MESHES" "$BUILD"

@@ -6,6 +6,7 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "draco.h"
 #include "mesh.h"
 #include "obj.h"
 #include "run.h"
@@ -45,5 +46,25 @@ meshd_status meshd_io_read_file(const char *path, meshd_format format,
 /* Write a mesh (with its fields; stats for JSON only, may be NULL) in the given format. */
 meshd_status meshd_io_write(FILE *f, meshd_format format, const meshd_mesh *m,
                             const meshd_stats *stats, meshd_run *run);
+
+/* Output options of the writers (only Draco has any: CLI --draco-qp/--draco-cl/
+ * --draco-vertex-id, HTTP ?draco_qp=&draco_cl=&draco_vertex_id=). */
+typedef struct meshd_write_options {
+    meshd_draco_options draco;
+} meshd_write_options;
+
+/* Fill o with the defaults (meshd_draco_options_init). */
+void meshd_write_options_init(meshd_write_options *o);
+
+/* Set an output option from text: "draco_qp", "draco_cl" (integers) or "draco_vertex_id"
+ * (true/false/1/0). Returns -1 when name is not an output option (nothing recorded),
+ * else MESHD_OK or MESHD_E_PARAM naming the option (not a number, out of range). */
+int meshd_write_options_set_text(meshd_write_options *o, const char *name, const char *text,
+                                 meshd_run *run);
+
+/* meshd_io_write with output options (NULL: defaults). */
+meshd_status meshd_io_write_opts(FILE *f, meshd_format format, const meshd_mesh *m,
+                                 const meshd_stats *stats, const meshd_write_options *opts,
+                                 meshd_run *run);
 
 #endif

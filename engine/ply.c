@@ -296,7 +296,7 @@ static meshd_status header_fail(meshd_run *run, long line, meshd_status code, co
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    return meshd_fail_line(run, code, line, "PLY: %s", msg);
+    return meshd_fail_line(run, code, line, "PLY: line %ld: %s", line, msg);
 }
 
 static size_t offset(const reader *R, const unsigned char *p)

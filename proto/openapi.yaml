@@ -243,8 +243,7 @@ paths:
         The body is the raw mesh file. The size limit (--max-upload-mb) is checked from
         Content-Length before reading and again while streaming; the vertex limit
         (--max-vertices) while reading. A request without Content-Type is sniffed like
-        application/octet-stream; a media type meshd cannot read (Draco until its reader
-        lands) is 415.
+        application/octet-stream; a media type meshd cannot read is 415.
       requestBody:
         $ref: "#/components/requestBodies/MeshFile"
       responses:
@@ -381,6 +380,9 @@ paths:
         If-None-Match names the current ETag answers 304.
       parameters:
         - $ref: "#/components/parameters/DataFormat"
+        - $ref: "#/components/parameters/DracoQp"
+        - $ref: "#/components/parameters/DracoCl"
+        - $ref: "#/components/parameters/DracoVertexId"
         - $ref: "#/components/parameters/IfNoneMatch"
       responses:
         '200':
@@ -403,6 +405,9 @@ paths:
             application/x-ply:
               schema:
                 $ref: "#/components/schemas/PlyFile"
+            application/x-draco:
+              schema:
+                $ref: "#/components/schemas/DracoFile"
             application/json:
               schema:
                 $ref: "#/components/schemas/JsonMesh"
@@ -647,14 +652,18 @@ paths:
       description: >-
         The body is a mesh file as for POST /v1/meshes. The query names the operation, the
         result format and the operation's parameters as NAME=VALUE text, parsed like the
-        CLI's --param (typed by the operation table; `operation` and `format` are reserved
-        and never parameter names; a parameter given twice is 400 invalid-parameter). The
+        CLI's --param (typed by the operation table; `operation`, `format` and the Draco
+        output options `draco_qp`, `draco_cl`, `draco_vertex_id` are reserved and never
+        parameter names; a parameter given twice is 400 invalid-parameter). The
         request waits, without holding a worker or an HTTP thread, until the job ends. The
         job id is in X-Meshd-Job (and Location) on the answer, also on the answer of a
         failed job. A job canceled by a shutdown answers 503 shutting-down.
       parameters:
         - $ref: "#/components/parameters/ProcessOperation"
         - $ref: "#/components/parameters/ProcessFormat"
+        - $ref: "#/components/parameters/DracoQp"
+        - $ref: "#/components/parameters/DracoCl"
+        - $ref: "#/components/parameters/DracoVertexId"
         - $ref: "#/components/parameters/ProcessParams"
       requestBody:
         $ref: "#/components/requestBodies/MeshFile"
@@ -681,6 +690,9 @@ paths:
             application/x-ply:
               schema:
                 $ref: "#/components/schemas/PlyFile"
+            application/x-draco:
+              schema:
+                $ref: "#/components/schemas/DracoFile"
             application/json:
               schema:
                 $ref: "#/components/schemas/JsonMesh"
@@ -887,9 +899,38 @@ components:
       name: format
       in: query
       required: false
-      description: "the format to answer in (default: the mesh's `format`); anything else is 400 invalid-parameter (param `format`); drc joins when Draco lands"
+      description: "the format to answer in (default: the mesh's `format`); anything else is 400 invalid-parameter (param `format`)"
       schema:
         $ref: "#/components/schemas/OutputFormat"
+    DracoQp:
+      name: draco_qp
+      in: query
+      required: false
+      description: "format=drc: quantization bits of positions, normals and float fields (0: none, float32 values); texcoords, uv, integer fields and vertex_id are always exact. Out of range is 400 invalid-parameter (param `draco_qp`)"
+      schema:
+        type: integer
+        minimum: 0
+        maximum: 30
+        default: 14
+    DracoCl:
+      name: draco_cl
+      in: query
+      required: false
+      description: "format=drc: Draco compression level, 0 (sequential coder: fastest, keeps the vertex order) to 10 (smallest); out of range is 400 invalid-parameter (param `draco_cl`)"
+      schema:
+        type: integer
+        minimum: 0
+        maximum: 10
+        default: 7
+    DracoVertexId:
+      name: draco_vertex_id
+      in: query
+      required: false
+      description: "format=drc: add the vertex_id attribute (each point's index in the stored mesh), true/false/1/0/yes/no/on/off"
+      schema:
+        type: string
+        enum: ["true", "false", "1", "0", "yes", "no", "on", "off"]
+        default: "true"
     IfNoneMatch:
       name: If-None-Match
       in: header
@@ -933,8 +974,8 @@ components:
       description: >-
         The raw mesh file. model/obj and text/plain are OBJ; application/octet-stream and
         no Content-Type are sniffed (Draco by its magic, PLY by "ply", OBJ when text);
-        application/x-ply is PLY (ascii or binary); application/x-draco is recognized and
-        answered 415 until the Draco reader lands (so is a sniffed Draco file).
+        application/x-ply is PLY (ascii or binary); application/x-draco is Draco (a mesh;
+        a point cloud, a file without positions or a corrupt one is 400 invalid-mesh).
         application/x-www-form-urlencoded (what `curl --data-binary` sends unless told
         otherwise) is sniffed like application/octet-stream, so the obvious curl command
         works. Any other media type is 415. An empty body is 400 invalid-mesh.
@@ -1055,11 +1096,11 @@ components:
         type: string
         pattern: '^Bearer( |$)'
     ETag:
-      description: '"<id>-<format>" (a strong ETag: the mesh id and the format of the body)'
+      description: '"<id>-<format>" (a strong ETag: the mesh id and the format of the body; for drc also the Draco options, "<id>-drc-q<draco_qp>-c<draco_cl>-v<0|1>")'
       required: true
       schema:
         type: string
-        pattern: '^"[0-9a-f]{32}-(obj|ply|drc|json)"$'
+        pattern: '^"[0-9a-f]{32}-(obj|ply|json|drc-q[0-9]+-c[0-9]+-v[01])"$'
 
   responses:
     Preflight:
@@ -1337,7 +1378,7 @@ components:
     OutputFormat:
       description: the formats meshd writes
       type: string
-      enum: [obj, ply, json]
+      enum: [obj, ply, drc, json]
     ObjFile:
       description: a Wavefront OBJ file
       type: string
@@ -1346,6 +1387,22 @@ components:
       description: a binary PLY file, every field a vertex property
       type: string
       contentMediaType: application/x-ply
+    DracoFile:
+      description: >-
+        A Draco mesh (docs/draco.md): every per-vertex field is an attribute with metadata
+        entry `name`; `position` is attribute 0, `vertex_id` (the point's vertex in the
+        stored mesh) the last; `draco_attributes` of the mesh or job gives every id
+      type: string
+      contentMediaType: application/x-draco
+    DracoAttributes:
+      description: >-
+        The Draco unique id of each attribute a format=drc answer carries, by name
+        (position, texcoord when the mesh has texture coordinates, each field, vertex_id),
+        for decoders such as three.js's DRACOLoader that fetch attributes by id
+      type: object
+      additionalProperties:
+        type: integer
+        minimum: 0
 
     Problem:
       description: >-
@@ -1526,11 +1583,11 @@ components:
           items:
             $ref: "#/components/schemas/Field"
     ParamName:
-      description: "a parameter name; `operation` and `format` are reserved (query names of POST /v1/process)"
+      description: "a parameter name; `operation`, `format` and the Draco output options `draco_qp`, `draco_cl`, `draco_vertex_id` are reserved (query names of POST /v1/process)"
       type: string
       pattern: '^[a-z][a-z0-9_]*$'
       not:
-        enum: [operation, format]
+        enum: [operation, format, draco_qp, draco_cl, draco_vertex_id]
     Param:
       description: >-
         One parameter of an operation: its JSON type, default, inclusive range (integer and
@@ -1641,6 +1698,8 @@ components:
           type: array
           items:
             type: string
+        draco_attributes:
+          $ref: "#/components/schemas/DracoAttributes"
         created_at:
           $ref: "#/components/schemas/Timestamp"
         expires_at:
@@ -1908,6 +1967,8 @@ components:
           type: array
           items:
             type: string
+        draco_attributes:
+          $ref: "#/components/schemas/DracoAttributes"
         stats:
           $ref: "#/components/schemas/ResultStats"
 
@@ -2128,3 +2189,55 @@ x-meshd-operations:
       - name: displacement
         dims: 3
         description: "new position minus old position"
+  - name: parameterize
+    summary: "flatten a surface to the plane: Tutte, Floater shape-preserving and mean-value, harmonic, LSCM; seams cut automatically"
+    params:
+      - name: method
+        type: string
+        default: "lscm"
+        enum: [tutte, shape_preserving, mean_value, harmonic, lscm]
+        description: "tutte (uniform weights), shape_preserving (Floater 1997), mean_value (Floater 2003), harmonic (cotan): boundary fixed on a circle or square; lscm: free boundary, conformal (Levy et al. 2002)"
+      - name: boundary
+        type: string
+        default: "circle"
+        enum: [circle, square]
+        description: "fixed-boundary methods: the boundary loop on the unit circle or square, by arc length"
+      - name: cut
+        type: string
+        default: "auto"
+        enum: [auto, none]
+        description: "auto: cut a closed or multiply-bounded surface into a disk along a short seam; none: refuse anything that is not a disk"
+      - name: pinning
+        type: string
+        default: "farthest"
+        enum: [farthest, free]
+        description: "lscm: farthest = the two boundary vertices farthest apart pinned (classic LSCM); free = no pins, the energy normalized over the boundary (Mullen et al. 2008; on a planar or developable disk any conformal map has zero energy, so it need not be a similarity)"
+      - name: pin_a
+        type: integer
+        default: -1
+        minimum: -1
+        maximum: 2147483647
+        description: "lscm: first pinned vertex (input index), overriding pinning; -1 = none"
+      - name: pin_b
+        type: integer
+        default: -1
+        minimum: -1
+        maximum: 2147483647
+        description: "lscm: second pinned vertex (input index), given with pin_a"
+      - name: repair_flips
+        type: boolean
+        default: true
+        description: "lscm: re-embed the neighbourhood of any folded triangle with convex weights"
+    fields:
+      - name: uv
+        dims: 2
+        description: "texture coordinates in [0,1]^2 (aspect ratio kept)"
+      - name: angle_distortion
+        dims: 1
+        description: "sigma1/sigma2 of the triangles' Jacobians, area-weighted per vertex (1 = conformal)"
+      - name: area_distortion
+        dims: 1
+        description: "log of the normalized uv/3D area ratio, area-weighted per vertex (0 = kept)"
+      - name: source_vertex
+        dims: 1
+        description: "input vertex of each output vertex (vertices on a seam are duplicated)"

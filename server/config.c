@@ -26,6 +26,7 @@ static const struct setting {
     {"--data-dir", "MESHD_DATA_DIR", STRING, S(data_dir), "", 0, 0, "keep meshes and jobs on disk here (survive restarts)"},
     {"--token-file", "MESHD_TOKEN_FILE", STRING, S(token_file), "", 0, 0, "file holding the bearer token clients must send"},
     {"--cors-origin", "MESHD_CORS_ORIGIN", STRING, S(cors_origin), "", 0, 0, "origin allowed by CORS (or *)"},
+    {"--web-dir", "MESHD_WEB_DIR", STRING, S(web_dir), "", 0, 0, "the web viewer's files, served at / (default: web/ beside the binary, else ../share/meshd/web)"},
 #undef S
 };
 #define NSETTINGS (sizeof settings / sizeof settings[0])
@@ -80,6 +81,30 @@ static int read_token(struct config *cfg)
     return 0;
 }
 
+/* No --web-dir: the bundle `make web` puts beside the binary (build/meshd, build/web),
+ * else the installed layout (/usr/local/bin/meshd, /usr/local/share/meshd/web); when
+ * neither has an index.html, the first, so that `/` says where it looked. */
+static void default_web_dir(struct config *cfg)
+{
+    char exe[960];   /* leaves room for the suffixes in cfg->web_dir */
+    ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (n <= 0) return;
+    exe[n] = 0;
+    char *slash = strrchr(exe, '/');
+    if (!slash) return;
+    *slash = 0;
+    const char *candidates[] = {"/web", "/../share/meshd/web"};
+    for (size_t i = 0; i < 2; i++) {
+        char index[1100];
+        snprintf(index, sizeof index, "%s%s/index.html", exe, candidates[i]);
+        if (access(index, R_OK) == 0) {
+            snprintf(cfg->web_dir, sizeof cfg->web_dir, "%s%s", exe, candidates[i]);
+            return;
+        }
+    }
+    snprintf(cfg->web_dir, sizeof cfg->web_dir, "%s/web", exe);
+}
+
 int config_load(struct config *cfg, int argc, char **argv)
 {
     memset(cfg, 0, sizeof *cfg);
@@ -126,6 +151,7 @@ int config_load(struct config *cfg, int argc, char **argv)
         cfg->workers = n > 0 ? n : 1;
     }
     if (cfg->token_file[0] && read_token(cfg)) return -1;
+    if (!cfg->web_dir[0]) default_web_dir(cfg);
     return 0;
 }
 

@@ -17,6 +17,7 @@ struct config {
     char data_dir[1024];     /* "" = memory store */
     char token_file[1024];   /* "" = no auth */
     char cors_origin[256];   /* "" = no CORS */
+    char web_dir[1024];      /* the web viewer's files ("" = found beside the binary) */
     char token[256];         /* read from token_file */
 };
 

@@ -78,6 +78,7 @@ static void job_free(struct jobs *js, struct job *j)
 {
     if (j->input) store_release(js->srv->store, j->input);
     cJSON_Delete(j->result_fields);
+    cJSON_Delete(j->result_draco);
     cJSON_Delete(j->stats);
     free(j);
 }
@@ -149,6 +150,8 @@ static cJSON *describe(const struct job *j)
         cJSON *r = cJSON_AddObjectToObject(o, "result");
         cJSON_AddStringToObject(r, "mesh", j->result_id);
         cJSON_AddItemToObject(r, "fields", cJSON_Duplicate(j->result_fields, 1));
+        if (j->result_draco)
+            cJSON_AddItemToObject(r, "draco_attributes", cJSON_Duplicate(j->result_draco, 1));
         cJSON_AddItemToObject(r, "stats", cJSON_Duplicate(j->stats, 1));
     } else {
         cJSON_AddNullToObject(o, "result");
@@ -239,6 +242,7 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
         const char *rid = cJSON_GetStringValue(cJSON_GetObjectItem(res, "mesh"));
         snprintf(j->result_id, sizeof j->result_id, "%s", rid ? rid : "");
         j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res, "fields"), 1);
+        j->result_draco = cJSON_Duplicate(cJSON_GetObjectItem(res, "draco_attributes"), 1);
         j->stats = cJSON_Duplicate(cJSON_GetObjectItem(res, "stats"), 1);
     }
     *interrupted = !is_final(j->status);
@@ -345,18 +349,14 @@ static void run_job(struct jobs *js, struct job *j)
         j->progress = 1;
         snprintf(j->result_id, sizeof j->result_id, "%s", res->id);
         j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "fields"), 1);
+        j->result_draco = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "draco_attributes"), 1);
         j->stats = sj;
     } else {
         j->status = st == MESHD_E_CANCELED ? JOB_CANCELED : JOB_FAILED;
-        char detail[600];
-        if (run.line > 0)
-            snprintf(detail, sizeof detail, "line %ld: %s", run.line, run.message);
-        else
-            snprintf(detail, sizeof detail, "%s", run.message);
         /* inside a job, a mesh or parameter the operation refuses is "unprocessable" */
         const char *slug = problems_for_status(st);
         if (st == MESHD_E_INPUT || st == MESHD_E_PARAM || st == MESHD_E_LIMIT) slug = "unprocessable-mesh";
-        set_error(j, slug, detail, run.param, run.line);
+        set_error(j, slug, run.message, run.param, run.line);
     }
     j->finished = log_wall_now();
     j->expires = j->finished + srv->cfg.result_ttl;

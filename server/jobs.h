@@ -41,7 +41,7 @@ struct job {
     long error_line;
     /* success */
     char result_id[33];
-    cJSON *result_fields, *stats;
+    cJSON *result_fields, *result_draco, *stats; /* result_draco: {field: Draco attribute id} */
     struct request *waiter;        /* a suspended /v1/process request */
     int refs;
     struct job *next;

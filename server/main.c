@@ -31,14 +31,18 @@ static const char usage_text[] =
     "usage:\n"
     "  meshd serve   [--listen HOST:PORT] [--workers N] [--queue N] [--max-upload-mb N]\n"
     "                [--max-vertices N] [--job-timeout S] [--result-ttl S] [--data-dir DIR]\n"
-    "                [--token-file FILE] [--cors-origin ORIGIN]   (each has a MESHD_* twin)\n"
+    "                [--token-file FILE] [--cors-origin ORIGIN] [--web-dir DIR]\n"
+    "                (each has a MESHD_* twin)\n"
     "  meshd process OPERATION INPUT OUTPUT [--param NAME=VALUE]... [--stats FILE]\n"
-    "                [--format obj|ply|json]\n"
-    "  meshd info    INPUT [--format obj|ply]\n"
+    "                [--format obj|ply|drc|json] [--draco-qp N] [--draco-cl N]\n"
+    "                [--draco-vertex-id true|false]\n"
+    "  meshd info    INPUT [--format obj|ply|drc]\n"
     "  meshd ops     [--json]\n"
     "  meshd version\n"
-    "Formats follow the file extension (input .obj .ply; output .obj .ply .json); '-' is\n"
-    "stdin/stdout, with --format naming the format there (stdin is sniffed without it).\n"
+    "Formats follow the file extension (input .obj .ply .drc; output .obj .ply .drc .json);\n"
+    "'-' is stdin/stdout, with --format naming the format there (stdin is sniffed without\n"
+    "it). --draco-* set the Draco output: quantization bits (0: none, default 14), compression\n"
+    "level 0..10 (default 7), the vertex_id attribute (default true).\n"
     "`process` prints its stats as one JSON object on stdout (to --stats FILE when\n"
     "OUTPUT is '-').\n";
 
@@ -75,11 +79,9 @@ static int exit_code(meshd_status st)
 /* Print the run's error as "meshd: WHAT: message" and return its exit code. */
 static int report(const char *what, const meshd_run *run)
 {
-    if (run->line > 0)
-        fprintf(stderr, "meshd: %s: line %ld: %s\n", what, run->line, run->message);
-    else
-        fprintf(stderr, "meshd: %s: %s\n", what, run->message[0] ? run->message
-                                                                  : meshd_status_name(run->status));
+    /* engine messages name their input line themselves */
+    fprintf(stderr, "meshd: %s: %s\n", what, run->message[0] ? run->message
+                                                              : meshd_status_name(run->status));
     return exit_code(run->status);
 }
 
@@ -125,6 +127,8 @@ static int cmd_process(int argc, char **argv)
     meshd_params_init(&params, op);
     meshd_run run;
     meshd_run_init(&run);
+    meshd_write_options wopts;
+    meshd_write_options_init(&wopts);
 
     for (int i = 4; i < argc; i++) {
         const char *a = argv[i], *val = NULL;
@@ -138,6 +142,14 @@ static int cmd_process(int argc, char **argv)
         } else if (strcmp(a, "--format") == 0 && i + 1 < argc) {
             format = meshd_format_from_name(argv[++i]);
             if (format == MESHD_FORMAT_UNKNOWN) return usage("unknown format '%s'", argv[i]);
+            continue;
+        } else if (strncmp(a, "--draco-", 8) == 0 && strlen(a) < 32 && i + 1 < argc) {
+            char opt[32]; /* --draco-qp -> draco_qp */
+            snprintf(opt, sizeof opt, "%s", a + 2);
+            for (char *c = opt; *c; c++) if (*c == '-') *c = '_';
+            int r = meshd_write_options_set_text(&wopts, opt, argv[++i], &run);
+            if (r < 0) return usage("unexpected argument '%s'", a);
+            if (r) return report("parameter", &run);
             continue;
         } else {
             return usage("unexpected argument '%s'", a);
@@ -156,7 +168,7 @@ static int cmd_process(int argc, char **argv)
     meshd_format out_format = out_stdout ? format : meshd_format_from_path(out_path);
     if (out_format == MESHD_FORMAT_UNKNOWN)
         return usage(out_stdout ? "output to stdout needs --format" :
-                                  "cannot tell the output format of '%s' (use .obj, .ply or .json)",
+                                  "cannot tell the output format of '%s' (use .obj, .ply, .drc or .json)",
                      out_path);
     if (!meshd_format_writable(out_format))
         return usage("writing %s is not supported", meshd_format_name(out_format));
@@ -183,7 +195,7 @@ static int cmd_process(int argc, char **argv)
         rc = EXIT_INTERNAL;
         goto done;
     }
-    meshd_status st = meshd_io_write(f, out_format, result, stats, &run);
+    meshd_status st = meshd_io_write_opts(f, out_format, result, stats, &wopts, &run);
     if ((out_stdout ? fflush(f) : fclose(f)) != 0 && st == MESHD_OK)
         st = meshd_fail(&run, MESHD_E_IO, "writing %s failed: %s", out_path, strerror(errno));
     if (st) {

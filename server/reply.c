@@ -124,11 +124,7 @@ enum MHD_Result reply_problem_status(struct request *rq, unsigned status, const 
 
 enum MHD_Result reply_run_error(struct request *rq, const meshd_run *run)
 {
-    char detail[600];
-    if (run->line > 0)
-        snprintf(detail, sizeof detail, "line %ld: %s", run->line, run->message);
-    else
-        snprintf(detail, sizeof detail, "%s", run->message);
-    return reply_problem_body(rq, 0, problems_for_status(run->status), detail, run->param,
+    /* engine messages name their line themselves; the problem also carries it as `line` */
+    return reply_problem_body(rq, 0, problems_for_status(run->status), run->message, run->param,
                               run->line);
 }

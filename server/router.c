@@ -16,11 +16,15 @@ static const struct route routes[] = {
     {"/v1/jobs", false, NULL, routes_job_post, NULL},
     {"/v1/jobs/{id}", false, routes_job_get, NULL, routes_job_delete},
     {"/v1/process", false, NULL, routes_process, NULL},
+    /* last: any other path outside /v1/ is a file of the web viewer (routes_static.c) */
+    {"/{file}", true, routes_static, NULL, NULL},
 };
 
 /* Whether path matches pattern; the {id} segment must be an id and is copied to id. */
 static bool match(const char *pattern, const char *path, char id[33])
 {
+    if (strcmp(pattern, "/{file}") == 0)
+        return path[0] == '/' && strncmp(path, "/v1/", 4) != 0 && strcmp(path, "/v1") != 0;
     while (*pattern && *path) {
         if (strncmp(pattern, "{id}", 4) == 0) {
             const char *end = strchr(path, '/');

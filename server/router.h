@@ -36,5 +36,6 @@ enum MHD_Result routes_job_post(struct request *rq);
 enum MHD_Result routes_job_get(struct request *rq);
 enum MHD_Result routes_job_delete(struct request *rq);
 enum MHD_Result routes_process(struct request *rq);
+enum MHD_Result routes_static(struct request *rq);
 
 #endif

@@ -20,6 +20,10 @@ enum upload_state routes_upload(struct request *rq, struct stored **out, enum MH
 enum MHD_Result routes_reply_mesh(struct request *rq, const struct stored *e,
                                   meshd_format format, const meshd_stats *stats);
 
+/* The Draco output options of the request's query (draco_qp, draco_cl, draco_vertex_id;
+ * each at most once) into o, from the defaults. MESHD_E_PARAM in run naming the option. */
+meshd_status routes_write_options(struct request *rq, meshd_write_options *o, meshd_run *run);
+
 /* The ?format= of the request, or fallback when absent; UNKNOWN after replying 400. */
 meshd_format routes_output_format(struct request *rq, meshd_format fallback, enum MHD_Result *ret);
 

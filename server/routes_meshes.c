@@ -45,13 +45,13 @@ enum upload_state routes_upload(struct request *rq, struct stored **out, enum MH
     if (format < 0) {
         *ret = reply_problem(rq, "unsupported-media-type", NULL, 0,
                              "Content-Type '%.100s' is not a mesh type (model/obj, "
-                             "application/x-ply, application/octet-stream)", ct);
+                             "application/x-ply, application/x-draco, application/octet-stream)", ct);
         return UPLOAD_FAILED;
     }
     if (format == MESHD_FORMAT_UNKNOWN) format = meshd_format_sniff(rq->body, rq->body_len);
     if (format != MESHD_FORMAT_UNKNOWN && !meshd_format_readable(format)) {
         *ret = reply_problem(rq, "unsupported-media-type", NULL, 0,
-                             "%s uploads are not supported yet (OBJ and PLY are)", meshd_format_name(format));
+                             "%s uploads are not supported (OBJ, PLY and Draco are)", meshd_format_name(format));
         return UPLOAD_FAILED;
     }
     if (rq->body_len == 0) {
@@ -96,14 +96,51 @@ enum MHD_Result routes_mesh_get(struct request *rq)
     return reply_json(rq, MHD_HTTP_OK, o);
 }
 
+struct write_query {
+    meshd_write_options *o;
+    meshd_run *run;
+    int seen[3];
+};
+
+static enum MHD_Result each_write_option(void *cls, enum MHD_ValueKind kind, const char *key,
+                                         const char *value)
+{
+    (void)kind;
+    struct write_query *q = cls;
+    if (q->run->status || strncmp(key, "draco_", 6) != 0) return MHD_YES;
+    static const char *const names[] = {"draco_qp", "draco_cl", "draco_vertex_id"};
+    for (int i = 0; i < 3; i++)
+        if (strcmp(key, names[i]) == 0 && ++q->seen[i] > 1) {
+            meshd_fail_param(q->run, MESHD_E_PARAM, key, "parameter %s is given twice", key);
+            return MHD_YES;
+        }
+    if (meshd_write_options_set_text(q->o, key, value ? value : "", q->run) < 0)
+        meshd_fail_param(q->run, MESHD_E_PARAM, key,
+                         "unknown parameter %.40s (the Draco options are draco_qp, draco_cl, "
+                         "draco_vertex_id)", key);
+    return MHD_YES;
+}
+
+meshd_status routes_write_options(struct request *rq, meshd_write_options *o, meshd_run *run)
+{
+    meshd_write_options_init(o);
+    struct write_query q = {o, run, {0, 0, 0}};
+    MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, each_write_option, &q);
+    return run->status;
+}
+
 meshd_format routes_output_format(struct request *rq, meshd_format fallback, enum MHD_Result *ret)
 {
-    const char *name = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "format");
+    const char *name = NULL;
+    size_t len = 0;
+    if (MHD_lookup_connection_value_n(rq->conn, MHD_GET_ARGUMENT_KIND, "format", 6, &name, &len) != MHD_YES)
+        name = NULL;
     meshd_format f = name ? meshd_format_from_name(name) : fallback;
+    if (name && strlen(name) != len) f = MESHD_FORMAT_UNKNOWN; /* "drc%00": not a name */
     if (!meshd_format_writable(f)) {
         if (!name) return MESHD_FORMAT_OBJ;
         *ret = reply_problem(rq, "invalid-parameter", "format", 0,
-                             "format '%.32s' is not one of obj, ply, json", name);
+                             "format '%.32s' is not one of obj, ply, drc, json", name);
         return MESHD_FORMAT_UNKNOWN;
     }
     return f;
@@ -118,7 +155,13 @@ enum MHD_Result routes_reply_mesh(struct request *rq, const struct stored *e,
     if (!f) return reply_problem(rq, "out-of-memory", NULL, 0, "no memory to write the mesh");
     meshd_run run;
     meshd_run_init(&run);
-    meshd_status st = meshd_io_write(f, format, e->mesh, stats, &run);
+    meshd_write_options wopts;
+    if (routes_write_options(rq, &wopts, &run)) {
+        fclose(f);
+        free(data);
+        return reply_run_error(rq, &run);
+    }
+    meshd_status st = meshd_io_write_opts(f, format, e->mesh, stats, &wopts, &run);
     if (fclose(f) && st == MESHD_OK) st = MESHD_E_NOMEM;
     if (st) {
         free(data);
@@ -138,8 +181,19 @@ enum MHD_Result routes_mesh_data(struct request *rq)
         store_release(rq->srv->store, e);
         return ret;
     }
-    char etag[64];
-    snprintf(etag, sizeof etag, "\"%s-%s\"", e->id, meshd_format_name(format));
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_write_options wopts;
+    if (routes_write_options(rq, &wopts, &run)) {
+        store_release(rq->srv->store, e);
+        return reply_run_error(rq, &run);
+    }
+    char etag[96];
+    if (format == MESHD_FORMAT_DRC) /* the bytes depend on the Draco options */
+        snprintf(etag, sizeof etag, "\"%s-drc-q%d-c%d-v%d\"", e->id, wopts.draco.quantization_bits,
+                 wopts.draco.compression_level, wopts.draco.vertex_id);
+    else
+        snprintf(etag, sizeof etag, "\"%s-%s\"", e->id, meshd_format_name(format));
     reply_header(rq, MHD_HTTP_HEADER_ETAG, etag);
     reply_header(rq, MHD_HTTP_HEADER_CACHE_CONTROL, "private, max-age=31536000, immutable");
     const char *inm = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_IF_NONE_MATCH);

@@ -29,6 +29,7 @@ static enum MHD_Result each_arg(void *cls, enum MHD_ValueKind kind, const char *
         }
         return MHD_YES;
     }
+    if (strncmp(key, "draco_", 6) == 0) return MHD_YES; /* output options: routes_write_options */
     const meshd_op *op = q->params->op;
     for (size_t i = 0; i < op->param_count; i++)
         if (strcmp(op->params[i].name, key) == 0 && q->params->given[i]) {
@@ -91,10 +92,8 @@ enum MHD_Result routes_process(struct request *rq)
     if (!op)
         return reply_problem(rq, "unknown-operation", "operation", 0,
                              "no operation '%.64s' (see GET /v1/operations)", opname);
-    const char *fmt = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "format");
-    if (fmt && !meshd_format_writable(meshd_format_from_name(fmt)))
-        return reply_problem(rq, "invalid-parameter", "format", 0,
-                             "format '%.32s' is not one of obj, ply, json", fmt);
+    enum MHD_Result fret = MHD_NO;
+    if (routes_output_format(rq, MESHD_FORMAT_OBJ, &fret) == MESHD_FORMAT_UNKNOWN) return fret;
     meshd_params p;
     meshd_params_init(&p, op);
     meshd_run run;
@@ -102,6 +101,8 @@ enum MHD_Result routes_process(struct request *rq)
     struct query q = {&p, &run, false, {0, 0}};
     MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, each_arg, &q);
     if (q.failed || meshd_op_check(op, &p, &run)) return reply_run_error(rq, &run);
+    meshd_write_options wopts;
+    if (routes_write_options(rq, &wopts, &run)) return reply_run_error(rq, &run);
 
     enum MHD_Result ret = MHD_NO;
     struct stored *input = NULL;

@@ -13,6 +13,7 @@
 
 #include "alloc.h"
 #include "config.h"
+#include "draco.h"
 #include "facts.h"
 #include "files.h"
 #include "log.h"
@@ -303,6 +304,18 @@ void store_free(struct store *s)
     free(s);
 }
 
+/* {"position": 0, ..., "vertex_id": N}: the Draco unique id of each attribute a format=drc
+ * answer carries (engine/draco.h), for decoders that fetch attributes by id. */
+static void add_draco_attributes(cJSON *facts, const meshd_mesh *mesh)
+{
+    cJSON *o = cJSON_AddObjectToObject(facts, "draco_attributes");
+    size_t n = meshd_draco_layout(mesh, NULL, 0);
+    meshd_draco_attribute *a = o && n ? calloc(n, sizeof *a) : NULL;
+    if (a) n = meshd_draco_layout(mesh, a, n);
+    for (size_t i = 0; a && i < n; i++) cJSON_AddNumberToObject(o, a[i].name, a[i].id);
+    free(a);
+}
+
 struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format, size_t bytes,
                          const char *source_job, meshd_run *run)
 {
@@ -312,6 +325,7 @@ struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format,
     cJSON *fields = facts ? cJSON_AddArrayToObject(facts, "fields") : NULL;
     for (size_t i = 0; fields && i < mesh->vertex_fields.count; i++)
         cJSON_AddItemToArray(fields, cJSON_CreateString(mesh->vertex_fields.items[i].name));
+    if (fields) add_draco_attributes(facts, mesh);
     struct stored *e = facts ? calloc(1, sizeof *e) : NULL;
     if (!e) {
         if (t && !facts) meshd_fail(run, MESHD_E_NOMEM, "out of memory for the mesh facts");

@@ -1,6 +1,6 @@
 #!/bin/sh
-# Run every unit test binary given as arguments, then the CLI, openapi and API suites
-# against $MESHD.
+# Run every unit test binary given as arguments, then the CLI, openapi, API and static-file
+# suites against $MESHD, then the web viewer's end-to-end test and the JS client's suite.
 # Prints each suite's output and one closing line "tests: N passed, N failed".
 set -u
 passed=0
@@ -32,8 +32,9 @@ for t in "$@"; do
 done
 
 # the suites that talk to build/meshd: CLI, the openapi document, the API against a daemon
-for suite in "tests/cli/test_cli.py $MESHD" "tests/api/schema.py" \
-             "tests/api/openapi_check.py $MESHD" "tests/api/test_api.py $MESHD"; do
+for suite in "tests/cli/test_cli.py $MESHD" "tests/cli/test_draco.py $MESHD" "tests/api/schema.py" \
+             "tests/api/openapi_check.py $MESHD" "tests/api/test_api.py $MESHD" \
+             "tests/api/test_static.py $MESHD" "clients/python/tests/test_client.py $MESHD"; do
     echo "== $suite"
     # shellcheck disable=SC2086
     python3 $suite >"$log" 2>&1
@@ -45,6 +46,39 @@ for suite in "tests/cli/test_cli.py $MESHD" "tests/api/schema.py" \
         failed=$((failed + 1))
     fi
 done
+
+# the web viewer in headless Chromium (skips, counted as such, without chromium or the
+# bundle); its screenshot goes beside the binary (`make screenshot` updates the README's)
+echo "== clients/web/test/viewer.test.mjs"
+MESHD="$MESHD" SCREENSHOT="${SCREENSHOT:-$(dirname "$MESHD")/viewer.png}" \
+    node clients/web/test/viewer.test.mjs >"$log" 2>&1
+rc=$?
+cat "$log"
+count
+if [ $rc -ne 0 ] && ! grep -q ' [1-9][0-9]* failed' "$log"; then
+    echo "viewer test exited with status $rc"
+    failed=$((failed + 1))
+fi
+
+# the JS client's suite (node's test runner, npm draco3d): "# pass N" / "# fail N"
+echo "== clients/js: npm test"
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+    echo "node/npm not installed (tools/deps.sh installs them)"
+    failed=$((failed + 1))
+else
+    case "$MESHD" in /*) abs_meshd=$MESHD ;; *) abs_meshd=$(pwd)/$MESHD ;; esac
+    (cd clients/js && MESHD=$abs_meshd npm test) >"$log" 2>&1
+    rc=$?
+    cat "$log"
+    p=$(sed -n 's/^# pass \([0-9]*\)$/\1/p' "$log" | tail -1)
+    f=$(sed -n 's/^# fail \([0-9]*\)$/\1/p' "$log" | tail -1)
+    passed=$((passed + ${p:-0}))
+    failed=$((failed + ${f:-0}))
+    if [ $rc -ne 0 ] && [ "${f:-0}" -eq 0 ]; then
+        echo "clients/js: npm test exited with status $rc"
+        failed=$((failed + 1))
+    fi
+fi
 
 echo "tests: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -1,0 +1,446 @@
+// meshd's web viewer: upload a mesh, run an operation from a form generated from
+// GET /v1/operations, follow the job, and look at the result (colour maps of its fields,
+// reflection lines, before/after, wireframe, uv layout), its stats, and download it.
+// Meshes travel as binary PLY and stay typed arrays from the network to the GPU buffers.
+import { Viewer } from './viewer.js';
+import { scaleFor, colorize, drawBar, fmt } from './colormap.js';
+import { vertexNormals } from './ply.js';
+
+const $ = (id) => document.getElementById(id);
+const FORMATS = ['obj', 'ply', 'json', 'drc'];
+const UPLOAD_TYPES = { obj: 'model/obj', ply: 'application/x-ply', drc: 'application/x-draco' };
+// fields that are not worth a colour map (unit vectors), and the preferred first field
+const NOT_COLOURED = /^(normal|dir_min|dir_max)$/;
+const PREFERRED = ['mean_curvature', 'angle_distortion', 'displacement', 'importance'];
+
+const state = {
+  token: localStorage.getItem('meshd-token') || '',
+  operations: [],
+  input: null,      // {id, name, facts}
+  job: null,        // the finished job shown
+  mesh: null,       // the loaded mesh shown ({positions, index, normals, fields})
+  fields: [],       // fields offered in the colour map select
+  polling: null,
+};
+
+function setState(s) { document.body.dataset.state = s; }
+
+// -- errors --------------------------------------------------------------------------
+function showError(title, detail) {
+  $('error-title').textContent = title;
+  $('error-detail').textContent = detail || '';
+  $('error').hidden = false;
+  setState('error');
+}
+function clearError() { $('error').hidden = true; }
+$('error-close').onclick = clearError;
+
+function busy(text) {
+  $('busy').hidden = !text;
+  $('busy').textContent = text || '';
+}
+
+// -- the API -------------------------------------------------------------------------
+class ApiError extends Error {
+  constructor(message, status, problem) { super(message); this.status = status; this.problem = problem; }
+}
+
+async function api(method, path, { body, type } = {}) {
+  const headers = {};
+  if (state.token) headers.Authorization = `Bearer ${state.token}`;
+  if (type) headers['Content-Type'] = type;
+  let r;
+  try {
+    r = await fetch(path, { method, headers, body });
+  } catch (e) {
+    throw new ApiError(`cannot reach the daemon (${e.message})`, 0, null);
+  }
+  if (!r.ok) {
+    let problem = null;
+    try { problem = await r.json(); } catch { /* not a problem body */ }
+    const detail = (problem && (problem.detail || problem.title)) || `${r.status} ${r.statusText}`;
+    throw new ApiError(detail, r.status, problem);
+  }
+  return r;
+}
+const getJson = async (path) => (await api('GET', path)).json();
+
+function problemTitle(e, what) {
+  const slug = e.problem && e.problem.type ? e.problem.type.split(':').pop() : '';
+  return `${what}${e.status ? ` (${e.status}${slug ? ` ${slug}` : ''})` : ''}`;
+}
+
+// -- the mesh loader (a worker: download and parse off this thread) -------------------
+const worker = new Worker('worker.js');
+let loadSeq = 0;
+const loads = new Map();
+worker.onmessage = (ev) => {
+  const { id, progress, stage, mesh, error } = ev.data;
+  const l = loads.get(id);
+  if (!l) return;
+  if (mesh) { loads.delete(id); l.resolve(mesh); }
+  else if (error) { loads.delete(id); l.reject(new Error(error)); }
+  else l.progress(progress, stage);
+};
+function loadMesh(meshId, fields, label) {
+  const id = ++loadSeq;
+  busy(`${label}: downloading…`);
+  return new Promise((resolve, reject) => {
+    loads.set(id, {
+      resolve, reject,
+      progress: (p, stage) => busy(stage ? `${label}: ${stage}…` : `${label}: downloading ${Math.round(p * 100)} %`),
+    });
+    worker.postMessage({ id, url: `${location.origin}/v1/meshes/${meshId}/data?format=ply`, token: state.token, fields });
+  }).finally(() => busy(''));
+}
+
+// -- the view -------------------------------------------------------------------------
+const viewer = new Viewer($('canvas'));
+
+function fieldLabel(f) { return f.dims === 1 ? f.name : `${f.name} |v|`; }
+
+function showMesh(mesh, { job = null } = {}) {
+  const t0 = performance.now();
+  state.mesh = mesh;
+  $('hint').hidden = true;
+  viewer.setMesh(mesh);
+  state.fields = mesh.fields.filter((f) => !NOT_COLOURED.test(f.name) && !(f.name === 'uv' && f.dims === 2));
+  const sel = $('field');
+  sel.replaceChildren(...state.fields.map((f, i) => new Option(fieldLabel(f), String(i))));
+  let first = 0;
+  for (const name of PREFERRED) {
+    const k = state.fields.findIndex((f) => f.name === name);
+    if (k >= 0) { first = k; break; }
+  }
+  sel.value = String(first);
+  sel.disabled = state.fields.length === 0;
+
+  const uv = mesh.fields.find((f) => f.name === 'uv' && f.dims === 2);
+  viewer.setUv(uv ? uv.data : null);
+  $('uv-toggle').hidden = !uv;
+  $('uvlayout').checked = false;
+  $('shading').querySelector('option[value=checker]').disabled = !uv;
+
+  const disp = mesh.fields.find((f) => f.name === 'displacement' && f.dims === 3);
+  if (disp) {
+    const before = new Float32Array(mesh.positions.length);
+    for (let i = 0; i < before.length; i++) before[i] = mesh.positions[i] - disp.data[i];
+    viewer.setBefore(before, vertexNormals(before, mesh.index));
+  }
+  $('before-toggle').hidden = !disp;
+  $('before').checked = false;
+
+  $('shading').value = uv ? 'checker' : state.fields.length ? 'field' : 'plain';
+  $('wireframe').checked = false;
+  $('view-panel').hidden = false;
+  applyShading();
+  // what the load cost, for the test and the curious (window.meshd.timings)
+  window.meshd.timings = { bytes: mesh.bytes, parse_ms: mesh.parseMs, show_ms: performance.now() - t0 };
+  setState(job ? 'rendered' : 'ready');
+}
+
+function applyField() {
+  const f = state.fields[Number($('field').value)];
+  const legend = $('legend');
+  if (!f || $('shading').value !== 'field') { legend.hidden = true; return; }
+  const scale = scaleFor(f, $('range').value === 'robust');
+  viewer.setColors(colorize(f, scale, new Float32Array((f.data.length / f.dims) * 3)));
+  drawBar($('legend-bar'), scale.map);
+  $('legend-field').textContent = fieldLabel(f) + (scale.diverging ? ' (diverging, 0 at white)' : '');
+  $('legend-lo').textContent = fmt(scale.lo);
+  $('legend-hi').textContent = fmt(scale.hi);
+  $('legend-mid').textContent = scale.diverging ? '0' : fmt((scale.lo + scale.hi) / 2);
+  for (const [id, v] of [['legend-data-min', f.min], ['legend-data-max', f.max]]) {
+    $(id).textContent = fmt(v);
+    $(id).dataset.value = String(v);
+  }
+  const clamped = f.min < scale.lo || f.max > scale.hi;
+  $('legend-clamp').textContent = clamped ? '(colours clamped to the bar)' : '';
+  legend.dataset.field = f.name;
+  legend.hidden = false;
+}
+
+function applyShading() {
+  const mode = $('shading').value;
+  viewer.setMode(mode);
+  $('field').disabled = mode !== 'field' || state.fields.length === 0;
+  $('range').disabled = mode !== 'field';
+  $('stripes').disabled = mode !== 'zebra';
+  applyField();
+}
+
+$('shading').onchange = applyShading;
+$('field').onchange = applyField;
+$('range').onchange = applyField;
+$('stripes').oninput = () => viewer.setStripes(Number($('stripes').value));
+$('wireframe').onchange = () => viewer.setWireframe($('wireframe').checked);
+$('before').onchange = () => {
+  $('uvlayout').checked = false;
+  viewer.setShape($('before').checked ? 'before' : 'after');
+};
+$('uvlayout').onchange = () => {
+  $('before').checked = false;
+  viewer.setShape($('uvlayout').checked ? 'uv' : 'after');
+};
+
+// -- stats and downloads --------------------------------------------------------------
+function showStats(stats) {
+  const rows = Object.entries(stats || {}).map(([k, v]) => {
+    const tr = document.createElement('tr');
+    const a = document.createElement('td');
+    const b = document.createElement('td');
+    a.textContent = k;
+    b.textContent = typeof v === 'number' ? fmt(v) : typeof v === 'object' ? JSON.stringify(v) : String(v);
+    if (typeof v === 'number') b.title = String(v);
+    b.dataset.key = k;
+    tr.append(a, b);
+    return tr;
+  });
+  $('stats').replaceChildren(...rows);
+  $('stats-panel').hidden = rows.length === 0;
+}
+
+function showDownloads(meshId, base) {
+  const buttons = FORMATS.map((f) => {
+    const b = document.createElement('button');
+    b.type = 'button';
+    b.className = 'secondary';
+    b.textContent = f.toUpperCase();
+    b.dataset.format = f;
+    b.onclick = async () => {
+      b.disabled = true;
+      try {
+        const r = await api('GET', `/v1/meshes/${meshId}/data?format=${f}`);
+        const url = URL.createObjectURL(await r.blob());
+        const a = document.createElement('a');
+        a.href = url;
+        a.download = `${base}.${f}`;
+        document.body.append(a);
+        a.click();
+        a.remove();
+        setTimeout(() => URL.revokeObjectURL(url), 10000);
+      } catch (e) {
+        showError(problemTitle(e, `Download as ${f.toUpperCase()} failed`), e.message);
+      } finally {
+        b.disabled = false;
+      }
+    };
+    return b;
+  });
+  $('downloads').replaceChildren(...buttons);
+  $('download-panel').hidden = false;
+}
+
+// -- upload ------------------------------------------------------------------------------
+async function upload(file) {
+  clearError();
+  const ext = (file.name.split('.').pop() || '').toLowerCase();
+  setState('uploading');
+  busy(`uploading ${file.name}…`);
+  let facts;
+  try {
+    const r = await api('POST', '/v1/meshes', { body: file, type: UPLOAD_TYPES[ext] || 'application/octet-stream' });
+    facts = await r.json();
+  } catch (e) {
+    busy('');
+    showError(problemTitle(e, `Upload of ${file.name} refused`), e.message + (e.problem && e.problem.line ? ` (line ${e.problem.line})` : ''));
+    return;
+  }
+  busy('');
+  state.input = { id: facts.id, name: file.name.replace(/\.[^.]*$/, ''), facts };
+  state.job = null;
+  const genus = facts.genus === null || facts.genus === undefined ? '–' : facts.genus;
+  $('facts').textContent = `${file.name}: ${facts.vertices.toLocaleString()} vertices, ${facts.faces.toLocaleString()} faces, `
+    + `${facts.components} component${facts.components === 1 ? '' : 's'}, genus ${genus}, ${facts.boundary_loops} boundary loop${facts.boundary_loops === 1 ? '' : 's'}`;
+  $('facts').dataset.mesh = facts.id;
+  $('run').disabled = state.operations.length === 0;
+  $('stats-panel').hidden = true;
+  showDownloads(facts.id, state.input.name);
+  try {
+    showMesh(await loadMesh(facts.id, facts.fields || [], file.name));
+  } catch (e) {
+    showError(`Cannot show ${file.name}`, e.message);
+  }
+}
+
+$('drop').onkeydown = (e) => { if (e.key === 'Enter' || e.key === ' ') { e.preventDefault(); $('file').click(); } };
+$('file').onchange = () => { if ($('file').files[0]) upload($('file').files[0]); $('file').value = ''; };
+window.addEventListener('dragover', (e) => { e.preventDefault(); document.body.classList.add('dragging'); });
+window.addEventListener('dragleave', (e) => { if (!e.relatedTarget) document.body.classList.remove('dragging'); });
+window.addEventListener('drop', (e) => {
+  e.preventDefault();
+  document.body.classList.remove('dragging');
+  const f = e.dataTransfer && e.dataTransfer.files[0];
+  if (f) upload(f);
+});
+
+// -- the operation form ------------------------------------------------------------------
+function paramInput(p) {
+  let el;
+  if (p.type === 'boolean') {
+    el = document.createElement('input');
+    el.type = 'checkbox';
+    el.checked = Boolean(p.default);
+  } else if (p.enum) {
+    el = document.createElement('select');
+    for (const v of p.enum) el.append(new Option(String(v), String(v)));
+    el.value = String(p.default);
+  } else {
+    el = document.createElement('input');
+    if (p.type === 'integer' || p.type === 'number') {
+      el.type = 'number';
+      el.step = p.type === 'integer' ? '1' : 'any';
+      if (p.minimum !== undefined) el.min = String(p.minimum);
+      if (p.maximum !== undefined) el.max = String(p.maximum);
+    } else el.type = 'text';
+    el.value = p.default === undefined || p.default === null ? '' : String(p.default);
+  }
+  el.name = p.name;
+  el.id = `param-${p.name}`;
+  el.title = p.description || '';
+  return el;
+}
+
+function buildForm() {
+  const op = state.operations.find((o) => o.name === $('operation').value);
+  const form = $('params');
+  form.replaceChildren();
+  if (!op) return;
+  $('op-summary').textContent = op.summary || '';
+  for (const p of op.params) {
+    const label = document.createElement('label');
+    label.htmlFor = `param-${p.name}`;
+    label.textContent = p.name;
+    label.title = p.description || '';
+    form.append(label, paramInput(p));
+  }
+}
+$('operation').onchange = buildForm;
+
+function formParams(op) {
+  const params = {};
+  for (const p of op.params) {
+    const el = $(`param-${p.name}`);
+    if (p.type === 'boolean') params[p.name] = el.checked;
+    else if (p.enum || p.type === 'string') params[p.name] = el.value;
+    else if (el.value.trim() !== '') {
+      const x = Number(el.value);
+      params[p.name] = Number.isFinite(x) ? x : el.value;   // let the daemon say what is wrong
+    }
+  }
+  return params;
+}
+
+// -- jobs -----------------------------------------------------------------------------------
+function showProgress(job) {
+  $('job').hidden = false;
+  $('progress').value = job.progress || 0;
+  $('stage').textContent = `${job.status}${job.stage ? ` · ${job.stage}` : ''} · ${Math.round((job.progress || 0) * 100)} %`;
+}
+
+function endJob() {
+  clearTimeout(state.polling);
+  state.polling = null;
+  $('cancel').hidden = true;
+  $('run').disabled = !state.input;
+}
+
+async function runJob() {
+  const op = state.operations.find((o) => o.name === $('operation').value);
+  if (!op || !state.input) return;
+  clearError();
+  $('run').disabled = true;
+  setState('running');
+  let job;
+  try {
+    const r = await api('POST', '/v1/jobs', {
+      body: JSON.stringify({ mesh: state.input.id, operation: op.name, params: formParams(op) }),
+      type: 'application/json',
+    });
+    job = await r.json();
+  } catch (e) {
+    endJob();
+    const param = e.problem && e.problem.param;
+    if (param && $(`param-${param}`)) $(`param-${param}`).focus();
+    showError(problemTitle(e, `${op.name} refused`), e.message);
+    return;
+  }
+  $('cancel').hidden = false;
+  $('cancel').onclick = () => api('DELETE', `/v1/jobs/${job.id}`).catch((e) => showError('Cancel failed', e.message));
+  showProgress(job);
+  let delay = 100;
+  const poll = async () => {
+    try {
+      job = await getJson(`/v1/jobs/${job.id}`);
+    } catch (e) {
+      endJob();
+      showError(problemTitle(e, 'Lost the job'), e.message);
+      return;
+    }
+    showProgress(job);
+    if (job.status === 'queued' || job.status === 'running') {
+      delay = Math.min(delay * 1.3, 500);
+      state.polling = setTimeout(poll, delay);
+      return;
+    }
+    endJob();
+    if (job.status !== 'succeeded') {
+      const p = job.error || {};
+      const slug = p.type ? p.type.split(':').pop() : job.status;
+      showError(`${op.name} ${job.status} (${slug})`, p.detail || p.title || '');
+      return;
+    }
+    await showResult(job);
+  };
+  state.polling = setTimeout(poll, delay);
+}
+$('run').onclick = runJob;
+
+async function showResult(job) {
+  setState('loading');
+  state.job = job;
+  window.meshd.job = job;
+  showStats(job.result.stats);
+  showDownloads(job.result.mesh, `${state.input.name}-${job.operation}`);
+  try {
+    const t0 = performance.now();
+    const mesh = await loadMesh(job.result.mesh, job.result.fields || [], `${job.operation} result`);
+    const loadMs = performance.now() - t0;
+    showMesh(mesh, { job });
+    window.meshd.timings.load_ms = loadMs;
+  } catch (e) {
+    showError(`Cannot show the ${job.operation} result`, e.message);
+  }
+}
+
+// -- start ------------------------------------------------------------------------------------
+$('token').value = state.token;
+$('token-form').onsubmit = (e) => { e.preventDefault(); $('token').dispatchEvent(new Event('change')); };
+$('token').onchange = () => {
+  state.token = $('token').value.trim();
+  localStorage.setItem('meshd-token', state.token);
+  start();
+};
+
+async function start() {
+  try {
+    const h = await getJson('/v1/health');
+    $('daemon').textContent = `v${h.version} · ${h.workers} worker${h.workers === 1 ? '' : 's'}`;
+    const ops = await getJson('/v1/operations');
+    state.operations = ops.operations || [];
+    const sel = $('operation');
+    sel.replaceChildren(...state.operations.map((o) => new Option(o.name, o.name)));
+    sel.disabled = false;
+    buildForm();
+    $('run').disabled = !state.input;
+    clearError();
+  } catch (e) {
+    $('daemon').textContent = e.status === 401 ? 'needs a token' : 'not connected';
+    if (e.status === 401) $('connection').open = true;
+    showError(problemTitle(e, e.status ? 'The daemon refused the request' : 'The daemon did not answer'),
+      e.message + (e.status === 401 ? ' — enter the token under Connection.' : ''));
+  }
+}
+
+window.meshd = { state, viewer };
+start();
