@@ -12,3 +12,5 @@ echo
 "$BUILD/bench/bench_param" "$MESHES"
 echo
 "$BUILD/bench/bench_draco" "$MESHES" "$BUILD"
+echo
+"$BUILD/bench/bench_remesh" "$MESHES"

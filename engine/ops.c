@@ -6,9 +6,11 @@
 #include <string.h>
 #include <strings.h>
 
+#include "alloc.h"
 #include "curvature.h"
 #include "json_io.h"
 #include "param.h"
+#include "remesh.h"
 #include "smooth.h"
 
 /* The operations, in the order they are listed. */
@@ -16,6 +18,7 @@ static const meshd_op *const table[] = {
     &meshd_op_curvature,
     &meshd_op_smooth,
     &meshd_op_parameterize,
+    &meshd_op_remesh,
 };
 
 size_t meshd_ops_count(void)
@@ -203,8 +206,9 @@ meshd_status meshd_op_check(const meshd_op *op, const meshd_params *params, mesh
     return op->check ? op->check(params, run) : MESHD_OK;
 }
 
-meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
-                          meshd_mesh **out, meshd_stats *stats, meshd_run *run)
+static meshd_status op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
+                           meshd_mesh **out, meshd_stats *stats, unsigned char **png,
+                           size_t *png_size, meshd_run *run)
 {
     meshd_params defaults;
     if (!params) {
@@ -221,13 +225,34 @@ meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_
     double t0 = meshd_now();
     if (meshd_stats_set_str(stats, "operation", op->name))
         return meshd_fail(run, MESHD_E_NOMEM, "out of memory for stats");
-    meshd_status st = op->run(in, params, out, stats, run);
+    unsigned char *picture = NULL;
+    size_t picture_size = 0;
+    meshd_status st = png ? op->run_picture(in, params, out, stats, &picture, &picture_size, run)
+                          : op->run(in, params, out, stats, run);
     if (st == MESHD_OK && meshd_stats_set_num(stats, "time_total_s", meshd_now() - t0)) {
         meshd_mesh_free(*out);
         *out = NULL;
+        meshd_free(picture);
         return meshd_fail(run, MESHD_E_NOMEM, "out of memory for stats");
     }
+    if (st == MESHD_OK && png) *png = picture, *png_size = picture_size;
     return st;
+}
+
+meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
+                          meshd_mesh **out, meshd_stats *stats, meshd_run *run)
+{
+    return op_run(op, in, params, out, stats, NULL, NULL, run);
+}
+
+meshd_status meshd_op_run_picture(const meshd_op *op, const meshd_mesh *in,
+                                  const meshd_params *params, meshd_mesh **out,
+                                  meshd_stats *stats, unsigned char **png, size_t *png_size,
+                                  meshd_run *run)
+{
+    if (!op->run_picture)
+        return meshd_fail(run, MESHD_E_INTERNAL, "operation %s makes no picture", op->name);
+    return op_run(op, in, params, out, stats, png, png_size, run);
 }
 
 /* A parameter value as JSON: the number, true/false, or the choice's name. */

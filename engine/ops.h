@@ -57,6 +57,13 @@ typedef struct meshd_op {
     /* Checks between parameters that one range cannot say (e.g. Taubin's mu < -lambda);
      * NULL when there are none. MESHD_E_PARAM naming the parameter. */
     meshd_status (*check)(const struct meshd_params *params, meshd_run *run);
+    /* The run, also returning a PNG picture of it (*png: meshd_malloc, *png_size bytes),
+     * for operations that have one to show (remesh: its importance map); else NULL.
+     * picture_name says what the picture is ("importance map"). */
+    meshd_status (*run_picture)(const meshd_mesh *in, const struct meshd_params *params,
+                                meshd_mesh **out, meshd_stats *stats, unsigned char **png,
+                                size_t *png_size, meshd_run *run);
+    const char *picture_name;
 } meshd_op;
 
 /* Resolved parameter values of one call, aligned with op->params. */
@@ -102,6 +109,12 @@ meshd_status meshd_op_check(const meshd_op *op, const meshd_params *params, mesh
  * stats. The engine's entry point for the CLI and the workers. */
 meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
                           meshd_mesh **out, meshd_stats *stats, meshd_run *run);
+/* The same, with the operation's picture (op->run_picture must not be NULL): *png and
+ * *png_size are set only on success. */
+meshd_status meshd_op_run_picture(const meshd_op *op, const meshd_mesh *in,
+                                  const meshd_params *params, meshd_mesh **out,
+                                  meshd_stats *stats, unsigned char **png, size_t *png_size,
+                                  meshd_run *run);
 
 /* The table as JSON: {"operations": [{"name", "summary", "params": [...], "fields": [...]}]}.
  * Written by one function so `meshd ops --json` and GET /v1/operations are the same. */

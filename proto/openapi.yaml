@@ -2241,3 +2241,68 @@ x-meshd-operations:
       - name: source_vertex
         dims: 1
         description: "input vertex of each output vertex (vertices on a seam are duplicated)"
+  - name: remesh
+    summary: "importance-map remeshing (Alliez et al. 2002): LSCM, importance map of area stretch and curvature, error-diffusion sampling, Lloyd, constrained Delaunay, lift"
+    params:
+      - name: target_vertices
+        type: integer
+        default: 5000
+        minimum: 100
+        maximum: 5000000
+        description: "vertices of the result (the count lands within a few percent)"
+      - name: curvature_weight
+        type: number
+        default: 0
+        minimum: 0
+        maximum: 100
+        description: "density on the surface proportional to 1 + w * min(c / c_mean, curvature_clamp); 0 = uniform sampling of the surface"
+      - name: curvature
+        type: string
+        default: "total"
+        enum: [total, mean]
+        description: "the curvature magnitude c: total = |k_min| + |k_max|, mean = |H| (cotan operators)"
+      - name: curvature_clamp
+        type: number
+        default: 10
+        minimum: 1
+        maximum: 1000
+        description: "cap of c / c_mean, so that a few sharp vertices do not take the whole budget"
+      - name: filter_radius
+        type: number
+        default: 2
+        minimum: 0
+        maximum: 64
+        description: "Gaussian smoothing of the curvature term of the importance map: sigma in map pixels"
+      - name: resolution
+        type: integer
+        default: 512
+        minimum: 64
+        maximum: 4096
+        description: "importance map pixels per side of the uv square"
+      - name: lloyd_iterations
+        type: integer
+        default: 12
+        minimum: 0
+        maximum: 200
+        description: "density-weighted Lloyd relaxation steps of the samples in the uv plane"
+      - name: flips
+        type: boolean
+        default: true
+        description: "final pass: 3D edge flips that raise the smaller minimum angle of two nearly coplanar triangles (where the conformal map is locally far from conformal)"
+      - name: relax_iterations
+        type: integer
+        default: 3
+        minimum: 0
+        maximum: 50
+        description: "final pass: tangential relaxation steps in 3D (each vertex towards its density-weighted centroid, kept on the input through the uv map, only where the smallest angle improves)"
+      - name: measure_distance
+        type: boolean
+        default: true
+        description: "compute the Hausdorff distance stats (sampled, both ways)"
+    fields:
+      - name: importance
+        dims: 1
+        description: "requested relative vertex density on the surface (area-weighted mean 1)"
+      - name: uv
+        dims: 2
+        description: "position in the parameterization the samples were placed in"

@@ -16,6 +16,7 @@
 
 #include <cjson/cJSON.h>
 
+#include "alloc.h"
 #include "facts.h"
 #include "io.h"
 #include "json_io.h"
@@ -34,6 +35,7 @@ static const char usage_text[] =
     "                [--token-file FILE] [--cors-origin ORIGIN] [--web-dir DIR]\n"
     "                (each has a MESHD_* twin)\n"
     "  meshd process OPERATION INPUT OUTPUT [--param NAME=VALUE]... [--stats FILE]\n"
+    "                [--importance-png FILE]   (remesh: its importance map as a PNG)\n"
     "                [--format obj|ply|drc|json] [--draco-qp N] [--draco-cl N]\n"
     "                [--draco-vertex-id true|false]\n"
     "  meshd info    INPUT [--format obj|ply|drc]\n"
@@ -121,7 +123,7 @@ static int cmd_process(int argc, char **argv)
     if (argc < 4) return usage("process needs OPERATION INPUT OUTPUT", NULL);
     const meshd_op *op = meshd_ops_find(argv[1]);
     if (!op) return usage("unknown operation '%s' (see meshd ops)", argv[1]);
-    const char *in_path = argv[2], *out_path = argv[3], *stats_path = NULL;
+    const char *in_path = argv[2], *out_path = argv[3], *stats_path = NULL, *png_path = NULL;
     meshd_format format = MESHD_FORMAT_UNKNOWN;
     meshd_params params;
     meshd_params_init(&params, op);
@@ -138,6 +140,12 @@ static int cmd_process(int argc, char **argv)
             val = argv[++i];
         } else if (strcmp(a, "--stats") == 0 && i + 1 < argc) {
             stats_path = argv[++i];
+            continue;
+        } else if (strcmp(a, "--importance-png") == 0 && i + 1 < argc) {
+            if (!op->run_picture)
+                return usage("--importance-png: operation %s makes no importance map (remesh does)",
+                             op->name);
+            png_path = argv[++i];
             continue;
         } else if (strcmp(a, "--format") == 0 && i + 1 < argc) {
             format = meshd_format_from_name(argv[++i]);
@@ -185,9 +193,23 @@ static int cmd_process(int argc, char **argv)
         rc = report(in_path, &run);
         goto done;
     }
-    if (meshd_op_run(op, in, &params, &result, stats, &run)) {
+    unsigned char *png = NULL;
+    size_t png_size = 0;
+    if (png_path ? meshd_op_run_picture(op, in, &params, &result, stats, &png, &png_size, &run)
+                 : meshd_op_run(op, in, &params, &result, stats, &run)) {
         rc = report(op->name, &run);
         goto done;
+    }
+    if (png_path) {
+        FILE *pf = fopen(png_path, "wb");
+        bool written = pf && fwrite(png, 1, png_size, pf) == png_size;
+        if (pf && fclose(pf) != 0) written = false;
+        meshd_free(png);
+        if (!written) {
+            fprintf(stderr, "meshd: cannot write %s: %s\n", png_path, strerror(errno));
+            rc = EXIT_INTERNAL;
+            goto done;
+        }
     }
     FILE *f = out_stdout ? stdout : fopen(out_path, "wb");
     if (!f) {

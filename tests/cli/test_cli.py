@@ -358,6 +358,54 @@ def test_bunny_curvature_to_ply_writes_all_fields():
             raise AssertionError("non-finite value in the PLY")
 
 
+def test_remesh_closed_mesh_stays_closed_and_hits_the_target():
+    """remesh through the CLI: a closed sphere's seam is stitched (closed, chi 2), the count
+    is near the target, the stats carry the quality figures, bad targets exit 2."""
+    # the octahedron split 1-to-4 three times and projected to the unit sphere (258
+    # vertices): the remesher refuses inputs of a few dozen faces (see README)
+    verts = [tuple(map(float, l.split()[1:])) for l in OCTAHEDRON.splitlines() if l.startswith("v ")]
+    faces = [tuple(int(x) - 1 for x in l.split()[1:]) for l in OCTAHEDRON.splitlines() if l.startswith("f ")]
+    for _ in range(3):
+        mid, nf = {}, []
+        def m(a, b):
+            k = (min(a, b), max(a, b))
+            if k not in mid:
+                p = [(verts[a][i] + verts[b][i]) / 2 for i in range(3)]
+                n = sum(x * x for x in p) ** 0.5
+                verts.append(tuple(x / n for x in p))
+                mid[k] = len(verts) - 1
+            return mid[k]
+        for a, b, c in faces:
+            ab, bc, ca = m(a, b), m(b, c), m(c, a)
+            nf += [(a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca)]
+        faces = nf
+    src = write("sphere.obj", "".join(f"v {x} {y} {z}\n" for x, y, z in verts)
+                + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces))
+    out = os.path.join(TMP, "sphere-remesh.obj")
+    rc, so, se = run("process", "remesh", src, out, "--param", "target_vertices=400")
+    expect(rc == 0, se)
+    stats = json.loads(so)
+    expect(abs(stats["vertices"] - 400) <= 20, stats)
+    for key in ("min_angle_deg", "triangles_below_30_share", "hausdorff", "time_lloyd_s"):
+        expect(key in stats, key)
+    rc, so, se = run("info", out)
+    facts = json.loads(so)
+    expect(facts["boundary_loops"] == 0 and facts["euler_characteristic"] == 2, facts)
+    expect(facts["nonmanifold_edges"] == 0 and facts["degenerate_faces"] == 0, facts)
+    rc, so, se = run("process", "remesh", src, out, "--param", "target_vertices=3")
+    expect(rc == 2 and "target_vertices" in se, (rc, se))
+    # the importance map as a PNG of resolution x resolution pixels
+    png = os.path.join(TMP, "importance.png")
+    rc, so, se = run("process", "remesh", src, out, "--param", "target_vertices=400",
+                     "--param", "resolution=128", "--importance-png", png)
+    expect(rc == 0, se)
+    head = open(png, "rb").read(24)
+    expect(head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR", head)
+    expect(struct.unpack(">II", head[16:24]) == (128, 128), struct.unpack(">II", head[16:24]))
+    rc, so, se = run("process", "curvature", src, out, "--importance-png", png)
+    expect(rc == 2 and "importance map" in se, (rc, se))
+
+
 def main():
     tests = [(n, f) for n, f in sorted(globals().items()) if n.startswith("test_") and callable(f)]
     passed = failed = skipped = 0

@@ -1,0 +1,2099 @@
+#include "remesh.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "alloc.h"
+#include "curvature.h"
+#include "delaunay.h"
+#include "halfedge.h"
+#include "param.h"
+#include "topology.h"
+#include "vec3.h"
+
+/* ---- the operation table entry ---- */
+
+static const char *const curvature_names[] = {"total", "mean", NULL};
+
+static const meshd_param_decl remesh_params[] = {
+    {"target_vertices", MESHD_PARAM_INT, 5000, 100, 5000000, NULL,
+     "vertices of the result (the count lands within a few percent)"},
+    {"curvature_weight", MESHD_PARAM_NUMBER, 0, 0, 100, NULL,
+     "density on the surface proportional to 1 + w * min(c / c_mean, curvature_clamp); "
+     "0 = uniform sampling of the surface"},
+    {"curvature", MESHD_PARAM_ENUM, MESHD_REMESH_CURV_TOTAL, 0, 0, curvature_names,
+     "the curvature magnitude c: total = |k_min| + |k_max|, mean = |H| (cotan operators)"},
+    {"curvature_clamp", MESHD_PARAM_NUMBER, 10, 1, 1000, NULL,
+     "cap of c / c_mean, so that a few sharp vertices do not take the whole budget"},
+    {"filter_radius", MESHD_PARAM_NUMBER, 2, 0, 64, NULL,
+     "Gaussian smoothing of the curvature term of the importance map: sigma in map pixels"},
+    {"resolution", MESHD_PARAM_INT, 512, 64, 4096, NULL,
+     "importance map pixels per side of the uv square"},
+    {"lloyd_iterations", MESHD_PARAM_INT, 12, 0, 200, NULL,
+     "density-weighted Lloyd relaxation steps of the samples in the uv plane"},
+    {"flips", MESHD_PARAM_BOOL, 1, 0, 0, NULL,
+     "final pass: 3D edge flips that raise the smaller minimum angle of two nearly coplanar "
+     "triangles (where the conformal map is locally far from conformal)"},
+    {"relax_iterations", MESHD_PARAM_INT, 3, 0, 50, NULL,
+     "final pass: tangential relaxation steps in 3D (each vertex towards its density-weighted "
+     "centroid, kept on the input through the uv map, only where the smallest angle improves)"},
+    {"measure_distance", MESHD_PARAM_BOOL, 1, 0, 0, NULL,
+     "compute the Hausdorff distance stats (sampled, both ways)"},
+};
+
+static const meshd_field_decl remesh_fields[] = {
+    {"importance", 1, "requested relative vertex density on the surface (area-weighted mean 1)"},
+    {"uv", 2, "position in the parameterization the samples were placed in"},
+};
+
+static void from_table(const meshd_params *t, meshd_remesh_params *p)
+{
+    *p = (meshd_remesh_params){
+        .target_vertices = (size_t)meshd_params_get(t, "target_vertices"),
+        .curvature_weight = meshd_params_get(t, "curvature_weight"),
+        .curvature = (meshd_remesh_curvature)meshd_params_get(t, "curvature"),
+        .curvature_clamp = meshd_params_get(t, "curvature_clamp"),
+        .filter_radius = meshd_params_get(t, "filter_radius"),
+        .resolution = (unsigned)meshd_params_get(t, "resolution"),
+        .lloyd_iterations = (unsigned)meshd_params_get(t, "lloyd_iterations"),
+        .flips = meshd_params_get(t, "flips") != 0,
+        .relax_iterations = (unsigned)meshd_params_get(t, "relax_iterations"),
+        .measure_distance = meshd_params_get(t, "measure_distance") != 0,
+    };
+}
+
+static meshd_status run_op(const meshd_mesh *in, const meshd_params *params, meshd_mesh **out,
+                           meshd_stats *stats, meshd_run *run)
+{
+    meshd_remesh_params p;
+    from_table(params, &p);
+    return meshd_remesh(in, &p, out, NULL, stats, run);
+}
+
+/* The run with the importance map as a PNG (log colour scale, black outside the domain). */
+static meshd_status run_picture(const meshd_mesh *in, const meshd_params *params, meshd_mesh **out,
+                                meshd_stats *stats, unsigned char **png, size_t *png_size,
+                                meshd_run *run)
+{
+    meshd_remesh_params p;
+    from_table(params, &p);
+    double *map = NULL;
+    meshd_mesh *m = NULL;
+    meshd_status st = meshd_remesh(in, &p, &m, &map, stats, run);
+    if (st) return st;
+    st = meshd_remesh_map_png(map, p.resolution, p.resolution, png, png_size, run);
+    meshd_free(map);
+    if (st)
+        meshd_mesh_free(m);
+    else
+        *out = m;
+    return st;
+}
+
+const meshd_op meshd_op_remesh = {
+    .name = "remesh",
+    .summary = "importance-map remeshing (Alliez et al. 2002): LSCM, importance map of area "
+               "stretch and curvature, error-diffusion sampling, Lloyd, constrained Delaunay, lift",
+    .params = remesh_params,
+    .param_count = sizeof remesh_params / sizeof remesh_params[0],
+    .fields = remesh_fields,
+    .field_count = sizeof remesh_fields / sizeof remesh_fields[0],
+    .run = run_op,
+    .check = NULL,
+    .run_picture = run_picture,
+    .picture_name = "importance map",
+};
+
+void meshd_remesh_params_init(meshd_remesh_params *p)
+{
+    meshd_params defaults;
+    meshd_params_init(&defaults, &meshd_op_remesh);
+    from_table(&defaults, p);
+}
+
+/* ---- small helpers ---- */
+
+static uint64_t rng_next(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+static double rng_unit(uint64_t *s)
+{
+    return (double)(rng_next(s) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static double tri_area3(const double *a, const double *b, const double *c)
+{
+    double u[3], v[3], w[3];
+    meshd_sub3(u, b, a);
+    meshd_sub3(v, c, a);
+    meshd_cross3(w, u, v);
+    return 0.5 * sqrt(meshd_dot3(w, w));
+}
+
+static double tri_area2(const double *a, const double *b, const double *c)
+{
+    return 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
+}
+
+/* ---- point location in the uv triangles: a uniform grid over [0,1]^2 ---- */
+
+typedef struct locator {
+    const double *uv;
+    const int32_t *faces;
+    size_t nf;
+    unsigned g;
+    uint32_t *start;   /* g*g + 1 */
+    int32_t *items;
+} locator;
+
+static void locator_free(locator *L)
+{
+    meshd_free(L->start);
+    meshd_free(L->items);
+}
+
+static void cell_range(const locator *L, double lo, double hi, unsigned *a, unsigned *b)
+{
+    double g = L->g;
+    long x = (long)floor(lo * g), y = (long)floor(hi * g);
+    if (x < 0) x = 0;
+    if (y >= (long)L->g) y = (long)L->g - 1;
+    if (x >= (long)L->g) x = (long)L->g - 1;
+    if (y < 0) y = 0;
+    *a = (unsigned)x, *b = (unsigned)y;
+}
+
+static meshd_status locator_build(locator *L, const meshd_mesh *m, const double *uv, meshd_run *run)
+{
+    memset(L, 0, sizeof *L);
+    L->uv = uv, L->faces = m->faces, L->nf = m->face_count;
+    double gg = ceil(sqrt((double)m->face_count / 2.0));
+    L->g = (unsigned)fmin(2048, fmax(1, gg));
+    size_t cells = (size_t)L->g * L->g;
+    L->start = meshd_calloc(cells + 1, sizeof *L->start);
+    if (!L->start) return meshd_fail(run, MESHD_E_NOMEM, "remesh: uv grid of %zu cells", cells);
+    for (int pass = 0; pass < 2; pass++) {
+        for (size_t f = 0; f < m->face_count; f++) {
+            const int32_t *t = m->faces + 3 * f;
+            double lo[2], hi[2];
+            for (int k = 0; k < 2; k++) {
+                lo[k] = fmin(uv[2 * t[0] + k], fmin(uv[2 * t[1] + k], uv[2 * t[2] + k]));
+                hi[k] = fmax(uv[2 * t[0] + k], fmax(uv[2 * t[1] + k], uv[2 * t[2] + k]));
+            }
+            unsigned x0, x1, y0, y1;
+            cell_range(L, lo[0], hi[0], &x0, &x1);
+            cell_range(L, lo[1], hi[1], &y0, &y1);
+            for (unsigned y = y0; y <= y1; y++)
+                for (unsigned x = x0; x <= x1; x++) {
+                    size_t c = (size_t)y * L->g + x;
+                    if (pass == 0) L->start[c + 1]++;
+                    else L->items[L->start[c]++] = (int32_t)f;
+                }
+        }
+        if (pass == 0) {
+            for (size_t c = 0; c < cells; c++) L->start[c + 1] += L->start[c];
+            L->items = meshd_malloc_array(L->start[cells] ? L->start[cells] : 1, sizeof *L->items);
+            if (!L->items) return meshd_fail(run, MESHD_E_NOMEM, "remesh: uv grid entries");
+        } else {
+            for (size_t c = cells; c > 0; c--) L->start[c] = L->start[c - 1];
+            L->start[0] = 0;
+        }
+    }
+    return MESHD_OK;
+}
+
+/* The smallest barycentric coordinate of p in uv triangle f (bary filled); -inf when the
+ * triangle is degenerate in uv. */
+static double bary_uv(const locator *L, int32_t f, const double *p, double *b)
+{
+    const int32_t *t = L->faces + 3 * f;
+    const double *a = L->uv + 2 * t[0], *c1 = L->uv + 2 * t[1], *c2 = L->uv + 2 * t[2];
+    double A = tri_area2(a, c1, c2);
+    if (!(fabs(A) > 1e-300)) return -INFINITY;
+    b[0] = tri_area2(p, c1, c2) / A;
+    b[1] = tri_area2(a, p, c2) / A;
+    b[2] = 1 - b[0] - b[1];
+    return fmin(b[0], fmin(b[1], b[2]));
+}
+
+/* The uv triangle containing p (tolerance 1e-9 in barycentric terms), hint first; -1. */
+static int32_t locate_uv(const locator *L, const double *p, int32_t hint, double *bary)
+{
+    double b[3];
+    if (hint >= 0 && bary_uv(L, hint, p, b) >= -1e-9) {
+        memcpy(bary, b, sizeof b);
+        return hint;
+    }
+    if (!(p[0] >= -1e-9 && p[0] <= 1 + 1e-9 && p[1] >= -1e-9 && p[1] <= 1 + 1e-9)) return -1;
+    unsigned x, y, x1, y1;
+    cell_range(L, p[0], p[0], &x, &x1);
+    cell_range(L, p[1], p[1], &y, &y1);
+    size_t c = (size_t)y * L->g + x;
+    int32_t best = -1;
+    double bestv = -1e-9;
+    for (uint32_t i = L->start[c]; i < L->start[c + 1]; i++) {
+        int32_t f = L->items[i];
+        double v = bary_uv(L, f, p, b);
+        if (v >= bestv) {
+            bestv = v, best = f;
+            memcpy(bary, b, sizeof b);
+            if (v >= 0) break;
+        }
+    }
+    return best;
+}
+
+/* ---- rasters ---- */
+
+/* Normalized Gaussian convolution: out = G*(w v) / G*w where G*w > 0, else fallback. */
+static meshd_status smooth_normalized(const double *val, const double *w, unsigned R, double sigma,
+                                      double fallback, double *out, meshd_run *run)
+{
+    size_t n = (size_t)R * R;
+    int rad = (int)ceil(3 * sigma);
+    double *k = meshd_malloc_array((size_t)(2 * rad + 1), sizeof *k);
+    double *a = meshd_malloc_array(2 * n, sizeof *a);
+    double *b = meshd_malloc_array(2 * n, sizeof *b);
+    if (!k || !a || !b) {
+        meshd_free(k), meshd_free(a), meshd_free(b);
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: smoothing a %ux%u map", R, R);
+    }
+    for (int i = -rad; i <= rad; i++) k[i + rad] = sigma > 0 ? exp(-0.5 * i * i / (sigma * sigma)) : 1;
+    for (size_t i = 0; i < n; i++) a[2 * i] = w[i] * val[i], a[2 * i + 1] = w[i];
+    /* rows then columns, the (w v, w) pairs together */
+    for (unsigned y = 0; y < R; y++)
+        for (unsigned x = 0; x < R; x++) {
+            double s0 = 0, s1 = 0;
+            for (int i = -rad; i <= rad; i++) {
+                long xx = (long)x + i;
+                if (xx < 0 || xx >= (long)R) continue;
+                size_t q = (size_t)y * R + (size_t)xx;
+                s0 += k[i + rad] * a[2 * q], s1 += k[i + rad] * a[2 * q + 1];
+            }
+            b[2 * ((size_t)y * R + x)] = s0, b[2 * ((size_t)y * R + x) + 1] = s1;
+        }
+    for (unsigned y = 0; y < R; y++)
+        for (unsigned x = 0; x < R; x++) {
+            double s0 = 0, s1 = 0;
+            for (int i = -rad; i <= rad; i++) {
+                long yy = (long)y + i;
+                if (yy < 0 || yy >= (long)R) continue;
+                size_t q = (size_t)yy * R + x;
+                s0 += k[i + rad] * b[2 * q], s1 += k[i + rad] * b[2 * q + 1];
+            }
+            out[(size_t)y * R + x] = s1 > 1e-300 ? s0 / s1 : fallback;
+        }
+    meshd_free(k), meshd_free(a), meshd_free(b);
+    return MESHD_OK;
+}
+
+/* bilinear lookup at uv p of an R x R raster of pixel-centre values */
+static double bilinear(const double *r, unsigned R, const double *p)
+{
+    double x = p[0] * R - 0.5, y = p[1] * R - 0.5;
+    x = fmin(fmax(x, 0), R - 1), y = fmin(fmax(y, 0), R - 1);
+    unsigned x0 = (unsigned)x, y0 = (unsigned)y;
+    unsigned x1 = x0 + 1 < R ? x0 + 1 : x0, y1 = y0 + 1 < R ? y0 + 1 : y0;
+    double fx = x - x0, fy = y - y0;
+    return (1 - fy) * ((1 - fx) * r[(size_t)y0 * R + x0] + fx * r[(size_t)y0 * R + x1]) +
+           fy * ((1 - fx) * r[(size_t)y1 * R + x0] + fx * r[(size_t)y1 * R + x1]);
+}
+
+typedef struct deposit {
+    int32_t pixel;
+    int32_t tri;      /* >= 0: the whole triangle (small); -1 - tri: the pixel's centre */
+    double share;     /* of the triangle */
+} deposit;
+
+/* ---- the state of one run ---- */
+
+typedef struct rm {
+    const meshd_remesh_params *p;
+    meshd_mesh *cm;             /* the cut, parameterized mesh */
+    const double *uv;           /* cm's uv field */
+    int32_t *src;               /* cut vertex -> input vertex */
+    size_t nv_in;
+    locator loc;
+    double *logsig;             /* per cut vertex: log area stretch */
+    double *a3;                 /* per face: 3D area */
+    double *s_face;             /* per face: smoothed curvature factor s */
+    double *s_map;              /* R x R smoothed s */
+    double *h_map;              /* R x R halftone counts */
+    deposit *dep;
+    size_t ndep, dep_cap;
+    uint32_t *dep_start;        /* R*R + 1 */
+    double K;                   /* surface density per unit 3D area (per unit s) */
+    double s_mean;
+    unsigned R;
+    /* samples */
+    double *pts;                /* 2 per sample: boundary first (nb), then interior */
+    size_t nb, npts, pts_cap, aux_cap;
+    int32_t *pt_tri;            /* interior: located cut triangle (hint), boundary: -1 */
+    double *pt_lambda;          /* uv density at the sample */
+    int32_t *bid;               /* boundary sample -> output vertex */
+    int32_t *segs;
+    double *bpos;               /* 3 per boundary output vertex */
+    double *bimp;               /* per boundary output vertex: s there */
+    size_t nbid, bpos_cap, bimp_cap;
+    /* boundary pieces left out where the input's boundary overlaps itself in uv: open
+     * intervals of loop positions */
+    double *excl;
+    size_t nexcl, excl_cap;
+    uint8_t *chain_twin;        /* per chain: a seam (two traversals) */
+    size_t excised;
+    bool bdens_ready;           /* pt_lambda of the boundary samples computed */
+} rm;
+
+/* the uv density at p located in cut triangle f with barycentrics b */
+static double lambda_at(const rm *r, int32_t f, const double *b, const double *p)
+{
+    const int32_t *t = r->cm->faces + 3 * f;
+    double ls = b[0] * r->logsig[t[0]] + b[1] * r->logsig[t[1]] + b[2] * r->logsig[t[2]];
+    return r->K * bilinear(r->s_map, r->R, p) * exp(ls);
+}
+
+/* per-vertex log stretch: 3D-area-weighted mean of log(A3/Auv) over the vertex's
+ * triangles, then smoothed twice (face average of vertex values, vertex average of face
+ * values). Degenerate uv triangles are skipped. */
+static meshd_status stretch_field(rm *r, meshd_run *run)
+{
+    const meshd_mesh *m = r->cm;
+    size_t nv = m->vertex_count, nf = m->face_count;
+    double *w = meshd_calloc(nv, sizeof *w);
+    double *fv = meshd_malloc_array(nf, sizeof *fv);
+    r->logsig = meshd_calloc(nv, sizeof *r->logsig);
+    r->a3 = meshd_malloc_array(nf, sizeof *r->a3);
+    if (!w || !fv || !r->logsig || !r->a3) {
+        meshd_free(w), meshd_free(fv);
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: stretch of %zu vertices", nv);
+    }
+    double total3 = 0, totaluv = 0;
+    for (size_t f = 0; f < nf; f++) {
+        const int32_t *t = m->faces + 3 * f;
+        r->a3[f] = tri_area3(m->positions + 3 * t[0], m->positions + 3 * t[1], m->positions + 3 * t[2]);
+        total3 += r->a3[f];
+        totaluv += fabs(tri_area2(r->uv + 2 * t[0], r->uv + 2 * t[1], r->uv + 2 * t[2]));
+    }
+    double mean_ratio = totaluv > 0 ? total3 / totaluv : 1;
+    for (size_t f = 0; f < nf; f++) {
+        const int32_t *t = m->faces + 3 * f;
+        double auv = tri_area2(r->uv + 2 * t[0], r->uv + 2 * t[1], r->uv + 2 * t[2]);
+        double ratio = auv > 0 && r->a3[f] > 0 ? r->a3[f] / auv : NAN;
+        fv[f] = isfinite(ratio) ? log(ratio) : NAN;
+    }
+    for (int pass = 0; pass < 3; pass++) {
+        memset(w, 0, nv * sizeof *w);
+        memset(r->logsig, 0, nv * sizeof *r->logsig);
+        for (size_t f = 0; f < nf; f++) {
+            if (!isfinite(fv[f])) continue;
+            double a = r->a3[f] > 0 ? r->a3[f] : 1e-300;
+            for (int k = 0; k < 3; k++) {
+                int32_t v = m->faces[3 * f + k];
+                r->logsig[v] += a * fv[f];
+                w[v] += a;
+            }
+        }
+        for (size_t v = 0; v < nv; v++) r->logsig[v] = w[v] > 0 ? r->logsig[v] / w[v] : log(mean_ratio);
+        if (pass == 2) break;
+        for (size_t f = 0; f < nf; f++) {
+            const int32_t *t = m->faces + 3 * f;
+            fv[f] = (r->logsig[t[0]] + r->logsig[t[1]] + r->logsig[t[2]]) / 3;
+        }
+    }
+    meshd_free(w), meshd_free(fv);
+    return MESHD_OK;
+}
+
+/* Deposits of every cut triangle into the pixels (see the header), sorted by pixel. */
+static meshd_status make_deposits(rm *r, meshd_run *run)
+{
+    const meshd_mesh *m = r->cm;
+    unsigned R = r->R;
+    meshd_status st;
+    for (size_t f = 0; f < m->face_count; f++) {
+        if ((st = meshd_run_poll(run, f, m->face_count)) != MESHD_OK) return st;
+        const int32_t *t = m->faces + 3 * f;
+        const double *a = r->uv + 2 * t[0], *b = r->uv + 2 * t[1], *c = r->uv + 2 * t[2];
+        double lo[2], hi[2];
+        for (int k = 0; k < 2; k++) {
+            lo[k] = fmin(a[k], fmin(b[k], c[k]));
+            hi[k] = fmax(a[k], fmax(b[k], c[k]));
+        }
+        long x0 = (long)floor(lo[0] * R - 0.5) + 1, x1 = (long)floor(hi[0] * R - 0.5);
+        long y0 = (long)floor(lo[1] * R - 0.5) + 1, y1 = (long)floor(hi[1] * R - 0.5);
+        x0 = x0 < 0 ? 0 : x0, y0 = y0 < 0 ? 0 : y0;
+        x1 = x1 >= (long)R ? (long)R - 1 : x1, y1 = y1 >= (long)R ? (long)R - 1 : y1;
+        double A = tri_area2(a, b, c);
+        size_t count = 0, first = r->ndep;
+        if (x0 <= x1 && y0 <= y1 && fabs(A) > 0) {
+            for (long y = y0; y <= y1; y++)
+                for (long x = x0; x <= x1; x++) {
+                    double pc[2] = {(x + 0.5) / R, (y + 0.5) / R};
+                    double b0 = tri_area2(pc, b, c) / A, b1 = tri_area2(a, pc, c) / A;
+                    if (b0 < 0 || b1 < 0 || b0 + b1 > 1) continue;
+                    if (!meshd_array_reserve(&r->dep, &r->dep_cap, r->ndep + 1, sizeof *r->dep))
+                        return meshd_fail(run, MESHD_E_NOMEM, "remesh: map deposits");
+                    r->dep[r->ndep++] = (deposit){(int32_t)(y * R + x), -1 - (int32_t)f, 0};
+                    count++;
+                }
+        }
+        if (count == 0) {
+            double g[2] = {(a[0] + b[0] + c[0]) / 3, (a[1] + b[1] + c[1]) / 3};
+            long x = (long)fmin(R - 1, fmax(0, floor(g[0] * R)));
+            long y = (long)fmin(R - 1, fmax(0, floor(g[1] * R)));
+            if (!meshd_array_reserve(&r->dep, &r->dep_cap, r->ndep + 1, sizeof *r->dep))
+                return meshd_fail(run, MESHD_E_NOMEM, "remesh: map deposits");
+            r->dep[r->ndep++] = (deposit){(int32_t)(y * R + x), (int32_t)f, 1};
+        } else {
+            for (size_t i = first; i < r->ndep; i++) r->dep[i].share = 1.0 / (double)count;
+        }
+    }
+    /* counting sort by pixel */
+    size_t n = (size_t)R * R;
+    r->dep_start = meshd_calloc(n + 1, sizeof *r->dep_start);
+    deposit *sorted = meshd_malloc_array(r->ndep ? r->ndep : 1, sizeof *sorted);
+    if (!r->dep_start || !sorted) {
+        meshd_free(sorted);
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: map deposits");
+    }
+    for (size_t i = 0; i < r->ndep; i++) r->dep_start[r->dep[i].pixel + 1]++;
+    for (size_t i = 0; i < n; i++) r->dep_start[i + 1] += r->dep_start[i];
+    for (size_t i = 0; i < r->ndep; i++) sorted[r->dep_start[r->dep[i].pixel]++] = r->dep[i];
+    for (size_t i = n; i > 0; i--) r->dep_start[i] = r->dep_start[i - 1];
+    r->dep_start[0] = 0;
+    meshd_free(r->dep);
+    r->dep = sorted;
+    r->dep_cap = r->ndep;
+    return MESHD_OK;
+}
+
+/* the curvature factor s per face and on the map; K */
+static meshd_status importance(rm *r, const meshd_mesh *in, meshd_stats *stats, meshd_run *run)
+{
+    const meshd_mesh *m = r->cm;
+    unsigned R = r->R;
+    size_t n = (size_t)R * R;
+    meshd_status st = MESHD_OK;
+    double *cv = NULL, *cw = NULL, *cs = NULL, *cvert = NULL;
+    meshd_mesh *curv = NULL;
+    r->s_map = meshd_malloc_array(n, sizeof *r->s_map);
+    r->s_face = meshd_malloc_array(m->face_count, sizeof *r->s_face);
+    r->h_map = meshd_calloc(n, sizeof *r->h_map);
+    if (!r->s_map || !r->s_face || !r->h_map)
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: %ux%u importance map", R, R);
+    double total3 = 0;
+    for (size_t f = 0; f < m->face_count; f++) total3 += r->a3[f];
+    if (!(total3 > 0)) return meshd_fail(run, MESHD_E_TOPOLOGY, "remesh: the surface has no area");
+    if (r->p->curvature_weight > 0) {
+        meshd_curvature_params cp;
+        meshd_curvature_params_init(&cp);
+        cp.method = MESHD_CURVATURE_COTAN;
+        if ((st = meshd_curvature(in, &cp, &curv, NULL, run)) != MESHD_OK) goto done;
+        const meshd_field *kmin = meshd_mesh_field(curv, false, "k_min");
+        const meshd_field *kmax = meshd_mesh_field(curv, false, "k_max");
+        const meshd_field *H = meshd_mesh_field(curv, false, "mean_curvature");
+        if (!kmin || !kmax || !H) {
+            st = meshd_fail(run, MESHD_E_INTERNAL, "remesh: curvature fields missing");
+            goto done;
+        }
+        cvert = meshd_malloc_array(m->vertex_count, sizeof *cvert);
+        cv = meshd_calloc(n, sizeof *cv);
+        cw = meshd_calloc(n, sizeof *cw);
+        cs = meshd_malloc_array(n, sizeof *cs);
+        if (!cvert || !cv || !cw || !cs) {
+            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: curvature map");
+            goto done;
+        }
+        for (size_t v = 0; v < m->vertex_count; v++) {
+            int32_t s = r->src[v];
+            double c = r->p->curvature == MESHD_REMESH_CURV_MEAN
+                           ? fabs(H->data[s])
+                           : fabs(kmin->data[s]) + fabs(kmax->data[s]);
+            cvert[v] = isfinite(c) ? c : 0;
+        }
+        double cmean = 0;
+        for (size_t f = 0; f < m->face_count; f++) {
+            const int32_t *t = m->faces + 3 * f;
+            cmean += r->a3[f] * (cvert[t[0]] + cvert[t[1]] + cvert[t[2]]) / 3;
+        }
+        cmean /= total3;
+        if (!(cmean > 0)) cmean = 1;
+        for (size_t i = 0; i < r->ndep; i++) {
+            const deposit *d = &r->dep[i];
+            int32_t f = d->tri >= 0 ? d->tri : -1 - d->tri;
+            const int32_t *t = m->faces + 3 * f;
+            double c = (cvert[t[0]] + cvert[t[1]] + cvert[t[2]]) / (3 * cmean);
+            double w = d->share * r->a3[f];
+            cv[d->pixel] += w * fmin(c, r->p->curvature_clamp);
+            cw[d->pixel] += w;
+        }
+        for (size_t i = 0; i < n; i++) cs[i] = cw[i] > 0 ? cv[i] / cw[i] : 0;
+        for (size_t i = 0; i < n; i++) cw[i] = cw[i] > 0 ? 1 : 0;
+        if ((st = smooth_normalized(cs, cw, R, r->p->filter_radius, 1, r->s_map, run)) != MESHD_OK)
+            goto done;
+        for (size_t i = 0; i < n; i++) r->s_map[i] = 1 + r->p->curvature_weight * r->s_map[i];
+    } else {
+        for (size_t i = 0; i < n; i++) r->s_map[i] = 1;
+    }
+    double total_s = 0;
+    for (size_t f = 0; f < m->face_count; f++) {
+        const int32_t *t = m->faces + 3 * f;
+        double g[2] = {(r->uv[2 * t[0]] + r->uv[2 * t[1]] + r->uv[2 * t[2]]) / 3,
+                       (r->uv[2 * t[0] + 1] + r->uv[2 * t[1] + 1] + r->uv[2 * t[2] + 1]) / 3};
+        r->s_face[f] = bilinear(r->s_map, R, g);
+        total_s += r->a3[f] * r->s_face[f];
+    }
+    r->K = (double)r->p->target_vertices / total_s;
+    r->s_mean = total_s / total3;
+    (void)stats;
+done:
+    meshd_mesh_free(curv);
+    meshd_free(cv), meshd_free(cw), meshd_free(cs), meshd_free(cvert);
+    return st;
+}
+
+/* ---- boundary samples ---- */
+
+static int cmp_u64(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return x < y ? -1 : x > y;
+}
+
+static uint64_t edge_key(int32_t a, int32_t b)
+{
+    uint32_t lo = (uint32_t)(a < b ? a : b), hi = (uint32_t)(a < b ? b : a);
+    return (uint64_t)lo << 32 | hi;
+}
+
+/* position of key in the sorted unique array */
+static size_t key_index(const uint64_t *keys, size_t n, uint64_t k)
+{
+    size_t lo = 0, hi = n;
+    while (lo < hi) {
+        size_t mid = (lo + hi) / 2;
+        if (keys[mid] < k) lo = mid + 1;
+        else hi = mid;
+    }
+    return lo;
+}
+
+static bool add_point(rm *r, const double *uv, double lambda, int32_t tri)
+{
+    if (!meshd_array_reserve(&r->pts, &r->pts_cap, 2 * (r->npts + 1), sizeof *r->pts)) return false;
+    if (r->aux_cap < r->pts_cap / 2) {
+        size_t cap = r->pts_cap / 2;
+        int32_t *a = meshd_realloc(r->pt_tri, cap * sizeof *a);
+        if (!a) return false;
+        r->pt_tri = a;
+        double *b = meshd_realloc(r->pt_lambda, cap * sizeof *b);
+        if (!b) return false;
+        r->pt_lambda = b;
+        int32_t *c = meshd_realloc(r->bid, cap * sizeof *c);
+        if (!c) return false;
+        r->bid = c;
+        r->aux_cap = cap;
+    }
+    r->pts[2 * r->npts] = uv[0], r->pts[2 * r->npts + 1] = uv[1];
+    r->pt_tri[r->npts] = tri;
+    r->pt_lambda[r->npts] = lambda;
+    r->bid[r->npts] = -1;
+    r->npts++;
+    return true;
+}
+
+static int32_t new_bvertex(rm *r, const double *pos, double s)
+{
+    if (!meshd_array_reserve(&r->bpos, &r->bpos_cap, 3 * (r->nbid + 1), sizeof *r->bpos)) return -1;
+    if (r->bimp_cap < r->bpos_cap / 3) {
+        double *a = meshd_realloc(r->bimp, r->bpos_cap / 3 * sizeof *a);
+        if (!a) return -1;
+        r->bimp = a;
+        r->bimp_cap = r->bpos_cap / 3;
+    }
+    memcpy(r->bpos + 3 * r->nbid, pos, 3 * sizeof *pos);
+    r->bimp[r->nbid] = s;
+    return (int32_t)r->nbid++;
+}
+
+static bool excluded(const rm *r, double pos, size_t L)
+{
+    for (size_t i = 0; i < r->nexcl; i++)
+        for (int w = -1; w <= 1; w++) {
+            double x = pos + w * (double)L;
+            if (x > r->excl[2 * i] && x < r->excl[2 * i + 1]) return true;
+        }
+    return false;
+}
+
+typedef struct trav {
+    size_t k0, len;        /* loop positions k0 .. k0 + len (edges), cyclic */
+    uint64_t chain;        /* (first edge index, last edge index) sorted */
+    bool forward;
+    size_t cs, cn;         /* the chain's samples in csamp: start, count */
+    size_t chain_index;
+} trav;
+
+typedef struct csample {
+    size_t j;              /* edge of the forward traversal */
+    double t;
+    int32_t id;
+} csample;
+
+static int cmp_trav_chain(const void *a, const void *b)
+{
+    const trav *x = *(trav *const *)a, *y = *(trav *const *)b;
+    if (x->chain != y->chain) return x->chain < y->chain ? -1 : 1;
+    return (int)y->forward - (int)x->forward;
+}
+
+/* forced: per position of the cut mesh's boundary loop, 1 when that input vertex must be a
+ * sample (refinement); r->pt_tri is -1 - chain for boundary samples. */
+static meshd_status boundary_samples(rm *r, const uint8_t *forced, size_t *chain_count,
+                                     size_t *loop_length, meshd_run *run)
+{
+    meshd_status st = MESHD_OK;
+    const meshd_mesh *m = r->cm;
+    meshd_topology *topo = NULL;
+    uint64_t *keys = NULL;
+    int32_t *deg = NULL, *node_id = NULL;
+    trav *tv = NULL;
+    trav **byc = NULL;
+    csample *cs = NULL;
+    meshd_free(r->chain_twin);
+    size_t ncs = 0, cs_cap = 0, ntv = 0, nchain = 0;
+    double *cum = NULL;
+    size_t cum_cap = 0;
+
+    topo = meshd_topology_compute(m, run);
+    if (!topo) return run ? run->status : MESHD_E_NOMEM;
+    if (topo->boundary_loops != 1) {
+        st = meshd_fail(run, MESHD_E_INTERNAL, "remesh: the cut mesh has %zu boundary loops",
+                        topo->boundary_loops);
+        goto done;
+    }
+    const int32_t *loop = topo->loop_vertices;
+    size_t L = topo->loop_start[1] - topo->loop_start[0];
+    keys = meshd_malloc_array(L, sizeof *keys);
+    deg = meshd_calloc(r->nv_in, sizeof *deg);
+    node_id = meshd_malloc_array(r->nv_in, sizeof *node_id);
+    tv = meshd_malloc_array(L, sizeof *tv);
+    byc = meshd_malloc_array(L, sizeof *byc);
+    r->chain_twin = meshd_calloc(L, 1);
+    if (!keys || !deg || !node_id || !tv || !byc || !r->chain_twin) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary of %zu vertices", L);
+        goto done;
+    }
+#define SRC(k) r->src[loop[(k) % L]]
+    for (size_t k = 0; k < L; k++) keys[k] = edge_key(SRC(k), SRC(k + 1));
+    qsort(keys, L, sizeof *keys, cmp_u64);
+    size_t nk = 0;
+    for (size_t k = 0; k < L; k++)
+        if (nk == 0 || keys[k] != keys[nk - 1]) keys[nk++] = keys[k];
+    for (size_t k = 0; k < nk; k++) {
+        deg[keys[k] >> 32]++;
+        deg[keys[k] & 0xffffffffu]++;
+    }
+    for (size_t v = 0; v < r->nv_in; v++) node_id[v] = -1;
+    size_t k_start = SIZE_MAX;
+    for (size_t k = 0; k < L; k++)
+        if (deg[SRC(k)] != 2) {
+            k_start = k;
+            break;
+        }
+    if (k_start == SIZE_MAX) {
+        k_start = 0;
+        deg[SRC(0)] = -1; /* a node by decree: the loop has no branch point */
+    }
+    /* traversals between node occurrences */
+    for (size_t i = 0; i < L;) {
+        size_t k0 = k_start + i, len = 1;
+        while (deg[SRC(k0 + len)] == 2) len++;
+        size_t e0 = key_index(keys, nk, edge_key(SRC(k0), SRC(k0 + 1)));
+        size_t e1 = key_index(keys, nk, edge_key(SRC(k0 + len - 1), SRC(k0 + len)));
+        trav *t = &tv[ntv++];
+        t->k0 = k0, t->len = len;
+        t->chain = (uint64_t)(e0 < e1 ? e0 : e1) << 32 | (e0 < e1 ? e1 : e0);
+        t->forward = e0 < e1 || (e0 == e1 && SRC(k0) < SRC(k0 + len));
+        t->cs = t->cn = 0;
+        i += len;
+    }
+    for (size_t i = 0; i < ntv; i++) byc[i] = &tv[i];
+    qsort(byc, ntv, sizeof *byc, cmp_trav_chain);
+    /* sample each chain once, on its first traversal in this order (the forward one when
+     * there are two) */
+    for (size_t i = 0; i < ntv; i++) {
+        trav *t = byc[i];
+        if (i > 0 && byc[i - 1]->chain == t->chain) {
+            t->cs = byc[i - 1]->cs, t->cn = byc[i - 1]->cn;
+            t->chain_index = byc[i - 1]->chain_index;
+            t->forward = false;
+            continue;
+        }
+        t->forward = true;
+        t->chain_index = nchain++;
+        bool twin = i + 1 < ntv && byc[i + 1]->chain == t->chain;
+        r->chain_twin[t->chain_index] = twin;
+        if (!meshd_array_reserve(&cum, &cum_cap, t->len + 1, sizeof *cum)) {
+            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary chain");
+            goto done;
+        }
+        /* integral of ds / h along the chain; h from the density at the cut vertices */
+        cum[0] = 0;
+        double hprev = 0;
+        for (size_t j = 0; j <= t->len; j++) {
+            int32_t cvtx = loop[(t->k0 + j) % L];
+            double s = bilinear(r->s_map, r->R, r->uv + 2 * cvtx);
+            double rho = r->K * s;
+            double h = sqrt(2.0 / (sqrt(3.0) * rho));
+            if (j > 0) {
+                const double *pa = m->positions + 3 * loop[(t->k0 + j - 1) % L];
+                const double *pb = m->positions + 3 * cvtx;
+                double d[3];
+                meshd_sub3(d, pb, pa);
+                cum[j] = cum[j - 1] + sqrt(meshd_dot3(d, d)) * 0.5 * (1 / hprev + 1 / h);
+            }
+            hprev = h;
+        }
+        bool closed = SRC(t->k0) == SRC(t->k0 + t->len);
+        size_t nseg = (size_t)fmax(1, floor(cum[t->len] + 0.5));
+        size_t minseg = closed ? 3 : (twin ? 2 : 1);
+        if (nseg < minseg) nseg = minseg;
+        const trav *rev = twin ? byc[i + 1] : NULL;
+        t->cs = ncs;
+        /* the regular samples at equal steps of the integral, merged with the forced
+         * input vertices (refinement where the polygon crossed itself); a regular sample
+         * closer than half a step to a forced one is left out */
+        size_t j = 0, jf = 1, q = 1;
+        double step = cum[t->len] / (double)nseg;
+        for (;;) {
+            while (jf < t->len && !(forced[(t->k0 + jf) % L] ||
+                                    (rev && forced[(rev->k0 + t->len - jf) % L])))
+                jf++;
+            double target = q < nseg ? step * (double)q : INFINITY;
+            double tt;
+            if (jf < t->len && cum[jf] <= target) {
+                j = jf, tt = 0;
+                if (fabs(target - cum[jf]) < 0.5 * step) q++;
+                jf++;
+                double next = q < nseg ? step * (double)q : INFINITY;
+                while (q < nseg && fabs(next - cum[j]) < 0.5 * step) next = step * (double)++q;
+            } else if (q < nseg) {
+                if (jf < t->len && fabs(cum[jf] - target) < 0.5 * step) {
+                    q++;
+                    continue;
+                }
+                while (j + 1 < t->len && cum[j + 1] < target) j++;
+                double span = cum[j + 1] - cum[j];
+                tt = span > 0 ? (target - cum[j]) / span : 0.5;
+                tt = fmin(fmax(tt, 0), 1);
+                q++;
+            } else {
+                break;
+            }
+            if (!meshd_array_reserve(&cs, &cs_cap, ncs + 1, sizeof *cs)) {
+                st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples");
+                goto done;
+            }
+            const double *pa = m->positions + 3 * loop[(t->k0 + j) % L];
+            const double *pb = m->positions + 3 * loop[(t->k0 + j + 1) % L];
+            double pos[3];
+            for (int k = 0; k < 3; k++) pos[k] = pa[k] + tt * (pb[k] - pa[k]);
+            const double *ua = r->uv + 2 * loop[(t->k0 + j) % L], *ub = r->uv + 2 * loop[(t->k0 + j + 1) % L];
+            double u[2] = {ua[0] + tt * (ub[0] - ua[0]), ua[1] + tt * (ub[1] - ua[1])};
+            int32_t id = new_bvertex(r, pos, bilinear(r->s_map, r->R, u));
+            if (id < 0) {
+                st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples");
+                goto done;
+            }
+            cs[ncs++] = (csample){j, tt, id};
+        }
+        t->cn = ncs - t->cs;
+    }
+    /* the uv polygon, in loop order */
+    for (size_t i = 0; i < ntv; i++) {
+        trav *t = &tv[i];
+        int32_t c0 = loop[t->k0 % L], s0 = SRC(t->k0);
+        if (node_id[s0] < 0) {
+            node_id[s0] = new_bvertex(r, m->positions + 3 * c0, bilinear(r->s_map, r->R, r->uv + 2 * c0));
+            if (node_id[s0] < 0) {
+                st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples");
+                goto done;
+            }
+        }
+        /* pt_lambda holds, until the densities are computed, the sample's position along
+         * the loop (loop index + edge parameter), for the crossing check */
+        if (!excluded(r, (double)t->k0, L)) {
+            if (!add_point(r, r->uv + 2 * c0, (double)t->k0, -1 - (int32_t)t->chain_index)) goto nomem;
+            r->bid[r->npts - 1] = node_id[s0];
+        }
+        for (size_t q = 0; q < t->cn; q++) {
+            const csample *c = &cs[t->cs + (t->forward ? q : t->cn - 1 - q)];
+            size_t j = t->forward ? c->j : t->len - 1 - c->j;
+            double tt = t->forward ? c->t : 1 - c->t;
+            const double *ua = r->uv + 2 * loop[(t->k0 + j) % L], *ub = r->uv + 2 * loop[(t->k0 + j + 1) % L];
+            double u[2] = {ua[0] + tt * (ub[0] - ua[0]), ua[1] + tt * (ub[1] - ua[1])};
+            if (excluded(r, (double)(t->k0 + j) + tt, L)) continue;
+            if (!add_point(r, u, (double)(t->k0 + j) + tt, -1 - (int32_t)t->chain_index)) goto nomem;
+            r->bid[r->npts - 1] = c->id;
+        }
+    }
+#undef SRC
+    *chain_count = nchain;
+    *loop_length = L;
+    r->nb = r->npts;
+    r->segs = meshd_malloc_array(2 * r->nb, sizeof *r->segs);
+    if (!r->segs) goto nomem;
+    for (size_t i = 0; i < r->nb; i++) {
+        r->segs[2 * i] = (int32_t)i;
+        r->segs[2 * i + 1] = (int32_t)((i + 1) % r->nb);
+    }
+    goto done;
+nomem:
+    st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples");
+done:
+    meshd_topology_free(topo);
+    meshd_free(keys), meshd_free(deg), meshd_free(node_id), meshd_free(tv), meshd_free(byc);
+    meshd_free(cs), meshd_free(cum);
+    return st;
+}
+
+/* Mark as forced the input boundary vertices inside every segment of the sample polygon
+ * that crosses or touches another segment; *bad counts the segments that got a new forced
+ * vertex. A uniform grid over the segments' boxes. */
+static meshd_status polygon_crossings(rm *r, uint8_t *forced, size_t L, size_t *bad, meshd_run *run)
+{
+    size_t nb = r->nb;
+    *bad = 0;
+    unsigned g = (unsigned)fmin(1024, fmax(1, ceil(sqrt((double)nb))));
+    size_t cells = (size_t)g * g;
+    uint32_t *start = meshd_calloc(cells + 1, sizeof *start);
+    int32_t *items = NULL;
+    uint8_t *hit = meshd_calloc(nb, 1);
+    size_t *pairs = NULL, npairs = 0, pairs_cap = 0;
+    if (!start || !hit) {
+        meshd_free(start), meshd_free(hit);
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary check");
+    }
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    for (size_t i = 0; i < nb; i++)
+        for (int k = 0; k < 2; k++) lo[k] = fmin(lo[k], r->pts[2 * i + k]), hi[k] = fmax(hi[k], r->pts[2 * i + k]);
+    double span = fmax(hi[0] - lo[0], hi[1] - lo[1]);
+    if (!(span > 0)) span = 1;
+#define GC(x, k) (unsigned)fmin(g - 1, fmax(0, floor(((x) - lo[k]) / span * g)))
+    for (int pass = 0; pass < 2; pass++) {
+        for (size_t i = 0; i < nb; i++) {
+            const double *a = r->pts + 2 * i, *b = r->pts + 2 * ((i + 1) % nb);
+            unsigned x0 = GC(fmin(a[0], b[0]), 0), x1 = GC(fmax(a[0], b[0]), 0);
+            unsigned y0 = GC(fmin(a[1], b[1]), 1), y1 = GC(fmax(a[1], b[1]), 1);
+            for (unsigned y = y0; y <= y1; y++)
+                for (unsigned x = x0; x <= x1; x++) {
+                    size_t c = (size_t)y * g + x;
+                    if (pass == 0) start[c + 1]++;
+                    else items[start[c]++] = (int32_t)i;
+                }
+        }
+        if (pass == 0) {
+            for (size_t c = 0; c < cells; c++) start[c + 1] += start[c];
+            items = meshd_malloc_array(start[cells] ? start[cells] : 1, sizeof *items);
+            if (!items) {
+                meshd_free(start), meshd_free(hit);
+                return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary check");
+            }
+        } else {
+            for (size_t c = cells; c > 0; c--) start[c] = start[c - 1];
+            start[0] = 0;
+        }
+    }
+#undef GC
+    for (size_t c = 0; c < cells; c++)
+        for (uint32_t p = start[c]; p < start[c + 1]; p++)
+            for (uint32_t q = p + 1; q < start[c + 1]; q++) {
+                size_t i = (size_t)items[p], j = (size_t)items[q];
+                if (i == j || (i + 1) % nb == j || (j + 1) % nb == i) {
+                    /* neighbours: only a fold-back (the shared point between, collinear
+                     * overlapping) counts */
+                    size_t s = (i + 1) % nb == j ? i : j, t = s == i ? j : i;
+                    const double *a = r->pts + 2 * s, *m = r->pts + 2 * t, *b = r->pts + 2 * ((t + 1) % nb);
+                    if (i != j && meshd_orient2d(a, m, b) == 0 &&
+                        (a[0] - m[0]) * (b[0] - m[0]) + (a[1] - m[1]) * (b[1] - m[1]) > 0)
+                        hit[i] = hit[j] = 1;
+                    continue;
+                }
+                const double *a = r->pts + 2 * i, *b = r->pts + 2 * ((i + 1) % nb);
+                const double *c2 = r->pts + 2 * j, *d = r->pts + 2 * ((j + 1) % nb);
+                double o1 = meshd_orient2d(a, b, c2), o2 = meshd_orient2d(a, b, d);
+                double o3 = meshd_orient2d(c2, d, a), o4 = meshd_orient2d(c2, d, b);
+                bool cross = ((o1 >= 0 && o2 <= 0) || (o1 <= 0 && o2 >= 0)) &&
+                             ((o3 >= 0 && o4 <= 0) || (o3 <= 0 && o4 >= 0));
+                if (cross && o1 == 0 && o2 == 0) {
+                    /* collinear: overlapping boxes on the line */
+                    cross = fmax(fmin(a[0], b[0]), fmin(c2[0], d[0])) <= fmin(fmax(a[0], b[0]), fmax(c2[0], d[0])) &&
+                            fmax(fmin(a[1], b[1]), fmin(c2[1], d[1])) <= fmin(fmax(a[1], b[1]), fmax(c2[1], d[1]));
+                }
+                if (cross) {
+                    hit[i] = hit[j] = 1;
+                    if (!meshd_array_reserve(&pairs, &pairs_cap, 2 * (npairs + 1), sizeof *pairs)) {
+                        meshd_free(start), meshd_free(items), meshd_free(hit);
+                        return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary check");
+                    }
+                    pairs[2 * npairs] = i < j ? i : j, pairs[2 * npairs + 1] = i < j ? j : i;
+                    npairs++;
+                }
+            }
+    /* hit[i] = 2: the segment got a new forced vertex */
+    for (size_t i = 0; i < nb; i++)
+        if (hit[i]) {
+            double a = r->pt_lambda[i], b = i + 1 < nb ? r->pt_lambda[i + 1] : r->pt_lambda[0] + (double)L;
+            bool any = false;
+            for (double k = floor(a) + 1; k < b; k++) {
+                size_t kk = (size_t)k % L;
+                if (!forced[kk]) forced[kk] = 1, any = true;
+            }
+            if (any) hit[i] = 2;
+            *bad += any;
+        }
+    /* two segments on input boundary edges that cross: the input's boundary itself
+     * overlaps in uv; the shorter stretch of the polygon between them is left out (only
+     * on a boundary that is not a seam, whose two sides must match) */
+    for (size_t q = 0; q < npairs; q++) {
+        size_t i = pairs[2 * q], j = pairs[2 * q + 1];
+        if (hit[i] == 2 || hit[j] == 2) continue;
+        size_t from = i, to = j; /* drop from+1 .. to */
+        if (j - i > nb / 2) from = j, to = i + nb;
+        bool seam = false;
+        for (size_t k = from + 1; k <= to; k++) seam |= r->chain_twin[-1 - r->pt_tri[k % nb]] != 0;
+        if (seam) {
+            *bad = SIZE_MAX;
+            break;
+        }
+        double elo = r->pt_lambda[from % nb], ehi = r->pt_lambda[(to + 1) % nb];
+        if (from % nb > (to + 1) % nb || ehi <= elo) ehi += (double)L;
+        if (!meshd_array_reserve(&r->excl, &r->excl_cap, 2 * (r->nexcl + 1), sizeof *r->excl)) {
+            meshd_free(start), meshd_free(items), meshd_free(hit), meshd_free(pairs);
+            return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary check");
+        }
+        r->excl[2 * r->nexcl] = elo, r->excl[2 * r->nexcl + 1] = ehi;
+        r->nexcl++;
+        r->excised += to - from;
+        (*bad)++;
+        break; /* one at a time: the others may be gone with it */
+    }
+    meshd_free(pairs);
+    meshd_free(start), meshd_free(items), meshd_free(hit);
+    return MESHD_OK;
+}
+
+/* ---- halftoning ---- */
+
+static meshd_status halftone(rm *r, size_t budget, meshd_run *run)
+{
+    unsigned R = r->R;
+    size_t n = (size_t)R * R;
+    meshd_status st;
+    double *err = meshd_malloc_array(n, sizeof *err);
+    if (!err) return meshd_fail(run, MESHD_E_NOMEM, "remesh: halftoning");
+    /* the counts: each deposit's share of K * s * A3, scaled to the interior budget */
+    double total = 0;
+    for (size_t i = 0; i < r->ndep; i++) {
+        const deposit *d = &r->dep[i];
+        int32_t f = d->tri >= 0 ? d->tri : -1 - d->tri;
+        double v = d->share * r->a3[f] * r->s_face[f];
+        r->h_map[d->pixel] += v;
+        total += v;
+    }
+    double scale = total > 0 ? (double)budget / total : 0;
+    for (size_t i = 0; i < n; i++) r->h_map[i] *= scale, err[i] = r->h_map[i];
+    uint64_t seed = 0x5eed5eedULL;
+    double carry = 0;
+    static const int dx[4] = {1, -1, 0, 1}, dy[4] = {0, 1, 1, 1};
+    static const double wt[4] = {7.0 / 16, 3.0 / 16, 5.0 / 16, 1.0 / 16};
+    for (unsigned y = 0; y < R; y++) {
+        if ((st = meshd_run_poll(run, y, R)) != MESHD_OK) goto done;
+        int dir = (y & 1) ? -1 : 1;
+        for (unsigned xi = 0; xi < R; xi++) {
+            unsigned x = dir > 0 ? xi : R - 1 - xi;
+            size_t pix = (size_t)y * R + x;
+            if (r->dep_start[pix] == r->dep_start[pix + 1]) continue;
+            double v = err[pix] + carry;
+            carry = 0;
+            double kf = floor(v + 0.5);
+            if (kf < 0) kf = 0;
+            double e = v - kf;
+            double wsum = 0;
+            size_t nbr[4];
+            bool ok[4];
+            for (int k = 0; k < 4; k++) {
+                long xx = (long)x + dir * dx[k], yy = (long)y + dy[k];
+                ok[k] = xx >= 0 && xx < (long)R && yy < (long)R;
+                if (ok[k]) {
+                    nbr[k] = (size_t)yy * R + (size_t)xx;
+                    ok[k] = r->dep_start[nbr[k]] != r->dep_start[nbr[k] + 1];
+                }
+                if (ok[k]) wsum += wt[k];
+            }
+            if (wsum > 0) {
+                for (int k = 0; k < 4; k++)
+                    if (ok[k]) err[nbr[k]] += e * wt[k] / wsum;
+            } else {
+                carry = e;
+            }
+            /* place kf samples in the pixel's deposits, stratified by mass */
+            size_t kk = (size_t)kf;
+            if (kk == 0) continue;
+            uint32_t d0 = r->dep_start[pix], d1 = r->dep_start[pix + 1];
+            double mass = 0;
+            for (uint32_t i = d0; i < d1; i++) {
+                int32_t f = r->dep[i].tri >= 0 ? r->dep[i].tri : -1 - r->dep[i].tri;
+                mass += r->dep[i].share * r->a3[f] * r->s_face[f];
+            }
+            uint32_t i = d0;
+            double acc = 0;
+            for (size_t q = 0; q < kk; q++) {
+                double target = mass * ((double)q + 0.5 + 0.8 * (rng_unit(&seed) - 0.5)) / (double)kk;
+                for (;;) {
+                    int32_t f = r->dep[i].tri >= 0 ? r->dep[i].tri : -1 - r->dep[i].tri;
+                    double mi = r->dep[i].share * r->a3[f] * r->s_face[f];
+                    if (acc + mi >= target || i + 1 == d1) break;
+                    acc += mi;
+                    i++;
+                }
+                const deposit *d = &r->dep[i];
+                double u[2];
+                int32_t f;
+                if (d->tri >= 0) {
+                    f = d->tri;
+                    const int32_t *t = r->cm->faces + 3 * f;
+                    double r1 = sqrt(rng_unit(&seed)), r2 = rng_unit(&seed);
+                    double b0 = 1 - r1, b1 = r1 * (1 - r2), b2 = r1 * r2;
+                    for (int k = 0; k < 2; k++)
+                        u[k] = b0 * r->uv[2 * t[0] + k] + b1 * r->uv[2 * t[1] + k] + b2 * r->uv[2 * t[2] + k];
+                } else {
+                    f = -1 - d->tri;
+                    u[0] = (x + 0.5 + 0.9 * (rng_unit(&seed) - 0.5)) / R;
+                    u[1] = (y + 0.5 + 0.9 * (rng_unit(&seed) - 0.5)) / R;
+                    double b[3];
+                    int32_t g = locate_uv(&r->loc, u, f, b);
+                    if (g < 0) u[0] = (x + 0.5) / R, u[1] = (y + 0.5) / R;
+                    else f = g;
+                }
+                if (!add_point(r, u, 0, f)) {
+                    st = meshd_fail(run, MESHD_E_NOMEM, "remesh: samples");
+                    goto done;
+                }
+            }
+        }
+    }
+    st = MESHD_OK;
+done:
+    meshd_free(err);
+    return st;
+}
+
+/* ---- Lloyd ---- */
+
+/* The point that splits triangle abc into the three vertices' cells: the circumcentre when
+ * the triangle is not obtuse (the Voronoi cells), else the midpoint of the longest edge
+ * (Meyer et al. 2002's mixed areas), so that every cell stays inside its triangles and
+ * hence inside the domain (Lloyd on cells clipped to the domain). */
+static void cell_centre(const double *a, const double *b, const double *c, double *o)
+{
+    const double *P[3] = {a, b, c};
+    for (int k = 0; k < 3; k++) {
+        const double *x = P[k], *y = P[(k + 1) % 3], *z = P[(k + 2) % 3];
+        if ((y[0] - x[0]) * (z[0] - x[0]) + (y[1] - x[1]) * (z[1] - x[1]) < 0) {
+            o[0] = 0.5 * (y[0] + z[0]), o[1] = 0.5 * (y[1] + z[1]);
+            return;
+        }
+    }
+    double bx = b[0] - a[0], by = b[1] - a[1], cx = c[0] - a[0], cy = c[1] - a[1];
+    double d = 2 * (bx * cy - by * cx);
+    double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
+    o[0] = a[0] + (cy * b2 - by * c2) / d;
+    o[1] = a[1] + (bx * c2 - cx * b2) / d;
+    if (!isfinite(o[0]) || !isfinite(o[1]))
+        o[0] = (a[0] + b[0] + c[0]) / 3, o[1] = (a[1] + b[1] + c[1]) / 3;
+}
+
+/* density lambda at every sample; interior samples not located are marked (pt_tri -2) */
+static void sample_densities(rm *r)
+{
+    for (size_t i = 0; i < r->npts; i++) {
+        const double *p = r->pts + 2 * i;
+        if (i < r->nb) {
+            if (r->bdens_ready) continue; /* boundary samples do not move */
+            double b[3];
+            int32_t f = locate_uv(&r->loc, p, -1, b);
+            if (f >= 0) r->pt_lambda[i] = lambda_at(r, f, b, p);
+            else r->pt_lambda[i] = r->K * bilinear(r->s_map, r->R, p);
+            continue;
+        }
+        double b[3];
+        int32_t f = locate_uv(&r->loc, p, r->pt_tri[i] >= 0 ? r->pt_tri[i] : -1, b);
+        r->pt_tri[i] = f >= 0 ? f : -2;
+        r->pt_lambda[i] = f >= 0 ? lambda_at(r, f, b, p) : 0;
+    }
+    r->bdens_ready = true;
+}
+
+/* One Lloyd step over triangulation tris. */
+static meshd_status lloyd_step(rm *r, const int32_t *tris, size_t nt, meshd_run *run)
+{
+    size_t n = r->npts;
+    double *acc = meshd_calloc(3 * n, sizeof *acc);
+    if (!acc) return meshd_fail(run, MESHD_E_NOMEM, "remesh: Lloyd of %zu samples", n);
+    for (size_t t = 0; t < nt; t++) {
+        const int32_t *v = tris + 3 * t;
+        const double *P[3] = {r->pts + 2 * v[0], r->pts + 2 * v[1], r->pts + 2 * v[2]};
+        double A = tri_area2(P[0], P[1], P[2]);
+        if (!(A > 0)) continue;
+        double f[3];
+        for (int k = 0; k < 3; k++) f[k] = r->pt_lambda[v[k]] * r->pt_lambda[v[k]];
+        double o[2];
+        cell_centre(P[0], P[1], P[2], o);
+        for (int k = 0; k < 3; k++) {
+            const double *a = P[k], *b = P[(k + 1) % 3], *c = P[(k + 2) % 3];
+            double mab[2] = {0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])};
+            double mca[2] = {0.5 * (a[0] + c[0]), 0.5 * (a[1] + c[1])};
+            const double *piece[2][3] = {{a, mab, o}, {a, o, mca}};
+            for (int q = 0; q < 2; q++) {
+                double pa = tri_area2(piece[q][0], piece[q][1], piece[q][2]);
+                double g[2] = {(piece[q][0][0] + piece[q][1][0] + piece[q][2][0]) / 3,
+                               (piece[q][0][1] + piece[q][1][1] + piece[q][2][1]) / 3};
+                /* density at g, linear over the triangle (barycentrics w.r.t. P) */
+                double b0 = tri_area2(g, P[1], P[2]) / A, b1 = tri_area2(P[0], g, P[2]) / A;
+                double dens = b0 * f[0] + b1 * f[1] + (1 - b0 - b1) * f[2];
+                double fmn = fmin(f[0], fmin(f[1], f[2]));
+                if (!(dens >= fmn)) dens = fmn;
+                double w = pa * dens;
+                double *ac = acc + 3 * v[k];
+                ac[0] += w, ac[1] += w * g[0], ac[2] += w * g[1];
+            }
+        }
+    }
+    /* samples in no triangle (outside the polygon, or repeating another) stay where they
+     * are and out of the output */
+    for (size_t i = r->nb; i < n; i++) {
+        double *ac = acc + 3 * i;
+        if (!(ac[0] > 0)) continue;
+        double np[2] = {ac[1] / ac[0], ac[2] / ac[0]};
+        double b[3];
+        if (isfinite(np[0]) && isfinite(np[1])) {
+            int32_t f = locate_uv(&r->loc, np, r->pt_tri[i] >= 0 ? r->pt_tri[i] : -1, b);
+            if (f >= 0) {
+                r->pts[2 * i] = np[0], r->pts[2 * i + 1] = np[1];
+                r->pt_tri[i] = f;
+            }
+        }
+    }
+    meshd_free(acc);
+    return MESHD_OK;
+}
+
+/* ---- quality and distance ---- */
+
+static void tri_angles(const double *a, const double *b, const double *c, double *ang, double *area)
+{
+    const double *P[3] = {a, b, c};
+    double l2[3];
+    for (int k = 0; k < 3; k++) {
+        double d[3];
+        meshd_sub3(d, P[(k + 2) % 3], P[(k + 1) % 3]);
+        l2[k] = meshd_dot3(d, d); /* opposite corner k */
+    }
+    for (int k = 0; k < 3; k++) {
+        double u[3], v[3], w[3];
+        meshd_sub3(u, P[(k + 1) % 3], P[k]);
+        meshd_sub3(v, P[(k + 2) % 3], P[k]);
+        meshd_cross3(w, u, v);
+        ang[k] = atan2(sqrt(meshd_dot3(w, w)), meshd_dot3(u, v)) * (180 / M_PI);
+    }
+    *area = tri_area3(a, b, c);
+    (void)l2;
+}
+
+void meshd_remesh_quality(const meshd_mesh *m, meshd_tri_quality *q)
+{
+    q->min_angle_deg = 180;
+    size_t below_t = 0, below_a = 0;
+    q->degenerate = 0;
+    for (size_t f = 0; f < m->face_count; f++) {
+        const int32_t *t = m->faces + 3 * f;
+        const double *a = m->positions + 3 * t[0], *b = m->positions + 3 * t[1], *c = m->positions + 3 * t[2];
+        double ang[3], area;
+        tri_angles(a, b, c, ang, &area);
+        double lmax = 0;
+        for (int k = 0; k < 3; k++) {
+            double d[3];
+            meshd_sub3(d, m->positions + 3 * t[(k + 1) % 3], m->positions + 3 * t[k]);
+            lmax = fmax(lmax, meshd_dot3(d, d));
+        }
+        if (!(2 * area > 1e-14 * lmax)) q->degenerate++;
+        double mn = fmin(ang[0], fmin(ang[1], ang[2]));
+        q->min_angle_deg = fmin(q->min_angle_deg, mn);
+        below_t += mn < 30;
+        for (int k = 0; k < 3; k++) below_a += ang[k] < 30;
+    }
+    q->tris_below_30 = m->face_count ? (double)below_t / (double)m->face_count : 0;
+    q->angles_below_30 = m->face_count ? (double)below_a / (3.0 * (double)m->face_count) : 0;
+    if (m->face_count == 0) q->min_angle_deg = 0;
+}
+
+/* closest point on triangle abc to p (Ericson, Real-Time Collision Detection 5.1.5) */
+static double dist2_tri(const double *p, const double *a, const double *b, const double *c)
+{
+    double ab[3], ac[3], ap[3], bp[3], cp[3], q[3];
+    meshd_sub3(ab, b, a), meshd_sub3(ac, c, a), meshd_sub3(ap, p, a);
+    double d1 = meshd_dot3(ab, ap), d2 = meshd_dot3(ac, ap);
+#define RET(X) do { meshd_sub3(q, p, X); return meshd_dot3(q, q); } while (0)
+    if (d1 <= 0 && d2 <= 0) RET(a);
+    meshd_sub3(bp, p, b);
+    double d3 = meshd_dot3(ab, bp), d4 = meshd_dot3(ac, bp);
+    if (d3 >= 0 && d4 <= d3) RET(b);
+    double vc = d1 * d4 - d3 * d2;
+    double x[3];
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+        double v = d1 / (d1 - d3);
+        for (int k = 0; k < 3; k++) x[k] = a[k] + v * ab[k];
+        RET(x);
+    }
+    meshd_sub3(cp, p, c);
+    double d5 = meshd_dot3(ab, cp), d6 = meshd_dot3(ac, cp);
+    if (d6 >= 0 && d5 <= d6) RET(c);
+    double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+        double w = d2 / (d2 - d6);
+        for (int k = 0; k < 3; k++) x[k] = a[k] + w * ac[k];
+        RET(x);
+    }
+    double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+        double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        for (int k = 0; k < 3; k++) x[k] = b[k] + w * (c[k] - b[k]);
+        RET(x);
+    }
+    double den = va + vb + vc;
+    if (!(fabs(den) > 0)) RET(a);
+    double v = vb / den, w = vc / den;
+    for (int k = 0; k < 3; k++) x[k] = a[k] + ab[k] * v + ac[k] * w;
+    RET(x);
+#undef RET
+}
+
+meshd_status meshd_remesh_distance(const meshd_mesh *a, const meshd_mesh *b, double *max_d,
+                                   double *mean_d, meshd_run *run)
+{
+    meshd_status st = MESHD_OK;
+    double lo[3], hi[3];
+    meshd_mesh_bbox(b, lo, hi);
+    double ext = fmax(hi[0] - lo[0], fmax(hi[1] - lo[1], hi[2] - lo[2]));
+    if (!(ext > 0)) ext = 1;
+    /* cells of about two mean edge lengths (a surface fills a thin layer of the box), at
+     * most 128 a side */
+    double cell = fmax(2 * meshd_mesh_mean_edge_length(b), ext / 128);
+    if (!(cell > 0)) cell = ext;
+    long g[3];
+    for (int k = 0; k < 3; k++) g[k] = (long)fmin(128, fmax(1, ceil((hi[k] - lo[k]) / cell)));
+    size_t cells = (size_t)(g[0] * g[1] * g[2]);
+    uint32_t *start = meshd_calloc(cells + 1, sizeof *start);
+    int32_t *items = NULL;
+    uint32_t *stamp = meshd_calloc(b->face_count, sizeof *stamp);
+    if (!start || !stamp) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "remesh: distance grid");
+        goto done;
+    }
+#define CELL(p, k) (long)fmin(g[k] - 1, fmax(0, floor(((p)[k] - lo[k]) / cell)))
+    for (int pass = 0; pass < 2; pass++) {
+        for (size_t f = 0; f < b->face_count; f++) {
+            const int32_t *t = b->faces + 3 * f;
+            long c0[3], c1[3];
+            for (int k = 0; k < 3; k++) {
+                double mn = fmin(b->positions[3 * t[0] + k], fmin(b->positions[3 * t[1] + k], b->positions[3 * t[2] + k]));
+                double mx = fmax(b->positions[3 * t[0] + k], fmax(b->positions[3 * t[1] + k], b->positions[3 * t[2] + k]));
+                double pmn[3] = {mn, mn, mn}, pmx[3] = {mx, mx, mx};
+                c0[k] = CELL(pmn, k), c1[k] = CELL(pmx, k);
+            }
+            for (long z = c0[2]; z <= c1[2]; z++)
+                for (long y = c0[1]; y <= c1[1]; y++)
+                    for (long x = c0[0]; x <= c1[0]; x++) {
+                        size_t c = (size_t)((z * g[1] + y) * g[0] + x);
+                        if (pass == 0) start[c + 1]++;
+                        else items[start[c]++] = (int32_t)f;
+                    }
+        }
+        if (pass == 0) {
+            for (size_t c = 0; c < cells; c++) start[c + 1] += start[c];
+            items = meshd_malloc_array(start[cells] ? start[cells] : 1, sizeof *items);
+            if (!items) {
+                st = meshd_fail(run, MESHD_E_NOMEM, "remesh: distance grid");
+                goto done;
+            }
+        } else {
+            for (size_t c = cells; c > 0; c--) start[c] = start[c - 1];
+            start[0] = 0;
+        }
+    }
+    double mx = 0, sum = 0;
+    size_t ns = a->vertex_count + a->face_count;
+    uint32_t query = 0;
+    for (size_t s = 0; s < ns; s++) {
+        if ((st = meshd_run_poll(run, s, ns)) != MESHD_OK) goto done;
+        double p[3];
+        if (s < a->vertex_count) {
+            memcpy(p, a->positions + 3 * s, sizeof p);
+        } else {
+            const int32_t *t = a->faces + 3 * (s - a->vertex_count);
+            for (int k = 0; k < 3; k++)
+                p[k] = (a->positions[3 * t[0] + k] + a->positions[3 * t[1] + k] + a->positions[3 * t[2] + k]) / 3;
+        }
+        if (++query == 0) {
+            memset(stamp, 0, b->face_count * sizeof *stamp);
+            query = 1;
+        }
+        long c[3] = {CELL(p, 0), CELL(p, 1), CELL(p, 2)};
+        double best = INFINITY;
+        for (long rr = 0;; rr++) {
+            for (long z = c[2] - rr; z <= c[2] + rr; z++)
+                for (long y = c[1] - rr; y <= c[1] + rr; y++)
+                    for (long x = c[0] - rr; x <= c[0] + rr; x++) {
+                        if (labs(z - c[2]) != rr && labs(y - c[1]) != rr && labs(x - c[0]) != rr) continue;
+                        if (x < 0 || y < 0 || z < 0 || x >= g[0] || y >= g[1] || z >= g[2]) continue;
+                        size_t cc = (size_t)((z * g[1] + y) * g[0] + x);
+                        for (uint32_t i = start[cc]; i < start[cc + 1]; i++) {
+                            int32_t f = items[i];
+                            if (stamp[f] == query) continue;
+                            stamp[f] = query;
+                            const int32_t *t = b->faces + 3 * f;
+                            double d2 = dist2_tri(p, b->positions + 3 * t[0], b->positions + 3 * t[1],
+                                                  b->positions + 3 * t[2]);
+                            if (d2 < best) best = d2;
+                        }
+                    }
+            /* every triangle not yet seen lies outside the searched block of cells */
+            double reach = INFINITY;
+            for (int k = 0; k < 3; k++) {
+                double blo = lo[k] + (double)(c[k] - rr) * cell, bhi = lo[k] + (double)(c[k] + rr + 1) * cell;
+                if (c[k] - rr > 0) reach = fmin(reach, p[k] - blo);
+                if (c[k] + rr + 1 < g[k]) reach = fmin(reach, bhi - p[k]);
+            }
+            if (reach < 0) reach = 0;
+            if (best <= reach * reach) break;
+            if (rr > g[0] + g[1] + g[2]) break;
+        }
+        double d = sqrt(best);
+        mx = fmax(mx, d);
+        sum += d;
+    }
+#undef CELL
+    *max_d = mx;
+    *mean_d = ns ? sum / (double)ns : 0;
+done:
+    meshd_free(start), meshd_free(items), meshd_free(stamp);
+    return st;
+}
+
+/* ---- the final 3D pass: edge flips ---- */
+
+/* sin of the smallest angle (it is at most 60 degrees, so this orders triangles as the
+ * smallest angle does): |cross| over the product of the two longest sides */
+static double min_angle3(const double *a, const double *b, const double *c)
+{
+    double u[3], v[3], w[3], x[3];
+    meshd_sub3(u, b, a), meshd_sub3(v, c, a), meshd_sub3(w, c, b);
+    double l0 = meshd_dot3(u, u), l1 = meshd_dot3(v, v), l2 = meshd_dot3(w, w);
+    double lo = fmin(l0, fmin(l1, l2));
+    double prod = lo == l0 ? l1 * l2 : lo == l1 ? l0 * l2 : l0 * l1;
+    meshd_cross3(x, u, v);
+    double cr = sqrt(meshd_dot3(x, x));
+    return prod > 0 ? cr / sqrt(prod) : 0;
+}
+
+static void face_normal(const double *a, const double *b, const double *c, double *n)
+{
+    double u[3], v[3];
+    meshd_sub3(u, b, a);
+    meshd_sub3(v, c, a);
+    meshd_cross3(n, u, v);
+    meshd_normalize3(n);
+}
+
+/* Is there a half-edge from c to d? Rotates around c through the twins (both ways). */
+static bool has_edge(const meshd_mesh *m, const int32_t *twin, int32_t h0, int32_t c, int32_t d)
+{
+    /* h0: a half-edge leaving c */
+    (void)c;
+    for (int dir = 0; dir < 2; dir++) {
+        int32_t h = h0;
+        for (int guard = 0; guard < 1024; guard++) {
+            int32_t f = h / 3, k = h % 3;
+            if (m->faces[3 * f + (k + 1) % 3] == d || m->faces[3 * f + (k + 2) % 3] == d) return true;
+            /* next around c: dir 0 through the edge entering c in f, dir 1 through h itself */
+            int32_t e = dir == 0 ? 3 * f + (k + 2) % 3 : h;
+            int32_t t = twin[e];
+            if (t < 0) break;
+            int32_t nf = t / 3, nk = t % 3;
+            h = dir == 0 ? t : 3 * nf + (nk + 1) % 3;
+            if (h == h0) return false;
+        }
+    }
+    return false;
+}
+
+/* Flip interior edges whose flip raises the smaller minimum angle of their two triangles,
+ * only between triangles within 20 degrees of coplanar (the surface is not changed
+ * visibly), never creating an edge that exists. Positions are unchanged. */
+static meshd_status flip_pass(meshd_mesh *m, size_t *flips, meshd_run *run)
+{
+    meshd_halfedge *he = meshd_halfedge_build(m, run);
+    if (!he) return run && run->status ? run->status : MESHD_E_NOMEM;
+    int32_t *twin = he->twin;
+    const double cos_limit = cos(20 * M_PI / 180);
+    size_t nh = 3 * m->face_count;
+    meshd_status st = MESHD_OK;
+    for (int pass = 0; pass < 4; pass++) {
+        size_t done = 0;
+        for (size_t h = 0; h < nh; h++) {
+            if ((st = meshd_run_poll(run, h, nh)) != MESHD_OK) goto out;
+            int32_t t = twin[h];
+            if (t < 0 || (size_t)t < h) continue;
+            int32_t f = (int32_t)h / 3, k = (int32_t)h % 3, g = t / 3, j = t % 3;
+            int32_t a = m->faces[3 * f + k], b = m->faces[3 * f + (k + 1) % 3], c = m->faces[3 * f + (k + 2) % 3];
+            int32_t d = m->faces[3 * g + (j + 2) % 3];
+            if (m->faces[3 * g + j] != b || m->faces[3 * g + (j + 1) % 3] != a || c == d) continue;
+            const double *A = m->positions + 3 * a, *B = m->positions + 3 * b, *C = m->positions + 3 * c,
+                         *D = m->positions + 3 * d;
+            double before = fmin(min_angle3(A, B, C), min_angle3(B, A, D));
+            double after = fmin(min_angle3(C, D, B), min_angle3(D, C, A));
+            if (!(after > before + 1e-9)) continue;
+            double n1[3], n2[3], n3[3], n4[3];
+            face_normal(A, B, C, n1), face_normal(B, A, D, n2);
+            face_normal(C, D, B, n3), face_normal(D, C, A, n4);
+            if (meshd_dot3(n1, n2) < cos_limit || meshd_dot3(n3, n1) < cos_limit ||
+                meshd_dot3(n4, n1) < cos_limit || meshd_dot3(n3, n2) < cos_limit ||
+                meshd_dot3(n4, n2) < cos_limit)
+                continue;
+            if (has_edge(m, twin, 3 * f + (k + 2) % 3, c, d)) continue;
+            /* f = (c, d, b), g = (d, c, a); the edge c-d is corner 0 -> 1 of both */
+            int32_t t_bc = twin[3 * f + (k + 1) % 3], t_ca = twin[3 * f + (k + 2) % 3];
+            int32_t t_ad = twin[3 * g + (j + 1) % 3], t_db = twin[3 * g + (j + 2) % 3];
+            m->faces[3 * f] = c, m->faces[3 * f + 1] = d, m->faces[3 * f + 2] = b;
+            m->faces[3 * g] = d, m->faces[3 * g + 1] = c, m->faces[3 * g + 2] = a;
+            /* half-edges: f: c->d (0), d->b (1), b->c (2); g: d->c (0), c->a (1), a->d (2) */
+            int32_t hf[3] = {3 * f, 3 * f + 1, 3 * f + 2}, hg[3] = {3 * g, 3 * g + 1, 3 * g + 2};
+            twin[hf[0]] = hg[0], twin[hg[0]] = hf[0];
+            twin[hf[1]] = t_db;
+            if (t_db >= 0) twin[t_db] = hf[1];
+            twin[hf[2]] = t_bc;
+            if (t_bc >= 0) twin[t_bc] = hf[2];
+            twin[hg[1]] = t_ca;
+            if (t_ca >= 0) twin[t_ca] = hg[1];
+            twin[hg[2]] = t_ad;
+            if (t_ad >= 0) twin[t_ad] = hg[2];
+            done++;
+        }
+        *flips += done;
+        if (done == 0) break;
+    }
+out:
+    meshd_halfedge_free(he);
+    return st;
+}
+
+/* Tangential relaxation on the input surface: each vertex that is not a boundary or seam
+ * sample moves towards the weighted centroid of its triangles' centroids (weights: 3D area
+ * times the squared mean importance of the corners, the Lloyd density), the step mapped to
+ * uv through the Jacobian of the input triangle under the vertex, so that the vertex stays
+ * exactly on the input surface (located and lifted again). A move is kept only when the
+ * smallest angle around the vertex does not decrease and no triangle there turns over. */
+static meshd_status relax_pass(meshd_mesh *m, const rm *r, int32_t *vtri, unsigned iterations,
+                               size_t *moves, meshd_run *run)
+{
+    size_t nv = m->vertex_count, nf = m->face_count;
+    meshd_field *fi = (meshd_field *)meshd_mesh_field(m, false, "importance");
+    meshd_field *fu = (meshd_field *)meshd_mesh_field(m, false, "uv");
+    uint32_t *start = meshd_calloc(nv + 1, sizeof *start);
+    int32_t *ring = meshd_malloc_array(3 * nf, sizeof *ring);
+    if (!start || !ring || !fi || !fu) {
+        meshd_free(start), meshd_free(ring);
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: relaxation of %zu vertices", nv);
+    }
+    for (size_t i = 0; i < 3 * nf; i++) start[m->faces[i] + 1]++;
+    for (size_t v = 0; v < nv; v++) start[v + 1] += start[v];
+    for (size_t i = 0; i < 3 * nf; i++) ring[start[m->faces[i]]++] = (int32_t)(i / 3);
+    for (size_t v = nv; v > 0; v--) start[v] = start[v - 1];
+    start[0] = 0;
+    meshd_status st = MESHD_OK;
+    for (unsigned it = 0; it < iterations; it++) {
+        for (size_t v = 0; v < nv; v++) {
+            if ((st = meshd_run_poll(run, v, nv)) != MESHD_OK) goto out;
+            if (vtri[v] < 0) continue;
+            double *x = m->positions + 3 * v;
+            double acc[3] = {0, 0, 0}, W = 0, n[3] = {0, 0, 0}, before = 1;
+            for (uint32_t q = start[v]; q < start[v + 1]; q++) {
+                const int32_t *t = m->faces + 3 * ring[q];
+                const double *A = m->positions + 3 * t[0], *B = m->positions + 3 * t[1], *C = m->positions + 3 * t[2];
+                double u[3], w[3], c[3];
+                meshd_sub3(u, B, A), meshd_sub3(w, C, A), meshd_cross3(c, u, w);
+                double area = 0.5 * sqrt(meshd_dot3(c, c));
+                double imp = (fi->data[t[0]] + fi->data[t[1]] + fi->data[t[2]]) / 3;
+                double wt = area * imp * imp;
+                for (int k = 0; k < 3; k++) acc[k] += wt * (A[k] + B[k] + C[k]) / 3, n[k] += c[k];
+                W += wt;
+                before = fmin(before, min_angle3(A, B, C));
+            }
+            if (!(W > 0) || meshd_normalize3(n)) continue;
+            double d[3];
+            for (int k = 0; k < 3; k++) d[k] = acc[k] / W - x[k];
+            double dn = meshd_dot3(d, n);
+            for (int k = 0; k < 3; k++) d[k] -= dn * n[k];
+            /* the step in uv: least squares through the Jacobian of the input triangle */
+            const int32_t *ct = r->cm->faces + 3 * vtri[v];
+            const double *P0 = r->cm->positions + 3 * ct[0], *P1 = r->cm->positions + 3 * ct[1],
+                         *P2 = r->cm->positions + 3 * ct[2];
+            const double *U0 = r->uv + 2 * ct[0], *U1 = r->uv + 2 * ct[1], *U2 = r->uv + 2 * ct[2];
+            double E1[3], E2[3];
+            meshd_sub3(E1, P1, P0), meshd_sub3(E2, P2, P0);
+            double e1[2] = {U1[0] - U0[0], U1[1] - U0[1]}, e2[2] = {U2[0] - U0[0], U2[1] - U0[1]};
+            double det = e1[0] * e2[1] - e1[1] * e2[0];
+            if (!(fabs(det) > 0)) continue;
+            /* J = [E1 E2] inv([e1 e2]); columns Ju, Jv */
+            double iu[2] = {e2[1] / det, -e1[1] / det}, iv[2] = {-e2[0] / det, e1[0] / det};
+            double Ju[3], Jv[3];
+            for (int k = 0; k < 3; k++) Ju[k] = E1[k] * iu[0] + E2[k] * iu[1], Jv[k] = E1[k] * iv[0] + E2[k] * iv[1];
+            double a11 = meshd_dot3(Ju, Ju), a12 = meshd_dot3(Ju, Jv), a22 = meshd_dot3(Jv, Jv);
+            double b1 = meshd_dot3(Ju, d), b2 = meshd_dot3(Jv, d), dd = a11 * a22 - a12 * a12;
+            if (!(dd > 0)) continue;
+            double nu[2] = {fu->data[2 * v] + (a22 * b1 - a12 * b2) / dd,
+                            fu->data[2 * v + 1] + (a11 * b2 - a12 * b1) / dd};
+            double bary[3];
+            int32_t g = locate_uv(&r->loc, nu, vtri[v], bary);
+            if (g < 0) continue;
+            const int32_t *gt = r->cm->faces + 3 * g;
+            double old[3] = {x[0], x[1], x[2]}, np[3];
+            for (int k = 0; k < 3; k++)
+                np[k] = bary[0] * r->cm->positions[3 * gt[0] + k] + bary[1] * r->cm->positions[3 * gt[1] + k] +
+                        bary[2] * r->cm->positions[3 * gt[2] + k];
+            double nold[64][3];
+            bool ok = start[v + 1] - start[v] <= 64;
+            for (uint32_t q = start[v]; ok && q < start[v + 1]; q++) {
+                const int32_t *t = m->faces + 3 * ring[q];
+                face_normal(m->positions + 3 * t[0], m->positions + 3 * t[1], m->positions + 3 * t[2], nold[q - start[v]]);
+            }
+            if (!ok) continue;
+            memcpy(x, np, sizeof np);
+            double after = 1;
+            for (uint32_t q = start[v]; ok && q < start[v + 1]; q++) {
+                const int32_t *t = m->faces + 3 * ring[q];
+                const double *A = m->positions + 3 * t[0], *B = m->positions + 3 * t[1], *C = m->positions + 3 * t[2];
+                double nn[3];
+                face_normal(A, B, C, nn);
+                if (meshd_dot3(nn, nold[q - start[v]]) < 0.5) ok = false;
+                after = fmin(after, min_angle3(A, B, C));
+            }
+            if (!ok || after < before) {
+                memcpy(x, old, sizeof old);
+                continue;
+            }
+            fu->data[2 * v] = nu[0], fu->data[2 * v + 1] = nu[1];
+            vtri[v] = g;
+            (*moves)++;
+        }
+    }
+out:
+    meshd_free(start), meshd_free(ring);
+    return st;
+}
+
+/* ---- the operation ---- */
+
+static void rm_free(rm *r)
+{
+    meshd_mesh_free(r->cm);
+    meshd_free(r->src);
+    locator_free(&r->loc);
+    meshd_free(r->logsig), meshd_free(r->a3), meshd_free(r->s_face), meshd_free(r->s_map);
+    meshd_free(r->h_map), meshd_free(r->dep), meshd_free(r->dep_start);
+    meshd_free(r->pts), meshd_free(r->pt_tri), meshd_free(r->pt_lambda), meshd_free(r->bid);
+    meshd_free(r->segs), meshd_free(r->bpos), meshd_free(r->bimp);
+    meshd_free(r->excl), meshd_free(r->chain_twin);
+}
+
+meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, meshd_mesh **out,
+                          double **importance_map, meshd_stats *stats, meshd_run *run)
+{
+    meshd_remesh_params defaults;
+    if (!p) {
+        meshd_remesh_params_init(&defaults);
+        p = &defaults;
+    }
+    if (p->target_vertices < 100 || p->target_vertices > 5000000)
+        return meshd_fail_param(run, MESHD_E_PARAM, "target_vertices",
+                                "parameter target_vertices = %zu is out of range [100, 5000000]",
+                                p->target_vertices);
+    if (p->resolution < 64 || p->resolution > 4096)
+        return meshd_fail_param(run, MESHD_E_PARAM, "resolution",
+                                "parameter resolution = %u is out of range [64, 4096]", p->resolution);
+    if (!(p->curvature_weight >= 0 && p->curvature_weight <= 100))
+        return meshd_fail_param(run, MESHD_E_PARAM, "curvature_weight",
+                                "parameter curvature_weight must be in [0, 100]");
+    if (!(p->filter_radius >= 0 && p->filter_radius <= 64))
+        return meshd_fail_param(run, MESHD_E_PARAM, "filter_radius",
+                                "parameter filter_radius must be in [0, 64]");
+    if (!(p->curvature_clamp >= 1))
+        return meshd_fail_param(run, MESHD_E_PARAM, "curvature_clamp",
+                                "parameter curvature_clamp must be at least 1");
+    meshd_status st = MESHD_OK;
+    rm r;
+    memset(&r, 0, sizeof r);
+    r.p = p;
+    r.R = p->resolution;
+    r.nv_in = in->vertex_count;
+    int32_t *tris = NULL, *vid = NULL, *remap = NULL, *otri = NULL, *vtri = NULL;
+    uint8_t *refine = NULL;
+    meshd_cdt *cdt = NULL;
+    size_t nt = 0, refined_chains = 0, resampled = 0, delaunay_rebuilds = 0;
+    meshd_mesh *res = NULL;
+    double t_param = 0, t_map = 0, t_sample = 0, t_lloyd = 0, t_tri = 0, t_lift = 0, t_improve = 0,
+           t_dist = 0;
+    double t0 = meshd_now();
+
+    /* 1. parameterize */
+    meshd_run_stage(run, "parameterize", 0, 0.3);
+    meshd_param_params pp;
+    meshd_param_params_init(&pp);
+    pp.method = MESHD_PARAM_LSCM;
+    pp.cut = MESHD_CUT_AUTO;
+    meshd_stats *pstats = meshd_stats_create(run);
+    if (!pstats) return meshd_fail(run, MESHD_E_NOMEM, "remesh: stats");
+    st = meshd_parameterize(in, &pp, &r.cm, pstats, run);
+    double flipped = 0, seam_edges = 0;
+    if (st == MESHD_OK) {
+        const meshd_stat *e = meshd_stats_get(pstats, "flipped_triangles");
+        flipped = e ? e->number : 0;
+        e = meshd_stats_get(pstats, "seam_edges");
+        seam_edges = e ? e->number : 0;
+    }
+    meshd_stats_free(pstats);
+    if (st != MESHD_OK) goto done;
+    {
+        const meshd_field *uvf = meshd_mesh_field(r.cm, false, "uv");
+        const meshd_field *svf = meshd_mesh_field(r.cm, false, "source_vertex");
+        if (!uvf || !svf) {
+            st = meshd_fail(run, MESHD_E_INTERNAL, "remesh: parameterize gave no uv/source_vertex");
+            goto done;
+        }
+        r.uv = uvf->data;
+        int32_t *src = meshd_malloc_array(r.cm->vertex_count, sizeof *src);
+        if (!src) {
+            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: source map");
+            goto done;
+        }
+        for (size_t v = 0; v < r.cm->vertex_count; v++) src[v] = (int32_t)svf->data[v];
+        r.src = src;
+    }
+    t_param = meshd_now() - t0;
+
+    /* 2. importance map */
+    double t1 = meshd_now();
+    meshd_run_stage(run, "importance map", 0.3, 0.4);
+    if ((st = stretch_field(&r, run)) != MESHD_OK) goto done;
+    if ((st = locator_build(&r.loc, r.cm, r.uv, run)) != MESHD_OK) goto done;
+    if ((st = make_deposits(&r, run)) != MESHD_OK) goto done;
+    if ((st = importance(&r, in, stats, run)) != MESHD_OK) goto done;
+    t_map = meshd_now() - t1;
+
+    /* 3. samples: boundary, then the halftoned interior */
+    t1 = meshd_now();
+    meshd_run_stage(run, "sampling", 0.4, 0.5);
+    {
+        /* where segments of the sample polygon cross (thin slits, strongly shrunk parts),
+         * the input boundary vertices they span become samples too, until the polygon is
+         * simple: at worst it is the input's boundary in uv, which is */
+        refine = meshd_calloc(r.cm->vertex_count + 1, 1);
+        if (!refine) {
+            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary refinement");
+            goto done;
+        }
+        for (int attempt = 0;; attempt++) {
+            size_t nchains = 0, bad = 0, L = 0;
+            r.npts = r.nb = r.nbid = 0;
+            r.bdens_ready = false;
+            meshd_free(r.segs);
+            r.segs = NULL;
+            if ((st = boundary_samples(&r, refine, &nchains, &L, run)) != MESHD_OK) goto done;
+            if ((st = polygon_crossings(&r, refine, L, &bad, run)) != MESHD_OK) goto done;
+            if (bad == 0) break;
+            if (bad == SIZE_MAX || attempt == 200) {
+                st = meshd_fail(run, MESHD_E_INTERNAL,
+                                "remesh: the parameterization's boundary overlaps itself in the "
+                                "plane (%zu boundary segments still cross)", bad);
+                goto done;
+            }
+            refined_chains += bad;
+        }
+    }
+    t_sample = meshd_now() - t1;
+
+    /* 3b. interior samples, 4. Lloyd, 5. triangulate; samples that end outside the
+     * triangulated polygon are lost, so when the count misses the target by more than 1 %
+     * the budget is scaled by the miss and the interior is sampled again (twice at most) */
+    double budget = p->target_vertices > r.nbid ? (double)(p->target_vertices - r.nbid) : 0;
+    double t_sample0 = t_sample, best_miss = INFINITY, best_budget = budget;
+    bool redo = false;
+    t1 = meshd_now();
+    for (int attempt = 0;; attempt++) {
+        double ts = meshd_now();
+        r.npts = r.nb;
+        memset(r.h_map, 0, (size_t)r.R * r.R * sizeof *r.h_map);
+        if ((st = halftone(&r, (size_t)(budget + 0.5), run)) != MESHD_OK) goto done;
+        t_sample += meshd_now() - ts;
+        for (unsigned it = 0;; it++) {
+            meshd_run_stage(run, "lloyd", 0.5 + 0.3 * it / (p->lloyd_iterations + 1.0),
+                            0.5 + 0.3 * (it + 1) / (p->lloyd_iterations + 1.0));
+            double ta = meshd_now();
+            meshd_free(tris);
+            tris = NULL;
+            bool rebuilt = true;
+            if (it == 0) {
+                meshd_cdt_free(cdt);
+                cdt = NULL;
+                st = meshd_cdt_build(r.pts, r.npts, r.segs, r.nb, &cdt, &tris, &nt, run);
+            } else {
+                st = meshd_cdt_move(cdt, r.pts, &tris, &nt, &rebuilt, run);
+            }
+            if (st != MESHD_OK) {
+                if (st == MESHD_E_INPUT)
+                    st = meshd_fail(run, MESHD_E_INTERNAL, "remesh: the boundary polygon crosses itself");
+                goto done;
+            }
+            delaunay_rebuilds += rebuilt;
+            t_tri += meshd_now() - ta;
+            if (it == p->lloyd_iterations) break;
+            sample_densities(&r);
+            if ((st = lloyd_step(&r, tris, nt, run)) != MESHD_OK) goto done;
+            if ((st = meshd_run_poll(run, 1, 1)) != MESHD_OK) goto done;
+        }
+        uint8_t *used = meshd_calloc(r.npts, 1);
+        if (!used) {
+            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: %zu samples", r.npts);
+            goto done;
+        }
+        for (size_t i = 0; i < 3 * nt; i++) used[tris[i]] = 1;
+        size_t got = r.nbid;
+        for (size_t i = r.nb; i < r.npts; i++) got += used[i];
+        meshd_free(used);
+        double want = (double)p->target_vertices, miss = fabs((double)got - want);
+        if (redo) break;
+        if (miss < best_miss) best_miss = miss, best_budget = budget;
+        if (miss <= 0.01 * want || got <= r.nbid || budget <= 0) break;
+        if (attempt == 2) {
+            /* the count is not monotonic in the budget here: the best one again
+             * (deterministic, so the same result) */
+            if (best_budget == budget) break;
+            budget = best_budget;
+            redo = true;
+            continue;
+        }
+        budget *= fmin(2, fmax(0.5, budget / (double)(got - r.nbid)));
+        resampled++;
+    }
+    t_lloyd = meshd_now() - t1 - t_tri - (t_sample - t_sample0);
+    if (nt == 0) {
+        st = meshd_fail(run, MESHD_E_INTERNAL, "remesh: the triangulation is empty");
+        goto done;
+    }
+
+    /* 6. lift */
+    t1 = meshd_now();
+    meshd_run_stage(run, "lift", 0.8, 0.85);
+    {
+        size_t ni = r.npts - r.nb, nv = r.nbid + ni;
+        vid = meshd_malloc_array(r.npts, sizeof *vid);
+        remap = meshd_malloc_array(nv, sizeof *remap);
+        double *pos = meshd_malloc_array(3 * nv, sizeof *pos);
+        double *uvo = meshd_malloc_array(2 * nv, sizeof *uvo);
+        double *imp = meshd_malloc_array(nv, sizeof *imp);
+        otri = meshd_malloc_array(nv, sizeof *otri);
+        if (!vid || !remap || !pos || !uvo || !imp || !otri) {
+            meshd_free(pos), meshd_free(uvo), meshd_free(imp);
+            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: output of %zu vertices", nv);
+            goto done;
+        }
+        memcpy(pos, r.bpos, 3 * r.nbid * sizeof *pos);
+        for (size_t i = 0; i < r.nbid; i++) imp[i] = r.bimp[i] / r.s_mean, otri[i] = -1;
+        for (size_t i = 0; i < r.nb; i++) {
+            vid[i] = r.bid[i];
+            uvo[2 * r.bid[i]] = r.pts[2 * i], uvo[2 * r.bid[i] + 1] = r.pts[2 * i + 1];
+        }
+        for (size_t i = r.nb; i < r.npts; i++) {
+            int32_t o = (int32_t)(r.nbid + i - r.nb);
+            vid[i] = o;
+            const double *u = r.pts + 2 * i;
+            double b[3];
+            int32_t f = locate_uv(&r.loc, u, r.pt_tri[i] >= 0 ? r.pt_tri[i] : -1, b);
+            if (f < 0) {
+                /* not in the domain (cannot happen for a sample in a triangle): nearest
+                 * boundary-free fallback, the hint triangle's centroid */
+                f = r.pt_tri[i] >= 0 ? r.pt_tri[i] : 0;
+                b[0] = b[1] = b[2] = 1.0 / 3;
+            }
+            otri[o] = f;
+            b[0] = fmax(b[0], 0), b[1] = fmax(b[1], 0), b[2] = fmax(b[2], 0);
+            double bs = b[0] + b[1] + b[2];
+            const int32_t *t = r.cm->faces + 3 * f;
+            for (int k = 0; k < 3; k++)
+                pos[3 * o + k] = (b[0] * r.cm->positions[3 * t[0] + k] + b[1] * r.cm->positions[3 * t[1] + k] +
+                                  b[2] * r.cm->positions[3 * t[2] + k]) / bs;
+            uvo[2 * o] = u[0], uvo[2 * o + 1] = u[1];
+            imp[o] = bilinear(r.s_map, r.R, u) / r.s_mean;
+        }
+        /* faces, dropping any that stitching collapsed; then the used vertices */
+        for (size_t v = 0; v < nv; v++) remap[v] = -1;
+        size_t nf = 0, collapsed = 0;
+        for (size_t t = 0; t < nt; t++) {
+            int32_t a = vid[tris[3 * t]], b = vid[tris[3 * t + 1]], c = vid[tris[3 * t + 2]];
+            if (a == b || b == c || a == c) {
+                collapsed++;
+                continue;
+            }
+            tris[3 * nf] = a, tris[3 * nf + 1] = b, tris[3 * nf + 2] = c;
+            nf++;
+        }
+        size_t used = 0;
+        for (size_t i = 0; i < 3 * nf; i++)
+            if (remap[tris[i]] < 0) remap[tris[i]] = (int32_t)used++;
+        res = meshd_mesh_create(used, nf, run);
+        double *fi = res ? meshd_mesh_add_field(res, false, "importance", 1, run) : NULL;
+        double *fu = fi ? meshd_mesh_add_field(res, false, "uv", 2, run) : NULL;
+        vtri = meshd_malloc_array(used ? used : 1, sizeof *vtri);
+        if (!fu || !vtri) {
+            meshd_free(pos), meshd_free(uvo), meshd_free(imp);
+            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: output mesh");
+            goto done;
+        }
+        for (size_t v = 0; v < nv; v++) {
+            int32_t o = remap[v];
+            if (o < 0) continue;
+            memcpy(res->positions + 3 * o, pos + 3 * v, 3 * sizeof *pos);
+            fi[o] = imp[v];
+            vtri[o] = otri[v];
+            fu[2 * o] = uvo[2 * v], fu[2 * o + 1] = uvo[2 * v + 1];
+        }
+        for (size_t i = 0; i < 3 * nf; i++) res->faces[i] = remap[tris[i]];
+        meshd_free(pos), meshd_free(uvo), meshd_free(imp);
+        if (stats && meshd_stats_set_num(stats, "collapsed_triangles", (double)collapsed)) goto nomem;
+    }
+    t_lift = meshd_now() - t1;
+    t1 = meshd_now();
+    if (p->flips || p->relax_iterations) {
+        size_t flips = 0, moves = 0;
+        if (p->flips && (st = flip_pass(res, &flips, run)) != MESHD_OK) goto done;
+        if (p->relax_iterations &&
+            (st = relax_pass(res, &r, vtri, p->relax_iterations, &moves, run)) != MESHD_OK)
+            goto done;
+        if (p->flips && p->relax_iterations && (st = flip_pass(res, &flips, run)) != MESHD_OK) goto done;
+        if (stats && (meshd_stats_set_num(stats, "edge_flips", (double)flips) ||
+                      meshd_stats_set_num(stats, "relax_moves", (double)moves)))
+            goto nomem;
+    }
+    t_improve = meshd_now() - t1;
+    t1 = meshd_now();
+    {
+        /* the contract: a manifold with the input's topology; a seam that did not stitch
+         * (seen only on inputs of a few dozen triangles, whose conformal map is far from
+         * conformal) is reported rather than returned */
+        meshd_topology *ta = meshd_topology_compute(in, run), *tb = ta ? meshd_topology_compute(res, run) : NULL;
+        if (!ta || !tb) {
+            meshd_topology_free(ta);
+            st = run ? run->status : MESHD_E_NOMEM;
+            if (st == MESHD_OK) st = MESHD_E_NOMEM;
+            goto done;
+        }
+        bool same = tb->nonmanifold_edges == 0 && tb->nonmanifold_vertices == 0 &&
+                    tb->components == ta->components && tb->boundary_loops == ta->boundary_loops &&
+                    tb->euler_characteristic == ta->euler_characteristic;
+        if (!same)
+            st = meshd_fail(run, MESHD_E_TOPOLOGY,
+                            "remesh: the result is not a manifold of the input's topology (%zu "
+                            "non-manifold edges, chi %ld instead of %ld, %zu boundary loops "
+                            "instead of %zu); the input (%zu faces) is too coarse for its "
+                            "parameterization: subdivide it first",
+                            tb->nonmanifold_edges, tb->euler_characteristic,
+                            ta->euler_characteristic, tb->boundary_loops, ta->boundary_loops,
+                            in->face_count);
+        meshd_topology_free(ta);
+        meshd_topology_free(tb);
+        if (st != MESHD_OK) goto done;
+    }
+    t_lift += meshd_now() - t1;
+
+    /* stats */
+    if (stats) {
+        meshd_tri_quality q, qin;
+        meshd_remesh_quality(res, &q);
+        meshd_remesh_quality(in, &qin);
+        double diag = meshd_mesh_bbox_diagonal(in);
+        double hin = NAN, hout = NAN, min_ = NAN, mout = NAN;
+        t1 = meshd_now();
+        if (p->measure_distance) {
+            meshd_run_stage(run, "distance", 0.9, 1.0);
+            if ((st = meshd_remesh_distance(res, in, &hout, &mout, run)) != MESHD_OK) goto done;
+            if ((st = meshd_remesh_distance(in, res, &hin, &min_, run)) != MESHD_OK) goto done;
+        }
+        t_dist = meshd_now() - t1;
+        double dn = diag > 0 ? diag : 1;
+        if (meshd_stats_set_str(stats, "method", "importance") ||
+            meshd_stats_set_num(stats, "vertices", (double)res->vertex_count) ||
+            meshd_stats_set_num(stats, "faces", (double)res->face_count) ||
+            meshd_stats_set_num(stats, "target_vertices", (double)p->target_vertices) ||
+            meshd_stats_set_num(stats, "vertex_count_error",
+                                ((double)res->vertex_count - (double)p->target_vertices) /
+                                    (double)p->target_vertices) ||
+            meshd_stats_set_num(stats, "boundary_vertices", (double)r.nbid) ||
+            meshd_stats_set_num(stats, "seam_edges", seam_edges) ||
+            meshd_stats_set_num(stats, "boundary_segments_refined", (double)refined_chains) ||
+            meshd_stats_set_num(stats, "boundary_samples_excised", (double)r.excised) ||
+            meshd_stats_set_num(stats, "resampled", (double)resampled) ||
+            meshd_stats_set_num(stats, "delaunay_rebuilds", (double)delaunay_rebuilds) ||
+            meshd_stats_set_num(stats, "uv_flipped_triangles", flipped) ||
+            meshd_stats_set_num(stats, "min_angle_deg", q.min_angle_deg) ||
+            meshd_stats_set_num(stats, "triangles_below_30_share", q.tris_below_30) ||
+            meshd_stats_set_num(stats, "angles_below_30_share", q.angles_below_30) ||
+            meshd_stats_set_num(stats, "degenerate_faces", (double)q.degenerate) ||
+            meshd_stats_set_num(stats, "input_min_angle_deg", qin.min_angle_deg) ||
+            meshd_stats_set_num(stats, "input_triangles_below_30_share", qin.tris_below_30) ||
+            meshd_stats_set_num(stats, "hausdorff_to_input", hout / dn) ||
+            meshd_stats_set_num(stats, "hausdorff_from_input", hin / dn) ||
+            meshd_stats_set_num(stats, "hausdorff", fmax(hin, hout) / dn) ||
+            meshd_stats_set_num(stats, "mean_distance_to_input", mout / dn) ||
+            meshd_stats_set_num(stats, "time_parameterize_s", t_param) ||
+            meshd_stats_set_num(stats, "time_importance_s", t_map) ||
+            meshd_stats_set_num(stats, "time_sampling_s", t_sample) ||
+            meshd_stats_set_num(stats, "time_lloyd_s", t_lloyd) ||
+            meshd_stats_set_num(stats, "time_delaunay_s", t_tri) ||
+            meshd_stats_set_num(stats, "time_lift_s", t_lift) ||
+            meshd_stats_set_num(stats, "time_improve_s", t_improve) ||
+            meshd_stats_set_num(stats, "time_distance_s", t_dist))
+            goto nomem;
+    }
+    if (importance_map) {
+        size_t n = (size_t)r.R * r.R;
+        double *map = meshd_malloc_array(n, sizeof *map);
+        if (!map) goto nomem;
+        memcpy(map, r.h_map, n * sizeof *map);
+        *importance_map = map;
+    }
+    *out = res;
+    res = NULL;
+    goto done;
+nomem:
+    st = meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory");
+done:
+    meshd_mesh_free(res);
+    meshd_free(tris), meshd_free(vid), meshd_free(remap), meshd_free(refine);
+    meshd_free(otri), meshd_free(vtri);
+    meshd_cdt_free(cdt);
+    rm_free(&r);
+    return st;
+}
+
+/* ---- PNG ---- */
+
+static uint32_t crc32_update(uint32_t c, const unsigned char *b, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        c ^= b[i];
+        for (int k = 0; k < 8; k++) c = c & 1 ? 0xedb88320u ^ (c >> 1) : c >> 1;
+    }
+    return c;
+}
+
+static void put32(unsigned char *p, uint32_t v)
+{
+    p[0] = (unsigned char)(v >> 24), p[1] = (unsigned char)(v >> 16);
+    p[2] = (unsigned char)(v >> 8), p[3] = (unsigned char)v;
+}
+
+/* a colour ramp (dark blue - red - yellow - white) at t in [0, 1] */
+static void ramp(double t, unsigned char *rgb)
+{
+    static const double k[5][3] = {{20, 20, 90}, {60, 80, 200}, {220, 50, 40}, {250, 200, 40}, {255, 255, 230}};
+    t = fmin(fmax(t, 0), 1) * 4;
+    int i = (int)t;
+    if (i > 3) i = 3;
+    double f = t - i;
+    for (int c = 0; c < 3; c++) rgb[c] = (unsigned char)(k[i][c] + f * (k[i + 1][c] - k[i][c]) + 0.5);
+}
+
+meshd_status meshd_remesh_map_png(const double *map, unsigned w, unsigned h, unsigned char **png,
+                                  size_t *size, meshd_run *run)
+{
+    size_t row = 1 + 3 * (size_t)w, raw = row * h;
+    size_t nblocks = raw / 65535 + 1;
+    size_t zlen = 2 + raw + 5 * nblocks + 4;
+    size_t total = 8 + 25 + 12 + zlen + 12;
+    unsigned char *buf = meshd_malloc(total), *rawbuf = meshd_malloc(raw ? raw : 1);
+    if (!buf || !rawbuf) {
+        meshd_free(buf), meshd_free(rawbuf);
+        return meshd_fail(run, MESHD_E_NOMEM, "PNG of %ux%u", w, h);
+    }
+    double lo = INFINITY, hi = -INFINITY;
+    for (size_t i = 0; i < (size_t)w * h; i++)
+        if (map[i] > 0) lo = fmin(lo, log(map[i])), hi = fmax(hi, log(map[i]));
+    if (!(hi > lo)) hi = lo + 1;
+    for (unsigned y = 0; y < h; y++) {
+        unsigned char *p = rawbuf + (size_t)(h - 1 - y) * row;
+        p[0] = 0;
+        for (unsigned x = 0; x < w; x++) {
+            double v = map[(size_t)y * w + x];
+            unsigned char *c = p + 1 + 3 * x;
+            if (v > 0) ramp((log(v) - lo) / (hi - lo), c);
+            else c[0] = c[1] = c[2] = 0;
+        }
+    }
+    unsigned char *q = buf;
+    memcpy(q, "\x89PNG\r\n\x1a\n", 8);
+    q += 8;
+    put32(q, 13);
+    memcpy(q + 4, "IHDR", 4);
+    put32(q + 8, w), put32(q + 12, h);
+    q[16] = 8, q[17] = 2, q[18] = 0, q[19] = 0, q[20] = 0;
+    put32(q + 21, crc32_update(0xffffffffu, q + 4, 17) ^ 0xffffffffu);
+    q += 25;
+    put32(q, (uint32_t)zlen);
+    memcpy(q + 4, "IDAT", 4);
+    unsigned char *z = q + 8;
+    z[0] = 0x78, z[1] = 0x01;
+    size_t o = 2, done = 0;
+    uint32_t s1 = 1, s2 = 0;
+    for (size_t b = 0; b < nblocks; b++) {
+        size_t len = raw - done < 65535 ? raw - done : 65535;
+        z[o] = b + 1 == nblocks ? 1 : 0;
+        z[o + 1] = (unsigned char)len, z[o + 2] = (unsigned char)(len >> 8);
+        z[o + 3] = (unsigned char)~len, z[o + 4] = (unsigned char)(~len >> 8);
+        memcpy(z + o + 5, rawbuf + done, len);
+        for (size_t i = 0; i < len; i++) {
+            s1 = (s1 + rawbuf[done + i]) % 65521;
+            s2 = (s2 + s1) % 65521;
+        }
+        o += 5 + len, done += len;
+    }
+    put32(z + o, s2 << 16 | s1);
+    o += 4;
+    put32(z + o, crc32_update(0xffffffffu, q + 4, 4 + zlen) ^ 0xffffffffu);
+    q = z + o + 4;
+    put32(q, 0);
+    memcpy(q + 4, "IEND", 4);
+    put32(q + 8, crc32_update(0xffffffffu, q + 4, 4) ^ 0xffffffffu);
+    meshd_free(rawbuf);
+    *png = buf;
+    *size = total;
+    return MESHD_OK;
+}

@@ -1,0 +1,557 @@
+/* Tests of engine/remesh: the guarantees of the remesh operation (importance-map
+ * remeshing): vertex count near the target, topology kept (closed inputs come back closed,
+ * seams stitched), a plane stays a plane, curvature weighting concentrates vertices where
+ * |H| is high, the Hausdorff distance falls as the target grows, triangle quality on the
+ * shared scans, no NaN, clean failure on bad parameters, cancel and every allocation. */
+#include "testutil.h"
+
+#include <stdatomic.h>
+#include <stdbool.h>
+#include <string.h>
+
+#include "alloc.h"
+#include "delaunay.h"
+#include "obj.h"
+#include "remesh.h"
+#include "shapes.h"
+#include "topology.h"
+
+static meshd_remesh_params params(size_t target)
+{
+    meshd_remesh_params p;
+    meshd_remesh_params_init(&p);
+    p.target_vertices = target;
+    return p;
+}
+
+static meshd_mesh *remesh(const meshd_mesh *in, const meshd_remesh_params *p, meshd_stats **stats)
+{
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_stats *s = meshd_stats_create(NULL);
+    meshd_mesh *out = NULL;
+    if (meshd_remesh(in, p, &out, NULL, s, &run) != MESHD_OK) fail_msg("remesh: %s", run.message);
+    if (stats)
+        *stats = s;
+    else
+        meshd_stats_free(s);
+    return out;
+}
+
+static double stat(const meshd_stats *s, const char *key)
+{
+    const meshd_stat *e = meshd_stats_get(s, key);
+    if (!e) fail_msg("no stat %s", key);
+    return e->number;
+}
+
+static meshd_mesh *read_shared(const char *name)
+{
+    const char *path = shared_mesh(name);
+    if (!path) return NULL;
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *m = NULL;
+    if (meshd_obj_read_file(path, NULL, &m, &run)) fail_msg("%s: %s", path, run.message);
+    return m;
+}
+
+/* Output is a manifold with the topology of the input (components, loops, chi), finite,
+ * without degenerate triangles, every field finite. */
+static void assert_same_topology(const meshd_mesh *in, const meshd_mesh *out)
+{
+    meshd_topology *a = meshd_topology_compute(in, NULL), *b = meshd_topology_compute(out, NULL);
+    assert_non_null(a);
+    assert_non_null(b);
+    assert_int_equal(b->nonmanifold_edges, 0);
+    assert_int_equal(b->nonmanifold_vertices, 0);
+    assert_int_equal(b->components, a->components);
+    assert_int_equal(b->boundary_loops, a->boundary_loops);
+    assert_int_equal(b->euler_characteristic, a->euler_characteristic);
+    assert_true(b->orientable);
+    assert_int_equal(b->degenerate_faces, 0);
+    meshd_topology_free(a);
+    meshd_topology_free(b);
+    for (size_t i = 0; i < 3 * out->vertex_count; i++) assert_true(isfinite(out->positions[i]));
+    for (size_t k = 0; k < out->vertex_fields.count; k++) {
+        const meshd_field *f = &out->vertex_fields.items[k];
+        for (size_t i = 0; i < f->dims * out->vertex_count; i++)
+            if (!isfinite(f->data[i])) fail_msg("field %s[%zu] is not finite", f->name, i);
+    }
+}
+
+static void assert_count_near(const meshd_mesh *out, size_t target)
+{
+    double err = fabs((double)out->vertex_count - (double)target) / (double)target;
+    if (err > 0.05) fail_msg("%zu vertices for a target of %zu", out->vertex_count, target);
+}
+
+/* outward orientation kept: the signed volume of a closed output has the input's sign */
+static double signed_volume(const meshd_mesh *m)
+{
+    double v = 0;
+    for (size_t f = 0; f < m->face_count; f++) {
+        const double *a = m->positions + 3 * m->faces[3 * f], *b = m->positions + 3 * m->faces[3 * f + 1],
+                     *c = m->positions + 3 * m->faces[3 * f + 2];
+        v += (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
+              a[2] * (b[0] * c[1] - b[1] * c[0])) / 6;
+    }
+    return v;
+}
+
+/* A jittered planar grid remeshes to a planar disk: z = 0 exactly, boundary on the square,
+ * the count near the target, good triangles. */
+static void test_plane_stays_plane(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_grid(40, NULL);
+    uint64_t seed = 7;
+    for (size_t v = 0; v < in->vertex_count; v++) {
+        double *p = in->positions + 3 * v;
+        if (p[0] > 0 && p[0] < 1 && p[1] > 0 && p[1] < 1) {
+            p[0] += 0.3 / 40 * (meshd_shape_random(&seed) - 0.5);
+            p[1] += 0.3 / 40 * (meshd_shape_random(&seed) - 0.5);
+        }
+    }
+    meshd_remesh_params p = params(1500);
+    meshd_stats *s;
+    meshd_mesh *out = remesh(in, &p, &s);
+    assert_same_topology(in, out);
+    assert_count_near(out, 1500);
+    for (size_t v = 0; v < out->vertex_count; v++) {
+        const double *q = out->positions + 3 * v;
+        assert_true(q[2] == 0);
+        assert_true(q[0] >= -1e-12 && q[0] <= 1 + 1e-12 && q[1] >= -1e-12 && q[1] <= 1 + 1e-12);
+    }
+    print_message("plane: %zu vertices, min angle %.2f, %.4f%% under 30\n", out->vertex_count,
+                  stat(s, "min_angle_deg"), 100 * stat(s, "triangles_below_30_share"));
+    assert_true(stat(s, "min_angle_deg") >= 20);
+    assert_true(stat(s, "triangles_below_30_share") < 0.01);
+    assert_true(stat(s, "hausdorff") < 1e-9);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+    meshd_mesh_free(in);
+}
+
+/* Closed and multiply-bounded inputs: the seam is stitched, so the output is closed (or has
+ * the input's loops) with the same chi, consistently oriented the same way. */
+static void test_closed_and_cut_topologies(void **state)
+{
+    (void)state;
+    meshd_mesh *shapes[3] = {
+        meshd_shape_sphere(1, 4, NULL),
+        meshd_shape_torus(1, 0.4, 64, 24, 0.2, true, 5, NULL),
+        meshd_shape_cylinder(0.5, 1.5, 48, 24, NULL),
+    };
+    const char *names[3] = {"sphere", "torus", "cylinder"};
+    for (int k = 0; k < 3; k++) {
+        meshd_remesh_params p = params(2000);
+        meshd_stats *s;
+        meshd_mesh *out = remesh(shapes[k], &p, &s);
+        print_message("%s: %zu vertices, seam %g edges, min angle %.2f, %.3f%% under 30, "
+                      "hausdorff %.4f%%\n", names[k], out->vertex_count, stat(s, "seam_edges"),
+                      stat(s, "min_angle_deg"), 100 * stat(s, "triangles_below_30_share"),
+                      100 * stat(s, "hausdorff"));
+        assert_same_topology(shapes[k], out);
+        assert_count_near(out, 2000);
+        assert_true(stat(s, "min_angle_deg") >= 20);
+        assert_true(stat(s, "triangles_below_30_share") < 0.02);
+        if (k < 2) assert_true(signed_volume(out) * signed_volume(shapes[k]) > 0);
+        if (k == 0)
+            for (size_t v = 0; v < out->vertex_count; v++) {
+                const double *q = out->positions + 3 * v;
+                assert_near(sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]), 1, 2e-3);
+            }
+        meshd_stats_free(s);
+        meshd_mesh_free(out);
+        meshd_mesh_free(shapes[k]);
+    }
+}
+
+/* A bumpy height field z = a sin(kx) sin(ky) over the unit square; |H| analytic. */
+static double bump_z(double x, double y) { return 0.04 * sin(12 * x) * sin(12 * y); }
+static double bump_absH(double x, double y)
+{
+    double a = 0.04, k = 12;
+    double zx = a * k * cos(k * x) * sin(k * y), zy = a * k * sin(k * x) * cos(k * y);
+    double zxx = -a * k * k * sin(k * x) * sin(k * y), zyy = zxx;
+    double zxy = a * k * k * cos(k * x) * cos(k * y);
+    double num = (1 + zy * zy) * zxx - 2 * zx * zy * zxy + (1 + zx * zx) * zyy;
+    return fabs(num) / (2 * pow(1 + zx * zx + zy * zy, 1.5));
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* Share of the output's vertices where |H| is above the median of |H| over the surface. */
+static double share_high_curvature(const meshd_mesh *m, double threshold)
+{
+    size_t n = 0;
+    for (size_t v = 0; v < m->vertex_count; v++) {
+        const double *q = m->positions + 3 * v;
+        n += bump_absH(q[0], q[1]) > threshold;
+    }
+    return (double)n / (double)m->vertex_count;
+}
+
+static void test_curvature_weight_concentrates(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_grid(100, NULL);
+    for (size_t v = 0; v < in->vertex_count; v++) {
+        double *q = in->positions + 3 * v;
+        q[2] = bump_z(q[0], q[1]);
+    }
+    /* the threshold: the median of |H| over the faces (equal areas in xy) */
+    double *hs = malloc(in->face_count * sizeof *hs);
+    for (size_t f = 0; f < in->face_count; f++) {
+        double x = 0, y = 0;
+        for (int k = 0; k < 3; k++) x += in->positions[3 * in->faces[3 * f + k]] / 3, y += in->positions[3 * in->faces[3 * f + k] + 1] / 3;
+        hs[f] = bump_absH(x, y);
+    }
+    qsort(hs, in->face_count, sizeof *hs, cmp_double);
+    double thr = hs[in->face_count / 2];
+    free(hs);
+    meshd_remesh_params p = params(3000);
+    meshd_stats *su, *sw;
+    meshd_mesh *u = remesh(in, &p, &su);
+    p.curvature_weight = 3;
+    p.curvature = MESHD_REMESH_CURV_MEAN;
+    meshd_mesh *w = remesh(in, &p, &sw);
+    double hu = share_high_curvature(u, thr), hw = share_high_curvature(w, thr);
+    print_message("bumps: share of vertices where |H| > median: uniform %.3f, weighted %.3f; "
+                  "weighted min angle %.2f, %.3f%% under 30\n", hu, hw, stat(sw, "min_angle_deg"),
+                  100 * stat(sw, "triangles_below_30_share"));
+    assert_true(hu > 0.40 && hu < 0.60);
+    assert_true(hw > hu + 0.08);
+    assert_count_near(u, 3000);
+    assert_count_near(w, 3000);
+    assert_same_topology(in, w);
+    /* the density varies smoothly here: the same quality bounds */
+    assert_true(stat(sw, "min_angle_deg") >= 20);
+    assert_true(stat(sw, "triangles_below_30_share") < 0.01);
+    /* the importance field is the requested relative density: higher where |H| is */
+    const meshd_field *imp = meshd_mesh_field(w, false, "importance");
+    assert_non_null(imp);
+    double hi_sum = 0, lo_sum = 0;
+    size_t hi_n = 0, lo_n = 0;
+    for (size_t v = 0; v < w->vertex_count; v++) {
+        const double *q = w->positions + 3 * v;
+        if (bump_absH(q[0], q[1]) > thr) hi_sum += imp->data[v], hi_n++;
+        else lo_sum += imp->data[v], lo_n++;
+    }
+    assert_true(hi_sum / hi_n > 1.5 * lo_sum / lo_n);
+    meshd_stats_free(su), meshd_stats_free(sw);
+    meshd_mesh_free(u), meshd_mesh_free(w), meshd_mesh_free(in);
+}
+
+/* On bumpy-cube, curvature weighting puts more vertices per area where |H| is high. */
+static void test_curvature_weight_bumpy_cube(void **state)
+{
+    (void)state;
+    meshd_mesh *in = read_shared("bumpy-cube.obj");
+    if (!in) return;
+    meshd_remesh_params p = params(4000);
+    p.measure_distance = false;
+    meshd_stats *su, *sw;
+    meshd_mesh *u = remesh(in, &p, &su);
+    p.curvature_weight = 2;
+    meshd_mesh *w = remesh(in, &p, &sw);
+    assert_same_topology(in, u);
+    assert_same_topology(in, w);
+    /* the importance field of the weighted run marks where c is high; compare the two
+     * runs' vertex counts over the region the weighted run marks above its mean (1) */
+    const meshd_field *imp = meshd_mesh_field(w, false, "importance");
+    size_t whigh = 0;
+    for (size_t v = 0; v < w->vertex_count; v++) whigh += imp->data[v] > 1.5;
+    /* the uniform run's vertices in the same region: nearest weighted vertex's importance */
+    size_t uhigh = 0;
+    for (size_t v = 0; v < u->vertex_count; v++) {
+        const double *q = u->positions + 3 * v;
+        double best = INFINITY;
+        size_t bi = 0;
+        for (size_t k = 0; k < w->vertex_count; k++) {
+            const double *r = w->positions + 3 * k;
+            double d = (q[0] - r[0]) * (q[0] - r[0]) + (q[1] - r[1]) * (q[1] - r[1]) + (q[2] - r[2]) * (q[2] - r[2]);
+            if (d < best) best = d, bi = k;
+        }
+        uhigh += imp->data[bi] > 1.5;
+    }
+    print_message("bumpy-cube: vertices where the weighted importance > 1.5: uniform %zu, weighted %zu\n",
+                  uhigh, whigh);
+    assert_true((double)whigh > 1.3 * (double)uhigh);
+    meshd_stats_free(su), meshd_stats_free(sw);
+    meshd_mesh_free(u), meshd_mesh_free(w), meshd_mesh_free(in);
+}
+
+/* The distance to the input falls as the target grows. */
+static void test_hausdorff_falls_with_target(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_torus(1, 0.4, 96, 40, 0.1, false, 2, NULL);
+    double prev = INFINITY;
+    size_t targets[3] = {400, 1600, 6400};
+    for (int k = 0; k < 3; k++) {
+        meshd_remesh_params p = params(targets[k]);
+        meshd_stats *s;
+        meshd_mesh *out = remesh(in, &p, &s);
+        double h = stat(s, "hausdorff");
+        print_message("torus at %zu: hausdorff %.5f of the diagonal\n", targets[k], h);
+        assert_true(h < prev);
+        assert_true(h < 0.05);
+        prev = h;
+        meshd_stats_free(s);
+        meshd_mesh_free(out);
+    }
+    meshd_mesh_free(in);
+}
+
+/* The issue's bounds on the scans, uniform sampling at 10k vertices: min angle >= 20,
+ * under 1 % of triangles with an angle below 30, Hausdorff under 1 % of the diagonal, the
+ * count within 5 %, the topology kept, and better triangles than the input's. */
+static void test_quality_on_scans(void **state)
+{
+    (void)state;
+    const char *names[] = {"face.obj", "stanford-bunny.obj", "spot.obj"};
+    for (int k = 0; k < 3; k++) {
+        meshd_mesh *in = read_shared(names[k]);
+        if (!in) continue;
+        meshd_remesh_params p = params(10000);
+        meshd_stats *s;
+        meshd_mesh *out = remesh(in, &p, &s);
+        print_message("%s: %zu vertices, min angle %.2f (input %.2f), %.3f%% under 30 (input "
+                      "%.1f%%), hausdorff %.3f%%, %.2f s\n", names[k], out->vertex_count,
+                      stat(s, "min_angle_deg"), stat(s, "input_min_angle_deg"),
+                      100 * stat(s, "triangles_below_30_share"),
+                      100 * stat(s, "input_triangles_below_30_share"), 100 * stat(s, "hausdorff"),
+                      stat(s, "time_parameterize_s") + stat(s, "time_importance_s") +
+                          stat(s, "time_sampling_s") + stat(s, "time_lloyd_s") +
+                          stat(s, "time_delaunay_s") + stat(s, "time_lift_s") + stat(s, "time_improve_s"));
+        assert_same_topology(in, out);
+        assert_count_near(out, 10000);
+        assert_true(stat(s, "min_angle_deg") >= 20);
+        assert_true(stat(s, "triangles_below_30_share") < 0.01);
+        assert_true(stat(s, "hausdorff") < 0.01);
+        assert_true(stat(s, "min_angle_deg") > stat(s, "input_min_angle_deg"));
+        assert_true(stat(s, "triangles_below_30_share") < stat(s, "input_triangles_below_30_share"));
+        meshd_stats_free(s);
+        meshd_mesh_free(out);
+        meshd_mesh_free(in);
+    }
+}
+
+/* The map picture: a PNG with the right header and size. */
+static void test_importance_png(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_sphere(1, 3, NULL);
+    meshd_remesh_params p = params(500);
+    p.resolution = 64;
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *out = NULL;
+    double *map = NULL;
+    assert_int_equal(meshd_remesh(in, &p, &out, &map, NULL, &run), MESHD_OK);
+    double sum = 0;
+    for (size_t i = 0; i < 64 * 64; i++) {
+        assert_true(map[i] >= 0 && isfinite(map[i]));
+        sum += map[i];
+    }
+    /* the map holds the interior vertex budget */
+    assert_true(sum > 300 && sum <= 500);
+    unsigned char *png = NULL;
+    size_t size = 0;
+    assert_int_equal(meshd_remesh_map_png(map, 64, 64, &png, &size, &run), MESHD_OK);
+    assert_memory_equal(png, "\x89PNG\r\n\x1a\n", 8);
+    assert_memory_equal(png + 12, "IHDR", 4);
+    assert_int_equal(png[19], 64);
+    assert_true(size > 64 * 64 * 3);
+    assert_memory_equal(png + size - 8, "IEND", 4);
+    meshd_free(png);
+    meshd_free(map);
+    meshd_mesh_free(out);
+    meshd_mesh_free(in);
+}
+
+/* Bad parameters name the parameter; refused topologies say why; *out untouched. */
+static void test_refusals(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_sphere(1, 2, NULL);
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *out = (meshd_mesh *)0x1;
+    meshd_remesh_params p = params(10);
+    assert_int_equal(meshd_remesh(in, &p, &out, NULL, NULL, &run), MESHD_E_PARAM);
+    assert_string_equal(run.param, "target_vertices");
+    meshd_run_init(&run);
+    p = params(500);
+    p.resolution = 3;
+    assert_int_equal(meshd_remesh(in, &p, &out, NULL, NULL, &run), MESHD_E_PARAM);
+    assert_string_equal(run.param, "resolution");
+    assert_ptr_equal(out, (meshd_mesh *)0x1);
+    /* two components: parameterize refuses it */
+    meshd_mesh *two = meshd_mesh_create(6, 2, NULL);
+    double pos[18] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 5, 0, 0, 6, 0, 0, 5, 1, 0};
+    int32_t faces[6] = {0, 1, 2, 3, 4, 5};
+    memcpy(two->positions, pos, sizeof pos);
+    memcpy(two->faces, faces, sizeof faces);
+    meshd_run_init(&run);
+    p = params(500);
+    assert_int_equal(meshd_remesh(two, &p, &out, NULL, NULL, &run), MESHD_E_TOPOLOGY);
+    print_message("two triangles: %s\n", run.message);
+    assert_ptr_equal(out, (meshd_mesh *)0x1);
+    /* the operation table: defaults and the bounds of the declaration */
+    const meshd_op *op = meshd_ops_find("remesh");
+    assert_non_null(op);
+    meshd_params t;
+    meshd_params_init(&t, op);
+    assert_string_equal(meshd_params_choice(&t, "curvature"), "total");
+    assert_near(meshd_params_get(&t, "curvature_weight"), 0, 0);
+    meshd_run_init(&run);
+    assert_int_equal(meshd_params_set_text(&t, "target_vertices", "50", &run), MESHD_E_PARAM);
+    assert_string_equal(run.param, "target_vertices");
+    meshd_mesh_free(two);
+    meshd_mesh_free(in);
+}
+
+static void test_cancel(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_sphere(1, 3, NULL);
+    meshd_run run;
+    meshd_run_init(&run);
+    atomic_int cancel = 1;
+    run.cancel = &cancel;
+    meshd_mesh *out = (meshd_mesh *)0x1;
+    meshd_remesh_params p = params(500);
+    assert_int_equal(meshd_remesh(in, &p, &out, NULL, NULL, &run), MESHD_E_CANCELED);
+    assert_ptr_equal(out, (meshd_mesh *)0x1);
+    meshd_mesh_free(in);
+}
+
+/* Every allocation failure gives MESHD_E_NOMEM with *out untouched (the leak check is the
+ * sanitizer build's), on a closed input (cut, seam) with curvature weighting. */
+static void test_allocation_failures(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_sphere(1, 2, NULL);
+    meshd_remesh_params p = params(200);
+    p.curvature_weight = 1;
+    p.resolution = 64;
+    p.lloyd_iterations = 2;
+    long n;
+    for (n = 0; n < 200000; n++) {
+        meshd_run run;
+        meshd_run_init(&run);
+        meshd_stats *s = meshd_stats_create(NULL);
+        meshd_mesh *out = (meshd_mesh *)0x1;
+        double *map = (double *)0x1;
+        meshd_alloc_fail_at(n);
+        meshd_status st = meshd_remesh(in, &p, &out, &map, s, &run);
+        meshd_alloc_fail_at(-1);
+        meshd_stats_free(s);
+        if (st == MESHD_OK) {
+            meshd_mesh_free(out);
+            meshd_free(map);
+            break;
+        }
+        if (st != MESHD_E_NOMEM) fail_msg("allocation %ld: %s (%s)", n, run.message, meshd_status_name(st));
+        assert_ptr_equal(out, (meshd_mesh *)0x1);
+        assert_ptr_equal(map, (double *)0x1);
+    }
+    print_message("remesh: %ld allocations\n", n);
+    assert_true(n > 20 && n < 200000);
+    meshd_mesh_free(in);
+}
+
+/* The predicates are exact: points on a line through tiny steps, cocircular grid points. */
+static void test_delaunay_predicates(void **state)
+{
+    (void)state;
+    double a[2] = {0.5, 0.5}, b[2] = {12, 12}, c[2] = {24, 24};
+    assert_true(meshd_orient2d(a, b, c) == 0);
+    double c2[2] = {24, nextafter(24, 25)};
+    assert_true(meshd_orient2d(a, b, c2) > 0);
+    double p[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    assert_true(meshd_incircle(p[0], p[1], p[2], p[3]) == 0);
+    double q[2] = {0, nextafter(1, 0)};
+    assert_true(meshd_incircle(p[0], p[1], p[2], q) > 0);
+}
+
+/* A constrained triangulation of an L-shaped polygon with a cocircular grid inside: every
+ * triangle counter-clockwise and inside, the boundary edges present, the count Euler's. */
+static void test_delaunay_constrained_L(void **state)
+{
+    (void)state;
+    /* boundary of the L, ccw, with points every 0.1 */
+    double xy[2 * 2000];
+    size_t n = 0;
+    const double corner[6][2] = {{0, 0}, {2, 0}, {2, 1}, {1, 1}, {1, 2}, {0, 2}};
+    for (int k = 0; k < 6; k++) {
+        const double *u = corner[k], *v = corner[(k + 1) % 6];
+        double len = fabs(v[0] - u[0]) + fabs(v[1] - u[1]);
+        int steps = (int)(len * 10 + 0.5);
+        for (int i = 0; i < steps; i++) {
+            xy[2 * n] = u[0] + (v[0] - u[0]) * i / steps;
+            xy[2 * n + 1] = u[1] + (v[1] - u[1]) * i / steps;
+            n++;
+        }
+    }
+    size_t nb = n;
+    int32_t segs[2 * 200];
+    for (size_t i = 0; i < nb; i++) segs[2 * i] = (int32_t)i, segs[2 * i + 1] = (int32_t)((i + 1) % nb);
+    /* interior grid (cocircular quadruples everywhere) plus points outside the L */
+    for (int i = 1; i < 20; i++)
+        for (int j = 1; j < 20; j++) {
+            double x = i * 0.1 + 0.05, y = j * 0.1 + 0.05;
+            xy[2 * n] = x, xy[2 * n + 1] = y;
+            n++;
+        }
+    size_t inside = 0;
+    for (size_t i = nb; i < n; i++) inside += xy[2 * i] < 1 || xy[2 * i + 1] < 1;
+    int32_t *tris = NULL;
+    size_t nt = 0;
+    meshd_run run;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_delaunay_constrained(xy, n, segs, nb, &tris, &nt, &run), MESHD_OK);
+    /* a simple polygon with nb vertices and `inside` interior points: 2 inside + nb - 2 */
+    assert_int_equal(nt, 2 * inside + nb - 2);
+    for (size_t t = 0; t < nt; t++) {
+        const double *A = xy + 2 * tris[3 * t], *B = xy + 2 * tris[3 * t + 1], *C = xy + 2 * tris[3 * t + 2];
+        assert_true(meshd_orient2d(A, B, C) > 0);
+        double gx = (A[0] + B[0] + C[0]) / 3, gy = (A[1] + B[1] + C[1]) / 3;
+        assert_true(gx > 0 && gy > 0 && gx < 2 && gy < 2 && (gx < 1 || gy < 1));
+    }
+    /* every boundary segment is an edge */
+    for (size_t i = 0; i < nb; i++) {
+        bool found = false;
+        for (size_t t = 0; t < nt && !found; t++)
+            for (int k = 0; k < 3; k++)
+                found |= tris[3 * t + k] == segs[2 * i] && tris[3 * t + (k + 1) % 3] == segs[2 * i + 1];
+        assert_true(found);
+    }
+    meshd_free(tris);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_delaunay_predicates),
+        cmocka_unit_test(test_delaunay_constrained_L),
+        cmocka_unit_test(test_plane_stays_plane),
+        cmocka_unit_test(test_closed_and_cut_topologies),
+        cmocka_unit_test(test_curvature_weight_concentrates),
+        cmocka_unit_test(test_curvature_weight_bumpy_cube),
+        cmocka_unit_test(test_hausdorff_falls_with_target),
+        cmocka_unit_test(test_quality_on_scans),
+        cmocka_unit_test(test_importance_png),
+        cmocka_unit_test(test_refusals),
+        cmocka_unit_test(test_cancel),
+        cmocka_unit_test(test_allocation_failures),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
