@@ -919,6 +919,75 @@ meshd_status meshd_uv_measure(const meshd_mesh *m, const double *uv, meshd_uv_qu
     return MESHD_OK;
 }
 
+/* Pairs of boundary edges of the layout that cross (edges sharing a vertex excepted): with
+ * no folded triangle, 0 means the map is one-to-one; a positive count is a global overlap
+ * (a protrusion's boundary laid over another part's), which texture mapping cannot use
+ * either. uv in [0,1]^2; a uniform grid of about nb cells, each pair tested in the first
+ * cell both edges cover, so each crossing is counted once. */
+meshd_status meshd_uv_boundary_overlaps(const double *uv, const int32_t *loop, size_t nb,
+                                        size_t *crossings, meshd_run *run)
+{
+    *crossings = 0;
+    if (nb < 4) return MESHD_OK;
+    size_t g = 1;
+    while (g * g < nb) g++;
+    uint32_t *count = meshd_calloc(g * g + 1, sizeof(uint32_t));
+    uint32_t *box = meshd_malloc_array(nb, 4 * sizeof(uint32_t)); /* x0 y0 x1 y1 cells */
+    uint32_t *item = NULL;
+    meshd_status st = MESHD_OK;
+    if (!count || !box) goto nomem;
+    size_t total = 0;
+    for (size_t k = 0; k < nb; k++) {
+        const double *a = uv + 2 * loop[k], *b = uv + 2 * loop[(k + 1) % nb];
+        for (int c = 0; c < 2; c++) {
+            double lo = fmin(a[c], b[c]), hi = fmax(a[c], b[c]);
+            box[4 * k + c] = (uint32_t)fmin((double)(g - 1), fmax(0.0, floor(lo * (double)g)));
+            box[4 * k + 2 + c] = (uint32_t)fmin((double)(g - 1), fmax(0.0, floor(hi * (double)g)));
+        }
+        size_t cells = (size_t)(box[4 * k + 2] - box[4 * k] + 1) * (box[4 * k + 3] - box[4 * k + 1] + 1);
+        if (cells > 4 * g) { /* a very long edge: test it against every edge instead */
+            box[4 * k] = 0, box[4 * k + 1] = 0, box[4 * k + 2] = (uint32_t)g - 1, box[4 * k + 3] = (uint32_t)g - 1;
+            cells = g * g;
+        }
+        total += cells;
+        for (uint32_t y = box[4 * k + 1]; y <= box[4 * k + 3]; y++)
+            for (uint32_t x = box[4 * k]; x <= box[4 * k + 2]; x++) count[y * g + x]++;
+    }
+    /* running ends, then filled from the ends: cell c is item[count[c] .. count[c+1]) */
+    for (size_t c = 1; c < g * g; c++) count[c] += count[c - 1];
+    count[g * g] = (uint32_t)total;
+    if (!(item = meshd_malloc_array(total ? total : 1, sizeof(uint32_t)))) goto nomem;
+    for (size_t k = nb; k-- > 0;)
+        for (uint32_t y = box[4 * k + 1]; y <= box[4 * k + 3]; y++)
+            for (uint32_t x = box[4 * k]; x <= box[4 * k + 2]; x++) item[--count[y * g + x]] = (uint32_t)k;
+    for (size_t c = 0; c < g * g; c++) {
+        uint32_t cx = (uint32_t)(c % g), cy = (uint32_t)(c / g);
+        for (uint32_t p = count[c]; p < count[c + 1]; p++)
+            for (uint32_t q = p + 1; q < count[c + 1]; q++) {
+                uint32_t e = item[p], f = item[q];
+                /* the first cell both cover */
+                if (cx != (box[4 * e] > box[4 * f] ? box[4 * e] : box[4 * f]) ||
+                    cy != (box[4 * e + 1] > box[4 * f + 1] ? box[4 * e + 1] : box[4 * f + 1]))
+                    continue;
+                int32_t a0 = loop[e], a1 = loop[(e + 1) % nb], b0 = loop[f], b1 = loop[(f + 1) % nb];
+                if (a0 == b0 || a0 == b1 || a1 == b0 || a1 == b1) continue;
+                const double *A = uv + 2 * a0, *B = uv + 2 * a1, *C = uv + 2 * b0, *D = uv + 2 * b1;
+                double d1 = side(C, D, A), d2 = side(C, D, B), d3 = side(A, B, C), d4 = side(A, B, D);
+                if (((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0)))
+                    (*crossings)++;
+            }
+        if ((c & 1023) == 0 && (st = meshd_run_poll(run, c, g * g))) goto done;
+    }
+    goto done;
+nomem:
+    st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory checking the boundary");
+done:
+    meshd_free(count);
+    meshd_free(box);
+    meshd_free(item);
+    return st;
+}
+
 /* ---- the operation ---- */
 
 /* What a mesh is, for the refusal of a non-disk: "1 component, 0 boundary loops, genus 2". */
@@ -1161,6 +1230,8 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
     memcpy(uv, d.uv, 2 * nv * sizeof(double));
     for (size_t v = 0; v < nv; v++) src[v] = source ? (double)source[v] : (double)v;
     if ((st = meshd_uv_measure(work, uv, &quality, angle, area, run))) goto done;
+    size_t overlaps = 0;
+    if ((st = meshd_uv_boundary_overlaps(uv, d.loop, d.nb, &overlaps, run))) goto done;
     double t_distortion = meshd_now() - t3;
 
     if (stats) {
@@ -1178,6 +1249,7 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
             meshd_stats_set_num(stats, "boundary_length", boundary_length) ||
             meshd_stats_set_num(stats, "flipped_triangles", (double)quality.flipped) ||
             meshd_stats_set_num(stats, "uv_degenerate_triangles", (double)quality.degenerate) ||
+            meshd_stats_set_num(stats, "boundary_overlaps", (double)overlaps) ||
             meshd_stats_set_num(stats, "angle_distortion_mean", quality.angle_mean) ||
             meshd_stats_set_num(stats, "angle_distortion_max", quality.angle_max) ||
             meshd_stats_set_num(stats, "area_distortion_mean", quality.area_mean) ||

@@ -37,7 +37,8 @@
  *   source_vertex    (1) the input vertex each output vertex comes from (identity on disks).
  * Per-triangle values on a degenerate uv triangle are capped (1e12 for sigma ratios, +-30 for
  * logs) so output stays finite; such triangles are counted in uv_degenerate_triangles.
- * Stats: flipped_triangles (negative signed uv area), uv_degenerate_triangles, area-weighted
+ * Stats: flipped_triangles (negative signed uv area), uv_degenerate_triangles,
+ * boundary_overlaps (crossing pairs of boundary edges: a global overlap), area-weighted
  * mean and max of both distortions, stretch_l2 and stretch_linf (Sander, Snyder, Gortler,
  * Hoppe 2001, with uv scaled to the surface area, so 1 is ideal), boundary_length,
  * seam_edges, and times per stage (topology, cut, assemble, factorize, solve, distortion). */
@@ -97,6 +98,11 @@ typedef struct meshd_uv_quality {
  * averages (vertex_count doubles each). Returns MESHD_OK or MESHD_E_NOMEM. */
 meshd_status meshd_uv_measure(const meshd_mesh *m, const double *uv, meshd_uv_quality *q,
                               double *angle_field, double *area_field, meshd_run *run);
+
+/* Pairs of crossing boundary edges of a layout in [0,1]^2 (loop: the boundary's nb vertices
+ * in order): 0 with no flipped triangle means one-to-one. MESHD_E_NOMEM. */
+meshd_status meshd_uv_boundary_overlaps(const double *uv, const int32_t *loop, size_t nb,
+                                        size_t *crossings, meshd_run *run);
 
 extern const meshd_op meshd_op_parameterize;
 

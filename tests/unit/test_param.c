@@ -60,6 +60,31 @@ static size_t count_flips(const meshd_mesh *m)
     return n;
 }
 
+/* Crossing pairs of boundary edges, by testing every pair (edges with one face, oriented
+ * as their face runs them). */
+static size_t brute_overlaps(const meshd_mesh *m)
+{
+    const double *uv = uv_of(m);
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_topology *t = meshd_topology_compute(m, &run);
+    assert_non_null(t);
+    size_t nb = t->loop_start[1], n = 0;
+    const int32_t *loop = t->loop_vertices;
+    for (size_t e = 0; e < nb; e++)
+        for (size_t f = e + 1; f < nb; f++) {
+            int32_t a0 = loop[e], a1 = loop[(e + 1) % nb], b0 = loop[f], b1 = loop[(f + 1) % nb];
+            if (a0 == b0 || a0 == b1 || a1 == b0 || a1 == b1) continue;
+            const double *A = uv + 2 * a0, *B = uv + 2 * a1, *C = uv + 2 * b0, *D = uv + 2 * b1;
+#define SIDE(P, Q, R) (((Q)[0] - (P)[0]) * ((R)[1] - (P)[1]) - ((Q)[1] - (P)[1]) * ((R)[0] - (P)[0]))
+            double d1 = SIDE(C, D, A), d2 = SIDE(C, D, B), d3 = SIDE(A, B, C), d4 = SIDE(A, B, D);
+#undef SIDE
+            n += ((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0));
+        }
+    meshd_topology_free(t);
+    return n;
+}
+
 /* Every uv finite, inside [0,1]^2, the longer side spanning it. */
 static void assert_uv_normalized(const meshd_mesh *m)
 {
@@ -219,6 +244,9 @@ static void test_shared_disks_no_flips(void **state)
             meshd_mesh *out = flatten(in, &p, &s);
             if (count_flips(out) != 0) fail_msg("%s, method %zu: %zu flips", names[n], i, count_flips(out));
             assert_int_equal(stat(s, "flipped_triangles"), 0);
+            /* a convex boundary cannot overlap itself; LSCM's count is checked below */
+            if (methods[i] != MESHD_PARAM_LSCM) assert_int_equal(stat(s, "boundary_overlaps"), 0);
+            assert_int_equal((size_t)stat(s, "boundary_overlaps"), brute_overlaps(out));
             assert_int_equal(out->vertex_count, in->vertex_count);
             assert_uv_normalized(out);
             meshd_stats_free(s);
