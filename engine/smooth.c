@@ -23,8 +23,8 @@ static const meshd_param_decl smooth_params[] = {
      "steps (laplacian: steps; taubin: lambda/mu pairs; implicit: time steps; lmo: solves)"},
     {"fix_boundary", MESHD_PARAM_BOOL, 1, 0, 0, NULL, "boundary vertices stay where they are"},
     {"lambda", MESHD_PARAM_NUMBER, 0.5, 1e-6, 1, NULL,
-     "laplacian, taubin: step factor (cotan steps are lambda * mean_edge^2 / 4 times the "
-     "area-normalized Laplacian, the umbrella step on a regular mesh)"},
+     "laplacian, taubin: step factor (cotan steps use the cot weights, clamped at 0, "
+     "normalized by their sum: the umbrella step on a regular mesh)"},
     {"mu", MESHD_PARAM_NUMBER, 0, -1, 0, NULL,
      "taubin: the shrink-compensating factor, < -lambda; 0 = from pass_band "
      "(1/lambda + 1/mu = pass_band)"},
@@ -127,10 +127,11 @@ double meshd_smooth_volume(const meshd_mesh *m, const double *x)
 /* ---- explicit steps (Taubin 1995) ---- */
 
 /* One step x <- x + factor L x on the free vertices. uniform: L x = mean of neighbours - x;
- * cotan: L x = (mean_edge^2 / 4) * area-normalized cotan Laplacian (the umbrella operator
- * on a regular mesh, so lambda means the same for both weights). lx: 3V scratch. */
+ * cotan: L x = sum_j w_ij (x_j - x_i) / sum_j w_ij with w_ij the cot weights clamped at 0
+ * (the umbrella operator on a regular mesh, so lambda means the same for both weights).
+ * lx: 3V scratch; wsum: V scratch. */
 static void explicit_step(const meshd_smooth_state *s, const meshd_adjacency *adj,
-                          meshd_smooth_weights weights, double factor, double *lx, double *area)
+                          meshd_smooth_weights weights, double factor, double *lx, double *wsum)
 {
     const meshd_mesh *m = s->mesh;
     size_t nv = m->vertex_count;
@@ -144,13 +145,39 @@ static void explicit_step(const meshd_smooth_state *s, const meshd_adjacency *ad
                 lx[3 * v + c] = e > b ? sum[c] / (double)(e - b) - s->x[3 * v + c] : 0;
         }
     } else {
-        meshd_mesh view = *m; /* the same mesh at the current positions (read only) */
-        view.positions = s->x;
-        meshd_vertex_geometry(&view, NULL, area, NULL, lx);
-        double scale = 0.25 * s->mean_edge * s->mean_edge;
-        for (size_t v = 0; v < nv; v++)
-            for (int c = 0; c < 3; c++)
-                lx[3 * v + c] = area[v] > 0 ? scale * lx[3 * v + c] / area[v] : 0;
+        /* cotan weights, each face's cot clamped at 0, normalized by their sum: a convex
+         * combination of the neighbours like the umbrella (which it equals on a regular
+         * mesh), so lambda <= 1 is stable at any triangle size. An area-normalized operator
+         * with one global time step is not: its stable step scales with the local edge
+         * length squared, and a region of small triangles (spot's horns) blows up. */
+        memset(lx, 0, 3 * nv * sizeof(double));
+        memset(wsum, 0, nv * sizeof(double));
+        for (size_t f = 0; f < m->face_count; f++) {
+            const int32_t *t = m->faces + 3 * f;
+            for (int k = 0; k < 3; k++) {
+                int32_t i = t[(k + 1) % 3], j = t[(k + 2) % 3];
+                const double *xk = s->x + 3 * t[k], *xi = s->x + 3 * i, *xj = s->x + 3 * j;
+                double w = fmax(meshd_cot_at(xk, xi, xj), 0); /* edge ij, opposite corner k */
+                for (int c = 0; c < 3; c++) {
+                    lx[3 * i + c] += w * (xj[c] - xi[c]);
+                    lx[3 * j + c] += w * (xi[c] - xj[c]);
+                }
+                wsum[i] += w;
+                wsum[j] += w;
+            }
+        }
+        for (size_t v = 0; v < nv; v++) {
+            uint32_t b = adj->start[v], e = adj->start[v + 1];
+            if (wsum[v] > 0) {
+                for (int c = 0; c < 3; c++) lx[3 * v + c] /= wsum[v];
+            } else { /* every opposite angle obtuse: the umbrella */
+                double sum[3] = {0, 0, 0};
+                for (uint32_t k = b; k < e; k++)
+                    for (int c = 0; c < 3; c++) sum[c] += s->x[3 * adj->neighbor[k] + c];
+                for (int c = 0; c < 3; c++)
+                    lx[3 * v + c] = e > b ? sum[c] / (double)(e - b) - s->x[3 * v + c] : 0;
+            }
+        }
     }
     for (size_t v = 0; v < nv; v++) {
         if (s->fixed && s->fixed[v]) continue;

@@ -2,8 +2,9 @@
  *
  * Methods:
  * - laplacian: explicit steps x <- x + lambda L x (Taubin 1995, §2): uniform weights
- *   (L x)_i = mean of the neighbours - x_i, or cotan weights normalized by the vertex area,
- *   (L x)_i = (1 / (2 A_i)) sum (cot a + cot b)(x_j - x_i) with the mixed Voronoi area.
+ *   (L x)_i = mean of the neighbours - x_i, or cotan weights normalized by their sum,
+ *   (L x)_i = sum_j w_ij (x_j - x_i) / sum_j w_ij, w_ij = max(cot a, 0) + max(cot b, 0): a
+ *   convex combination, stable for lambda <= 1 whatever the triangle sizes.
  * - taubin: alternating steps with lambda > 0 and mu < -lambda (Taubin, "A signal
  *   processing approach to fair surface design", SIGGRAPH 1995), mu from the pass-band
  *   frequency k_pb = 1/lambda + 1/mu unless given: the low frequencies pass, the high ones

@@ -6,6 +6,7 @@
 
 #include "alloc.h"
 #include "shapes.h"
+#include "obj.h"
 #include "smooth.h"
 
 /* A unit icosphere with radial noise of +-amp (fixed seed). */
@@ -135,8 +136,10 @@ static void test_fixed_boundary_stays_and_noisy_plane_flattens(void **state)
                 assert_near(d->data[3 * v + k], out->positions[3 * v + k] - in->positions[3 * v + k], 0);
         }
         print_message("%s: max |z| %.4f -> %.4f\n", method ? "taubin" : "laplacian", zmax, after);
-        /* Taubin passes low frequencies by design: it flattens less in the max norm */
-        assert_true(after < zmax / (method == MESHD_SMOOTH_TAUBIN ? 2 : 5));
+        /* Taubin passes low frequencies by design: it flattens less in the max norm (on
+         * this grid of right triangles the normalized cotan weights drop the diagonals,
+         * cot 90 = 0: a 4-neighbour stencil) */
+        assert_true(after < zmax / (method == MESHD_SMOOTH_TAUBIN ? 1.8 : 5));
         meshd_mesh_free(out);
     }
     meshd_mesh_free(in);
@@ -164,6 +167,39 @@ static void test_explicit_steps_blow_up_where_the_implicit_step_is_stable(void *
     } else {
         assert_int_equal(st, MESHD_E_SOLVER);
         assert_non_null(strstr(run.message, "implicit"));
+    }
+    meshd_mesh_free(in);
+}
+
+/* Explicit cotan steps stay stable where triangles are much smaller than the mean (spot's
+ * horns): with a global area-normalized step they blew up (8.9 % of the diagonal after 20
+ * Taubin pairs, against 1.1 % for the umbrella). */
+static void test_explicit_cotan_is_stable_on_small_triangles(void **state)
+{
+    (void)state;
+    const char *path = shared_mesh("spot.obj");
+    if (!path) return;
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *in = NULL;
+    if (meshd_obj_read_file(path, NULL, &in, &run)) fail_msg("%s: %s", path, run.message);
+    for (int method = MESHD_SMOOTH_LAPLACIAN; method <= MESHD_SMOOTH_TAUBIN; method++) {
+        double got[2];
+        for (int w = 0; w < 2; w++) {
+            meshd_smooth_params p;
+            meshd_smooth_params_init(&p);
+            p.method = method;
+            p.weights = w;
+            p.iterations = 20;
+            meshd_stats *s;
+            meshd_mesh *out = smooth(in, &p, &s);
+            got[w] = stat(s, "displacement_max_relative");
+            meshd_stats_free(s);
+            meshd_mesh_free(out);
+        }
+        print_message("%s: max displacement uniform %.4f, cotan %.4f\n",
+                      method ? "taubin" : "laplacian", got[0], got[1]);
+        assert_true(got[1] <= got[0]); /* cotan moves no more than the umbrella */
     }
     meshd_mesh_free(in);
 }
@@ -270,6 +306,7 @@ int main(void)
         cmocka_unit_test(test_taubin_smooths_without_shrinking),
         cmocka_unit_test(test_fixed_boundary_stays_and_noisy_plane_flattens),
         cmocka_unit_test(test_explicit_steps_blow_up_where_the_implicit_step_is_stable),
+        cmocka_unit_test(test_explicit_cotan_is_stable_on_small_triangles),
         cmocka_unit_test(test_taubin_rejects_mu_not_below_minus_lambda),
         cmocka_unit_test(test_defaults_come_from_the_table),
         cmocka_unit_test(test_cancel_stops_between_iterations),
