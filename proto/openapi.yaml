@@ -2140,7 +2140,7 @@ x-meshd-operations:
         default: 0.5
         minimum: 1.0e-06
         maximum: 1
-        description: "laplacian, taubin: step factor (cotan steps are lambda * mean_edge^2 / 4 times the area-normalized Laplacian, the umbrella step on a regular mesh)"
+        description: "laplacian, taubin: step factor (cotan steps use the cot weights, clamped at 0, normalized by their sum: the umbrella step on a regular mesh)"
       - name: mu
         type: number
         default: 0
