@@ -15,24 +15,13 @@
 #include <unistd.h>
 
 #include "alloc.h"
+#include "bench_util.h"
 #include "draco.h"
 #include "obj.h"
 #include "ops.h"
 #include "stats.h"
 
 #define RUNS 7
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof *v, cmp_double);
-    return v[n / 2];
-}
 
 static void die(const char *what, const meshd_run *run)
 {

@@ -24,6 +24,25 @@ static const char *const stages[] = {"parameterize", "importance", "sampling", "
                                      "delaunay", "lift", "improve"};
 #define NSTAGES 7
 
+/* The remeshed mesh as STEM SUFFIX.obj and its importance map as STEM_importance.png, for
+ * the README's pictures (best effort: a file that cannot be written is skipped). */
+static void write_pictures(const char *stem, const char *suffix, const meshd_mesh *out,
+                           const double *map, unsigned resolution)
+{
+    char path[1200];
+    snprintf(path, sizeof path, "%s%s.obj", stem, suffix);
+    FILE *fo = fopen(path, "w");
+    if (fo) meshd_obj_write(fo, out, NULL), fclose(fo);
+    unsigned char *png = NULL;
+    size_t size = 0;
+    if (meshd_remesh_map_png(map, resolution, resolution, &png, &size, NULL) == MESHD_OK) {
+        snprintf(path, sizeof path, "%s_importance.png", stem);
+        FILE *f = fopen(path, "wb");
+        if (f) fwrite(png, 1, size, f), fclose(f);
+        meshd_free(png);
+    }
+}
+
 static void bench(const char *dir, const char *name, const char *out_dir)
 {
     char path[1024];
@@ -81,18 +100,9 @@ static void bench(const char *dir, const char *name, const char *out_dir)
         for (int q = 0; q < NSTAGES; q++) printf(" %s %.0f", stages[q], 1000 * median(t[q], RUNS));
         printf("\n");
         if (out_dir && targets[k] == 20000) {
-            char op[1200];
-            snprintf(op, sizeof op, "%s/remesh_%s_20k.obj", out_dir, name);
-            FILE *fo = fopen(op, "w");
-            if (fo) meshd_obj_write(fo, out, NULL), fclose(fo);
-            unsigned char *png = NULL;
-            size_t size = 0;
-            if (meshd_remesh_map_png(map, p.resolution, p.resolution, &png, &size, NULL) == MESHD_OK) {
-                snprintf(op, sizeof op, "%s/remesh_%s_importance.png", out_dir, name);
-                FILE *f = fopen(op, "wb");
-                if (f) fwrite(png, 1, size, f), fclose(f);
-                meshd_free(png);
-            }
+            char stem[1100];
+            snprintf(stem, sizeof stem, "%s/remesh_%s", out_dir, name);
+            write_pictures(stem, "_20k", out, map, p.resolution);
         }
         meshd_free(map);
         meshd_mesh_free(out);
@@ -122,18 +132,9 @@ static void figures(const char *dir, const char *out_dir)
             printf("bumpy-cube 5000, curvature_weight %d: %zu v, min angle %.2f, <30: %.3f%%, "
                    "hausdorff %.3f%%\n", w, out->vertex_count, stat_num(s, "min_angle_deg"),
                    100 * stat_num(s, "triangles_below_30_share"), 100 * stat_num(s, "hausdorff"));
-            char op[1200];
-            snprintf(op, sizeof op, "%s/remesh_bumpy-cube_w%d.obj", out_dir, w);
-            FILE *fo = fopen(op, "w");
-            if (fo) meshd_obj_write(fo, out, NULL), fclose(fo);
-            unsigned char *png = NULL;
-            size_t size = 0;
-            if (meshd_remesh_map_png(map, p.resolution, p.resolution, &png, &size, NULL) == MESHD_OK) {
-                snprintf(op, sizeof op, "%s/remesh_bumpy-cube_w%d_importance.png", out_dir, w);
-                FILE *f = fopen(op, "wb");
-                if (f) fwrite(png, 1, size, f), fclose(f);
-                meshd_free(png);
-            }
+            char stem[1100];
+            snprintf(stem, sizeof stem, "%s/remesh_bumpy-cube_w%d", out_dir, w);
+            write_pictures(stem, "", out, map, p.resolution);
         }
         meshd_free(map);
         meshd_mesh_free(out);

@@ -19,7 +19,6 @@
 #include "cut.h"
 #include "halfedge.h"
 #include "mesh.h"
-#include "obj.h"
 #include "run.h"
 #include "shapes.h"
 #include "topology.h"
@@ -662,22 +661,11 @@ static void test_cancel_at_every_progress_report_frees_everything(void **state)
 
 /* ---- real meshes ------------------------------------------------------------------------------ */
 
-static meshd_mesh *read_shared(const char *name)
-{
-    const char *path = shared_mesh(name);
-    if (!path) return NULL;
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    if (meshd_obj_read_file(path, NULL, &m, &run)) fail_msg("%s: %s", name, run.message);
-    return m;
-}
-
 /* Cut a real mesh, check the disk, and bound the seam by a multiple of the bounding-box
  * diagonal (per loop or joining path: 2g + b - 1 of them, or the one genus-0 path). */
 static void check_real(const char *name, long genus, size_t loops, double per_path)
 {
-    meshd_mesh *m = read_shared(name);
+    meshd_mesh *m = read_shared_mesh(name);
     if (!m) {
         skip();
         return;

@@ -446,27 +446,16 @@ static void test_texcoords_per_corner_with_a_seam(void **state)
 
 /* ------------------------------------------------------------------ files from draco_encoder */
 
-static meshd_mesh *read_shared(const char *name)
-{
-    const char *path = shared_mesh(name);
-    if (!path) return NULL;
-    meshd_mesh *m = NULL;
-    meshd_run run;
-    meshd_run_init(&run);
-    if (meshd_io_read_file(path, MESHD_FORMAT_UNKNOWN, NULL, &m, &run)) fail_msg("%s: %s", name, run.message);
-    return m;
-}
-
 static void test_draco_encoder_files_read_with_the_obj_counts(void **state)
 {
     (void)state;
-    meshd_mesh *b = read_shared("stanford-bunny.drc");
+    meshd_mesh *b = read_shared_mesh("stanford-bunny.drc");
     if (!b) skip();
     assert_int_equal(b->vertex_count, 34834);
     assert_int_equal(b->face_count, 69451);
     assert_null(b->texcoords);
     meshd_mesh_free(b);
-    meshd_mesh *s = read_shared("spot.drc");
+    meshd_mesh *s = read_shared_mesh("spot.drc");
     assert_non_null(s);
     /* draco_encoder split the points at texture seams; they share one position value */
     assert_int_equal(s->vertex_count, 2930);
@@ -477,7 +466,7 @@ static void test_draco_encoder_files_read_with_the_obj_counts(void **state)
     assert_int_equal(t->euler_characteristic, 2);
     meshd_topology_free(t);
     meshd_mesh_free(s);
-    meshd_mesh *f = read_shared("face.drc");
+    meshd_mesh *f = read_shared_mesh("face.drc");
     assert_int_equal(f->vertex_count, 25905);
     assert_int_equal(f->face_count, 51712);
     meshd_mesh_free(f);

@@ -4,7 +4,6 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "obj.h"
 #include "param.h"
 #include "shapes.h"
 #include "topology.h"
@@ -123,17 +122,6 @@ static meshd_mesh *bumpy_disk(unsigned n, double jitter)
     return m;
 }
 
-static meshd_mesh *read_shared(const char *name)
-{
-    const char *path = shared_mesh(name);
-    if (!path) return NULL;
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    if (meshd_obj_read_file(path, NULL, &m, &run)) fail_msg("%s: %s", path, run.message);
-    return m;
-}
-
 /* harmonic and lscm reproduce a planar mesh up to a similarity: every triangle conformal
  * and every edge scaled by one factor. */
 static void test_planar_similarity(void **state)
@@ -236,7 +224,7 @@ static void test_shared_disks_no_flips(void **state)
     meshd_param_method methods[] = {MESHD_PARAM_TUTTE, MESHD_PARAM_SHAPE_PRESERVING,
                                     MESHD_PARAM_MEAN_VALUE, MESHD_PARAM_LSCM};
     for (size_t n = 0; n < 5; n++) {
-        meshd_mesh *in = read_shared(names[n]);
+        meshd_mesh *in = read_shared_mesh(names[n]);
         if (!in) continue;
         for (size_t i = 0; i < 4; i++) {
             meshd_param_params p = params(methods[i]);
@@ -266,7 +254,7 @@ static void test_distortion_anchors(void **state)
         {"face.obj", 1.05, 1.0345},
     };
     for (size_t c = 0; c < 2; c++) {
-        meshd_mesh *in = read_shared(cases[c].name);
+        meshd_mesh *in = read_shared_mesh(cases[c].name);
         if (!in) continue;
         double got[3];
         meshd_param_method methods[] = {MESHD_PARAM_LSCM, MESHD_PARAM_HARMONIC, MESHD_PARAM_TUTTE};
@@ -434,7 +422,7 @@ static void test_cut_auto(void **state)
     const char *names[] = {"spot.obj", "fertility.obj", "bumpy-cube.obj", "armadillo.obj", "stanford-bunny.obj"};
     meshd_mesh *torus = meshd_shape_torus(1, 0.4, 40, 16, 0.2, true, 3, NULL);
     for (size_t n = 0; n <= 5; n++) {
-        meshd_mesh *in = n < 5 ? read_shared(names[n]) : torus;
+        meshd_mesh *in = n < 5 ? read_shared_mesh(names[n]) : torus;
         if (!in) continue;
         meshd_param_params p = params(MESHD_PARAM_LSCM);
         meshd_stats *s;

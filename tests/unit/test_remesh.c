@@ -11,7 +11,6 @@
 
 #include "alloc.h"
 #include "delaunay.h"
-#include "obj.h"
 #include "remesh.h"
 #include "shapes.h"
 #include "topology.h"
@@ -43,17 +42,6 @@ static double stat(const meshd_stats *s, const char *key)
     const meshd_stat *e = meshd_stats_get(s, key);
     if (!e) fail_msg("no stat %s", key);
     return e->number;
-}
-
-static meshd_mesh *read_shared(const char *name)
-{
-    const char *path = shared_mesh(name);
-    if (!path) return NULL;
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    if (meshd_obj_read_file(path, NULL, &m, &run)) fail_msg("%s: %s", path, run.message);
-    return m;
 }
 
 /* Output is a manifold with the topology of the input (components, loops, chi), finite,
@@ -252,7 +240,7 @@ static void test_curvature_weight_concentrates(void **state)
 static void test_curvature_weight_bumpy_cube(void **state)
 {
     (void)state;
-    meshd_mesh *in = read_shared("bumpy-cube.obj");
+    meshd_mesh *in = read_shared_mesh("bumpy-cube.obj");
     if (!in) return;
     meshd_remesh_params p = params(4000);
     p.measure_distance = false;
@@ -317,7 +305,7 @@ static void test_quality_on_scans(void **state)
     (void)state;
     const char *names[] = {"face.obj", "stanford-bunny.obj", "spot.obj"};
     for (int k = 0; k < 3; k++) {
-        meshd_mesh *in = read_shared(names[k]);
+        meshd_mesh *in = read_shared_mesh(names[k]);
         if (!in) continue;
         meshd_remesh_params p = params(10000);
         meshd_stats *s;

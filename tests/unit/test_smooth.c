@@ -6,7 +6,6 @@
 
 #include "alloc.h"
 #include "shapes.h"
-#include "obj.h"
 #include "smooth.h"
 
 /* A unit icosphere with radial noise of +-amp (fixed seed). */
@@ -177,12 +176,8 @@ static void test_explicit_steps_blow_up_where_the_implicit_step_is_stable(void *
 static void test_explicit_cotan_is_stable_on_small_triangles(void **state)
 {
     (void)state;
-    const char *path = shared_mesh("spot.obj");
-    if (!path) return;
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_mesh *in = NULL;
-    if (meshd_obj_read_file(path, NULL, &in, &run)) fail_msg("%s: %s", path, run.message);
+    meshd_mesh *in = read_shared_mesh("spot.obj");
+    if (!in) return;
     for (int method = MESHD_SMOOTH_LAPLACIAN; method <= MESHD_SMOOTH_TAUBIN; method++) {
         double got[2];
         for (int w = 0; w < 2; w++) {

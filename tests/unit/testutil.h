@@ -10,6 +10,8 @@
 #include <stdlib.h>
 #include <cmocka.h>
 
+#include "io.h"
+
 /* cmocka's assert_float_equal compares as float: this one is for doubles, |a-b| <= tol. */
 #define assert_near(a, b, tol)                                                              \
     do {                                                                                     \
@@ -32,6 +34,20 @@ static inline const char *shared_mesh(const char *name)
     }
     fclose(f);
     return path;
+}
+
+/* The mesh of that name in ../shared/meshes, read by its extension (OBJ, PLY, Draco), or
+ * NULL (and a skip message) when it is absent; a mesh that does not read fails the test. */
+static inline meshd_mesh *read_shared_mesh(const char *name)
+{
+    const char *path = shared_mesh(name);
+    if (!path) return NULL;
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *m = NULL;
+    if (meshd_io_read_file(path, MESHD_FORMAT_UNKNOWN, NULL, &m, &run))
+        fail_msg("%s: %s", path, run.message);
+    return m;
 }
 
 #endif
