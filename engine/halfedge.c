@@ -298,3 +298,24 @@ fail:
     meshd_halfedge_free(he);
     return NULL;
 }
+
+meshd_status meshd_vertex_corners(const meshd_mesh *m, uint32_t **start, uint32_t **corner,
+                                  meshd_run *run)
+{
+    size_t nv = m->vertex_count, nc = 3 * m->face_count;
+    uint32_t *st = meshd_calloc(nv + 1, sizeof *st);
+    uint32_t *co = meshd_malloc_array(nc ? nc : 1, sizeof *co);
+    if (!st || !co) {
+        meshd_free(st);
+        meshd_free(co);
+        return meshd_fail(run, MESHD_E_NOMEM, "out of memory for the corners of %zu vertices", nv);
+    }
+    /* counts, running ends, then filled from the ends (so each row comes out ascending) */
+    for (size_t h = 0; h < nc; h++) st[m->faces[h]]++;
+    for (size_t v = 1; v < nv; v++) st[v] += st[v - 1];
+    st[nv] = (uint32_t)nc;
+    for (size_t h = nc; h-- > 0;) co[--st[m->faces[h]]] = (uint32_t)h;
+    *start = st;
+    *corner = co;
+    return MESHD_OK;
+}

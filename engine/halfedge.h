@@ -49,4 +49,11 @@ meshd_halfedge *meshd_halfedge_build(const meshd_mesh *m, meshd_run *run);
 /* NULL does nothing. */
 void meshd_halfedge_free(meshd_halfedge *h);
 
+/* The corners of each vertex: corner[start[v] .. start[v+1]) are the corners h = 3 f + k
+ * (ascending) with faces[h] = v, i.e. the faces around v as h / 3. Two new arrays
+ * (meshd_malloc; free with meshd_free): *start (vertex_count + 1), *corner (3 face_count).
+ * pre: valid indices, 3 face_count <= UINT32_MAX. MESHD_E_NOMEM (nothing left allocated). */
+meshd_status meshd_vertex_corners(const meshd_mesh *m, uint32_t **start, uint32_t **corner,
+                                  meshd_run *run);
+
 #endif

@@ -1026,23 +1026,6 @@ static meshd_status check_surface(const meshd_topology *t, meshd_run *run)
     return MESHD_OK;
 }
 
-/* The corners of each vertex (counts, running ends, then filled from the ends), so that
- * corner[cstart[v] .. cstart[v+1]) are the corners h = 3 f + k with faces[h] = v. */
-static meshd_status build_corners(disk *d, meshd_run *run)
-{
-    const meshd_mesh *m = d->m;
-    size_t nv = m->vertex_count, nc = 3 * m->face_count;
-    d->cstart = meshd_calloc(nv + 1, sizeof(uint32_t));
-    d->corner = meshd_malloc_array(nc, sizeof(uint32_t));
-    if (!d->cstart || !d->corner)
-        return meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for the corners");
-    for (size_t h = 0; h < nc; h++) d->cstart[m->faces[h]]++;
-    for (size_t v = 1; v < nv; v++) d->cstart[v] += d->cstart[v - 1];
-    d->cstart[nv] = (uint32_t)nc;
-    for (size_t h = nc; h-- > 0;) d->corner[--d->cstart[m->faces[h]]] = (uint32_t)h;
-    return MESHD_OK;
-}
-
 static int cmp_point(const void *a, const void *b)
 {
     const double *p = a, *q = b;
@@ -1182,7 +1165,7 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
         goto done;
     }
     d = (disk){.m = work, .loop = topo->loop_vertices, .nb = topo->loop_start[1]};
-    if ((st = build_corners(&d, run))) goto done;
+    if ((st = meshd_vertex_corners(work, &d.cstart, &d.corner, run))) goto done;
     if (!(adj = meshd_adjacency_build(work, run))) goto failed;
     d.adj = adj;
     double t_topology = meshd_now() - t0 - t_cut;

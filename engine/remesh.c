@@ -1515,20 +1515,13 @@ out:
 static meshd_status relax_pass(meshd_mesh *m, const rm *r, int32_t *vtri, unsigned iterations,
                                size_t *moves, meshd_run *run)
 {
-    size_t nv = m->vertex_count, nf = m->face_count;
+    size_t nv = m->vertex_count;
     meshd_field *fi = (meshd_field *)meshd_mesh_field(m, false, "importance");
     meshd_field *fu = (meshd_field *)meshd_mesh_field(m, false, "uv");
-    uint32_t *start = meshd_calloc(nv + 1, sizeof *start);
-    int32_t *ring = meshd_malloc_array(3 * nf, sizeof *ring);
-    if (!start || !ring || !fi || !fu) {
-        meshd_free(start), meshd_free(ring);
-        return meshd_fail(run, MESHD_E_NOMEM, "remesh: relaxation of %zu vertices", nv);
-    }
-    for (size_t i = 0; i < 3 * nf; i++) start[m->faces[i] + 1]++;
-    for (size_t v = 0; v < nv; v++) start[v + 1] += start[v];
-    for (size_t i = 0; i < 3 * nf; i++) ring[start[m->faces[i]]++] = (int32_t)(i / 3);
-    for (size_t v = nv; v > 0; v--) start[v] = start[v - 1];
-    start[0] = 0;
+    if (!fi || !fu) return meshd_fail(run, MESHD_E_NOMEM, "remesh: relaxation of %zu vertices", nv);
+    uint32_t *start, *ring; /* the corners of each vertex: its faces are ring[q] / 3 */
+    meshd_status cs = meshd_vertex_corners(m, &start, &ring, run);
+    if (cs) return cs;
     meshd_status st = MESHD_OK;
     for (unsigned it = 0; it < iterations; it++) {
         for (size_t v = 0; v < nv; v++) {
@@ -1537,7 +1530,7 @@ static meshd_status relax_pass(meshd_mesh *m, const rm *r, int32_t *vtri, unsign
             double *x = m->positions + 3 * v;
             double acc[3] = {0, 0, 0}, W = 0, n[3] = {0, 0, 0}, before = 1;
             for (uint32_t q = start[v]; q < start[v + 1]; q++) {
-                const int32_t *t = m->faces + 3 * ring[q];
+                const int32_t *t = m->faces + 3 * (ring[q] / 3);
                 const double *A = m->positions + 3 * t[0], *B = m->positions + 3 * t[1], *C = m->positions + 3 * t[2];
                 double u[3], w[3], c[3];
                 meshd_sub3(u, B, A), meshd_sub3(w, C, A), meshd_cross3(c, u, w);
@@ -1583,14 +1576,14 @@ static meshd_status relax_pass(meshd_mesh *m, const rm *r, int32_t *vtri, unsign
             double nold[64][3];
             bool ok = start[v + 1] - start[v] <= 64;
             for (uint32_t q = start[v]; ok && q < start[v + 1]; q++) {
-                const int32_t *t = m->faces + 3 * ring[q];
+                const int32_t *t = m->faces + 3 * (ring[q] / 3);
                 face_normal(m->positions + 3 * t[0], m->positions + 3 * t[1], m->positions + 3 * t[2], nold[q - start[v]]);
             }
             if (!ok) continue;
             memcpy(x, np, sizeof np);
             double after = 1;
             for (uint32_t q = start[v]; ok && q < start[v + 1]; q++) {
-                const int32_t *t = m->faces + 3 * ring[q];
+                const int32_t *t = m->faces + 3 * (ring[q] / 3);
                 const double *A = m->positions + 3 * t[0], *B = m->positions + 3 * t[1], *C = m->positions + 3 * t[2];
                 double nn[3];
                 face_normal(A, B, C, nn);

@@ -534,6 +534,39 @@ static void test_cancel_flag_stops_both_builds(void **state)
     meshd_mesh_free(m);
 }
 
+/* Every corner is listed once, under its own vertex, ascending; a vertex in no face has an
+ * empty row. */
+static void test_vertex_corners_list_each_corner_under_its_vertex(void **state)
+{
+    (void)state;
+    meshd_mesh *m = torus(7, 5, true);
+    uint32_t *start = NULL, *corner = NULL;
+    assert_true(m->face_count > 0);
+    assert_int_equal(meshd_vertex_corners(m, &start, &corner, NULL), MESHD_OK);
+    assert_int_equal(start[0], 0);
+    assert_int_equal(start[m->vertex_count], 3 * m->face_count);
+    for (size_t v = 0; v < m->vertex_count; v++) {
+        uint32_t corners = 0;
+        for (size_t h = 0; h < 3 * m->face_count; h++) corners += m->faces[h] == (int32_t)v;
+        assert_int_equal(start[v + 1] - start[v], corners);
+        for (uint32_t i = start[v]; i < start[v + 1]; i++) {
+            assert_int_equal(m->faces[corner[i]], (int32_t)v);
+            if (i > start[v]) assert_true(corner[i - 1] < corner[i]);
+        }
+    }
+    meshd_free(start);
+    meshd_free(corner);
+    meshd_mesh_free(m);
+    /* allocation failure: NOMEM, nothing allocated */
+    meshd_mesh *t = triangle();
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_alloc_fail_at(0);
+    assert_int_equal(meshd_vertex_corners(t, &start, &corner, &run), MESHD_E_NOMEM);
+    meshd_alloc_fail_at(-1);
+    meshd_mesh_free(t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -554,6 +587,7 @@ int main(void)
         cmocka_unit_test(test_bad_indices_are_input_errors),
         cmocka_unit_test(test_allocation_failures_return_nomem_and_leak_nothing),
         cmocka_unit_test(test_cancel_flag_stops_both_builds),
+        cmocka_unit_test(test_vertex_corners_list_each_corner_under_its_vertex),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
