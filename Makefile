@@ -16,14 +16,16 @@ CXX ?= c++
 OPT ?= -O2
 CPPFLAGS += -Iengine -I/usr/include/suitesparse -D_GNU_SOURCE
 CFLAGS += -std=c11 $(OPT) -g -Wall -Wextra -Wshadow -Wvla -MMD -MP $(SANFLAGS)
-# C++23 for engine/draco.cc: the engine headers use C11 <stdatomic.h>, which C++ has from C++23
+# C++23 for engine/io/draco.cc: the engine headers use C11 <stdatomic.h>, which C++ has from C++23
 CXXFLAGS += -std=c++2b $(OPT) -g -Wall -Wextra -MMD -MP $(SANFLAGS)
 LDFLAGS += $(SANFLAGS)
 ENGINE_LIBS := -ldraco -lcholmod -lspqr -lumfpack -lsuitesparseconfig -lopenblas -lm
 SERVER_LIBS := -lmicrohttpd -lcjson -lpthread
 
-ENGINE_SRC := $(wildcard engine/*.c)
-ENGINE_CXX_SRC := $(wildcard engine/*.cc)
+# the engine's layers: core (engine/), io/ and solve/ over it, algo/ over those
+ENGINE_DIRS := engine engine/io engine/solve engine/algo
+ENGINE_SRC := $(wildcard $(ENGINE_DIRS:%=%/*.c))
+ENGINE_CXX_SRC := $(wildcard $(ENGINE_DIRS:%=%/*.cc))
 ENGINE_OBJ := $(ENGINE_SRC:%.c=$(BUILD)/%.o) $(ENGINE_CXX_SRC:%.cc=$(BUILD)/%.o)
 SERVER_SRC := $(wildcard server/*.c)
 SERVER_OBJ := $(SERVER_SRC:%.c=$(BUILD)/%.o)
@@ -44,7 +46,7 @@ $(BUILD)/%.o: %.c | deps
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
 
-# engine/draco.cc, the one C++ file (over libdraco); everything links with $(CXX) for libstdc++
+# engine/io/draco.cc, the one C++ file (over libdraco); everything links with $(CXX) for libstdc++
 $(BUILD)/%.o: %.cc | deps
 	@mkdir -p $(dir $@)
 	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -c $< -o $@
@@ -106,8 +108,8 @@ FUZZ_SRC := $(wildcard tests/fuzz/fuzz_*.c)
 FUZZ_BIN := $(FUZZ_SRC:tests/fuzz/%.c=build-fuzz/%)
 FUZZ_FLAGS := -std=c11 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
 FUZZ_CXX_OBJ := $(ENGINE_CXX_SRC:engine/%.cc=build-fuzz/engine/%.o)
-build-fuzz/engine/%.o: engine/%.cc $(wildcard engine/*.h) | deps
-	@mkdir -p build-fuzz/engine
+build-fuzz/engine/%.o: engine/%.cc $(wildcard $(ENGINE_DIRS:%=%/*.h)) | deps
+	@mkdir -p $(dir $@)
 	clang++ -std=c++2b -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined \
 	  $(CPPFLAGS) -c $< -o $@
 build-fuzz/%: tests/fuzz/%.c $(ENGINE_SRC) $(FUZZ_CXX_OBJ) | deps

@@ -16,8 +16,8 @@
 
 #include "alloc.h"
 #include "bench_util.h"
-#include "draco.h"
-#include "obj.h"
+#include "io/draco.h"
+#include "io/obj.h"
 #include "ops.h"
 #include "stats.h"
 

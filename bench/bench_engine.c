@@ -11,11 +11,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "curvature.h"
+#include "algo/curvature.h"
 #include "mesh.h"
-#include "obj.h"
-#include "smooth.h"
-#include "sparse.h"
+#include "io/obj.h"
+#include "algo/smooth.h"
+#include "solve/sparse.h"
 #include "bench_util.h"
 
 #define RUNS 7

@@ -8,7 +8,7 @@
 #include <sys/stat.h>
 
 #include "bench_util.h"
-#include "param.h"
+#include "algo/parameterize.h"
 
 #define RUNS 5
 

@@ -14,8 +14,8 @@
 
 #include "alloc.h"
 #include "mesh.h"
-#include "obj.h"
-#include "remesh.h"
+#include "io/obj.h"
+#include "algo/remesh.h"
 #include "bench_util.h"
 
 #define RUNS 3

@@ -9,7 +9,7 @@
 #include <string.h>
 
 #include "mesh.h"
-#include "obj.h"
+#include "io/obj.h"
 #include "stats.h"
 
 static inline int bench_cmp_double(const void *a, const void *b)

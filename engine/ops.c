@@ -7,11 +7,11 @@
 #include <strings.h>
 
 #include "alloc.h"
-#include "curvature.h"
-#include "json_io.h"
-#include "param.h"
-#include "remesh.h"
-#include "smooth.h"
+#include "algo/curvature.h"
+#include "io/json_io.h"
+#include "algo/parameterize.h"
+#include "algo/remesh.h"
+#include "algo/smooth.h"
 
 /* The operations, in the order they are listed. */
 static const meshd_op *const table[] = {

@@ -18,11 +18,11 @@
 
 #include "alloc.h"
 #include "facts.h"
-#include "io.h"
-#include "json_io.h"
+#include "io/io.h"
+#include "io/json_io.h"
 #include "ops.h"
 #include "server.h"
-#include "sparse.h"
+#include "solve/sparse.h"
 #include "topology.h"
 #include "version.h"
 

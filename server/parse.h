@@ -9,7 +9,7 @@
 
 #include <stddef.h>
 
-#include "io.h"
+#include "io/io.h"
 
 struct server;
 struct request;

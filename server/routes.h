@@ -3,7 +3,7 @@
 #define MESHD_SERVER_ROUTES_H
 
 #include "http.h"
-#include "io.h"
+#include "io/io.h"
 #include "jobs.h"
 #include "stats.h"
 

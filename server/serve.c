@@ -18,7 +18,7 @@
 #include "parse.h"
 #include "problems.h"
 #include "server.h"
-#include "sparse.h"
+#include "solve/sparse.h"
 #include "store.h"
 #include "version.h"
 

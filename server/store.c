@@ -13,7 +13,7 @@
 
 #include "alloc.h"
 #include "config.h"
-#include "draco.h"
+#include "io/draco.h"
 #include "facts.h"
 #include "files.h"
 #include "log.h"

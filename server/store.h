@@ -13,7 +13,7 @@
 
 #include <cjson/cJSON.h>
 
-#include "io.h"
+#include "io/io.h"
 #include "mesh.h"
 #include "run.h"
 

@@ -13,7 +13,7 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "draco.h"
+#include "io/draco.h"
 #include "mesh.h"
 #include "run.h"
 

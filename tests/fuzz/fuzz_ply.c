@@ -10,10 +10,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "json_io.h"
+#include "io/json_io.h"
 #include "mesh.h"
-#include "obj.h"
-#include "ply.h"
+#include "io/obj.h"
+#include "io/ply.h"
 #include "run.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);

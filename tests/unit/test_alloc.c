@@ -6,8 +6,8 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "curvature.h"
-#include "obj.h"
+#include "algo/curvature.h"
+#include "io/obj.h"
 
 static const char obj_text[] =
     "# a square pyramid with a quad base and texture coordinates\n"

@@ -3,8 +3,8 @@
 
 #include <string.h>
 
-#include "curvature.h"
-#include "obj.h"
+#include "algo/curvature.h"
+#include "io/obj.h"
 #include "shapes.h"
 
 static const double R = 1.0, r = 0.4; /* the torus of the tests */

@@ -16,7 +16,7 @@
 #include "testutil.h"
 
 #include "alloc.h"
-#include "cut.h"
+#include "algo/cut.h"
 #include "halfedge.h"
 #include "mesh.h"
 #include "run.h"

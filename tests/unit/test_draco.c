@@ -12,8 +12,8 @@
 #include "testutil.h"
 
 #include "alloc.h"
-#include "draco.h"
-#include "io.h"
+#include "io/draco.h"
+#include "io/io.h"
 #include "mesh.h"
 #include "shapes.h"
 #include "topology.h"

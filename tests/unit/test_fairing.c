@@ -10,7 +10,7 @@
 #include "alloc.h"
 #include "halfedge.h"
 #include "shapes.h"
-#include "smooth.h"
+#include "algo/smooth.h"
 
 /* The state of one method call: positions copied from m, the given fixed flags. */
 typedef struct fixture {

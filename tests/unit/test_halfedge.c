@@ -11,7 +11,7 @@
 #include "alloc.h"
 #include "halfedge.h"
 #include "mesh.h"
-#include "obj.h"
+#include "io/obj.h"
 #include "run.h"
 
 static meshd_mesh *mesh_of(size_t nv, const double *pos, size_t nf, const int32_t *faces)

@@ -7,9 +7,9 @@
 #include "testutil.h"
 
 #include "alloc.h"
-#include "json_io.h"
+#include "io/json_io.h"
 #include "mesh.h"
-#include "obj.h"
+#include "io/obj.h"
 #include "run.h"
 #include "stats.h"
 

@@ -4,7 +4,7 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "laplacian.h"
+#include "solve/laplacian.h"
 #include "shapes.h"
 
 /* x, y, z of the positions as three columns (column-major V x 3). */

@@ -11,9 +11,9 @@
 
 #include "alloc.h"
 #include "halfedge.h"
-#include "obj.h"
+#include "io/obj.h"
 #include "shapes.h"
-#include "smooth.h"
+#include "algo/smooth.h"
 
 typedef struct lmo_case {
     const meshd_mesh *mesh;

@@ -10,7 +10,7 @@
 
 #include "alloc.h"
 #include "mesh.h"
-#include "obj.h"
+#include "io/obj.h"
 #include "run.h"
 
 /* ------------------------------------------------------------------ helpers */

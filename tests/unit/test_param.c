@@ -4,7 +4,7 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "param.h"
+#include "algo/parameterize.h"
 #include "shapes.h"
 #include "topology.h"
 

@@ -10,10 +10,10 @@
 #include <time.h>
 
 #include "alloc.h"
-#include "io.h"
+#include "io/io.h"
 #include "mesh.h"
-#include "obj.h"
-#include "ply.h"
+#include "io/obj.h"
+#include "io/ply.h"
 #include "run.h"
 
 /* ------------------------------------------------------------------ a small PLY reader */

@@ -10,8 +10,8 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "delaunay.h"
-#include "remesh.h"
+#include "algo/delaunay.h"
+#include "algo/remesh.h"
 #include "shapes.h"
 #include "topology.h"
 

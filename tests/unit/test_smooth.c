@@ -6,7 +6,7 @@
 
 #include "alloc.h"
 #include "shapes.h"
-#include "smooth.h"
+#include "algo/smooth.h"
 
 /* A unit icosphere with radial noise of +-amp (fixed seed). */
 static meshd_mesh *noisy_sphere(unsigned subdiv, double amp)

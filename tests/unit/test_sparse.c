@@ -12,7 +12,7 @@
 
 #include "alloc.h"
 #include "run.h"
-#include "sparse.h"
+#include "solve/sparse.h"
 
 /* ---- helpers --------------------------------------------------------------------- */
 

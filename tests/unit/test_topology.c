@@ -11,7 +11,7 @@
 #include "alloc.h"
 #include "halfedge.h"
 #include "mesh.h"
-#include "obj.h"
+#include "io/obj.h"
 #include "run.h"
 #include "topology.h"
 

@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <cmocka.h>
 
-#include "io.h"
+#include "io/io.h"
 
 /* cmocka's assert_float_equal compares as float: this one is for doubles, |a-b| <= tol. */
 #define assert_near(a, b, tol)                                                              \

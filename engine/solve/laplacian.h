@@ -13,7 +13,7 @@
 
 #include "mesh.h"
 #include "run.h"
-#include "sparse.h"
+#include "solve/sparse.h"
 
 /* Cotangent of the angle at p0 of triangle (p0, p1, p2): dot / |cross|, 0 when the corner
  * is degenerate (|cross| below 1e-15 |u| |v|, or a zero-length side). */

@@ -26,7 +26,7 @@
 
 extern "C" {
 #include "alloc.h"
-#include "draco.h"
+#include "io/draco.h"
 }
 
 namespace {

@@ -29,7 +29,7 @@
  * later, so such forward references are remembered (only those that could be the first
  * failure: a later face needs an entry only when it reaches further than every earlier
  * one) and checked once the vertex count is known, reporting the face's line. */
-#include "obj.h"
+#include "io/obj.h"
 
 #include <errno.h>
 #include <float.h>

@@ -36,11 +36,11 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "curvature.h"
+#include "algo/curvature.h"
 #include "halfedge.h"
-#include "laplacian.h"
-#include "smooth.h"
-#include "sparse.h"
+#include "solve/laplacian.h"
+#include "algo/smooth.h"
+#include "solve/sparse.h"
 
 /* Slot of neighbour j in the adjacency row of i (rows are ascending), or SIZE_MAX. */
 static size_t slot_of(const meshd_adjacency *a, int32_t i, int32_t j)

@@ -1,4 +1,4 @@
-#include "delaunay.h"
+#include "algo/delaunay.h"
 
 #include <math.h>
 #include <stdbool.h>

@@ -49,7 +49,7 @@
 #include <stdio.h>
 
 #include "mesh.h"
-#include "obj.h"
+#include "io/obj.h"
 #include "run.h"
 
 #define MESHD_DRACO_QP_DEFAULT 14

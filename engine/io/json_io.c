@@ -3,7 +3,7 @@
  * Written through an own buffer (32 KiB for a mesh), numbers with the OBJ writer's
  * shortest round-trip formatter, strings escaped per RFC 8259 with invalid UTF-8 replaced
  * by U+FFFD so the output is always valid JSON. */
-#include "json_io.h"
+#include "io/json_io.h"
 
 #include <errno.h>
 #include <math.h>
@@ -12,7 +12,7 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "obj.h"
+#include "io/obj.h"
 
 #define MESH_BUF ((size_t)1 << 15)
 

@@ -20,8 +20,8 @@
 
 #include "alloc.h"
 #include "halfedge.h"
-#include "laplacian.h"
-#include "smooth.h"
+#include "solve/laplacian.h"
+#include "algo/smooth.h"
 
 struct fairing {
     const meshd_mesh *m;

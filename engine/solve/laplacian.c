@@ -1,4 +1,4 @@
-#include "laplacian.h"
+#include "solve/laplacian.h"
 
 #include <string.h>
 

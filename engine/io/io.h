@@ -6,9 +6,9 @@
 #include <stddef.h>
 #include <stdio.h>
 
-#include "draco.h"
+#include "io/draco.h"
 #include "mesh.h"
-#include "obj.h"
+#include "io/obj.h"
 #include "run.h"
 #include "stats.h"
 

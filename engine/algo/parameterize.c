@@ -1,14 +1,14 @@
-#include "param.h"
+#include "algo/parameterize.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "alloc.h"
-#include "cut.h"
+#include "algo/cut.h"
 #include "halfedge.h"
-#include "laplacian.h"
-#include "sparse.h"
+#include "solve/laplacian.h"
+#include "solve/sparse.h"
 #include "topology.h"
 #include "vec3.h"
 

@@ -1,11 +1,11 @@
-#include "smooth.h"
+#include "algo/smooth.h"
 
 #include <math.h>
 #include <string.h>
 
 #include "alloc.h"
 #include "halfedge.h"
-#include "laplacian.h"
+#include "solve/laplacian.h"
 #include "vec3.h"
 
 static const char *const method_names[] = {"laplacian", "taubin", "implicit", "lmo", NULL};

@@ -5,7 +5,7 @@
  * (BFS over faces), Dijkstra from the sources, Kruskal over the dual, pruning, the
  * genus-0 path, wedges (the corner union-find again, without the cut edges) and the
  * output. Every temporary is freed on the one cleanup path. */
-#include "cut.h"
+#include "algo/cut.h"
 
 #include <float.h>
 #include <stdbool.h>

@@ -1,4 +1,4 @@
-#include "remesh.h"
+#include "algo/remesh.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -6,10 +6,10 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "curvature.h"
-#include "delaunay.h"
+#include "algo/curvature.h"
+#include "algo/delaunay.h"
 #include "halfedge.h"
-#include "param.h"
+#include "algo/parameterize.h"
 #include "topology.h"
 #include "vec3.h"
 

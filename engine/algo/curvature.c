@@ -1,11 +1,11 @@
-#include "curvature.h"
+#include "algo/curvature.h"
 
 #include <math.h>
 #include <string.h>
 
 #include "alloc.h"
 #include "halfedge.h"
-#include "laplacian.h"
+#include "solve/laplacian.h"
 #include "vec3.h"
 
 /* A neighbourhood larger than this (a vertex of huge valence) is cut at this many points,

@@ -1,12 +1,12 @@
-#include "io.h"
+#include "io/io.h"
 
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 
 #include "alloc.h"
-#include "json_io.h"
-#include "ply.h"
+#include "io/json_io.h"
+#include "io/ply.h"
 
 static const struct {
     meshd_format format;

@@ -12,7 +12,7 @@
  * Commons: each factor object owns its cholmod_common (its workspace survives between
  * factorize and solve). Matrix operations (conversion, products, transpose, add, free)
  * use a short-lived cholmod_common on the stack, which allocates nothing until used. */
-#include "sparse.h"
+#include "solve/sparse.h"
 
 #include <dlfcn.h>
 #include <float.h>

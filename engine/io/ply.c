@@ -10,7 +10,7 @@
  *   end_header
  * Property names keep [A-Za-z0-9_] and turn every other byte into '_'. Values are written
  * byte by byte in little-endian order, so the output is the same on any host. */
-#include "ply.h"
+#include "io/ply.h"
 
 #include <errno.h>
 #include <locale.h>

@@ -23,7 +23,7 @@
 #include <stdio.h>
 
 #include "mesh.h"
-#include "obj.h"
+#include "io/obj.h"
 #include "run.h"
 
 /* Parse a PLY file held in memory (format ascii, binary_little_endian or binary_big_endian

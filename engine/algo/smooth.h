@@ -31,7 +31,7 @@
 #include "mesh.h"
 #include "ops.h"
 #include "run.h"
-#include "sparse.h"
+#include "solve/sparse.h"
 #include "stats.h"
 
 typedef enum { MESHD_SMOOTH_LAPLACIAN, MESHD_SMOOTH_TAUBIN, MESHD_SMOOTH_IMPLICIT, MESHD_SMOOTH_LMO } meshd_smooth_method;
