@@ -16,6 +16,7 @@
 #include "mesh.h"
 #include "io/obj.h"
 #include "algo/remesh.h"
+#include "io/png.h"
 #include "bench_util.h"
 
 #define RUNS 3
@@ -35,7 +36,7 @@ static void write_pictures(const char *stem, const char *suffix, const meshd_mes
     if (fo) meshd_obj_write(fo, out, NULL), fclose(fo);
     unsigned char *png = NULL;
     size_t size = 0;
-    if (meshd_remesh_map_png(map, resolution, resolution, &png, &size, NULL) == MESHD_OK) {
+    if (meshd_png_map(map, resolution, resolution, &png, &size, NULL) == MESHD_OK) {
         snprintf(path, sizeof path, "%s_importance.png", stem);
         FILE *f = fopen(path, "wb");
         if (f) fwrite(png, 1, size, f), fclose(f);

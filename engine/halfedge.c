@@ -95,7 +95,7 @@ static void sort_row(int32_t *x, size_t n)
     }
 }
 
-meshd_adjacency *meshd_adjacency_build(const meshd_mesh *m, meshd_run *run)
+meshd_status meshd_adjacency_build(const meshd_mesh *m, meshd_adjacency **out, meshd_run *run)
 {
     meshd_status st;
     const size_t nv = m->vertex_count, nf = m->face_count;
@@ -103,8 +103,8 @@ meshd_adjacency *meshd_adjacency_build(const meshd_mesh *m, meshd_run *run)
     uint32_t *cursor = NULL;
     work w = {run, 0, 9 * nf + 4 * nv};
 
-    if ((st = check_mesh(m, "adjacency", run)) != MESHD_OK) return NULL;
-    if ((st = tick(&w, 0)) != MESHD_OK) return NULL;
+    if ((st = check_mesh(m, "adjacency", run)) != MESHD_OK) return st;
+    if ((st = tick(&w, 0)) != MESHD_OK) return st;
     meshd_adjacency *a = meshd_calloc(1, sizeof *a);
     if (!a) goto nomem;
     a->vertex_count = nv;
@@ -145,15 +145,15 @@ meshd_adjacency *meshd_adjacency_build(const meshd_mesh *m, meshd_run *run)
     if (!a->faces) goto nomem;
 
     /* compact in place (the write position never passes the read position) */
-    uint32_t out = 0;
+    uint32_t put = 0;
     for (size_t v = 0; v < nv; v++) {
         uint32_t i = a->start[v], end = a->start[v + 1];
         while (i < end) {
             uint32_t j = i + 1;
             while (j < end && a->neighbor[j] == a->neighbor[i]) j++;
-            a->neighbor[out] = a->neighbor[i];
-            a->faces[out] = (uint16_t)(j - i > 65535 ? 65535 : j - i);
-            out++;
+            a->neighbor[put] = a->neighbor[i];
+            a->faces[put] = (uint16_t)(j - i > 65535 ? 65535 : j - i);
+            put++;
             i = j;
         }
         if ((st = tick(&w, 2 + end - a->start[v])) != MESHD_OK) goto fail;
@@ -165,14 +165,15 @@ meshd_adjacency *meshd_adjacency_build(const meshd_mesh *m, meshd_run *run)
     int32_t *shrunk = meshd_realloc(a->neighbor, (total ? total : 1) * sizeof *a->neighbor);
     if (shrunk) a->neighbor = shrunk;
     if ((st = tick(&w, w.total)) != MESHD_OK) goto fail;
-    return a;
+    *out = a;
+    return MESHD_OK;
 
 nomem:
-    meshd_fail(run, MESHD_E_NOMEM, "adjacency: out of memory for %zu vertices, %zu faces", nv, nf);
+    st = meshd_fail(run, MESHD_E_NOMEM, "adjacency: out of memory for %zu vertices, %zu faces", nv, nf);
 fail:
     meshd_free(cursor);
     meshd_adjacency_free(a);
-    return NULL;
+    return st;
 }
 
 void meshd_halfedge_free(meshd_halfedge *h)
@@ -185,7 +186,7 @@ void meshd_halfedge_free(meshd_halfedge *h)
     meshd_free(h);
 }
 
-meshd_halfedge *meshd_halfedge_build(const meshd_mesh *m, meshd_run *run)
+meshd_status meshd_halfedge_build(const meshd_mesh *m, meshd_halfedge **out, meshd_run *run)
 {
     meshd_status st;
     const size_t nv = m->vertex_count, nf = m->face_count, nh = 3 * nf;
@@ -194,8 +195,8 @@ meshd_halfedge *meshd_halfedge_build(const meshd_mesh *m, meshd_run *run)
     int32_t *stamp = NULL, *slot = NULL, *remap = NULL;
     work w = {run, 0, 5 * nh};
 
-    if ((st = check_mesh(m, "half-edges", run)) != MESHD_OK) return NULL;
-    if ((st = tick(&w, 0)) != MESHD_OK) return NULL;
+    if ((st = check_mesh(m, "half-edges", run)) != MESHD_OK) return st;
+    if ((st = tick(&w, 0)) != MESHD_OK) return st;
     meshd_halfedge *he = meshd_calloc(1, sizeof *he);
     if (!he) goto nomem;
     he->face_count = nf;
@@ -285,10 +286,11 @@ meshd_halfedge *meshd_halfedge_build(const meshd_mesh *m, meshd_run *run)
     meshd_free(remap);
     remap = NULL;
     if ((st = tick(&w, w.total)) != MESHD_OK) goto fail;
-    return he;
+    *out = he;
+    return MESHD_OK;
 
 nomem:
-    meshd_fail(run, MESHD_E_NOMEM, "half-edges: out of memory for %zu vertices, %zu faces", nv,
+    st = meshd_fail(run, MESHD_E_NOMEM, "half-edges: out of memory for %zu vertices, %zu faces", nv,
                nf);
 fail:
     meshd_free(bucket);
@@ -296,7 +298,7 @@ fail:
     meshd_free(slot);
     meshd_free(remap);
     meshd_halfedge_free(he);
-    return NULL;
+    return st;
 }
 
 meshd_status meshd_vertex_corners(const meshd_mesh *m, uint32_t **start, uint32_t **corner,

@@ -12,7 +12,7 @@
  * Both builds are O(V + F) (counting sorts, no hashing; the adjacency also sorts each
  * vertex's own neighbour row, heapsort for a long one), check the indices (MESHD_E_INPUT naming the face when an index is out of range
  * or repeated within a face; MESHD_E_LIMIT beyond 357,913,941 faces), poll the run, and
- * on failure free everything and return NULL with the error in run. */
+ * on failure free everything, leave *out untouched and return the status (details in run). */
 #ifndef MESHD_HALFEDGE_H
 #define MESHD_HALFEDGE_H
 
@@ -29,9 +29,11 @@ typedef struct meshd_adjacency {
     uint16_t *faces;       /* faces on edge (v, neighbor[i]), saturating at 65535 */
 } meshd_adjacency;
 
-/* Build the adjacency of m (indices are checked). A vertex in no face has an empty row.
- * About 40 bytes per vertex (68 at peak while building). NULL on failure (in run). */
-meshd_adjacency *meshd_adjacency_build(const meshd_mesh *m, meshd_run *run);
+/* Build the adjacency of m into *out (indices are checked). A vertex in no face has an
+ * empty row. About 40 bytes per vertex (68 at peak while building). Returns MESHD_OK,
+ * MESHD_E_INPUT, MESHD_E_LIMIT, MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT. */
+meshd_status meshd_adjacency_build(const meshd_mesh *m, meshd_adjacency **out, meshd_run *run)
+    __attribute__((warn_unused_result));
 /* NULL does nothing. */
 void meshd_adjacency_free(meshd_adjacency *a);
 
@@ -44,8 +46,10 @@ typedef struct meshd_halfedge {
     uint32_t *edge_faces;     /* edge_count; faces on the edge */
 } meshd_halfedge;
 
-/* Build the half-edge connectivity of m (indices are checked). NULL on failure (in run). */
-meshd_halfedge *meshd_halfedge_build(const meshd_mesh *m, meshd_run *run);
+/* Build the half-edge connectivity of m into *out (indices are checked). Returns as
+ * meshd_adjacency_build. */
+meshd_status meshd_halfedge_build(const meshd_mesh *m, meshd_halfedge **out, meshd_run *run)
+    __attribute__((warn_unused_result));
 /* NULL does nothing. */
 void meshd_halfedge_free(meshd_halfedge *h);
 
@@ -54,6 +58,6 @@ void meshd_halfedge_free(meshd_halfedge *h);
  * (meshd_malloc; free with meshd_free): *start (vertex_count + 1), *corner (3 face_count).
  * pre: valid indices, 3 face_count <= UINT32_MAX. MESHD_E_NOMEM (nothing left allocated). */
 meshd_status meshd_vertex_corners(const meshd_mesh *m, uint32_t **start, uint32_t **corner,
-                                  meshd_run *run);
+                                  meshd_run *run) __attribute__((warn_unused_result));
 
 #endif

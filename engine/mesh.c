@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "alloc.h"
+#include "vec3.h"
 
 meshd_mesh *meshd_mesh_create(size_t nv, size_t nf, meshd_run *run)
 {
@@ -193,4 +194,26 @@ meshd_status meshd_mesh_validate(const meshd_mesh *m, meshd_run *run)
             return meshd_fail(run, MESHD_E_INPUT, "face %zu repeats a vertex", f);
     }
     return MESHD_OK;
+}
+
+meshd_mesh *meshd_mesh_with_positions(const meshd_mesh *m, const double *x, meshd_run *run)
+{
+    meshd_mesh *c = meshd_mesh_create(m->vertex_count, m->face_count, run);
+    if (!c) return NULL;
+    memcpy(c->positions, x, 3 * m->vertex_count * sizeof(double));
+    memcpy(c->faces, m->faces, 3 * m->face_count * sizeof(int32_t));
+    return c;
+}
+
+double meshd_mesh_volume(const meshd_mesh *m, const double *x)
+{
+    if (!x) x = m->positions;
+    double v = 0;
+    for (size_t f = 0; f < m->face_count; f++) {
+        const int32_t *t = m->faces + 3 * f;
+        double c[3];
+        meshd_cross3(c, x + 3 * t[1], x + 3 * t[2]);
+        v += meshd_dot3(x + 3 * t[0], c);
+    }
+    return v / 6.0;
 }

@@ -55,6 +55,14 @@ void meshd_mesh_free(meshd_mesh *m);
 /* A deep copy (geometry, texcoords and fields); NULL on allocation failure. */
 meshd_mesh *meshd_mesh_copy(const meshd_mesh *m, meshd_run *run);
 
+/* The connectivity of m with positions x (3 per vertex) instead of its own: no
+ * texcoords, no fields. NULL on allocation failure (in run). */
+meshd_mesh *meshd_mesh_with_positions(const meshd_mesh *m, const double *x, meshd_run *run);
+
+/* Enclosed volume of m with positions x (NULL: its own), by the divergence theorem:
+ * meaningful for closed, consistently oriented meshes (positive when outward). */
+double meshd_mesh_volume(const meshd_mesh *m, const double *x);
+
 /* Add a zero-filled field of dims numbers per vertex (per_face = false) or per face,
  * replacing one of the same name. Returns its data, or NULL on failure (in run). */
 double *meshd_mesh_add_field(meshd_mesh *m, bool per_face, const char *name, uint32_t dims,

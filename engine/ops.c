@@ -201,9 +201,78 @@ const char *meshd_params_choice(const meshd_params *p, const char *name)
     return p->op->params[i].choices[(int)p->value[i]];
 }
 
+/* ---- the params structs ---- */
+
+static void store_field(const meshd_param_decl *d, void *dst, double v)
+{
+    char *at = (char *)dst + d->offset;
+    switch (d->ctype) {
+    case MESHD_CTYPE_DOUBLE: *(double *)at = v; break;
+    case MESHD_CTYPE_BOOL: *(bool *)at = v != 0; break;
+    case MESHD_CTYPE_INT: *(int *)at = (int)v; break;
+    case MESHD_CTYPE_UINT: *(unsigned *)at = (unsigned)v; break;
+    case MESHD_CTYPE_LONG: *(long *)at = (long)v; break;
+    case MESHD_CTYPE_SIZE: *(size_t *)at = (size_t)v; break;
+    }
+}
+
+static double load_field(const meshd_param_decl *d, const void *src)
+{
+    const char *at = (const char *)src + d->offset;
+    switch (d->ctype) {
+    case MESHD_CTYPE_DOUBLE: return *(const double *)at;
+    case MESHD_CTYPE_BOOL: return *(const bool *)at ? 1 : 0;
+    case MESHD_CTYPE_INT: return *(const int *)at;
+    case MESHD_CTYPE_UINT: return *(const unsigned *)at;
+    case MESHD_CTYPE_LONG: return (double)*(const long *)at;
+    case MESHD_CTYPE_SIZE: return (double)*(const size_t *)at;
+    }
+    return NAN;
+}
+
+void meshd_params_fill(const meshd_params *p, void *dst)
+{
+    memset(dst, 0, p->op->params_size);
+    for (size_t i = 0; i < p->op->param_count; i++) store_field(&p->op->params[i], dst, p->value[i]);
+}
+
+void meshd_op_defaults(const meshd_op *op, void *dst)
+{
+    meshd_params defaults;
+    meshd_params_init(&defaults, op);
+    meshd_params_fill(&defaults, dst);
+}
+
+meshd_status meshd_op_validate(const meshd_op *op, const void *params, meshd_run *run)
+{
+    meshd_params p;
+    meshd_params_init(&p, op);
+    for (size_t i = 0; i < op->param_count; i++) {
+        const meshd_param_decl *d = &op->params[i];
+        double v = load_field(d, params);
+        meshd_status st = MESHD_OK;
+        if (d->type == MESHD_PARAM_ENUM) {
+            int n = 0;
+            while (d->choices[n]) n++;
+            if (!(v >= 0 && v < n))
+                st = meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                                      "parameter %s: %g is not a choice (0..%d)", d->name, v, n - 1);
+        } else if (d->type != MESHD_PARAM_BOOL) {
+            st = store_number(&p, (int)i, v, run);
+        }
+        if (st) return st;
+    }
+    return op->check ? op->check(params, run) : MESHD_OK;
+}
+
 meshd_status meshd_op_check(const meshd_op *op, const meshd_params *params, meshd_run *run)
 {
-    return op->check ? op->check(params, run) : MESHD_OK;
+    if (!op->check) return MESHD_OK;
+    _Alignas(max_align_t) unsigned char typed[MESHD_MAX_PARAMS_SIZE];
+    if (op->params_size > sizeof typed)
+        return meshd_fail(run, MESHD_E_INTERNAL, "%s: params struct too large", op->name);
+    meshd_params_fill(params, typed);
+    return op->check(typed, run);
 }
 
 static meshd_status op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
@@ -220,16 +289,20 @@ static meshd_status op_run(const meshd_op *op, const meshd_mesh *in, const meshd
                           params->op->name, op->name);
     if (in->face_count == 0)
         return meshd_fail(run, MESHD_E_INPUT, "the mesh has no faces");
-    meshd_status checked = meshd_op_check(op, params, run);
+    _Alignas(max_align_t) unsigned char typed[MESHD_MAX_PARAMS_SIZE];
+    if (op->params_size > sizeof typed)
+        return meshd_fail(run, MESHD_E_INTERNAL, "%s: params struct too large", op->name);
+    meshd_params_fill(params, typed);
+    meshd_status checked = op->check ? op->check(typed, run) : MESHD_OK;
     if (checked) return checked;
     double t0 = meshd_now();
-    if (meshd_stats_set_str(stats, "operation", op->name))
-        return meshd_fail(run, MESHD_E_NOMEM, "out of memory for stats");
+    meshd_stats_set_str(stats, "operation", op->name);
     unsigned char *picture = NULL;
     size_t picture_size = 0;
-    meshd_status st = png ? op->run_picture(in, params, out, stats, &picture, &picture_size, run)
-                          : op->run(in, params, out, stats, run);
-    if (st == MESHD_OK && meshd_stats_set_num(stats, "time_total_s", meshd_now() - t0)) {
+    meshd_status st = png ? op->run_picture(in, typed, out, stats, &picture, &picture_size, run)
+                          : op->run(in, typed, out, stats, run);
+    if (st == MESHD_OK) meshd_stats_set_num(stats, "time_total_s", meshd_now() - t0);
+    if (st == MESHD_OK && meshd_stats_status(stats, run)) {
         meshd_mesh_free(*out);
         *out = NULL;
         meshd_free(picture);

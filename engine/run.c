@@ -113,3 +113,23 @@ const char *meshd_status_name(meshd_status st)
     }
     return "unknown";
 }
+
+meshd_run_scope meshd_run_enter(meshd_run *run)
+{
+    if (!run) return (meshd_run_scope){NULL, "", 0, 1};
+    return (meshd_run_scope){run, run->stage, run->stage_lo, run->stage_hi};
+}
+
+void meshd_run_substage(const meshd_run_scope *scope, const char *name, double a, double b)
+{
+    double w = scope->hi - scope->lo;
+    meshd_run_stage(scope->run, name, scope->lo + a * w, scope->lo + b * w);
+}
+
+void meshd_run_leave(const meshd_run_scope *scope)
+{
+    if (!scope->run) return;
+    scope->run->stage = scope->stage;
+    scope->run->stage_lo = scope->lo;
+    scope->run->stage_hi = scope->hi;
+}

@@ -71,6 +71,40 @@ void meshd_run_stage(meshd_run *run, const char *name, double lo, double hi);
  * Returns MESHD_OK, or MESHD_E_CANCELED / MESHD_E_TIMEOUT (also recorded in run). */
 meshd_status meshd_run_poll(meshd_run *run, size_t done, size_t total);
 
+/* ---- progress helpers ----
+ *
+ * A function that splits its caller's stage into sub-stages saves it, enters parts of it,
+ * and gives it back: the caller's progress mapping is as it was, and progress never runs
+ * backwards (leaving does not report the stage's start again). */
+typedef struct meshd_run_scope {
+    meshd_run *run;
+    const char *stage;
+    double lo, hi;
+} meshd_run_scope;
+
+/* Save the caller's current stage ([0, 1] with a NULL run). */
+meshd_run_scope meshd_run_enter(meshd_run *run);
+/* Enter the sub-stage `name` covering the part [a, b] (fractions) of the saved stage. */
+void meshd_run_substage(const meshd_run_scope *scope, const char *name, double a, double b);
+/* Back to the saved stage. */
+void meshd_run_leave(const meshd_run_scope *scope);
+
+/* Progress over several passes whose total work is known up front: each pass adds its
+ * units, so the fraction only grows. Start with {run, 0, total}. */
+typedef struct meshd_run_ticks {
+    meshd_run *run;
+    size_t done, total;
+} meshd_run_ticks;
+
+/* Add n units and poll (meshd_run_poll: canceled / timed out are returned). Polls at 0 and
+ * at the total always do real work, so even a small input sees the cancel flag. */
+static inline meshd_status meshd_run_tick(meshd_run_ticks *t, size_t n)
+{
+    t->done += n;
+    if (t->done > t->total) t->done = t->total;
+    return meshd_run_poll(t->run, t->done, t->total);
+}
+
 /* Monotonic clock in seconds. */
 double meshd_now(void);
 

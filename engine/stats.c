@@ -50,8 +50,12 @@ static meshd_stat *slot(meshd_stats *s, const char *key)
 
 meshd_status meshd_stats_set_num(meshd_stats *s, const char *key, double value)
 {
+    if (!s) return MESHD_OK;
     meshd_stat *e = slot(s, key);
-    if (!e) return MESHD_E_NOMEM;
+    if (!e) {
+        s->failed = true;
+        return MESHD_E_NOMEM;
+    }
     meshd_free(e->text);
     e->text = NULL;
     e->number = value;
@@ -60,11 +64,12 @@ meshd_status meshd_stats_set_num(meshd_stats *s, const char *key, double value)
 
 meshd_status meshd_stats_set_str(meshd_stats *s, const char *key, const char *text)
 {
+    if (!s) return MESHD_OK;
     char *t = dup_str(text);
-    if (!t) return MESHD_E_NOMEM;
-    meshd_stat *e = slot(s, key);
+    meshd_stat *e = t ? slot(s, key) : NULL;
     if (!e) {
         meshd_free(t);
+        s->failed = true;
         return MESHD_E_NOMEM;
     }
     meshd_free(e->text);
@@ -78,4 +83,10 @@ const meshd_stat *meshd_stats_get(const meshd_stats *s, const char *key)
     for (size_t i = 0; i < s->count; i++)
         if (strcmp(s->items[i].key, key) == 0) return &s->items[i];
     return NULL;
+}
+
+meshd_status meshd_stats_status(const meshd_stats *s, meshd_run *run)
+{
+    if (s && s->failed) return meshd_fail(run, MESHD_E_NOMEM, "out of memory for stats");
+    return MESHD_OK;
 }

@@ -5,6 +5,7 @@
 #ifndef MESHD_STATS_H
 #define MESHD_STATS_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "run.h"
@@ -18,14 +19,21 @@ typedef struct meshd_stat {
 typedef struct meshd_stats {
     size_t count, cap;
     meshd_stat *items;
+    bool failed;     /* sticky: a set ran out of memory (the entry is missing) */
 } meshd_stats;
 
 meshd_stats *meshd_stats_create(meshd_run *run);
 void meshd_stats_free(meshd_stats *s);
 
-/* Set key to a number or a string (copied). MESHD_E_NOMEM on failure. */
+/* Set key to a number or a string (copied). s may be NULL (nothing is recorded). An
+ * allocation failure sets s->failed and returns MESHD_E_NOMEM; algorithms set their stats
+ * and leave the check to whoever owns them (meshd_stats_status, called by meshd_op_run),
+ * instead of a branch per entry. */
 meshd_status meshd_stats_set_num(meshd_stats *s, const char *key, double value);
 meshd_status meshd_stats_set_str(meshd_stats *s, const char *key, const char *text);
+
+/* MESHD_OK, or MESHD_E_NOMEM recorded in run when a set failed ("out of memory for stats"). */
+meshd_status meshd_stats_status(const meshd_stats *s, meshd_run *run);
 
 /* The entry of that key, or NULL. */
 const meshd_stat *meshd_stats_get(const meshd_stats *s, const char *key);

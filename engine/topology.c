@@ -18,15 +18,8 @@ typedef struct ctx {
     const meshd_mesh *m;
     const meshd_halfedge *he;
     meshd_run *run;
-    size_t done, total;   /* progress over the passes after the half-edge build */
+    meshd_run_ticks ticks;   /* progress over the passes after the half-edge build */
 } ctx;
-
-static meshd_status tick(ctx *c, size_t n)
-{
-    c->done += n;
-    if (c->done > c->total) c->done = c->total;
-    return meshd_run_poll(c->run, c->done, c->total);
-}
 
 static inline size_t next_he(size_t h) { return h - h % 3 + (h % 3 + 1) % 3; }
 
@@ -136,113 +129,148 @@ void meshd_topology_free(meshd_topology *t)
     meshd_free(t);
 }
 
-meshd_topology *meshd_topology_compute(const meshd_mesh *m, meshd_run *run)
+/* The state of one computation: the facts being filled, the connectivity, and every
+ * temporary, all freed by work_free. */
+typedef struct work {
+    ctx c;                      /* mesh, half-edges, progress */
+    meshd_topology *t;
+    uint32_t *vdeg;             /* per vertex: faces around it */
+    int32_t *vface;             /* per vertex: one of its faces */
+    uint8_t *flag;              /* per vertex: non-manifold */
+    int32_t *comp;              /* per vertex: its component, -1 in no face */
+    uint8_t *rank;              /* union-find */
+    int32_t *lab;
+    long *cv, *ce, *cf, *cb;    /* per component: vertices, edges, faces, boundary loops */
+    uint8_t *ori;               /* per face: orientation flag (2: not reached) */
+    int32_t *queue;
+    uint32_t *bstart, *bcur;    /* boundary half-edges per vertex (CSR) */
+    int32_t *bhe;
+    uint8_t *used;              /* per edge: walked */
+} work;
+
+static void work_free(work *w)
 {
-    meshd_status st = MESHD_OK;
-    const size_t nv = m->vertex_count, nf = m->face_count, nh = 3 * nf;
-    const int32_t *fv = m->faces;
-    meshd_halfedge *he = NULL;
-    uint32_t *vdeg = NULL, *bstart = NULL, *bcur = NULL;
-    int32_t *vface = NULL, *comp = NULL, *lab = NULL, *queue = NULL, *bhe = NULL;
-    uint8_t *flag = NULL, *rank = NULL, *ori = NULL, *used = NULL;
-    long *cv = NULL, *ce = NULL, *cf = NULL, *cb = NULL;
+    meshd_halfedge_free((meshd_halfedge *)w->c.he);
+    meshd_topology_free(w->t);
+    meshd_free(w->vdeg), meshd_free(w->vface), meshd_free(w->flag);
+    meshd_free(w->comp), meshd_free(w->rank), meshd_free(w->lab);
+    meshd_free(w->cv), meshd_free(w->ce), meshd_free(w->cf), meshd_free(w->cb);
+    meshd_free(w->ori), meshd_free(w->queue);
+    meshd_free(w->bstart), meshd_free(w->bcur), meshd_free(w->bhe), meshd_free(w->used);
+}
 
-    /* the half-edge build takes the first half of the caller's stage, the rest the second */
-    double lo = run ? run->stage_lo : 0, hi = run ? run->stage_hi : 1, mid = lo + 0.5 * (hi - lo);
-    const char *stage = run ? run->stage : "";
+static meshd_status nomem(const work *w)
+{
+    return meshd_fail(w->c.run, MESHD_E_NOMEM, "topology: out of memory for %zu vertices, %zu faces",
+                      w->c.m->vertex_count, w->c.m->face_count);
+}
 
-    meshd_topology *t = meshd_calloc(1, sizeof *t);
-    if (!t) goto nomem;
-    t->vertices = nv;
-    t->faces = nf;
-    meshd_mesh_bbox(m, t->bbox_min, t->bbox_max);
-
-    meshd_run_stage(run, stage, lo, mid);
-    he = meshd_halfedge_build(m, run);
-    if (!he) goto fail;
-    meshd_run_stage(run, stage, mid, hi);
-    const size_t ne = he->edge_count;
-    t->edges = ne;
-    t->euler_characteristic = (long)nv - (long)ne + (long)nf;
-    ctx c = {m, he, run, 0, 3 * nh + ne + 3 * nv + 4 * nf};
-
-    vdeg = meshd_calloc(nv ? nv : 1, sizeof *vdeg);
-    vface = meshd_malloc_array(nv, sizeof *vface);
-    flag = meshd_calloc(nv ? nv : 1, 1);
-    if (!vdeg || !vface || !flag) goto nomem;
-
+/* Faces per vertex, and one face of each. */
+static meshd_status count_vertex_faces(work *w)
+{
+    const meshd_mesh *m = w->c.m;
+    size_t nv = m->vertex_count, nh = 3 * m->face_count;
+    w->vdeg = meshd_calloc(nv ? nv : 1, sizeof *w->vdeg);
+    w->vface = meshd_malloc_array(nv, sizeof *w->vface);
+    if (!w->vdeg || !w->vface) return nomem(w);
     for (size_t h = 0; h < nh; h++)
-        if (vdeg[fv[h]]++ == 0) vface[fv[h]] = (int32_t)(h / 3);
-    if ((st = tick(&c, nh)) != MESHD_OK) goto fail;
+        if (w->vdeg[m->faces[h]]++ == 0) w->vface[m->faces[h]] = (int32_t)(h / 3);
+    return meshd_run_tick(&w->c.ticks, nh);
+}
 
-    /* non-manifold edges, then vertices: on such an edge, or more than one fan */
-    for (size_t e = 0; e < ne; e++) {
+/* Non-manifold edges, then vertices: on such an edge, or more than one fan. */
+static meshd_status find_nonmanifold(work *w)
+{
+    const meshd_halfedge *he = w->c.he;
+    size_t nv = w->c.m->vertex_count;
+    meshd_topology *t = w->t;
+    meshd_status st;
+    if (!(w->flag = meshd_calloc(nv ? nv : 1, 1))) return nomem(w);
+    for (size_t e = 0; e < he->edge_count; e++) {
         if (he->edge_faces[e] > 2) {
             t->nonmanifold_edges++;
-            flag[he->edge_vertices[2 * e]] = 1;
-            flag[he->edge_vertices[2 * e + 1]] = 1;
+            w->flag[he->edge_vertices[2 * e]] = 1;
+            w->flag[he->edge_vertices[2 * e + 1]] = 1;
         }
     }
-    if ((st = tick(&c, ne)) != MESHD_OK) goto fail;
+    if ((st = meshd_run_tick(&w->c.ticks, he->edge_count))) return st;
     for (size_t v = 0; v < nv; v++) {
-        if (vdeg[v] && !flag[v] && fan_size(&c, (int32_t)v, (size_t)vface[v], vdeg[v]) < vdeg[v])
-            flag[v] = 1;
-        t->nonmanifold_vertices += flag[v];
-        if ((st = tick(&c, 1)) != MESHD_OK) goto fail;
+        if (w->vdeg[v] && !w->flag[v] && fan_size(&w->c, (int32_t)v, (size_t)w->vface[v], w->vdeg[v]) < w->vdeg[v])
+            w->flag[v] = 1;
+        t->nonmanifold_vertices += w->flag[v];
+        if ((st = meshd_run_tick(&w->c.ticks, 1))) return st;
     }
-    meshd_free(flag);
-    flag = NULL;
+    return MESHD_OK;
+}
 
+static meshd_status count_degenerate(work *w)
+{
+    const meshd_mesh *m = w->c.m;
+    const int32_t *fv = m->faces;
     const double *p = m->positions;
-    for (size_t f = 0; f < nf; f++) {
-        if (degenerate(p + 3 * (size_t)fv[3 * f], p + 3 * (size_t)fv[3 * f + 1],
-                       p + 3 * (size_t)fv[3 * f + 2]))
-            t->degenerate_faces++;
-        if ((st = tick(&c, 1)) != MESHD_OK) goto fail;
+    for (size_t f = 0; f < m->face_count; f++) {
+        if (degenerate(p + 3 * (size_t)fv[3 * f], p + 3 * (size_t)fv[3 * f + 1], p + 3 * (size_t)fv[3 * f + 2]))
+            w->t->degenerate_faces++;
+        meshd_status st = meshd_run_tick(&w->c.ticks, 1);
+        if (st) return st;
     }
+    return MESHD_OK;
+}
 
-    /* components: union-find over the vertices of each face, labelled by first face */
-    comp = meshd_malloc_array(nv, sizeof *comp);
-    rank = meshd_calloc(nv ? nv : 1, 1);
-    lab = meshd_malloc_array(nv, sizeof *lab);
-    if (!comp || !rank || !lab) goto nomem;
+/* Components: union-find over the vertices of each face, labelled by first face; then the
+ * vertices, edges and faces of each. */
+static meshd_status label_components(work *w)
+{
+    const meshd_mesh *m = w->c.m;
+    const int32_t *fv = m->faces;
+    size_t nv = m->vertex_count, nf = m->face_count;
+    meshd_topology *t = w->t;
+    int32_t *comp = w->comp = meshd_malloc_array(nv, sizeof *w->comp);
+    w->rank = meshd_calloc(nv ? nv : 1, 1);
+    int32_t *lab = w->lab = meshd_malloc_array(nv, sizeof *w->lab);
+    if (!comp || !w->rank || !lab) return nomem(w);
+    meshd_status st;
     for (size_t v = 0; v < nv; v++) {
         comp[v] = (int32_t)v;
         lab[v] = -1;
     }
     for (size_t f = 0; f < nf; f++) {
-        unite(comp, rank, fv[3 * f], fv[3 * f + 1]);
-        unite(comp, rank, fv[3 * f], fv[3 * f + 2]);
-        if ((st = tick(&c, 1)) != MESHD_OK) goto fail;
+        unite(comp, w->rank, fv[3 * f], fv[3 * f + 1]);
+        unite(comp, w->rank, fv[3 * f], fv[3 * f + 2]);
+        if ((st = meshd_run_tick(&w->c.ticks, 1))) return st;
     }
-    meshd_free(rank);
-    rank = NULL;
     for (size_t v = 0; v < nv; v++) comp[v] = find(comp, (int32_t)v);   /* all roots now */
     for (size_t f = 0; f < nf; f++) {
         int32_t r = comp[fv[3 * f]];
         if (lab[r] < 0) lab[r] = (int32_t)t->components++;
     }
-    for (size_t v = 0; v < nv; v++) comp[v] = vdeg[v] ? lab[comp[v]] : -1;
-    meshd_free(lab);
-    lab = NULL;
-    if ((st = tick(&c, 2 * nv + nf)) != MESHD_OK) goto fail;
+    for (size_t v = 0; v < nv; v++) comp[v] = w->vdeg[v] ? lab[comp[v]] : -1;
+    if ((st = meshd_run_tick(&w->c.ticks, 2 * nv + nf))) return st;
 
-    const size_t nc = t->components;
-    cv = meshd_calloc(nc ? nc : 1, sizeof *cv);
-    ce = meshd_calloc(nc ? nc : 1, sizeof *ce);
-    cf = meshd_calloc(nc ? nc : 1, sizeof *cf);
-    cb = meshd_calloc(nc ? nc : 1, sizeof *cb);
-    if (!cv || !ce || !cf || !cb) goto nomem;
+    size_t nc = t->components ? t->components : 1;
+    w->cv = meshd_calloc(nc, sizeof *w->cv);
+    w->ce = meshd_calloc(nc, sizeof *w->ce);
+    w->cf = meshd_calloc(nc, sizeof *w->cf);
+    w->cb = meshd_calloc(nc, sizeof *w->cb);
+    if (!w->cv || !w->ce || !w->cf || !w->cb) return nomem(w);
     for (size_t v = 0; v < nv; v++)
-        if (comp[v] >= 0) cv[comp[v]]++;
-    for (size_t e = 0; e < ne; e++) ce[comp[he->edge_vertices[2 * e]]]++;
-    for (size_t f = 0; f < nf; f++) cf[comp[fv[3 * f]]]++;
+        if (comp[v] >= 0) w->cv[comp[v]]++;
+    for (size_t e = 0; e < w->c.he->edge_count; e++) w->ce[comp[w->c.he->edge_vertices[2 * e]]]++;
+    for (size_t f = 0; f < nf; f++) w->cf[comp[fv[3 * f]]]++;
+    return MESHD_OK;
+}
 
-    /* orientability: BFS over faces through two-face edges; a twin running the same way
-     * as its half-edge means the two faces must have opposite orientation flags */
-    ori = meshd_malloc_array(nf, 1);
-    queue = meshd_malloc_array(nf, sizeof *queue);
-    if (!ori || !queue) goto nomem;
+/* Orientability: BFS over faces through two-face edges; a twin running the same way as its
+ * half-edge means the two faces must have opposite orientation flags. */
+static meshd_status check_orientation(work *w)
+{
+    const int32_t *fv = w->c.m->faces;
+    const meshd_halfedge *he = w->c.he;
+    size_t nf = w->c.m->face_count;
+    meshd_topology *t = w->t;
+    uint8_t *ori = w->ori = meshd_malloc_array(nf, 1);
+    int32_t *queue = w->queue = meshd_malloc_array(nf, sizeof *w->queue);
+    if (!ori || !queue) return nomem(w);
     memset(ori, 2, nf);
     t->orientable = true;
     for (size_t s = 0; s < nf; s++) {
@@ -265,133 +293,160 @@ meshd_topology *meshd_topology_compute(const meshd_mesh *m, meshd_run *run)
                     t->orientable = false;
                 }
             }
-            if ((st = tick(&c, 1)) != MESHD_OK) goto fail;
+            meshd_status st = meshd_run_tick(&w->c.ticks, 1);
+            if (st) return st;
         }
     }
-    meshd_free(ori);
-    ori = NULL;
-    meshd_free(queue);
-    queue = NULL;
+    return MESHD_OK;
+}
 
-    /* boundary loops */
-    size_t nb = 0;
-    for (size_t e = 0; e < ne; e++) nb += he->edge_faces[e] == 1;
+/* Boundary half-edges per vertex (CSR), in half-edge order = edge id order. */
+static meshd_status index_boundary(work *w, size_t nb)
+{
+    const int32_t *fv = w->c.m->faces;
+    const meshd_halfedge *he = w->c.he;
+    size_t nv = w->c.m->vertex_count, nh = 3 * w->c.m->face_count;
+    meshd_topology *t = w->t;
     t->loop_start = meshd_malloc_array(nb + 1, sizeof *t->loop_start);
     t->loop_vertices = meshd_malloc_array(2 * nb, sizeof *t->loop_vertices);
-    bstart = meshd_calloc(nv + 1, sizeof *bstart);
-    bcur = meshd_malloc_array(nv + 1, sizeof *bcur);
-    bhe = meshd_malloc_array(2 * nb, sizeof *bhe);
-    used = meshd_calloc(ne ? ne : 1, 1);
-    if (!t->loop_start || !t->loop_vertices || !bstart || !bcur || !bhe || !used) goto nomem;
-
-    /* boundary half-edges per vertex (CSR), in half-edge order = edge id order */
+    w->bstart = meshd_calloc(nv + 1, sizeof *w->bstart);
+    w->bcur = meshd_malloc_array(nv + 1, sizeof *w->bcur);
+    w->bhe = meshd_malloc_array(2 * nb, sizeof *w->bhe);
+    w->used = meshd_calloc(he->edge_count ? he->edge_count : 1, 1);
+    if (!t->loop_start || !t->loop_vertices || !w->bstart || !w->bcur || !w->bhe || !w->used)
+        return nomem(w);
     for (size_t h = 0; h < nh; h++) {
         if (he->edge_faces[he->edge[h]] != 1) continue;
-        bstart[fv[h] + 1]++;
-        bstart[fv[next_he(h)] + 1]++;
+        w->bstart[fv[h] + 1]++;
+        w->bstart[fv[next_he(h)] + 1]++;
     }
-    for (size_t v = 0; v < nv; v++) bstart[v + 1] += bstart[v];
-    memcpy(bcur, bstart, (nv + 1) * sizeof *bcur);
+    for (size_t v = 0; v < nv; v++) w->bstart[v + 1] += w->bstart[v];
+    memcpy(w->bcur, w->bstart, (nv + 1) * sizeof *w->bcur);
     for (size_t h = 0; h < nh; h++) {
         if (he->edge_faces[he->edge[h]] != 1) continue;
-        bhe[bcur[fv[h]]++] = (int32_t)h;
-        bhe[bcur[fv[next_he(h)]]++] = (int32_t)h;
+        w->bhe[w->bcur[fv[h]]++] = (int32_t)h;
+        w->bhe[w->bcur[fv[next_he(h)]]++] = (int32_t)h;
     }
-    memcpy(bcur, bstart, (nv + 1) * sizeof *bcur);   /* now: first maybe-unused entry */
-    if ((st = tick(&c, nh)) != MESHD_OK) goto fail;
+    memcpy(w->bcur, w->bstart, (nv + 1) * sizeof *w->bcur);   /* now: first maybe-unused entry */
+    return meshd_run_tick(&w->c.ticks, nh);
+}
 
-    int32_t *lv = t->loop_vertices;
+/* The boundary loop through boundary half-edge hs, appended to the loop vertices. */
+static void walk_loop(work *w, size_t hs, size_t *nlv)
+{
+    const int32_t *fv = w->c.m->faces;
+    const meshd_halfedge *he = w->c.he;
+    int32_t *lv = w->t->loop_vertices;
+    uint8_t *used = w->used;
+    const size_t s0 = *nlv;
+    const int32_t a = fv[hs];
+    int32_t v = fv[next_he(hs)];
+    size_t prev = hs;
+    bool closed = false;
+    size_t fwd_len = 0;
+    used[he->edge[hs]] = 1;
+    lv[(*nlv)++] = a;
+    /* forward, then (only if the walk got stuck) backward from a */
+    for (int dir = 0; dir < 2 && !closed; dir++) {
+        if (dir == 1) {
+            prev = hs;
+            v = a;
+        }
+        for (;;) {
+            long r = turn(&w->c, prev, v, w->vdeg[v]);
+            if (dir == 0 && v == a && (r < 0 || used[he->edge[r]])) {
+                closed = true;
+                break;
+            }
+            if (dir == 0) lv[(*nlv)++] = v;
+            long nx = r >= 0 && !used[he->edge[r]] ? r : -1;
+            if (nx < 0) {
+                while (w->bcur[v] < w->bstart[v + 1] && used[he->edge[w->bhe[w->bcur[v]]]]) w->bcur[v]++;
+                if (w->bcur[v] < w->bstart[v + 1]) nx = w->bhe[w->bcur[v]];
+            }
+            if (nx < 0) break;
+            used[he->edge[nx]] = 1;
+            v = fv[nx] == v ? fv[next_he((size_t)nx)] : fv[nx];
+            prev = (size_t)nx;
+            if (dir == 1) lv[(*nlv)++] = v;
+        }
+        if (dir == 0) fwd_len = *nlv - s0;
+    }
+    if (!closed) {   /* [a .. end][backward from a] -> [backward reversed][a .. end] */
+        reverse(lv + s0, *nlv - s0);
+        reverse(lv + *nlv - fwd_len, fwd_len);
+    }
+}
+
+/* Boundary loops, counted per component too. */
+static meshd_status walk_boundary(work *w)
+{
+    const int32_t *fv = w->c.m->faces;
+    const meshd_halfedge *he = w->c.he;
+    size_t nh = 3 * w->c.m->face_count, nb = 0;
+    meshd_topology *t = w->t;
+    meshd_status st;
+    for (size_t e = 0; e < he->edge_count; e++) nb += he->edge_faces[e] == 1;
+    if ((st = index_boundary(w, nb))) return st;
     size_t nlv = 0, nloops = 0;
     t->loop_start[0] = 0;
     for (size_t hs = 0; hs < nh; hs++) {
-        if ((st = tick(&c, 1)) != MESHD_OK) goto fail;
-        if (he->edge_faces[he->edge[hs]] != 1 || used[he->edge[hs]]) continue;
-        const size_t s0 = nlv;
-        const int32_t a = fv[hs];
-        int32_t v = fv[next_he(hs)];
-        size_t prev = hs;
-        bool closed = false;
-        size_t fwd_len = 0;
-        used[he->edge[hs]] = 1;
-        lv[nlv++] = a;
-        /* forward, then (only if the walk got stuck) backward from a */
-        for (int dir = 0; dir < 2 && !closed; dir++) {
-            if (dir == 1) {
-                prev = hs;
-                v = a;
-            }
-            for (;;) {
-                long r = turn(&c, prev, v, vdeg[v]);
-                if (dir == 0 && v == a && (r < 0 || used[he->edge[r]])) {
-                    closed = true;
-                    break;
-                }
-                if (dir == 0) lv[nlv++] = v;
-                long nx = r >= 0 && !used[he->edge[r]] ? r : -1;
-                if (nx < 0) {
-                    while (bcur[v] < bstart[v + 1] && used[he->edge[bhe[bcur[v]]]]) bcur[v]++;
-                    if (bcur[v] < bstart[v + 1]) nx = bhe[bcur[v]];
-                }
-                if (nx < 0) break;
-                used[he->edge[nx]] = 1;
-                v = fv[nx] == v ? fv[next_he((size_t)nx)] : fv[nx];
-                prev = (size_t)nx;
-                if (dir == 1) lv[nlv++] = v;
-            }
-            if (dir == 0) fwd_len = nlv - s0;
-        }
-        if (!closed) {   /* [a .. end][backward from a] -> [backward reversed][a .. end] */
-            reverse(lv + s0, nlv - s0);
-            reverse(lv + nlv - fwd_len, fwd_len);
-        }
+        if ((st = meshd_run_tick(&w->c.ticks, 1))) return st;
+        if (he->edge_faces[he->edge[hs]] != 1 || w->used[he->edge[hs]]) continue;
+        walk_loop(w, hs, &nlv);
         t->loop_start[++nloops] = nlv;
-        cb[comp[a]]++;
+        w->cb[w->comp[fv[hs]]]++;
     }
     t->boundary_loops = nloops;
-
-    /* genus: sum over components of (2 - chi_i - b_i) / 2, manifold and orientable only */
-    t->genus_defined = t->nonmanifold_edges == 0 && t->nonmanifold_vertices == 0 && t->orientable;
-    if (t->genus_defined) {
-        for (size_t i = 0; i < nc; i++) t->genus += (2 - (cv[i] - ce[i] + cf[i]) - cb[i]) / 2;
-    }
-
-    if ((st = tick(&c, c.total)) != MESHD_OK) goto fail;
-
     /* give back the unused tails; a failed shrink keeps the larger, still valid block */
     size_t *ls = meshd_realloc(t->loop_start, (nloops + 1) * sizeof *ls);
     if (ls) t->loop_start = ls;
     int32_t *lvs = meshd_realloc(t->loop_vertices, (nlv ? nlv : 1) * sizeof *lvs);
     if (lvs) t->loop_vertices = lvs;
-    goto done;
+    return MESHD_OK;
+}
 
-nomem:
-    st = meshd_fail(run, MESHD_E_NOMEM, "topology: out of memory for %zu vertices, %zu faces",
-                    nv, nf);
-fail:
-    meshd_topology_free(t);
-    t = NULL;
-done:
-    if (run) {   /* back to the caller's stage, without reporting progress backwards */
-        run->stage = stage;
-        run->stage_lo = lo;
-        run->stage_hi = hi;
+/* Genus: the sum over components of (2 - chi_i - b_i) / 2, manifold and orientable only. */
+static void count_genus(work *w)
+{
+    meshd_topology *t = w->t;
+    t->genus_defined = t->nonmanifold_edges == 0 && t->nonmanifold_vertices == 0 && t->orientable;
+    if (!t->genus_defined) return;
+    for (size_t i = 0; i < t->components; i++)
+        t->genus += (2 - (w->cv[i] - w->ce[i] + w->cf[i]) - w->cb[i]) / 2;
+}
+
+meshd_status meshd_topology_compute(const meshd_mesh *m, meshd_topology **out, meshd_run *run)
+{
+    const size_t nv = m->vertex_count, nf = m->face_count, nh = 3 * nf;
+    work w = {.c = {.m = m, .run = run}};
+    meshd_status st = MESHD_OK;
+    /* the half-edge build takes the first half of the caller's stage, the passes the rest */
+    meshd_run_scope scope = meshd_run_enter(run);
+    if (!(w.t = meshd_calloc(1, sizeof *w.t))) {
+        st = nomem(&w);
+        goto done;
     }
-    meshd_halfedge_free(he);
-    meshd_free(vdeg);
-    meshd_free(vface);
-    meshd_free(flag);
-    meshd_free(comp);
-    meshd_free(lab);
-    meshd_free(rank);
-    meshd_free(ori);
-    meshd_free(queue);
-    meshd_free(bstart);
-    meshd_free(bcur);
-    meshd_free(bhe);
-    meshd_free(used);
-    meshd_free(cv);
-    meshd_free(ce);
-    meshd_free(cf);
-    meshd_free(cb);
-    return t;
+    w.t->vertices = nv;
+    w.t->faces = nf;
+    meshd_mesh_bbox(m, w.t->bbox_min, w.t->bbox_max);
+    meshd_halfedge *he = NULL;
+    meshd_run_substage(&scope, scope.stage, 0, 0.5);
+    if ((st = meshd_halfedge_build(m, &he, run))) goto done;
+    meshd_run_substage(&scope, scope.stage, 0.5, 1);
+    w.c.he = he;
+    w.c.ticks = (meshd_run_ticks){run, 0, 3 * nh + he->edge_count + 3 * nv + 4 * nf};
+    w.t->edges = he->edge_count;
+    w.t->euler_characteristic = (long)nv - (long)he->edge_count + (long)nf;
+    if ((st = count_vertex_faces(&w)) || (st = find_nonmanifold(&w)) || (st = count_degenerate(&w)) ||
+        (st = label_components(&w)) || (st = check_orientation(&w)) || (st = walk_boundary(&w)))
+        goto done;
+    count_genus(&w);
+    if ((st = meshd_run_tick(&w.c.ticks, w.c.ticks.total))) goto done;
+    *out = w.t;
+    w.t = NULL;
+done:
+    meshd_run_leave(&scope);
+    work_free(&w);
+    return st;
 }

@@ -57,10 +57,11 @@ typedef struct meshd_topology {
  * peak extra memory about 110 bytes per vertex). Progress is reported within the caller's
  * current stage, which is left as it was.
  * pre: any triangle mesh; indices are checked.
- * Returns a new meshd_topology (free with meshd_topology_free), or NULL with
- * MESHD_E_INPUT (index out of range or repeated in a face, naming the face),
- * MESHD_E_LIMIT, MESHD_E_NOMEM, MESHD_E_CANCELED or MESHD_E_TIMEOUT in run. */
-meshd_topology *meshd_topology_compute(const meshd_mesh *m, meshd_run *run);
+ * out: a new meshd_topology (free with meshd_topology_free), set only on success.
+ * Returns MESHD_OK, MESHD_E_INPUT (index out of range or repeated in a face, naming the
+ * face), MESHD_E_LIMIT, MESHD_E_NOMEM, MESHD_E_CANCELED or MESHD_E_TIMEOUT. */
+meshd_status meshd_topology_compute(const meshd_mesh *m, meshd_topology **out, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* Free t and its loop arrays; NULL does nothing. */
 void meshd_topology_free(meshd_topology *t);

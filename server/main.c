@@ -259,8 +259,8 @@ static int cmd_info(int argc, char **argv)
     meshd_run_init(&run);
     meshd_mesh *m = NULL;
     if (read_input(argv[1], format, &m, &run)) return report(argv[1], &run);
-    meshd_topology *t = meshd_topology_compute(m, &run);
-    if (!t) {
+    meshd_topology *t = NULL;
+    if (meshd_topology_compute(m, &t, &run)) {
         meshd_mesh_free(m);
         return report(argv[1], &run);
     }

@@ -305,7 +305,7 @@ void store_free(struct store *s)
 }
 
 /* {"position": 0, ..., "vertex_id": N}: the Draco unique id of each attribute a format=drc
- * answer carries (engine/draco.h), for decoders that fetch attributes by id. */
+ * answer carries (engine/io/draco.h), for decoders that fetch attributes by id. */
 static void add_draco_attributes(cJSON *facts, const meshd_mesh *mesh)
 {
     cJSON *o = cJSON_AddObjectToObject(facts, "draco_attributes");
@@ -319,8 +319,8 @@ static void add_draco_attributes(cJSON *facts, const meshd_mesh *mesh)
 struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format, size_t bytes,
                          const char *source_job, meshd_run *run)
 {
-    meshd_topology *t = meshd_topology_compute(mesh, run);
-    cJSON *facts = t ? facts_json(mesh, t) : NULL;
+    meshd_topology *t = NULL;
+    cJSON *facts = meshd_topology_compute(mesh, &t, run) == MESHD_OK ? facts_json(mesh, t) : NULL;
     meshd_topology_free(t);
     cJSON *fields = facts ? cJSON_AddArrayToObject(facts, "fields") : NULL;
     for (size_t i = 0; fields && i < mesh->vertex_fields.count; i++)

@@ -15,10 +15,11 @@
 static const char *const method_names[] = {"cotan", "fit", NULL};
 
 static const meshd_param_decl curvature_params[] = {
-    {"method", MESHD_PARAM_ENUM, MESHD_CURVATURE_FIT, 0, 0, method_names,
+    {"method", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_curvature_params, method),
+     MESHD_CURVATURE_FIT, 0, 0, method_names,
      "cotan: Meyer et al. 2002 discrete operators; fit: cubic jet fit, accurate on irregular "
      "triangulations such as scans"},
-    {"fit_rings", MESHD_PARAM_INT, 2, 1, 4, NULL,
+    {"fit_rings", MESHD_PARAM_INT, MESHD_PARAM_AT(meshd_curvature_params, fit_rings), 2, 1, 4, NULL,
      "neighbourhood of the jet fit in rings of neighbours (grown until it holds enough "
      "points to fit)"},
 };
@@ -35,14 +36,10 @@ static const meshd_field_decl curvature_fields[] = {
     {"is_boundary", 1, "1 on a boundary vertex (an edge with one face), else 0"},
 };
 
-static meshd_status run_op(const meshd_mesh *in, const meshd_params *params, meshd_mesh **out,
+static meshd_status run_op(const meshd_mesh *in, const void *params, meshd_mesh **out,
                            meshd_stats *stats, meshd_run *run)
 {
-    meshd_curvature_params p = {
-        .method = (meshd_curvature_method)meshd_params_get(params, "method"),
-        .fit_rings = (unsigned)meshd_params_get(params, "fit_rings"),
-    };
-    return meshd_curvature(in, &p, out, stats, run);
+    return meshd_curvature(in, params, out, stats, run);
 }
 
 const meshd_op meshd_op_curvature = {
@@ -50,16 +47,11 @@ const meshd_op meshd_op_curvature = {
     .summary = "normals, vertex areas, mean, Gaussian and principal curvatures and directions",
     .params = curvature_params,
     .param_count = sizeof curvature_params / sizeof curvature_params[0],
+    .params_size = sizeof(meshd_curvature_params),
     .fields = curvature_fields,
     .field_count = sizeof curvature_fields / sizeof curvature_fields[0],
     .run = run_op,
 };
-
-void meshd_curvature_params_init(meshd_curvature_params *p)
-{
-    p->method = (meshd_curvature_method)curvature_params[0].def;
-    p->fit_rings = (unsigned)curvature_params[1].def;
-}
 
 /* ---- small dense algebra ---- */
 
@@ -266,7 +258,8 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
         meshd_curvature_params_init(&defaults);
         p = &defaults;
     }
-    meshd_status st = MESHD_OK;
+    meshd_status st = meshd_op_validate(&meshd_op_curvature, p, run);
+    if (st) return st;
     meshd_adjacency *adj = NULL;
     int32_t *stamp = NULL;
     size_t nv = in->vertex_count;
@@ -299,11 +292,9 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
     if ((st = meshd_run_poll(run, 1, 1))) goto done;
 
     meshd_run_stage(run, "adjacency", 0.2, 0.3);
-    adj = meshd_adjacency_build(m, run);
-    stamp = meshd_malloc_array(nv, sizeof(int32_t));
-    if (!adj || !stamp) {
-        st = adj ? meshd_fail(run, MESHD_E_NOMEM, "curvature: out of memory") : run->status;
-        if (st == MESHD_OK) st = MESHD_E_NOMEM;
+    if ((st = meshd_adjacency_build(m, &adj, run))) goto done;
+    if (!(stamp = meshd_malloc_array(nv, sizeof(int32_t)))) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "curvature: out of memory");
         goto done;
     }
     memset(stamp, 0xff, nv * sizeof(int32_t));

@@ -42,8 +42,14 @@ typedef struct meshd_curvature_params {
     unsigned fit_rings;   /* rings of neighbours the fit uses, 1..4 */
 } meshd_curvature_params;
 
+/* The operation table entry "curvature". */
+extern const meshd_op meshd_op_curvature;
+
 /* Defaults (those of the operation table). */
-void meshd_curvature_params_init(meshd_curvature_params *p);
+static inline void meshd_curvature_params_init(meshd_curvature_params *p)
+{
+    meshd_op_defaults(&meshd_op_curvature, p);
+}
 
 /* Compute the curvature fields of `in` into a copy of it.
  * pre: valid triangle mesh with at least one face.
@@ -56,8 +62,5 @@ void meshd_curvature_params_init(meshd_curvature_params *p);
  * untouched. */
 meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params *p,
                              meshd_mesh **out, meshd_stats *stats, meshd_run *run);
-
-/* The operation table entry "curvature". */
-extern const meshd_op meshd_op_curvature;
 
 #endif

@@ -41,7 +41,7 @@
  *                vertex_count entries: the input vertex of each output vertex.
  * seam_edges:    may be NULL; receives the number of interior input edges cut (each is
  *                two boundary edges of the output).
- * Returns a new mesh (meshd_mesh_free) with:
+ * out:           receives a new mesh (meshd_mesh_free) with:
  * - faces in the input order, face f with the input face f's corners in the same order,
  *   each corner's index replaced by its wedge's vertex;
  * - vertices 0 .. in->vertex_count - 1 the input vertices in order (each keeps the wedge
@@ -49,14 +49,14 @@
  *   lowest corner of the wedge; a disk comes back unchanged with the identity map;
  * - positions and every vertex field copied from the source vertex, face fields copied,
  *   texture coordinates dropped, the reader's counts kept.
- * On failure returns NULL (*source_vertex and *seam_edges untouched, nothing allocated)
- * with MESHD_E_TOPOLOGY and a message saying what the mesh is (no faces, a vertex in no
+ * Returns MESHD_OK; on failure (*out, *source_vertex and *seam_edges untouched, nothing
+ * allocated) MESHD_E_TOPOLOGY and a message saying what the mesh is (no faces, a vertex in no
  * face, N components, N non-manifold edges, N non-manifold vertices, not orientable),
  * MESHD_E_INPUT (bad index, from the half-edge build; a coordinate not finite),
  * MESHD_E_LIMIT, MESHD_E_NOMEM, or
  * MESHD_E_CANCELED / MESHD_E_TIMEOUT (polled within the caller's stage, which is left as
  * it was). */
-meshd_mesh *meshd_cut_to_disk(const meshd_mesh *in, int32_t **source_vertex,
-                              size_t *seam_edges, meshd_run *run);
+meshd_status meshd_cut_to_disk(const meshd_mesh *in, meshd_mesh **out, int32_t **source_vertex,
+                               size_t *seam_edges, meshd_run *run) __attribute__((warn_unused_result));
 
 #endif

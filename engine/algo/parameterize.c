@@ -19,24 +19,31 @@ static const char *const cut_names[] = {"auto", "none", NULL};
 static const char *const pinning_names[] = {"farthest", "free", NULL};
 
 static const meshd_param_decl param_params[] = {
-    {"method", MESHD_PARAM_ENUM, MESHD_PARAM_LSCM, 0, 0, method_names,
+    {"method", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_param_params, method),
+     MESHD_PARAM_LSCM, 0, 0, method_names,
      "tutte (uniform weights), shape_preserving (Floater 1997), mean_value (Floater 2003), "
      "harmonic (cotan): boundary fixed on a circle or square; lscm: free boundary, conformal "
      "(Levy et al. 2002)"},
-    {"boundary", MESHD_PARAM_ENUM, MESHD_BOUNDARY_CIRCLE, 0, 0, boundary_names,
+    {"boundary", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_param_params, boundary),
+     MESHD_BOUNDARY_CIRCLE, 0, 0, boundary_names,
      "fixed-boundary methods: the boundary loop on the unit circle or square, by arc length"},
-    {"cut", MESHD_PARAM_ENUM, MESHD_CUT_AUTO, 0, 0, cut_names,
+    {"cut", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_param_params, cut),
+     MESHD_CUT_AUTO, 0, 0, cut_names,
      "auto: cut a closed or multiply-bounded surface into a disk along a short seam; "
      "none: refuse anything that is not a disk"},
-    {"pinning", MESHD_PARAM_ENUM, MESHD_PINNING_FARTHEST, 0, 0, pinning_names,
+    {"pinning", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_param_params, pinning),
+     MESHD_PINNING_FARTHEST, 0, 0, pinning_names,
      "lscm: farthest = the two boundary vertices farthest apart pinned (classic LSCM); free = "
      "no pins, the energy normalized over the boundary (Mullen et al. 2008; on a planar or "
      "developable disk any conformal map has zero energy, so it need not be a similarity)"},
-    {"pin_a", MESHD_PARAM_INT, -1, -1, INT32_MAX, NULL,
+    {"pin_a", MESHD_PARAM_INT, MESHD_PARAM_AT(meshd_param_params, pin_a),
+     -1, -1, INT32_MAX, NULL,
      "lscm: first pinned vertex (input index), overriding pinning; -1 = none"},
-    {"pin_b", MESHD_PARAM_INT, -1, -1, INT32_MAX, NULL,
+    {"pin_b", MESHD_PARAM_INT, MESHD_PARAM_AT(meshd_param_params, pin_b),
+     -1, -1, INT32_MAX, NULL,
      "lscm: second pinned vertex (input index), given with pin_a"},
-    {"repair_flips", MESHD_PARAM_BOOL, 1, 0, 0, NULL,
+    {"repair_flips", MESHD_PARAM_BOOL, MESHD_PARAM_AT(meshd_param_params, repair_flips),
+     1, 0, 0, NULL,
      "lscm: re-embed the neighbourhood of any folded triangle with convex weights"},
 };
 
@@ -47,21 +54,9 @@ static const meshd_field_decl param_fields[] = {
     {"source_vertex", 1, "input vertex of each output vertex (vertices on a seam are duplicated)"},
 };
 
-static void from_table(const meshd_params *t, meshd_param_params *p)
+static meshd_status check_pins(const void *params, meshd_run *run)
 {
-    *p = (meshd_param_params){
-        .method = (meshd_param_method)meshd_params_get(t, "method"),
-        .boundary = (meshd_param_boundary)meshd_params_get(t, "boundary"),
-        .cut = (meshd_param_cut)meshd_params_get(t, "cut"),
-        .pinning = (meshd_param_pinning)meshd_params_get(t, "pinning"),
-        .repair_flips = meshd_params_get(t, "repair_flips") != 0,
-        .pin_a = (long)meshd_params_get(t, "pin_a"),
-        .pin_b = (long)meshd_params_get(t, "pin_b"),
-    };
-}
-
-static meshd_status check_pins(const meshd_param_params *p, meshd_run *run)
-{
+    const meshd_param_params *p = params;
     if ((p->pin_a < 0) != (p->pin_b < 0))
         return meshd_fail_param(run, MESHD_E_PARAM, p->pin_a < 0 ? "pin_a" : "pin_b",
                                 "pin_a and pin_b are given together (or both left at -1)");
@@ -72,19 +67,10 @@ static meshd_status check_pins(const meshd_param_params *p, meshd_run *run)
     return MESHD_OK;
 }
 
-static meshd_status check_op(const meshd_params *params, meshd_run *run)
-{
-    meshd_param_params p;
-    from_table(params, &p);
-    return check_pins(&p, run);
-}
-
-static meshd_status run_op(const meshd_mesh *in, const meshd_params *params, meshd_mesh **out,
+static meshd_status run_op(const meshd_mesh *in, const void *params, meshd_mesh **out,
                            meshd_stats *stats, meshd_run *run)
 {
-    meshd_param_params p;
-    from_table(params, &p);
-    return meshd_parameterize(in, &p, out, stats, run);
+    return meshd_parameterize(in, params, out, stats, run);
 }
 
 const meshd_op meshd_op_parameterize = {
@@ -93,18 +79,12 @@ const meshd_op meshd_op_parameterize = {
                "harmonic, LSCM; seams cut automatically",
     .params = param_params,
     .param_count = sizeof param_params / sizeof param_params[0],
+    .params_size = sizeof(meshd_param_params),
     .fields = param_fields,
     .field_count = sizeof param_fields / sizeof param_fields[0],
     .run = run_op,
-    .check = check_op,
+    .check = check_pins,
 };
-
-void meshd_param_params_init(meshd_param_params *p)
-{
-    meshd_params defaults;
-    meshd_params_init(&defaults, &meshd_op_parameterize);
-    from_table(&defaults, p);
-}
 
 /* ---- the disk being flattened ---- */
 
@@ -268,9 +248,10 @@ static meshd_status fixed_weights(disk *d, meshd_param_method method, double *w,
     const meshd_adjacency *adj = d->adj;
     size_t nv = m->vertex_count, nf = m->face_count;
     meshd_status st = MESHD_OK;
-    if (method == MESHD_PARAM_TUTTE) {
-        for (uint32_t s = 0; s < adj->start[nv]; s++) w[s] = 1;
-        return MESHD_OK;
+    if (method == MESHD_PARAM_TUTTE || method == MESHD_PARAM_HARMONIC) {
+        meshd_laplacian_options lo = {
+            .weights = method == MESHD_PARAM_TUTTE ? MESHD_WEIGHTS_UNIFORM : MESHD_WEIGHTS_COTAN};
+        return meshd_laplacian_edge_weights(m, adj, &lo, w, run);
     }
     if (method == MESHD_PARAM_SHAPE_PRESERVING) {
         /* one-rings in order: after the corner (v, j, l) comes the corner (v, l, .); the
@@ -313,16 +294,11 @@ static meshd_status fixed_weights(disk *d, meshd_param_method method, double *w,
         for (int k = 0; k < 3; k++) {
             int32_t i = tri[k], j = tri[(k + 1) % 3], l = tri[(k + 2) % 3];
             const double *pi = pos(m, i), *pj = pos(m, j), *pl = pos(m, l);
-            if (method == MESHD_PARAM_HARMONIC) {
-                double c = 0.5 * meshd_cot_at(pl, pi, pj); /* edge ij, opposite corner l */
-                w[slot_of(adj, i, j)] += c;
-                w[slot_of(adj, j, i)] += c;
-            } else { /* mean value: the corner at i weighs its two edges */
-                double th = tan_half_at(pi, pj, pl);
-                double lj = dist3(pi, pj), ll = dist3(pi, pl);
-                if (lj > 0) w[slot_of(adj, i, j)] += th / lj;
-                if (ll > 0) w[slot_of(adj, i, l)] += th / ll;
-            }
+            /* mean value: the corner at i weighs its two edges */
+            double th = tan_half_at(pi, pj, pl);
+            double lj = dist3(pi, pj), ll = dist3(pi, pl);
+            if (lj > 0) w[slot_of(adj, i, j)] += th / lj;
+            if (ll > 0) w[slot_of(adj, i, l)] += th / ll;
         }
         if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) return st;
     }
@@ -555,7 +531,7 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
 {
     const meshd_mesh *m = d->m;
     const meshd_adjacency *adj = d->adj;
-    size_t nv = m->vertex_count, nf = m->face_count;
+    size_t nv = m->vertex_count;
     int32_t pa = (int32_t)p->pin_a, pb = (int32_t)p->pin_b;
     /* free: one vertex pinned at 0 only removes the translations */
     bool spectral = pa < 0 && p->pinning == MESHD_PINNING_FREE;
@@ -589,16 +565,8 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
         goto done;
     }
     meshd_run_stage(run, "assemble", 0.15, 0.35);
-    for (size_t f = 0; f < nf; f++) {
-        const int32_t *tri = m->faces + 3 * f;
-        for (int k = 0; k < 3; k++) {
-            int32_t i = tri[k], j = tri[(k + 1) % 3], l = tri[(k + 2) % 3];
-            double c = 0.5 * meshd_cot_at(pos(m, l), pos(m, i), pos(m, j));
-            w[slot_of(adj, i, j)] += c;
-            w[slot_of(adj, j, i)] += c;
-        }
-        if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) goto done;
-    }
+    meshd_laplacian_options cotan = {.weights = MESHD_WEIGHTS_COTAN};
+    if ((st = meshd_laplacian_edge_weights(m, adj, &cotan, w, run))) goto done;
     for (size_t k = 0; k < d->nb; k++) {
         /* -A has -1/2 (u_i v_j - u_j v_i) per boundary half-edge i -> j */
         int32_t i = d->loop[k], j = d->loop[(k + 1) % d->nb];
@@ -1105,7 +1073,7 @@ static void normalize_uv(double *uv, size_t nv, bool mirror)
 meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *p,
                                 meshd_mesh **out, meshd_stats *stats, meshd_run *run)
 {
-    meshd_status st = check_pins(p, run);
+    meshd_status st = meshd_op_validate(&meshd_op_parameterize, p, run);
     if (st) return st;
     if (p->pin_a >= 0 && ((size_t)p->pin_a >= in->vertex_count || (size_t)p->pin_b >= in->vertex_count))
         return meshd_fail_param(run, MESHD_E_PARAM, (size_t)p->pin_a >= in->vertex_count ? "pin_a" : "pin_b",
@@ -1124,7 +1092,7 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
     double t_cut = 0;
 
     meshd_run_stage(run, "topology", 0.0, 0.05);
-    if (!(topo = meshd_topology_compute(in, run))) goto failed;
+    if ((st = meshd_topology_compute(in, &topo, run))) goto done;
     if ((st = check_surface(topo, run))) goto done;
     bool is_disk = topo->boundary_loops == 1 && topo->euler_characteristic == 1;
     if (!is_disk) {
@@ -1139,16 +1107,20 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
         }
         meshd_run_stage(run, "cut", 0.05, 0.12);
         double tc = meshd_now();
-        if (!(work = meshd_cut_to_disk(in, &source, &seam_edges, run))) goto failed;
+        if ((st = meshd_cut_to_disk(in, &work, &source, &seam_edges, run))) goto done;
         t_cut = meshd_now() - tc;
         meshd_topology_free(topo);
-        if (!(topo = meshd_topology_compute(work, run))) goto failed;
+        topo = NULL;
+        if ((st = meshd_topology_compute(work, &topo, run))) goto done;
         if (topo->boundary_loops != 1 || topo->euler_characteristic != 1) {
             st = meshd_fail(run, MESHD_E_INTERNAL, "parameterize: the seam did not make a disk");
             goto done;
         }
     } else {
-        if (!(work = meshd_mesh_copy(in, run))) goto failed;
+        if (!(work = meshd_mesh_copy(in, run))) {   /* recorded in run */
+            st = MESHD_E_NOMEM;
+            goto done;
+        }
     }
     /* the output's uv replace texture coordinates read from a file */
     meshd_free(work->texcoords);
@@ -1166,7 +1138,7 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
     }
     d = (disk){.m = work, .loop = topo->loop_vertices, .nb = topo->loop_start[1]};
     if ((st = meshd_vertex_corners(work, &d.cstart, &d.corner, run))) goto done;
-    if (!(adj = meshd_adjacency_build(work, run))) goto failed;
+    if ((st = meshd_adjacency_build(work, &adj, run))) goto done;
     d.adj = adj;
     double t_topology = meshd_now() - t0 - t_cut;
     d.index = meshd_malloc_array(nv, sizeof(int32_t));
@@ -1256,8 +1228,6 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
         }
     }
     goto done;
-failed:
-    st = run && run->status ? run->status : MESHD_E_NOMEM;
 done:
     meshd_topology_free(topo);
     meshd_free(d.cstart);

@@ -1,4 +1,4 @@
-/* param: surface parameterization, the operation "parameterize".
+/* parameterize: surface parameterization, the operation "parameterize".
  *
  * Flattens a disk-like surface to the plane. Methods:
  * - fixed boundary (the boundary loop on a circle or a square, placed by 3D arc length; the
@@ -73,8 +73,14 @@ typedef struct meshd_param_params {
     bool repair_flips;              /* lscm */
 } meshd_param_params;
 
+/* The operation table entry "parameterize". */
+extern const meshd_op meshd_op_parameterize;
+
 /* Defaults (those of the operation table). */
-void meshd_param_params_init(meshd_param_params *p);
+static inline void meshd_param_params_init(meshd_param_params *p)
+{
+    meshd_op_defaults(&meshd_op_parameterize, p);
+}
 
 /* Parameterize `in` into a new mesh *out with the fields above; stats may be NULL.
  * Returns MESHD_OK; MESHD_E_TOPOLOGY (several components, non-manifold, inconsistently
@@ -103,7 +109,5 @@ meshd_status meshd_uv_measure(const meshd_mesh *m, const double *uv, meshd_uv_qu
  * in order): 0 with no flipped triangle means one-to-one. MESHD_E_NOMEM. */
 meshd_status meshd_uv_boundary_overlaps(const double *uv, const int32_t *loop, size_t nb,
                                         size_t *crossings, meshd_run *run);
-
-extern const meshd_op meshd_op_parameterize;
 
 #endif

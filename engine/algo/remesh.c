@@ -10,6 +10,8 @@
 #include "algo/delaunay.h"
 #include "halfedge.h"
 #include "algo/parameterize.h"
+#include "algo/quality.h"
+#include "io/png.h"
 #include "topology.h"
 #include "vec3.h"
 
@@ -18,28 +20,38 @@
 static const char *const curvature_names[] = {"total", "mean", NULL};
 
 static const meshd_param_decl remesh_params[] = {
-    {"target_vertices", MESHD_PARAM_INT, 5000, 100, 5000000, NULL,
+    {"target_vertices", MESHD_PARAM_INT, MESHD_PARAM_AT(meshd_remesh_params, target_vertices),
+     5000, 100, 5000000, NULL,
      "vertices of the result (the count lands within a few percent)"},
-    {"curvature_weight", MESHD_PARAM_NUMBER, 0, 0, 100, NULL,
+    {"curvature_weight", MESHD_PARAM_NUMBER, MESHD_PARAM_AT(meshd_remesh_params, curvature_weight),
+     0, 0, 100, NULL,
      "density on the surface proportional to 1 + w * min(c / c_mean, curvature_clamp); "
      "0 = uniform sampling of the surface"},
-    {"curvature", MESHD_PARAM_ENUM, MESHD_REMESH_CURV_TOTAL, 0, 0, curvature_names,
+    {"curvature", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_remesh_params, curvature),
+     MESHD_REMESH_CURV_TOTAL, 0, 0, curvature_names,
      "the curvature magnitude c: total = |k_min| + |k_max|, mean = |H| (cotan operators)"},
-    {"curvature_clamp", MESHD_PARAM_NUMBER, 10, 1, 1000, NULL,
+    {"curvature_clamp", MESHD_PARAM_NUMBER, MESHD_PARAM_AT(meshd_remesh_params, curvature_clamp),
+     10, 1, 1000, NULL,
      "cap of c / c_mean, so that a few sharp vertices do not take the whole budget"},
-    {"filter_radius", MESHD_PARAM_NUMBER, 2, 0, 64, NULL,
+    {"filter_radius", MESHD_PARAM_NUMBER, MESHD_PARAM_AT(meshd_remesh_params, filter_radius),
+     2, 0, 64, NULL,
      "Gaussian smoothing of the curvature term of the importance map: sigma in map pixels"},
-    {"resolution", MESHD_PARAM_INT, 512, 64, 4096, NULL,
+    {"resolution", MESHD_PARAM_INT, MESHD_PARAM_AT(meshd_remesh_params, resolution),
+     512, 64, 4096, NULL,
      "importance map pixels per side of the uv square"},
-    {"lloyd_iterations", MESHD_PARAM_INT, 12, 0, 200, NULL,
+    {"lloyd_iterations", MESHD_PARAM_INT, MESHD_PARAM_AT(meshd_remesh_params, lloyd_iterations),
+     12, 0, 200, NULL,
      "density-weighted Lloyd relaxation steps of the samples in the uv plane"},
-    {"flips", MESHD_PARAM_BOOL, 1, 0, 0, NULL,
+    {"flips", MESHD_PARAM_BOOL, MESHD_PARAM_AT(meshd_remesh_params, flips),
+     1, 0, 0, NULL,
      "final pass: 3D edge flips that raise the smaller minimum angle of two nearly coplanar "
      "triangles (where the conformal map is locally far from conformal)"},
-    {"relax_iterations", MESHD_PARAM_INT, 3, 0, 50, NULL,
+    {"relax_iterations", MESHD_PARAM_INT, MESHD_PARAM_AT(meshd_remesh_params, relax_iterations),
+     3, 0, 50, NULL,
      "final pass: tangential relaxation steps in 3D (each vertex towards its density-weighted "
      "centroid, kept on the input through the uv map, only where the smallest angle improves)"},
-    {"measure_distance", MESHD_PARAM_BOOL, 1, 0, 0, NULL,
+    {"measure_distance", MESHD_PARAM_BOOL, MESHD_PARAM_AT(meshd_remesh_params, measure_distance),
+     1, 0, 0, NULL,
      "compute the Hausdorff distance stats (sampled, both ways)"},
 };
 
@@ -48,42 +60,23 @@ static const meshd_field_decl remesh_fields[] = {
     {"uv", 2, "position in the parameterization the samples were placed in"},
 };
 
-static void from_table(const meshd_params *t, meshd_remesh_params *p)
-{
-    *p = (meshd_remesh_params){
-        .target_vertices = (size_t)meshd_params_get(t, "target_vertices"),
-        .curvature_weight = meshd_params_get(t, "curvature_weight"),
-        .curvature = (meshd_remesh_curvature)meshd_params_get(t, "curvature"),
-        .curvature_clamp = meshd_params_get(t, "curvature_clamp"),
-        .filter_radius = meshd_params_get(t, "filter_radius"),
-        .resolution = (unsigned)meshd_params_get(t, "resolution"),
-        .lloyd_iterations = (unsigned)meshd_params_get(t, "lloyd_iterations"),
-        .flips = meshd_params_get(t, "flips") != 0,
-        .relax_iterations = (unsigned)meshd_params_get(t, "relax_iterations"),
-        .measure_distance = meshd_params_get(t, "measure_distance") != 0,
-    };
-}
-
-static meshd_status run_op(const meshd_mesh *in, const meshd_params *params, meshd_mesh **out,
+static meshd_status run_op(const meshd_mesh *in, const void *params, meshd_mesh **out,
                            meshd_stats *stats, meshd_run *run)
 {
-    meshd_remesh_params p;
-    from_table(params, &p);
-    return meshd_remesh(in, &p, out, NULL, stats, run);
+    return meshd_remesh(in, params, out, NULL, stats, run);
 }
 
 /* The run with the importance map as a PNG (log colour scale, black outside the domain). */
-static meshd_status run_picture(const meshd_mesh *in, const meshd_params *params, meshd_mesh **out,
+static meshd_status run_picture(const meshd_mesh *in, const void *params, meshd_mesh **out,
                                 meshd_stats *stats, unsigned char **png, size_t *png_size,
                                 meshd_run *run)
 {
-    meshd_remesh_params p;
-    from_table(params, &p);
+    const meshd_remesh_params *p = params;
     double *map = NULL;
     meshd_mesh *m = NULL;
-    meshd_status st = meshd_remesh(in, &p, &m, &map, stats, run);
+    meshd_status st = meshd_remesh(in, p, &m, &map, stats, run);
     if (st) return st;
-    st = meshd_remesh_map_png(map, p.resolution, p.resolution, png, png_size, run);
+    st = meshd_png_map(map, p->resolution, p->resolution, png, png_size, run);
     meshd_free(map);
     if (st)
         meshd_mesh_free(m);
@@ -98,6 +91,7 @@ const meshd_op meshd_op_remesh = {
                "stretch and curvature, error-diffusion sampling, Lloyd, constrained Delaunay, lift",
     .params = remesh_params,
     .param_count = sizeof remesh_params / sizeof remesh_params[0],
+    .params_size = sizeof(meshd_remesh_params),
     .fields = remesh_fields,
     .field_count = sizeof remesh_fields / sizeof remesh_fields[0],
     .run = run_op,
@@ -105,13 +99,6 @@ const meshd_op meshd_op_remesh = {
     .run_picture = run_picture,
     .picture_name = "importance map",
 };
-
-void meshd_remesh_params_init(meshd_remesh_params *p)
-{
-    meshd_params defaults;
-    meshd_params_init(&defaults, &meshd_op_remesh);
-    from_table(&defaults, p);
-}
 
 /* ---- small helpers ---- */
 
@@ -349,6 +336,17 @@ typedef struct rm {
     uint8_t *chain_twin;        /* per chain: a seam (two traversals) */
     size_t excised;
     bool bdens_ready;           /* pt_lambda of the boundary samples computed */
+    uint8_t *refine;            /* per cut vertex (+1): a boundary vertex made a sample */
+    /* the triangulation in uv and its lift */
+    meshd_cdt *cdt;
+    int32_t *tris;              /* 3 per triangle: sample indices, then output vertices */
+    size_t nt;
+    meshd_mesh *res;            /* the output */
+    int32_t *vtri;              /* per output vertex: the cut triangle under it, -1 boundary */
+    /* for the stats */
+    double flipped, seam_edges;
+    size_t refined_chains, resampled, delaunay_rebuilds, collapsed, flips, moves;
+    double t_param, t_map, t_sample, t_lloyd, t_tri, t_lift, t_improve, t_dist;
 } rm;
 
 /* the uv density at p located in cut triangle f with barycentrics b */
@@ -672,8 +670,7 @@ static meshd_status boundary_samples(rm *r, const uint8_t *forced, size_t *chain
     double *cum = NULL;
     size_t cum_cap = 0;
 
-    topo = meshd_topology_compute(m, run);
-    if (!topo) return run ? run->status : MESHD_E_NOMEM;
+    if ((st = meshd_topology_compute(m, &topo, run))) return st;
     if (topo->boundary_loops != 1) {
         st = meshd_fail(run, MESHD_E_INTERNAL, "remesh: the cut mesh has %zu boundary loops",
                         topo->boundary_loops);
@@ -1197,208 +1194,6 @@ static meshd_status lloyd_step(rm *r, const int32_t *tris, size_t nt, meshd_run 
     return MESHD_OK;
 }
 
-/* ---- quality and distance ---- */
-
-static void tri_angles(const double *a, const double *b, const double *c, double *ang, double *area)
-{
-    const double *P[3] = {a, b, c};
-    double l2[3];
-    for (int k = 0; k < 3; k++) {
-        double d[3];
-        meshd_sub3(d, P[(k + 2) % 3], P[(k + 1) % 3]);
-        l2[k] = meshd_dot3(d, d); /* opposite corner k */
-    }
-    for (int k = 0; k < 3; k++) {
-        double u[3], v[3], w[3];
-        meshd_sub3(u, P[(k + 1) % 3], P[k]);
-        meshd_sub3(v, P[(k + 2) % 3], P[k]);
-        meshd_cross3(w, u, v);
-        ang[k] = atan2(sqrt(meshd_dot3(w, w)), meshd_dot3(u, v)) * (180 / M_PI);
-    }
-    *area = tri_area3(a, b, c);
-    (void)l2;
-}
-
-void meshd_remesh_quality(const meshd_mesh *m, meshd_tri_quality *q)
-{
-    q->min_angle_deg = 180;
-    size_t below_t = 0, below_a = 0;
-    q->degenerate = 0;
-    for (size_t f = 0; f < m->face_count; f++) {
-        const int32_t *t = m->faces + 3 * f;
-        const double *a = m->positions + 3 * t[0], *b = m->positions + 3 * t[1], *c = m->positions + 3 * t[2];
-        double ang[3], area;
-        tri_angles(a, b, c, ang, &area);
-        double lmax = 0;
-        for (int k = 0; k < 3; k++) {
-            double d[3];
-            meshd_sub3(d, m->positions + 3 * t[(k + 1) % 3], m->positions + 3 * t[k]);
-            lmax = fmax(lmax, meshd_dot3(d, d));
-        }
-        if (!(2 * area > 1e-14 * lmax)) q->degenerate++;
-        double mn = fmin(ang[0], fmin(ang[1], ang[2]));
-        q->min_angle_deg = fmin(q->min_angle_deg, mn);
-        below_t += mn < 30;
-        for (int k = 0; k < 3; k++) below_a += ang[k] < 30;
-    }
-    q->tris_below_30 = m->face_count ? (double)below_t / (double)m->face_count : 0;
-    q->angles_below_30 = m->face_count ? (double)below_a / (3.0 * (double)m->face_count) : 0;
-    if (m->face_count == 0) q->min_angle_deg = 0;
-}
-
-/* closest point on triangle abc to p (Ericson, Real-Time Collision Detection 5.1.5) */
-static double dist2_tri(const double *p, const double *a, const double *b, const double *c)
-{
-    double ab[3], ac[3], ap[3], bp[3], cp[3], q[3];
-    meshd_sub3(ab, b, a), meshd_sub3(ac, c, a), meshd_sub3(ap, p, a);
-    double d1 = meshd_dot3(ab, ap), d2 = meshd_dot3(ac, ap);
-#define RET(X) do { meshd_sub3(q, p, X); return meshd_dot3(q, q); } while (0)
-    if (d1 <= 0 && d2 <= 0) RET(a);
-    meshd_sub3(bp, p, b);
-    double d3 = meshd_dot3(ab, bp), d4 = meshd_dot3(ac, bp);
-    if (d3 >= 0 && d4 <= d3) RET(b);
-    double vc = d1 * d4 - d3 * d2;
-    double x[3];
-    if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-        double v = d1 / (d1 - d3);
-        for (int k = 0; k < 3; k++) x[k] = a[k] + v * ab[k];
-        RET(x);
-    }
-    meshd_sub3(cp, p, c);
-    double d5 = meshd_dot3(ab, cp), d6 = meshd_dot3(ac, cp);
-    if (d6 >= 0 && d5 <= d6) RET(c);
-    double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-        double w = d2 / (d2 - d6);
-        for (int k = 0; k < 3; k++) x[k] = a[k] + w * ac[k];
-        RET(x);
-    }
-    double va = d3 * d6 - d5 * d4;
-    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-        double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        for (int k = 0; k < 3; k++) x[k] = b[k] + w * (c[k] - b[k]);
-        RET(x);
-    }
-    double den = va + vb + vc;
-    if (!(fabs(den) > 0)) RET(a);
-    double v = vb / den, w = vc / den;
-    for (int k = 0; k < 3; k++) x[k] = a[k] + ab[k] * v + ac[k] * w;
-    RET(x);
-#undef RET
-}
-
-meshd_status meshd_remesh_distance(const meshd_mesh *a, const meshd_mesh *b, double *max_d,
-                                   double *mean_d, meshd_run *run)
-{
-    meshd_status st = MESHD_OK;
-    double lo[3], hi[3];
-    meshd_mesh_bbox(b, lo, hi);
-    double ext = fmax(hi[0] - lo[0], fmax(hi[1] - lo[1], hi[2] - lo[2]));
-    if (!(ext > 0)) ext = 1;
-    /* cells of about two mean edge lengths (a surface fills a thin layer of the box), at
-     * most 128 a side */
-    double cell = fmax(2 * meshd_mesh_mean_edge_length(b), ext / 128);
-    if (!(cell > 0)) cell = ext;
-    long g[3];
-    for (int k = 0; k < 3; k++) g[k] = (long)fmin(128, fmax(1, ceil((hi[k] - lo[k]) / cell)));
-    size_t cells = (size_t)(g[0] * g[1] * g[2]);
-    uint32_t *start = meshd_calloc(cells + 1, sizeof *start);
-    int32_t *items = NULL;
-    uint32_t *stamp = meshd_calloc(b->face_count, sizeof *stamp);
-    if (!start || !stamp) {
-        st = meshd_fail(run, MESHD_E_NOMEM, "remesh: distance grid");
-        goto done;
-    }
-#define CELL(p, k) (long)fmin(g[k] - 1, fmax(0, floor(((p)[k] - lo[k]) / cell)))
-    for (int pass = 0; pass < 2; pass++) {
-        for (size_t f = 0; f < b->face_count; f++) {
-            const int32_t *t = b->faces + 3 * f;
-            long c0[3], c1[3];
-            for (int k = 0; k < 3; k++) {
-                double mn = fmin(b->positions[3 * t[0] + k], fmin(b->positions[3 * t[1] + k], b->positions[3 * t[2] + k]));
-                double mx = fmax(b->positions[3 * t[0] + k], fmax(b->positions[3 * t[1] + k], b->positions[3 * t[2] + k]));
-                double pmn[3] = {mn, mn, mn}, pmx[3] = {mx, mx, mx};
-                c0[k] = CELL(pmn, k), c1[k] = CELL(pmx, k);
-            }
-            for (long z = c0[2]; z <= c1[2]; z++)
-                for (long y = c0[1]; y <= c1[1]; y++)
-                    for (long x = c0[0]; x <= c1[0]; x++) {
-                        size_t c = (size_t)((z * g[1] + y) * g[0] + x);
-                        if (pass == 0) start[c + 1]++;
-                        else items[start[c]++] = (int32_t)f;
-                    }
-        }
-        if (pass == 0) {
-            for (size_t c = 0; c < cells; c++) start[c + 1] += start[c];
-            items = meshd_malloc_array(start[cells] ? start[cells] : 1, sizeof *items);
-            if (!items) {
-                st = meshd_fail(run, MESHD_E_NOMEM, "remesh: distance grid");
-                goto done;
-            }
-        } else {
-            for (size_t c = cells; c > 0; c--) start[c] = start[c - 1];
-            start[0] = 0;
-        }
-    }
-    double mx = 0, sum = 0;
-    size_t ns = a->vertex_count + a->face_count;
-    uint32_t query = 0;
-    for (size_t s = 0; s < ns; s++) {
-        if ((st = meshd_run_poll(run, s, ns)) != MESHD_OK) goto done;
-        double p[3];
-        if (s < a->vertex_count) {
-            memcpy(p, a->positions + 3 * s, sizeof p);
-        } else {
-            const int32_t *t = a->faces + 3 * (s - a->vertex_count);
-            for (int k = 0; k < 3; k++)
-                p[k] = (a->positions[3 * t[0] + k] + a->positions[3 * t[1] + k] + a->positions[3 * t[2] + k]) / 3;
-        }
-        if (++query == 0) {
-            memset(stamp, 0, b->face_count * sizeof *stamp);
-            query = 1;
-        }
-        long c[3] = {CELL(p, 0), CELL(p, 1), CELL(p, 2)};
-        double best = INFINITY;
-        for (long rr = 0;; rr++) {
-            for (long z = c[2] - rr; z <= c[2] + rr; z++)
-                for (long y = c[1] - rr; y <= c[1] + rr; y++)
-                    for (long x = c[0] - rr; x <= c[0] + rr; x++) {
-                        if (labs(z - c[2]) != rr && labs(y - c[1]) != rr && labs(x - c[0]) != rr) continue;
-                        if (x < 0 || y < 0 || z < 0 || x >= g[0] || y >= g[1] || z >= g[2]) continue;
-                        size_t cc = (size_t)((z * g[1] + y) * g[0] + x);
-                        for (uint32_t i = start[cc]; i < start[cc + 1]; i++) {
-                            int32_t f = items[i];
-                            if (stamp[f] == query) continue;
-                            stamp[f] = query;
-                            const int32_t *t = b->faces + 3 * f;
-                            double d2 = dist2_tri(p, b->positions + 3 * t[0], b->positions + 3 * t[1],
-                                                  b->positions + 3 * t[2]);
-                            if (d2 < best) best = d2;
-                        }
-                    }
-            /* every triangle not yet seen lies outside the searched block of cells */
-            double reach = INFINITY;
-            for (int k = 0; k < 3; k++) {
-                double blo = lo[k] + (double)(c[k] - rr) * cell, bhi = lo[k] + (double)(c[k] + rr + 1) * cell;
-                if (c[k] - rr > 0) reach = fmin(reach, p[k] - blo);
-                if (c[k] + rr + 1 < g[k]) reach = fmin(reach, bhi - p[k]);
-            }
-            if (reach < 0) reach = 0;
-            if (best <= reach * reach) break;
-            if (rr > g[0] + g[1] + g[2]) break;
-        }
-        double d = sqrt(best);
-        mx = fmax(mx, d);
-        sum += d;
-    }
-#undef CELL
-    *max_d = mx;
-    *mean_d = ns ? sum / (double)ns : 0;
-done:
-    meshd_free(start), meshd_free(items), meshd_free(stamp);
-    return st;
-}
-
 /* ---- the final 3D pass: edge flips ---- */
 
 /* sin of the smallest angle (it is at most 60 degrees, so this orders triangles as the
@@ -1451,12 +1246,12 @@ static bool has_edge(const meshd_mesh *m, const int32_t *twin, int32_t h0, int32
  * visibly), never creating an edge that exists. Positions are unchanged. */
 static meshd_status flip_pass(meshd_mesh *m, size_t *flips, meshd_run *run)
 {
-    meshd_halfedge *he = meshd_halfedge_build(m, run);
-    if (!he) return run && run->status ? run->status : MESHD_E_NOMEM;
+    meshd_halfedge *he = NULL;
+    meshd_status st = meshd_halfedge_build(m, &he, run);
+    if (st) return st;
     int32_t *twin = he->twin;
     const double cos_limit = cos(20 * M_PI / 180);
     size_t nh = 3 * m->face_count;
-    meshd_status st = MESHD_OK;
     for (int pass = 0; pass < 4; pass++) {
         size_t done = 0;
         for (size_t h = 0; h < nh; h++) {
@@ -1604,7 +1399,7 @@ out:
     return st;
 }
 
-/* ---- the operation ---- */
+/* ---- the stages of the operation ---- */
 
 static void rm_free(rm *r)
 {
@@ -1616,6 +1411,363 @@ static void rm_free(rm *r)
     meshd_free(r->pts), meshd_free(r->pt_tri), meshd_free(r->pt_lambda), meshd_free(r->bid);
     meshd_free(r->segs), meshd_free(r->bpos), meshd_free(r->bimp);
     meshd_free(r->excl), meshd_free(r->chain_twin);
+    meshd_free(r->refine), meshd_free(r->tris), meshd_free(r->vtri);
+    meshd_cdt_free(r->cdt);
+    meshd_mesh_free(r->res);
+}
+
+/* 1. LSCM with automatic seams: r->cm, its uv and the source vertices. */
+static meshd_status stage_parameterize(rm *r, const meshd_mesh *in, meshd_run *run)
+{
+    double t0 = meshd_now();
+    meshd_run_stage(run, "parameterize", 0, 0.3);
+    meshd_param_params pp;
+    meshd_param_params_init(&pp);
+    pp.method = MESHD_PARAM_LSCM;
+    pp.cut = MESHD_CUT_AUTO;
+    meshd_stats *pstats = meshd_stats_create(run);
+    if (!pstats) return meshd_fail(run, MESHD_E_NOMEM, "remesh: stats");
+    meshd_status st = meshd_parameterize(in, &pp, &r->cm, pstats, run);
+    if (st == MESHD_OK) {
+        const meshd_stat *e = meshd_stats_get(pstats, "flipped_triangles");
+        r->flipped = e ? e->number : 0;
+        e = meshd_stats_get(pstats, "seam_edges");
+        r->seam_edges = e ? e->number : 0;
+    }
+    meshd_stats_free(pstats);
+    if (st) return st;
+    const meshd_field *uvf = meshd_mesh_field(r->cm, false, "uv");
+    const meshd_field *svf = meshd_mesh_field(r->cm, false, "source_vertex");
+    if (!uvf || !svf) return meshd_fail(run, MESHD_E_INTERNAL, "remesh: parameterize gave no uv/source_vertex");
+    r->uv = uvf->data;
+    if (!(r->src = meshd_malloc_array(r->cm->vertex_count, sizeof *r->src)))
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: source map");
+    for (size_t v = 0; v < r->cm->vertex_count; v++) r->src[v] = (int32_t)svf->data[v];
+    r->t_param = meshd_now() - t0;
+    return MESHD_OK;
+}
+
+/* 2. The importance map over the uv square. */
+static meshd_status stage_importance(rm *r, const meshd_mesh *in, meshd_stats *stats, meshd_run *run)
+{
+    double t0 = meshd_now();
+    meshd_run_stage(run, "importance map", 0.3, 0.4);
+    meshd_status st;
+    if ((st = stretch_field(r, run)) || (st = locator_build(&r->loc, r->cm, r->uv, run)) ||
+        (st = make_deposits(r, run)) || (st = importance(r, in, stats, run)))
+        return st;
+    r->t_map = meshd_now() - t0;
+    return MESHD_OK;
+}
+
+/* 3. Boundary and seam samples. Where segments of the sample polygon cross (thin slits,
+ * strongly shrunk parts), the input boundary vertices they span become samples too, until
+ * the polygon is simple: at worst it is the input's boundary in uv, which is. */
+static meshd_status stage_boundary(rm *r, meshd_run *run)
+{
+    double t0 = meshd_now();
+    meshd_run_stage(run, "sampling", 0.4, 0.5);
+    if (!(r->refine = meshd_calloc(r->cm->vertex_count + 1, 1)))
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary refinement");
+    for (int attempt = 0;; attempt++) {
+        size_t nchains = 0, bad = 0, L = 0;
+        r->npts = r->nb = r->nbid = 0;
+        r->bdens_ready = false;
+        meshd_free(r->segs);
+        r->segs = NULL;
+        meshd_status st;
+        if ((st = boundary_samples(r, r->refine, &nchains, &L, run)) ||
+            (st = polygon_crossings(r, r->refine, L, &bad, run)))
+            return st;
+        if (bad == 0) break;
+        if (bad == SIZE_MAX || attempt == 200)
+            return meshd_fail(run, MESHD_E_INTERNAL,
+                              "remesh: the parameterization's boundary overlaps itself in the "
+                              "plane (%zu boundary segments still cross)", bad);
+        r->refined_chains += bad;
+    }
+    r->t_sample = meshd_now() - t0;
+    return MESHD_OK;
+}
+
+/* Halftone `budget` interior samples, relax them (Lloyd) and triangulate; *got: the
+ * vertices the triangulation uses. */
+static meshd_status sample_and_triangulate(rm *r, double budget, size_t *got, meshd_run *run)
+{
+    const meshd_remesh_params *p = r->p;
+    double ts = meshd_now();
+    r->npts = r->nb;
+    memset(r->h_map, 0, (size_t)r->R * r->R * sizeof *r->h_map);
+    meshd_status st = halftone(r, (size_t)(budget + 0.5), run);
+    if (st) return st;
+    r->t_sample += meshd_now() - ts;
+    for (unsigned it = 0;; it++) {
+        meshd_run_stage(run, "lloyd", 0.5 + 0.3 * it / (p->lloyd_iterations + 1.0),
+                        0.5 + 0.3 * (it + 1) / (p->lloyd_iterations + 1.0));
+        double ta = meshd_now();
+        meshd_free(r->tris);
+        r->tris = NULL;
+        bool rebuilt = true;
+        if (it == 0) {
+            meshd_cdt_free(r->cdt);
+            r->cdt = NULL;
+            st = meshd_cdt_build(r->pts, r->npts, r->segs, r->nb, &r->cdt, &r->tris, &r->nt, run);
+        } else {
+            st = meshd_cdt_move(r->cdt, r->pts, &r->tris, &r->nt, &rebuilt, run);
+        }
+        if (st == MESHD_E_INPUT)
+            return meshd_fail(run, MESHD_E_INTERNAL, "remesh: the boundary polygon crosses itself");
+        if (st) return st;
+        r->delaunay_rebuilds += rebuilt;
+        r->t_tri += meshd_now() - ta;
+        if (it == p->lloyd_iterations) break;
+        sample_densities(r);
+        if ((st = lloyd_step(r, r->tris, r->nt, run)) || (st = meshd_run_poll(run, 1, 1))) return st;
+    }
+    uint8_t *used = meshd_calloc(r->npts, 1);
+    if (!used) return meshd_fail(run, MESHD_E_NOMEM, "remesh: %zu samples", r->npts);
+    for (size_t i = 0; i < 3 * r->nt; i++) used[r->tris[i]] = 1;
+    *got = r->nbid;
+    for (size_t i = r->nb; i < r->npts; i++) *got += used[i];
+    meshd_free(used);
+    return MESHD_OK;
+}
+
+/* 3b. interior samples, 4. Lloyd, 5. triangulate. Samples that end outside the
+ * triangulated polygon are lost, so when the count misses the target by more than 1 % the
+ * budget is scaled by the miss and the interior is sampled again (twice at most). */
+static meshd_status stage_interior(rm *r, meshd_run *run)
+{
+    const meshd_remesh_params *p = r->p;
+    double budget = p->target_vertices > r->nbid ? (double)(p->target_vertices - r->nbid) : 0;
+    double t_sample0 = r->t_sample, best_miss = INFINITY, best_budget = budget;
+    bool redo = false;
+    double t0 = meshd_now();
+    for (int attempt = 0;; attempt++) {
+        size_t got = 0;
+        meshd_status st = sample_and_triangulate(r, budget, &got, run);
+        if (st) return st;
+        double want = (double)p->target_vertices, miss = fabs((double)got - want);
+        if (redo) break;
+        if (miss < best_miss) best_miss = miss, best_budget = budget;
+        if (miss <= 0.01 * want || got <= r->nbid || budget <= 0) break;
+        if (attempt == 2) {
+            /* the count is not monotonic in the budget here: the best one again
+             * (deterministic, so the same result) */
+            if (best_budget == budget) break;
+            budget = best_budget;
+            redo = true;
+            continue;
+        }
+        budget *= fmin(2, fmax(0.5, budget / (double)(got - r->nbid)));
+        r->resampled++;
+    }
+    r->t_lloyd = meshd_now() - t0 - r->t_tri - (r->t_sample - t_sample0);
+    if (r->nt == 0) return meshd_fail(run, MESHD_E_INTERNAL, "remesh: the triangulation is empty");
+    return MESHD_OK;
+}
+
+/* The lifted samples: 3D positions, uv, importance and the cut triangle of each sample
+ * vertex (before faces collapsed by stitching drop out). */
+typedef struct lifted {
+    int32_t *vid, *remap, *otri;
+    double *pos, *uvo, *imp;
+} lifted;
+
+static void lifted_free(lifted *l)
+{
+    meshd_free(l->vid), meshd_free(l->remap), meshd_free(l->otri);
+    meshd_free(l->pos), meshd_free(l->uvo), meshd_free(l->imp);
+}
+
+/* Interior samples located in the uv triangles and interpolated; boundary samples lie on
+ * input edges already. */
+static void lift_samples(const rm *r, lifted *l)
+{
+    memcpy(l->pos, r->bpos, 3 * r->nbid * sizeof *l->pos);
+    for (size_t i = 0; i < r->nbid; i++) l->imp[i] = r->bimp[i] / r->s_mean, l->otri[i] = -1;
+    for (size_t i = 0; i < r->nb; i++) {
+        l->vid[i] = r->bid[i];
+        l->uvo[2 * r->bid[i]] = r->pts[2 * i], l->uvo[2 * r->bid[i] + 1] = r->pts[2 * i + 1];
+    }
+    for (size_t i = r->nb; i < r->npts; i++) {
+        int32_t o = (int32_t)(r->nbid + i - r->nb);
+        l->vid[i] = o;
+        const double *u = r->pts + 2 * i;
+        double b[3];
+        int32_t f = locate_uv(&r->loc, u, r->pt_tri[i] >= 0 ? r->pt_tri[i] : -1, b);
+        if (f < 0) {
+            /* not in the domain (cannot happen for a sample in a triangle): nearest
+             * boundary-free fallback, the hint triangle's centroid */
+            f = r->pt_tri[i] >= 0 ? r->pt_tri[i] : 0;
+            b[0] = b[1] = b[2] = 1.0 / 3;
+        }
+        l->otri[o] = f;
+        b[0] = fmax(b[0], 0), b[1] = fmax(b[1], 0), b[2] = fmax(b[2], 0);
+        double bs = b[0] + b[1] + b[2];
+        const int32_t *t = r->cm->faces + 3 * f;
+        const double *x = r->cm->positions;
+        for (int k = 0; k < 3; k++)
+            l->pos[3 * o + k] = (b[0] * x[3 * t[0] + k] + b[1] * x[3 * t[1] + k] + b[2] * x[3 * t[2] + k]) / bs;
+        l->uvo[2 * o] = u[0], l->uvo[2 * o + 1] = u[1];
+        l->imp[o] = bilinear(r->s_map, r->R, u) / r->s_mean;
+    }
+}
+
+/* 6. Lift: the output mesh r->res from the triangulation, with the fields importance and
+ * uv, dropping faces that stitching collapsed and the vertices no face uses. */
+static meshd_status stage_lift(rm *r, meshd_stats *stats, meshd_run *run)
+{
+    double t0 = meshd_now();
+    meshd_run_stage(run, "lift", 0.8, 0.85);
+    meshd_status st = MESHD_OK;
+    size_t ni = r->npts - r->nb, nv = r->nbid + ni;
+    lifted l = {
+        .vid = meshd_malloc_array(r->npts, sizeof(int32_t)),
+        .remap = meshd_malloc_array(nv, sizeof(int32_t)),
+        .otri = meshd_malloc_array(nv, sizeof(int32_t)),
+        .pos = meshd_malloc_array(3 * nv, sizeof(double)),
+        .uvo = meshd_malloc_array(2 * nv, sizeof(double)),
+        .imp = meshd_malloc_array(nv, sizeof(double)),
+    };
+    if (!l.vid || !l.remap || !l.otri || !l.pos || !l.uvo || !l.imp) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "remesh: output of %zu vertices", nv);
+        goto done;
+    }
+    lift_samples(r, &l);
+    for (size_t v = 0; v < nv; v++) l.remap[v] = -1;
+    size_t nf = 0;
+    int32_t *tris = r->tris;
+    for (size_t t = 0; t < r->nt; t++) {
+        int32_t a = l.vid[tris[3 * t]], b = l.vid[tris[3 * t + 1]], c = l.vid[tris[3 * t + 2]];
+        if (a == b || b == c || a == c) {
+            r->collapsed++;
+            continue;
+        }
+        tris[3 * nf] = a, tris[3 * nf + 1] = b, tris[3 * nf + 2] = c;
+        nf++;
+    }
+    size_t used = 0;
+    for (size_t i = 0; i < 3 * nf; i++)
+        if (l.remap[tris[i]] < 0) l.remap[tris[i]] = (int32_t)used++;
+    r->res = meshd_mesh_create(used, nf, run);
+    double *fi = r->res ? meshd_mesh_add_field(r->res, false, "importance", 1, run) : NULL;
+    double *fu = fi ? meshd_mesh_add_field(r->res, false, "uv", 2, run) : NULL;
+    r->vtri = meshd_malloc_array(used ? used : 1, sizeof *r->vtri);
+    if (!fu || !r->vtri) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "remesh: output mesh");
+        goto done;
+    }
+    for (size_t v = 0; v < nv; v++) {
+        int32_t o = l.remap[v];
+        if (o < 0) continue;
+        memcpy(r->res->positions + 3 * o, l.pos + 3 * v, 3 * sizeof(double));
+        fi[o] = l.imp[v];
+        r->vtri[o] = l.otri[v];
+        fu[2 * o] = l.uvo[2 * v], fu[2 * o + 1] = l.uvo[2 * v + 1];
+    }
+    for (size_t i = 0; i < 3 * nf; i++) r->res->faces[i] = l.remap[tris[i]];
+    meshd_stats_set_num(stats, "collapsed_triangles", (double)r->collapsed);
+    r->t_lift = meshd_now() - t0;
+done:
+    lifted_free(&l);
+    return st;
+}
+
+/* 7. 3D clean-up: flips, tangential relaxation, flips again. */
+static meshd_status stage_improve(rm *r, meshd_stats *stats, meshd_run *run)
+{
+    const meshd_remesh_params *p = r->p;
+    double t0 = meshd_now();
+    if (!p->flips && !p->relax_iterations) return MESHD_OK;
+    meshd_status st;
+    if (p->flips && (st = flip_pass(r->res, &r->flips, run))) return st;
+    if (p->relax_iterations && (st = relax_pass(r->res, r, r->vtri, p->relax_iterations, &r->moves, run)))
+        return st;
+    if (p->flips && p->relax_iterations && (st = flip_pass(r->res, &r->flips, run))) return st;
+    meshd_stats_set_num(stats, "edge_flips", (double)r->flips);
+    meshd_stats_set_num(stats, "relax_moves", (double)r->moves);
+    r->t_improve = meshd_now() - t0;
+    return MESHD_OK;
+}
+
+/* The contract: a manifold with the input's topology. A seam that did not stitch (seen
+ * only on inputs of a few dozen triangles, whose conformal map is far from conformal) is
+ * reported rather than returned. */
+static meshd_status stage_check(rm *r, const meshd_mesh *in, meshd_run *run)
+{
+    double t0 = meshd_now();
+    meshd_topology *ta = NULL, *tb = NULL;
+    meshd_status st = meshd_topology_compute(in, &ta, run);
+    if (!st) st = meshd_topology_compute(r->res, &tb, run);
+    if (!st && !(tb->nonmanifold_edges == 0 && tb->nonmanifold_vertices == 0 &&
+                 tb->components == ta->components && tb->boundary_loops == ta->boundary_loops &&
+                 tb->euler_characteristic == ta->euler_characteristic))
+        st = meshd_fail(run, MESHD_E_TOPOLOGY,
+                        "remesh: the result is not a manifold of the input's topology (%zu "
+                        "non-manifold edges, chi %ld instead of %ld, %zu boundary loops "
+                        "instead of %zu); the input (%zu faces) is too coarse for its "
+                        "parameterization: subdivide it first",
+                        tb->nonmanifold_edges, tb->euler_characteristic,
+                        ta->euler_characteristic, tb->boundary_loops, ta->boundary_loops,
+                        in->face_count);
+    meshd_topology_free(ta);
+    meshd_topology_free(tb);
+    r->t_lift += meshd_now() - t0;
+    return st;
+}
+
+/* The stats: counts, triangle quality of both meshes, the Hausdorff distances, times. */
+static meshd_status stage_stats(rm *r, const meshd_mesh *in, meshd_stats *stats, meshd_run *run)
+{
+    const meshd_remesh_params *p = r->p;
+    const meshd_mesh *res = r->res;
+    meshd_tri_quality q, qin;
+    meshd_quality_triangles(res, &q);
+    meshd_quality_triangles(in, &qin);
+    double diag = meshd_mesh_bbox_diagonal(in), dn = diag > 0 ? diag : 1;
+    double hin = NAN, hout = NAN, min_ = NAN, mout = NAN;
+    double t0 = meshd_now();
+    if (p->measure_distance) {
+        meshd_run_stage(run, "distance", 0.9, 1.0);
+        meshd_status st;
+        if ((st = meshd_quality_distance(res, in, &hout, &mout, run)) ||
+            (st = meshd_quality_distance(in, res, &hin, &min_, run)))
+            return st;
+    }
+    r->t_dist = meshd_now() - t0;
+    meshd_stats_set_str(stats, "method", "importance");
+    meshd_stats_set_num(stats, "vertices", (double)res->vertex_count);
+    meshd_stats_set_num(stats, "faces", (double)res->face_count);
+    meshd_stats_set_num(stats, "target_vertices", (double)p->target_vertices);
+    meshd_stats_set_num(stats, "vertex_count_error",
+                        ((double)res->vertex_count - (double)p->target_vertices) / (double)p->target_vertices);
+    meshd_stats_set_num(stats, "boundary_vertices", (double)r->nbid);
+    meshd_stats_set_num(stats, "seam_edges", r->seam_edges);
+    meshd_stats_set_num(stats, "boundary_segments_refined", (double)r->refined_chains);
+    meshd_stats_set_num(stats, "boundary_samples_excised", (double)r->excised);
+    meshd_stats_set_num(stats, "resampled", (double)r->resampled);
+    meshd_stats_set_num(stats, "delaunay_rebuilds", (double)r->delaunay_rebuilds);
+    meshd_stats_set_num(stats, "uv_flipped_triangles", r->flipped);
+    meshd_stats_set_num(stats, "min_angle_deg", q.min_angle_deg);
+    meshd_stats_set_num(stats, "triangles_below_30_share", q.tris_below_30);
+    meshd_stats_set_num(stats, "angles_below_30_share", q.angles_below_30);
+    meshd_stats_set_num(stats, "degenerate_faces", (double)q.degenerate);
+    meshd_stats_set_num(stats, "input_min_angle_deg", qin.min_angle_deg);
+    meshd_stats_set_num(stats, "input_triangles_below_30_share", qin.tris_below_30);
+    meshd_stats_set_num(stats, "hausdorff_to_input", hout / dn);
+    meshd_stats_set_num(stats, "hausdorff_from_input", hin / dn);
+    meshd_stats_set_num(stats, "hausdorff", fmax(hin, hout) / dn);
+    meshd_stats_set_num(stats, "mean_distance_to_input", mout / dn);
+    meshd_stats_set_num(stats, "time_parameterize_s", r->t_param);
+    meshd_stats_set_num(stats, "time_importance_s", r->t_map);
+    meshd_stats_set_num(stats, "time_sampling_s", r->t_sample);
+    meshd_stats_set_num(stats, "time_lloyd_s", r->t_lloyd);
+    meshd_stats_set_num(stats, "time_delaunay_s", r->t_tri);
+    meshd_stats_set_num(stats, "time_lift_s", r->t_lift);
+    meshd_stats_set_num(stats, "time_improve_s", r->t_improve);
+    meshd_stats_set_num(stats, "time_distance_s", r->t_dist);
+    return MESHD_OK;
 }
 
 meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, meshd_mesh **out,
@@ -1626,467 +1778,27 @@ meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, me
         meshd_remesh_params_init(&defaults);
         p = &defaults;
     }
-    if (p->target_vertices < 100 || p->target_vertices > 5000000)
-        return meshd_fail_param(run, MESHD_E_PARAM, "target_vertices",
-                                "parameter target_vertices = %zu is out of range [100, 5000000]",
-                                p->target_vertices);
-    if (p->resolution < 64 || p->resolution > 4096)
-        return meshd_fail_param(run, MESHD_E_PARAM, "resolution",
-                                "parameter resolution = %u is out of range [64, 4096]", p->resolution);
-    if (!(p->curvature_weight >= 0 && p->curvature_weight <= 100))
-        return meshd_fail_param(run, MESHD_E_PARAM, "curvature_weight",
-                                "parameter curvature_weight must be in [0, 100]");
-    if (!(p->filter_radius >= 0 && p->filter_radius <= 64))
-        return meshd_fail_param(run, MESHD_E_PARAM, "filter_radius",
-                                "parameter filter_radius must be in [0, 64]");
-    if (!(p->curvature_clamp >= 1))
-        return meshd_fail_param(run, MESHD_E_PARAM, "curvature_clamp",
-                                "parameter curvature_clamp must be at least 1");
-    meshd_status st = MESHD_OK;
-    rm r;
-    memset(&r, 0, sizeof r);
-    r.p = p;
-    r.R = p->resolution;
-    r.nv_in = in->vertex_count;
-    int32_t *tris = NULL, *vid = NULL, *remap = NULL, *otri = NULL, *vtri = NULL;
-    uint8_t *refine = NULL;
-    meshd_cdt *cdt = NULL;
-    size_t nt = 0, refined_chains = 0, resampled = 0, delaunay_rebuilds = 0;
-    meshd_mesh *res = NULL;
-    double t_param = 0, t_map = 0, t_sample = 0, t_lloyd = 0, t_tri = 0, t_lift = 0, t_improve = 0,
-           t_dist = 0;
-    double t0 = meshd_now();
-
-    /* 1. parameterize */
-    meshd_run_stage(run, "parameterize", 0, 0.3);
-    meshd_param_params pp;
-    meshd_param_params_init(&pp);
-    pp.method = MESHD_PARAM_LSCM;
-    pp.cut = MESHD_CUT_AUTO;
-    meshd_stats *pstats = meshd_stats_create(run);
-    if (!pstats) return meshd_fail(run, MESHD_E_NOMEM, "remesh: stats");
-    st = meshd_parameterize(in, &pp, &r.cm, pstats, run);
-    double flipped = 0, seam_edges = 0;
-    if (st == MESHD_OK) {
-        const meshd_stat *e = meshd_stats_get(pstats, "flipped_triangles");
-        flipped = e ? e->number : 0;
-        e = meshd_stats_get(pstats, "seam_edges");
-        seam_edges = e ? e->number : 0;
-    }
-    meshd_stats_free(pstats);
-    if (st != MESHD_OK) goto done;
-    {
-        const meshd_field *uvf = meshd_mesh_field(r.cm, false, "uv");
-        const meshd_field *svf = meshd_mesh_field(r.cm, false, "source_vertex");
-        if (!uvf || !svf) {
-            st = meshd_fail(run, MESHD_E_INTERNAL, "remesh: parameterize gave no uv/source_vertex");
-            goto done;
-        }
-        r.uv = uvf->data;
-        int32_t *src = meshd_malloc_array(r.cm->vertex_count, sizeof *src);
-        if (!src) {
-            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: source map");
-            goto done;
-        }
-        for (size_t v = 0; v < r.cm->vertex_count; v++) src[v] = (int32_t)svf->data[v];
-        r.src = src;
-    }
-    t_param = meshd_now() - t0;
-
-    /* 2. importance map */
-    double t1 = meshd_now();
-    meshd_run_stage(run, "importance map", 0.3, 0.4);
-    if ((st = stretch_field(&r, run)) != MESHD_OK) goto done;
-    if ((st = locator_build(&r.loc, r.cm, r.uv, run)) != MESHD_OK) goto done;
-    if ((st = make_deposits(&r, run)) != MESHD_OK) goto done;
-    if ((st = importance(&r, in, stats, run)) != MESHD_OK) goto done;
-    t_map = meshd_now() - t1;
-
-    /* 3. samples: boundary, then the halftoned interior */
-    t1 = meshd_now();
-    meshd_run_stage(run, "sampling", 0.4, 0.5);
-    {
-        /* where segments of the sample polygon cross (thin slits, strongly shrunk parts),
-         * the input boundary vertices they span become samples too, until the polygon is
-         * simple: at worst it is the input's boundary in uv, which is */
-        refine = meshd_calloc(r.cm->vertex_count + 1, 1);
-        if (!refine) {
-            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary refinement");
-            goto done;
-        }
-        for (int attempt = 0;; attempt++) {
-            size_t nchains = 0, bad = 0, L = 0;
-            r.npts = r.nb = r.nbid = 0;
-            r.bdens_ready = false;
-            meshd_free(r.segs);
-            r.segs = NULL;
-            if ((st = boundary_samples(&r, refine, &nchains, &L, run)) != MESHD_OK) goto done;
-            if ((st = polygon_crossings(&r, refine, L, &bad, run)) != MESHD_OK) goto done;
-            if (bad == 0) break;
-            if (bad == SIZE_MAX || attempt == 200) {
-                st = meshd_fail(run, MESHD_E_INTERNAL,
-                                "remesh: the parameterization's boundary overlaps itself in the "
-                                "plane (%zu boundary segments still cross)", bad);
-                goto done;
-            }
-            refined_chains += bad;
-        }
-    }
-    t_sample = meshd_now() - t1;
-
-    /* 3b. interior samples, 4. Lloyd, 5. triangulate; samples that end outside the
-     * triangulated polygon are lost, so when the count misses the target by more than 1 %
-     * the budget is scaled by the miss and the interior is sampled again (twice at most) */
-    double budget = p->target_vertices > r.nbid ? (double)(p->target_vertices - r.nbid) : 0;
-    double t_sample0 = t_sample, best_miss = INFINITY, best_budget = budget;
-    bool redo = false;
-    t1 = meshd_now();
-    for (int attempt = 0;; attempt++) {
-        double ts = meshd_now();
-        r.npts = r.nb;
-        memset(r.h_map, 0, (size_t)r.R * r.R * sizeof *r.h_map);
-        if ((st = halftone(&r, (size_t)(budget + 0.5), run)) != MESHD_OK) goto done;
-        t_sample += meshd_now() - ts;
-        for (unsigned it = 0;; it++) {
-            meshd_run_stage(run, "lloyd", 0.5 + 0.3 * it / (p->lloyd_iterations + 1.0),
-                            0.5 + 0.3 * (it + 1) / (p->lloyd_iterations + 1.0));
-            double ta = meshd_now();
-            meshd_free(tris);
-            tris = NULL;
-            bool rebuilt = true;
-            if (it == 0) {
-                meshd_cdt_free(cdt);
-                cdt = NULL;
-                st = meshd_cdt_build(r.pts, r.npts, r.segs, r.nb, &cdt, &tris, &nt, run);
-            } else {
-                st = meshd_cdt_move(cdt, r.pts, &tris, &nt, &rebuilt, run);
-            }
-            if (st != MESHD_OK) {
-                if (st == MESHD_E_INPUT)
-                    st = meshd_fail(run, MESHD_E_INTERNAL, "remesh: the boundary polygon crosses itself");
-                goto done;
-            }
-            delaunay_rebuilds += rebuilt;
-            t_tri += meshd_now() - ta;
-            if (it == p->lloyd_iterations) break;
-            sample_densities(&r);
-            if ((st = lloyd_step(&r, tris, nt, run)) != MESHD_OK) goto done;
-            if ((st = meshd_run_poll(run, 1, 1)) != MESHD_OK) goto done;
-        }
-        uint8_t *used = meshd_calloc(r.npts, 1);
-        if (!used) {
-            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: %zu samples", r.npts);
-            goto done;
-        }
-        for (size_t i = 0; i < 3 * nt; i++) used[tris[i]] = 1;
-        size_t got = r.nbid;
-        for (size_t i = r.nb; i < r.npts; i++) got += used[i];
-        meshd_free(used);
-        double want = (double)p->target_vertices, miss = fabs((double)got - want);
-        if (redo) break;
-        if (miss < best_miss) best_miss = miss, best_budget = budget;
-        if (miss <= 0.01 * want || got <= r.nbid || budget <= 0) break;
-        if (attempt == 2) {
-            /* the count is not monotonic in the budget here: the best one again
-             * (deterministic, so the same result) */
-            if (best_budget == budget) break;
-            budget = best_budget;
-            redo = true;
-            continue;
-        }
-        budget *= fmin(2, fmax(0.5, budget / (double)(got - r.nbid)));
-        resampled++;
-    }
-    t_lloyd = meshd_now() - t1 - t_tri - (t_sample - t_sample0);
-    if (nt == 0) {
-        st = meshd_fail(run, MESHD_E_INTERNAL, "remesh: the triangulation is empty");
+    meshd_status st = meshd_op_validate(&meshd_op_remesh, p, run);
+    if (st) return st;
+    rm r = {.p = p, .R = p->resolution, .nv_in = in->vertex_count};
+    if ((st = stage_parameterize(&r, in, run)) || (st = stage_importance(&r, in, stats, run)) ||
+        (st = stage_boundary(&r, run)) || (st = stage_interior(&r, run)) ||
+        (st = stage_lift(&r, stats, run)) || (st = stage_improve(&r, stats, run)) ||
+        (st = stage_check(&r, in, run)) || (stats && (st = stage_stats(&r, in, stats, run))))
         goto done;
-    }
-
-    /* 6. lift */
-    t1 = meshd_now();
-    meshd_run_stage(run, "lift", 0.8, 0.85);
-    {
-        size_t ni = r.npts - r.nb, nv = r.nbid + ni;
-        vid = meshd_malloc_array(r.npts, sizeof *vid);
-        remap = meshd_malloc_array(nv, sizeof *remap);
-        double *pos = meshd_malloc_array(3 * nv, sizeof *pos);
-        double *uvo = meshd_malloc_array(2 * nv, sizeof *uvo);
-        double *imp = meshd_malloc_array(nv, sizeof *imp);
-        otri = meshd_malloc_array(nv, sizeof *otri);
-        if (!vid || !remap || !pos || !uvo || !imp || !otri) {
-            meshd_free(pos), meshd_free(uvo), meshd_free(imp);
-            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: output of %zu vertices", nv);
-            goto done;
-        }
-        memcpy(pos, r.bpos, 3 * r.nbid * sizeof *pos);
-        for (size_t i = 0; i < r.nbid; i++) imp[i] = r.bimp[i] / r.s_mean, otri[i] = -1;
-        for (size_t i = 0; i < r.nb; i++) {
-            vid[i] = r.bid[i];
-            uvo[2 * r.bid[i]] = r.pts[2 * i], uvo[2 * r.bid[i] + 1] = r.pts[2 * i + 1];
-        }
-        for (size_t i = r.nb; i < r.npts; i++) {
-            int32_t o = (int32_t)(r.nbid + i - r.nb);
-            vid[i] = o;
-            const double *u = r.pts + 2 * i;
-            double b[3];
-            int32_t f = locate_uv(&r.loc, u, r.pt_tri[i] >= 0 ? r.pt_tri[i] : -1, b);
-            if (f < 0) {
-                /* not in the domain (cannot happen for a sample in a triangle): nearest
-                 * boundary-free fallback, the hint triangle's centroid */
-                f = r.pt_tri[i] >= 0 ? r.pt_tri[i] : 0;
-                b[0] = b[1] = b[2] = 1.0 / 3;
-            }
-            otri[o] = f;
-            b[0] = fmax(b[0], 0), b[1] = fmax(b[1], 0), b[2] = fmax(b[2], 0);
-            double bs = b[0] + b[1] + b[2];
-            const int32_t *t = r.cm->faces + 3 * f;
-            for (int k = 0; k < 3; k++)
-                pos[3 * o + k] = (b[0] * r.cm->positions[3 * t[0] + k] + b[1] * r.cm->positions[3 * t[1] + k] +
-                                  b[2] * r.cm->positions[3 * t[2] + k]) / bs;
-            uvo[2 * o] = u[0], uvo[2 * o + 1] = u[1];
-            imp[o] = bilinear(r.s_map, r.R, u) / r.s_mean;
-        }
-        /* faces, dropping any that stitching collapsed; then the used vertices */
-        for (size_t v = 0; v < nv; v++) remap[v] = -1;
-        size_t nf = 0, collapsed = 0;
-        for (size_t t = 0; t < nt; t++) {
-            int32_t a = vid[tris[3 * t]], b = vid[tris[3 * t + 1]], c = vid[tris[3 * t + 2]];
-            if (a == b || b == c || a == c) {
-                collapsed++;
-                continue;
-            }
-            tris[3 * nf] = a, tris[3 * nf + 1] = b, tris[3 * nf + 2] = c;
-            nf++;
-        }
-        size_t used = 0;
-        for (size_t i = 0; i < 3 * nf; i++)
-            if (remap[tris[i]] < 0) remap[tris[i]] = (int32_t)used++;
-        res = meshd_mesh_create(used, nf, run);
-        double *fi = res ? meshd_mesh_add_field(res, false, "importance", 1, run) : NULL;
-        double *fu = fi ? meshd_mesh_add_field(res, false, "uv", 2, run) : NULL;
-        vtri = meshd_malloc_array(used ? used : 1, sizeof *vtri);
-        if (!fu || !vtri) {
-            meshd_free(pos), meshd_free(uvo), meshd_free(imp);
-            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: output mesh");
-            goto done;
-        }
-        for (size_t v = 0; v < nv; v++) {
-            int32_t o = remap[v];
-            if (o < 0) continue;
-            memcpy(res->positions + 3 * o, pos + 3 * v, 3 * sizeof *pos);
-            fi[o] = imp[v];
-            vtri[o] = otri[v];
-            fu[2 * o] = uvo[2 * v], fu[2 * o + 1] = uvo[2 * v + 1];
-        }
-        for (size_t i = 0; i < 3 * nf; i++) res->faces[i] = remap[tris[i]];
-        meshd_free(pos), meshd_free(uvo), meshd_free(imp);
-        if (stats && meshd_stats_set_num(stats, "collapsed_triangles", (double)collapsed)) goto nomem;
-    }
-    t_lift = meshd_now() - t1;
-    t1 = meshd_now();
-    if (p->flips || p->relax_iterations) {
-        size_t flips = 0, moves = 0;
-        if (p->flips && (st = flip_pass(res, &flips, run)) != MESHD_OK) goto done;
-        if (p->relax_iterations &&
-            (st = relax_pass(res, &r, vtri, p->relax_iterations, &moves, run)) != MESHD_OK)
-            goto done;
-        if (p->flips && p->relax_iterations && (st = flip_pass(res, &flips, run)) != MESHD_OK) goto done;
-        if (stats && (meshd_stats_set_num(stats, "edge_flips", (double)flips) ||
-                      meshd_stats_set_num(stats, "relax_moves", (double)moves)))
-            goto nomem;
-    }
-    t_improve = meshd_now() - t1;
-    t1 = meshd_now();
-    {
-        /* the contract: a manifold with the input's topology; a seam that did not stitch
-         * (seen only on inputs of a few dozen triangles, whose conformal map is far from
-         * conformal) is reported rather than returned */
-        meshd_topology *ta = meshd_topology_compute(in, run), *tb = ta ? meshd_topology_compute(res, run) : NULL;
-        if (!ta || !tb) {
-            meshd_topology_free(ta);
-            st = run ? run->status : MESHD_E_NOMEM;
-            if (st == MESHD_OK) st = MESHD_E_NOMEM;
-            goto done;
-        }
-        bool same = tb->nonmanifold_edges == 0 && tb->nonmanifold_vertices == 0 &&
-                    tb->components == ta->components && tb->boundary_loops == ta->boundary_loops &&
-                    tb->euler_characteristic == ta->euler_characteristic;
-        if (!same)
-            st = meshd_fail(run, MESHD_E_TOPOLOGY,
-                            "remesh: the result is not a manifold of the input's topology (%zu "
-                            "non-manifold edges, chi %ld instead of %ld, %zu boundary loops "
-                            "instead of %zu); the input (%zu faces) is too coarse for its "
-                            "parameterization: subdivide it first",
-                            tb->nonmanifold_edges, tb->euler_characteristic,
-                            ta->euler_characteristic, tb->boundary_loops, ta->boundary_loops,
-                            in->face_count);
-        meshd_topology_free(ta);
-        meshd_topology_free(tb);
-        if (st != MESHD_OK) goto done;
-    }
-    t_lift += meshd_now() - t1;
-
-    /* stats */
-    if (stats) {
-        meshd_tri_quality q, qin;
-        meshd_remesh_quality(res, &q);
-        meshd_remesh_quality(in, &qin);
-        double diag = meshd_mesh_bbox_diagonal(in);
-        double hin = NAN, hout = NAN, min_ = NAN, mout = NAN;
-        t1 = meshd_now();
-        if (p->measure_distance) {
-            meshd_run_stage(run, "distance", 0.9, 1.0);
-            if ((st = meshd_remesh_distance(res, in, &hout, &mout, run)) != MESHD_OK) goto done;
-            if ((st = meshd_remesh_distance(in, res, &hin, &min_, run)) != MESHD_OK) goto done;
-        }
-        t_dist = meshd_now() - t1;
-        double dn = diag > 0 ? diag : 1;
-        if (meshd_stats_set_str(stats, "method", "importance") ||
-            meshd_stats_set_num(stats, "vertices", (double)res->vertex_count) ||
-            meshd_stats_set_num(stats, "faces", (double)res->face_count) ||
-            meshd_stats_set_num(stats, "target_vertices", (double)p->target_vertices) ||
-            meshd_stats_set_num(stats, "vertex_count_error",
-                                ((double)res->vertex_count - (double)p->target_vertices) /
-                                    (double)p->target_vertices) ||
-            meshd_stats_set_num(stats, "boundary_vertices", (double)r.nbid) ||
-            meshd_stats_set_num(stats, "seam_edges", seam_edges) ||
-            meshd_stats_set_num(stats, "boundary_segments_refined", (double)refined_chains) ||
-            meshd_stats_set_num(stats, "boundary_samples_excised", (double)r.excised) ||
-            meshd_stats_set_num(stats, "resampled", (double)resampled) ||
-            meshd_stats_set_num(stats, "delaunay_rebuilds", (double)delaunay_rebuilds) ||
-            meshd_stats_set_num(stats, "uv_flipped_triangles", flipped) ||
-            meshd_stats_set_num(stats, "min_angle_deg", q.min_angle_deg) ||
-            meshd_stats_set_num(stats, "triangles_below_30_share", q.tris_below_30) ||
-            meshd_stats_set_num(stats, "angles_below_30_share", q.angles_below_30) ||
-            meshd_stats_set_num(stats, "degenerate_faces", (double)q.degenerate) ||
-            meshd_stats_set_num(stats, "input_min_angle_deg", qin.min_angle_deg) ||
-            meshd_stats_set_num(stats, "input_triangles_below_30_share", qin.tris_below_30) ||
-            meshd_stats_set_num(stats, "hausdorff_to_input", hout / dn) ||
-            meshd_stats_set_num(stats, "hausdorff_from_input", hin / dn) ||
-            meshd_stats_set_num(stats, "hausdorff", fmax(hin, hout) / dn) ||
-            meshd_stats_set_num(stats, "mean_distance_to_input", mout / dn) ||
-            meshd_stats_set_num(stats, "time_parameterize_s", t_param) ||
-            meshd_stats_set_num(stats, "time_importance_s", t_map) ||
-            meshd_stats_set_num(stats, "time_sampling_s", t_sample) ||
-            meshd_stats_set_num(stats, "time_lloyd_s", t_lloyd) ||
-            meshd_stats_set_num(stats, "time_delaunay_s", t_tri) ||
-            meshd_stats_set_num(stats, "time_lift_s", t_lift) ||
-            meshd_stats_set_num(stats, "time_improve_s", t_improve) ||
-            meshd_stats_set_num(stats, "time_distance_s", t_dist))
-            goto nomem;
-    }
     if (importance_map) {
         size_t n = (size_t)r.R * r.R;
         double *map = meshd_malloc_array(n, sizeof *map);
-        if (!map) goto nomem;
+        if (!map) {
+            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory for the importance map");
+            goto done;
+        }
         memcpy(map, r.h_map, n * sizeof *map);
         *importance_map = map;
     }
-    *out = res;
-    res = NULL;
-    goto done;
-nomem:
-    st = meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory");
+    *out = r.res;
+    r.res = NULL;
 done:
-    meshd_mesh_free(res);
-    meshd_free(tris), meshd_free(vid), meshd_free(remap), meshd_free(refine);
-    meshd_free(otri), meshd_free(vtri);
-    meshd_cdt_free(cdt);
     rm_free(&r);
     return st;
-}
-
-/* ---- PNG ---- */
-
-static uint32_t crc32_update(uint32_t c, const unsigned char *b, size_t n)
-{
-    for (size_t i = 0; i < n; i++) {
-        c ^= b[i];
-        for (int k = 0; k < 8; k++) c = c & 1 ? 0xedb88320u ^ (c >> 1) : c >> 1;
-    }
-    return c;
-}
-
-static void put32(unsigned char *p, uint32_t v)
-{
-    p[0] = (unsigned char)(v >> 24), p[1] = (unsigned char)(v >> 16);
-    p[2] = (unsigned char)(v >> 8), p[3] = (unsigned char)v;
-}
-
-/* a colour ramp (dark blue - red - yellow - white) at t in [0, 1] */
-static void ramp(double t, unsigned char *rgb)
-{
-    static const double k[5][3] = {{20, 20, 90}, {60, 80, 200}, {220, 50, 40}, {250, 200, 40}, {255, 255, 230}};
-    t = fmin(fmax(t, 0), 1) * 4;
-    int i = (int)t;
-    if (i > 3) i = 3;
-    double f = t - i;
-    for (int c = 0; c < 3; c++) rgb[c] = (unsigned char)(k[i][c] + f * (k[i + 1][c] - k[i][c]) + 0.5);
-}
-
-meshd_status meshd_remesh_map_png(const double *map, unsigned w, unsigned h, unsigned char **png,
-                                  size_t *size, meshd_run *run)
-{
-    size_t row = 1 + 3 * (size_t)w, raw = row * h;
-    size_t nblocks = raw / 65535 + 1;
-    size_t zlen = 2 + raw + 5 * nblocks + 4;
-    size_t total = 8 + 25 + 12 + zlen + 12;
-    unsigned char *buf = meshd_malloc(total), *rawbuf = meshd_malloc(raw ? raw : 1);
-    if (!buf || !rawbuf) {
-        meshd_free(buf), meshd_free(rawbuf);
-        return meshd_fail(run, MESHD_E_NOMEM, "PNG of %ux%u", w, h);
-    }
-    double lo = INFINITY, hi = -INFINITY;
-    for (size_t i = 0; i < (size_t)w * h; i++)
-        if (map[i] > 0) lo = fmin(lo, log(map[i])), hi = fmax(hi, log(map[i]));
-    if (!(hi > lo)) hi = lo + 1;
-    for (unsigned y = 0; y < h; y++) {
-        unsigned char *p = rawbuf + (size_t)(h - 1 - y) * row;
-        p[0] = 0;
-        for (unsigned x = 0; x < w; x++) {
-            double v = map[(size_t)y * w + x];
-            unsigned char *c = p + 1 + 3 * x;
-            if (v > 0) ramp((log(v) - lo) / (hi - lo), c);
-            else c[0] = c[1] = c[2] = 0;
-        }
-    }
-    unsigned char *q = buf;
-    memcpy(q, "\x89PNG\r\n\x1a\n", 8);
-    q += 8;
-    put32(q, 13);
-    memcpy(q + 4, "IHDR", 4);
-    put32(q + 8, w), put32(q + 12, h);
-    q[16] = 8, q[17] = 2, q[18] = 0, q[19] = 0, q[20] = 0;
-    put32(q + 21, crc32_update(0xffffffffu, q + 4, 17) ^ 0xffffffffu);
-    q += 25;
-    put32(q, (uint32_t)zlen);
-    memcpy(q + 4, "IDAT", 4);
-    unsigned char *z = q + 8;
-    z[0] = 0x78, z[1] = 0x01;
-    size_t o = 2, done = 0;
-    uint32_t s1 = 1, s2 = 0;
-    for (size_t b = 0; b < nblocks; b++) {
-        size_t len = raw - done < 65535 ? raw - done : 65535;
-        z[o] = b + 1 == nblocks ? 1 : 0;
-        z[o + 1] = (unsigned char)len, z[o + 2] = (unsigned char)(len >> 8);
-        z[o + 3] = (unsigned char)~len, z[o + 4] = (unsigned char)(~len >> 8);
-        memcpy(z + o + 5, rawbuf + done, len);
-        for (size_t i = 0; i < len; i++) {
-            s1 = (s1 + rawbuf[done + i]) % 65521;
-            s2 = (s2 + s1) % 65521;
-        }
-        o += 5 + len, done += len;
-    }
-    put32(z + o, s2 << 16 | s1);
-    o += 4;
-    put32(z + o, crc32_update(0xffffffffu, q + 4, 4 + zlen) ^ 0xffffffffu);
-    q = z + o + 4;
-    put32(q, 0);
-    memcpy(q + 4, "IEND", 4);
-    put32(q + 8, crc32_update(0xffffffffu, q + 4, 4) ^ 0xffffffffu);
-    meshd_free(rawbuf);
-    *png = buf;
-    *size = total;
-    return MESHD_OK;
 }

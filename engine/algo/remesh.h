@@ -3,7 +3,7 @@
  * Alliez, Meyer and Desbrun, "Interactive geometry remeshing" (SIGGRAPH 2002), with the
  * density-weighted Lloyd relaxation of Alliez, Colin de Verdière, Devillers and Isenburg,
  * "Isotropic surface remeshing" (SMI 2003):
- * 1. parameterize: LSCM (param.h, conformal, so isotropic triangles in the plane lift to
+ * 1. parameterize: LSCM (parameterize.h, conformal, so isotropic triangles in the plane lift to
  *    isotropic triangles on the surface), with cut = auto for closed or multiply-bounded
  *    input (the surface is cut into a disk along a seam);
  * 2. importance map over the uv square, `resolution` pixels a side: the number of vertices
@@ -87,8 +87,14 @@ typedef struct meshd_remesh_params {
     bool measure_distance;           /* Hausdorff stats */
 } meshd_remesh_params;
 
+/* The operation table entry "remesh". */
+extern const meshd_op meshd_op_remesh;
+
 /* Defaults (those of the operation table). */
-void meshd_remesh_params_init(meshd_remesh_params *p);
+static inline void meshd_remesh_params_init(meshd_remesh_params *p)
+{
+    meshd_op_defaults(&meshd_op_remesh, p);
+}
 
 /* Remesh `in` into a new mesh *out (fields importance, uv); stats may be NULL.
  * importance: NULL, or receives a new array (meshd_malloc) of resolution^2 doubles, row 0
@@ -98,27 +104,5 @@ void meshd_remesh_params_init(meshd_remesh_params *p);
  * MESHD_E_CANCELED, MESHD_E_TIMEOUT; on failure *out and *importance are untouched. */
 meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, meshd_mesh **out,
                           double **importance, meshd_stats *stats, meshd_run *run);
-
-/* Encode a map (w x h doubles, row 0 at the bottom, >= 0) as a PNG in a log colour scale
- * (black outside, i.e. where the value is 0), uncompressed deflate blocks. *png receives a
- * new buffer (meshd_malloc) of *size bytes. MESHD_E_NOMEM on failure. */
-meshd_status meshd_remesh_map_png(const double *map, unsigned w, unsigned h, unsigned char **png,
-                                  size_t *size, meshd_run *run);
-
-/* Triangle quality of m: the smallest angle (degrees), the share of triangles with an
- * angle under 30 degrees, the share of all angles under 30 degrees, and the triangles whose
- * area is 0 up to rounding. */
-typedef struct meshd_tri_quality {
-    double min_angle_deg, tris_below_30, angles_below_30;
-    size_t degenerate;
-} meshd_tri_quality;
-void meshd_remesh_quality(const meshd_mesh *m, meshd_tri_quality *q);
-
-/* One-sided distances from the vertices and face centroids of a to the surface b: the
- * maximum and the mean. MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT. */
-meshd_status meshd_remesh_distance(const meshd_mesh *a, const meshd_mesh *b, double *max_d,
-                                   double *mean_d, meshd_run *run);
-
-extern const meshd_op meshd_op_remesh;
 
 #endif

@@ -1,4 +1,5 @@
-/* smooth: mesh smoothing, the operation "smooth".
+/* smooth: mesh smoothing, the operation "smooth": the dispatcher (smooth.c) over the
+ * methods, each in its own file (smooth_explicit.c, smooth_implicit.c, smooth_lmo.c).
  *
  * Methods:
  * - laplacian: explicit steps x <- x + lambda L x (Taubin 1995, §2): uniform weights
@@ -31,17 +32,16 @@
 #include "mesh.h"
 #include "ops.h"
 #include "run.h"
-#include "solve/sparse.h"
+#include "solve/laplacian.h"
 #include "stats.h"
 
 typedef enum { MESHD_SMOOTH_LAPLACIAN, MESHD_SMOOTH_TAUBIN, MESHD_SMOOTH_IMPLICIT, MESHD_SMOOTH_LMO } meshd_smooth_method;
-typedef enum { MESHD_WEIGHTS_UNIFORM, MESHD_WEIGHTS_COTAN } meshd_smooth_weights;
 typedef enum { MESHD_LMO_SMOOTH, MESHD_LMO_SHAPE } meshd_lmo_mode;
 typedef enum { MESHD_POSITION_CONSTANT, MESHD_POSITION_CURVATURE } meshd_position_weighting;
 
 typedef struct meshd_smooth_params {
     meshd_smooth_method method;
-    meshd_smooth_weights weights;
+    meshd_laplacian_weights weights;
     unsigned iterations;
     bool fix_boundary;
     double lambda;            /* laplacian, taubin */
@@ -55,24 +55,27 @@ typedef struct meshd_smooth_params {
     meshd_position_weighting position_weighting; /* lmo */
 } meshd_smooth_params;
 
-/* Defaults (those of the operation table). */
-void meshd_smooth_params_init(meshd_smooth_params *p);
-
-/* Smooth `in` into a new mesh with the field "displacement".
- * pre: valid triangle mesh. p: NULL for defaults. stats may be NULL.
- * Returns MESHD_OK, MESHD_E_PARAM (inconsistent parameters, e.g. mu >= -lambda),
- * MESHD_E_SOLVER (a system CHOLMOD cannot factor), MESHD_E_NOMEM, MESHD_E_CANCELED,
- * MESHD_E_TIMEOUT; *out untouched on failure. */
-meshd_status meshd_smooth(const meshd_mesh *in, const meshd_smooth_params *p, meshd_mesh **out,
-                          meshd_stats *stats, meshd_run *run);
-
 /* The operation table entry "smooth". */
 extern const meshd_op meshd_op_smooth;
 
-/* ---- shared by the methods (smooth.c), for fairing.c and lmo.c ---- */
+/* Defaults (those of the operation table). */
+static inline void meshd_smooth_params_init(meshd_smooth_params *p)
+{
+    meshd_op_defaults(&meshd_op_smooth, p);
+}
 
-/* What a method gets: the positions to update in place (3 per vertex, interleaved), which
- * vertices are fixed (NULL: none), and the stats to add its own entries to. */
+/* Smooth `in` into a new mesh with the field "displacement".
+ * pre: valid triangle mesh. p: NULL for defaults. stats may be NULL.
+ * Returns MESHD_OK, MESHD_E_PARAM (out of the table's bounds, or inconsistent, e.g.
+ * mu >= -lambda), MESHD_E_SOLVER (a system CHOLMOD cannot factor), MESHD_E_NOMEM,
+ * MESHD_E_CANCELED, MESHD_E_TIMEOUT; *out untouched on failure. */
+meshd_status meshd_smooth(const meshd_mesh *in, const meshd_smooth_params *p, meshd_mesh **out,
+                          meshd_stats *stats, meshd_run *run) __attribute__((warn_unused_result));
+
+/* What a method gets from the dispatcher: the positions to update in place (3 per vertex,
+ * interleaved), which vertices are fixed (NULL: none), and the stats to add its own
+ * entries to. Each method (smooth_explicit.h, smooth_implicit.h, smooth_lmo.h) takes
+ * this state and parameters already checked against the table. */
 typedef struct meshd_smooth_state {
     const meshd_mesh *mesh;   /* the input (connectivity and original positions) */
     double *x;                /* current positions, 3 * vertex_count, updated in place */
@@ -82,19 +85,5 @@ typedef struct meshd_smooth_state {
     double solver_time;       /* seconds in CHOLMOD (analyze + factorize + solve), summed */
     unsigned iterations_run;
 } meshd_smooth_state;
-
-/* Implicit fairing (fairing.c). */
-meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_params *p,
-                                   meshd_run *run);
-/* Laplacian mesh optimization (lmo.c). */
-meshd_status meshd_smooth_lmo(meshd_smooth_state *s, const meshd_smooth_params *p,
-                              meshd_run *run);
-
-/* The mesh with positions x instead of its own (shares nothing; caller frees). */
-meshd_mesh *meshd_smooth_with_positions(const meshd_mesh *m, const double *x, meshd_run *run);
-
-/* Enclosed volume of the mesh with positions x (divergence theorem; meaningful for closed
- * oriented meshes). */
-double meshd_smooth_volume(const meshd_mesh *m, const double *x);
 
 #endif

@@ -11,21 +11,22 @@
  * Fixed vertices (and vertices in no face, which no Laplacian moves) are eliminated: the
  * unknowns are the free vertices, renumbered in order, and the fixed ones' columns go to
  * the right-hand side, so the system stays symmetric positive definite.
- * The matrices are assembled here from s->x directly (the same guarded cotangents and
- * mixed areas as laplacian.c), which avoids a mesh copy per step and gives the eliminated
- * system without extracting blocks of L. */
+ * The weights and mixed areas come from solve/laplacian.h for the current positions; the
+ * eliminated system is assembled here from them, without extracting blocks of L. */
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
 
 #include "alloc.h"
 #include "halfedge.h"
+#include "algo/smooth_implicit.h"
 #include "solve/laplacian.h"
-#include "algo/smooth.h"
 
 struct fairing {
     const meshd_mesh *m;
+    const meshd_adjacency *adj;
     const double *x;          /* current positions, interleaved */
+    double *w;                /* Laplacian weights per adjacency slot */
     size_t nv, nfree;
     int32_t *index;           /* nv: free index, or -1 for a fixed (eliminated) vertex */
     double h;
@@ -68,28 +69,23 @@ static void add_mass(struct fairing *fw, double *b)
 }
 
 /* The cotan system of the current positions and its right-hand side. The entries added
- * depend only on the faces and the fixed set (zeros are stored too), so the pattern is
+ * depend only on the edges and the fixed set (zeros are stored too), so the pattern is
  * the same every step. */
 static meshd_status assemble_cotan(struct fairing *fw, meshd_sparse **a, meshd_run *run)
 {
     const meshd_mesh *m = fw->m;
+    const meshd_adjacency *adj = fw->adj;
     meshd_mesh view = *m; /* borrowed connectivity, current positions; never freed */
     view.positions = (double *)fw->x;
     meshd_vertex_geometry(&view, NULL, fw->mass, NULL, NULL);
+    meshd_laplacian_options lo = {.weights = MESHD_WEIGHTS_COTAN, .positions = fw->x};
+    meshd_status st = meshd_laplacian_edge_weights(m, adj, &lo, fw->w, run);
+    if (st) return st;
     meshd_triplets_clear(fw->t);
     add_mass(fw, fw->b);
-    for (size_t f = 0; f < m->face_count; f++) {
-        meshd_status st = meshd_run_poll(run, f, m->face_count);
-        if (st) return st;
-        const int32_t *v = m->faces + 3 * f;
-        for (int k = 0; k < 3; k++) {
-            int32_t p = v[k], q = v[(k + 1) % 3], r = v[(k + 2) % 3];
-            /* the corner at p faces the edge qr: L_qr += cot / 2 */
-            double w = 0.5 * meshd_cot_at(fw->x + 3 * (size_t)p, fw->x + 3 * (size_t)q,
-                                          fw->x + 3 * (size_t)r);
-            couple(fw, q, r, fw->h * w, fw->b);
-        }
-    }
+    for (size_t v = 0; v < fw->nv; v++)
+        for (uint32_t e = adj->start[v]; e < adj->start[v + 1]; e++)
+            if ((size_t)adj->neighbor[e] > v) couple(fw, (int32_t)v, adj->neighbor[e], fw->h * fw->w[e], fw->b);
     return meshd_sparse_from_triplets_sym(fw->t, a, run);
 }
 
@@ -130,7 +126,7 @@ static void rhs_uniform(struct fairing *fw, const meshd_adjacency *adj)
  * sheet): scaling that back would blow the mesh up rather than restore its shape. */
 static bool rescale_volume(const struct fairing *fw, double *x, double v0)
 {
-    double v = meshd_smooth_volume(fw->m, x);
+    double v = meshd_mesh_volume(fw->m, x);
     double ratio = v0 / v;
     if (!(ratio > 0) || !isfinite(ratio) || ratio > 8) return false;
     double scale = cbrt(ratio), centroid[3] = {0, 0, 0};
@@ -143,12 +139,11 @@ static bool rescale_volume(const struct fairing *fw, double *x, double v0)
     return true;
 }
 
-/* Enter the part [a, b] of step `it` of n within the caller's stage [lo, hi]. */
-static void step_stage(meshd_run *run, const char *name, double lo, double hi, unsigned it,
-                       unsigned n, double a, double b)
+/* Enter the part [a, b] of step `it` of n within the caller's stage. */
+static void step_stage(const meshd_run_scope *scope, const char *name, unsigned it, unsigned n,
+                       double a, double b)
 {
-    double w = (hi - lo) / n;
-    meshd_run_stage(run, name, lo + w * (it + a), lo + w * (it + b));
+    meshd_run_substage(scope, name, (it + a) / n, (it + b) / n);
 }
 
 /* Implicit fairing steps on s->x (see smooth.h and the comment at the top).
@@ -156,22 +151,13 @@ static void step_stage(meshd_run *run, const char *name, double lo, double hi, u
 meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_params *p,
                                    meshd_run *run)
 {
-    meshd_smooth_params defaults;
-    if (!p) {
-        meshd_smooth_params_init(&defaults);
-        p = &defaults;
-    }
     const meshd_mesh *m = s->mesh;
     size_t nv = m->vertex_count;
     bool cotan = p->weights == MESHD_WEIGHTS_COTAN;
-    if (!(p->time_step > 0) || !isfinite(p->time_step))
-        return meshd_fail_param(run, MESHD_E_PARAM, "time_step",
-                                "implicit fairing: time_step = %g must be positive", p->time_step);
     if (p->iterations == 0 || nv == 0) return MESHD_OK;
 
     /* the caller's stage, which is split over the steps and restored at the end */
-    double lo = run ? run->stage_lo : 0, hi = run ? run->stage_hi : 1;
-    const char *outer = run ? run->stage : "";
+    meshd_run_scope scope = meshd_run_enter(run);
     meshd_status st = MESHD_OK;
     struct fairing fw = {.m = m, .x = s->x, .nv = nv};
     meshd_adjacency *adj = NULL;
@@ -182,15 +168,14 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
     double t_analyze = 0, t_factorize = 0, t_solve = 0, t;
     bool closed = true, rescaled = true;
 
-    step_stage(run, "implicit fairing: setup", lo, hi, 0, p->iterations, 0, 0.1);
-    if (!(adj = meshd_adjacency_build(m, run))) {
-        st = run && run->status ? run->status : MESHD_E_NOMEM;
-        goto done;
-    }
+    step_stage(&scope, "implicit fairing: setup", 0, p->iterations, 0, 0.1);
+    if ((st = meshd_adjacency_build(m, &adj, run))) goto done;
+    fw.adj = adj;
     fw.index = meshd_malloc_array(nv, sizeof(int32_t));
     fw.mass = meshd_malloc_array(nv, sizeof(double));
+    fw.w = meshd_malloc_array(adj->start[nv] ? adj->start[nv] : 1, sizeof(double));
     backup = meshd_malloc_array(nv, 3 * sizeof(double));
-    if (!fw.index || !fw.mass || !backup) {
+    if (!fw.index || !fw.mass || !fw.w || !backup) {
         st = meshd_fail(run, MESHD_E_NOMEM, "implicit fairing: out of memory for %zu vertices", nv);
         goto done;
     }
@@ -211,23 +196,23 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
         st = meshd_fail(run, MESHD_E_NOMEM, "implicit fairing: out of memory for %zu unknowns", fw.nfree);
         goto done;
     }
-    /* per face: three off-diagonal entries and six diagonal ones, plus the masses */
-    size_t hint = cotan ? 9 * m->face_count + nv : 3 * (size_t)adj->start[nv] / 2 + nv;
+    /* per edge: one off-diagonal entry and two diagonal ones, plus the masses */
+    size_t hint = 3 * (size_t)adj->start[nv] / 2 + nv;
     if (!(fw.t = meshd_triplets_create(fw.nfree, fw.nfree, hint, run))) {
         st = MESHD_E_NOMEM;
         goto done;
     }
-    double v0 = p->preserve_volume && closed ? meshd_smooth_volume(m, s->x) : 0;
+    double v0 = p->preserve_volume && closed ? meshd_mesh_volume(m, s->x) : 0;
 
     for (unsigned it = 0; it < p->iterations; it++) {
         if (cotan || it == 0) {
-            step_stage(run, "implicit fairing: assemble", lo, hi, it, p->iterations, it ? 0 : 0.1, 0.5);
+            step_stage(&scope, "implicit fairing: assemble", it, p->iterations, it ? 0 : 0.1, 0.5);
             if ((st = meshd_run_poll(run, 0, 1))) goto done;
             meshd_sparse_free(a);
             a = NULL;
             st = cotan ? assemble_cotan(&fw, &a, run) : assemble_uniform(&fw, adj, &a, run);
             if (st) goto done;
-            step_stage(run, "implicit fairing: factorize", lo, hi, it, p->iterations, 0.5, 0.8);
+            step_stage(&scope, "implicit fairing: factorize", it, p->iterations, 0.5, 0.8);
             if (!ch) {
                 t = meshd_now();
                 st = meshd_cholesky_analyze(a, &ch, run);
@@ -240,7 +225,7 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
             if (st) goto done;
         }
         if (!cotan) rhs_uniform(&fw, adj);
-        step_stage(run, "implicit fairing: solve", lo, hi, it, p->iterations, 0.8, 1.0);
+        step_stage(&scope, "implicit fairing: solve", it, p->iterations, 0.8, 1.0);
         if ((st = meshd_run_poll(run, 0, 1))) goto done;
         t = meshd_now();
         st = meshd_cholesky_solve(ch, fw.b, 3, sol, run);
@@ -266,30 +251,20 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
         if ((st = meshd_run_poll(run, 1, 1))) goto done;
     }
     const char *preserved = !closed ? "no (open mesh)" : rescaled ? "yes" : "no (the volume collapsed: stopped early)";
-    if (p->preserve_volume && s->stats && meshd_stats_set_str(s->stats, "volume_preserved", preserved)) {
-        st = meshd_fail(run, MESHD_E_NOMEM, "implicit fairing: out of memory for stats");
-        goto done;
-    }
-    if (s->stats &&
-        (meshd_stats_set_num(s->stats, "time_analyze_s", t_analyze) ||
-         meshd_stats_set_num(s->stats, "time_factorize_s", t_factorize) ||
-         meshd_stats_set_num(s->stats, "time_solve_s", t_solve) ||
-         meshd_stats_set_num(s->stats, "factor_nnz", (double)meshd_cholesky_factor_nnz(ch)))) {
-        st = meshd_fail(run, MESHD_E_NOMEM, "implicit fairing: out of memory for stats");
-        goto done;
-    }
+    if (p->preserve_volume) meshd_stats_set_str(s->stats, "volume_preserved", preserved);
+    meshd_stats_set_num(s->stats, "time_analyze_s", t_analyze);
+    meshd_stats_set_num(s->stats, "time_factorize_s", t_factorize);
+    meshd_stats_set_num(s->stats, "time_solve_s", t_solve);
+    meshd_stats_set_num(s->stats, "factor_nnz", (double)meshd_cholesky_factor_nnz(ch));
 done:
     s->solver_time += t_analyze + t_factorize + t_solve;
     if (st && backup) {
         memcpy(s->x, backup, nv * 3 * sizeof(double));
         s->iterations_run = iterations_before;
     }
-    if (run) { /* the caller's stage again, without reporting its start (no step back) */
-        run->stage = outer;
-        run->stage_lo = lo;
-        run->stage_hi = hi;
-    }
+    meshd_run_leave(&scope);
     meshd_triplets_free(fw.t);
+    meshd_free(fw.w);
     meshd_sparse_free(a);
     meshd_cholesky_free(ch);
     meshd_adjacency_free(adj);

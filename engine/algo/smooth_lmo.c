@@ -38,57 +38,19 @@
 #include "alloc.h"
 #include "algo/curvature.h"
 #include "halfedge.h"
+#include "algo/smooth_lmo.h"
 #include "solve/laplacian.h"
-#include "algo/smooth.h"
 #include "solve/sparse.h"
 
-/* Slot of neighbour j in the adjacency row of i (rows are ascending), or SIZE_MAX. */
-static size_t slot_of(const meshd_adjacency *a, int32_t i, int32_t j)
-{
-    size_t lo = a->start[i], hi = a->start[i + 1];
-    while (lo < hi) {
-        size_t mid = lo + (hi - lo) / 2;
-        if (a->neighbor[mid] < j)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo < a->start[i + 1] && a->neighbor[lo] == j ? lo : SIZE_MAX;
-}
-
-/* Row-normalized weights per adjacency slot: uniform (1 / valence), or clamped cotan weights
- * of the positions x normalized by their row sum (uniform where the sum is zero). */
+/* Row-normalized weights per adjacency slot (solve/laplacian.h): uniform (1 / valence), or
+ * the cotan weights of the positions x with each edge's sum clamped at 0, normalized by
+ * their row sum (uniform where the sum is zero). */
 static meshd_status normalized_weights(const meshd_mesh *m, const meshd_adjacency *a,
                                        const double *x, bool cotan, double *w, meshd_run *run)
 {
-    meshd_status st;
-    size_t nv = m->vertex_count, slots = a->start[nv];
-    for (size_t k = 0; k < slots; k++) w[k] = cotan ? 0.0 : 1.0;
-    if (cotan) {
-        for (size_t f = 0; f < m->face_count; f++) {
-            if ((st = meshd_run_poll(run, f, m->face_count)) != MESHD_OK) return st;
-            const int32_t *t = m->faces + 3 * f;
-            for (int c = 0; c < 3; c++) {
-                int32_t i = t[c], j = t[(c + 1) % 3], k = t[(c + 2) % 3];
-                /* the corner at k is opposite the edge (i, j) */
-                double ct = meshd_cot_at(x + 3 * k, x + 3 * i, x + 3 * j);
-                size_t sij = slot_of(a, i, j), sji = slot_of(a, j, i);
-                if (sij != SIZE_MAX) w[sij] += ct;
-                if (sji != SIZE_MAX) w[sji] += ct;
-            }
-        }
-    }
-    for (size_t v = 0; v < nv; v++) {
-        double sum = 0;
-        for (size_t k = a->start[v]; k < a->start[v + 1]; k++) {
-            if (!(w[k] > 0)) w[k] = 0; /* clamps negatives (and NaN, never expected) */
-            sum += w[k];
-        }
-        size_t deg = a->start[v + 1] - a->start[v];
-        for (size_t k = a->start[v]; k < a->start[v + 1]; k++)
-            w[k] = sum > 0 && isfinite(sum) ? w[k] / sum : 1.0 / (double)deg;
-    }
-    return MESHD_OK;
+    meshd_laplacian_options lo = {.weights = cotan ? MESHD_WEIGHTS_COTAN : MESHD_WEIGHTS_UNIFORM,
+                                  .clamp = MESHD_CLAMP_SUM, .normalize_rows = true, .positions = x};
+    return meshd_laplacian_edge_weights(m, a, &lo, w, run);
 }
 
 /* w_i = 1 + 10 min(|H_i| e, 1) from the cotan mean curvature of positions x. The curvature
@@ -105,7 +67,7 @@ static meshd_status curvature_weights(const meshd_smooth_state *s, const double 
         sub.cancel = run->cancel;
         sub.deadline = run->deadline;
     }
-    if (!(cur = meshd_smooth_with_positions(s->mesh, x, &sub))) {
+    if (!(cur = meshd_mesh_with_positions(s->mesh, x, &sub))) {
         st = sub.status != MESHD_OK ? sub.status : MESHD_E_NOMEM;
         goto done;
     }
@@ -133,7 +95,6 @@ meshd_status meshd_smooth_lmo(meshd_smooth_state *s, const meshd_smooth_params *
                               meshd_run *run)
 {
     meshd_status st = MESHD_OK;
-    meshd_smooth_params defaults;
     const meshd_mesh *m = s->mesh;
     size_t nv = m->vertex_count;
     meshd_adjacency *adj = NULL;
@@ -145,37 +106,18 @@ meshd_status meshd_smooth_lmo(meshd_smooth_state *s, const meshd_smooth_params *
     meshd_lsq *ls = NULL;
     double t_assemble = 0, t_factor = 0, t_solve = 0, t0;
 
-    if (!p) {
-        meshd_smooth_params_init(&defaults);
-        p = &defaults;
-    }
     const double WL = p->smoothness_weight, WP = p->position_weight;
-    if (!(isfinite(WL) && WL >= 0))
-        return meshd_fail_param(run, MESHD_E_PARAM, "smoothness_weight",
-                                "lmo: smoothness_weight must be finite and >= 0");
-    if (!(isfinite(WP) && WP >= 0))
-        return meshd_fail_param(run, MESHD_E_PARAM, "position_weight",
-                                "lmo: position_weight must be finite and >= 0");
     if (p->iterations == 0 || nv == 0) return MESHD_OK;
 
-    /* the caller's stage range, subdivided among this method's phases */
-    double lo = 0, hi = 1;
-    if (run && run->stage_hi > run->stage_lo) {
-        lo = run->stage_lo;
-        hi = run->stage_hi;
-    }
-    const char *caller_stage = run ? run->stage : NULL;
-    const double caller_lo = run ? run->stage_lo : 0, caller_hi = run ? run->stage_hi : 0;
+    /* the caller's stage, subdivided among this method's phases */
+    meshd_run_scope scope = meshd_run_enter(run);
     unsigned done_iterations = 0;
     const bool shape = p->lmo_mode == MESHD_LMO_SHAPE;
     const bool cotan_l = !shape && p->weights == MESHD_WEIGHTS_COTAN;
 
     t0 = meshd_now();
-    meshd_run_stage(run, "lmo assemble", lo, lo + 0.15 * (hi - lo));
-    if (!(adj = meshd_adjacency_build(m, run))) {
-        st = run && run->status ? run->status : MESHD_E_NOMEM;
-        goto done;
-    }
+    meshd_run_substage(&scope, "lmo assemble", 0, 0.15);
+    if ((st = meshd_adjacency_build(m, &adj, run))) goto done;
     size_t slots = adj->start[nv];
     if (!(wl = meshd_malloc_array(slots ? slots : 1, sizeof *wl)) ||
         (shape && !(wc = meshd_malloc_array(slots ? slots : 1, sizeof *wc))) ||
@@ -214,7 +156,7 @@ meshd_status meshd_smooth_lmo(meshd_smooth_state *s, const meshd_smooth_params *
     }
     size_t nrow = nl + nfree;
     if (!(t = meshd_triplets_create(nrow, nfree, entries + nfree, run))) {
-        st = run && run->status ? run->status : MESHD_E_NOMEM;
+        st = MESHD_E_NOMEM;   /* recorded in run */
         goto done;
     }
     for (size_t r = 0; r < nl; r++) {
@@ -242,13 +184,13 @@ meshd_status meshd_smooth_lmo(meshd_smooth_state *s, const meshd_smooth_params *
      * (= W_L^2 L^T L + W_P^2 D^2) safely positive definite and well conditioned for the
      * moderate weights this method uses, its Cholesky factor is smaller and faster than a QR
      * of the tall A, and the one factor serves x, y, z and every iteration. */
-    meshd_run_stage(run, "lmo factorize", lo + 0.15 * (hi - lo), lo + 0.5 * (hi - lo));
+    meshd_run_substage(&scope, "lmo factorize", 0.15, 0.5);
     t0 = meshd_now();
     st = meshd_lsq_factor(A, MESHD_LSQ_NORMAL, &ls, run);
     t_factor += meshd_now() - t0;
     if (st != MESHD_OK) goto done;
 
-    meshd_run_stage(run, "lmo solve", lo + 0.5 * (hi - lo), hi);
+    meshd_run_substage(&scope, "lmo solve", 0.5, 1);
     for (unsigned it = 0; it < p->iterations; it++) {
         if ((st = meshd_run_poll(run, it, p->iterations)) != MESHD_OK) goto done;
         t0 = meshd_now();
@@ -297,22 +239,15 @@ meshd_status meshd_smooth_lmo(meshd_smooth_state *s, const meshd_smooth_params *
         done_iterations++;
     }
     if ((st = meshd_run_poll(run, p->iterations, p->iterations)) != MESHD_OK) goto done;
-    if (s->stats && (meshd_stats_set_num(s->stats, "time_assemble_s", t_assemble) ||
-                     meshd_stats_set_num(s->stats, "time_factorize_s", t_factor) ||
-                     meshd_stats_set_num(s->stats, "time_solve_s", t_solve))) {
-        st = meshd_fail(run, MESHD_E_NOMEM, "lmo: out of memory for the stats");
-        goto done;
-    }
+    meshd_stats_set_num(s->stats, "time_assemble_s", t_assemble);
+    meshd_stats_set_num(s->stats, "time_factorize_s", t_factor);
+    meshd_stats_set_num(s->stats, "time_solve_s", t_solve);
     memcpy(s->x, xw, 3 * nv * sizeof *xw);
     s->iterations_run += done_iterations;
 
 done:
     s->solver_time += t_factor + t_solve;
-    if (run) { /* back to the caller's stage, without reporting progress backwards */
-        run->stage = caller_stage;
-        run->stage_lo = caller_lo;
-        run->stage_hi = caller_hi;
-    }
+    meshd_run_leave(&scope);
     meshd_lsq_free(ls);
     meshd_sparse_free(A);
     meshd_triplets_free(t);

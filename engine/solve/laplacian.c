@@ -82,55 +82,84 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
     }
 }
 
-/* Add w to (i, j) and (j, i) and -w to both diagonals: one edge of a Laplacian. */
-static meshd_status add_edge(meshd_triplets *t, int32_t i, int32_t j, double w)
+/* Slot of neighbour j in the adjacency row of i (rows are ascending; j is a neighbour). */
+static uint32_t slot_of(const meshd_adjacency *a, int32_t i, int32_t j)
 {
-    meshd_status st = meshd_triplets_add(t, (size_t)i, (size_t)j, w);
-    if (!st) st = meshd_triplets_add(t, (size_t)j, (size_t)i, w);
-    if (!st) st = meshd_triplets_add(t, (size_t)i, (size_t)i, -w);
-    if (!st) st = meshd_triplets_add(t, (size_t)j, (size_t)j, -w);
-    return st;
+    uint32_t lo = a->start[i], hi = a->start[i + 1];
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (a->neighbor[mid] < j) lo = mid + 1; else hi = mid;
+    }
+    return lo;
 }
 
-meshd_status meshd_laplacian_cotan_matrix(const meshd_mesh *m, meshd_sparse **out,
+meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjacency *adj,
+                                          const meshd_laplacian_options *o, double *w,
                                           meshd_run *run)
 {
-    meshd_status st = MESHD_OK;
-    meshd_triplets *t = meshd_triplets_create(m->vertex_count, m->vertex_count,
-                                              12 * m->face_count, run);
-    if (!t) return MESHD_E_NOMEM;
-    const double *x = m->positions;
-    for (size_t f = 0; f < m->face_count; f++) {
-        if ((st = meshd_run_poll(run, f, m->face_count))) goto done;
-        const int32_t *v = m->faces + 3 * f;
-        for (int k = 0; k < 3; k++) {
-            int32_t a = v[k], b = v[(k + 1) % 3], c = v[(k + 2) % 3];
-            /* the corner at a faces the edge bc; a failed add is reported by the conversion */
-            if (add_edge(t, b, c, 0.5 * meshd_cot_at(x + 3 * a, x + 3 * b, x + 3 * c))) goto convert;
+    size_t nv = m->vertex_count, nf = m->face_count, slots = adj->start[nv];
+    const double *x = o->positions ? o->positions : m->positions;
+    bool cotan = o->weights == MESHD_WEIGHTS_COTAN;
+    for (size_t s = 0; s < slots; s++) w[s] = cotan ? 0.0 : 1.0;
+    if (cotan) {
+        meshd_status st;
+        bool each = o->clamp == MESHD_CLAMP_EACH;
+        for (size_t f = 0; f < nf; f++) {
+            if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) return st;
+            const int32_t *t = m->faces + 3 * f;
+            for (int k = 0; k < 3; k++) {
+                /* the corner at l faces the edge (i, j) */
+                int32_t i = t[k], j = t[(k + 1) % 3], l = t[(k + 2) % 3];
+                double c = 0.5 * meshd_cot_at(x + 3 * (size_t)l, x + 3 * (size_t)i, x + 3 * (size_t)j);
+                if (each && !(c > 0)) c = 0;
+                w[slot_of(adj, i, j)] += c;
+                w[slot_of(adj, j, i)] += c;
+            }
         }
+        if (o->clamp == MESHD_CLAMP_SUM)
+            for (size_t s = 0; s < slots; s++)
+                if (!(w[s] > 0)) w[s] = 0;
     }
-convert:
+    if (o->normalize_rows)
+        for (size_t v = 0; v < nv; v++) {
+            double sum = 0;
+            for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) sum += w[s];
+            size_t deg = adj->start[v + 1] - adj->start[v];
+            for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++)
+                w[s] = sum > 0 && isfinite(sum) ? w[s] / sum : 1.0 / (double)deg;
+        }
+    return MESHD_OK;
+}
+
+meshd_status meshd_laplacian_matrix(const meshd_mesh *m, const meshd_laplacian_options *o,
+                                    meshd_sparse **out, meshd_run *run)
+{
+    if (o->normalize_rows)
+        return meshd_fail(run, MESHD_E_INTERNAL, "Laplacian matrix: rows normalized (not symmetric)");
+    meshd_adjacency *adj = NULL;
+    meshd_status st = meshd_adjacency_build(m, &adj, run);
+    if (st) return st;
+    size_t nv = m->vertex_count, slots = adj->start[nv];
+    double *w = meshd_malloc_array(slots ? slots : 1, sizeof *w);
+    meshd_triplets *t = w ? meshd_triplets_create(nv, nv, slots + nv, run) : NULL;
+    if (!t) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "Laplacian matrix: out of memory for %zu vertices", nv);
+        goto done;
+    }
+    if ((st = meshd_laplacian_edge_weights(m, adj, o, w, run))) goto done;
+    for (size_t i = 0; i < nv; i++) {
+        double diag = 0;
+        for (uint32_t s = adj->start[i]; s < adj->start[i + 1]; s++) {
+            diag -= w[s];
+            /* a failed add is recorded in the list and reported by the conversion */
+            if ((size_t)adj->neighbor[s] > i) (void)meshd_triplets_add(t, i, (size_t)adj->neighbor[s], w[s]);
+        }
+        (void)meshd_triplets_add(t, i, i, diag);
+    }
     st = meshd_sparse_from_triplets_sym(t, out, run);
 done:
     meshd_triplets_free(t);
-    return st;
-}
-
-meshd_status meshd_laplacian_uniform_matrix(const meshd_mesh *m, meshd_sparse **out,
-                                            meshd_run *run)
-{
-    meshd_adjacency *adj = meshd_adjacency_build(m, run);
-    if (!adj) return run && run->status ? run->status : MESHD_E_NOMEM;
-    meshd_status st = MESHD_OK;
-    meshd_triplets *t = meshd_triplets_create(m->vertex_count, m->vertex_count,
-                                              2 * (size_t)adj->start[m->vertex_count], run);
-    if (!t) st = MESHD_E_NOMEM; /* recorded in run by meshd_triplets_create */
-    bool failed = false; /* a failed add is reported by the conversion */
-    for (size_t i = 0; t && i < m->vertex_count && !failed; i++)
-        for (uint32_t e = adj->start[i]; e < adj->start[i + 1] && !failed; e++)
-            if ((size_t)adj->neighbor[e] > i) failed = add_edge(t, (int32_t)i, adj->neighbor[e], 1.0);
-    if (t) st = meshd_sparse_from_triplets_sym(t, out, run);
-    meshd_triplets_free(t);
+    meshd_free(w);
     meshd_adjacency_free(adj);
     return st;
 }

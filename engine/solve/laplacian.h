@@ -11,6 +11,9 @@
 
 #include <math.h>
 
+#include <stdbool.h>
+
+#include "halfedge.h"
 #include "mesh.h"
 #include "run.h"
 #include "solve/sparse.h"
@@ -39,18 +42,56 @@ static inline double meshd_cot_at(const double *p0, const double *p1, const doub
 void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
                            double *angle_sum, double *laplace);
 
-/* The matrices (symmetric, for CHOLMOD; stored as their upper triangle).
+/* ---- the one Laplacian builder ----
  *
- * Cotan Laplacian: L_ij = ½ (cot α_ij + cot β_ij) for each edge ij, L_ii = −Σ_j L_ij, so
- * (L x)_i = A_i Δx_i with the Δ above; L is negative semidefinite, rows sum to zero.
- * Uniform (graph) Laplacian: L_ij = 1 for each edge, L_ii = −(valence of i).
- * Mass matrix: the diagonal of mixed Voronoi areas A_i (its trace is the surface area).
- * pre: valid indices. Returns MESHD_OK or MESHD_E_NOMEM / MESHD_E_CANCELED (run polled
- * per face); *out untouched on failure. */
-meshd_status meshd_laplacian_cotan_matrix(const meshd_mesh *m, meshd_sparse **out,
-                                          meshd_run *run);
-meshd_status meshd_laplacian_uniform_matrix(const meshd_mesh *m, meshd_sparse **out,
-                                            meshd_run *run);
-meshd_status meshd_mass_matrix(const meshd_mesh *m, meshd_sparse **out, meshd_run *run);
+ * Every operation that needs Laplacian weights takes them from here (smoothing, fairing,
+ * Laplacian mesh optimization, harmonic maps, LSCM), so the formula and its guards live in
+ * one place and a more robust operator can replace it in this file alone. */
+
+typedef enum meshd_laplacian_weights {
+    MESHD_WEIGHTS_UNIFORM,   /* w_ij = 1 for each edge (graph Laplacian, umbrella) */
+    MESHD_WEIGHTS_COTAN      /* w_ij = ½ (cot α_ij + cot β_ij), the opposite angles */
+} meshd_laplacian_weights;
+
+typedef enum meshd_laplacian_clamp {
+    MESHD_CLAMP_NONE,        /* the cotan weights as they are (negative across obtuse pairs) */
+    MESHD_CLAMP_EACH,        /* ½ (max(cot α, 0) + max(cot β, 0)): each corner clamped */
+    MESHD_CLAMP_SUM          /* max(½ (cot α + cot β), 0): the edge's sum clamped */
+} meshd_laplacian_clamp;
+
+typedef struct meshd_laplacian_options {
+    meshd_laplacian_weights weights;
+    meshd_laplacian_clamp clamp;   /* cotan only */
+    bool normalize_rows;           /* divide each row by its sum: a convex combination of
+                                    * the neighbours; a row whose sum is not positive gets
+                                    * uniform weights 1 / valence */
+    const double *positions;       /* 3 per vertex; NULL: the mesh's own */
+} meshd_laplacian_options;
+
+/* The Laplacian's edge weights on the slots of the adjacency: w[s] for slot s = (row i,
+ * neighbour adj->neighbor[s]), adj->start[vertex_count] doubles. Symmetric unless
+ * normalize_rows. Cotan weights are accumulated face by face in face order with the
+ * guarded cotangent above (a degenerate corner adds 0), so they are finite.
+ * pre: adj is the adjacency of m. Returns MESHD_OK or MESHD_E_CANCELED / MESHD_E_TIMEOUT
+ * (run polled per 4096 faces); w is then partial. */
+meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjacency *adj,
+                                          const meshd_laplacian_options *o, double *w,
+                                          meshd_run *run)
+    __attribute__((warn_unused_result));
+
+/* The Laplacian matrix of those weights (symmetric, stored as its upper triangle, for
+ * CHOLMOD): L_ij = w_ij for each edge, L_ii = −Σ_j w_ij, so rows sum to zero and L is
+ * negative semidefinite for non-negative weights. With the cotan weights (L x)_i = A_i Δx_i
+ * with the Δ above. o->normalize_rows must be false (the matrix would not be symmetric).
+ * Returns MESHD_OK, MESHD_E_INPUT (bad indices, from the adjacency), MESHD_E_NOMEM,
+ * MESHD_E_CANCELED; *out untouched on failure. */
+meshd_status meshd_laplacian_matrix(const meshd_mesh *m, const meshd_laplacian_options *o,
+                                    meshd_sparse **out, meshd_run *run)
+    __attribute__((warn_unused_result));
+
+/* Mass matrix: the diagonal of mixed Voronoi areas A_i (its trace is the surface area).
+ * pre: valid indices. Returns MESHD_OK or MESHD_E_NOMEM; *out untouched on failure. */
+meshd_status meshd_mass_matrix(const meshd_mesh *m, meshd_sparse **out, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 #endif

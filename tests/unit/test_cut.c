@@ -133,8 +133,8 @@ static meshd_topology *facts(const meshd_mesh *m)
 {
     meshd_run run;
     meshd_run_init(&run);
-    meshd_topology *t = meshd_topology_compute(m, &run);
-    if (!t) fail_msg("topology failed: %s", run.message);
+    meshd_topology *t = NULL;
+    if (meshd_topology_compute(m, &t, &run)) fail_msg("topology failed: %s", run.message);
     return t;
 }
 
@@ -153,7 +153,8 @@ static double boundary_length(const meshd_mesh *m, const meshd_topology *t)
 /* Whether every two-face edge of m is traversed both ways (consistent orientation). */
 static bool consistently_oriented(const meshd_mesh *m)
 {
-    meshd_halfedge *he = meshd_halfedge_build(m, NULL);
+    meshd_halfedge *he = NULL;
+    assert_int_equal(meshd_halfedge_build(m, &he, NULL), MESHD_OK);
     assert_non_null(he);
     bool ok = true;
     for (size_t h = 0; h < 3 * m->face_count; h++)
@@ -176,8 +177,7 @@ static cut_result cut_and_check(const meshd_mesh *m)
     meshd_run_init(&run);
     cut_result r = {0};
     r.seam_edges = (size_t)-1;
-    r.out = meshd_cut_to_disk(m, &r.src, &r.seam_edges, &run);
-    if (!r.out) fail_msg("cut failed: %s", run.message);
+    if (meshd_cut_to_disk(m, &r.out, &r.src, &r.seam_edges, &run)) fail_msg("cut failed: %s", run.message);
     assert_int_equal(run.status, MESHD_OK);
     assert_non_null(r.src);
     const meshd_mesh *o = r.out;
@@ -420,7 +420,8 @@ static void test_seam_count_may_be_null(void **state)
     (void)state;
     meshd_mesh *m = sphere(1);
     int32_t *src = NULL;
-    meshd_mesh *o = meshd_cut_to_disk(m, &src, NULL, NULL);
+    meshd_mesh *o = NULL;
+    assert_int_equal(meshd_cut_to_disk(m, &o, &src, NULL, NULL), MESHD_OK);
     assert_non_null(o);
     assert_non_null(src);
     meshd_mesh_free(o);
@@ -436,7 +437,11 @@ static void expect_topology_error(const meshd_mesh *m, const char *words)
     meshd_run_init(&run);
     int32_t *src = (int32_t *)&run;   /* must stay untouched */
     size_t seam = 12345;
-    assert_null(meshd_cut_to_disk(m, &src, &seam, &run));
+    {
+        meshd_mesh *cut_out = NULL;
+        assert_int_not_equal(meshd_cut_to_disk(m, &cut_out, &src, &seam, &run), MESHD_OK);
+        assert_null(cut_out);
+    }
     assert_int_equal(run.status, MESHD_E_TOPOLOGY);
     if (!strstr(run.message, words)) fail_msg("message \"%s\" lacks \"%s\"", run.message, words);
     assert_ptr_equal(src, (int32_t *)&run);
@@ -508,7 +513,11 @@ static void test_bad_index_or_coordinate_is_an_input_error(void **state)
     meshd_run run;
     meshd_run_init(&run);
     int32_t *src = NULL;
-    assert_null(meshd_cut_to_disk(m, &src, NULL, &run));
+    {
+        meshd_mesh *cut_out = NULL;
+        assert_int_not_equal(meshd_cut_to_disk(m, &cut_out, &src, NULL, &run), MESHD_OK);
+        assert_null(cut_out);
+    }
     assert_int_equal(run.status, MESHD_E_INPUT);
     assert_null(src);
     meshd_mesh_free(m);
@@ -516,7 +525,11 @@ static void test_bad_index_or_coordinate_is_an_input_error(void **state)
     m = tetrahedron();
     m->positions[4] = INFINITY;
     meshd_run_init(&run);
-    assert_null(meshd_cut_to_disk(m, &src, NULL, &run));
+    {
+        meshd_mesh *cut_out = NULL;
+        assert_int_not_equal(meshd_cut_to_disk(m, &cut_out, &src, NULL, &run), MESHD_OK);
+        assert_null(cut_out);
+    }
     assert_int_equal(run.status, MESHD_E_INPUT);
     assert_non_null(strstr(run.message, "finite"));
     meshd_mesh_free(m);
@@ -539,8 +552,10 @@ static void test_allocation_failures_return_nomem_and_leak_nothing(void **state)
             meshd_run_init(&run);
             int32_t *src = NULL;
             meshd_alloc_fail_at(n);
-            meshd_mesh *o = meshd_cut_to_disk(ms[i], &src, NULL, &run);
+            meshd_mesh *o = NULL;
+            meshd_status st = meshd_cut_to_disk(ms[i], &o, &src, NULL, &run);
             meshd_alloc_fail_at(-1);
+            assert_int_equal(st, run.status);
             if (o) {
                 assert_int_equal(run.status, MESHD_OK);
                 meshd_mesh_free(o);
@@ -565,7 +580,11 @@ static void test_cancel_flag_stops_with_canceled(void **state)
     meshd_run_init(&run);
     run.cancel = &cancel;
     int32_t *src = NULL;
-    assert_null(meshd_cut_to_disk(m, &src, NULL, &run));
+    {
+        meshd_mesh *cut_out = NULL;
+        assert_int_not_equal(meshd_cut_to_disk(m, &cut_out, &src, NULL, &run), MESHD_OK);
+        assert_null(cut_out);
+    }
     assert_int_equal(run.status, MESHD_E_CANCELED);
     assert_null(src);
     meshd_mesh_free(m);
@@ -579,7 +598,11 @@ static void test_passed_deadline_stops_with_timeout(void **state)
     meshd_run_init(&run);
     run.deadline = meshd_now() - 1;
     int32_t *src = NULL;
-    assert_null(meshd_cut_to_disk(m, &src, NULL, &run));
+    {
+        meshd_mesh *cut_out = NULL;
+        assert_int_not_equal(meshd_cut_to_disk(m, &cut_out, &src, NULL, &run), MESHD_OK);
+        assert_null(cut_out);
+    }
     assert_int_equal(run.status, MESHD_E_TIMEOUT);
     meshd_mesh_free(m);
 }
@@ -613,7 +636,8 @@ static void test_progress_stays_in_the_callers_stage_and_never_goes_back(void **
     run.progress_user = &log;
     meshd_run_stage(&run, "cut", 0.25, 0.75);
     int32_t *src = NULL;
-    meshd_mesh *o = meshd_cut_to_disk(m, &src, NULL, &run);
+    meshd_mesh *o = NULL;
+    assert_int_equal(meshd_cut_to_disk(m, &o, &src, NULL, &run), MESHD_OK);
     assert_non_null(o);
     assert_false(log.backwards);
     assert_true(log.calls > 4);
@@ -643,7 +667,9 @@ static void test_cancel_at_every_progress_report_frees_everything(void **state)
             run.progress_user = &log;
             run.cancel = &log.flag;
             int32_t *src = NULL;
-            meshd_mesh *o = meshd_cut_to_disk(ms[i], &src, NULL, &run);
+            meshd_mesh *o = NULL;
+            meshd_status st = meshd_cut_to_disk(ms[i], &o, &src, NULL, &run);
+            assert_int_equal(st, run.status);
             if (o) {
                 assert_true(at >= log.calls);
                 total = log.calls;

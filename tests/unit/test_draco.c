@@ -461,7 +461,8 @@ static void test_draco_encoder_files_read_with_the_obj_counts(void **state)
     assert_int_equal(s->vertex_count, 2930);
     assert_int_equal(s->face_count, 5856);
     assert_non_null(s->texcoords);
-    meshd_topology *t = meshd_topology_compute(s, NULL);
+    meshd_topology *t = NULL;
+    assert_int_equal(meshd_topology_compute(s, &t, NULL), MESHD_OK);
     assert_int_equal(t->boundary_loops, 0);
     assert_int_equal(t->euler_characteristic, 2);
     meshd_topology_free(t);

@@ -10,7 +10,7 @@
 #include "alloc.h"
 #include "halfedge.h"
 #include "shapes.h"
-#include "algo/smooth.h"
+#include "algo/smooth_implicit.h"
 
 /* The state of one method call: positions copied from m, the given fixed flags. */
 typedef struct fixture {
@@ -38,7 +38,7 @@ static void fixture_free(fixture *f)
     meshd_stats_free(f->stats);
 }
 
-static meshd_smooth_params implicit_params(meshd_smooth_weights w, unsigned iterations,
+static meshd_smooth_params implicit_params(meshd_laplacian_weights w, unsigned iterations,
                                            double time_step, bool preserve_volume)
 {
     meshd_smooth_params p;
@@ -81,7 +81,7 @@ static double radius_spread(size_t nv, const double *x)
 
 static double volume_of(const meshd_mesh *m, const double *x)
 {
-    return meshd_smooth_volume(m, x);
+    return meshd_mesh_volume(m, x);
 }
 
 static bool all_finite(size_t n, const double *x)
@@ -94,7 +94,8 @@ static bool all_finite(size_t n, const double *x)
 /* Boundary flags from the edges with one face. */
 static bool *boundary_flags(const meshd_mesh *m)
 {
-    meshd_adjacency *adj = meshd_adjacency_build(m, NULL);
+    meshd_adjacency *adj = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &adj, NULL), MESHD_OK);
     bool *b = calloc(m->vertex_count, sizeof(bool));
     for (size_t v = 0; v < m->vertex_count; v++)
         for (uint32_t e = adj->start[v]; e < adj->start[v + 1]; e++)
@@ -331,7 +332,7 @@ static void test_every_allocation_failure_is_reported_without_leaks(void **state
     for (int c = 0; c < 3; c++) {
         /* cotan with volume on a closed mesh; uniform and cotan with a fixed boundary */
         const meshd_mesh *m = c == 0 ? sphere : grid;
-        meshd_smooth_weights w = c == 1 ? MESHD_WEIGHTS_UNIFORM : MESHD_WEIGHTS_COTAN;
+        meshd_laplacian_weights w = c == 1 ? MESHD_WEIGHTS_UNIFORM : MESHD_WEIGHTS_COTAN;
         meshd_smooth_params p = implicit_params(w, 2, 1, true);
         long n;
         for (n = 0; n < 100000; n++) {

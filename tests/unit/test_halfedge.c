@@ -176,8 +176,10 @@ static void check_both(const meshd_mesh *m)
 {
     meshd_run run;
     meshd_run_init(&run);
-    meshd_adjacency *a = meshd_adjacency_build(m, &run);
-    meshd_halfedge *he = meshd_halfedge_build(m, &run);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, &run), MESHD_OK);
+    meshd_halfedge *he = NULL;
+    assert_int_equal(meshd_halfedge_build(m, &he, &run), MESHD_OK);
     assert_non_null(a);
     assert_non_null(he);
     check_adjacency(m, a);
@@ -198,7 +200,8 @@ static void test_adjacency_of_triangle_has_two_boundary_neighbours_each(void **s
 {
     (void)state;
     meshd_mesh *m = triangle();
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, NULL), MESHD_OK);
     assert_non_null(a);
     static const uint32_t start[] = {0, 2, 4, 6};
     static const int32_t nb[] = {1, 2, 0, 2, 0, 1};
@@ -215,7 +218,8 @@ static void test_adjacency_of_square_counts_two_faces_on_the_diagonal(void **sta
 {
     (void)state;
     meshd_mesh *m = square();
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, NULL), MESHD_OK);
     assert_non_null(a);
     /* rows: 0: 1 2 3 | 1: 0 2 | 2: 0 1 3 | 3: 0 2 */
     static const uint32_t start[] = {0, 3, 5, 8, 10};
@@ -234,7 +238,8 @@ static void test_adjacency_rows_are_sorted_and_symmetric_on_shuffled_torus(void 
 {
     (void)state;
     meshd_mesh *m = torus(5, 6, true);
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, NULL), MESHD_OK);
     assert_non_null(a);
     check_adjacency(m, a);
     for (size_t v = 0; v < m->vertex_count; v++) {
@@ -249,7 +254,8 @@ static void test_adjacency_counts_three_faces_on_nonmanifold_edge(void **state)
 {
     (void)state;
     meshd_mesh *m = three_on_edge();
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, NULL), MESHD_OK);
     assert_non_null(a);
     check_adjacency(m, a);
     assert_int_equal(adj_faces(a, 0, 1), 3);
@@ -272,7 +278,8 @@ static void test_adjacency_face_count_saturates_at_65535(void **state)
         m->faces[3 * k + 1] = 1;
         m->faces[3 * k + 2] = (int32_t)(k + 2);
     }
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, NULL), MESHD_OK);
     assert_non_null(a);
     assert_int_equal(adj_faces(a, 0, 1), 65535);
     assert_int_equal(adj_faces(a, 1, 0), 65535);
@@ -282,7 +289,8 @@ static void test_adjacency_face_count_saturates_at_65535(void **state)
     for (int v = 0; v < 2; v++)   /* long rows, sorted by the heapsort path */
         for (uint32_t i = a->start[v] + 1; i < a->start[v + 1]; i++)
             assert_true(a->neighbor[i - 1] < a->neighbor[i]);
-    meshd_halfedge *he = meshd_halfedge_build(m, NULL);
+    meshd_halfedge *he = NULL;
+    assert_int_equal(meshd_halfedge_build(m, &he, NULL), MESHD_OK);
     assert_non_null(he);
     assert_int_equal(he->edge_count, 2 * n + 1);
     assert_int_equal(he->edge_faces[0], n);   /* not saturated in the half-edge structure */
@@ -304,7 +312,8 @@ static void test_adjacency_sorts_the_long_row_of_a_large_fan(void **state)
         m->faces[3 * i + 1] = n - i;
         m->faces[3 * i + 2] = n - (i + 1) % n;
     }
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, NULL), MESHD_OK);
     assert_non_null(a);
     check_adjacency(m, a);
     assert_int_equal(a->start[1] - a->start[0], n);
@@ -322,7 +331,8 @@ static void test_adjacency_of_isolated_vertex_is_an_empty_row(void **state)
     static const double p[] = {0, 0, 0, 9, 9, 9, 1, 0, 0, 0, 1, 0};
     static const int32_t f[] = {0, 2, 3};
     meshd_mesh *m = MESH(p, f);
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, NULL), MESHD_OK);
     assert_non_null(a);
     assert_int_equal(a->start[1], a->start[2]);
     check_adjacency(m, a);
@@ -336,7 +346,8 @@ static void test_halfedge_numbers_edges_in_order_of_first_appearance(void **stat
 {
     (void)state;
     meshd_mesh *m = square();
-    meshd_halfedge *he = meshd_halfedge_build(m, NULL);
+    meshd_halfedge *he = NULL;
+    assert_int_equal(meshd_halfedge_build(m, &he, NULL), MESHD_OK);
     assert_non_null(he);
     assert_int_equal(he->edge_count, 5);
     static const int32_t edge[] = {0, 1, 2, 2, 3, 4};
@@ -358,7 +369,8 @@ static void test_halfedge_twins_run_opposite_on_oriented_closed_meshes(void **st
     (void)state;
     meshd_mesh *ms[] = {tetrahedron(), torus(5, 6, false), torus(4, 3, true)};
     for (size_t i = 0; i < 3; i++) {
-        meshd_halfedge *he = meshd_halfedge_build(ms[i], NULL);
+        meshd_halfedge *he = NULL;
+        assert_int_equal(meshd_halfedge_build(ms[i], &he, NULL), MESHD_OK);
         assert_non_null(he);
         check_halfedge(ms[i], he);
         assert_int_equal(2 * he->edge_count, 3 * ms[i]->face_count);   /* closed */
@@ -377,7 +389,8 @@ static void test_halfedge_pairs_same_direction_twins_on_moebius_strip(void **sta
 {
     (void)state;
     meshd_mesh *m = moebius(5);
-    meshd_halfedge *he = meshd_halfedge_build(m, NULL);
+    meshd_halfedge *he = NULL;
+    assert_int_equal(meshd_halfedge_build(m, &he, NULL), MESHD_OK);
     assert_non_null(he);
     check_halfedge(m, he);
     assert_int_equal(he->edge_count, 20);
@@ -393,7 +406,8 @@ static void test_halfedge_nonmanifold_edge_has_no_twins(void **state)
 {
     (void)state;
     meshd_mesh *m = three_on_edge();
-    meshd_halfedge *he = meshd_halfedge_build(m, NULL);
+    meshd_halfedge *he = NULL;
+    assert_int_equal(meshd_halfedge_build(m, &he, NULL), MESHD_OK);
     assert_non_null(he);
     check_halfedge(m, he);
     assert_int_equal(he->edge_count, 7);
@@ -422,8 +436,10 @@ static void test_empty_mesh_builds_empty_structures(void **state)
     (void)state;
     meshd_mesh *m = meshd_mesh_create(0, 0, NULL);
     assert_non_null(m);
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
-    meshd_halfedge *he = meshd_halfedge_build(m, NULL);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, NULL), MESHD_OK);
+    meshd_halfedge *he = NULL;
+    assert_int_equal(meshd_halfedge_build(m, &he, NULL), MESHD_OK);
     assert_non_null(a);
     assert_non_null(he);
     assert_int_equal(a->start[0], 0);
@@ -444,8 +460,10 @@ static void test_real_bunny_adjacency_and_halfedge_agree(void **state)
     meshd_run_init(&run);
     meshd_mesh *m = NULL;
     if (meshd_obj_read_file(path, NULL, &m, &run) != MESHD_OK) fail_msg("%s", run.message);
-    meshd_adjacency *a = meshd_adjacency_build(m, &run);
-    meshd_halfedge *he = meshd_halfedge_build(m, &run);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, &run), MESHD_OK);
+    meshd_halfedge *he = NULL;
+    assert_int_equal(meshd_halfedge_build(m, &he, &run), MESHD_OK);
     assert_non_null(a);
     assert_non_null(he);
     assert_int_equal(he->edge_count, 104288);
@@ -480,11 +498,15 @@ static void test_bad_indices_are_input_errors(void **state)
         memcpy(m->faces + 3, bad[i], sizeof bad[i]);
         meshd_run run;
         meshd_run_init(&run);
-        assert_null(meshd_adjacency_build(m, &run));
+        meshd_adjacency *a = NULL;
+        meshd_halfedge *he = NULL;
+        assert_int_equal(meshd_adjacency_build(m, &a, &run), MESHD_E_INPUT);
+        assert_null(a);
         assert_int_equal(run.status, MESHD_E_INPUT);
         assert_non_null(strstr(run.message, "face 1"));
         meshd_run_init(&run);
-        assert_null(meshd_halfedge_build(m, &run));
+        assert_int_equal(meshd_halfedge_build(m, &he, &run), MESHD_E_INPUT);
+        assert_null(he);
         assert_int_equal(run.status, MESHD_E_INPUT);
     }
     meshd_mesh_free(m);
@@ -500,9 +522,13 @@ static void test_allocation_failures_return_nomem_and_leak_nothing(void **state)
             meshd_run run;
             meshd_run_init(&run);
             meshd_alloc_fail_at(n);
-            void *r = which ? (void *)meshd_halfedge_build(m, &run)
-                            : (void *)meshd_adjacency_build(m, &run);
+            meshd_halfedge *he = NULL;
+            meshd_adjacency *a = NULL;
+            meshd_status st = which ? meshd_halfedge_build(m, &he, &run)
+                                    : meshd_adjacency_build(m, &a, &run);
+            void *r = which ? (void *)he : (void *)a;
             meshd_alloc_fail_at(-1);
+            assert_int_equal(st, run.status);
             if (r) {
                 assert_int_equal(run.status, MESHD_OK);
                 if (which) meshd_halfedge_free(r);
@@ -525,12 +551,14 @@ static void test_cancel_flag_stops_both_builds(void **state)
     meshd_run run;
     meshd_run_init(&run);
     run.cancel = &cancel;
-    assert_null(meshd_adjacency_build(m, &run));
-    assert_int_equal(run.status, MESHD_E_CANCELED);
+    meshd_adjacency *a = NULL;
+    meshd_halfedge *he = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, &run), MESHD_E_CANCELED);
+    assert_null(a);
     meshd_run_init(&run);
     run.cancel = &cancel;
-    assert_null(meshd_halfedge_build(m, &run));
-    assert_int_equal(run.status, MESHD_E_CANCELED);
+    assert_int_equal(meshd_halfedge_build(m, &he, &run), MESHD_E_CANCELED);
+    assert_null(he);
     meshd_mesh_free(m);
 }
 

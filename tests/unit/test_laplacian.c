@@ -48,13 +48,75 @@ static void test_mixed_areas_sum_to_the_surface_area(void **state)
     }
 }
 
+static meshd_status cotan_matrix(const meshd_mesh *m, meshd_sparse **L, meshd_run *run)
+{
+    meshd_laplacian_options o = {.weights = MESHD_WEIGHTS_COTAN};
+    return meshd_laplacian_matrix(m, &o, L, run);
+}
+
+static meshd_status uniform_matrix(const meshd_mesh *m, meshd_sparse **L, meshd_run *run)
+{
+    meshd_laplacian_options o = {.weights = MESHD_WEIGHTS_UNIFORM};
+    return meshd_laplacian_matrix(m, &o, L, run);
+}
+
+/* The clamping rules on a mesh with obtuse triangles (a jittered torus): unclamped weights
+ * are half the opposite cotangents summed (some negative); each-corner clamping is the sum
+ * of the clamped halves; sum clamping is max(unclamped, 0); normalized rows sum to 1. */
+static void test_edge_weights_follow_the_clamping_rules(void **state)
+{
+    (void)state;
+    meshd_mesh *m = meshd_shape_torus(1, 0.4, 24, 12, 0.45, true, 3, NULL);
+    meshd_adjacency *adj = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &adj, NULL), MESHD_OK);
+    size_t nv = m->vertex_count, slots = adj->start[nv];
+    double *none = calloc(slots, sizeof(double)), *each = calloc(slots, sizeof(double));
+    double *sum = calloc(slots, sizeof(double)), *norm = calloc(slots, sizeof(double));
+    double *want_each = calloc(slots, sizeof(double));
+    meshd_laplacian_options o = {.weights = MESHD_WEIGHTS_COTAN};
+    assert_int_equal(meshd_laplacian_edge_weights(m, adj, &o, none, NULL), MESHD_OK);
+    o.clamp = MESHD_CLAMP_EACH;
+    assert_int_equal(meshd_laplacian_edge_weights(m, adj, &o, each, NULL), MESHD_OK);
+    o.clamp = MESHD_CLAMP_SUM;
+    assert_int_equal(meshd_laplacian_edge_weights(m, adj, &o, sum, NULL), MESHD_OK);
+    o.normalize_rows = true;
+    assert_int_equal(meshd_laplacian_edge_weights(m, adj, &o, norm, NULL), MESHD_OK);
+    /* the expected each-corner weights, from the corners' cotangents */
+    for (size_t f = 0; f < m->face_count; f++)
+        for (int k = 0; k < 3; k++) {
+            int32_t i = m->faces[3 * f + k], j = m->faces[3 * f + (k + 1) % 3];
+            int32_t l = m->faces[3 * f + (k + 2) % 3];
+            double c = 0.5 * meshd_cot_at(m->positions + 3 * l, m->positions + 3 * i, m->positions + 3 * j);
+            for (uint32_t s = adj->start[i]; s < adj->start[i + 1]; s++)
+                if (adj->neighbor[s] == j) want_each[s] += fmax(c, 0);
+            for (uint32_t s = adj->start[j]; s < adj->start[j + 1]; s++)
+                if (adj->neighbor[s] == i) want_each[s] += fmax(c, 0);
+        }
+    size_t negative = 0;
+    for (size_t s = 0; s < slots; s++) {
+        if (none[s] < 0) negative++;
+        assert_near(each[s], want_each[s], 1e-12);
+        assert_near(sum[s], fmax(none[s], 0), 0);
+        assert_true(each[s] >= sum[s] - 1e-15);
+    }
+    assert_true(negative > 0); /* the jitter makes obtuse pairs, or the test shows nothing */
+    for (size_t v = 0; v < nv; v++) {
+        double row = 0;
+        for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) row += norm[s];
+        assert_near(row, 1, 1e-12);
+    }
+    free(none), free(each), free(sum), free(norm), free(want_each);
+    meshd_adjacency_free(adj);
+    meshd_mesh_free(m);
+}
+
 static void test_cotan_matrix_matches_the_geometry_pass_and_is_a_laplacian(void **state)
 {
     (void)state;
     meshd_mesh *m = meshd_shape_torus(1, 0.4, 48, 24, 0.35, true, 9, NULL);
     size_t n = m->vertex_count;
     meshd_sparse *L = NULL;
-    assert_int_equal(meshd_laplacian_cotan_matrix(m, &L, NULL), MESHD_OK);
+    assert_int_equal(cotan_matrix(m, &L, NULL), MESHD_OK);
     assert_true(meshd_sparse_is_symmetric(L));
     double *x = columns(m), *y = malloc(3 * n * sizeof(double));
     double *lap = malloc(3 * n * sizeof(double));
@@ -81,7 +143,7 @@ static void test_uniform_matrix_has_valence_on_the_diagonal(void **state)
     (void)state;
     meshd_mesh *m = meshd_shape_sphere(1, 0, NULL); /* icosahedron: valence 5 everywhere */
     meshd_sparse *L = NULL;
-    assert_int_equal(meshd_laplacian_uniform_matrix(m, &L, NULL), MESHD_OK);
+    assert_int_equal(uniform_matrix(m, &L, NULL), MESHD_OK);
     for (size_t i = 0; i < m->vertex_count; i++) assert_near(meshd_sparse_get(L, i, i), -5, 0);
     assert_near(meshd_sparse_get(L, 0, 11), 1, 0); /* an edge of the table */
     assert_near(meshd_sparse_get(L, 0, 3), 0, 0);  /* opposite vertices */
@@ -109,7 +171,7 @@ static void test_degenerate_faces_give_finite_matrices(void **state)
     meshd_mesh *m = meshd_shape_grid(4, NULL);
     memcpy(m->positions + 3 * 6, m->positions + 3 * 7, 3 * sizeof(double)); /* two coincide */
     meshd_sparse *L = NULL;
-    assert_int_equal(meshd_laplacian_cotan_matrix(m, &L, NULL), MESHD_OK);
+    assert_int_equal(cotan_matrix(m, &L, NULL), MESHD_OK);
     for (size_t i = 0; i < m->vertex_count; i++)
         for (size_t j = 0; j < m->vertex_count; j++) assert_true(isfinite(meshd_sparse_get(L, i, j)));
     meshd_sparse_free(L);
@@ -127,8 +189,8 @@ static void test_each_allocation_failure_is_reported(void **state)
             meshd_run_init(&run);
             meshd_sparse *A = (meshd_sparse *)0x1;
             meshd_alloc_fail_at(n);
-            meshd_status st = which == 0 ? meshd_laplacian_cotan_matrix(m, &A, &run)
-                              : which == 1 ? meshd_laplacian_uniform_matrix(m, &A, &run)
+            meshd_status st = which == 0 ? cotan_matrix(m, &A, &run)
+                              : which == 1 ? uniform_matrix(m, &A, &run)
                                            : meshd_mass_matrix(m, &A, &run);
             meshd_alloc_fail_at(-1);
             if (st == MESHD_OK) {
@@ -149,6 +211,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_mixed_areas_sum_to_the_surface_area),
         cmocka_unit_test(test_cotan_matrix_matches_the_geometry_pass_and_is_a_laplacian),
+        cmocka_unit_test(test_edge_weights_follow_the_clamping_rules),
         cmocka_unit_test(test_uniform_matrix_has_valence_on_the_diagonal),
         cmocka_unit_test(test_mass_matrix_trace_is_the_area),
         cmocka_unit_test(test_degenerate_faces_give_finite_matrices),

@@ -13,7 +13,7 @@
 #include "halfedge.h"
 #include "io/obj.h"
 #include "shapes.h"
-#include "algo/smooth.h"
+#include "algo/smooth_lmo.h"
 
 typedef struct lmo_case {
     const meshd_mesh *mesh;
@@ -41,7 +41,7 @@ static void case_free(lmo_case *c)
     free(c->x);
 }
 
-static meshd_smooth_params lmo_params(meshd_lmo_mode mode, meshd_smooth_weights w,
+static meshd_smooth_params lmo_params(meshd_lmo_mode mode, meshd_laplacian_weights w,
                                       unsigned iterations)
 {
     meshd_smooth_params p;
@@ -70,7 +70,8 @@ static void assert_all_finite(const double *x, size_t n)
 /* Per-vertex boundary flags (on an edge with one face), and how many. */
 static bool *boundary_flags(const meshd_mesh *m, size_t *count)
 {
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
+    meshd_adjacency *a = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &a, NULL), MESHD_OK);
     assert_non_null(a);
     bool *b = calloc(m->vertex_count, sizeof *b);
     assert_non_null(b);
@@ -114,7 +115,7 @@ static void test_smooth_mode_denoises_sphere_and_keeps_volume(void **state)
     assert_non_null(noisy);
     noisy_sphere(m, noisy, 42);
     double sd0 = radius_stddev(noisy, m->vertex_count);
-    double vol0 = meshd_smooth_volume(m, noisy);
+    double vol0 = meshd_mesh_volume(m, noisy);
     for (int w = 0; w < 2; w++) {
         lmo_case c;
         case_init(&c, m, noisy, NULL);
@@ -124,7 +125,7 @@ static void test_smooth_mode_denoises_sphere_and_keeps_volume(void **state)
             lmo_params(MESHD_LMO_SMOOTH, w ? MESHD_WEIGHTS_COTAN : MESHD_WEIGHTS_UNIFORM, 3);
         lmo_ok(&c, &p);
         double sd = radius_stddev(c.x, m->vertex_count);
-        double vol = meshd_smooth_volume(m, c.x);
+        double vol = meshd_mesh_volume(m, c.x);
         print_message("smooth mode (%s): radius std-dev %.5f -> %.5f (%.1fx), volume %+.3f%%\n",
                       w ? "cotan" : "uniform", sd0, sd, sd0 / sd, 100 * (vol / vol0 - 1));
         assert_true(sd < sd0 / 2);
@@ -336,20 +337,19 @@ static void test_bad_weights_are_param_errors(void **state)
     (void)state;
     meshd_mesh *m = meshd_shape_sphere(1, 1, NULL);
     assert_non_null(m);
-    lmo_case c;
-    case_init(&c, m, NULL, NULL);
     meshd_smooth_params p = lmo_params(MESHD_LMO_SMOOTH, MESHD_WEIGHTS_UNIFORM, 1);
     p.position_weight = -1;
     meshd_run run;
     meshd_run_init(&run);
-    assert_int_equal(meshd_smooth_lmo(&c.s, &p, &run), MESHD_E_PARAM);
+    meshd_mesh *out = NULL;
+    assert_int_equal(meshd_smooth(m, &p, &out, NULL, &run), MESHD_E_PARAM);
     assert_string_equal(run.param, "position_weight");
     p.position_weight = 1;
     p.smoothness_weight = NAN;
     meshd_run_init(&run);
-    assert_int_equal(meshd_smooth_lmo(&c.s, &p, &run), MESHD_E_PARAM);
+    assert_int_equal(meshd_smooth(m, &p, &out, NULL, &run), MESHD_E_PARAM);
     assert_string_equal(run.param, "smoothness_weight");
-    case_free(&c);
+    assert_null(out);
     meshd_mesh_free(m);
 }
 

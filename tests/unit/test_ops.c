@@ -119,6 +119,71 @@ static void test_run_adds_operation_and_total_time(void **state)
     meshd_mesh_free(in);
 }
 
+/* Every declaration fits its field: the C type matches the parameter type, the field lies
+ * inside the params struct, the defaults pass the bounds, and a value set by name lands in
+ * the field the declaration names (read back through the JSON form of the parameters). */
+static void test_every_declaration_fills_its_own_field(void **state)
+{
+    (void)state;
+    for (size_t i = 0; i < meshd_ops_count(); i++) {
+        const meshd_op *op = meshd_ops_at(i);
+        assert_true(op->params_size > 0 && op->params_size <= MESHD_MAX_PARAMS_SIZE);
+        assert_true(op->param_count <= MESHD_MAX_PARAMS);
+        _Alignas(max_align_t) unsigned char typed[MESHD_MAX_PARAMS_SIZE];
+        meshd_op_defaults(op, typed);
+        meshd_run run;
+        meshd_run_init(&run);
+        assert_int_equal(meshd_op_validate(op, typed, &run), MESHD_OK);
+        for (size_t k = 0; k < op->param_count; k++) {
+            const meshd_param_decl *d = &op->params[k];
+            size_t size = d->ctype == MESHD_CTYPE_DOUBLE || d->ctype == MESHD_CTYPE_LONG ||
+                                  d->ctype == MESHD_CTYPE_SIZE ? 8
+                          : d->ctype == MESHD_CTYPE_BOOL ? 1 : 4;
+            assert_true(d->offset + size <= op->params_size);
+            if (d->type == MESHD_PARAM_NUMBER) assert_int_equal(d->ctype, MESHD_CTYPE_DOUBLE);
+            if (d->type == MESHD_PARAM_BOOL) assert_int_equal(d->ctype, MESHD_CTYPE_BOOL);
+            if (d->type == MESHD_PARAM_INT || d->type == MESHD_PARAM_ENUM)
+                assert_true(d->ctype != MESHD_CTYPE_DOUBLE && d->ctype != MESHD_CTYPE_BOOL);
+            /* no two declarations share a field */
+            for (size_t j = 0; j < k; j++) assert_true(op->params[j].offset != d->offset);
+            /* a value other than the default, set by name, is what the field holds */
+            meshd_params p;
+            meshd_params_init(&p, op);
+            double v = d->type == MESHD_PARAM_BOOL ? !d->def
+                       : d->type == MESHD_PARAM_ENUM ? (d->def == 0 ? 1 : 0)
+                       : d->max;
+            p.value[k] = v;
+            memset(typed, 0xa5, sizeof typed);
+            meshd_params_fill(&p, typed);
+            const unsigned char *at = typed + d->offset;
+            double got = d->ctype == MESHD_CTYPE_DOUBLE ? *(const double *)at
+                         : d->ctype == MESHD_CTYPE_BOOL ? *(const bool *)at
+                         : d->ctype == MESHD_CTYPE_INT ? *(const int *)at
+                         : d->ctype == MESHD_CTYPE_UINT ? *(const unsigned *)at
+                         : d->ctype == MESHD_CTYPE_LONG ? (double)*(const long *)at
+                                                        : (double)*(const size_t *)at;
+            if (got != v) fail_msg("%s.%s: the field holds %g, set %g", op->name, d->name, got, v);
+        }
+    }
+}
+
+/* A struct filled by code is held to the same bounds as a request. */
+static void test_validate_refuses_a_struct_out_of_bounds(void **state)
+{
+    (void)state;
+    const meshd_op *op = curvature();
+    _Alignas(max_align_t) unsigned char typed[MESHD_MAX_PARAMS_SIZE];
+    meshd_op_defaults(op, typed);
+    const meshd_param_decl *rings = &op->params[1];
+    assert_string_equal(rings->name, "fit_rings");
+    *(unsigned *)(typed + rings->offset) = 9;
+    meshd_run run;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_op_validate(op, typed, &run), MESHD_E_PARAM);
+    assert_string_equal(run.param, "fit_rings");
+    assert_non_null(strstr(run.message, "out of range [1, 4]"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -128,6 +193,8 @@ int main(void)
         cmocka_unit_test(test_errors_name_the_parameter_and_what_is_accepted),
         cmocka_unit_test(test_json_table_lists_every_parameter),
         cmocka_unit_test(test_run_adds_operation_and_total_time),
+        cmocka_unit_test(test_every_declaration_fills_its_own_field),
+        cmocka_unit_test(test_validate_refuses_a_struct_out_of_bounds),
     };
     return cmocka_run_group_tests_name("ops", tests, NULL, NULL);
 }

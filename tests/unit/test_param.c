@@ -66,7 +66,8 @@ static size_t brute_overlaps(const meshd_mesh *m)
     const double *uv = uv_of(m);
     meshd_run run;
     meshd_run_init(&run);
-    meshd_topology *t = meshd_topology_compute(m, &run);
+    meshd_topology *t = NULL;
+    assert_int_equal(meshd_topology_compute(m, &t, &run), MESHD_OK);
     assert_non_null(t);
     size_t nb = t->loop_start[1], n = 0;
     const int32_t *loop = t->loop_vertices;
@@ -194,7 +195,8 @@ static void test_boundary_shapes(void **state)
     meshd_mesh *in = bumpy_disk(16, 0.5);
     meshd_run run;
     meshd_run_init(&run);
-    meshd_topology *t = meshd_topology_compute(in, &run);
+    meshd_topology *t = NULL;
+    assert_int_equal(meshd_topology_compute(in, &t, &run), MESHD_OK);
     assert_non_null(t);
     for (int b = 0; b < 2; b++) {
         meshd_param_params p = params(MESHD_PARAM_TUTTE);
@@ -429,7 +431,8 @@ static void test_cut_auto(void **state)
         meshd_mesh *out = flatten(in, &p, &s);
         meshd_run run;
         meshd_run_init(&run);
-        meshd_topology *t = meshd_topology_compute(out, &run);
+        meshd_topology *t = NULL;
+        assert_int_equal(meshd_topology_compute(out, &t, &run), MESHD_OK);
         assert_non_null(t);
         assert_int_equal(t->components, 1);
         assert_int_equal(t->boundary_loops, 1);

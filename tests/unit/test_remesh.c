@@ -12,6 +12,7 @@
 #include "alloc.h"
 #include "algo/delaunay.h"
 #include "algo/remesh.h"
+#include "io/png.h"
 #include "shapes.h"
 #include "topology.h"
 
@@ -48,7 +49,9 @@ static double stat(const meshd_stats *s, const char *key)
  * without degenerate triangles, every field finite. */
 static void assert_same_topology(const meshd_mesh *in, const meshd_mesh *out)
 {
-    meshd_topology *a = meshd_topology_compute(in, NULL), *b = meshd_topology_compute(out, NULL);
+    meshd_topology *a = NULL, *b = NULL;
+    assert_int_equal(meshd_topology_compute(in, &a, NULL), MESHD_OK);
+    assert_int_equal(meshd_topology_compute(out, &b, NULL), MESHD_OK);
     assert_non_null(a);
     assert_non_null(b);
     assert_int_equal(b->nonmanifold_edges, 0);
@@ -352,7 +355,7 @@ static void test_importance_png(void **state)
     assert_true(sum > 300 && sum <= 500);
     unsigned char *png = NULL;
     size_t size = 0;
-    assert_int_equal(meshd_remesh_map_png(map, 64, 64, &png, &size, &run), MESHD_OK);
+    assert_int_equal(meshd_png_map(map, 64, 64, &png, &size, &run), MESHD_OK);
     assert_memory_equal(png, "\x89PNG\r\n\x1a\n", 8);
     assert_memory_equal(png + 12, "IHDR", 4);
     assert_int_equal(png[19], 64);

@@ -199,8 +199,8 @@ static meshd_topology *facts(const meshd_mesh *m)
 {
     meshd_run run;
     meshd_run_init(&run);
-    meshd_topology *t = meshd_topology_compute(m, &run);
-    if (!t) fail_msg("topology failed: %s", run.message);
+    meshd_topology *t = NULL;
+    if (meshd_topology_compute(m, &t, &run)) fail_msg("topology failed: %s", run.message);
     assert_int_equal(run.status, MESHD_OK);
     return t;
 }
@@ -247,9 +247,11 @@ static void check_loop(const meshd_topology *t, size_t i, const int32_t *want, s
  * a non-manifold edge. */
 static void check_loops_cover_boundary(const meshd_mesh *m, const meshd_topology *t)
 {
-    meshd_halfedge *he = meshd_halfedge_build(m, NULL);
+    meshd_halfedge *he = NULL;
+    assert_int_equal(meshd_halfedge_build(m, &he, NULL), MESHD_OK);
     assert_non_null(he);
-    meshd_adjacency *adj = meshd_adjacency_build(m, NULL);
+    meshd_adjacency *adj = NULL;
+    assert_int_equal(meshd_adjacency_build(m, &adj, NULL), MESHD_OK);
     assert_non_null(adj);
     size_t nb = 0;
     for (size_t e = 0; e < he->edge_count; e++) nb += he->edge_faces[e] == 1;
@@ -593,12 +595,20 @@ static void test_bad_index_is_an_input_error(void **state)
     m->faces[4] = 7;
     meshd_run run;
     meshd_run_init(&run);
-    assert_null(meshd_topology_compute(m, &run));
+    {
+        meshd_topology *t = NULL;
+        assert_int_not_equal(meshd_topology_compute(m, &t, &run), MESHD_OK);
+        assert_null(t);
+    }
     assert_int_equal(run.status, MESHD_E_INPUT);
     assert_non_null(strstr(run.message, "face 1"));
     m->faces[4] = 0;   /* face (0, 0, 3) repeats a vertex */
     meshd_run_init(&run);
-    assert_null(meshd_topology_compute(m, &run));
+    {
+        meshd_topology *t = NULL;
+        assert_int_not_equal(meshd_topology_compute(m, &t, &run), MESHD_OK);
+        assert_null(t);
+    }
     assert_int_equal(run.status, MESHD_E_INPUT);
     meshd_mesh_free(m);
 }
@@ -613,8 +623,10 @@ static void test_allocation_failures_return_nomem_and_leak_nothing(void **state)
             meshd_run run;
             meshd_run_init(&run);
             meshd_alloc_fail_at(n);
-            meshd_topology *t = meshd_topology_compute(ms[i], &run);
+            meshd_topology *t = NULL;
+            meshd_status st = meshd_topology_compute(ms[i], &t, &run);
             meshd_alloc_fail_at(-1);
+            assert_int_equal(st, run.status);
             if (t) {
                 assert_int_equal(run.status, MESHD_OK);
                 meshd_topology_free(t);
@@ -636,7 +648,11 @@ static void test_cancel_flag_stops_with_canceled(void **state)
     meshd_run run;
     meshd_run_init(&run);
     run.cancel = &cancel;
-    assert_null(meshd_topology_compute(m, &run));
+    {
+        meshd_topology *t = NULL;
+        assert_int_not_equal(meshd_topology_compute(m, &t, &run), MESHD_OK);
+        assert_null(t);
+    }
     assert_int_equal(run.status, MESHD_E_CANCELED);
     meshd_mesh_free(m);
 }
@@ -648,7 +664,11 @@ static void test_passed_deadline_stops_with_timeout(void **state)
     meshd_run run;
     meshd_run_init(&run);
     run.deadline = meshd_now() - 1;
-    assert_null(meshd_topology_compute(m, &run));
+    {
+        meshd_topology *t = NULL;
+        assert_int_not_equal(meshd_topology_compute(m, &t, &run), MESHD_OK);
+        assert_null(t);
+    }
     assert_int_equal(run.status, MESHD_E_TIMEOUT);
     meshd_mesh_free(m);
 }
@@ -679,7 +699,8 @@ static void test_progress_stays_in_the_callers_stage_and_never_goes_back(void **
     run.progress = record;
     run.progress_user = &log;
     meshd_run_stage(&run, "facts", 0.25, 0.75);
-    meshd_topology *t = meshd_topology_compute(m, &run);
+    meshd_topology *t = NULL;
+    assert_int_equal(meshd_topology_compute(m, &t, &run), MESHD_OK);
     assert_non_null(t);
     assert_false(log.backwards);
     assert_true(log.calls > 4);
@@ -721,7 +742,9 @@ static void test_cancel_at_every_progress_report_frees_everything(void **state)
         run.progress = cancel_on_call;
         run.progress_user = &c;
         run.cancel = &c.flag;
-        meshd_topology *t = meshd_topology_compute(m, &run);
+        meshd_topology *t = NULL;
+        meshd_status st = meshd_topology_compute(m, &t, &run);
+        assert_int_equal(st, run.status);
         if (t) {
             assert_int_equal(run.status, MESHD_OK);
             /* only a flag raised by the very last report goes unseen */

@@ -120,7 +120,7 @@ class Download(bytes):
 
 
 class Mesh:
-    """A mesh in the JSON form (engine/json_io.h), with arrays or lists.
+    """A mesh in the JSON form (engine/io/json_io.h), with arrays or lists.
 
     vertices: V rows [x, y, z]; faces: F rows [i, j, k] (0-based); fields: {name: array}
     (dims 1: V values; dims d > 1: V rows of d); dims: {name: d}; face_fields, face_dims:

@@ -1,0 +1,84 @@
+#include "algo/smooth_explicit.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "alloc.h"
+
+double meshd_smooth_taubin_mu(const meshd_smooth_params *p)
+{
+    return p->mu != 0 ? p->mu : 1.0 / (p->pass_band - 1.0 / p->lambda);
+}
+
+/* One step x <- x + factor L x on the free vertices, with w the row-normalized weights of
+ * the current positions (each row sums to 1) and lx 3V scratch. */
+static void step(meshd_smooth_state *s, const meshd_adjacency *adj, const double *w,
+                 double factor, double *lx)
+{
+    size_t nv = s->mesh->vertex_count;
+    for (size_t v = 0; v < nv; v++) {
+        double sum[3] = {0, 0, 0};
+        for (uint32_t k = adj->start[v]; k < adj->start[v + 1]; k++)
+            for (int c = 0; c < 3; c++)
+                sum[c] += w[k] * (s->x[3 * (size_t)adj->neighbor[k] + c] - s->x[3 * v + c]);
+        for (int c = 0; c < 3; c++) lx[3 * v + c] = sum[c];
+    }
+    for (size_t v = 0; v < nv; v++) {
+        if (s->fixed && s->fixed[v]) continue;
+        for (int c = 0; c < 3; c++) s->x[3 * v + c] += factor * lx[3 * v + c];
+    }
+}
+
+meshd_status meshd_smooth_explicit(meshd_smooth_state *s, const meshd_smooth_params *p,
+                                   const meshd_adjacency *adj, meshd_run *run)
+{
+    size_t nv = s->mesh->vertex_count, slots = adj->start[nv];
+    double *lx = meshd_malloc_array(nv ? nv : 1, 3 * sizeof(double));
+    double *w = meshd_malloc_array(slots ? slots : 1, sizeof(double));
+    meshd_status st = MESHD_OK;
+    if (!lx || !w) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "smooth: out of memory for %zu vertices", nv);
+        goto done;
+    }
+    /* cotan: each corner's cot clamped at 0, normalized by the row sum, so every step is a
+     * convex combination like the umbrella (which it equals on a regular mesh) and
+     * lambda <= 1 is stable at any triangle size. An area-normalized operator with one
+     * global step is not: its stable step scales with the local edge length squared, and a
+     * region of small triangles (spot's horns) blows up. */
+    meshd_laplacian_options lo = {.weights = p->weights, .clamp = MESHD_CLAMP_EACH,
+                                  .normalize_rows = true, .positions = s->x};
+    bool taubin = p->method == MESHD_SMOOTH_TAUBIN;
+    double mu = meshd_smooth_taubin_mu(p);
+    if (taubin) meshd_stats_set_num(s->stats, "mu", mu);
+    bool cotan = p->weights == MESHD_WEIGHTS_COTAN;
+    /* each iteration is a slice of the caller's stage, so the builder's polls within it
+     * keep the progress growing */
+    meshd_run_scope scope = meshd_run_enter(run);
+    for (unsigned it = 0; it < p->iterations && !st; it++) {
+        meshd_run_substage(&scope, scope.stage, (double)it / p->iterations,
+                           (double)(it + 1) / p->iterations);
+        if ((st = meshd_run_poll(run, 0, 1))) break;
+        /* uniform weights do not depend on the positions: built once */
+        if ((it == 0 || cotan) && (st = meshd_laplacian_edge_weights(s->mesh, adj, &lo, w, run))) break;
+        step(s, adj, w, p->lambda, lx);
+        if (taubin) {
+            if (cotan && (st = meshd_laplacian_edge_weights(s->mesh, adj, &lo, w, run))) break;
+            step(s, adj, w, mu, lx);
+        }
+        s->iterations_run = it + 1;
+    }
+    meshd_run_leave(&scope);
+    if (st) goto done;
+    for (size_t i = 0; i < 3 * nv; i++)
+        if (!isfinite(s->x[i])) {
+            st = meshd_fail(run, MESHD_E_SOLVER,
+                            "explicit smoothing diverged (non-finite positions): lower lambda, "
+                            "or use method=implicit, which is stable for any time step");
+            goto done;
+        }
+    st = meshd_run_poll(run, p->iterations, p->iterations);
+done:
+    meshd_free(lx);
+    meshd_free(w);
+    return st;
+}
