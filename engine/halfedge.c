@@ -15,21 +15,6 @@
 
 #include "alloc.h"
 
-/* A progress counter over the passes of one build, so progress never runs backwards. */
-typedef struct work {
-    meshd_run *run;
-    size_t done, total;
-} work;
-
-/* Polls at the start (done 0) and at the end (done == total) do real work in
- * meshd_run_poll, so even a small mesh sees the cancel flag and a final progress of 1. */
-static meshd_status tick(work *w, size_t n)
-{
-    w->done += n;
-    if (w->done > w->total) w->done = w->total;
-    return meshd_run_poll(w->run, w->done, w->total);
-}
-
 /* Checks shared by both builds: sizes that fit the index types, indices in range and
  * distinct within a face (the reader guarantees this; code-built meshes may not). */
 static meshd_status check_mesh(const meshd_mesh *m, const char *what, meshd_run *run)
@@ -101,10 +86,10 @@ meshd_status meshd_adjacency_build(const meshd_mesh *m, meshd_adjacency **out, m
     const size_t nv = m->vertex_count, nf = m->face_count;
     const int32_t *fv = m->faces;
     uint32_t *cursor = NULL;
-    work w = {run, 0, 9 * nf + 4 * nv};
+    meshd_run_ticks w = {run, 0, 9 * nf + 4 * nv};
 
     if ((st = check_mesh(m, "adjacency", run)) != MESHD_OK) return st;
-    if ((st = tick(&w, 0)) != MESHD_OK) return st;
+    if ((st = meshd_run_tick(&w, 0)) != MESHD_OK) return st;
     meshd_adjacency *a = meshd_calloc(1, sizeof *a);
     if (!a) goto nomem;
     a->vertex_count = nv;
@@ -123,11 +108,11 @@ meshd_status meshd_adjacency_build(const meshd_mesh *m, meshd_adjacency **out, m
             a->neighbor[cursor[t[k]]++] = t[(k + 1) % 3];
             a->neighbor[cursor[t[k]]++] = t[(k + 2) % 3];
         }
-        if ((st = tick(&w, 3)) != MESHD_OK) goto fail;
+        if ((st = meshd_run_tick(&w, 3)) != MESHD_OK) goto fail;
     }
     for (size_t v = 0; v < nv; v++) {
         sort_row(a->neighbor + a->start[v], a->start[v + 1] - a->start[v]);
-        if ((st = tick(&w, 1)) != MESHD_OK) goto fail;
+        if ((st = meshd_run_tick(&w, 1)) != MESHD_OK) goto fail;
     }
 
     /* equal neighbours are adjacent now; their run length is the face count of the edge.
@@ -138,7 +123,7 @@ meshd_status meshd_adjacency_build(const meshd_mesh *m, meshd_adjacency **out, m
         for (uint32_t i = a->start[v]; i < a->start[v + 1]; i++)
             if (i == a->start[v] || a->neighbor[i] != a->neighbor[i - 1]) n++;
         cursor[v + 1] = cursor[v] + n;
-        if ((st = tick(&w, 1)) != MESHD_OK) goto fail;
+        if ((st = meshd_run_tick(&w, 1)) != MESHD_OK) goto fail;
     }
     size_t total = cursor[nv];
     a->faces = meshd_malloc_array(total, sizeof *a->faces);
@@ -156,7 +141,7 @@ meshd_status meshd_adjacency_build(const meshd_mesh *m, meshd_adjacency **out, m
             put++;
             i = j;
         }
-        if ((st = tick(&w, 2 + end - a->start[v])) != MESHD_OK) goto fail;
+        if ((st = meshd_run_tick(&w, 2 + end - a->start[v])) != MESHD_OK) goto fail;
     }
     memcpy(a->start, cursor, (nv + 1) * sizeof *cursor);
     meshd_free(cursor);
@@ -164,7 +149,7 @@ meshd_status meshd_adjacency_build(const meshd_mesh *m, meshd_adjacency **out, m
     /* give back the raw part; a failed shrink keeps the larger block, which is still valid */
     int32_t *shrunk = meshd_realloc(a->neighbor, (total ? total : 1) * sizeof *a->neighbor);
     if (shrunk) a->neighbor = shrunk;
-    if ((st = tick(&w, w.total)) != MESHD_OK) goto fail;
+    if ((st = meshd_run_tick(&w, w.total)) != MESHD_OK) goto fail;
     *out = a;
     return MESHD_OK;
 
@@ -193,10 +178,10 @@ meshd_status meshd_halfedge_build(const meshd_mesh *m, meshd_halfedge **out, mes
     const int32_t *fv = m->faces;
     uint32_t *bucket = NULL;
     int32_t *stamp = NULL, *slot = NULL, *remap = NULL;
-    work w = {run, 0, 5 * nh};
+    meshd_run_ticks w = {run, 0, 5 * nh};
 
     if ((st = check_mesh(m, "half-edges", run)) != MESHD_OK) return st;
-    if ((st = tick(&w, 0)) != MESHD_OK) return st;
+    if ((st = meshd_run_tick(&w, 0)) != MESHD_OK) return st;
     meshd_halfedge *he = meshd_calloc(1, sizeof *he);
     if (!he) goto nomem;
     he->face_count = nf;
@@ -212,12 +197,12 @@ meshd_status meshd_halfedge_build(const meshd_mesh *m, meshd_halfedge **out, mes
         int32_t a = fv[h], b = fv[h - h % 3 + (h % 3 + 1) % 3];
         bucket[(a < b ? a : b) + 1]++;
     }
-    if ((st = tick(&w, nh)) != MESHD_OK) goto fail;
+    if ((st = meshd_run_tick(&w, nh)) != MESHD_OK) goto fail;
     for (size_t v = 0; v < nv; v++) bucket[v + 1] += bucket[v];
     for (size_t h = 0; h < nh; h++) {
         int32_t a = fv[h], b = fv[h - h % 3 + (h % 3 + 1) % 3];
         he->twin[bucket[a < b ? a : b]++] = (int32_t)h;
-        if ((st = tick(&w, 1)) != MESHD_OK) goto fail;
+        if ((st = meshd_run_tick(&w, 1)) != MESHD_OK) goto fail;
     }
     /* bucket[v] is now the end of v's bucket, i.e. the start of v + 1's */
 
@@ -234,7 +219,7 @@ meshd_status meshd_halfedge_build(const meshd_mesh *m, meshd_halfedge **out, mes
                 slot[hi] = groups++;
             }
             he->edge[h] = slot[hi];
-            if ((st = tick(&w, 1)) != MESHD_OK) goto fail;
+            if ((st = meshd_run_tick(&w, 1)) != MESHD_OK) goto fail;
         }
     }
     meshd_free(bucket);
@@ -266,7 +251,7 @@ meshd_status meshd_halfedge_build(const meshd_mesh *m, meshd_halfedge **out, mes
         he->edge[h] = remap[g];
         he->edge_faces[remap[g]]++;   /* a face has an edge once: half-edges = faces */
         he->twin[h] = -1;
-        if ((st = tick(&w, 1)) != MESHD_OK) goto fail;
+        if ((st = meshd_run_tick(&w, 1)) != MESHD_OK) goto fail;
     }
 
     /* twins of two-face edges; remap now holds the first half-edge of each edge */
@@ -281,11 +266,11 @@ meshd_status meshd_halfedge_build(const meshd_mesh *m, meshd_halfedge **out, mes
                 he->twin[remap[e]] = (int32_t)h;
             }
         }
-        if ((st = tick(&w, 1)) != MESHD_OK) goto fail;
+        if ((st = meshd_run_tick(&w, 1)) != MESHD_OK) goto fail;
     }
     meshd_free(remap);
     remap = NULL;
-    if ((st = tick(&w, w.total)) != MESHD_OK) goto fail;
+    if ((st = meshd_run_tick(&w, w.total)) != MESHD_OK) goto fail;
     *out = he;
     return MESHD_OK;
 

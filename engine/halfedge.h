@@ -29,6 +29,18 @@ typedef struct meshd_adjacency {
     uint16_t *faces;       /* faces on edge (v, neighbor[i]), saturating at 65535 */
 } meshd_adjacency;
 
+/* The slot of neighbour j in the adjacency row of vertex i (rows are ascending): j's index
+ * in neighbor[], or start[i + 1] when j is not a neighbour of i. O(log valence). */
+static inline uint32_t meshd_adjacency_slot(const meshd_adjacency *a, int32_t i, int32_t j)
+{
+    uint32_t lo = a->start[i], hi = a->start[i + 1];
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (a->neighbor[mid] < j) lo = mid + 1; else hi = mid;
+    }
+    return lo < a->start[i + 1] && a->neighbor[lo] == j ? lo : a->start[i + 1];
+}
+
 /* Build the adjacency of m into *out (indices are checked). A vertex in no face has an
  * empty row. About 40 bytes per vertex (68 at peak while building). Returns MESHD_OK,
  * MESHD_E_INPUT, MESHD_E_LIMIT, MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT. */

@@ -17,17 +17,6 @@
 
 enum { FREE = 0, TREE = 1, COTREE = 2 };
 
-typedef struct ctx {
-    meshd_run *run;
-    size_t done, total;
-} ctx;
-
-static meshd_status tick(ctx *c, size_t n)
-{
-    c->done += n;
-    if (c->done > c->total) c->done = c->total;
-    return meshd_run_poll(c->run, c->done, c->total);
-}
 
 static inline size_t next_he(size_t h) { return h - h % 3 + (h % 3 + 1) % 3; }
 
@@ -123,7 +112,7 @@ static void heap_down(heap *h, size_t i)
 /* Shortest distances from the vertices with dist 0 (others must be DBL_MAX), parent[v] the
  * edge to v's parent (-1 for sources and unreached vertices). */
 static meshd_status dijkstra(const graph *g, size_t nv, double *dist, int32_t *parent,
-                             heap_entry *item, int32_t *pos, ctx *c)
+                             heap_entry *item, int32_t *pos, meshd_run_ticks *c)
 {
     meshd_status st;
     heap h = {item, pos, 0};
@@ -157,7 +146,7 @@ static meshd_status dijkstra(const graph *g, size_t nv, double *dist, int32_t *p
                 heap_up(&h, (size_t)pos[u]);
             }
         }
-        if ((st = tick(c, 1)) != MESHD_OK) return st;
+        if ((st = meshd_run_tick(c, 1)) != MESHD_OK) return st;
     }
     return MESHD_OK;
 }
@@ -196,7 +185,7 @@ static void radix_sort(candidate *x, candidate *tmp, size_t n, uint32_t (*count)
 typedef struct cutter {
     const meshd_mesh *in;
     meshd_halfedge *he;
-    ctx c;                      /* progress over the passes after the half-edge build */
+    meshd_run_ticks c;          /* progress over the passes after the half-edge build */
     int32_t *vuf;               /* union-find over vertices, then over faces */
     int32_t *cuf;               /* union-find over corners (fans, then wedges) */
     int32_t *wedge;             /* per-vertex scratch */
@@ -266,7 +255,7 @@ static meshd_status check_surface(cutter *k)
         wedge[fv[3 * f]] = wedge[fv[3 * f + 1]] = wedge[fv[3 * f + 2]] = 1;
         uf_union(vuf, fv[3 * f], fv[3 * f + 1]);
         uf_union(vuf, fv[3 * f], fv[3 * f + 2]);
-        if ((st = tick(&k->c, 3)) != MESHD_OK) return st;
+        if ((st = meshd_run_tick(&k->c, 3)) != MESHD_OK) return st;
     }
     size_t components = 0;
     for (size_t v = 0; v < nv; v++) {
@@ -288,7 +277,7 @@ static meshd_status check_surface(cutter *k)
     for (size_t h = 0; h < nh; h++) {
         int32_t t = he->twin[h];
         if (t > (int32_t)h) join_across(cuf, fv, h, (size_t)t);
-        if ((st = tick(&k->c, 1)) != MESHD_OK) return st;
+        if ((st = meshd_run_tick(&k->c, 1)) != MESHD_OK) return st;
     }
     size_t nm_vertices = 0;
     for (size_t v = 0; v < nv; v++) wedge[v] = 0;
@@ -326,7 +315,7 @@ static meshd_status check_surface(cutter *k)
                                                          "orientable mesh");
             }
         }
-        if ((st = tick(&k->c, 1)) != MESHD_OK) return st;
+        if ((st = meshd_run_tick(&k->c, 1)) != MESHD_OK) return st;
     }
     return MESHD_OK;
 }
@@ -376,7 +365,7 @@ static meshd_status build_graph(cutter *k)
     }
     for (size_t h = 0; h < nh; h++)
         if (k->edge_he[he->edge[h]] < 0) k->edge_he[he->edge[h]] = (int32_t)h;
-    return tick(&k->c, 2 * ne);
+    return meshd_run_tick(&k->c, 2 * ne);
 }
 
 /* T: the shortest-path tree from the boundary, or from the vertex nearest the centroid. */
@@ -433,7 +422,7 @@ static meshd_status dual_tree(cutter *k)
         k->cand[ncand++].edge = (int32_t)e;
     }
     radix_sort(k->cand, k->cand_tmp, ncand, k->count);
-    if ((st = tick(&k->c, ne)) != MESHD_OK) return st;
+    if ((st = meshd_run_tick(&k->c, ne)) != MESHD_OK) return st;
     if (nf > nv) {   /* the vertex union-find becomes the face one: nf entries */
         meshd_free(k->vuf);
         if (!(k->vuf = meshd_malloc_array(nf, sizeof *k->vuf))) return nomem(k);
@@ -449,7 +438,7 @@ static meshd_status dual_tree(cutter *k)
             k->state[e] = COTREE;
             cotree++;
         }
-        if ((st = tick(&k->c, 1)) != MESHD_OK) return st;
+        if ((st = meshd_run_tick(&k->c, 1)) != MESHD_OK) return st;
     }
     if (cotree + 1 != nf)
         return meshd_fail(k->c.run, MESHD_E_INTERNAL, "cut: the dual tree spans %zu of %zu faces",
@@ -486,7 +475,7 @@ static meshd_status prune_cut(cutter *k)
             if (--k->deg[u] == 1) k->queue[qt++] = u;
             break;
         }
-        meshd_status st = tick(&k->c, 1);
+        meshd_status st = meshd_run_tick(&k->c, 1);
         if (st) return st;
     }
     for (size_t e = 0; e < ne; e++) k->seam += k->cut[e] && he->edge_faces[e] == 2;
@@ -545,7 +534,7 @@ static meshd_status number_wedges(cutter *k)
     for (size_t h = 0; h < nh; h++) {
         int32_t t = he->twin[h];
         if (t > (int32_t)h && !k->cut[he->edge[h]]) join_across(cuf, fv, h, (size_t)t);
-        meshd_status st = tick(&k->c, 1);
+        meshd_status st = meshd_run_tick(&k->c, 1);
         if (st) return st;
     }
     /* number the classes in one pass: a parent always has a smaller index than its child
@@ -604,7 +593,7 @@ static meshd_status build_output(cutter *k)
     }
     for (size_t v = 0; v < nout; v++)
         memcpy(out->positions + 3 * v, in->positions + 3 * (size_t)src[v], 3 * sizeof(double));
-    meshd_status st = tick(&k->c, nh);
+    meshd_status st = meshd_run_tick(&k->c, nh);
     if (st) return st;
     for (size_t i = 0; i < in->vertex_fields.count; i++) {
         const meshd_field *fd = &in->vertex_fields.items[i];
@@ -619,7 +608,7 @@ static meshd_status build_output(cutter *k)
         if (!d) return nomem(k);
         memcpy(d, fd->data, nf * fd->dims * sizeof(double));
     }
-    return tick(&k->c, k->c.total);
+    return meshd_run_tick(&k->c, k->c.total);
 }
 
 meshd_status meshd_cut_to_disk(const meshd_mesh *in, meshd_mesh **out, int32_t **source_vertex,

@@ -228,16 +228,6 @@ static void shape_preserving_weights(const meshd_mesh *m, int32_t v, const int32
     for (size_t l = 0; l < d; l++) lambda[l] = used && sum > 0 ? lambda[l] / sum : 1.0 / (double)d;
 }
 
-/* The slot of neighbour j in vertex i's row of the adjacency (rows are sorted). */
-static uint32_t slot_of(const meshd_adjacency *a, int32_t i, int32_t j)
-{
-    uint32_t lo = a->start[i], hi = a->start[i + 1];
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (a->neighbor[mid] < j) lo = mid + 1; else hi = mid;
-    }
-    return lo;
-}
 
 /* The weights w_ij of a fixed-boundary method on the adjacency slots: w[s] for slot s =
  * (row i, neighbour j). Tutte 1, harmonic (cot a + cot b)/2, mean value from the corners at
@@ -281,7 +271,7 @@ static meshd_status fixed_weights(disk *d, meshd_param_method method, double *w,
             }
             if (st) break;
             shape_preserving_weights(m, (int32_t)v, ring, deg, q, lambda);
-            for (uint32_t r = 0; r < deg; r++) w[slot_of(adj, (int32_t)v, ring[r])] += lambda[r];
+            for (uint32_t r = 0; r < deg; r++) w[meshd_adjacency_slot(adj, (int32_t)v, ring[r])] += lambda[r];
             if ((v & 4095) == 0) st = meshd_run_poll(run, v, nv);
         }
         meshd_free(ring);
@@ -297,8 +287,8 @@ static meshd_status fixed_weights(disk *d, meshd_param_method method, double *w,
             /* mean value: the corner at i weighs its two edges */
             double th = tan_half_at(pi, pj, pl);
             double lj = dist3(pi, pj), ll = dist3(pi, pl);
-            if (lj > 0) w[slot_of(adj, i, j)] += th / lj;
-            if (ll > 0) w[slot_of(adj, i, l)] += th / ll;
+            if (lj > 0) w[meshd_adjacency_slot(adj, i, j)] += th / lj;
+            if (ll > 0) w[meshd_adjacency_slot(adj, i, l)] += th / ll;
         }
         if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) return st;
     }
@@ -370,7 +360,7 @@ static meshd_status solve_fixed(disk *d, meshd_param_method method, meshd_param_
             }
             /* entry (row j, column v) = -w_jv: the weight in row j of its neighbour v */
             A.rowind[e] = row;
-            A.values[e++] = -(symmetric ? w[s] : w[slot_of(adj, j, (int32_t)v)]);
+            A.values[e++] = -(symmetric ? w[s] : w[meshd_adjacency_slot(adj, j, (int32_t)v)]);
         }
         if (!placed) A.rowind[e] = col, A.values[e++] = diag;
     }
@@ -570,8 +560,8 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
     for (size_t k = 0; k < d->nb; k++) {
         /* -A has -1/2 (u_i v_j - u_j v_i) per boundary half-edge i -> j */
         int32_t i = d->loop[k], j = d->loop[(k + 1) % d->nb];
-        mq[slot_of(adj, i, j)] += -0.5;
-        mq[slot_of(adj, j, i)] += 0.5;
+        mq[meshd_adjacency_slot(adj, i, j)] += -0.5;
+        mq[meshd_adjacency_slot(adj, j, i)] += 0.5;
     }
     if (spectral) {
         /* lumped boundary mass B; a shift of 1e-7 B (Q's entries are cotangents, O(1))
@@ -622,7 +612,7 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
                 bool boundary = adj->faces[s] == 1;
                 if (c == 0 || boundary) {
                     A.rowind[e] = 2 * I;
-                    A.values[e++] = c == 0 ? -w[s] : mq[slot_of(adj, j, (int32_t)v)];
+                    A.values[e++] = c == 0 ? -w[s] : mq[meshd_adjacency_slot(adj, j, (int32_t)v)];
                 }
                 if (c == 1 || boundary) {
                     A.rowind[e] = 2 * I + 1;

@@ -82,16 +82,6 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
     }
 }
 
-/* Slot of neighbour j in the adjacency row of i (rows are ascending; j is a neighbour). */
-static uint32_t slot_of(const meshd_adjacency *a, int32_t i, int32_t j)
-{
-    uint32_t lo = a->start[i], hi = a->start[i + 1];
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (a->neighbor[mid] < j) lo = mid + 1; else hi = mid;
-    }
-    return lo;
-}
 
 meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjacency *adj,
                                           const meshd_laplacian_options *o, double *w,
@@ -112,8 +102,8 @@ meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjac
                 int32_t i = t[k], j = t[(k + 1) % 3], l = t[(k + 2) % 3];
                 double c = 0.5 * meshd_cot_at(x + 3 * (size_t)l, x + 3 * (size_t)i, x + 3 * (size_t)j);
                 if (each && !(c > 0)) c = 0;
-                w[slot_of(adj, i, j)] += c;
-                w[slot_of(adj, j, i)] += c;
+                w[meshd_adjacency_slot(adj, i, j)] += c;
+                w[meshd_adjacency_slot(adj, j, i)] += c;
             }
         }
         if (o->clamp == MESHD_CLAMP_SUM)
