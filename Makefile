@@ -61,6 +61,27 @@ $(BUILD)/gen/problems_json.h: proto/problems.json
 	{ echo 'static const char problems_json[] ='; \
 	  sed 's/\\/\\\\/g; s/"/\\"/g; s/^/"/; s/$$/\\n"/' $<; echo ';'; } > $@
 $(BUILD)/server/problems.o: $(BUILD)/gen/problems_json.h
+# its slugs as enum problem_type ("not-found" -> PROBLEM_NOT_FOUND, in the file's order,
+# then PROBLEM_COUNT) and PROBLEM_SLUGS, the slugs as an initializer in the same order, so a
+# misspelled problem does not compile; POSIX awk only (the container build has no python)
+$(BUILD)/gen/problems_enum.h: proto/problems.json
+	@mkdir -p $(dir $@)
+	awk 'BEGIN { q = "\"" } \
+	  /"slug"/ { \
+	    if (!match($$0, /"slug": *"[a-z][a-z0-9-]*"/)) { \
+	      print FILENAME ":" FNR ": no slug of [a-z0-9-] here" | "cat 1>&2"; bad = 1; exit 1 } \
+	    s = substr($$0, RSTART, RLENGTH); sub(/^"slug": *"/, "", s); sub(/"$$/, "", s); \
+	    c = toupper(s); gsub(/-/, "_", c); n++; slug[n] = s; name[n] = "PROBLEM_" c } \
+	  END { if (bad || !n) exit 1; \
+	    print "/* Generated from proto/problems.json by the Makefile: do not edit. */"; \
+	    print "#ifndef MESHD_GEN_PROBLEMS_ENUM_H"; print "#define MESHD_GEN_PROBLEMS_ENUM_H"; print ""; \
+	    print "enum problem_type {"; \
+	    for (i = 1; i <= n; i++) print "    " name[i] ", /* " slug[i] " */"; \
+	    print "    PROBLEM_COUNT"; print "};"; print ""; \
+	    print "#define PROBLEM_SLUGS { \\"; \
+	    for (i = 1; i <= n; i++) print "    " q slug[i] q ", \\"; \
+	    print "}"; print ""; print "#endif" }' $< > $@.tmp && mv $@.tmp $@
+$(SERVER_OBJ): $(BUILD)/gen/problems_enum.h
 $(BUILD)/server/%.o: CPPFLAGS += -I$(BUILD)/gen
 
 $(MESHD): $(SERVER_OBJ) $(LIB)

@@ -134,7 +134,7 @@ static size_t upload_limit(const struct server *srv)
 
 static enum MHD_Result too_large(struct request *rq)
 {
-    return reply_problem(rq, "payload-too-large", NULL, 0,
+    return reply_problem(rq, PROBLEM_PAYLOAD_TOO_LARGE, NULL, 0,
                          "request body over the upload limit of %ld MiB (--max-upload-mb)",
                          rq->srv->cfg.max_upload_mb);
 }
@@ -165,7 +165,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
         *con_cls = rq;
         track_phase(srv, c, READ_BODY, 0);
         if (strlen(url) >= sizeof rq->path)
-            return reply_problem(rq, "not-found", NULL, 0, "path too long");
+            return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "path too long");
         const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND,
                                                      MHD_HTTP_HEADER_CONTENT_LENGTH);
         if (cl && strtoull(cl, NULL, 10) > upload_limit(srv)) return too_large(rq);
@@ -197,7 +197,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
             while (cap < rq->body_len + n + 1) cap *= 2;
             if (cap > upload_limit(srv) + 1) cap = upload_limit(srv) + 1;
             char *b = realloc(rq->body, cap);
-            if (!b) return reply_problem(rq, "out-of-memory", NULL, 0, "no memory for the body");
+            if (!b) return reply_problem(rq, PROBLEM_OUT_OF_MEMORY, NULL, 0, "no memory for the body");
             rq->body = b;
             rq->body_cap = cap;
         }

@@ -16,7 +16,6 @@
 #include "log.h"
 #include "metrics.h"
 #include "problems.h"
-#include "reply.h"
 #include "server.h"
 #include "stats.h"
 #include "store.h"
@@ -89,10 +88,11 @@ static bool unref(struct job *j)
     return --j->refs == 0;
 }
 
-static void set_error(struct job *j, const char *slug, const char *detail, const char *param,
-                      long line)
+static void set_error(struct job *j, enum problem_type type, const char *detail,
+                      const char *param, long line)
 {
-    snprintf(j->error_slug, sizeof j->error_slug, "%s", slug);
+    j->failed = true;
+    j->error_type = type;
     snprintf(j->error_detail, sizeof j->error_detail, "%s", detail);
     snprintf(j->error_param, sizeof j->error_param, "%s", param ? param : "");
     j->error_line = line;
@@ -137,12 +137,11 @@ static cJSON *describe(const struct job *j)
     add_time(o, "created_at", j->created);
     add_time(o, "started_at", j->started);
     add_time(o, "finished_at", j->finished);
-    if (j->error_slug[0]) {
+    if (j->failed) {
         char instance[64];
         snprintf(instance, sizeof instance, "/v1/jobs/%s", j->id);
-        cJSON_AddItemToObject(o, "error", reply_problem_object(j->error_slug, j->error_detail,
-                                                                      j->error_param,
-                                                                      j->error_line, instance));
+        cJSON_AddItemToObject(o, "error", problems_object(j->error_type, j->error_detail,
+                                                          j->error_param, j->error_line, instance));
     } else {
         cJSON_AddNullToObject(o, "error");
     }
@@ -232,9 +231,9 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
     const cJSON *err = cJSON_GetObjectItem(o, "error");
     if (cJSON_IsObject(err)) {
         const char *type = cJSON_GetStringValue(cJSON_GetObjectItem(err, "type"));
-        const char *slug = type && strrchr(type, ':') ? strrchr(type, ':') + 1 : "internal";
+        const char *slug = type && strrchr(type, ':') ? strrchr(type, ':') + 1 : NULL;
         const char *detail = cJSON_GetStringValue(cJSON_GetObjectItem(err, "detail"));
-        set_error(j, slug, detail ? detail : "", cJSON_GetStringValue(cJSON_GetObjectItem(err, "param")),
+        set_error(j, problems_find(slug), detail ? detail : "", cJSON_GetStringValue(cJSON_GetObjectItem(err, "param")),
                   (long)num(err, "line"));
     }
     const cJSON *res = cJSON_GetObjectItem(o, "result");
@@ -250,7 +249,7 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
         j->status = JOB_FAILED;
         j->finished = log_wall_now();
         j->expires = j->finished + js->srv->cfg.result_ttl;
-        set_error(j, "job-interrupted", "the daemon stopped while this job was queued or running; "
+        set_error(j, PROBLEM_JOB_INTERRUPTED, "the daemon stopped while this job was queued or running; "
                   "submit it again", NULL, 0);
     }
     return j;
@@ -354,9 +353,10 @@ static void run_job(struct jobs *js, struct job *j)
     } else {
         j->status = st == MESHD_E_CANCELED ? JOB_CANCELED : JOB_FAILED;
         /* inside a job, a mesh or parameter the operation refuses is "unprocessable" */
-        const char *slug = problems_for_status(st);
-        if (st == MESHD_E_INPUT || st == MESHD_E_PARAM || st == MESHD_E_LIMIT) slug = "unprocessable-mesh";
-        set_error(j, slug, run.message, run.param, run.line);
+        enum problem_type type = problems_for_status(st);
+        if (st == MESHD_E_INPUT || st == MESHD_E_PARAM || st == MESHD_E_LIMIT)
+            type = PROBLEM_UNPROCESSABLE_MESH;
+        set_error(j, type, run.message, run.param, run.line);
     }
     j->finished = log_wall_now();
     j->expires = j->finished + srv->cfg.result_ttl;
@@ -371,8 +371,8 @@ static void run_job(struct jobs *js, struct job *j)
     persist(js, j);
     metrics_job(srv->metrics, j->op->name, jobs_status_name(j->status), duration);
     log_event("info", "job", "id=%s op=%s status=%s dur_ms=%.2f%s%s", j->id, j->op->name,
-              jobs_status_name(j->status), 1e3 * duration, j->error_slug[0] ? " error=" : "",
-              j->error_slug);
+              jobs_status_name(j->status), 1e3 * duration, j->failed ? " error=" : "",
+              j->failed ? problems_get(j->error_type)->slug : "");
 }
 
 static void *worker(void *arg)
@@ -544,7 +544,7 @@ static void cancel_queued(struct jobs *js, struct job *j, const char *why)
     j->status = JOB_CANCELED;
     j->finished = log_wall_now();
     j->expires = j->finished + js->srv->cfg.result_ttl;
-    set_error(j, "job-canceled", why, NULL, 0);
+    set_error(j, PROBLEM_JOB_CANCELED, why, NULL, 0);
     if (j->waiter) http_resume(j->waiter);
 }
 

@@ -17,6 +17,7 @@
 #include <cjson/cJSON.h>
 
 #include "ops.h"
+#include "problems.h"
 
 struct server;
 struct stored;
@@ -37,7 +38,9 @@ struct job {
     double created, started, finished, expires;   /* wall clock; 0 = not yet */
     atomic_int cancel;
     /* failure: a problem */
-    char error_slug[32], error_detail[600], error_param[64];
+    bool failed;                   /* error_type and the rest are set */
+    enum problem_type error_type;
+    char error_detail[600], error_param[64];
     long error_line;
     /* success */
     char result_id[33];

@@ -5,8 +5,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "problems.h"
-
 void reply_header(struct request *rq, const char *name, const char *value)
 {
     if (rq->header_count == MAX_REPLY_HEADERS) return;
@@ -68,29 +66,12 @@ enum MHD_Result reply_json(struct request *rq, unsigned status, cJSON *body)
     return reply_bytes(rq, status, "application/json", text, len);
 }
 
-cJSON *reply_problem_object(const char *slug, const char *detail, const char *param,
-                            long line, const char *instance)
+static enum MHD_Result reply_problem_body(struct request *rq, unsigned status,
+                                          enum problem_type type, const char *detail,
+                                          const char *param, long line)
 {
-    const struct problem *p = problems_get(slug);
-    char type[128];
-    problems_type(p, type, sizeof type);
-    cJSON *o = cJSON_CreateObject();
-    if (!o) return NULL;
-    cJSON_AddStringToObject(o, "type", type);
-    cJSON_AddStringToObject(o, "title", p->title);
-    cJSON_AddNumberToObject(o, "status", p->status);
-    cJSON_AddStringToObject(o, "detail", detail && detail[0] ? detail : p->title);
-    if (instance) cJSON_AddStringToObject(o, "instance", instance);
-    if (param && param[0]) cJSON_AddStringToObject(o, "param", param);
-    if (line > 0) cJSON_AddNumberToObject(o, "line", (double)line);
-    return o;
-}
-
-static enum MHD_Result reply_problem_body(struct request *rq, unsigned status, const char *slug,
-                                          const char *detail, const char *param, long line)
-{
-    const struct problem *p = problems_get(slug);
-    cJSON *o = reply_problem_object(slug, detail, param, line, rq->path);
+    const struct problem *p = problems_get(type);
+    cJSON *o = problems_object(type, detail, param, line, rq->path);
     if (o && status) cJSON_SetNumberValue(cJSON_GetObjectItem(o, "status"), status);
     if (!o) return MHD_NO;
     char *text = cJSON_PrintUnformatted(o);
@@ -100,7 +81,7 @@ static enum MHD_Result reply_problem_body(struct request *rq, unsigned status, c
     return reply_bytes(rq, status ? status : p->status, "application/problem+json", text, len);
 }
 
-enum MHD_Result reply_problem(struct request *rq, const char *slug, const char *param,
+enum MHD_Result reply_problem(struct request *rq, enum problem_type type, const char *param,
                               long line, const char *fmt, ...)
 {
     char detail[600];
@@ -108,18 +89,18 @@ enum MHD_Result reply_problem(struct request *rq, const char *slug, const char *
     va_start(ap, fmt);
     vsnprintf(detail, sizeof detail, fmt, ap);
     va_end(ap);
-    return reply_problem_body(rq, 0, slug, detail, param, line);
+    return reply_problem_body(rq, 0, type, detail, param, line);
 }
 
-enum MHD_Result reply_problem_status(struct request *rq, unsigned status, const char *slug,
-                                     const char *fmt, ...)
+enum MHD_Result reply_problem_status(struct request *rq, unsigned status,
+                                     enum problem_type type, const char *fmt, ...)
 {
     char detail[600];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(detail, sizeof detail, fmt, ap);
     va_end(ap);
-    return reply_problem_body(rq, status, slug, detail, NULL, 0);
+    return reply_problem_body(rq, status, type, detail, NULL, 0);
 }
 
 enum MHD_Result reply_run_error(struct request *rq, const meshd_run *run)

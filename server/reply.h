@@ -6,6 +6,7 @@
 #include <cjson/cJSON.h>
 
 #include "http.h"
+#include "problems.h"
 #include "run.h"
 
 /* Add a header to the reply about to be made (copied). */
@@ -21,21 +22,18 @@ enum MHD_Result reply_bytes(struct request *rq, unsigned status, const char *con
 /* Reply with an empty body. */
 enum MHD_Result reply_empty(struct request *rq, unsigned status);
 
-/* Reply with a problem of that slug; param and line when not NULL / > 0. */
-enum MHD_Result reply_problem(struct request *rq, const char *slug, const char *param,
+/* Reply with a problem of that type; param and line when not NULL / > 0. */
+enum MHD_Result reply_problem(struct request *rq, enum problem_type type, const char *param,
                               long line, const char *fmt, ...)
     __attribute__((format(printf, 5, 6)));
 
 /* Same, answered with another status than the problem type's (GET /v1/ready: 503 with
  * the type queue-full). */
-enum MHD_Result reply_problem_status(struct request *rq, unsigned status, const char *slug,
-                                     const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+enum MHD_Result reply_problem_status(struct request *rq, unsigned status,
+                                     enum problem_type type, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
 
 /* Reply with the problem of an engine failure (status, message, line, param). */
 enum MHD_Result reply_run_error(struct request *rq, const meshd_run *run);
-
-/* A problem object (type, title, status, detail, param, line) as cJSON. */
-cJSON *reply_problem_object(const char *slug, const char *detail, const char *param,
-                            long line, const char *instance);
 
 #endif

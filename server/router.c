@@ -87,7 +87,7 @@ static bool token_ok(const struct request *rq)
 enum MHD_Result router_dispatch(struct request *rq)
 {
     const struct route *r = rq->route;
-    if (!r) return reply_problem(rq, "not-found", NULL, 0, "no route %s", rq->path);
+    if (!r) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no route %s", rq->path);
     char allow[64];
     allow_list(r, allow, sizeof allow);
     if (strcmp(rq->method, "OPTIONS") == 0) {
@@ -101,17 +101,17 @@ enum MHD_Result router_dispatch(struct request *rq)
     }
     if (!r->open && rq->srv->cfg.token[0] && !token_ok(rq)) {
         reply_header(rq, MHD_HTTP_HEADER_WWW_AUTHENTICATE, "Bearer realm=\"meshd\"");
-        return reply_problem(rq, "unauthorized", NULL, 0,
+        return reply_problem(rq, PROBLEM_UNAUTHORIZED, NULL, 0,
                              "this route needs an Authorization: Bearer token");
     }
     route_fn fn = handler_for(r, rq->method);
     if (!fn) {
         reply_header(rq, MHD_HTTP_HEADER_ALLOW, allow);
-        return reply_problem(rq, "method-not-allowed", NULL, 0, "%s does not take %s (allowed: %s)",
+        return reply_problem(rq, PROBLEM_METHOD_NOT_ALLOWED, NULL, 0, "%s does not take %s (allowed: %s)",
                              r->pattern, rq->method, allow);
     }
     if (rq->body_len && !router_takes_body(rq))
-        return reply_problem(rq, "bad-request", NULL, 0, "%s %s takes no request body",
+        return reply_problem(rq, PROBLEM_BAD_REQUEST, NULL, 0, "%s %s takes no request body",
                              rq->method, r->pattern);
     return fn(rq);
 }

@@ -32,11 +32,11 @@ static int params_from_json(meshd_params *p, const cJSON *obj, meshd_run *run)
 enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r)
 {
     if (r == SUBMIT_DRAINING)
-        return reply_problem(rq, "shutting-down", NULL, 0, "the daemon is shutting down; no new jobs");
+        return reply_problem(rq, PROBLEM_SHUTTING_DOWN, NULL, 0, "the daemon is shutting down; no new jobs");
     char retry[32];
     snprintf(retry, sizeof retry, "%.0f", jobs_retry_after(rq->srv->jobs));
     reply_header(rq, MHD_HTTP_HEADER_RETRY_AFTER, retry);
-    return reply_problem(rq, "queue-full", NULL, 0,
+    return reply_problem(rq, PROBLEM_QUEUE_FULL, NULL, 0,
                          "the job queue is full (%ld waiting); retry after %s s",
                          rq->srv->cfg.queue, retry);
 }
@@ -52,26 +52,26 @@ enum MHD_Result routes_job_post(struct request *rq)
 {
     const char *ct = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
     if (ct && strncasecmp(ct, "application/json", 16) != 0)
-        return reply_problem(rq, "unsupported-media-type", NULL, 0,
+        return reply_problem(rq, PROBLEM_UNSUPPORTED_MEDIA_TYPE, NULL, 0,
                              "POST /v1/jobs takes application/json, not '%.100s'", ct);
     const char *end = NULL;
     cJSON *body = rq->body ? cJSON_ParseWithLengthOpts(rq->body, rq->body_len, &end, 0) : NULL;
     if (!body) {
         if (!rq->body_len)
-            return reply_problem(rq, "invalid-json", NULL, 0,
+            return reply_problem(rq, PROBLEM_INVALID_JSON, NULL, 0,
                                  "the body is empty: expected {\"mesh\", \"operation\", \"params\"}");
-        return reply_problem(rq, "invalid-json", NULL, 0, "the body is not valid JSON (near byte %ld)",
+        return reply_problem(rq, PROBLEM_INVALID_JSON, NULL, 0, "the body is not valid JSON (near byte %ld)",
                              end ? (long)(end - rq->body) : 0L);
     }
     enum MHD_Result ret;
     const cJSON *v;
     if (!cJSON_IsObject(body)) {
-        ret = reply_problem(rq, "bad-request", NULL, 0, "the body must be a JSON object");
+        ret = reply_problem(rq, PROBLEM_BAD_REQUEST, NULL, 0, "the body must be a JSON object");
         goto done;
     }
     cJSON_ArrayForEach(v, body)
         if (strcmp(v->string, "mesh") && strcmp(v->string, "operation") && strcmp(v->string, "params")) {
-            ret = reply_problem(rq, "bad-request", v->string, 0,
+            ret = reply_problem(rq, PROBLEM_BAD_REQUEST, v->string, 0,
                                 "unknown member '%.64s' (expected mesh, operation, params)", v->string);
             goto done;
         }
@@ -79,14 +79,14 @@ enum MHD_Result routes_job_post(struct request *rq)
     const cJSON *opname = cJSON_GetObjectItemCaseSensitive(body, "operation");
     const cJSON *params = cJSON_GetObjectItemCaseSensitive(body, "params");
     if (!cJSON_IsString(mesh) || !cJSON_IsString(opname) || (params && !cJSON_IsObject(params))) {
-        ret = reply_problem(rq, "bad-request",
+        ret = reply_problem(rq, PROBLEM_BAD_REQUEST,
                             !cJSON_IsString(mesh) ? "mesh" : !cJSON_IsString(opname) ? "operation" : "params", 0,
                             "expected {\"mesh\": string, \"operation\": string, \"params\": object}");
         goto done;
     }
     const meshd_op *op = meshd_ops_find(opname->valuestring);
     if (!op) {
-        ret = reply_problem(rq, "unknown-operation", "operation", 0,
+        ret = reply_problem(rq, PROBLEM_UNKNOWN_OPERATION, "operation", 0,
                             "no operation '%.64s' (see GET /v1/operations)", opname->valuestring);
         goto done;
     }
@@ -100,7 +100,7 @@ enum MHD_Result routes_job_post(struct request *rq)
     }
     struct stored *input = store_get(rq->srv->store, mesh->valuestring, true);
     if (!input) {
-        ret = reply_problem(rq, "not-found", "mesh", 0, "no mesh '%.64s' (unknown, deleted or expired)",
+        ret = reply_problem(rq, PROBLEM_NOT_FOUND, "mesh", 0, "no mesh '%.64s' (unknown, deleted or expired)",
                             mesh->valuestring);
         goto done;
     }
@@ -121,7 +121,7 @@ done:
 enum MHD_Result routes_job_get(struct request *rq)
 {
     struct job *j = jobs_get(rq->srv->jobs, rq->id);
-    if (!j) return reply_problem(rq, "not-found", NULL, 0, "no job %s (unknown or expired)", rq->id);
+    if (!j) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no job %s (unknown or expired)", rq->id);
     cJSON *o = jobs_describe(rq->srv->jobs, j);
     jobs_release(rq->srv->jobs, j);
     return reply_json(rq, MHD_HTTP_OK, o);
@@ -130,8 +130,8 @@ enum MHD_Result routes_job_get(struct request *rq)
 enum MHD_Result routes_job_delete(struct request *rq)
 {
     int r = jobs_cancel(rq->srv->jobs, rq->id);
-    if (r == -1) return reply_problem(rq, "not-found", NULL, 0, "no job %s (unknown or expired)", rq->id);
-    if (r == -2) return reply_problem(rq, "conflict", NULL, 0, "job %s has already finished", rq->id);
+    if (r == -1) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no job %s (unknown or expired)", rq->id);
+    if (r == -2) return reply_problem(rq, PROBLEM_CONFLICT, NULL, 0, "job %s has already finished", rq->id);
     struct job *j = jobs_get(rq->srv->jobs, rq->id);
     if (!j) return reply_empty(rq, MHD_HTTP_NO_CONTENT);
     cJSON *o = jobs_describe(rq->srv->jobs, j);

@@ -43,26 +43,26 @@ enum upload_state routes_upload(struct request *rq, struct stored **out, enum MH
     const char *ct = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
     int format = media_format(ct);
     if (format < 0) {
-        *ret = reply_problem(rq, "unsupported-media-type", NULL, 0,
+        *ret = reply_problem(rq, PROBLEM_UNSUPPORTED_MEDIA_TYPE, NULL, 0,
                              "Content-Type '%.100s' is not a mesh type (model/obj, "
                              "application/x-ply, application/x-draco, application/octet-stream)", ct);
         return UPLOAD_FAILED;
     }
     if (format == MESHD_FORMAT_UNKNOWN) format = meshd_format_sniff(rq->body, rq->body_len);
     if (format != MESHD_FORMAT_UNKNOWN && !meshd_format_readable(format)) {
-        *ret = reply_problem(rq, "unsupported-media-type", NULL, 0,
+        *ret = reply_problem(rq, PROBLEM_UNSUPPORTED_MEDIA_TYPE, NULL, 0,
                              "%s uploads are not supported (OBJ, PLY and Draco are)", meshd_format_name(format));
         return UPLOAD_FAILED;
     }
     if (rq->body_len == 0) {
-        *ret = reply_problem(rq, "invalid-mesh", NULL, 0, "the request body is empty");
+        *ret = reply_problem(rq, PROBLEM_INVALID_MESH, NULL, 0, "the request body is empty");
         return UPLOAD_FAILED;
     }
     rq->parsing = true;
     if (parsers_submit(rq->srv->parsers, rq, format)) {
         *ret = atomic_load(&rq->srv->draining)
-                   ? reply_problem(rq, "shutting-down", NULL, 0, "the daemon is shutting down")
-                   : reply_problem(rq, "out-of-memory", NULL, 0, "no memory to queue the upload");
+                   ? reply_problem(rq, PROBLEM_SHUTTING_DOWN, NULL, 0, "the daemon is shutting down")
+                   : reply_problem(rq, PROBLEM_OUT_OF_MEMORY, NULL, 0, "no memory to queue the upload");
         return UPLOAD_FAILED;
     }
     *ret = MHD_YES;
@@ -84,7 +84,7 @@ enum MHD_Result routes_mesh_post(struct request *rq)
 
 static enum MHD_Result not_found(struct request *rq)
 {
-    return reply_problem(rq, "not-found", NULL, 0, "no mesh %s (unknown, deleted or expired)", rq->id);
+    return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no mesh %s (unknown, deleted or expired)", rq->id);
 }
 
 enum MHD_Result routes_mesh_get(struct request *rq)
@@ -139,7 +139,7 @@ meshd_format routes_output_format(struct request *rq, meshd_format fallback, enu
     if (name && strlen(name) != len) f = MESHD_FORMAT_UNKNOWN; /* "drc%00": not a name */
     if (!meshd_format_writable(f)) {
         if (!name) return MESHD_FORMAT_OBJ;
-        *ret = reply_problem(rq, "invalid-parameter", "format", 0,
+        *ret = reply_problem(rq, PROBLEM_INVALID_PARAMETER, "format", 0,
                              "format '%.32s' is not one of obj, ply, drc, json", name);
         return MESHD_FORMAT_UNKNOWN;
     }
@@ -152,7 +152,7 @@ enum MHD_Result routes_reply_mesh(struct request *rq, const struct stored *e,
     char *data = NULL;
     size_t len = 0;
     FILE *f = open_memstream(&data, &len);
-    if (!f) return reply_problem(rq, "out-of-memory", NULL, 0, "no memory to write the mesh");
+    if (!f) return reply_problem(rq, PROBLEM_OUT_OF_MEMORY, NULL, 0, "no memory to write the mesh");
     meshd_run run;
     meshd_run_init(&run);
     meshd_write_options wopts;
@@ -165,7 +165,7 @@ enum MHD_Result routes_reply_mesh(struct request *rq, const struct stored *e,
     if (fclose(f) && st == MESHD_OK) st = MESHD_E_NOMEM;
     if (st) {
         free(data);
-        return reply_problem(rq, st == MESHD_E_NOMEM ? "out-of-memory" : "internal", NULL, 0,
+        return reply_problem(rq, st == MESHD_E_NOMEM ? PROBLEM_OUT_OF_MEMORY : PROBLEM_INTERNAL, NULL, 0,
                              "writing the mesh failed: %s", run.message);
     }
     return reply_bytes(rq, MHD_HTTP_OK, meshd_format_media_type(format), data, len);

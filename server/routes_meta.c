@@ -35,14 +35,14 @@ enum MHD_Result routes_ready(struct request *rq)
 {
     struct server *srv = rq->srv;
     if (atomic_load(&srv->draining))
-        return reply_problem(rq, "shutting-down", NULL, 0, "the daemon is draining");
+        return reply_problem(rq, PROBLEM_SHUTTING_DOWN, NULL, 0, "the daemon is draining");
     size_t queued, capacity, running, held;
     jobs_counts(srv->jobs, &queued, &capacity, &running, &held);
     if (queued >= capacity) {
         char retry[32];
         snprintf(retry, sizeof retry, "%.0f", jobs_retry_after(srv->jobs));
         reply_header(rq, MHD_HTTP_HEADER_RETRY_AFTER, retry);
-        return reply_problem_status(rq, MHD_HTTP_SERVICE_UNAVAILABLE, "queue-full",
+        return reply_problem_status(rq, MHD_HTTP_SERVICE_UNAVAILABLE, PROBLEM_QUEUE_FULL,
                                     "not ready: the job queue is full (%zu waiting)", queued);
     }
     cJSON *o = cJSON_CreateObject();
@@ -54,7 +54,7 @@ enum MHD_Result routes_metrics(struct request *rq)
 {
     size_t len = 0;
     char *text = metrics_render(rq->srv->metrics, rq->srv, &len);
-    if (!text) return reply_problem(rq, "internal", NULL, 0, "cannot render the metrics");
+    if (!text) return reply_problem(rq, PROBLEM_INTERNAL, NULL, 0, "cannot render the metrics");
     return reply_bytes(rq, MHD_HTTP_OK, "text/plain; version=0.0.4; charset=utf-8", text, len);
 }
 
@@ -63,12 +63,12 @@ enum MHD_Result routes_operations(struct request *rq)
     char *text = NULL;
     size_t len = 0;
     FILE *f = open_memstream(&text, &len);
-    if (!f) return reply_problem(rq, "internal", NULL, 0, "out of memory");
+    if (!f) return reply_problem(rq, PROBLEM_INTERNAL, NULL, 0, "out of memory");
     meshd_status st = meshd_ops_write_json(f, NULL);
     fclose(f);
     if (st) {
         free(text);
-        return reply_problem(rq, "internal", NULL, 0, "cannot write the operation table");
+        return reply_problem(rq, PROBLEM_INTERNAL, NULL, 0, "cannot write the operation table");
     }
     return reply_bytes(rq, MHD_HTTP_OK, "application/json", text, len);
 }

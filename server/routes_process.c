@@ -63,12 +63,12 @@ static enum MHD_Result answer(struct request *rq)
     reply_header(rq, "X-Meshd-Job", j->id);
     routes_job_location(rq, j);
     if (j->status != JOB_SUCCEEDED) {
-        const char *slug = j->error_slug[0] ? j->error_slug : "internal";
-        if (j->status == JOB_CANCELED && atomic_load(&rq->srv->draining)) slug = "shutting-down";
-        return reply_problem(rq, slug, j->error_param, j->error_line, "%s", j->error_detail);
+        enum problem_type type = j->failed ? j->error_type : PROBLEM_INTERNAL;
+        if (j->status == JOB_CANCELED && atomic_load(&rq->srv->draining)) type = PROBLEM_SHUTTING_DOWN;
+        return reply_problem(rq, type, j->error_param, j->error_line, "%s", j->error_detail);
     }
     struct stored *e = store_get(rq->srv->store, j->result_id, false);
-    if (!e) return reply_problem(rq, "not-found", NULL, 0, "the result mesh has expired");
+    if (!e) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "the result mesh has expired");
     enum MHD_Result ret = MHD_NO;
     meshd_format format = routes_output_format(rq, e->format, &ret);
     if (format != MESHD_FORMAT_UNKNOWN) {
@@ -86,11 +86,11 @@ enum MHD_Result routes_process(struct request *rq)
 
     const char *opname = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "operation");
     if (!opname)
-        return reply_problem(rq, "invalid-parameter", "operation", 0,
+        return reply_problem(rq, PROBLEM_INVALID_PARAMETER, "operation", 0,
                              "missing ?operation= (see GET /v1/operations)");
     const meshd_op *op = meshd_ops_find(opname);
     if (!op)
-        return reply_problem(rq, "unknown-operation", "operation", 0,
+        return reply_problem(rq, PROBLEM_UNKNOWN_OPERATION, "operation", 0,
                              "no operation '%.64s' (see GET /v1/operations)", opname);
     enum MHD_Result fret = MHD_NO;
     if (routes_output_format(rq, MESHD_FORMAT_OBJ, &fret) == MESHD_FORMAT_UNKNOWN) return fret;

@@ -81,7 +81,7 @@ static enum MHD_Result not_built(struct request *rq, const char *dir)
                      "binary), or start the daemon with <code>--web-dir DIR</code>.</p>"
                      "<p>The API is at <a href=\"/v1/health\">/v1/health</a>.</p>\n",
                      dir[0] ? dir : "(none)");
-    if (n < 0) return reply_problem(rq, "internal", NULL, 0, "out of memory");
+    if (n < 0) return reply_problem(rq, PROBLEM_INTERNAL, NULL, 0, "out of memory");
     return reply_bytes(rq, MHD_HTTP_NOT_FOUND, "text/html; charset=utf-8", page, (size_t)n);
 }
 
@@ -89,13 +89,13 @@ enum MHD_Result routes_static(struct request *rq)
 {
     const char *dir = rq->srv->cfg.web_dir;
     const char *path = rq->path;
-    if (!path_ok(path)) return reply_problem(rq, "not-found", NULL, 0, "no file %s", path);
+    if (!path_ok(path)) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no file %s", path);
 
     char root[PATH_MAX];
     bool have_root = dir[0] && realpath(dir, root);
     if (!have_root) {
         if (strcmp(path, "/") == 0 || strcmp(path, "/index.html") == 0) return not_built(rq, dir);
-        return reply_problem(rq, "not-found", NULL, 0, "no file %s (no web viewer in %s)", path,
+        return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no file %s (no web viewer in %s)", path,
                              dir[0] ? dir : "(none)");
     }
 
@@ -104,7 +104,7 @@ enum MHD_Result routes_static(struct request *rq)
     int n = snprintf(full, sizeof full, "%s%s%s", root, path,
                      path[len - 1] == '/' ? "index.html" : "");
     if (n < 0 || (size_t)n >= sizeof full)
-        return reply_problem(rq, "not-found", NULL, 0, "no file %s", path);
+        return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no file %s", path);
 
     int fd = open(full, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
     struct stat st;
@@ -114,11 +114,11 @@ enum MHD_Result routes_static(struct request *rq)
         strncmp(real, root, rootlen) != 0 || real[rootlen] != '/') {
         if (fd >= 0) close(fd);
         if (strcmp(path, "/") == 0) return not_built(rq, root);
-        return reply_problem(rq, "not-found", NULL, 0, "no file %s", path);
+        return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no file %s", path);
     }
     if ((size_t)st.st_size > MAX_STATIC_BYTES) {
         close(fd);
-        return reply_problem(rq, "not-found", NULL, 0, "%s is too large to serve", path);
+        return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "%s is too large to serve", path);
     }
 
     /* revalidated on every load (the bundle's names carry no hash) */
@@ -139,7 +139,7 @@ enum MHD_Result routes_static(struct request *rq)
     char *data = malloc(size ? size : 1);
     if (!data) {
         close(fd);
-        return reply_problem(rq, "out-of-memory", NULL, 0, "no memory for %s", path);
+        return reply_problem(rq, PROBLEM_OUT_OF_MEMORY, NULL, 0, "no memory for %s", path);
     }
     while (got < size) {
         ssize_t r = read(fd, data + got, size - got);
@@ -150,7 +150,7 @@ enum MHD_Result routes_static(struct request *rq)
     close(fd);
     if (got != size) {
         free(data);
-        return reply_problem(rq, "internal", NULL, 0, "cannot read %s", path);
+        return reply_problem(rq, PROBLEM_INTERNAL, NULL, 0, "cannot read %s", path);
     }
     return reply_bytes(rq, MHD_HTTP_OK, content_type(full), data, size);
 }
