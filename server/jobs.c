@@ -12,7 +12,6 @@
 #include <unistd.h>
 
 #include "files.h"
-#include "http.h"
 #include "log.h"
 #include "metrics.h"
 #include "problems.h"
@@ -96,6 +95,14 @@ static void set_error(struct job *j, enum problem_type type, const char *detail,
     snprintf(j->error_detail, sizeof j->error_detail, "%s", detail);
     snprintf(j->error_param, sizeof j->error_param, "%s", param ? param : "");
     j->error_line = line;
+}
+
+/* j has reached a final state (lock held): wake whoever waits for it, once. */
+static void wake_waiter(struct job *j)
+{
+    struct job_waiter w = j->waiter;
+    j->waiter = (struct job_waiter){0};
+    if (w.ctx) w.resume(w.ctx);
 }
 
 static void add_time(cJSON *o, const char *key, double t)
@@ -363,7 +370,7 @@ static void run_job(struct jobs *js, struct job *j)
     struct stored *input = j->input;
     j->input = NULL;
     js->mean_duration = js->mean_duration > 0 ? 0.8 * js->mean_duration + 0.2 * duration : duration;
-    if (j->waiter) http_resume(j->waiter);
+    wake_waiter(j);
     pthread_mutex_unlock(&js->lock);
 
     store_release(srv->store, input);
@@ -464,8 +471,7 @@ void jobs_free(struct jobs *js)
 }
 
 enum submit_result jobs_submit(struct jobs *js, struct stored *input, const meshd_op *op,
-                               const meshd_params *params, struct request *waiter,
-                               struct job **out)
+                               const meshd_params *params, struct job **out)
 {
     if (atomic_load(&js->srv->draining)) {
         store_release(js->srv->store, input);
@@ -484,7 +490,6 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const mesh
     j->status = JOB_QUEUED;
     j->stage = "queued";
     j->created = log_wall_now();
-    j->waiter = waiter;
     j->refs = 3; /* the table, the queue, the caller */
     pthread_mutex_lock(&js->lock);
     if (js->qlen == js->qcap || js->draining) {
@@ -545,7 +550,7 @@ static void cancel_queued(struct jobs *js, struct job *j, const char *why)
     j->finished = log_wall_now();
     j->expires = j->finished + js->srv->cfg.result_ttl;
     set_error(j, PROBLEM_JOB_CANCELED, why, NULL, 0);
-    if (j->waiter) http_resume(j->waiter);
+    wake_waiter(j);
 }
 
 int jobs_cancel(struct jobs *js, const char *id)
@@ -594,22 +599,22 @@ bool jobs_finished(struct jobs *js, struct job *j)
     return f;
 }
 
-bool jobs_wait(struct jobs *js, struct job *j, struct request *rq)
+bool jobs_wait(struct jobs *js, struct job *j, const struct job_waiter *w)
 {
     pthread_mutex_lock(&js->lock);
     bool wait = !is_final(j->status);
     if (wait) {
-        j->waiter = rq;
-        http_suspend(rq);
+        j->waiter = *w;
+        w->suspend(w->ctx);
     }
     pthread_mutex_unlock(&js->lock);
     return wait;
 }
 
-void jobs_detach(struct jobs *js, struct job *j, struct request *rq)
+void jobs_detach(struct jobs *js, struct job *j, const void *waiter_ctx)
 {
     pthread_mutex_lock(&js->lock);
-    if (j->waiter == rq) j->waiter = NULL;
+    if (j->waiter.ctx == waiter_ctx) j->waiter = (struct job_waiter){0};
     bool gone = unref(j);
     pthread_mutex_unlock(&js->lock);
     if (gone) job_free(js, j);

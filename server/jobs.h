@@ -3,8 +3,9 @@
  * A job moves queued -> running -> succeeded | failed | canceled, and every accepted job
  * reaches one of the final states. Workers run the operation through the engine's run
  * context: progress comes from its callback, DELETE sets its cancel flag, --job-timeout
- * is its deadline. Results are stored meshes. A /v1/process request can wait on a job:
- * the worker that finishes it resumes the request's connection. Finished jobs are
+ * is its deadline. Results are stored meshes. A caller can wait on a job through a
+ * struct job_waiter (the HTTP side: a suspended /v1/process request): whoever ends the
+ * job calls its resume. jobs knows nothing of HTTP. Finished jobs are
  * forgotten result_ttl seconds after they finished. With a data directory every state
  * change is written to DIR/jobs/ID.json, and a job found queued or running there at start
  * is failed as interrupted. */
@@ -21,7 +22,17 @@
 
 struct server;
 struct stored;
-struct request;
+
+/* Someone waiting for a job to end. jobs calls suspend(ctx) when the wait begins (in
+ * jobs_wait, on its caller's thread) and resume(ctx) once when the job reaches a final
+ * state (on a worker, or the thread that cancels it), both under the job table's lock, so
+ * a resume never overtakes its suspend; neither may call back into jobs. ctx identifies
+ * the waiter (jobs_detach) and must stay valid until jobs_detach. */
+struct job_waiter {
+    void (*suspend)(void *ctx);
+    void (*resume)(void *ctx);
+    void *ctx;
+};
 
 enum job_status { JOB_QUEUED, JOB_RUNNING, JOB_SUCCEEDED, JOB_FAILED, JOB_CANCELED };
 
@@ -45,7 +56,7 @@ struct job {
     /* success */
     char result_id[33];
     cJSON *result_fields, *result_draco, *stats; /* result_draco: {field: Draco attribute id} */
-    struct request *waiter;        /* a suspended /v1/process request */
+    struct job_waiter waiter;      /* ctx NULL: nobody waits */
     int refs;
     struct job *next;
 };
@@ -58,11 +69,10 @@ struct jobs *jobs_create(struct server *srv);
 void jobs_free(struct jobs *js);
 
 /* Queue a job on input (the reference is taken over, also when refused). params are
- * copied. waiter, when not NULL, is resumed when the job ends. On SUBMIT_OK *out is a
- * referenced job (release it). */
+ * copied. On SUBMIT_OK *out is a referenced job (release it, or jobs_detach it after
+ * jobs_wait). */
 enum submit_result jobs_submit(struct jobs *js, struct stored *input, const meshd_op *op,
-                               const meshd_params *params, struct request *waiter,
-                               struct job **out);
+                               const meshd_params *params, struct job **out);
 
 /* The job of id, referenced; NULL when unknown or expired. */
 struct job *jobs_get(struct jobs *js, const char *id);
@@ -78,11 +88,13 @@ cJSON *jobs_describe(struct jobs *js, struct job *j);
 /* Whether the job has reached a final state (under the table's lock). */
 bool jobs_finished(struct jobs *js, struct job *j);
 
-/* Suspend rq on j unless j has already finished: returns true when suspended. */
-bool jobs_wait(struct jobs *js, struct job *j, struct request *rq);
+/* Wait for j unless it has already finished: registers w (copied; j has one waiter) and
+ * calls w->suspend, then returns true; false when j has finished (nothing is called). */
+bool jobs_wait(struct jobs *js, struct job *j, const struct job_waiter *w);
 
-/* The request is going away: forget it as a waiter and release its reference. */
-void jobs_detach(struct jobs *js, struct job *j, struct request *rq);
+/* The waiter whose ctx is waiter_ctx is going away: forget it (when it is j's) and
+ * release the caller's reference to j. */
+void jobs_detach(struct jobs *js, struct job *j, const void *waiter_ctx);
 
 /* Forget finished jobs past their expiry. */
 void jobs_expire(struct jobs *js, double now);

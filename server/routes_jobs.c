@@ -105,7 +105,7 @@ enum MHD_Result routes_job_post(struct request *rq)
         goto done;
     }
     struct job *j = NULL;
-    enum submit_result r = jobs_submit(rq->srv->jobs, input, op, &p, NULL, &j);
+    enum submit_result r = jobs_submit(rq->srv->jobs, input, op, &p, &j);
     if (r != SUBMIT_OK) {
         ret = routes_queue_refusal(rq, r);
         goto done;

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "http.h"
 #include "jobs.h"
 #include "reply.h"
 #include "router.h"
@@ -51,6 +52,17 @@ static meshd_stats *stats_from_json(const cJSON *o)
         if (cJSON_IsNumber(v)) meshd_stats_set_num(s, v->string, v->valuedouble);
     }
     return s;
+}
+
+/* The request as the job's waiter: suspended while the job runs, resumed when it ends. */
+static void suspend_request(void *rq)
+{
+    http_suspend(rq);
+}
+
+static void resume_request(void *rq)
+{
+    http_resume(rq);
 }
 
 /* The job has ended: answer with its result or its problem. */
@@ -108,9 +120,10 @@ enum MHD_Result routes_process(struct request *rq)
     struct stored *input = NULL;
     if (routes_upload(rq, &input, &ret) != UPLOAD_DONE) return ret;
     struct job *j = NULL;
-    enum submit_result r = jobs_submit(rq->srv->jobs, input, op, &p, rq, &j);
+    enum submit_result r = jobs_submit(rq->srv->jobs, input, op, &p, &j);
     if (r != SUBMIT_OK) return routes_queue_refusal(rq, r);
-    rq->job = j; /* our reference, given back when the request completes */
-    if (jobs_wait(rq->srv->jobs, j, rq)) return MHD_YES;
+    rq->job = j; /* our reference, given back (jobs_detach) when the request completes */
+    struct job_waiter w = {suspend_request, resume_request, rq};
+    if (jobs_wait(rq->srv->jobs, j, &w)) return MHD_YES;
     return answer(rq);
 }
