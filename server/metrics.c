@@ -5,10 +5,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "jobs.h"
-#include "server.h"
-#include "store.h"
-
 #define MAX_SERIES 256
 static const double buckets[] = {0.001, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30, 60, 300};
 #define NBUCKETS (sizeof buckets / sizeof buckets[0])
@@ -106,14 +102,11 @@ void metrics_job(struct metrics *m, const char *operation, const char *outcome, 
     pthread_mutex_unlock(&m->lock);
 }
 
-char *metrics_render(struct metrics *m, struct server *srv, size_t *len)
+char *metrics_render(struct metrics *m, const struct metrics_gauges *g, size_t *len)
 {
     char *text = NULL;
     FILE *f = open_memstream(&text, len);
     if (!f) return NULL;
-    size_t queued, capacity, running, held, meshes, bytes;
-    jobs_counts(srv->jobs, &queued, &capacity, &running, &held);
-    store_counts(srv->store, &meshes, &bytes);
     pthread_mutex_lock(&m->lock);
     fprintf(f, "# HELP meshd_http_requests_total HTTP requests, by route pattern, method and status (aborted: the client left first).\n"
                "# TYPE meshd_http_requests_total counter\n");
@@ -145,15 +138,15 @@ char *metrics_render(struct metrics *m, struct server *srv, size_t *len)
     }
     pthread_mutex_unlock(&m->lock);
     fprintf(f, "# HELP meshd_queue_depth Jobs waiting for a worker.\n# TYPE meshd_queue_depth gauge\n"
-               "meshd_queue_depth %zu\n", queued);
+               "meshd_queue_depth %zu\n", g->queue_depth);
     fprintf(f, "# HELP meshd_queue_capacity Jobs that may wait.\n# TYPE meshd_queue_capacity gauge\n"
-               "meshd_queue_capacity %zu\n", capacity);
+               "meshd_queue_capacity %zu\n", g->queue_capacity);
     fprintf(f, "# HELP meshd_jobs_running Jobs running now.\n# TYPE meshd_jobs_running gauge\n"
-               "meshd_jobs_running %zu\n", running);
+               "meshd_jobs_running %zu\n", g->jobs_running);
     fprintf(f, "# HELP meshd_meshes_stored Meshes held.\n# TYPE meshd_meshes_stored gauge\n"
-               "meshd_meshes_stored %zu\n", meshes);
+               "meshd_meshes_stored %zu\n", g->meshes_stored);
     fprintf(f, "# HELP meshd_stored_bytes Memory the held meshes take.\n# TYPE meshd_stored_bytes gauge\n"
-               "meshd_stored_bytes %zu\n", bytes);
+               "meshd_stored_bytes %zu\n", g->stored_bytes);
     fclose(f);
     return text;
 }

@@ -1,11 +1,20 @@
-/* metrics: counters and histograms, rendered in the Prometheus text format. */
+/* metrics: counters and histograms, rendered in the Prometheus text format with the
+ * gauges the caller collects (the /metrics route reads them from jobs and store). */
 #ifndef MESHD_SERVER_METRICS_H
 #define MESHD_SERVER_METRICS_H
 
 #include <stddef.h>
 
-struct server;
 struct metrics;
+
+/* The gauges of one rendering, read by the caller just before. */
+struct metrics_gauges {
+    size_t queue_depth;      /* jobs waiting for a worker */
+    size_t queue_capacity;   /* jobs that may wait */
+    size_t jobs_running;
+    size_t meshes_stored;
+    size_t stored_bytes;     /* memory the held meshes take */
+};
 
 struct metrics *metrics_create(void);
 void metrics_free(struct metrics *m);
@@ -15,7 +24,7 @@ void metrics_request(struct metrics *m, const char *route, const char *method, u
 /* One job ended: operation, outcome (succeeded, failed, canceled), seconds it ran. */
 void metrics_job(struct metrics *m, const char *operation, const char *outcome, double seconds);
 
-/* The exposition text (malloc'ed), gauges read from srv. */
-char *metrics_render(struct metrics *m, struct server *srv, size_t *len);
+/* The exposition text (malloc'ed, *len bytes) with the gauges g; NULL when out of memory. */
+char *metrics_render(struct metrics *m, const struct metrics_gauges *g, size_t *len);
 
 #endif

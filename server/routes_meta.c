@@ -52,8 +52,13 @@ enum MHD_Result routes_ready(struct request *rq)
 
 enum MHD_Result routes_metrics(struct request *rq)
 {
+    struct server *srv = rq->srv;
+    struct metrics_gauges g;
+    size_t held;
+    jobs_counts(srv->jobs, &g.queue_depth, &g.queue_capacity, &g.jobs_running, &held);
+    store_counts(srv->store, &g.meshes_stored, &g.stored_bytes);
     size_t len = 0;
-    char *text = metrics_render(rq->srv->metrics, rq->srv, &len);
+    char *text = metrics_render(srv->metrics, &g, &len);
     if (!text) return reply_problem(rq, PROBLEM_INTERNAL, NULL, 0, "cannot render the metrics");
     return reply_bytes(rq, MHD_HTTP_OK, "text/plain; version=0.0.4; charset=utf-8", text, len);
 }
