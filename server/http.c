@@ -14,6 +14,7 @@
 #include "log.h"
 #include "metrics.h"
 #include "reply.h"
+#include "request.h"
 #include "router.h"
 #include "store.h"
 

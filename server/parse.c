@@ -5,6 +5,7 @@
 #include <stdlib.h>
 
 #include "http.h"
+#include "request.h"
 #include "store.h"
 
 struct task {

@@ -4,9 +4,10 @@
 #define MESHD_SERVER_REPLY_H
 
 #include <cjson/cJSON.h>
+#include <microhttpd.h>
 
-#include "http.h"
 #include "problems.h"
+#include "request.h"
 #include "run.h"
 
 /* Add a header to the reply about to be made (copied). */

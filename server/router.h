@@ -4,7 +4,9 @@
 #ifndef MESHD_SERVER_ROUTER_H
 #define MESHD_SERVER_ROUTER_H
 
-#include "http.h"
+#include <microhttpd.h>
+
+#include "request.h"
 
 typedef enum MHD_Result (*route_fn)(struct request *rq);
 

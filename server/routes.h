@@ -2,9 +2,11 @@
 #ifndef MESHD_SERVER_ROUTES_H
 #define MESHD_SERVER_ROUTES_H
 
-#include "http.h"
+#include <microhttpd.h>
+
 #include "io/io.h"
 #include "jobs.h"
+#include "request.h"
 #include "stats.h"
 
 struct stored;

@@ -1,0 +1,54 @@
+/* request: the state of one HTTP request, from its first byte to its completion. http.c
+ * creates and frees it; the router, the route handlers and reply read and fill it. It
+ * depends on nothing of those, so each of them can include it without including the
+ * others. */
+#ifndef MESHD_SERVER_REQUEST_H
+#define MESHD_SERVER_REQUEST_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "run.h"
+#include "server.h"
+
+#define MAX_PATH_PARTS 8
+#define MAX_REPLY_HEADERS 8
+
+struct MHD_Connection;
+struct route;
+struct job;
+struct stored;
+
+struct request {
+    struct server *srv;
+    struct MHD_Connection *conn;
+    const char *method;           /* borrowed from MHD */
+    char path[512];               /* decoded by MHD (no query) */
+    const struct route *route;    /* matched route, NULL when none */
+    char id[33];                  /* the {id} of the path, when the route has one */
+    double started;               /* meshd_now() at the first call */
+
+    /* body */
+    char *body;
+    size_t body_len, body_cap;
+    bool body_too_large;          /* limit passed: the rest is read and dropped */
+
+    /* reply */
+    unsigned status;              /* 0 until a response is queued */
+    size_t reply_bytes;
+    const char *headers[MAX_REPLY_HEADERS][2];  /* extra headers for the next reply */
+    char header_store[MAX_REPLY_HEADERS][160];
+    size_t header_count;
+
+    /* an upload being parsed (parse.c): its result, or the reason it failed */
+    bool parsing, parsed;
+    struct stored *upload;
+    meshd_run upload_error;
+
+    /* /v1/process: the job it waits for (a reference), and whether it is suspended */
+    struct job *job;
+    bool suspended;
+    bool done;                    /* the response has been queued */
+};
+
+#endif
