@@ -1,6 +1,7 @@
 #!/bin/sh
-# Run every unit test binary given as arguments, then the CLI, openapi, API and static-file
-# suites against $MESHD, then the web viewer's end-to-end test and the JS client's suite.
+# Run every unit test binary given as arguments, the include-cycle check of server/, then
+# the CLI, openapi, API and static-file suites against $MESHD, then the web viewer's
+# end-to-end test and the JS client's suite.
 # Prints each suite's output and one closing line "tests: N passed, N failed".
 set -u
 passed=0
@@ -30,6 +31,16 @@ for t in "$@"; do
         failed=$((failed + 1))
     fi
 done
+
+# no include cycle between the modules of server/ (engine/ is not checked yet: its
+# operation table and algo/ still include each other)
+echo "== tools/include_cycles.py server"
+if python3 tools/include_cycles.py server; then
+    echo "include cycles: none"
+    passed=$((passed + 1))
+else
+    failed=$((failed + 1))
+fi
 
 # the suites that talk to build/meshd: CLI, the openapi document, the API against a daemon
 for suite in "tests/cli/test_cli.py $MESHD" "tests/cli/test_draco.py $MESHD" "tests/api/schema.py" \
