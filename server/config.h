@@ -23,7 +23,8 @@ struct config {
 
 /* Fill cfg from defaults, MESHD_* variables and argv (argv[0] is "serve").
  * Returns 0, or -1 after printing what is wrong (unknown flag, bad value, range). */
-int config_load(struct config *cfg, int argc, char **argv);
+int config_load(struct config *cfg, int argc, char **argv)
+    __attribute__((warn_unused_result));
 
 /* Print the flags with their environment twins, defaults and help. */
 void config_usage(FILE *f);

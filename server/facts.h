@@ -9,6 +9,7 @@
 #include "topology.h"
 
 /* A new cJSON object with the facts of m (t computed from m); NULL when out of memory. */
-cJSON *facts_json(const meshd_mesh *m, const meshd_topology *t);
+cJSON *facts_json(const meshd_mesh *m, const meshd_topology *t)
+    __attribute__((warn_unused_result));
 
 #endif

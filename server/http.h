@@ -14,7 +14,8 @@
 struct request;
 
 /* Start the daemon on cfg->listen. 0, or -1 after logging why. */
-int http_start(struct server *srv);
+int http_start(struct server *srv)
+    __attribute__((warn_unused_result));
 /* Stop accepting connections (before draining). */
 void http_quiesce(struct server *srv);
 /* Stop the daemon (all suspended connections must have been resumed). */

@@ -64,7 +64,8 @@ struct job {
 enum submit_result { SUBMIT_OK, SUBMIT_QUEUE_FULL, SUBMIT_DRAINING };
 
 /* Create the table (loading DIR/jobs when there is a data dir) and start the workers. */
-struct jobs *jobs_create(struct server *srv);
+struct jobs *jobs_create(struct server *srv)
+    __attribute__((warn_unused_result));
 /* Stop the workers (after jobs_drain) and free everything. */
 void jobs_free(struct jobs *js);
 
@@ -72,25 +73,30 @@ void jobs_free(struct jobs *js);
  * copied. On SUBMIT_OK *out is a referenced job (release it, or jobs_detach it after
  * jobs_wait). */
 enum submit_result jobs_submit(struct jobs *js, struct stored *input, const meshd_op *op,
-                               const meshd_params *params, struct job **out);
+                               const meshd_params *params, struct job **out)
+    __attribute__((warn_unused_result));
 
 /* The job of id, referenced; NULL when unknown or expired. */
-struct job *jobs_get(struct jobs *js, const char *id);
+struct job *jobs_get(struct jobs *js, const char *id)
+    __attribute__((warn_unused_result));
 void jobs_release(struct jobs *js, struct job *j);
 
 /* Cancel: 0 a queued job canceled now, 1 a running job asked to stop, -1 unknown,
  * -2 already finished. */
-int jobs_cancel(struct jobs *js, const char *id);
+int jobs_cancel(struct jobs *js, const char *id)
+    __attribute__((warn_unused_result));
 
 /* The job as JSON (the contract's job object). */
-cJSON *jobs_describe(struct jobs *js, struct job *j);
+cJSON *jobs_describe(struct jobs *js, struct job *j)
+    __attribute__((warn_unused_result));
 
 /* Whether the job has reached a final state (under the table's lock). */
 bool jobs_finished(struct jobs *js, struct job *j);
 
 /* Wait for j unless it has already finished: registers w (copied; j has one waiter) and
  * calls w->suspend, then returns true; false when j has finished (nothing is called). */
-bool jobs_wait(struct jobs *js, struct job *j, const struct job_waiter *w);
+bool jobs_wait(struct jobs *js, struct job *j, const struct job_waiter *w)
+    __attribute__((warn_unused_result));
 
 /* The waiter whose ctx is waiter_ctx is going away: forget it (when it is j's) and
  * release the caller's reference to j. */

@@ -16,7 +16,8 @@ struct metrics_gauges {
     size_t stored_bytes;     /* memory the held meshes take */
 };
 
-struct metrics *metrics_create(void);
+struct metrics *metrics_create(void)
+    __attribute__((warn_unused_result));
 void metrics_free(struct metrics *m);
 
 /* One request answered: route pattern (never a raw path), method, status (0: none). */
@@ -25,6 +26,7 @@ void metrics_request(struct metrics *m, const char *route, const char *method, u
 void metrics_job(struct metrics *m, const char *operation, const char *outcome, double seconds);
 
 /* The exposition text (malloc'ed, *len bytes) with the gauges g; NULL when out of memory. */
-char *metrics_render(struct metrics *m, const struct metrics_gauges *g, size_t *len);
+char *metrics_render(struct metrics *m, const struct metrics_gauges *g, size_t *len)
+    __attribute__((warn_unused_result));
 
 #endif

@@ -14,7 +14,8 @@
 struct server;
 struct request;
 
-struct parsers *parsers_create(struct server *srv, size_t threads);
+struct parsers *parsers_create(struct server *srv, size_t threads)
+    __attribute__((warn_unused_result));
 /* Shutdown: refuse new uploads and wait until the queued ones are parsed (and their
  * requests resumed). */
 void parsers_drain(struct parsers *p);
@@ -23,6 +24,7 @@ void parsers_free(struct parsers *p);
 
 /* Queue rq's body for parsing as format (UNKNOWN: sniffed) and suspend rq: 0, or -1 when
  * draining or out of memory (rq is not suspended). */
-int parsers_submit(struct parsers *p, struct request *rq, meshd_format format);
+int parsers_submit(struct parsers *p, struct request *rq, meshd_format format)
+    __attribute__((warn_unused_result));
 
 #endif

@@ -18,7 +18,8 @@ struct problem {
 
 /* Parse the embedded list; 0, or -1 when it is malformed or does not match the
  * generated enum (a build bug). */
-int problems_init(void);
+int problems_init(void)
+    __attribute__((warn_unused_result));
 void problems_free(void);
 
 /* The problem of that type (problems_init must have succeeded). */
@@ -39,6 +40,7 @@ enum problem_type problems_for_status(meshd_status st);
  * NULL / not empty / > 0) as cJSON; detail NULL or "" means the title. NULL when out of
  * memory. */
 cJSON *problems_object(enum problem_type t, const char *detail, const char *param, long line,
-                       const char *instance);
+                       const char *instance)
+    __attribute__((warn_unused_result));
 
 #endif

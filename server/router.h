@@ -20,7 +20,8 @@ struct route {
 void router_match(struct request *rq);
 
 /* Run the checks and the handler for a complete request. */
-enum MHD_Result router_dispatch(struct request *rq);
+enum MHD_Result router_dispatch(struct request *rq)
+    __attribute__((warn_unused_result));
 
 /* Whether the route accepts a body with this method (bodies elsewhere are refused). */
 bool router_takes_body(const struct request *rq);

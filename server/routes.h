@@ -16,23 +16,28 @@ struct stored;
  * when it is resumed, a second call gives UPLOAD_DONE with the referenced entry in *out,
  * or UPLOAD_FAILED after replying with the error (return *ret). */
 enum upload_state { UPLOAD_PENDING, UPLOAD_DONE, UPLOAD_FAILED };
-enum upload_state routes_upload(struct request *rq, struct stored **out, enum MHD_Result *ret);
+enum upload_state routes_upload(struct request *rq, struct stored **out, enum MHD_Result *ret)
+    __attribute__((warn_unused_result));
 
 /* Reply with the mesh of e in format (stats are added to the JSON form when not NULL). */
 enum MHD_Result routes_reply_mesh(struct request *rq, const struct stored *e,
-                                  meshd_format format, const meshd_stats *stats);
+                                  meshd_format format, const meshd_stats *stats)
+    __attribute__((warn_unused_result));
 
 /* The Draco output options of the request's query (draco_qp, draco_cl, draco_vertex_id;
  * each at most once) into o, from the defaults. MESHD_E_PARAM in run naming the option. */
-meshd_status routes_write_options(struct request *rq, meshd_write_options *o, meshd_run *run);
+meshd_status routes_write_options(struct request *rq, meshd_write_options *o, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* The ?format= of the request, or fallback when absent; UNKNOWN after replying 400. */
-meshd_format routes_output_format(struct request *rq, meshd_format fallback, enum MHD_Result *ret);
+meshd_format routes_output_format(struct request *rq, meshd_format fallback, enum MHD_Result *ret)
+    __attribute__((warn_unused_result));
 
 struct job;
 
 /* Reply 429 (with Retry-After) or 503 for a refused submission. */
-enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r);
+enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r)
+    __attribute__((warn_unused_result));
 
 /* Add Location: /v1/jobs/{id} to the reply. */
 void routes_job_location(struct request *rq, const struct job *j);

@@ -33,25 +33,30 @@ struct stored {
     struct stored *next;
 };
 
-struct store *store_create(const struct config *cfg);
+struct store *store_create(const struct config *cfg)
+    __attribute__((warn_unused_result));
 void store_free(struct store *s);
 
 /* Add a mesh (ownership taken, also on failure): computes its facts, gives it an id.
  * Returns a referenced entry (release it), or NULL with the reason in run. */
 struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format, size_t bytes,
-                         const char *source_job, meshd_run *run);
+                         const char *source_job, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* The entry of id with its mesh loaded and referenced; NULL when unknown, expired,
  * deleted, or (data dir) unreadable. use: a job takes it, which pushes its expiry back
  * (reading it over HTTP does not). */
-struct stored *store_get(struct store *s, const char *id, bool use);
+struct stored *store_get(struct store *s, const char *id, bool use)
+    __attribute__((warn_unused_result));
 void store_release(struct store *s, struct stored *e);
 
 /* Delete id: 0, or -1 when unknown. */
-int store_delete(struct store *s, const char *id);
+int store_delete(struct store *s, const char *id)
+    __attribute__((warn_unused_result));
 
 /* The facts of e plus id, format, bytes, fields, created_at, expires_at, source_job. */
-cJSON *store_describe(const struct stored *e);
+cJSON *store_describe(const struct stored *e)
+    __attribute__((warn_unused_result));
 
 /* Forget what has expired. */
 void store_expire(struct store *s, double now);
