@@ -12,11 +12,9 @@
 #include <unistd.h>
 
 #include "files.h"
-#include "http.h"
 #include "log.h"
 #include "metrics.h"
 #include "problems.h"
-#include "reply.h"
 #include "server.h"
 #include "stats.h"
 #include "store.h"
@@ -89,13 +87,22 @@ static bool unref(struct job *j)
     return --j->refs == 0;
 }
 
-static void set_error(struct job *j, const char *slug, const char *detail, const char *param,
-                      long line)
+static void set_error(struct job *j, enum problem_type type, const char *detail,
+                      const char *param, long line)
 {
-    snprintf(j->error_slug, sizeof j->error_slug, "%s", slug);
+    j->failed = true;
+    j->error_type = type;
     snprintf(j->error_detail, sizeof j->error_detail, "%s", detail);
     snprintf(j->error_param, sizeof j->error_param, "%s", param ? param : "");
     j->error_line = line;
+}
+
+/* j has reached a final state (lock held): wake whoever waits for it, once. */
+static void wake_waiter(struct job *j)
+{
+    struct job_waiter w = j->waiter;
+    j->waiter = (struct job_waiter){0};
+    if (w.ctx) w.resume(w.ctx);
 }
 
 static void add_time(cJSON *o, const char *key, double t)
@@ -137,12 +144,11 @@ static cJSON *describe(const struct job *j)
     add_time(o, "created_at", j->created);
     add_time(o, "started_at", j->started);
     add_time(o, "finished_at", j->finished);
-    if (j->error_slug[0]) {
+    if (j->failed) {
         char instance[64];
         snprintf(instance, sizeof instance, "/v1/jobs/%s", j->id);
-        cJSON_AddItemToObject(o, "error", reply_problem_object(j->error_slug, j->error_detail,
-                                                                      j->error_param,
-                                                                      j->error_line, instance));
+        cJSON_AddItemToObject(o, "error", problems_object(j->error_type, j->error_detail,
+                                                          j->error_param, j->error_line, instance));
     } else {
         cJSON_AddNullToObject(o, "error");
     }
@@ -232,9 +238,9 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
     const cJSON *err = cJSON_GetObjectItem(o, "error");
     if (cJSON_IsObject(err)) {
         const char *type = cJSON_GetStringValue(cJSON_GetObjectItem(err, "type"));
-        const char *slug = type && strrchr(type, ':') ? strrchr(type, ':') + 1 : "internal";
+        const char *slug = type && strrchr(type, ':') ? strrchr(type, ':') + 1 : NULL;
         const char *detail = cJSON_GetStringValue(cJSON_GetObjectItem(err, "detail"));
-        set_error(j, slug, detail ? detail : "", cJSON_GetStringValue(cJSON_GetObjectItem(err, "param")),
+        set_error(j, problems_find(slug), detail ? detail : "", cJSON_GetStringValue(cJSON_GetObjectItem(err, "param")),
                   (long)num(err, "line"));
     }
     const cJSON *res = cJSON_GetObjectItem(o, "result");
@@ -250,7 +256,7 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
         j->status = JOB_FAILED;
         j->finished = log_wall_now();
         j->expires = j->finished + js->srv->cfg.result_ttl;
-        set_error(j, "job-interrupted", "the daemon stopped while this job was queued or running; "
+        set_error(j, PROBLEM_JOB_INTERRUPTED, "the daemon stopped while this job was queued or running; "
                   "submit it again", NULL, 0);
     }
     return j;
@@ -354,16 +360,17 @@ static void run_job(struct jobs *js, struct job *j)
     } else {
         j->status = st == MESHD_E_CANCELED ? JOB_CANCELED : JOB_FAILED;
         /* inside a job, a mesh or parameter the operation refuses is "unprocessable" */
-        const char *slug = problems_for_status(st);
-        if (st == MESHD_E_INPUT || st == MESHD_E_PARAM || st == MESHD_E_LIMIT) slug = "unprocessable-mesh";
-        set_error(j, slug, run.message, run.param, run.line);
+        enum problem_type type = problems_for_status(st);
+        if (st == MESHD_E_INPUT || st == MESHD_E_PARAM || st == MESHD_E_LIMIT)
+            type = PROBLEM_UNPROCESSABLE_MESH;
+        set_error(j, type, run.message, run.param, run.line);
     }
     j->finished = log_wall_now();
     j->expires = j->finished + srv->cfg.result_ttl;
     struct stored *input = j->input;
     j->input = NULL;
     js->mean_duration = js->mean_duration > 0 ? 0.8 * js->mean_duration + 0.2 * duration : duration;
-    if (j->waiter) http_resume(j->waiter);
+    wake_waiter(j);
     pthread_mutex_unlock(&js->lock);
 
     store_release(srv->store, input);
@@ -371,8 +378,8 @@ static void run_job(struct jobs *js, struct job *j)
     persist(js, j);
     metrics_job(srv->metrics, j->op->name, jobs_status_name(j->status), duration);
     log_event("info", "job", "id=%s op=%s status=%s dur_ms=%.2f%s%s", j->id, j->op->name,
-              jobs_status_name(j->status), 1e3 * duration, j->error_slug[0] ? " error=" : "",
-              j->error_slug);
+              jobs_status_name(j->status), 1e3 * duration, j->failed ? " error=" : "",
+              j->failed ? problems_get(j->error_type)->slug : "");
 }
 
 static void *worker(void *arg)
@@ -464,8 +471,7 @@ void jobs_free(struct jobs *js)
 }
 
 enum submit_result jobs_submit(struct jobs *js, struct stored *input, const meshd_op *op,
-                               const meshd_params *params, struct request *waiter,
-                               struct job **out)
+                               const meshd_params *params, struct job **out)
 {
     if (atomic_load(&js->srv->draining)) {
         store_release(js->srv->store, input);
@@ -484,7 +490,6 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const mesh
     j->status = JOB_QUEUED;
     j->stage = "queued";
     j->created = log_wall_now();
-    j->waiter = waiter;
     j->refs = 3; /* the table, the queue, the caller */
     pthread_mutex_lock(&js->lock);
     if (js->qlen == js->qcap || js->draining) {
@@ -544,8 +549,8 @@ static void cancel_queued(struct jobs *js, struct job *j, const char *why)
     j->status = JOB_CANCELED;
     j->finished = log_wall_now();
     j->expires = j->finished + js->srv->cfg.result_ttl;
-    set_error(j, "job-canceled", why, NULL, 0);
-    if (j->waiter) http_resume(j->waiter);
+    set_error(j, PROBLEM_JOB_CANCELED, why, NULL, 0);
+    wake_waiter(j);
 }
 
 int jobs_cancel(struct jobs *js, const char *id)
@@ -594,22 +599,22 @@ bool jobs_finished(struct jobs *js, struct job *j)
     return f;
 }
 
-bool jobs_wait(struct jobs *js, struct job *j, struct request *rq)
+bool jobs_wait(struct jobs *js, struct job *j, const struct job_waiter *w)
 {
     pthread_mutex_lock(&js->lock);
     bool wait = !is_final(j->status);
     if (wait) {
-        j->waiter = rq;
-        http_suspend(rq);
+        j->waiter = *w;
+        w->suspend(w->ctx);
     }
     pthread_mutex_unlock(&js->lock);
     return wait;
 }
 
-void jobs_detach(struct jobs *js, struct job *j, struct request *rq)
+void jobs_detach(struct jobs *js, struct job *j, const void *waiter_ctx)
 {
     pthread_mutex_lock(&js->lock);
-    if (j->waiter == rq) j->waiter = NULL;
+    if (j->waiter.ctx == waiter_ctx) j->waiter = (struct job_waiter){0};
     bool gone = unref(j);
     pthread_mutex_unlock(&js->lock);
     if (gone) job_free(js, j);

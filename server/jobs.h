@@ -3,8 +3,9 @@
  * A job moves queued -> running -> succeeded | failed | canceled, and every accepted job
  * reaches one of the final states. Workers run the operation through the engine's run
  * context: progress comes from its callback, DELETE sets its cancel flag, --job-timeout
- * is its deadline. Results are stored meshes. A /v1/process request can wait on a job:
- * the worker that finishes it resumes the request's connection. Finished jobs are
+ * is its deadline. Results are stored meshes. A caller can wait on a job through a
+ * struct job_waiter (the HTTP side: a suspended /v1/process request): whoever ends the
+ * job calls its resume. jobs knows nothing of HTTP. Finished jobs are
  * forgotten result_ttl seconds after they finished. With a data directory every state
  * change is written to DIR/jobs/ID.json, and a job found queued or running there at start
  * is failed as interrupted. */
@@ -17,10 +18,21 @@
 #include <cjson/cJSON.h>
 
 #include "ops.h"
+#include "problems.h"
 
 struct server;
 struct stored;
-struct request;
+
+/* Someone waiting for a job to end. jobs calls suspend(ctx) when the wait begins (in
+ * jobs_wait, on its caller's thread) and resume(ctx) once when the job reaches a final
+ * state (on a worker, or the thread that cancels it), both under the job table's lock, so
+ * a resume never overtakes its suspend; neither may call back into jobs. ctx identifies
+ * the waiter (jobs_detach) and must stay valid until jobs_detach. */
+struct job_waiter {
+    void (*suspend)(void *ctx);
+    void (*resume)(void *ctx);
+    void *ctx;
+};
 
 enum job_status { JOB_QUEUED, JOB_RUNNING, JOB_SUCCEEDED, JOB_FAILED, JOB_CANCELED };
 
@@ -37,12 +49,14 @@ struct job {
     double created, started, finished, expires;   /* wall clock; 0 = not yet */
     atomic_int cancel;
     /* failure: a problem */
-    char error_slug[32], error_detail[600], error_param[64];
+    bool failed;                   /* error_type and the rest are set */
+    enum problem_type error_type;
+    char error_detail[600], error_param[64];
     long error_line;
     /* success */
     char result_id[33];
     cJSON *result_fields, *result_draco, *stats; /* result_draco: {field: Draco attribute id} */
-    struct request *waiter;        /* a suspended /v1/process request */
+    struct job_waiter waiter;      /* ctx NULL: nobody waits */
     int refs;
     struct job *next;
 };
@@ -50,36 +64,43 @@ struct job {
 enum submit_result { SUBMIT_OK, SUBMIT_QUEUE_FULL, SUBMIT_DRAINING };
 
 /* Create the table (loading DIR/jobs when there is a data dir) and start the workers. */
-struct jobs *jobs_create(struct server *srv);
+struct jobs *jobs_create(struct server *srv)
+    __attribute__((warn_unused_result));
 /* Stop the workers (after jobs_drain) and free everything. */
 void jobs_free(struct jobs *js);
 
 /* Queue a job on input (the reference is taken over, also when refused). params are
- * copied. waiter, when not NULL, is resumed when the job ends. On SUBMIT_OK *out is a
- * referenced job (release it). */
+ * copied. On SUBMIT_OK *out is a referenced job (release it, or jobs_detach it after
+ * jobs_wait). */
 enum submit_result jobs_submit(struct jobs *js, struct stored *input, const meshd_op *op,
-                               const meshd_params *params, struct request *waiter,
-                               struct job **out);
+                               const meshd_params *params, struct job **out)
+    __attribute__((warn_unused_result));
 
 /* The job of id, referenced; NULL when unknown or expired. */
-struct job *jobs_get(struct jobs *js, const char *id);
+struct job *jobs_get(struct jobs *js, const char *id)
+    __attribute__((warn_unused_result));
 void jobs_release(struct jobs *js, struct job *j);
 
 /* Cancel: 0 a queued job canceled now, 1 a running job asked to stop, -1 unknown,
  * -2 already finished. */
-int jobs_cancel(struct jobs *js, const char *id);
+int jobs_cancel(struct jobs *js, const char *id)
+    __attribute__((warn_unused_result));
 
 /* The job as JSON (the contract's job object). */
-cJSON *jobs_describe(struct jobs *js, struct job *j);
+cJSON *jobs_describe(struct jobs *js, struct job *j)
+    __attribute__((warn_unused_result));
 
 /* Whether the job has reached a final state (under the table's lock). */
 bool jobs_finished(struct jobs *js, struct job *j);
 
-/* Suspend rq on j unless j has already finished: returns true when suspended. */
-bool jobs_wait(struct jobs *js, struct job *j, struct request *rq);
+/* Wait for j unless it has already finished: registers w (copied; j has one waiter) and
+ * calls w->suspend, then returns true; false when j has finished (nothing is called). */
+bool jobs_wait(struct jobs *js, struct job *j, const struct job_waiter *w)
+    __attribute__((warn_unused_result));
 
-/* The request is going away: forget it as a waiter and release its reference. */
-void jobs_detach(struct jobs *js, struct job *j, struct request *rq);
+/* The waiter whose ctx is waiter_ctx is going away: forget it (when it is j's) and
+ * release the caller's reference to j. */
+void jobs_detach(struct jobs *js, struct job *j, const void *waiter_ctx);
 
 /* Forget finished jobs past their expiry. */
 void jobs_expire(struct jobs *js, double now);

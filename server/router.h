@@ -4,7 +4,9 @@
 #ifndef MESHD_SERVER_ROUTER_H
 #define MESHD_SERVER_ROUTER_H
 
-#include "http.h"
+#include <microhttpd.h>
+
+#include "request.h"
 
 typedef enum MHD_Result (*route_fn)(struct request *rq);
 
@@ -18,7 +20,8 @@ struct route {
 void router_match(struct request *rq);
 
 /* Run the checks and the handler for a complete request. */
-enum MHD_Result router_dispatch(struct request *rq);
+enum MHD_Result router_dispatch(struct request *rq)
+    __attribute__((warn_unused_result));
 
 /* Whether the route accepts a body with this method (bodies elsewhere are refused). */
 bool router_takes_body(const struct request *rq);
