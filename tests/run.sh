@@ -32,10 +32,9 @@ for t in "$@"; do
     fi
 done
 
-# no include cycle between the modules of server/ (engine/ is not checked yet: its
-# operation table and algo/ still include each other)
-echo "== tools/include_cycles.py server"
-if python3 tools/include_cycles.py server; then
+# no include cycle between the modules of engine/ and server/ (the layers stay layers)
+echo "== tools/include_cycles.py engine server"
+if python3 tools/include_cycles.py engine server; then
     echo "include cycles: none"
     passed=$((passed + 1))
 else

@@ -28,7 +28,7 @@
 #define MESHD_CURVATURE_H
 
 #include "mesh.h"
-#include "ops.h"
+#include "op.h"
 #include "run.h"
 #include "stats.h"
 

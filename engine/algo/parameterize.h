@@ -49,7 +49,7 @@
 #include <stdint.h>
 
 #include "mesh.h"
-#include "ops.h"
+#include "op.h"
 #include "run.h"
 #include "stats.h"
 

@@ -68,7 +68,7 @@
 #include <stddef.h>
 
 #include "mesh.h"
-#include "ops.h"
+#include "op.h"
 #include "run.h"
 #include "stats.h"
 

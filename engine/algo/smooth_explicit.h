@@ -11,7 +11,7 @@
 #ifndef MESHD_SMOOTH_EXPLICIT_H
 #define MESHD_SMOOTH_EXPLICIT_H
 
-#include "algo/smooth.h"
+#include "algo/smooth_params.h"
 
 /* The mu of a Taubin step: p->mu, or from the pass band when it is 0. */
 double meshd_smooth_taubin_mu(const meshd_smooth_params *p);

@@ -4,7 +4,7 @@
 #ifndef MESHD_SMOOTH_IMPLICIT_H
 #define MESHD_SMOOTH_IMPLICIT_H
 
-#include "algo/smooth.h"
+#include "algo/smooth_params.h"
 
 /* Implicit fairing steps on s->x. p: checked parameters (not NULL). Sets the stats
  * time_analyze_s, time_factorize_s, time_solve_s, factor_nnz, volume_preserved.

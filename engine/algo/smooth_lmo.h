@@ -4,7 +4,7 @@
 #ifndef MESHD_SMOOTH_LMO_H
 #define MESHD_SMOOTH_LMO_H
 
-#include "algo/smooth.h"
+#include "algo/smooth_params.h"
 
 /* Laplacian mesh optimization on s->x. p: checked parameters (not NULL). Sets the stats
  * time_assemble_s, time_factorize_s, time_solve_s. Returns MESHD_OK, MESHD_E_SOLVER,

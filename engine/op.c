@@ -1,0 +1,324 @@
+#include "op.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#include "alloc.h"
+#include "io/json_io.h"
+
+void meshd_params_init(meshd_params *p, const meshd_op *op)
+{
+    memset(p, 0, sizeof *p);
+    p->op = op;
+    for (size_t i = 0; i < op->param_count && i < MESHD_MAX_PARAMS; i++)
+        p->value[i] = op->params[i].def;
+}
+
+static int find_param(const meshd_op *op, const char *name)
+{
+    for (size_t i = 0; i < op->param_count; i++)
+        if (strcmp(op->params[i].name, name) == 0) return (int)i;
+    return -1;
+}
+
+static meshd_status unknown_param(const meshd_params *p, const char *name, meshd_run *run)
+{
+    char known[256] = "";
+    size_t len = 0;
+    for (size_t i = 0; i < p->op->param_count && len < sizeof known; i++)
+        len += (size_t)snprintf(known + len, sizeof known - len, "%s%s", i ? ", " : "",
+                                p->op->params[i].name);
+    return meshd_fail_param(run, MESHD_E_PARAM, name,
+                            "unknown parameter '%s' for operation %s (parameters: %s)", name,
+                            p->op->name, p->op->param_count ? known : "none");
+}
+
+static meshd_status bad_choice(const meshd_param_decl *d, const char *s, meshd_run *run)
+{
+    char list[256] = "";
+    size_t len = 0;
+    for (size_t i = 0; d->choices[i] && len < sizeof list; i++)
+        len += (size_t)snprintf(list + len, sizeof list - len, "%s%s", i ? ", " : "",
+                                d->choices[i]);
+    return meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                            "parameter %s: '%.64s' is not one of %s", d->name, s, list);
+}
+
+/* Check range and integrality, then store. */
+static meshd_status store_number(meshd_params *p, int i, double x, meshd_run *run)
+{
+    const meshd_param_decl *d = &p->op->params[i];
+    if (!isfinite(x))
+        return meshd_fail_param(run, MESHD_E_PARAM, d->name, "parameter %s must be finite",
+                                d->name);
+    if (d->type == MESHD_PARAM_INT && x != floor(x))
+        return meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                                "parameter %s must be an integer, got %g", d->name, x);
+    if (x < d->min || x > d->max)
+        return meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                                "parameter %s = %g is out of range [%g, %g]", d->name, x,
+                                d->min, d->max);
+    p->value[i] = x;
+    p->given[i] = true;
+    return MESHD_OK;
+}
+
+const char *meshd_param_type_name(meshd_param_type t)
+{
+    switch (t) {
+    case MESHD_PARAM_INT: return "integer";
+    case MESHD_PARAM_NUMBER: return "number";
+    case MESHD_PARAM_BOOL: return "boolean";
+    case MESHD_PARAM_ENUM: return "string";
+    }
+    return "?";
+}
+
+meshd_status meshd_params_set_text(meshd_params *p, const char *name, const char *text,
+                                   meshd_run *run)
+{
+    int i = find_param(p->op, name);
+    if (i < 0) return unknown_param(p, name, run);
+    const meshd_param_decl *d = &p->op->params[i];
+    switch (d->type) {
+    case MESHD_PARAM_INT:
+    case MESHD_PARAM_NUMBER: {
+        /* strtod is locale-dependent; the daemon and CLI never call setlocale, so the
+         * decimal point is '.' as the contract says */
+        char *end;
+        errno = 0;
+        double x = strtod(text, &end);
+        if (end == text || *end != 0 || errno == ERANGE)
+            return meshd_fail_param(run, MESHD_E_PARAM, name,
+                                    "parameter %s: '%.64s' is not %s %s", name, text,
+                                    d->type == MESHD_PARAM_INT ? "an" : "a", meshd_param_type_name(d->type));
+        return store_number(p, i, x, run);
+    }
+    case MESHD_PARAM_BOOL: {
+        static const char *yes[] = {"true", "1", "yes", "on"}, *no[] = {"false", "0", "no", "off"};
+        for (int k = 0; k < 4; k++) {
+            if (strcasecmp(text, yes[k]) == 0) return meshd_params_set_bool(p, name, true, run);
+            if (strcasecmp(text, no[k]) == 0) return meshd_params_set_bool(p, name, false, run);
+        }
+        return meshd_fail_param(run, MESHD_E_PARAM, name,
+                                "parameter %s: '%.64s' is not a boolean (true or false)", name,
+                                text);
+    }
+    case MESHD_PARAM_ENUM:
+        return meshd_params_set_string(p, name, text, run);
+    }
+    return meshd_fail(run, MESHD_E_INTERNAL, "parameter %s has no type", name);
+}
+
+static meshd_status wrong_type(const meshd_param_decl *d, const char *got, meshd_run *run)
+{
+    const char *want = meshd_param_type_name(d->type);
+    return meshd_fail_param(run, MESHD_E_PARAM, d->name, "parameter %s must be %s %s, got %s %s",
+                            d->name, want[0] == 'i' ? "an" : "a", want, got[0] == 'i' ? "an" : "a",
+                            got);
+}
+
+meshd_status meshd_params_set_number(meshd_params *p, const char *name, double x, meshd_run *run)
+{
+    int i = find_param(p->op, name);
+    if (i < 0) return unknown_param(p, name, run);
+    const meshd_param_decl *d = &p->op->params[i];
+    if (d->type != MESHD_PARAM_INT && d->type != MESHD_PARAM_NUMBER)
+        return wrong_type(d, "number", run);
+    return store_number(p, i, x, run);
+}
+
+meshd_status meshd_params_set_bool(meshd_params *p, const char *name, bool b, meshd_run *run)
+{
+    int i = find_param(p->op, name);
+    if (i < 0) return unknown_param(p, name, run);
+    const meshd_param_decl *d = &p->op->params[i];
+    if (d->type != MESHD_PARAM_BOOL) return wrong_type(d, "boolean", run);
+    p->value[i] = b ? 1 : 0;
+    p->given[i] = true;
+    return MESHD_OK;
+}
+
+meshd_status meshd_params_set_string(meshd_params *p, const char *name, const char *s,
+                                     meshd_run *run)
+{
+    int i = find_param(p->op, name);
+    if (i < 0) return unknown_param(p, name, run);
+    const meshd_param_decl *d = &p->op->params[i];
+    if (d->type != MESHD_PARAM_ENUM) return wrong_type(d, "string", run);
+    for (int k = 0; d->choices[k]; k++)
+        if (strcmp(d->choices[k], s) == 0) {
+            p->value[i] = k;
+            p->given[i] = true;
+            return MESHD_OK;
+        }
+    return bad_choice(d, s, run);
+}
+
+double meshd_params_get(const meshd_params *p, const char *name)
+{
+    int i = find_param(p->op, name);
+    return i < 0 ? NAN : p->value[i];
+}
+
+const char *meshd_params_choice(const meshd_params *p, const char *name)
+{
+    int i = find_param(p->op, name);
+    if (i < 0 || p->op->params[i].type != MESHD_PARAM_ENUM) return "";
+    return p->op->params[i].choices[(int)p->value[i]];
+}
+
+/* ---- the params structs ---- */
+
+static void store_field(const meshd_param_decl *d, void *dst, double v)
+{
+    char *at = (char *)dst + d->offset;
+    switch (d->ctype) {
+    case MESHD_CTYPE_DOUBLE: *(double *)at = v; break;
+    case MESHD_CTYPE_BOOL: *(bool *)at = v != 0; break;
+    case MESHD_CTYPE_INT: *(int *)at = (int)v; break;
+    case MESHD_CTYPE_UINT: *(unsigned *)at = (unsigned)v; break;
+    case MESHD_CTYPE_LONG: *(long *)at = (long)v; break;
+    case MESHD_CTYPE_SIZE: *(size_t *)at = (size_t)v; break;
+    }
+}
+
+static double load_field(const meshd_param_decl *d, const void *src)
+{
+    const char *at = (const char *)src + d->offset;
+    switch (d->ctype) {
+    case MESHD_CTYPE_DOUBLE: return *(const double *)at;
+    case MESHD_CTYPE_BOOL: return *(const bool *)at ? 1 : 0;
+    case MESHD_CTYPE_INT: return *(const int *)at;
+    case MESHD_CTYPE_UINT: return *(const unsigned *)at;
+    case MESHD_CTYPE_LONG: return (double)*(const long *)at;
+    case MESHD_CTYPE_SIZE: return (double)*(const size_t *)at;
+    }
+    return NAN;
+}
+
+void meshd_params_fill(const meshd_params *p, void *dst)
+{
+    memset(dst, 0, p->op->params_size);
+    for (size_t i = 0; i < p->op->param_count; i++) store_field(&p->op->params[i], dst, p->value[i]);
+}
+
+void meshd_op_defaults(const meshd_op *op, void *dst)
+{
+    meshd_params defaults;
+    meshd_params_init(&defaults, op);
+    meshd_params_fill(&defaults, dst);
+}
+
+meshd_status meshd_op_validate(const meshd_op *op, const void *params, meshd_run *run)
+{
+    meshd_params p;
+    meshd_params_init(&p, op);
+    for (size_t i = 0; i < op->param_count; i++) {
+        const meshd_param_decl *d = &op->params[i];
+        double v = load_field(d, params);
+        meshd_status st = MESHD_OK;
+        if (d->type == MESHD_PARAM_ENUM) {
+            int n = 0;
+            while (d->choices[n]) n++;
+            if (!(v >= 0 && v < n))
+                st = meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                                      "parameter %s: %g is not a choice (0..%d)", d->name, v, n - 1);
+        } else if (d->type != MESHD_PARAM_BOOL) {
+            st = store_number(&p, (int)i, v, run);
+        }
+        if (st) return st;
+    }
+    return op->check ? op->check(params, run) : MESHD_OK;
+}
+
+meshd_status meshd_op_check(const meshd_op *op, const meshd_params *params, meshd_run *run)
+{
+    if (!op->check) return MESHD_OK;
+    _Alignas(max_align_t) unsigned char typed[MESHD_MAX_PARAMS_SIZE];
+    if (op->params_size > sizeof typed)
+        return meshd_fail(run, MESHD_E_INTERNAL, "%s: params struct too large", op->name);
+    meshd_params_fill(params, typed);
+    return op->check(typed, run);
+}
+
+static meshd_status op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
+                           meshd_mesh **out, meshd_stats *stats, unsigned char **png,
+                           size_t *png_size, meshd_run *run)
+{
+    meshd_params defaults;
+    if (!params) {
+        meshd_params_init(&defaults, op);
+        params = &defaults;
+    }
+    if (params->op != op)
+        return meshd_fail(run, MESHD_E_INTERNAL, "parameters of %s given to %s",
+                          params->op->name, op->name);
+    if (in->face_count == 0)
+        return meshd_fail(run, MESHD_E_INPUT, "the mesh has no faces");
+    _Alignas(max_align_t) unsigned char typed[MESHD_MAX_PARAMS_SIZE];
+    if (op->params_size > sizeof typed)
+        return meshd_fail(run, MESHD_E_INTERNAL, "%s: params struct too large", op->name);
+    meshd_params_fill(params, typed);
+    meshd_status checked = op->check ? op->check(typed, run) : MESHD_OK;
+    if (checked) return checked;
+    double t0 = meshd_now();
+    meshd_stats_set_str(stats, "operation", op->name);
+    unsigned char *picture = NULL;
+    size_t picture_size = 0;
+    meshd_status st = png ? op->run_picture(in, typed, out, stats, &picture, &picture_size, run)
+                          : op->run(in, typed, out, stats, run);
+    if (st == MESHD_OK) meshd_stats_set_num(stats, "time_total_s", meshd_now() - t0);
+    if (st == MESHD_OK && meshd_stats_status(stats, run)) {
+        meshd_mesh_free(*out);
+        *out = NULL;
+        meshd_free(picture);
+        return meshd_fail(run, MESHD_E_NOMEM, "out of memory for stats");
+    }
+    if (st == MESHD_OK && png) *png = picture, *png_size = picture_size;
+    return st;
+}
+
+meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
+                          meshd_mesh **out, meshd_stats *stats, meshd_run *run)
+{
+    return op_run(op, in, params, out, stats, NULL, NULL, run);
+}
+
+meshd_status meshd_op_run_picture(const meshd_op *op, const meshd_mesh *in,
+                                  const meshd_params *params, meshd_mesh **out,
+                                  meshd_stats *stats, unsigned char **png, size_t *png_size,
+                                  meshd_run *run)
+{
+    if (!op->run_picture)
+        return meshd_fail(run, MESHD_E_INTERNAL, "operation %s makes no picture", op->name);
+    return op_run(op, in, params, out, stats, png, png_size, run);
+}
+
+/* A parameter value as JSON: the number, true/false, or the choice's name. */
+void meshd_param_write_value(FILE *f, const meshd_param_decl *d, double v)
+{
+    if (d->type == MESHD_PARAM_BOOL)
+        fputs(v != 0 ? "true" : "false", f);
+    else if (d->type == MESHD_PARAM_ENUM)
+        meshd_json_write_string(f, d->choices[(int)v]);
+    else
+        meshd_json_write_number(f, v);
+}
+
+meshd_status meshd_params_write_json(FILE *f, const meshd_params *p, meshd_run *run)
+{
+    fputs("{", f);
+    for (size_t i = 0; i < p->op->param_count; i++) {
+        if (i) fputs(", ", f);
+        meshd_json_write_string(f, p->op->params[i].name);
+        fputs(": ", f);
+        meshd_param_write_value(f, &p->op->params[i], p->value[i]);
+    }
+    fputs("}", f);
+    if (ferror(f)) return meshd_fail(run, MESHD_E_IO, "writing parameters failed");
+    return MESHD_OK;
+}

@@ -1,0 +1,163 @@
+/* op: what an operation is. Its declaration (name, summary, parameters tied to the fields
+ * of its own params struct, fields it produces, run function), the resolved parameter values
+ * of one call (parsed from text or JSON, bounds checked), and running it. The algorithms
+ * declare themselves with it; the table of all operations is ops.h, above them. */
+#ifndef MESHD_OP_H
+#define MESHD_OP_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdio.h>
+
+#include "mesh.h"
+#include "run.h"
+#include "stats.h"
+
+#define MESHD_MAX_PARAMS 24
+
+typedef enum meshd_param_type {
+    MESHD_PARAM_INT,      /* integer in [min, max] */
+    MESHD_PARAM_NUMBER,   /* finite double in [min, max] */
+    MESHD_PARAM_BOOL,     /* true/false (CLI also 1/0, yes/no, on/off) */
+    MESHD_PARAM_ENUM      /* one of choices */
+} meshd_param_type;
+
+/* How a parameter is stored in its operation's params struct (from the field's C type). */
+typedef enum meshd_param_ctype {
+    MESHD_CTYPE_DOUBLE,
+    MESHD_CTYPE_BOOL,
+    MESHD_CTYPE_INT,        /* int */
+    MESHD_CTYPE_UINT,       /* unsigned, and enums (gcc gives an enum without negative
+                             * constants the type unsigned int) */
+    MESHD_CTYPE_LONG,
+    MESHD_CTYPE_SIZE
+} meshd_param_ctype;
+
+/* The offset and storage of field F of struct S, for a declaration: {"name", TYPE,
+ * MESHD_PARAM_AT(S, F), default, min, max, choices, description}. A field of another
+ * type does not compile. */
+#define MESHD_PARAM_AT(S, F)                                                               \
+    offsetof(S, F), _Generic(((S *)0)->F, double: MESHD_CTYPE_DOUBLE, bool: MESHD_CTYPE_BOOL, \
+                             int: MESHD_CTYPE_INT, unsigned: MESHD_CTYPE_UINT,             \
+                             long: MESHD_CTYPE_LONG, size_t: MESHD_CTYPE_SIZE)
+
+/* One parameter of an operation: its name, type, where it lives in the operation's params
+ * struct, default, bounds, choices and description. This one declaration fills the
+ * struct, checks the bounds (from text, JSON, or a struct a library caller filled), and
+ * documents the parameter (`meshd ops`, GET /v1/operations, openapi.yaml). */
+typedef struct meshd_param_decl {
+    const char *name;
+    meshd_param_type type;
+    size_t offset;                /* of the field in the params struct */
+    meshd_param_ctype ctype;      /* its C type: DOUBLE for NUMBER, BOOL for BOOL */
+    double def;                   /* default: the value, 0/1 for bool, index for enum */
+    double min, max;              /* inclusive bounds for INT and NUMBER */
+    const char *const *choices;   /* NULL-terminated, for ENUM */
+    const char *description;      /* one line, with the unit for lengths and times */
+} meshd_param_decl;
+
+typedef struct meshd_field_decl {
+    const char *name;
+    unsigned dims;
+    const char *description;
+} meshd_field_decl;
+
+struct meshd_params;
+
+/* Run an operation: read `in` (borrowed) with `params`, the operation's own params struct
+ * (meshd_smooth_params for smooth, ...), filled and checked from the table; write a new
+ * mesh with the result fields to *out (only on success) and entries to stats. */
+typedef meshd_status (*meshd_op_fn)(const meshd_mesh *in, const void *params, meshd_mesh **out,
+                                    meshd_stats *stats, meshd_run *run);
+
+typedef struct meshd_op {
+    const char *name;
+    const char *summary;
+    const meshd_param_decl *params;
+    size_t param_count;
+    size_t params_size;           /* sizeof the operation's params struct */
+    const meshd_field_decl *fields;
+    size_t field_count;
+    meshd_op_fn run;
+    /* Checks between parameters that one range cannot say (e.g. Taubin's mu < -lambda), on
+     * the operation's params struct; NULL when there are none. MESHD_E_PARAM naming the
+     * parameter. */
+    meshd_status (*check)(const void *params, meshd_run *run);
+    /* The run, also returning a PNG picture of it (*png: meshd_malloc, *png_size bytes),
+     * for operations that have one to show (remesh: its importance map); else NULL.
+     * picture_name says what the picture is ("importance map"). */
+    meshd_status (*run_picture)(const meshd_mesh *in, const void *params, meshd_mesh **out,
+                                meshd_stats *stats, unsigned char **png, size_t *png_size,
+                                meshd_run *run);
+    const char *picture_name;
+} meshd_op;
+
+/* Room for any operation's params struct (checked against params_size by the tests). */
+#define MESHD_MAX_PARAMS_SIZE 256
+
+/* Resolved parameter values of one call, aligned with op->params. */
+typedef struct meshd_params {
+    const meshd_op *op;
+    double value[MESHD_MAX_PARAMS];
+    bool given[MESHD_MAX_PARAMS];   /* set explicitly rather than defaulted */
+} meshd_params;
+
+/* Fill p with op's defaults. */
+void meshd_params_init(meshd_params *p, const meshd_op *op);
+
+/* Set a parameter from text (CLI --param NAME=VALUE, query strings): parsed by its type.
+ * MESHD_E_PARAM naming the parameter: unknown name (listing the known ones), not a
+ * number/integer/boolean, out of range (giving the range), not one of the choices
+ * (listing them). */
+meshd_status meshd_params_set_text(meshd_params *p, const char *name, const char *text,
+                                   meshd_run *run);
+
+/* Set a parameter from a typed value (a JSON number, boolean or string): the JSON type
+ * must fit the parameter's (number for INT/NUMBER, boolean for BOOL, string for ENUM),
+ * else MESHD_E_PARAM "wrong type". */
+meshd_status meshd_params_set_number(meshd_params *p, const char *name, double x, meshd_run *run);
+meshd_status meshd_params_set_bool(meshd_params *p, const char *name, bool b, meshd_run *run);
+meshd_status meshd_params_set_string(meshd_params *p, const char *name, const char *s,
+                                     meshd_run *run);
+
+/* The value of a parameter by name (the enum index for ENUM); the name must be declared. */
+double meshd_params_get(const meshd_params *p, const char *name);
+/* The choice name of an ENUM parameter. */
+const char *meshd_params_choice(const meshd_params *p, const char *name);
+
+/* Fill the operation's params struct (op->params_size bytes at dst) from resolved values. */
+void meshd_params_fill(const meshd_params *p, void *dst);
+
+/* Fill the operation's params struct at dst with the table's defaults: what each
+ * operation's meshd_<op>_params_init does. */
+void meshd_op_defaults(const meshd_op *op, void *dst);
+
+/* Validate the parameters as a whole (op->check), before a job is queued or run. */
+meshd_status meshd_op_check(const meshd_op *op, const meshd_params *params, meshd_run *run);
+
+/* Validate a params struct a library caller filled: every field within its declared bounds
+ * and choices (the same messages as for text), then op->check. The algorithms' entry
+ * points call it, so a struct from code is held to the table as strictly as a request. */
+meshd_status meshd_op_validate(const meshd_op *op, const void *params, meshd_run *run);
+
+/* Run op on in with params (NULL: defaults), adding "operation" and "time_total_s" to the
+ * stats. The engine's entry point for the CLI and the workers. */
+meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
+                          meshd_mesh **out, meshd_stats *stats, meshd_run *run);
+/* The same, with the operation's picture (op->run_picture must not be NULL): *png and
+ * *png_size are set only on success. */
+meshd_status meshd_op_run_picture(const meshd_op *op, const meshd_mesh *in,
+                                  const meshd_params *params, meshd_mesh **out,
+                                  meshd_stats *stats, unsigned char **png, size_t *png_size,
+                                  meshd_run *run);
+
+/* The JSON type name of a parameter type ("integer", "number", "boolean", "string"). */
+const char *meshd_param_type_name(meshd_param_type t);
+
+/* A parameter value as JSON: the number, true/false, or the choice's name. */
+void meshd_param_write_value(FILE *f, const meshd_param_decl *d, double v);
+
+/* Write resolved params as a JSON object {"name": value, ...} (enums by name). */
+meshd_status meshd_params_write_json(FILE *f, const meshd_params *p, meshd_run *run);
+
+#endif
