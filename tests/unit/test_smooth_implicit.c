@@ -1,4 +1,4 @@
-/* Implicit fairing (fairing.c), driven through meshd_smooth_implicit on a hand-built
+/* Implicit fairing (engine/algo/smooth_implicit.c), driven through meshd_smooth_implicit on a hand-built
  * meshd_smooth_state: smoothing, volume, fixed vertices, stability, cancel, allocation
  * failures, degenerate triangles. */
 #include "testutil.h"

@@ -1,4 +1,4 @@
-/* Unit tests of engine/lmo (Laplacian mesh optimization, the "lmo" method of smooth):
+/* Unit tests of engine/algo/smooth_lmo.c (Laplacian mesh optimization, the "lmo" method of smooth):
  * smoothing a noisy sphere, triangle-shape optimization on a jittered torus, fixed
  * vertices, curvature-weighted positions, cancel, allocation failures, degenerate faces.
  *

@@ -1,4 +1,4 @@
-/* Tests of engine/param: the guarantees of the parameterize operation. */
+/* Tests of engine/algo/parameterize.c: the guarantees of the parameterize operation. */
 #include "testutil.h"
 
 #include <string.h>
