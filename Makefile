@@ -31,6 +31,8 @@ SERVER_SRC := $(wildcard server/*.c)
 SERVER_OBJ := $(SERVER_SRC:%.c=$(BUILD)/%.o)
 UNIT_SRC := $(wildcard tests/unit/test_*.c)
 UNIT_BIN := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
+# the fixtures every unit test binary links (tests/unit/testutil.h)
+UNIT_UTIL := $(BUILD)/tests/unit/testutil.o
 BENCH_SRC := $(wildcard bench/*.c)
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB := $(BUILD)/libmeshd.a
@@ -66,9 +68,9 @@ $(BUILD)/server/%.o: CPPFLAGS += -I$(BUILD)/gen
 $(MESHD): $(SERVER_OBJ) $(LIB)
 	$(CXX) $(LDFLAGS) -o $@ $(SERVER_OBJ) $(LIB) $(ENGINE_LIBS) $(SERVER_LIBS)
 
-$(BUILD)/tests/%: $(BUILD)/tests/unit/%.o $(LIB)
+$(BUILD)/tests/%: $(BUILD)/tests/unit/%.o $(UNIT_UTIL) $(LIB)
 	@mkdir -p $(dir $@)
-	$(CXX) $(LDFLAGS) -o $@ $< $(LIB) $(ENGINE_LIBS) -lcmocka
+	$(CXX) $(LDFLAGS) -o $@ $< $(UNIT_UTIL) $(LIB) $(ENGINE_LIBS) -lcmocka
 
 $(BUILD)/bench/%: $(BUILD)/bench/%.o $(LIB)
 	@mkdir -p $(dir $@)
@@ -129,5 +131,6 @@ fuzz: $(FUZZ_BIN)
 clean:
 	rm -rf build build-san build-fuzz
 
--include $(ENGINE_OBJ:.o=.d) $(SERVER_OBJ:.o=.d) $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/unit/%.d)
+-include $(ENGINE_OBJ:.o=.d) $(SERVER_OBJ:.o=.d) $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/unit/%.d) \
+  $(UNIT_UTIL:.o=.d)
 .SECONDARY:

@@ -35,13 +35,6 @@ static const double *field(const meshd_mesh *m, const char *name)
     return f->data;
 }
 
-static double stat_num(const meshd_stats *s, const char *key)
-{
-    const meshd_stat *e = meshd_stats_get(s, key);
-    assert_non_null(e);
-    return e->number;
-}
-
 /* The torus parameter v of a point, and the exact H and K there. */
 static void torus_exact(const double *p, double *H, double *K)
 {
@@ -185,8 +178,8 @@ static void test_torus_gauss_bonnet_is_zero(void **state)
     meshd_mesh *in = meshd_shape_torus(R, r, 64, 32, 0.3, true, 5, NULL);
     meshd_stats *s;
     meshd_mesh *m = curvature_of(in, MESHD_CURVATURE_COTAN, &s);
-    assert_near(stat_num(s, "euler_characteristic"), 0, 0);
-    assert_near(stat_num(s, "gauss_bonnet_sum"), 0, 1e-9);
+    assert_near(stat_number(s, "euler_characteristic"), 0, 0);
+    assert_near(stat_number(s, "gauss_bonnet_sum"), 0, 1e-9);
     meshd_stats_free(s);
     meshd_mesh_free(m);
     meshd_mesh_free(in);
@@ -222,7 +215,7 @@ static void test_cylinder_flat_gaussian_and_boundary_flag(void **state)
         /* one-sided fits at the rim: still close, never NaN */
         assert_true(eh[1] < 3e-2 && ek[1] < 3e-2);
         /* Gauss-Bonnet with the boundary angle defect: chi = 0 for the open cylinder */
-        assert_near(stat_num(s, "gauss_bonnet_sum"), 0, 1e-9);
+        assert_near(stat_number(s, "gauss_bonnet_sum"), 0, 1e-9);
         meshd_stats_free(s);
         meshd_mesh_free(m);
     }
@@ -320,19 +313,15 @@ static void test_real_meshes_gauss_bonnet_and_finite(void **state)
                                   "beast.obj", "suzanne.obj"};
     static const int manifold[] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0};
     for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
-        const char *path = shared_mesh(names[i]);
-        if (!path) skip();
-        meshd_run run;
-        meshd_run_init(&run);
-        meshd_mesh *in = NULL;
-        if (meshd_obj_read_file(path, NULL, &in, &run)) fail_msg("%s: %s", path, run.message);
+        meshd_mesh *in = read_shared_mesh(names[i]);
+        if (!in) skip();
         for (int method = 0; method < 2; method++) {
             meshd_stats *s;
             meshd_mesh *m = curvature_of(in, method, &s);
             assert_all_finite(m);
             if (manifold[i]) {
-                double got = stat_num(s, "gauss_bonnet_sum");
-                double want = stat_num(s, "gauss_bonnet_2pi_chi");
+                double got = stat_number(s, "gauss_bonnet_sum");
+                double want = stat_number(s, "gauss_bonnet_2pi_chi");
                 if (!(fabs(got - want) <= 1e-9 * fmax(fabs(want), 2 * M_PI)))
                     fail_msg("%s: Gauss-Bonnet sum %.15g, 2 pi chi %.15g", names[i], got, want);
             }

@@ -25,25 +25,6 @@
 
 /* ---- meshes built here ------------------------------------------------------------------ */
 
-static meshd_mesh *mesh_of(size_t nv, const double *pos, size_t nf, const int32_t *faces)
-{
-    meshd_mesh *m = meshd_mesh_create(nv, nf, NULL);
-    assert_non_null(m);
-    if (nv) memcpy(m->positions, pos, nv * 3 * sizeof(double));
-    if (nf) memcpy(m->faces, faces, nf * 3 * sizeof(int32_t));
-    return m;
-}
-
-#define MESH(pos, faces) \
-    mesh_of(sizeof(pos) / sizeof(double) / 3, pos, sizeof(faces) / sizeof(int32_t) / 3, faces)
-
-static meshd_mesh *tetrahedron(void)
-{
-    static const double p[] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
-    static const int32_t f[] = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3};
-    return MESH(p, f);
-}
-
 static meshd_mesh *sphere(unsigned s)
 {
     meshd_mesh *m = meshd_shape_sphere(1, s, NULL);
@@ -74,51 +55,6 @@ static meshd_mesh *without_faces(meshd_mesh *m, const size_t *drop, size_t n)
     assert_int_equal(k, r->face_count);
     meshd_mesh_free(m);
     return r;
-}
-
-/* two meshes side by side as one (b's indices shifted), b moved by dx */
-static meshd_mesh *join(meshd_mesh *a, meshd_mesh *b, double dx)
-{
-    meshd_mesh *m = meshd_mesh_create(a->vertex_count + b->vertex_count,
-                                      a->face_count + b->face_count, NULL);
-    assert_non_null(m);
-    memcpy(m->positions, a->positions, a->vertex_count * 3 * sizeof(double));
-    for (size_t i = 0; i < b->vertex_count; i++) {
-        m->positions[3 * (a->vertex_count + i)] = b->positions[3 * i] + dx;
-        m->positions[3 * (a->vertex_count + i) + 1] = b->positions[3 * i + 1];
-        m->positions[3 * (a->vertex_count + i) + 2] = b->positions[3 * i + 2];
-    }
-    memcpy(m->faces, a->faces, a->face_count * 3 * sizeof(int32_t));
-    for (size_t i = 0; i < 3 * b->face_count; i++)
-        m->faces[3 * a->face_count + i] = b->faces[i] + (int32_t)a->vertex_count;
-    meshd_mesh_free(a);
-    meshd_mesh_free(b);
-    return m;
-}
-
-/* Moebius strip of n quads, the last glued back with top and bottom swapped */
-static meshd_mesh *moebius(int n)
-{
-    meshd_mesh *m = meshd_mesh_create((size_t)(2 * n), (size_t)(2 * n), NULL);
-    assert_non_null(m);
-    for (int i = 0; i < n; i++) {
-        double a = M_PI * i / n;
-        for (int s = 0; s < 2; s++) {
-            double w = s ? -0.3 : 0.3;
-            double *q = m->positions + 3 * (s * n + i);
-            q[0] = (1 + w * cos(a)) * cos(2 * a);
-            q[1] = (1 + w * cos(a)) * sin(2 * a);
-            q[2] = w * sin(a);
-        }
-    }
-    for (int i = 0; i < n; i++) {
-        int32_t t0 = i, b0 = n + i, t1 = i + 1, b1 = n + i + 1;
-        if (i == n - 1) t1 = n, b1 = 0;
-        int32_t *f = m->faces + 6 * i;
-        f[0] = t0, f[1] = b0, f[2] = b1;
-        f[3] = t0, f[4] = b1, f[5] = t1;
-    }
-    return m;
 }
 
 /* ---- checks ---------------------------------------------------------------------------- */
@@ -262,7 +198,7 @@ static void test_tetrahedron_path_has_at_least_two_edges(void **state)
 {
     (void)state;
     /* every two vertices are neighbours: one edge cannot be opened in an indexed mesh */
-    meshd_mesh *m = tetrahedron();
+    meshd_mesh *m = mesh_tetrahedron();
     cut_result r = cut_and_check(m);
     assert_int_equal(r.seam_edges, 2);
     assert_int_equal(r.out->vertex_count, 5);
@@ -446,10 +382,10 @@ static void expect_topology_error(const meshd_mesh *m, const char *words)
 static void test_two_components_are_refused(void **state)
 {
     (void)state;
-    meshd_mesh *m = join(join(sphere(1), tetrahedron(), 3), tetrahedron(), 6);
+    meshd_mesh *m = mesh_join(mesh_join(sphere(1), mesh_tetrahedron(), 3), mesh_tetrahedron(), 6);
     expect_topology_error(m, "mesh has 3 components; parameterize needs one");
     meshd_mesh_free(m);
-    m = join(sphere(1), torus(6, 4, 0, false), 5);
+    m = mesh_join(sphere(1), torus(6, 4, 0, false), 5);
     expect_topology_error(m, "mesh has 2 components");
     meshd_mesh_free(m);
 }
@@ -480,7 +416,7 @@ static void test_nonmanifold_vertex_is_refused(void **state)
 static void test_moebius_strip_is_refused_as_not_orientable(void **state)
 {
     (void)state;
-    meshd_mesh *m = moebius(6);
+    meshd_mesh *m = mesh_moebius(6);
     expect_topology_error(m, "not orientable");
     meshd_mesh_free(m);
 }
@@ -503,7 +439,7 @@ static void test_no_faces_and_unused_vertices_are_refused(void **state)
 static void test_bad_index_or_coordinate_is_an_input_error(void **state)
 {
     (void)state;
-    meshd_mesh *m = tetrahedron();
+    meshd_mesh *m = mesh_tetrahedron();
     m->faces[4] = 9;
     meshd_run run;
     meshd_run_init(&run);
@@ -513,7 +449,7 @@ static void test_bad_index_or_coordinate_is_an_input_error(void **state)
     assert_null(src);
     meshd_mesh_free(m);
     /* a coordinate that is not finite */
-    m = tetrahedron();
+    m = mesh_tetrahedron();
     m->positions[4] = INFINITY;
     meshd_run_init(&run);
     assert_null(meshd_cut_to_disk(m, &src, NULL, &run));

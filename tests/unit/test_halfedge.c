@@ -14,89 +14,6 @@
 #include "io/obj.h"
 #include "run.h"
 
-static meshd_mesh *mesh_of(size_t nv, const double *pos, size_t nf, const int32_t *faces)
-{
-    meshd_mesh *m = meshd_mesh_create(nv, nf, NULL);
-    assert_non_null(m);
-    if (nv) memcpy(m->positions, pos, nv * 3 * sizeof(double));
-    if (nf) memcpy(m->faces, faces, nf * 3 * sizeof(int32_t));
-    return m;
-}
-
-#define MESH(pos, faces) \
-    mesh_of(sizeof(pos) / sizeof(double) / 3, pos, sizeof(faces) / sizeof(int32_t) / 3, faces)
-
-static meshd_mesh *triangle(void)
-{
-    static const double p[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
-    static const int32_t f[] = {0, 1, 2};
-    return MESH(p, f);
-}
-
-static meshd_mesh *square(void)
-{
-    static const double p[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
-    static const int32_t f[] = {0, 1, 2, 0, 2, 3};
-    return MESH(p, f);
-}
-
-static meshd_mesh *tetrahedron(void)
-{
-    static const double p[] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
-    static const int32_t f[] = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3};
-    return MESH(p, f);
-}
-
-static meshd_mesh *three_on_edge(void)
-{
-    static const double p[] = {0, 0, 0, 1, 0, 0, 0.5, 1, 0, 0.5, -1, 0, 0.5, 0, 1};
-    static const int32_t f[] = {0, 1, 2, 1, 0, 3, 0, 1, 4};
-    return MESH(p, f);
-}
-
-/* torus grid nu x nv; vertex i * nv + j renamed to perm(i * nv + j) = (k * 7) % n, so that
- * neighbour rows are not built in order by accident (n must be coprime with 7) */
-static meshd_mesh *torus(int nu, int nv, bool shuffle)
-{
-    int n = nu * nv;
-    meshd_mesh *m = meshd_mesh_create((size_t)n, (size_t)(2 * n), NULL);
-    assert_non_null(m);
-    for (int k = 0; k < n; k++) {
-        int i = k / nv, j = k % nv, r = shuffle ? (k * 7) % n : k;
-        double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv;
-        m->positions[3 * r] = (2 + 0.5 * cos(v)) * cos(u);
-        m->positions[3 * r + 1] = (2 + 0.5 * cos(v)) * sin(u);
-        m->positions[3 * r + 2] = 0.5 * sin(v);
-    }
-    for (int i = 0; i < nu; i++) {
-        for (int j = 0; j < nv; j++) {
-            int32_t q[4] = {i * nv + j, ((i + 1) % nu) * nv + j,
-                            ((i + 1) % nu) * nv + (j + 1) % nv, i * nv + (j + 1) % nv};
-            for (int c = 0; c < 4; c++)
-                if (shuffle) q[c] = (q[c] * 7) % n;
-            int32_t *f = m->faces + 6 * (i * nv + j);
-            f[0] = q[0], f[1] = q[1], f[2] = q[2];
-            f[3] = q[0], f[4] = q[2], f[5] = q[3];
-        }
-    }
-    return m;
-}
-
-static meshd_mesh *moebius(int n)
-{
-    meshd_mesh *m = meshd_mesh_create((size_t)(2 * n), (size_t)(2 * n), NULL);
-    assert_non_null(m);
-    memset(m->positions, 0, (size_t)(6 * n) * sizeof(double));
-    for (int i = 0; i < n; i++) {
-        int32_t t0 = i, b0 = n + i, t1 = i + 1, b1 = n + i + 1;
-        if (i == n - 1) t1 = n, b1 = 0;
-        int32_t *f = m->faces + 6 * i;
-        f[0] = t0, f[1] = b0, f[2] = b1;
-        f[3] = t0, f[4] = b1, f[5] = t1;
-    }
-    return m;
-}
-
 static int32_t tail(const meshd_mesh *m, size_t h) { return m->faces[h]; }
 static int32_t head(const meshd_mesh *m, size_t h) { return m->faces[h - h % 3 + (h % 3 + 1) % 3]; }
 
@@ -197,7 +114,7 @@ static void check_both(const meshd_mesh *m)
 static void test_adjacency_of_triangle_has_two_boundary_neighbours_each(void **state)
 {
     (void)state;
-    meshd_mesh *m = triangle();
+    meshd_mesh *m = mesh_triangle();
     meshd_adjacency *a = meshd_adjacency_build(m, NULL);
     assert_non_null(a);
     static const uint32_t start[] = {0, 2, 4, 6};
@@ -214,7 +131,7 @@ static void test_adjacency_of_triangle_has_two_boundary_neighbours_each(void **s
 static void test_adjacency_of_square_counts_two_faces_on_the_diagonal(void **state)
 {
     (void)state;
-    meshd_mesh *m = square();
+    meshd_mesh *m = mesh_square();
     meshd_adjacency *a = meshd_adjacency_build(m, NULL);
     assert_non_null(a);
     /* rows: 0: 1 2 3 | 1: 0 2 | 2: 0 1 3 | 3: 0 2 */
@@ -233,7 +150,7 @@ static void test_adjacency_of_square_counts_two_faces_on_the_diagonal(void **sta
 static void test_adjacency_rows_are_sorted_and_symmetric_on_shuffled_torus(void **state)
 {
     (void)state;
-    meshd_mesh *m = torus(5, 6, true);
+    meshd_mesh *m = mesh_torus_grid(5, 6, true);
     meshd_adjacency *a = meshd_adjacency_build(m, NULL);
     assert_non_null(a);
     check_adjacency(m, a);
@@ -248,7 +165,7 @@ static void test_adjacency_rows_are_sorted_and_symmetric_on_shuffled_torus(void 
 static void test_adjacency_counts_three_faces_on_nonmanifold_edge(void **state)
 {
     (void)state;
-    meshd_mesh *m = three_on_edge();
+    meshd_mesh *m = mesh_three_on_edge();
     meshd_adjacency *a = meshd_adjacency_build(m, NULL);
     assert_non_null(a);
     check_adjacency(m, a);
@@ -335,7 +252,7 @@ static void test_adjacency_of_isolated_vertex_is_an_empty_row(void **state)
 static void test_halfedge_numbers_edges_in_order_of_first_appearance(void **state)
 {
     (void)state;
-    meshd_mesh *m = square();
+    meshd_mesh *m = mesh_square();
     meshd_halfedge *he = meshd_halfedge_build(m, NULL);
     assert_non_null(he);
     assert_int_equal(he->edge_count, 5);
@@ -356,7 +273,7 @@ static void test_halfedge_numbers_edges_in_order_of_first_appearance(void **stat
 static void test_halfedge_twins_run_opposite_on_oriented_closed_meshes(void **state)
 {
     (void)state;
-    meshd_mesh *ms[] = {tetrahedron(), torus(5, 6, false), torus(4, 3, true)};
+    meshd_mesh *ms[] = {mesh_tetrahedron(), mesh_torus_grid(5, 6, false), mesh_torus_grid(4, 3, true)};
     for (size_t i = 0; i < 3; i++) {
         meshd_halfedge *he = meshd_halfedge_build(ms[i], NULL);
         assert_non_null(he);
@@ -376,7 +293,7 @@ static void test_halfedge_twins_run_opposite_on_oriented_closed_meshes(void **st
 static void test_halfedge_pairs_same_direction_twins_on_moebius_strip(void **state)
 {
     (void)state;
-    meshd_mesh *m = moebius(5);
+    meshd_mesh *m = mesh_moebius(5);
     meshd_halfedge *he = meshd_halfedge_build(m, NULL);
     assert_non_null(he);
     check_halfedge(m, he);
@@ -392,7 +309,7 @@ static void test_halfedge_pairs_same_direction_twins_on_moebius_strip(void **sta
 static void test_halfedge_nonmanifold_edge_has_no_twins(void **state)
 {
     (void)state;
-    meshd_mesh *m = three_on_edge();
+    meshd_mesh *m = mesh_three_on_edge();
     meshd_halfedge *he = meshd_halfedge_build(m, NULL);
     assert_non_null(he);
     check_halfedge(m, he);
@@ -409,8 +326,8 @@ static void test_halfedge_nonmanifold_edge_has_no_twins(void **state)
 static void test_adjacency_and_halfedge_agree_on_generated_meshes(void **state)
 {
     (void)state;
-    meshd_mesh *ms[] = {triangle(), square(), tetrahedron(), three_on_edge(), moebius(5),
-                        torus(5, 6, true)};
+    meshd_mesh *ms[] = {mesh_triangle(), mesh_square(), mesh_tetrahedron(), mesh_three_on_edge(), mesh_moebius(5),
+                        mesh_torus_grid(5, 6, true)};
     for (size_t i = 0; i < sizeof ms / sizeof ms[0]; i++) {
         check_both(ms[i]);
         meshd_mesh_free(ms[i]);
@@ -438,12 +355,10 @@ static void test_empty_mesh_builds_empty_structures(void **state)
 static void test_real_bunny_adjacency_and_halfedge_agree(void **state)
 {
     (void)state;
-    const char *path = shared_mesh("stanford-bunny.obj");
-    if (!path) skip();
+    meshd_mesh *m = read_shared_mesh("stanford-bunny.obj");
+    if (!m) skip();
     meshd_run run;
     meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    if (meshd_obj_read_file(path, NULL, &m, &run) != MESHD_OK) fail_msg("%s", run.message);
     meshd_adjacency *a = meshd_adjacency_build(m, &run);
     meshd_halfedge *he = meshd_halfedge_build(m, &run);
     assert_non_null(a);
@@ -474,7 +389,7 @@ static void test_real_bunny_adjacency_and_halfedge_agree(void **state)
 static void test_bad_indices_are_input_errors(void **state)
 {
     (void)state;
-    meshd_mesh *m = square();
+    meshd_mesh *m = mesh_square();
     int32_t bad[][3] = {{0, 2, 4}, {0, 2, -1}, {0, 2, 2}};
     for (int i = 0; i < 3; i++) {
         memcpy(m->faces + 3, bad[i], sizeof bad[i]);
@@ -493,7 +408,7 @@ static void test_bad_indices_are_input_errors(void **state)
 static void test_allocation_failures_return_nomem_and_leak_nothing(void **state)
 {
     (void)state;
-    meshd_mesh *m = torus(4, 3, true);
+    meshd_mesh *m = mesh_torus_grid(4, 3, true);
     for (int which = 0; which < 2; which++) {
         long n = 0;
         for (;; n++) {
@@ -520,7 +435,7 @@ static void test_allocation_failures_return_nomem_and_leak_nothing(void **state)
 static void test_cancel_flag_stops_both_builds(void **state)
 {
     (void)state;
-    meshd_mesh *m = torus(4, 3, false);
+    meshd_mesh *m = mesh_torus_grid(4, 3, false);
     atomic_int cancel = 1;
     meshd_run run;
     meshd_run_init(&run);
@@ -539,7 +454,7 @@ static void test_cancel_flag_stops_both_builds(void **state)
 static void test_vertex_corners_list_each_corner_under_its_vertex(void **state)
 {
     (void)state;
-    meshd_mesh *m = torus(7, 5, true);
+    meshd_mesh *m = mesh_torus_grid(7, 5, true);
     uint32_t *start = NULL, *corner = NULL;
     assert_true(m->face_count > 0);
     assert_int_equal(meshd_vertex_corners(m, &start, &corner, NULL), MESHD_OK);
@@ -558,7 +473,7 @@ static void test_vertex_corners_list_each_corner_under_its_vertex(void **state)
     meshd_free(corner);
     meshd_mesh_free(m);
     /* allocation failure: NOMEM, nothing allocated */
-    meshd_mesh *t = triangle();
+    meshd_mesh *t = mesh_triangle();
     meshd_run run;
     meshd_run_init(&run);
     meshd_alloc_fail_at(0);

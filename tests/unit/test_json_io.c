@@ -277,24 +277,12 @@ static void mem_close(mem *m)
     fclose(m->f);
 }
 
-static meshd_mesh *triangle(void)
-{
-    meshd_mesh *m = meshd_mesh_create(3, 1, NULL);
-    assert_non_null(m);
-    const double pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
-    memcpy(m->positions, pos, sizeof pos);
-    m->faces[0] = 0;
-    m->faces[1] = 1;
-    m->faces[2] = 2;
-    return m;
-}
-
 /* ------------------------------------------------------------------ tests */
 
 static void test_small_mesh_matches_the_documented_form(void **state)
 {
     (void)state;
-    meshd_mesh *m = triangle();
+    meshd_mesh *m = mesh_triangle();
     double *h = meshd_mesh_add_field(m, false, "mean_curvature", 1, NULL);
     double *n = meshd_mesh_add_field(m, false, "normal", 3, NULL);
     assert_true(h && n);
@@ -329,7 +317,7 @@ static void test_small_mesh_matches_the_documented_form(void **state)
 static void test_null_stats_and_no_fields(void **state)
 {
     (void)state;
-    meshd_mesh *m = triangle();
+    meshd_mesh *m = mesh_triangle();
     mem b;
     mem_open(&b);
     assert_int_equal(meshd_json_write(b.f, m, NULL, NULL), MESHD_OK);
@@ -492,12 +480,10 @@ static void test_write_number_and_null(void **state)
 static void test_real_spot_is_valid_json(void **state)
 {
     (void)state;
-    const char *path = shared_mesh("spot.obj");
-    if (!path) return;
+    meshd_mesh *m = read_shared_mesh("spot.obj");
+    if (!m) return;
     meshd_run run;
     meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    assert_int_equal(meshd_obj_read_file(path, NULL, &m, &run), MESHD_OK);
     mem b;
     mem_open(&b);
     assert_int_equal(meshd_json_write(b.f, m, NULL, &run), MESHD_OK);
@@ -516,7 +502,7 @@ static void test_real_spot_is_valid_json(void **state)
 static void test_write_errors(void **state)
 {
     (void)state;
-    meshd_mesh *m = triangle();
+    meshd_mesh *m = mesh_triangle();
     FILE *f = fopen("/dev/full", "w");
     if (f) {
         meshd_run run;

@@ -31,13 +31,6 @@ static meshd_mesh *flatten(const meshd_mesh *in, const meshd_param_params *p, me
     return out;
 }
 
-static double stat(const meshd_stats *s, const char *key)
-{
-    const meshd_stat *e = meshd_stats_get(s, key);
-    if (!e) fail_msg("no stat %s", key);
-    return e->number;
-}
-
 static const double *uv_of(const meshd_mesh *m)
 {
     const meshd_field *f = meshd_mesh_field(m, false, "uv");
@@ -134,9 +127,9 @@ static void test_planar_similarity(void **state)
         meshd_stats *s;
         meshd_mesh *out = flatten(in, &p, &s);
         if (methods[i] == MESHD_PARAM_LSCM) {
-            assert_near(stat(s, "angle_distortion_mean"), 1.0, 1e-9);
-            assert_near(stat(s, "angle_distortion_max"), 1.0, 1e-7);
-            assert_near(stat(s, "area_distortion_max"), 0.0, 1e-7);
+            assert_near(stat_number(s, "angle_distortion_mean"), 1.0, 1e-9);
+            assert_near(stat_number(s, "angle_distortion_max"), 1.0, 1e-7);
+            assert_near(stat_number(s, "area_distortion_max"), 0.0, 1e-7);
             /* one scale for every edge */
             const double *uv = uv_of(out);
             double lo = INFINITY, hi = 0;
@@ -156,7 +149,7 @@ static void test_planar_similarity(void **state)
              * the interior is conformal where the boundary lets it; it must not fold */
             assert_int_equal(count_flips(out), 0);
         }
-        assert_int_equal(stat(s, "flipped_triangles"), 0);
+        assert_int_equal(stat_number(s, "flipped_triangles"), 0);
         assert_uv_normalized(out);
         meshd_stats_free(s);
         meshd_mesh_free(out);
@@ -179,7 +172,7 @@ static void test_convex_weights_no_flips_generated(void **state)
                 meshd_stats *s;
                 meshd_mesh *out = flatten(disks[d], &p, &s);
                 assert_int_equal(count_flips(out), 0);
-                assert_int_equal(stat(s, "flipped_triangles"), 0);
+                assert_int_equal(stat_number(s, "flipped_triangles"), 0);
                 assert_uv_normalized(out);
                 meshd_stats_free(s);
                 meshd_mesh_free(out);
@@ -231,10 +224,10 @@ static void test_shared_disks_no_flips(void **state)
             meshd_stats *s;
             meshd_mesh *out = flatten(in, &p, &s);
             if (count_flips(out) != 0) fail_msg("%s, method %zu: %zu flips", names[n], i, count_flips(out));
-            assert_int_equal(stat(s, "flipped_triangles"), 0);
+            assert_int_equal(stat_number(s, "flipped_triangles"), 0);
             /* a convex boundary cannot overlap itself; LSCM's count is checked below */
-            if (methods[i] != MESHD_PARAM_LSCM) assert_int_equal(stat(s, "boundary_overlaps"), 0);
-            assert_int_equal((size_t)stat(s, "boundary_overlaps"), brute_overlaps(out));
+            if (methods[i] != MESHD_PARAM_LSCM) assert_int_equal(stat_number(s, "boundary_overlaps"), 0);
+            assert_int_equal((size_t)stat_number(s, "boundary_overlaps"), brute_overlaps(out));
             assert_int_equal(out->vertex_count, in->vertex_count);
             assert_uv_normalized(out);
             meshd_stats_free(s);
@@ -262,7 +255,7 @@ static void test_distortion_anchors(void **state)
             meshd_param_params p = params(methods[i]);
             meshd_stats *s;
             meshd_mesh *out = flatten(in, &p, &s);
-            got[i] = stat(s, "angle_distortion_mean");
+            got[i] = stat_number(s, "angle_distortion_mean");
             meshd_stats_free(s);
             meshd_mesh_free(out);
         }
@@ -282,7 +275,7 @@ static void test_harmonic_flips_reported(void **state)
     meshd_param_params p = params(MESHD_PARAM_HARMONIC);
     meshd_stats *s;
     meshd_mesh *out = flatten(in, &p, &s);
-    assert_int_equal((size_t)stat(s, "flipped_triangles"), count_flips(out));
+    assert_int_equal((size_t)stat_number(s, "flipped_triangles"), count_flips(out));
     assert_uv_normalized(out);
     meshd_stats_free(s);
     meshd_mesh_free(out);
@@ -323,10 +316,10 @@ static void test_given_pins(void **state)
     p.pin_b = 10;
     meshd_stats *s;
     meshd_mesh *out = flatten(in, &p, &s);
-    assert_int_equal(stat(s, "pin_a"), 0);
-    assert_int_equal(stat(s, "pin_b"), 10);
+    assert_int_equal(stat_number(s, "pin_a"), 0);
+    assert_int_equal(stat_number(s, "pin_b"), 10);
     assert_int_equal(count_flips(out), 0);
-    assert_true(stat(s, "angle_distortion_mean") < 1.05);
+    assert_true(stat_number(s, "angle_distortion_mean") < 1.05);
     meshd_stats_free(s);
     meshd_mesh_free(out);
 
@@ -354,8 +347,8 @@ static void test_free_pinning(void **state)
     meshd_stats *s;
     meshd_mesh *out = flatten(in, &p, &s);
     assert_int_equal(count_flips(out), 0);
-    assert_true(stat(s, "angle_distortion_mean") < 1.05);
-    assert_int_equal(stat(s, "pin_b"), -1);
+    assert_true(stat_number(s, "angle_distortion_mean") < 1.05);
+    assert_int_equal(stat_number(s, "pin_b"), -1);
     assert_uv_normalized(out);
     meshd_stats_free(s);
     meshd_mesh_free(out);
@@ -445,7 +438,7 @@ static void test_cut_auto(void **state)
         size_t flips = count_flips(out);
         print_message("%s: %zu vertices added, %g seam edges, %zu flips, distortion %.4f\n",
                       n < 5 ? names[n] : "torus", out->vertex_count - in->vertex_count,
-                      stat(s, "seam_edges"), flips, stat(s, "angle_distortion_mean"));
+                      stat_number(s, "seam_edges"), flips, stat_number(s, "angle_distortion_mean"));
         assert_int_equal(flips, 0);
         assert_uv_normalized(out);
         meshd_topology_free(t);

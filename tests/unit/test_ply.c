@@ -292,12 +292,8 @@ static void test_texcoords_are_a_face_list(void **state)
 static void test_real_bunny_round_trips_through_ply(void **state)
 {
     (void)state;
-    const char *path = shared_mesh("stanford-bunny.obj");
-    if (!path) return;
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    assert_int_equal(meshd_obj_read_file(path, NULL, &m, &run), MESHD_OK);
+    meshd_mesh *m = read_shared_mesh("stanford-bunny.obj");
+    if (!m) return;
     size_t len;
     char *buf = write_ply(m, &len);
     ply p;
@@ -801,12 +797,8 @@ static void test_read_io_dispatch_and_file(void **state)
 static void test_read_real_bunny_back_from_ply(void **state)
 {
     (void)state;
-    const char *path = shared_mesh("stanford-bunny.obj");
-    if (!path) return;
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    assert_int_equal(meshd_obj_read_file(path, NULL, &m, &run), MESHD_OK);
+    meshd_mesh *m = read_shared_mesh("stanford-bunny.obj");
+    if (!m) return;
     size_t len;
     char *buf = write_ply(m, &len);
     meshd_mesh *r = read_ok(buf, len);

@@ -37,13 +37,6 @@ static meshd_mesh *remesh(const meshd_mesh *in, const meshd_remesh_params *p, me
     return out;
 }
 
-static double stat(const meshd_stats *s, const char *key)
-{
-    const meshd_stat *e = meshd_stats_get(s, key);
-    if (!e) fail_msg("no stat %s", key);
-    return e->number;
-}
-
 /* Output is a manifold with the topology of the input (components, loops, chi), finite,
  * without degenerate triangles, every field finite. */
 static void assert_same_topology(const meshd_mesh *in, const meshd_mesh *out)
@@ -112,10 +105,10 @@ static void test_plane_stays_plane(void **state)
         assert_true(q[0] >= -1e-12 && q[0] <= 1 + 1e-12 && q[1] >= -1e-12 && q[1] <= 1 + 1e-12);
     }
     print_message("plane: %zu vertices, min angle %.2f, %.4f%% under 30\n", out->vertex_count,
-                  stat(s, "min_angle_deg"), 100 * stat(s, "triangles_below_30_share"));
-    assert_true(stat(s, "min_angle_deg") >= 20);
-    assert_true(stat(s, "triangles_below_30_share") < 0.01);
-    assert_true(stat(s, "hausdorff") < 1e-9);
+                  stat_number(s, "min_angle_deg"), 100 * stat_number(s, "triangles_below_30_share"));
+    assert_true(stat_number(s, "min_angle_deg") >= 20);
+    assert_true(stat_number(s, "triangles_below_30_share") < 0.01);
+    assert_true(stat_number(s, "hausdorff") < 1e-9);
     meshd_stats_free(s);
     meshd_mesh_free(out);
     meshd_mesh_free(in);
@@ -137,13 +130,13 @@ static void test_closed_and_cut_topologies(void **state)
         meshd_stats *s;
         meshd_mesh *out = remesh(shapes[k], &p, &s);
         print_message("%s: %zu vertices, seam %g edges, min angle %.2f, %.3f%% under 30, "
-                      "hausdorff %.4f%%\n", names[k], out->vertex_count, stat(s, "seam_edges"),
-                      stat(s, "min_angle_deg"), 100 * stat(s, "triangles_below_30_share"),
-                      100 * stat(s, "hausdorff"));
+                      "hausdorff %.4f%%\n", names[k], out->vertex_count, stat_number(s, "seam_edges"),
+                      stat_number(s, "min_angle_deg"), 100 * stat_number(s, "triangles_below_30_share"),
+                      100 * stat_number(s, "hausdorff"));
         assert_same_topology(shapes[k], out);
         assert_count_near(out, 2000);
-        assert_true(stat(s, "min_angle_deg") >= 20);
-        assert_true(stat(s, "triangles_below_30_share") < 0.02);
+        assert_true(stat_number(s, "min_angle_deg") >= 20);
+        assert_true(stat_number(s, "triangles_below_30_share") < 0.02);
         if (k < 2) assert_true(signed_volume(out) * signed_volume(shapes[k]) > 0);
         if (k == 0)
             for (size_t v = 0; v < out->vertex_count; v++) {
@@ -166,12 +159,6 @@ static double bump_absH(double x, double y)
     double zxy = a * k * k * cos(k * x) * cos(k * y);
     double num = (1 + zy * zy) * zxx - 2 * zx * zy * zxy + (1 + zx * zx) * zyy;
     return fabs(num) / (2 * pow(1 + zx * zx + zy * zy, 1.5));
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
 }
 
 /* Share of the output's vertices where |H| is above the median of |H| over the surface. */
@@ -211,16 +198,16 @@ static void test_curvature_weight_concentrates(void **state)
     meshd_mesh *w = remesh(in, &p, &sw);
     double hu = share_high_curvature(u, thr), hw = share_high_curvature(w, thr);
     print_message("bumps: share of vertices where |H| > median: uniform %.3f, weighted %.3f; "
-                  "weighted min angle %.2f, %.3f%% under 30\n", hu, hw, stat(sw, "min_angle_deg"),
-                  100 * stat(sw, "triangles_below_30_share"));
+                  "weighted min angle %.2f, %.3f%% under 30\n", hu, hw, stat_number(sw, "min_angle_deg"),
+                  100 * stat_number(sw, "triangles_below_30_share"));
     assert_true(hu > 0.40 && hu < 0.60);
     assert_true(hw > hu + 0.08);
     assert_count_near(u, 3000);
     assert_count_near(w, 3000);
     assert_same_topology(in, w);
     /* the density varies smoothly here: the same quality bounds */
-    assert_true(stat(sw, "min_angle_deg") >= 20);
-    assert_true(stat(sw, "triangles_below_30_share") < 0.01);
+    assert_true(stat_number(sw, "min_angle_deg") >= 20);
+    assert_true(stat_number(sw, "triangles_below_30_share") < 0.01);
     /* the importance field is the requested relative density: higher where |H| is */
     const meshd_field *imp = meshd_mesh_field(w, false, "importance");
     assert_non_null(imp);
@@ -286,7 +273,7 @@ static void test_hausdorff_falls_with_target(void **state)
         meshd_remesh_params p = params(targets[k]);
         meshd_stats *s;
         meshd_mesh *out = remesh(in, &p, &s);
-        double h = stat(s, "hausdorff");
+        double h = stat_number(s, "hausdorff");
         print_message("torus at %zu: hausdorff %.5f of the diagonal\n", targets[k], h);
         assert_true(h < prev);
         assert_true(h < 0.05);
@@ -312,19 +299,19 @@ static void test_quality_on_scans(void **state)
         meshd_mesh *out = remesh(in, &p, &s);
         print_message("%s: %zu vertices, min angle %.2f (input %.2f), %.3f%% under 30 (input "
                       "%.1f%%), hausdorff %.3f%%, %.2f s\n", names[k], out->vertex_count,
-                      stat(s, "min_angle_deg"), stat(s, "input_min_angle_deg"),
-                      100 * stat(s, "triangles_below_30_share"),
-                      100 * stat(s, "input_triangles_below_30_share"), 100 * stat(s, "hausdorff"),
-                      stat(s, "time_parameterize_s") + stat(s, "time_importance_s") +
-                          stat(s, "time_sampling_s") + stat(s, "time_lloyd_s") +
-                          stat(s, "time_delaunay_s") + stat(s, "time_lift_s") + stat(s, "time_improve_s"));
+                      stat_number(s, "min_angle_deg"), stat_number(s, "input_min_angle_deg"),
+                      100 * stat_number(s, "triangles_below_30_share"),
+                      100 * stat_number(s, "input_triangles_below_30_share"), 100 * stat_number(s, "hausdorff"),
+                      stat_number(s, "time_parameterize_s") + stat_number(s, "time_importance_s") +
+                          stat_number(s, "time_sampling_s") + stat_number(s, "time_lloyd_s") +
+                          stat_number(s, "time_delaunay_s") + stat_number(s, "time_lift_s") + stat_number(s, "time_improve_s"));
         assert_same_topology(in, out);
         assert_count_near(out, 10000);
-        assert_true(stat(s, "min_angle_deg") >= 20);
-        assert_true(stat(s, "triangles_below_30_share") < 0.01);
-        assert_true(stat(s, "hausdorff") < 0.01);
-        assert_true(stat(s, "min_angle_deg") > stat(s, "input_min_angle_deg"));
-        assert_true(stat(s, "triangles_below_30_share") < stat(s, "input_triangles_below_30_share"));
+        assert_true(stat_number(s, "min_angle_deg") >= 20);
+        assert_true(stat_number(s, "triangles_below_30_share") < 0.01);
+        assert_true(stat_number(s, "hausdorff") < 0.01);
+        assert_true(stat_number(s, "min_angle_deg") > stat_number(s, "input_min_angle_deg"));
+        assert_true(stat_number(s, "triangles_below_30_share") < stat_number(s, "input_triangles_below_30_share"));
         meshd_stats_free(s);
         meshd_mesh_free(out);
         meshd_mesh_free(in);

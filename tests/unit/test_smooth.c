@@ -8,18 +8,6 @@
 #include "shapes.h"
 #include "algo/smooth.h"
 
-/* A unit icosphere with radial noise of +-amp (fixed seed). */
-static meshd_mesh *noisy_sphere(unsigned subdiv, double amp)
-{
-    meshd_mesh *m = meshd_shape_sphere(1, subdiv, NULL);
-    uint64_t rng = 42;
-    for (size_t v = 0; v < m->vertex_count; v++) {
-        double f = 1 + amp * (2 * meshd_shape_random(&rng) - 1);
-        for (int k = 0; k < 3; k++) m->positions[3 * v + k] *= f;
-    }
-    return m;
-}
-
 /* Standard deviation of |x| over the vertices, relative to the mean. */
 static double radius_spread(const meshd_mesh *m, double *mean_out)
 {
@@ -48,17 +36,10 @@ static meshd_mesh *smooth(const meshd_mesh *in, const meshd_smooth_params *p, me
     return out;
 }
 
-static double stat(const meshd_stats *s, const char *key)
-{
-    const meshd_stat *e = meshd_stats_get(s, key);
-    if (!e) fail_msg("no stat %s", key);
-    return e->number;
-}
-
 static void test_laplacian_smooths_and_shrinks_a_noisy_sphere(void **state)
 {
     (void)state;
-    meshd_mesh *in = noisy_sphere(4, 0.02);
+    meshd_mesh *in = mesh_noisy_sphere(4, 0.02, 42);
     double before = radius_spread(in, NULL);
     for (int w = 0; w < 2; w++) {
         meshd_smooth_params p;
@@ -70,9 +51,9 @@ static void test_laplacian_smooths_and_shrinks_a_noisy_sphere(void **state)
         meshd_mesh *out = smooth(in, &p, &s);
         double mean, after = radius_spread(out, &mean);
         print_message("laplacian %s: radius spread %.4f -> %.4f, volume %+.2f%%\n",
-                      w ? "cotan" : "uniform", before, after, 100 * stat(s, "volume_change_relative"));
+                      w ? "cotan" : "uniform", before, after, 100 * stat_number(s, "volume_change_relative"));
         assert_true(after < before / 4);
-        assert_true(stat(s, "volume_change_relative") < -0.01); /* it shrinks */
+        assert_true(stat_number(s, "volume_change_relative") < -0.01); /* it shrinks */
         meshd_stats_free(s);
         meshd_mesh_free(out);
     }
@@ -82,7 +63,7 @@ static void test_laplacian_smooths_and_shrinks_a_noisy_sphere(void **state)
 static void test_taubin_smooths_without_shrinking(void **state)
 {
     (void)state;
-    meshd_mesh *in = noisy_sphere(4, 0.02);
+    meshd_mesh *in = mesh_noisy_sphere(4, 0.02, 42);
     double before = radius_spread(in, NULL);
     for (int w = 0; w < 2; w++) {
         meshd_smooth_params p;
@@ -93,12 +74,12 @@ static void test_taubin_smooths_without_shrinking(void **state)
         meshd_stats *s;
         meshd_mesh *out = smooth(in, &p, &s);
         double after = radius_spread(out, NULL);
-        double dv = stat(s, "volume_change_relative");
+        double dv = stat_number(s, "volume_change_relative");
         print_message("taubin %s: radius spread %.4f -> %.4f, volume %+.3f%%, mu %.4f\n",
-                      w ? "cotan" : "uniform", before, after, 100 * dv, stat(s, "mu"));
+                      w ? "cotan" : "uniform", before, after, 100 * dv, stat_number(s, "mu"));
         assert_true(after < before / 2.5);
         assert_true(fabs(dv) < 0.02); /* within 2 % where plain Laplacian loses more */
-        assert_near(stat(s, "mu"), 1.0 / (0.1 - 2.0), 1e-12);
+        assert_near(stat_number(s, "mu"), 1.0 / (0.1 - 2.0), 1e-12);
         meshd_stats_free(s);
         meshd_mesh_free(out);
     }
@@ -188,7 +169,7 @@ static void test_explicit_cotan_is_stable_on_small_triangles(void **state)
             p.iterations = 20;
             meshd_stats *s;
             meshd_mesh *out = smooth(in, &p, &s);
-            got[w] = stat(s, "displacement_max_relative");
+            got[w] = stat_number(s, "displacement_max_relative");
             meshd_stats_free(s);
             meshd_mesh_free(out);
         }
@@ -249,7 +230,7 @@ static void test_cancel_stops_between_iterations(void **state)
 static void test_each_allocation_failure_is_reported(void **state)
 {
     (void)state;
-    meshd_mesh *in = noisy_sphere(1, 0.02);
+    meshd_mesh *in = mesh_noisy_sphere(1, 0.02, 42);
     for (int method = MESHD_SMOOTH_LAPLACIAN; method <= MESHD_SMOOTH_TAUBIN; method++) {
         meshd_smooth_params p;
         meshd_smooth_params_init(&p);

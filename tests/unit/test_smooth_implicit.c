@@ -1,6 +1,6 @@
-/* Implicit fairing (engine/algo/smooth_implicit.c), driven through meshd_smooth_implicit on a hand-built
- * meshd_smooth_state: smoothing, volume, fixed vertices, stability, cancel, allocation
- * failures, degenerate triangles. */
+/* Implicit fairing (engine/algo/smooth_implicit.c), driven through meshd_smooth_implicit
+ * on a hand-built meshd_smooth_state: smoothing, volume, fixed vertices, stability,
+ * cancel, allocation failures, degenerate triangles. */
 #include "testutil.h"
 
 #include <stdatomic.h>
@@ -51,18 +51,6 @@ static meshd_smooth_params implicit_params(meshd_smooth_weights w, unsigned iter
     return p;
 }
 
-/* A unit icosphere with radial noise of +-amp (fixed seed). */
-static meshd_mesh *noisy_sphere(unsigned subdiv, double amp)
-{
-    meshd_mesh *m = meshd_shape_sphere(1, subdiv, NULL);
-    uint64_t rng = 7;
-    for (size_t v = 0; v < m->vertex_count; v++) {
-        double f = 1 + amp * (2 * meshd_shape_random(&rng) - 1);
-        for (int k = 0; k < 3; k++) m->positions[3 * v + k] *= f;
-    }
-    return m;
-}
-
 /* Standard deviation of the distance to the vertex centroid, relative to its mean: the
  * noise, independent of the size (curvature flow also shrinks the sphere). */
 static double radius_spread(size_t nv, const double *x)
@@ -91,24 +79,12 @@ static bool all_finite(size_t n, const double *x)
     return true;
 }
 
-/* Boundary flags from the edges with one face. */
-static bool *boundary_flags(const meshd_mesh *m)
-{
-    meshd_adjacency *adj = meshd_adjacency_build(m, NULL);
-    bool *b = calloc(m->vertex_count, sizeof(bool));
-    for (size_t v = 0; v < m->vertex_count; v++)
-        for (uint32_t e = adj->start[v]; e < adj->start[v + 1]; e++)
-            if (adj->faces[e] == 1) b[v] = true;
-    meshd_adjacency_free(adj);
-    return b;
-}
-
 /* The n x n grid with z noise of +-amp on the interior vertices (the boundary stays flat,
  * so that the faired surface is the plane). */
 static meshd_mesh *noisy_grid(unsigned n, double amp, const bool **fixed_out)
 {
     meshd_mesh *m = meshd_shape_grid(n, NULL);
-    bool *fixed = boundary_flags(m);
+    bool *fixed = boundary_flags(m, NULL);
     uint64_t rng = 11;
     for (size_t v = 0; v < m->vertex_count; v++)
         if (!fixed[v]) m->positions[3 * v + 2] = amp * (2 * meshd_shape_random(&rng) - 1);
@@ -126,7 +102,7 @@ static double max_abs_z(size_t nv, const double *x)
 static void test_cotan_fairing_removes_noise_from_a_sphere_and_keeps_its_volume(void **state)
 {
     (void)state;
-    meshd_mesh *m = noisy_sphere(4, 0.02);
+    meshd_mesh *m = mesh_noisy_sphere(4, 0.02, 7);
     size_t nv = m->vertex_count;
     double spread0 = radius_spread(nv, m->positions), v0 = volume_of(m, m->positions);
     for (int keep = 0; keep < 2; keep++) {
@@ -160,7 +136,7 @@ static void test_cotan_fairing_removes_noise_from_a_sphere_and_keeps_its_volume(
 static void test_uniform_fairing_removes_noise_from_a_sphere(void **state)
 {
     (void)state;
-    meshd_mesh *m = noisy_sphere(4, 0.02);
+    meshd_mesh *m = mesh_noisy_sphere(4, 0.02, 7);
     size_t nv = m->vertex_count;
     double spread0 = radius_spread(nv, m->positions), v0 = volume_of(m, m->positions);
     for (int keep = 0; keep < 2; keep++) {
@@ -220,7 +196,7 @@ static void test_fairing_flattens_a_noisy_grid_and_fixed_boundary_vertices_stay_
 static void test_a_huge_time_step_stays_finite(void **state)
 {
     (void)state;
-    meshd_mesh *m = noisy_sphere(3, 0.02);
+    meshd_mesh *m = mesh_noisy_sphere(3, 0.02, 7);
     size_t nv = m->vertex_count;
     double r0 = cbrt(volume_of(m, m->positions));
     for (int w = 0; w < 2; w++)
@@ -241,7 +217,7 @@ static void test_a_huge_time_step_stays_finite(void **state)
 static void test_a_set_cancel_flag_returns_canceled_and_leaves_the_positions(void **state)
 {
     (void)state;
-    meshd_mesh *m = noisy_sphere(3, 0.02);
+    meshd_mesh *m = mesh_noisy_sphere(3, 0.02, 7);
     for (int w = 0; w < 2; w++) {
         fixture f;
         fixture_init(&f, m, NULL);
@@ -268,7 +244,7 @@ static void cancel_in_second_step(void *user, double fraction, const char *stage
 static void test_a_cancel_in_a_later_step_restores_the_input_positions(void **state)
 {
     (void)state;
-    meshd_mesh *m = noisy_sphere(3, 0.02);
+    meshd_mesh *m = mesh_noisy_sphere(3, 0.02, 7);
     fixture f;
     fixture_init(&f, m, NULL);
     atomic_int flags[2] = {0, 0};
@@ -303,7 +279,7 @@ static void log_progress(void *user, double fraction, const char *stage)
 static void test_progress_grows_steadily_within_the_callers_stage(void **state)
 {
     (void)state;
-    meshd_mesh *m = noisy_sphere(2, 0.02);
+    meshd_mesh *m = mesh_noisy_sphere(2, 0.02, 7);
     fixture f;
     fixture_init(&f, m, NULL);
     meshd_run_stage(&f.run, "smooth", 0.2, 0.9);
@@ -327,7 +303,7 @@ static void test_every_allocation_failure_is_reported_without_leaks(void **state
 {
     (void)state;
     const bool *fixed;
-    meshd_mesh *sphere = noisy_sphere(1, 0.02), *grid = noisy_grid(4, 0.05, &fixed);
+    meshd_mesh *sphere = mesh_noisy_sphere(1, 0.02, 7), *grid = noisy_grid(4, 0.05, &fixed);
     for (int c = 0; c < 3; c++) {
         /* cotan with volume on a closed mesh; uniform and cotan with a fixed boundary */
         const meshd_mesh *m = c == 0 ? sphere : grid;
@@ -385,7 +361,7 @@ static void test_coincident_vertices_give_finite_output(void **state)
 static void test_all_vertices_fixed_or_no_iterations_change_nothing(void **state)
 {
     (void)state;
-    meshd_mesh *m = noisy_sphere(2, 0.02);
+    meshd_mesh *m = mesh_noisy_sphere(2, 0.02, 7);
     bool *all = malloc(m->vertex_count);
     memset(all, 1, m->vertex_count);
     for (int c = 0; c < 2; c++) {

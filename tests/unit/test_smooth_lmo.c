@@ -1,6 +1,7 @@
-/* Unit tests of engine/algo/smooth_lmo.c (Laplacian mesh optimization, the "lmo" method of smooth):
- * smoothing a noisy sphere, triangle-shape optimization on a jittered torus, fixed
- * vertices, curvature-weighted positions, cancel, allocation failures, degenerate faces.
+/* Unit tests of engine/algo/smooth_lmo.c (Laplacian mesh optimization, the "lmo" method
+ * of smooth): smoothing a noisy sphere, triangle-shape optimization on a jittered torus,
+ * fixed vertices, curvature-weighted positions, cancel, allocation failures, degenerate
+ * faces.
  *
  * MESHD_LMO_TIMING=N times N lmo solves on ../shared/meshes/stanford-bunny.obj and
  * prints the median. */
@@ -65,23 +66,6 @@ static void assert_all_finite(const double *x, size_t n)
 {
     for (size_t i = 0; i < n; i++)
         if (!isfinite(x[i])) fail_msg("coordinate %zu of vertex %zu is not finite", i % 3, i / 3);
-}
-
-/* Per-vertex boundary flags (on an edge with one face), and how many. */
-static bool *boundary_flags(const meshd_mesh *m, size_t *count)
-{
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
-    assert_non_null(a);
-    bool *b = calloc(m->vertex_count, sizeof *b);
-    assert_non_null(b);
-    *count = 0;
-    for (size_t v = 0; v < m->vertex_count; v++) {
-        for (size_t k = a->start[v]; k < a->start[v + 1]; k++)
-            if (a->faces[k] == 1) b[v] = true;
-        *count += b[v];
-    }
-    meshd_adjacency_free(a);
-    return b;
 }
 
 static double radius_stddev(const double *x, size_t nv)
@@ -417,26 +401,16 @@ static void test_degenerate_triangles_give_finite_output(void **state)
     meshd_mesh_free(m);
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Not a check: with MESHD_LMO_TIMING=N, the median of N lmo solves on the bunny. */
 static void test_bunny_timing(void **state)
 {
     (void)state;
     const char *env = getenv("MESHD_LMO_TIMING");
-    const char *path = env ? shared_mesh("stanford-bunny.obj") : NULL;
-    if (!path) {
+    meshd_mesh *m = env ? read_shared_mesh("stanford-bunny.obj") : NULL;
+    if (!m) {
         skip();
         return;
     }
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    if (meshd_obj_read_file(path, NULL, &m, &run)) fail_msg("reading the bunny: %s", run.message);
     int n = atoi(env);
     if (n < 1) n = 1;
     if (n > 50) n = 50;

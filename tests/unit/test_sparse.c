@@ -1077,12 +1077,6 @@ static void test_factorization_stays_on_the_calling_thread(void **state)
     assert_int_equal(counts[1], counts[0]);
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 static void test_grid_laplacian_100k_unknowns_residual(void **state)
 {
     (void)state;

@@ -17,47 +17,6 @@
 
 /* ---- meshes built in code ------------------------------------------------------------ */
 
-static meshd_mesh *mesh_of(size_t nv, const double *pos, size_t nf, const int32_t *faces)
-{
-    meshd_mesh *m = meshd_mesh_create(nv, nf, NULL);
-    assert_non_null(m);
-    if (nv) memcpy(m->positions, pos, nv * 3 * sizeof(double));
-    if (nf) memcpy(m->faces, faces, nf * 3 * sizeof(int32_t));
-    return m;
-}
-
-#define MESH(pos, faces) \
-    mesh_of(sizeof(pos) / sizeof(double) / 3, pos, sizeof(faces) / sizeof(int32_t) / 3, faces)
-
-static meshd_mesh *triangle(void)
-{
-    static const double p[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
-    static const int32_t f[] = {0, 1, 2};
-    return MESH(p, f);
-}
-
-static meshd_mesh *tetrahedron(void)
-{
-    static const double p[] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
-    static const int32_t f[] = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3};
-    return MESH(p, f);
-}
-
-static meshd_mesh *octahedron(void)
-{
-    static const double p[] = {1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1};
-    static const int32_t f[] = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4,
-                                2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
-    return MESH(p, f);
-}
-
-static meshd_mesh *square(void)
-{
-    static const double p[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
-    static const int32_t f[] = {0, 1, 2, 0, 2, 3};
-    return MESH(p, f);
-}
-
 /* unit cube, vertex x + 2y + 4z at (x, y, z), outward counter-clockwise */
 static meshd_mesh *cube(void)
 {
@@ -90,48 +49,6 @@ static meshd_mesh *disk_fan(int n)
     return m;
 }
 
-/* an nu x nv grid wrapped both ways on a torus (R = 2, r = 0.5), two triangles per cell */
-static meshd_mesh *torus(int nu, int nv)
-{
-    meshd_mesh *m = meshd_mesh_create((size_t)(nu * nv), (size_t)(2 * nu * nv), NULL);
-    assert_non_null(m);
-    for (int i = 0; i < nu; i++) {
-        for (int j = 0; j < nv; j++) {
-            double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv;
-            double *q = m->positions + 3 * (i * nv + j);
-            q[0] = (2 + 0.5 * cos(v)) * cos(u);
-            q[1] = (2 + 0.5 * cos(v)) * sin(u);
-            q[2] = 0.5 * sin(v);
-            int32_t a = i * nv + j, b = ((i + 1) % nu) * nv + j;
-            int32_t c = ((i + 1) % nu) * nv + (j + 1) % nv, d = i * nv + (j + 1) % nv;
-            int32_t *f = m->faces + 6 * (i * nv + j);
-            f[0] = a, f[1] = b, f[2] = c;
-            f[3] = a, f[4] = c, f[5] = d;
-        }
-    }
-    return m;
-}
-
-/* two meshes side by side as one (b's indices shifted), b moved by dx */
-static meshd_mesh *join(meshd_mesh *a, meshd_mesh *b, double dx)
-{
-    meshd_mesh *m = meshd_mesh_create(a->vertex_count + b->vertex_count,
-                                      a->face_count + b->face_count, NULL);
-    assert_non_null(m);
-    memcpy(m->positions, a->positions, a->vertex_count * 3 * sizeof(double));
-    for (size_t i = 0; i < b->vertex_count; i++) {
-        m->positions[3 * (a->vertex_count + i)] = b->positions[3 * i] + dx;
-        m->positions[3 * (a->vertex_count + i) + 1] = b->positions[3 * i + 1];
-        m->positions[3 * (a->vertex_count + i) + 2] = b->positions[3 * i + 2];
-    }
-    memcpy(m->faces, a->faces, a->face_count * 3 * sizeof(int32_t));
-    for (size_t i = 0; i < 3 * b->face_count; i++)
-        m->faces[3 * a->face_count + i] = b->faces[i] + (int32_t)a->vertex_count;
-    meshd_mesh_free(a);
-    meshd_mesh_free(b);
-    return m;
-}
-
 /* two tetrahedra whose only common element is vertex 3 */
 static meshd_mesh *two_tetrahedra_one_vertex(void)
 {
@@ -139,14 +56,6 @@ static meshd_mesh *two_tetrahedra_one_vertex(void)
                                1, 0, 1, 0, 1, 1, 0, 0, 2};
     static const int32_t f[] = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3,
                                 3, 5, 4, 3, 4, 6, 3, 6, 5, 4, 5, 6};
-    return MESH(p, f);
-}
-
-/* three triangles on the edge 0-1 */
-static meshd_mesh *three_on_edge(void)
-{
-    static const double p[] = {0, 0, 0, 1, 0, 0, 0.5, 1, 0, 0.5, -1, 0, 0.5, 0, 1};
-    static const int32_t f[] = {0, 1, 2, 1, 0, 3, 0, 1, 4};
     return MESH(p, f);
 }
 
@@ -165,32 +74,6 @@ static meshd_mesh *pinched_strip(void)
     static const double p[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 2, 0, 0, 2, 1, 0, 3, 0, 0};
     static const int32_t f[] = {0, 1, 2, 2, 1, 3, 2, 3, 4, 4, 3, 5, 4, 5, 0};
     return MESH(p, f);
-}
-
-/* Moebius strip of n quads: top t_i = i, bottom b_i = n + i, the last quad glued back
- * with top and bottom swapped */
-static meshd_mesh *moebius(int n)
-{
-    meshd_mesh *m = meshd_mesh_create((size_t)(2 * n), (size_t)(2 * n), NULL);
-    assert_non_null(m);
-    for (int i = 0; i < n; i++) {
-        double a = M_PI * i / n;   /* half a turn of the band over the strip */
-        for (int s = 0; s < 2; s++) {
-            double w = s ? -0.3 : 0.3;
-            double *q = m->positions + 3 * (s * n + i);
-            q[0] = (1 + w * cos(a)) * cos(2 * a);
-            q[1] = (1 + w * cos(a)) * sin(2 * a);
-            q[2] = w * sin(a);
-        }
-    }
-    for (int i = 0; i < n; i++) {
-        int32_t t0 = i, b0 = n + i, t1 = i + 1, b1 = n + i + 1;
-        if (i == n - 1) t1 = n, b1 = 0;
-        int32_t *f = m->faces + 6 * i;
-        f[0] = t0, f[1] = b0, f[2] = b1;
-        f[3] = t0, f[4] = b1, f[5] = t1;
-    }
-    return m;
 }
 
 /* ---- checks ---------------------------------------------------------------------------- */
@@ -299,7 +182,7 @@ static void check_bbox(const meshd_topology *t, const double lo[3], const double
 static void test_single_triangle_is_a_disk_with_one_loop(void **state)
 {
     (void)state;
-    meshd_mesh *m = triangle();
+    meshd_mesh *m = mesh_triangle();
     meshd_topology *t = facts(m);
     check_facts(t, (expect){.v = 3, .f = 1, .e = 3, .comps = 1, .loops = 1, .chi = 1,
                             .orientable = true, .genus_defined = true, .genus = 0});
@@ -313,7 +196,7 @@ static void test_single_triangle_is_a_disk_with_one_loop(void **state)
 static void test_tetrahedron_is_closed_genus_0(void **state)
 {
     (void)state;
-    meshd_mesh *m = tetrahedron();
+    meshd_mesh *m = mesh_tetrahedron();
     meshd_topology *t = facts(m);
     check_facts(t, (expect){.v = 4, .f = 4, .e = 6, .comps = 1, .chi = 2, .orientable = true,
                             .genus_defined = true, .genus = 0});
@@ -328,7 +211,7 @@ static void test_tetrahedron_is_closed_genus_0(void **state)
 static void test_misoriented_edges_are_counted(void **state)
 {
     (void)state;
-    meshd_mesh *m = octahedron();
+    meshd_mesh *m = mesh_octahedron();
     meshd_topology *t = facts(m);
     assert_int_equal(t->misoriented_edges, 0);
     meshd_topology_free(t);
@@ -345,7 +228,7 @@ static void test_misoriented_edges_are_counted(void **state)
 static void test_octahedron_is_closed_genus_0(void **state)
 {
     (void)state;
-    meshd_mesh *m = octahedron();
+    meshd_mesh *m = mesh_octahedron();
     meshd_topology *t = facts(m);
     check_facts(t, (expect){.v = 6, .f = 8, .e = 12, .comps = 1, .chi = 2, .orientable = true,
                             .genus_defined = true, .genus = 0});
@@ -357,7 +240,7 @@ static void test_octahedron_is_closed_genus_0(void **state)
 static void test_square_of_two_triangles_has_loop_0123(void **state)
 {
     (void)state;
-    meshd_mesh *m = square();
+    meshd_mesh *m = mesh_square();
     meshd_topology *t = facts(m);
     check_facts(t, (expect){.v = 4, .f = 2, .e = 5, .comps = 1, .loops = 1, .chi = 1,
                             .orientable = true, .genus_defined = true, .genus = 0});
@@ -395,7 +278,7 @@ static void test_disk_fan_has_ring_as_its_loop(void **state)
 static void test_torus_grid_is_closed_genus_1(void **state)
 {
     (void)state;
-    meshd_mesh *m = torus(6, 4);
+    meshd_mesh *m = mesh_torus_grid(6, 4, false);
     meshd_topology *t = facts(m);
     check_facts(t, (expect){.v = 24, .f = 48, .e = 72, .comps = 1, .chi = 0, .orientable = true,
                             .genus_defined = true, .genus = 1});
@@ -419,7 +302,7 @@ static void test_two_tetrahedra_sharing_a_vertex_make_it_nonmanifold(void **stat
 static void test_three_triangles_on_an_edge_make_it_nonmanifold(void **state)
 {
     (void)state;
-    meshd_mesh *m = three_on_edge();
+    meshd_mesh *m = mesh_three_on_edge();
     meshd_topology *t = facts(m);
     check_facts(t, (expect){.v = 5, .f = 3, .e = 7, .comps = 1, .loops = 2, .nm_edges = 1,
                             .nm_vertices = 2, .chi = 1, .orientable = true,
@@ -463,7 +346,7 @@ static void test_pinched_strip_has_one_loop_through_the_pinch_twice(void **state
 static void test_moebius_strip_is_not_orientable(void **state)
 {
     (void)state;
-    meshd_mesh *m = moebius(5);
+    meshd_mesh *m = mesh_moebius(5);
     meshd_topology *t = facts(m);
     check_facts(t, (expect){.v = 10, .f = 10, .e = 20, .comps = 1, .loops = 1, .chi = 0,
                             .orientable = false, .genus_defined = false});
@@ -518,7 +401,7 @@ static void test_two_components_sum_genus_per_component(void **state)
     (void)state;
     /* torus (genus 1, closed) and a triangle (disk): chi = 1, b = 1, C = 2; the
      * one-component formula (2 - chi - b) / 2 would say 0 */
-    meshd_mesh *m = join(torus(6, 4), triangle(), 10);
+    meshd_mesh *m = mesh_join(mesh_torus_grid(6, 4, false), mesh_triangle(), 10);
     meshd_topology *t = facts(m);
     check_facts(t, (expect){.v = 27, .f = 49, .e = 75, .comps = 2, .loops = 1, .chi = 1,
                             .orientable = true, .genus_defined = true, .genus = 1});
@@ -532,7 +415,7 @@ static void test_two_components_sum_genus_per_component(void **state)
 static void test_two_disjoint_tetrahedra_are_two_components(void **state)
 {
     (void)state;
-    meshd_mesh *m = join(tetrahedron(), tetrahedron(), 3);
+    meshd_mesh *m = mesh_join(mesh_tetrahedron(), mesh_tetrahedron(), 3);
     meshd_topology *t = facts(m);
     check_facts(t, (expect){.v = 8, .f = 8, .e = 12, .comps = 2, .chi = 4, .orientable = true,
                             .genus_defined = true, .genus = 0});
@@ -589,7 +472,7 @@ static void test_empty_mesh_has_zero_facts(void **state)
 static void test_bad_index_is_an_input_error(void **state)
 {
     (void)state;
-    meshd_mesh *m = square();
+    meshd_mesh *m = mesh_square();
     m->faces[4] = 7;
     meshd_run run;
     meshd_run_init(&run);
@@ -606,7 +489,8 @@ static void test_bad_index_is_an_input_error(void **state)
 static void test_allocation_failures_return_nomem_and_leak_nothing(void **state)
 {
     (void)state;
-    meshd_mesh *ms[] = {join(torus(6, 4), triangle(), 10), three_on_edge(), moebius(5)};
+    meshd_mesh *ms[] = {mesh_join(mesh_torus_grid(6, 4, false), mesh_triangle(), 10),
+                        mesh_three_on_edge(), mesh_moebius(5)};
     for (size_t i = 0; i < sizeof ms / sizeof ms[0]; i++) {
         long n = 0;
         for (;; n++) {
@@ -631,7 +515,7 @@ static void test_allocation_failures_return_nomem_and_leak_nothing(void **state)
 static void test_cancel_flag_stops_with_canceled(void **state)
 {
     (void)state;
-    meshd_mesh *m = torus(6, 4);
+    meshd_mesh *m = mesh_torus_grid(6, 4, false);
     atomic_int cancel = 1;
     meshd_run run;
     meshd_run_init(&run);
@@ -644,7 +528,7 @@ static void test_cancel_flag_stops_with_canceled(void **state)
 static void test_passed_deadline_stops_with_timeout(void **state)
 {
     (void)state;
-    meshd_mesh *m = torus(6, 4);
+    meshd_mesh *m = mesh_torus_grid(6, 4, false);
     meshd_run run;
     meshd_run_init(&run);
     run.deadline = meshd_now() - 1;
@@ -672,7 +556,7 @@ static void record(void *user, double fraction, const char *stage)
 static void test_progress_stays_in_the_callers_stage_and_never_goes_back(void **state)
 {
     (void)state;
-    meshd_mesh *m = torus(100, 80);   /* 16,000 faces: several real polls per pass */
+    meshd_mesh *m = mesh_torus_grid(100, 80, false);   /* 16,000 faces: several real polls per pass */
     progress_log log = {0};
     meshd_run run;
     meshd_run_init(&run);
@@ -712,7 +596,7 @@ static void test_cancel_at_every_progress_report_frees_everything(void **state)
     (void)state;
     /* a torus and a disk, so that every pass, the boundary walk too, has work; the
      * cancel flag is raised from the n-th progress report, for every n until none is left */
-    meshd_mesh *m = join(torus(100, 80), disk_fan(8), 10);
+    meshd_mesh *m = mesh_join(mesh_torus_grid(100, 80, false), disk_fan(8), 10);
     size_t total_calls = 0;
     for (size_t at = 1;; at++) {
         cancel_after c = {0, at, 0};
@@ -746,16 +630,11 @@ typedef struct real {
 
 static void check_real(const real *r)
 {
-    const char *path = shared_mesh(r->file);
-    if (!path) {
+    meshd_mesh *m = read_shared_mesh(r->file);
+    if (!m) {
         skip();
         return;
     }
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    meshd_status st = meshd_obj_read_file(path, NULL, &m, &run);
-    if (st != MESHD_OK) fail_msg("%s: %s", r->file, run.message);
     meshd_topology *t = facts(m);
     check_facts(t, r->x);
     assert_int_equal(t->loop_start[t->boundary_loops], r->boundary_edges);

@@ -1,16 +1,26 @@
-/* Helpers shared by the unit tests (cmocka). */
+/* Fixtures shared by the unit tests (cmocka), in the manner of the PMP library's
+ * tests/helpers.h: small meshes built in code, the shared and tests/data meshes, and the
+ * checks several suites make. testutil.c is linked into every test binary.
+ *
+ * Builders fail the test (assert) instead of returning NULL; the caller frees what they
+ * return. Paths under tests/data are relative to the project root, where tests/run.sh and
+ * `make test-unit` run the binaries. */
 #ifndef MESHD_TESTUTIL_H
 #define MESHD_TESTUTIL_H
 
 #include <math.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <setjmp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <cmocka.h>
 
 #include "io/io.h"
+#include "mesh.h"
+#include "stats.h"
 
 /* cmocka's assert_float_equal compares as float: this one is for doubles, |a-b| <= tol. */
 #define assert_near(a, b, tol)                                                              \
@@ -21,33 +31,57 @@
                      #b, b_, t_, fabs(a_ - b_));                                             \
     } while (0)
 
-/* Path of a mesh in ../shared/meshes, or NULL (and a skip message) when it is absent. */
-static inline const char *shared_mesh(const char *name)
-{
-    static char path[512];
-    const char *dir = getenv("MESHD_SHARED_MESHES");
-    snprintf(path, sizeof path, "%s/%s", dir ? dir : "../shared/meshes", name);
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        print_message("skipping: %s not found (../shared/meshes is absent)\n", path);
-        return NULL;
-    }
-    fclose(f);
-    return path;
-}
+/* ---- meshes built in code ------------------------------------------------------------ */
 
+/* A mesh with nv positions (3 doubles each) and nf faces (3 indices each), copied. */
+meshd_mesh *mesh_of(size_t nv, const double *pos, size_t nf, const int32_t *faces);
+
+/* mesh_of over two static arrays, counting their elements. */
+#define MESH(pos, faces) \
+    mesh_of(sizeof(pos) / sizeof(double) / 3, pos, sizeof(faces) / sizeof(int32_t) / 3, faces)
+
+/* (0,0,0), (1,0,0), (0,1,0): one face. */
+meshd_mesh *mesh_triangle(void);
+/* The unit square in z = 0, two faces (0,1,2), (0,2,3). */
+meshd_mesh *mesh_square(void);
+/* The corner tetrahedron (origin and the three unit points), outward. */
+meshd_mesh *mesh_tetrahedron(void);
+/* The octahedron of the six unit points, outward (+-x, +-y, +-z in that order). */
+meshd_mesh *mesh_octahedron(void);
+/* Three triangles on the edge 0-1: a non-manifold edge. */
+meshd_mesh *mesh_three_on_edge(void);
+/* An nu x nv grid wrapped both ways on a torus (R = 2, r = 0.5), vertex i * nv + j, two
+ * triangles (a, b, c), (a, c, d) per cell. shuffle renames vertex k to (7 k) mod nu nv, so
+ * that neighbour rows are not built in order by accident (nu nv coprime with 7). */
+meshd_mesh *mesh_torus_grid(int nu, int nv, bool shuffle);
+/* Moebius strip of n quads: top t_i = i, bottom b_i = n + i, the last quad glued back
+ * with top and bottom swapped. */
+meshd_mesh *mesh_moebius(int n);
+/* a and b side by side as one mesh (b's indices shifted, b moved by dx); frees a and b. */
+meshd_mesh *mesh_join(meshd_mesh *a, meshd_mesh *b, double dx);
+/* The unit icosphere (meshd_shape_sphere) with radial noise of +-amp from seed. */
+meshd_mesh *mesh_noisy_sphere(unsigned subdivisions, double amp, uint64_t seed);
+
+/* ---- meshes from files --------------------------------------------------------------- */
+
+/* Path of a mesh in ../shared/meshes (MESHD_SHARED_MESHES overrides), or NULL (and a skip
+ * message) when it is absent. */
+const char *shared_mesh(const char *name);
 /* The mesh of that name in ../shared/meshes, read by its extension (OBJ, PLY, Draco), or
  * NULL (and a skip message) when it is absent; a mesh that does not read fails the test. */
-static inline meshd_mesh *read_shared_mesh(const char *name)
-{
-    const char *path = shared_mesh(name);
-    if (!path) return NULL;
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_mesh *m = NULL;
-    if (meshd_io_read_file(path, MESHD_FORMAT_UNKNOWN, NULL, &m, &run))
-        fail_msg("%s: %s", path, run.message);
-    return m;
-}
+meshd_mesh *read_shared_mesh(const char *name);
+/* The bytes of tests/data/<name>, NUL-terminated (*len without the NUL, len may be NULL);
+ * a missing file fails the test. Free with free(). */
+char *read_test_data(const char *name, size_t *len);
+
+/* ---- checks -------------------------------------------------------------------------- */
+
+/* The number of stat key, failing the test when there is none. */
+double stat_number(const meshd_stats *s, const char *key);
+/* Per-vertex flags of the vertices on an edge with one face; *count (may be NULL) gets
+ * how many. Free with free(). */
+bool *boundary_flags(const meshd_mesh *m, size_t *count);
+/* qsort comparator of doubles, ascending. */
+int cmp_double(const void *a, const void *b);
 
 #endif
