@@ -1,7 +1,7 @@
-"""Meshes made inline for the API tests (so most tests need no files) and tiny readers of
-what the daemon sends back.
+"""Meshes for the API tests, made inline or read from tests/data (so no test needs
+../shared), and tiny readers of what the daemon sends back.
 
-- OCTAHEDRON: closed, 6 vertices, 8 faces, 12 edges, chi 2.
+- OCTAHEDRON: tests/data/octahedron.obj; closed, 6 vertices, 8 faces, 12 edges, chi 2.
 - icosphere(level): closed genus 0, 10*4^level + 2 vertices.
 - grid(n): an open n x n square of quads split in two (a disk, one boundary loop).
 - fan(n): two cones over a wavy ring of n vertices. Every vertex is within two rings of an
@@ -11,24 +11,12 @@ what the daemon sends back.
 - ply_binary(vertices, faces): a binary little-endian PLY of the same.
 """
 import math
+import os
 import struct
 
-OCTAHEDRON = """# a closed octahedron, outward
-v 1 0 0
-v -1 0 0
-v 0 1 0
-v 0 -1 0
-v 0 0 1
-v 0 0 -1
-f 1 3 5
-f 3 2 5
-f 2 4 5
-f 4 1 5
-f 3 1 6
-f 2 3 6
-f 4 2 6
-f 1 4 6
-"""
+DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data")
+with open(os.path.join(DATA, "octahedron.obj"), encoding="ascii") as _f:
+    OCTAHEDRON = _f.read()
 
 OCTAHEDRON_V = [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]
 OCTAHEDRON_F = [(0, 2, 4), (2, 1, 4), (1, 3, 4), (3, 0, 4), (2, 0, 5), (1, 2, 5), (3, 1, 5),

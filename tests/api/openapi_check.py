@@ -99,21 +99,10 @@ KEYS = {
                    "headers", "securitySchemes", "links", "callbacks", "pathItems"},
 }
 
-OCTAHEDRON = """v 1 0 0
-v -1 0 0
-v 0 1 0
-v 0 -1 0
-v 0 0 1
-v 0 0 -1
-f 1 3 5
-f 3 2 5
-f 2 4 5
-f 4 1 5
-f 3 1 6
-f 2 3 6
-f 4 2 6
-f 1 4 6
-"""
+# the closed octahedron of tests/data (6 vertices, 8 faces)
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "octahedron.obj"),
+          encoding="ascii") as _f:
+    OCTAHEDRON = _f.read()
 
 
 def grid_obj(n=6):

@@ -16,22 +16,10 @@ MESHD = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 else "build/meshd")
 SHARED = os.environ.get("MESHD_SHARED_MESHES", os.path.join(os.getcwd(), "..", "shared", "meshes"))
 TMP = tempfile.mkdtemp(prefix="meshd-cli-")
 
-OCTAHEDRON = """# a closed octahedron, outward
-v 1 0 0
-v -1 0 0
-v 0 1 0
-v 0 -1 0
-v 0 0 1
-v 0 0 -1
-f 1 3 5
-f 3 2 5
-f 2 4 5
-f 4 1 5
-f 3 1 6
-f 2 3 6
-f 4 2 6
-f 1 4 6
-"""
+# the closed octahedron of tests/data (6 vertices, 8 faces)
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "octahedron.obj"),
+          encoding="ascii") as _f:
+    OCTAHEDRON = _f.read()
 
 
 class Skip(Exception):

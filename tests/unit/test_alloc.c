@@ -9,17 +9,14 @@
 #include "algo/curvature.h"
 #include "io/obj.h"
 
-static const char obj_text[] =
-    "# a square pyramid with a quad base and texture coordinates\n"
-    "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.5 1\n"
-    "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.5\n"
-    "f 4/4 3/3 2/2 1/1\nf 1/1 2/2 5/5\nf 2/2 3/3 5/5\nf 3/3 4/4 5/5\nf 4/4 1/1 5/5\n";
-
-static meshd_status read_and_curvature(meshd_curvature_method method, meshd_mesh **out,
+/* Reads the OBJ text (in memory: the file was read before counting) and computes its
+ * curvature. */
+static meshd_status read_and_curvature(const char *obj_text, size_t len,
+                                       meshd_curvature_method method, meshd_mesh **out,
                                        meshd_stats **stats_out, meshd_run *run)
 {
     meshd_mesh *in = NULL;
-    meshd_status st = meshd_obj_read(obj_text, strlen(obj_text), NULL, &in, run);
+    meshd_status st = meshd_obj_read(obj_text, len, NULL, &in, run);
     if (st) return st;
     meshd_stats *stats = meshd_stats_create(run);
     if (!stats) {
@@ -41,6 +38,9 @@ static meshd_status read_and_curvature(meshd_curvature_method method, meshd_mesh
 static void test_each_allocation_failure_is_reported_cleanly(void **state)
 {
     (void)state;
+    /* a square pyramid with a quad base and texture coordinates */
+    size_t len;
+    char *obj_text = read_test_data("pyramid_uv.obj", &len);
     for (int method = 0; method < 2; method++) {
         long n;
         for (n = 0; n < 10000; n++) {
@@ -49,7 +49,7 @@ static void test_each_allocation_failure_is_reported_cleanly(void **state)
             meshd_mesh *out = (meshd_mesh *)0x1;
             meshd_stats *stats = NULL;
             meshd_alloc_fail_at(n);
-            meshd_status st = read_and_curvature(method, &out, &stats, &run);
+            meshd_status st = read_and_curvature(obj_text, len, method, &out, &stats, &run);
             meshd_alloc_fail_at(-1);
             if (st == MESHD_OK) {
                 meshd_mesh_free(out);
@@ -65,6 +65,7 @@ static void test_each_allocation_failure_is_reported_cleanly(void **state)
         print_message("%s: %ld allocations, each failure reported\n", method ? "fit" : "cotan", n);
         assert_true(n > 10 && n < 10000);
     }
+    free(obj_text);
 }
 
 int main(void)

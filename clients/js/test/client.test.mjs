@@ -25,22 +25,8 @@ const HEX32 = /^[0-9a-f]{32}$/;
 const PROBLEMS = Object.fromEntries(JSON.parse(readFileSync(join(ROOT, 'proto', 'problems.json'), 'utf8'))
   .problems.map((p) => [p.slug, p.title]));
 
-const OCTAHEDRON = `# a closed octahedron, counter-clockwise from outside
-v 1 0 0
-v -1 0 0
-v 0 1 0
-v 0 -1 0
-v 0 0 1
-v 0 0 -1
-f 1 3 5
-f 3 2 5
-f 2 4 5
-f 4 1 5
-f 3 1 6
-f 2 3 6
-f 4 2 6
-f 1 4 6
-`;
+// the closed octahedron of tests/data (6 vertices, 8 faces)
+const OCTAHEDRON = readFileSync(join(ROOT, 'tests', 'data', 'octahedron.obj'), 'utf8');
 
 // smooth, taubin, 10000 λ/μ pairs on a 4608-vertex torus: ~10 s of work with progress
 // all along, so it is running (and cancelable) for as long as a test needs

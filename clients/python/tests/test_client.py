@@ -37,22 +37,10 @@ HEX32 = re.compile(r"^[0-9a-f]{32}$")
 for _v in ("http_proxy", "HTTP_PROXY", "all_proxy", "ALL_PROXY"):  # loopback only, no proxy
     os.environ.pop(_v, None)
 
-OCTAHEDRON = b"""# a closed octahedron, counter-clockwise from outside
-v 1 0 0
-v -1 0 0
-v 0 1 0
-v 0 -1 0
-v 0 0 1
-v 0 0 -1
-f 1 3 5
-f 3 2 5
-f 2 4 5
-f 4 1 5
-f 3 1 6
-f 2 3 6
-f 4 2 6
-f 1 4 6
-"""
+# the closed octahedron of tests/data (6 vertices, 8 faces), as bytes
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "tests", "data",
+                       "octahedron.obj"), "rb") as _f:
+    OCTAHEDRON = _f.read()
 
 # smooth, taubin, 10000 λ/μ pairs on a 4608-vertex torus: ~10 s of work, progress
 # reported all along, so it is running (and cancelable) for as long as a test needs
