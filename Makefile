@@ -38,7 +38,7 @@ BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB := $(BUILD)/libmeshd.a
 MESHD := $(BUILD)/meshd
 
-.PHONY: all deps test unit cli bench fuzz clean run web screenshot container-test
+.PHONY: all deps test test-unit unit cli bench fuzz clean run web screenshot container-test
 all: $(MESHD) $(LIB)
 
 deps:
@@ -96,8 +96,16 @@ container-test: $(MESHD) web
 test: $(UNIT_BIN) $(MESHD) web
 	@MESHD=$(MESHD) ./tests/run.sh $(UNIT_BIN)
 
-# The daemon in the foreground, logging to stderr; flags from MESHD_* or ARGS="--workers 4".
-run: $(MESHD)
+# The engine's unit tests only (the cmocka binaries, from the project root, where they find
+# tests/data): no daemon, no npm, no browser. One summary line as `make test` prints.
+# `make deps` installs only the build set here (nothing when it is there): no npm ci.
+test-unit: export MESHD_DEPS = build
+test-unit: $(UNIT_BIN)
+	@./tests/run.sh --unit-only $(UNIT_BIN)
+
+# The daemon in the foreground, logging to stderr; flags from MESHD_* or ARGS="--workers 4";
+# the web viewer it serves at / is built first.
+run: $(MESHD) web
 	$(MESHD) serve $(ARGS)
 
 bench: $(BENCH_BIN) $(MESHD)

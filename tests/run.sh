@@ -2,7 +2,14 @@
 # Run every unit test binary given as arguments, then the CLI, openapi, API and static-file
 # suites against $MESHD, then the web viewer's end-to-end test and the JS client's suite.
 # Prints each suite's output and one closing line "tests: N passed, N failed".
+# --unit-only (first argument): the unit test binaries alone (`make test-unit`).
+# Run from the project root: the unit tests read tests/data/ by that relative path.
 set -u
+unit_only=0
+if [ "${1:-}" = "--unit-only" ]; then
+    unit_only=1
+    shift
+fi
 passed=0
 failed=0
 log=$(mktemp)
@@ -30,6 +37,12 @@ for t in "$@"; do
         failed=$((failed + 1))
     fi
 done
+
+if [ "$unit_only" -eq 1 ]; then
+    echo "tests: $passed passed, $failed failed"
+    [ "$failed" -eq 0 ]
+    exit
+fi
 
 # the suites that talk to build/meshd: CLI, the openapi document, the API against a daemon
 for suite in "tests/cli/test_cli.py $MESHD" "tests/cli/test_draco.py $MESHD" "tests/api/schema.py" \
