@@ -111,38 +111,40 @@ static void check_both(const meshd_mesh *m)
 
 /* ---- adjacency ----------------------------------------------------------------------------- */
 
-static void test_adjacency_of_triangle_has_two_boundary_neighbours_each(void **state)
-{
-    (void)state;
-    meshd_mesh *m = mesh_triangle();
-    meshd_adjacency *a = meshd_adjacency_build(m, NULL);
-    assert_non_null(a);
-    static const uint32_t start[] = {0, 2, 4, 6};
-    static const int32_t nb[] = {1, 2, 0, 2, 0, 1};
-    for (int i = 0; i < 4; i++) assert_int_equal(a->start[i], start[i]);
-    for (int i = 0; i < 6; i++) {
-        assert_int_equal(a->neighbor[i], nb[i]);
-        assert_int_equal(a->faces[i], 1);
-    }
-    meshd_adjacency_free(a);
-    meshd_mesh_free(m);
-}
+/* The exact adjacency of a small mesh: rows (start), neighbours and face counts. One case
+ * per mesh, each run as its own test (the state is the case). */
+typedef struct adjacency_case {
+    const char *name;
+    meshd_mesh *(*mesh)(void);
+    size_t rows;                 /* vertex count: start has rows + 1 entries */
+    const uint32_t *start;
+    const int32_t *neighbor;
+    const uint16_t *faces;
+} adjacency_case;
 
-static void test_adjacency_of_square_counts_two_faces_on_the_diagonal(void **state)
+static const adjacency_case adjacency_cases[] = {
+    /* the triangle: each vertex has the other two, on one face each */
+    {"triangle", mesh_triangle, 3, (const uint32_t[]){0, 2, 4, 6},
+     (const int32_t[]){1, 2, 0, 2, 0, 1}, (const uint16_t[]){1, 1, 1, 1, 1, 1}},
+    /* the square: rows 0: 1 2 3 | 1: 0 2 | 2: 0 1 3 | 3: 0 2, the diagonal on two faces */
+    {"square", mesh_square, 4, (const uint32_t[]){0, 3, 5, 8, 10},
+     (const int32_t[]){1, 2, 3, 0, 2, 0, 1, 3, 0, 2},
+     (const uint16_t[]){1, 2, 1, 1, 1, 2, 1, 1, 1, 1}},
+};
+
+static void test_adjacency_of_small_mesh_is_exact(void **state)
 {
-    (void)state;
-    meshd_mesh *m = mesh_square();
+    const adjacency_case *c = *state;
+    meshd_mesh *m = c->mesh();
     meshd_adjacency *a = meshd_adjacency_build(m, NULL);
     assert_non_null(a);
-    /* rows: 0: 1 2 3 | 1: 0 2 | 2: 0 1 3 | 3: 0 2 */
-    static const uint32_t start[] = {0, 3, 5, 8, 10};
-    static const int32_t nb[] = {1, 2, 3, 0, 2, 0, 1, 3, 0, 2};
-    static const uint16_t fc[] = {1, 2, 1, 1, 1, 2, 1, 1, 1, 1};
-    for (int i = 0; i < 5; i++) assert_int_equal(a->start[i], start[i]);
-    for (int i = 0; i < 10; i++) {
-        assert_int_equal(a->neighbor[i], nb[i]);
-        assert_int_equal(a->faces[i], fc[i]);
-    }
+    for (size_t i = 0; i <= c->rows; i++)
+        if (a->start[i] != c->start[i])
+            fail_msg("%s: start[%zu] = %u, expected %u", c->name, i, a->start[i], c->start[i]);
+    for (uint32_t i = 0; i < c->start[c->rows]; i++)
+        if (a->neighbor[i] != c->neighbor[i] || a->faces[i] != c->faces[i])
+            fail_msg("%s: entry %u is neighbour %d on %u faces, expected %d on %u", c->name, i,
+                     a->neighbor[i], a->faces[i], c->neighbor[i], c->faces[i]);
     meshd_adjacency_free(a);
     meshd_mesh_free(m);
 }
@@ -326,8 +328,8 @@ static void test_halfedge_nonmanifold_edge_has_no_twins(void **state)
 static void test_adjacency_and_halfedge_agree_on_generated_meshes(void **state)
 {
     (void)state;
-    meshd_mesh *ms[] = {mesh_triangle(), mesh_square(), mesh_tetrahedron(), mesh_three_on_edge(), mesh_moebius(5),
-                        mesh_torus_grid(5, 6, true)};
+    meshd_mesh *ms[] = {mesh_triangle(), mesh_square(), mesh_tetrahedron(), mesh_three_on_edge(),
+                        mesh_moebius(5), mesh_torus_grid(5, 6, true)};
     for (size_t i = 0; i < sizeof ms / sizeof ms[0]; i++) {
         check_both(ms[i]);
         meshd_mesh_free(ms[i]);
@@ -485,8 +487,11 @@ static void test_vertex_corners_list_each_corner_under_its_vertex(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_adjacency_of_triangle_has_two_boundary_neighbours_each),
-        cmocka_unit_test(test_adjacency_of_square_counts_two_faces_on_the_diagonal),
+        /* the exact small-mesh cases under the names they had as two tests */
+        {"test_adjacency_of_triangle_has_two_boundary_neighbours_each",
+         test_adjacency_of_small_mesh_is_exact, NULL, NULL, (void *)&adjacency_cases[0]},
+        {"test_adjacency_of_square_counts_two_faces_on_the_diagonal",
+         test_adjacency_of_small_mesh_is_exact, NULL, NULL, (void *)&adjacency_cases[1]},
         cmocka_unit_test(test_adjacency_rows_are_sorted_and_symmetric_on_shuffled_torus),
         cmocka_unit_test(test_adjacency_counts_three_faces_on_nonmanifold_edge),
         cmocka_unit_test(test_adjacency_face_count_saturates_at_65535),

@@ -36,50 +36,48 @@ static meshd_mesh *smooth(const meshd_mesh *in, const meshd_smooth_params *p, me
     return out;
 }
 
-static void test_laplacian_smooths_and_shrinks_a_noisy_sphere(void **state)
-{
-    (void)state;
-    meshd_mesh *in = mesh_noisy_sphere(4, 0.02, 42);
-    double before = radius_spread(in, NULL);
-    for (int w = 0; w < 2; w++) {
-        meshd_smooth_params p;
-        meshd_smooth_params_init(&p);
-        p.method = MESHD_SMOOTH_LAPLACIAN;
-        p.weights = w;
-        p.iterations = 10;
-        meshd_stats *s;
-        meshd_mesh *out = smooth(in, &p, &s);
-        double mean, after = radius_spread(out, &mean);
-        print_message("laplacian %s: radius spread %.4f -> %.4f, volume %+.2f%%\n",
-                      w ? "cotan" : "uniform", before, after, 100 * stat_number(s, "volume_change_relative"));
-        assert_true(after < before / 4);
-        assert_true(stat_number(s, "volume_change_relative") < -0.01); /* it shrinks */
-        meshd_stats_free(s);
-        meshd_mesh_free(out);
-    }
-    meshd_mesh_free(in);
-}
+/* Ten explicit iterations on a noisy sphere, both weights: the noise falls by a factor,
+ * the volume changes within bounds (plain Laplacian shrinks, Taubin barely), and Taubin
+ * reports its mu. One case per method, run as its own test (the state is the case). */
+typedef struct explicit_case {
+    const char *name;
+    meshd_smooth_method method;
+    double spread_factor;   /* the radius spread falls below before / spread_factor */
+    double dv_lo, dv_hi;    /* volume_change_relative strictly between these */
+    double mu;              /* the stat "mu" reported, NAN: not checked */
+} explicit_case;
 
-static void test_taubin_smooths_without_shrinking(void **state)
+static const explicit_case explicit_cases[] = {
+    {"laplacian", MESHD_SMOOTH_LAPLACIAN, 4, -INFINITY, -0.01, NAN}, /* it shrinks */
+    /* within 2 % where plain Laplacian loses more */
+    {"taubin", MESHD_SMOOTH_TAUBIN, 2.5, -0.02, 0.02, 1.0 / (0.1 - 2.0)},
+};
+
+static void test_explicit_smoothing_of_a_noisy_sphere(void **state)
 {
-    (void)state;
+    const explicit_case *c = *state;
     meshd_mesh *in = mesh_noisy_sphere(4, 0.02, 42);
     double before = radius_spread(in, NULL);
     for (int w = 0; w < 2; w++) {
         meshd_smooth_params p;
         meshd_smooth_params_init(&p);
-        p.method = MESHD_SMOOTH_TAUBIN;
+        p.method = c->method;
         p.weights = w;
         p.iterations = 10;
         meshd_stats *s;
         meshd_mesh *out = smooth(in, &p, &s);
         double after = radius_spread(out, NULL);
         double dv = stat_number(s, "volume_change_relative");
-        print_message("taubin %s: radius spread %.4f -> %.4f, volume %+.3f%%, mu %.4f\n",
-                      w ? "cotan" : "uniform", before, after, 100 * dv, stat_number(s, "mu"));
-        assert_true(after < before / 2.5);
-        assert_true(fabs(dv) < 0.02); /* within 2 % where plain Laplacian loses more */
-        assert_near(stat_number(s, "mu"), 1.0 / (0.1 - 2.0), 1e-12);
+        const char *weights = w ? "cotan" : "uniform";
+        print_message("%s %s: radius spread %.4f -> %.4f, volume %+.3f%%\n", c->name, weights,
+                      before, after, 100 * dv);
+        if (!(after < before / c->spread_factor))
+            fail_msg("%s %s: radius spread %.4f -> %.4f, not below 1/%g of it", c->name,
+                     weights, before, after, c->spread_factor);
+        if (!(dv > c->dv_lo && dv < c->dv_hi))
+            fail_msg("%s %s: volume change %g outside (%g, %g)", c->name, weights, dv, c->dv_lo,
+                     c->dv_hi);
+        if (!isnan(c->mu)) assert_near(stat_number(s, "mu"), c->mu, 1e-12);
         meshd_stats_free(s);
         meshd_mesh_free(out);
     }
@@ -278,8 +276,11 @@ static void test_degenerate_triangles_give_finite_output(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_laplacian_smooths_and_shrinks_a_noisy_sphere),
-        cmocka_unit_test(test_taubin_smooths_without_shrinking),
+        /* the explicit cases under the names they had as two tests */
+        {"test_laplacian_smooths_and_shrinks_a_noisy_sphere", test_explicit_smoothing_of_a_noisy_sphere,
+         NULL, NULL, (void *)&explicit_cases[0]},
+        {"test_taubin_smooths_without_shrinking", test_explicit_smoothing_of_a_noisy_sphere, NULL,
+         NULL, (void *)&explicit_cases[1]},
         cmocka_unit_test(test_fixed_boundary_stays_and_noisy_plane_flattens),
         cmocka_unit_test(test_explicit_steps_blow_up_where_the_implicit_step_is_stable),
         cmocka_unit_test(test_explicit_cotan_is_stable_on_small_triangles),

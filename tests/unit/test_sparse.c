@@ -476,10 +476,10 @@ static void test_cholesky_not_positive_definite_is_solver_error(void **state)
 
 /* A tall (3n x n) sparse matrix of full column rank with mixed row weights:
  * rows 0..n-1 a weighted identity, n..2n-1 forward differences, 2n..3n-1 a skew stencil. */
-static meshd_sparse *tall(size_t n)
+static meshd_triplets *tall_triplets(size_t n, meshd_run *run)
 {
-    meshd_triplets *t = meshd_triplets_create(3 * n, n, 6 * n, NULL);
-    assert_non_null(t);
+    meshd_triplets *t = meshd_triplets_create(3 * n, n, 6 * n, run);
+    if (!t) return NULL;
     for (size_t i = 0; i < n; i++) {
         meshd_triplets_add(t, i, i, 0.5 + (double)(i % 7));
         meshd_triplets_add(t, n + i, i, -1.0);
@@ -487,6 +487,13 @@ static meshd_sparse *tall(size_t n)
         meshd_triplets_add(t, 2 * n + i, (i * 5) % n, 2.0);
         meshd_triplets_add(t, 2 * n + i, (i * 5 + 3) % n, -0.75);
     }
+    return t;
+}
+
+static meshd_sparse *tall(size_t n)
+{
+    meshd_triplets *t = tall_triplets(n, NULL);
+    assert_non_null(t);
     meshd_sparse *a = NULL;
     assert_int_equal(meshd_sparse_from_triplets(t, &a, NULL), MESHD_OK);
     meshd_triplets_free(t);
@@ -582,18 +589,26 @@ static void test_lsq_rank_deficient_or_underdetermined_is_solver_error(void **st
 /* ---- LU -------------------------------------------------------------------------- */
 
 /* Convection-diffusion-like unsymmetric matrix: 4 on the diagonal, -1.5 left, -0.5 right,
- * -1 and 0.25 at distance 7 (nonzero pattern also unsymmetric). */
-static meshd_sparse *unsym(size_t n)
+ * -1 at distance 7 below; with far_upper also 0.25 at distance 7 above on every third row
+ * (the nonzero pattern then unsymmetric too). */
+static meshd_triplets *unsym_triplets(size_t n, bool far_upper, meshd_run *run)
 {
-    meshd_triplets *t = meshd_triplets_create(n, n, 5 * n, NULL);
-    assert_non_null(t);
+    meshd_triplets *t = meshd_triplets_create(n, n, (far_upper ? 5 : 4) * n, run);
+    if (!t) return NULL;
     for (size_t i = 0; i < n; i++) {
         meshd_triplets_add(t, i, i, 4.0);
         if (i > 0) meshd_triplets_add(t, i, i - 1, -1.5);
         if (i + 1 < n) meshd_triplets_add(t, i, i + 1, -0.5);
         if (i >= 7) meshd_triplets_add(t, i, i - 7, -1.0);
-        if (i % 3 == 0 && i + 7 < n) meshd_triplets_add(t, i, i + 7, 0.25);
+        if (far_upper && i % 3 == 0 && i + 7 < n) meshd_triplets_add(t, i, i + 7, 0.25);
     }
+    return t;
+}
+
+static meshd_sparse *unsym(size_t n)
+{
+    meshd_triplets *t = unsym_triplets(n, true, NULL);
+    assert_non_null(t);
     meshd_sparse *a = NULL;
     assert_int_equal(meshd_sparse_from_triplets(t, &a, NULL), MESHD_OK);
     meshd_triplets_free(t);
@@ -766,11 +781,22 @@ static void test_canceled_run_returns_canceled_everywhere(void **state)
 
 /* ---- allocation failures --------------------------------------------------------- */
 
-/* One complete use of the module; every allocation it makes can be the one that fails. */
-typedef meshd_status (*scenario_fn)(meshd_run *run);
+/* One complete use of the module; every allocation it makes can be the one that fails.
+ * The solve scenarios factor the matrix built by `matrix` (n unknowns) with `solver` and
+ * solve for three known columns to within tol. */
+enum { SOLVE_LU, SOLVE_LSQ_QR, SOLVE_LSQ_NORMAL };
+typedef struct scenario {
+    const char *name;
+    meshd_status (*run)(meshd_run *run, const struct scenario *sc);
+    meshd_triplets *(*matrix)(size_t n, meshd_run *run);
+    size_t n;
+    int solver;
+    double tol;
+} scenario;
 
-static meshd_status scenario_cholesky(meshd_run *run)
+static meshd_status scenario_cholesky(meshd_run *run, const scenario *sc)
 {
+    (void)sc;
     /* 80 x 80 grid: big enough for CHOLMOD's supernodal path (and so BLAS/LAPACK) */
     const size_t g = 80, n = g * g;
     meshd_status st = MESHD_OK;
@@ -805,8 +831,9 @@ done:
     return st;
 }
 
-static meshd_status scenario_matrix_ops(meshd_run *run)
+static meshd_status scenario_matrix_ops(meshd_run *run, const scenario *sc)
 {
+    (void)sc;
     meshd_status st = MESHD_OK;
     meshd_triplets *t = NULL;
     meshd_sparse *a = NULL, *at = NULL, *ata = NULL, *sum = NULL, *s = NULL;
@@ -833,24 +860,28 @@ done:
     return st;
 }
 
-static meshd_status scenario_lsq(meshd_run *run, meshd_lsq_method method)
+static meshd_triplets *band_triplets(size_t n, meshd_run *run)
 {
-    const size_t n = 150, m = 3 * n;
+    return unsym_triplets(n, false, run);
+}
+
+static meshd_status scenario_solve(meshd_run *run, const scenario *sc)
+{
+    const size_t n = sc->n;
     meshd_status st = MESHD_OK;
     meshd_triplets *t = NULL;
     meshd_sparse *a = NULL;
     meshd_lsq *ls = NULL;
+    meshd_lu *lu = NULL;
     double *b = NULL, *x = NULL, *y = NULL;
-    if (!(t = meshd_triplets_create(m, n, 6 * n, run))) return run->status;
-    for (size_t i = 0; i < n; i++) {
-        meshd_triplets_add(t, i, i, 0.5 + (double)(i % 7));
-        meshd_triplets_add(t, n + i, i, -1.0);
-        meshd_triplets_add(t, n + i, (i + 1) % n, 1.0);
-        meshd_triplets_add(t, 2 * n + i, (i * 5) % n, 2.0);
-        meshd_triplets_add(t, 2 * n + i, (i * 5 + 3) % n, -0.75);
-    }
+    if (!(t = sc->matrix(n, run))) return run->status;
     if ((st = meshd_sparse_from_triplets(t, &a, run))) goto done;
-    if ((st = meshd_lsq_factor(a, method, &ls, run))) goto done;
+    const size_t m = meshd_sparse_nrow(a);
+    if (sc->solver == SOLVE_LU)
+        st = meshd_lu_factor(a, &lu, run);
+    else
+        st = meshd_lsq_factor(a, sc->solver == SOLVE_LSQ_QR ? MESHD_LSQ_QR : MESHD_LSQ_NORMAL, &ls, run);
+    if (st) goto done;
     b = meshd_malloc(3 * m * sizeof *b);
     x = meshd_malloc(3 * n * sizeof *x);
     y = meshd_malloc(3 * n * sizeof *y);
@@ -860,76 +891,39 @@ static meshd_status scenario_lsq(meshd_run *run, meshd_lsq_method method)
     }
     known_solution(n, x);
     if ((st = meshd_sparse_multiply(a, false, x, 3, b, run))) goto done;
-    if ((st = meshd_lsq_solve(ls, b, 3, y, run))) goto done;
-    assert_near(max_abs_diff(x, y, 3 * n), 0, 1e-10);
+    if ((st = lu ? meshd_lu_solve(lu, b, 3, y, run) : meshd_lsq_solve(ls, b, 3, y, run))) goto done;
+    if (!(max_abs_diff(x, y, 3 * n) <= sc->tol))
+        fail_msg("%s: solution off by %.3g (tolerance %.3g)", sc->name, max_abs_diff(x, y, 3 * n), sc->tol);
 done:
     meshd_free(b);
     meshd_free(x);
     meshd_free(y);
     meshd_lsq_free(ls);
-    meshd_sparse_free(a);
-    meshd_triplets_free(t);
-    return st;
-}
-
-static meshd_status scenario_lsq_qr(meshd_run *run)
-{
-    return scenario_lsq(run, MESHD_LSQ_QR);
-}
-
-static meshd_status scenario_lsq_normal(meshd_run *run)
-{
-    return scenario_lsq(run, MESHD_LSQ_NORMAL);
-}
-
-static meshd_status scenario_lu(meshd_run *run)
-{
-    const size_t n = 300;
-    meshd_status st = MESHD_OK;
-    meshd_triplets *t = NULL;
-    meshd_sparse *a = NULL;
-    meshd_lu *lu = NULL;
-    double *b = NULL, *x = NULL, *y = NULL;
-    if (!(t = meshd_triplets_create(n, n, 4 * n, run))) return run->status;
-    for (size_t i = 0; i < n; i++) {
-        meshd_triplets_add(t, i, i, 4.0);
-        if (i > 0) meshd_triplets_add(t, i, i - 1, -1.5);
-        if (i + 1 < n) meshd_triplets_add(t, i, i + 1, -0.5);
-        if (i >= 7) meshd_triplets_add(t, i, i - 7, -1.0);
-    }
-    if ((st = meshd_sparse_from_triplets(t, &a, run))) goto done;
-    if ((st = meshd_lu_factor(a, &lu, run))) goto done;
-    b = meshd_malloc(3 * n * sizeof *b);
-    x = meshd_malloc(3 * n * sizeof *x);
-    y = meshd_malloc(3 * n * sizeof *y);
-    if (!b || !x || !y) {
-        st = meshd_fail(run, MESHD_E_NOMEM, "test buffers");
-        goto done;
-    }
-    known_solution(n, x);
-    if ((st = meshd_sparse_multiply(a, false, x, 3, b, run))) goto done;
-    if ((st = meshd_lu_solve(lu, b, 3, y, run))) goto done;
-    assert_near(max_abs_diff(x, y, 3 * n), 0, 1e-12);
-done:
-    meshd_free(b);
-    meshd_free(x);
-    meshd_free(y);
     meshd_lu_free(lu);
     meshd_sparse_free(a);
     meshd_triplets_free(t);
     return st;
 }
 
+static const scenario scenarios[] = {
+    {"matrix ops", scenario_matrix_ops, NULL, 0, 0, 0},
+    {"cholesky", scenario_cholesky, NULL, 0, 0, 0},
+    {"lsq qr", scenario_solve, tall_triplets, 150, SOLVE_LSQ_QR, 1e-10},
+    {"lsq normal", scenario_solve, tall_triplets, 150, SOLVE_LSQ_NORMAL, 1e-10},
+    {"lu", scenario_solve, band_triplets, 300, SOLVE_LU, 1e-12},
+};
+
 /* Fail allocation 0, 1, 2, ... of the scenario until it succeeds: every failure must be
  * MESHD_E_NOMEM with a message (LeakSanitizer in the SAN build checks nothing leaks). */
-static void fail_each_allocation(const char *name, scenario_fn scenario)
+static void fail_each_allocation(const scenario *sc)
 {
+    const char *name = sc->name;
     long n = 0, inside = 0;
     for (;; n++) {
         meshd_run run;
         meshd_run_init(&run);
         meshd_alloc_fail_at(n);
-        meshd_status st = scenario(&run);
+        meshd_status st = sc->run(&run, sc);
         long attempts = meshd_alloc_count();
         meshd_alloc_fail_at(-1);
         if (st == MESHD_OK) {
@@ -948,18 +942,15 @@ static void fail_each_allocation(const char *name, scenario_fn scenario)
     }
     print_message("%s: %ld allocations (%ld inside SuiteSparse), each failure reported as "
                   "out of memory\n", name, n, inside);
-    assert_true(n > 5);
-    assert_true(inside > 0);
+    if (!(n > 5)) fail_msg("%s: only %ld allocations", name, n);
+    if (!(inside > 0)) fail_msg("%s: no allocation inside SuiteSparse", name);
 }
 
 static void test_allocation_failures_are_nomem_and_leak_nothing(void **state)
 {
     (void)state;
-    fail_each_allocation("matrix ops", scenario_matrix_ops);
-    fail_each_allocation("cholesky", scenario_cholesky);
-    fail_each_allocation("lsq qr", scenario_lsq_qr);
-    fail_each_allocation("lsq normal", scenario_lsq_normal);
-    fail_each_allocation("lu", scenario_lu);
+    for (size_t i = 0; i < sizeof scenarios / sizeof scenarios[0]; i++)
+        fail_each_allocation(&scenarios[i]);
 }
 
 /* ---- threads --------------------------------------------------------------------- */
