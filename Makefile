@@ -31,12 +31,14 @@ SERVER_SRC := $(wildcard server/*.c)
 SERVER_OBJ := $(SERVER_SRC:%.c=$(BUILD)/%.o)
 UNIT_SRC := $(wildcard tests/unit/test_*.c)
 UNIT_BIN := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
+# the fixtures every unit test binary links (tests/unit/testutil.h)
+UNIT_UTIL := $(BUILD)/tests/unit/testutil.o
 BENCH_SRC := $(wildcard bench/*.c)
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB := $(BUILD)/libmeshd.a
 MESHD := $(BUILD)/meshd
 
-.PHONY: all deps test unit cli bench fuzz clean run web screenshot container-test
+.PHONY: all deps test test-unit unit cli bench fuzz clean run web screenshot container-test
 all: $(MESHD) $(LIB)
 
 deps:
@@ -87,9 +89,9 @@ $(BUILD)/server/%.o: CPPFLAGS += -I$(BUILD)/gen
 $(MESHD): $(SERVER_OBJ) $(LIB)
 	$(CXX) $(LDFLAGS) -o $@ $(SERVER_OBJ) $(LIB) $(ENGINE_LIBS) $(SERVER_LIBS)
 
-$(BUILD)/tests/%: $(BUILD)/tests/unit/%.o $(LIB)
+$(BUILD)/tests/%: $(BUILD)/tests/unit/%.o $(UNIT_UTIL) $(LIB)
 	@mkdir -p $(dir $@)
-	$(CXX) $(LDFLAGS) -o $@ $< $(LIB) $(ENGINE_LIBS) -lcmocka
+	$(CXX) $(LDFLAGS) -o $@ $< $(UNIT_UTIL) $(LIB) $(ENGINE_LIBS) -lcmocka
 
 $(BUILD)/bench/%: $(BUILD)/bench/%.o $(LIB)
 	@mkdir -p $(dir $@)
@@ -115,8 +117,16 @@ container-test: $(MESHD) web
 test: $(UNIT_BIN) $(MESHD) web
 	@MESHD=$(MESHD) ./tests/run.sh $(UNIT_BIN)
 
-# The daemon in the foreground, logging to stderr; flags from MESHD_* or ARGS="--workers 4".
-run: $(MESHD)
+# The engine's unit tests only (the cmocka binaries, from the project root, where they find
+# tests/data): no daemon, no npm, no browser. One summary line as `make test` prints.
+# `make deps` installs only the build set here (nothing when it is there): no npm ci.
+test-unit: export MESHD_DEPS = build
+test-unit: $(UNIT_BIN)
+	@./tests/run.sh --unit-only $(UNIT_BIN)
+
+# The daemon in the foreground, logging to stderr; flags from MESHD_* or ARGS="--workers 4";
+# the web viewer it serves at / is built first.
+run: $(MESHD) web
 	$(MESHD) serve $(ARGS)
 
 bench: $(BENCH_BIN) $(MESHD)
@@ -150,5 +160,6 @@ fuzz: $(FUZZ_BIN)
 clean:
 	rm -rf build build-san build-fuzz
 
--include $(ENGINE_OBJ:.o=.d) $(SERVER_OBJ:.o=.d) $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/unit/%.d)
+-include $(ENGINE_OBJ:.o=.d) $(SERVER_OBJ:.o=.d) $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/unit/%.d) \
+  $(UNIT_UTIL:.o=.d)
 .SECONDARY:

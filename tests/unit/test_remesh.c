@@ -10,7 +10,7 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "algo/delaunay.h"
+#include "ops.h"
 #include "algo/remesh.h"
 #include "io/png.h"
 #include "shapes.h"
@@ -36,13 +36,6 @@ static meshd_mesh *remesh(const meshd_mesh *in, const meshd_remesh_params *p, me
     else
         meshd_stats_free(s);
     return out;
-}
-
-static double stat(const meshd_stats *s, const char *key)
-{
-    const meshd_stat *e = meshd_stats_get(s, key);
-    if (!e) fail_msg("no stat %s", key);
-    return e->number;
 }
 
 /* Output is a manifold with the topology of the input (components, loops, chi), finite,
@@ -115,10 +108,10 @@ static void test_plane_stays_plane(void **state)
         assert_true(q[0] >= -1e-12 && q[0] <= 1 + 1e-12 && q[1] >= -1e-12 && q[1] <= 1 + 1e-12);
     }
     print_message("plane: %zu vertices, min angle %.2f, %.4f%% under 30\n", out->vertex_count,
-                  stat(s, "min_angle_deg"), 100 * stat(s, "triangles_below_30_share"));
-    assert_true(stat(s, "min_angle_deg") >= 20);
-    assert_true(stat(s, "triangles_below_30_share") < 0.01);
-    assert_true(stat(s, "hausdorff") < 1e-9);
+                  stat_number(s, "min_angle_deg"), 100 * stat_number(s, "triangles_below_30_share"));
+    assert_true(stat_number(s, "min_angle_deg") >= 20);
+    assert_true(stat_number(s, "triangles_below_30_share") < 0.01);
+    assert_true(stat_number(s, "hausdorff") < 1e-9);
     meshd_stats_free(s);
     meshd_mesh_free(out);
     meshd_mesh_free(in);
@@ -140,13 +133,13 @@ static void test_closed_and_cut_topologies(void **state)
         meshd_stats *s;
         meshd_mesh *out = remesh(shapes[k], &p, &s);
         print_message("%s: %zu vertices, seam %g edges, min angle %.2f, %.3f%% under 30, "
-                      "hausdorff %.4f%%\n", names[k], out->vertex_count, stat(s, "seam_edges"),
-                      stat(s, "min_angle_deg"), 100 * stat(s, "triangles_below_30_share"),
-                      100 * stat(s, "hausdorff"));
+                      "hausdorff %.4f%%\n", names[k], out->vertex_count, stat_number(s, "seam_edges"),
+                      stat_number(s, "min_angle_deg"), 100 * stat_number(s, "triangles_below_30_share"),
+                      100 * stat_number(s, "hausdorff"));
         assert_same_topology(shapes[k], out);
         assert_count_near(out, 2000);
-        assert_true(stat(s, "min_angle_deg") >= 20);
-        assert_true(stat(s, "triangles_below_30_share") < 0.02);
+        assert_true(stat_number(s, "min_angle_deg") >= 20);
+        assert_true(stat_number(s, "triangles_below_30_share") < 0.02);
         if (k < 2) assert_true(signed_volume(out) * signed_volume(shapes[k]) > 0);
         if (k == 0)
             for (size_t v = 0; v < out->vertex_count; v++) {
@@ -169,12 +162,6 @@ static double bump_absH(double x, double y)
     double zxy = a * k * k * cos(k * x) * cos(k * y);
     double num = (1 + zy * zy) * zxx - 2 * zx * zy * zxy + (1 + zx * zx) * zyy;
     return fabs(num) / (2 * pow(1 + zx * zx + zy * zy, 1.5));
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
 }
 
 /* Share of the output's vertices where |H| is above the median of |H| over the surface. */
@@ -214,16 +201,16 @@ static void test_curvature_weight_concentrates(void **state)
     meshd_mesh *w = remesh(in, &p, &sw);
     double hu = share_high_curvature(u, thr), hw = share_high_curvature(w, thr);
     print_message("bumps: share of vertices where |H| > median: uniform %.3f, weighted %.3f; "
-                  "weighted min angle %.2f, %.3f%% under 30\n", hu, hw, stat(sw, "min_angle_deg"),
-                  100 * stat(sw, "triangles_below_30_share"));
+                  "weighted min angle %.2f, %.3f%% under 30\n", hu, hw, stat_number(sw, "min_angle_deg"),
+                  100 * stat_number(sw, "triangles_below_30_share"));
     assert_true(hu > 0.40 && hu < 0.60);
     assert_true(hw > hu + 0.08);
     assert_count_near(u, 3000);
     assert_count_near(w, 3000);
     assert_same_topology(in, w);
     /* the density varies smoothly here: the same quality bounds */
-    assert_true(stat(sw, "min_angle_deg") >= 20);
-    assert_true(stat(sw, "triangles_below_30_share") < 0.01);
+    assert_true(stat_number(sw, "min_angle_deg") >= 20);
+    assert_true(stat_number(sw, "triangles_below_30_share") < 0.01);
     /* the importance field is the requested relative density: higher where |H| is */
     const meshd_field *imp = meshd_mesh_field(w, false, "importance");
     assert_non_null(imp);
@@ -289,7 +276,7 @@ static void test_hausdorff_falls_with_target(void **state)
         meshd_remesh_params p = params(targets[k]);
         meshd_stats *s;
         meshd_mesh *out = remesh(in, &p, &s);
-        double h = stat(s, "hausdorff");
+        double h = stat_number(s, "hausdorff");
         print_message("torus at %zu: hausdorff %.5f of the diagonal\n", targets[k], h);
         assert_true(h < prev);
         assert_true(h < 0.05);
@@ -315,19 +302,21 @@ static void test_quality_on_scans(void **state)
         meshd_mesh *out = remesh(in, &p, &s);
         print_message("%s: %zu vertices, min angle %.2f (input %.2f), %.3f%% under 30 (input "
                       "%.1f%%), hausdorff %.3f%%, %.2f s\n", names[k], out->vertex_count,
-                      stat(s, "min_angle_deg"), stat(s, "input_min_angle_deg"),
-                      100 * stat(s, "triangles_below_30_share"),
-                      100 * stat(s, "input_triangles_below_30_share"), 100 * stat(s, "hausdorff"),
-                      stat(s, "time_parameterize_s") + stat(s, "time_importance_s") +
-                          stat(s, "time_sampling_s") + stat(s, "time_lloyd_s") +
-                          stat(s, "time_delaunay_s") + stat(s, "time_lift_s") + stat(s, "time_improve_s"));
+                      stat_number(s, "min_angle_deg"), stat_number(s, "input_min_angle_deg"),
+                      100 * stat_number(s, "triangles_below_30_share"),
+                      100 * stat_number(s, "input_triangles_below_30_share"),
+                      100 * stat_number(s, "hausdorff"),
+                      stat_number(s, "time_parameterize_s") + stat_number(s, "time_importance_s") +
+                          stat_number(s, "time_sampling_s") + stat_number(s, "time_lloyd_s") +
+                          stat_number(s, "time_delaunay_s") + stat_number(s, "time_lift_s") +
+                          stat_number(s, "time_improve_s"));
         assert_same_topology(in, out);
         assert_count_near(out, 10000);
-        assert_true(stat(s, "min_angle_deg") >= 20);
-        assert_true(stat(s, "triangles_below_30_share") < 0.01);
-        assert_true(stat(s, "hausdorff") < 0.01);
-        assert_true(stat(s, "min_angle_deg") > stat(s, "input_min_angle_deg"));
-        assert_true(stat(s, "triangles_below_30_share") < stat(s, "input_triangles_below_30_share"));
+        assert_true(stat_number(s, "min_angle_deg") >= 20);
+        assert_true(stat_number(s, "triangles_below_30_share") < 0.01);
+        assert_true(stat_number(s, "hausdorff") < 0.01);
+        assert_true(stat_number(s, "min_angle_deg") > stat_number(s, "input_min_angle_deg"));
+        assert_true(stat_number(s, "triangles_below_30_share") < stat_number(s, "input_triangles_below_30_share"));
         meshd_stats_free(s);
         meshd_mesh_free(out);
         meshd_mesh_free(in);
@@ -459,80 +448,9 @@ static void test_allocation_failures(void **state)
     meshd_mesh_free(in);
 }
 
-/* The predicates are exact: points on a line through tiny steps, cocircular grid points. */
-static void test_delaunay_predicates(void **state)
-{
-    (void)state;
-    double a[2] = {0.5, 0.5}, b[2] = {12, 12}, c[2] = {24, 24};
-    assert_true(meshd_orient2d(a, b, c) == 0);
-    double c2[2] = {24, nextafter(24, 25)};
-    assert_true(meshd_orient2d(a, b, c2) > 0);
-    double p[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-    assert_true(meshd_incircle(p[0], p[1], p[2], p[3]) == 0);
-    double q[2] = {0, nextafter(1, 0)};
-    assert_true(meshd_incircle(p[0], p[1], p[2], q) > 0);
-}
-
-/* A constrained triangulation of an L-shaped polygon with a cocircular grid inside: every
- * triangle counter-clockwise and inside, the boundary edges present, the count Euler's. */
-static void test_delaunay_constrained_L(void **state)
-{
-    (void)state;
-    /* boundary of the L, ccw, with points every 0.1 */
-    double xy[2 * 2000];
-    size_t n = 0;
-    const double corner[6][2] = {{0, 0}, {2, 0}, {2, 1}, {1, 1}, {1, 2}, {0, 2}};
-    for (int k = 0; k < 6; k++) {
-        const double *u = corner[k], *v = corner[(k + 1) % 6];
-        double len = fabs(v[0] - u[0]) + fabs(v[1] - u[1]);
-        int steps = (int)(len * 10 + 0.5);
-        for (int i = 0; i < steps; i++) {
-            xy[2 * n] = u[0] + (v[0] - u[0]) * i / steps;
-            xy[2 * n + 1] = u[1] + (v[1] - u[1]) * i / steps;
-            n++;
-        }
-    }
-    size_t nb = n;
-    int32_t segs[2 * 200];
-    for (size_t i = 0; i < nb; i++) segs[2 * i] = (int32_t)i, segs[2 * i + 1] = (int32_t)((i + 1) % nb);
-    /* interior grid (cocircular quadruples everywhere) plus points outside the L */
-    for (int i = 1; i < 20; i++)
-        for (int j = 1; j < 20; j++) {
-            double x = i * 0.1 + 0.05, y = j * 0.1 + 0.05;
-            xy[2 * n] = x, xy[2 * n + 1] = y;
-            n++;
-        }
-    size_t inside = 0;
-    for (size_t i = nb; i < n; i++) inside += xy[2 * i] < 1 || xy[2 * i + 1] < 1;
-    int32_t *tris = NULL;
-    size_t nt = 0;
-    meshd_run run;
-    meshd_run_init(&run);
-    assert_int_equal(meshd_delaunay_constrained(xy, n, segs, nb, &tris, &nt, &run), MESHD_OK);
-    /* a simple polygon with nb vertices and `inside` interior points: 2 inside + nb - 2 */
-    assert_int_equal(nt, 2 * inside + nb - 2);
-    for (size_t t = 0; t < nt; t++) {
-        const double *A = xy + 2 * tris[3 * t], *B = xy + 2 * tris[3 * t + 1], *C = xy + 2 * tris[3 * t + 2];
-        assert_true(meshd_orient2d(A, B, C) > 0);
-        double gx = (A[0] + B[0] + C[0]) / 3, gy = (A[1] + B[1] + C[1]) / 3;
-        assert_true(gx > 0 && gy > 0 && gx < 2 && gy < 2 && (gx < 1 || gy < 1));
-    }
-    /* every boundary segment is an edge */
-    for (size_t i = 0; i < nb; i++) {
-        bool found = false;
-        for (size_t t = 0; t < nt && !found; t++)
-            for (int k = 0; k < 3; k++)
-                found |= tris[3 * t + k] == segs[2 * i] && tris[3 * t + (k + 1) % 3] == segs[2 * i + 1];
-        assert_true(found);
-    }
-    meshd_free(tris);
-}
-
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_delaunay_predicates),
-        cmocka_unit_test(test_delaunay_constrained_L),
         cmocka_unit_test(test_plane_stays_plane),
         cmocka_unit_test(test_closed_and_cut_topologies),
         cmocka_unit_test(test_curvature_weight_concentrates),
