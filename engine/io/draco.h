@@ -48,8 +48,8 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "io/number.h"
 #include "mesh.h"
-#include "io/obj.h"
 #include "run.h"
 
 #define MESHD_DRACO_QP_DEFAULT 14

@@ -6,6 +6,7 @@
 
 #include "alloc.h"
 #include "io/json_io.h"
+#include "io/obj.h"
 #include "io/ply.h"
 
 static const struct {

@@ -7,8 +7,8 @@
 #include <stdio.h>
 
 #include "io/draco.h"
+#include "io/number.h"
 #include "mesh.h"
-#include "io/obj.h"
 #include "run.h"
 #include "stats.h"
 

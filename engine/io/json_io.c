@@ -1,6 +1,6 @@
 /* json_io: the JSON mesh form (see json_io.h).
  *
- * Written through an own buffer (32 KiB for a mesh), numbers with the OBJ writer's
+ * Written through an own buffer (32 KiB for a mesh), numbers with number.c's
  * shortest round-trip formatter, strings escaped per RFC 8259 with invalid UTF-8 replaced
  * by U+FFFD so the output is always valid JSON. */
 #include "io/json_io.h"
@@ -12,7 +12,7 @@
 #include <string.h>
 
 #include "alloc.h"
-#include "io/obj.h"
+#include "io/number.h"
 
 #define MESH_BUF ((size_t)1 << 15)
 
@@ -66,7 +66,7 @@ static void ob_number(outbuf *o, double x)
         ob_bytes(o, "null", 4);
         return;
     }
-    o->n += meshd_obj_format_number(ob_room(o, MESHD_NUMBER_BUF), x);
+    o->n += meshd_number_format(ob_room(o, MESHD_NUMBER_BUF), x);
 }
 
 static void ob_int(outbuf *o, int64_t v)

@@ -6,7 +6,7 @@
  * ([flat uv], texcoord_count pairs) and "face_texcoords" ([flat], 3 per face, indices into
  * texcoords) follow "faces"; when it has face fields, "face_fields" (same form, dims x
  * face_count numbers) follows "fields". Fields are in insertion order.
- * Numbers are printed with the shortest form that round-trips (meshd_obj_format_number);
+ * Numbers are printed with the shortest form that round-trips (meshd_number_format);
  * non-finite numbers are printed as null. Strings are escaped per RFC 8259; invalid UTF-8
  * bytes become U+FFFD, so the output is always valid JSON. */
 #ifndef MESHD_JSON_IO_H

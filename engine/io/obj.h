@@ -7,20 +7,16 @@
  * faces that repeat a vertex are dropped (counted in dropped_faces). `vt` are kept per
  * face corner when every face gives them. Every error names its line: bad numbers, NaN or
  * inf coordinates, index 0 or out of range, too few corners, binary data, limits.
- * Numbers are parsed by a locale-free parser in large blocks (the upload path). */
+ * Read in large blocks (the upload path); numbers by number.h's locale-free parser. */
 #ifndef MESHD_OBJ_H
 #define MESHD_OBJ_H
 
 #include <stddef.h>
 #include <stdio.h>
 
+#include "io/number.h"
 #include "mesh.h"
 #include "run.h"
-
-typedef struct meshd_read_limits {
-    size_t max_vertices;   /* 0: no limit; over it -> MESHD_E_LIMIT naming the line */
-    size_t max_faces;      /* 0: no limit (counted after triangulation) */
-} meshd_read_limits;
 
 /* Parse OBJ text from memory, in place (need not be NUL-terminated; data may be NULL when
  * size is 0; only the last, unterminated line is copied).
@@ -53,7 +49,7 @@ meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limi
                                  meshd_mesh **out, meshd_run *run);
 
 /* Write the mesh as OBJ: a "# meshd" comment, v lines (shortest round-trip numbers, see
- * meshd_obj_format_number: reading the file back gives the same doubles), vt lines and
+ * meshd_number_format: reading the file back gives the same doubles), vt lines and
  * f v/vt when the mesh has texcoords or a 2-dimensional "uv" vertex field (the field wins
  * when both exist: one vt per vertex), vn from a 3-dimensional "normal" vertex field (one
  * per vertex), then f lines (1-based). Non-finite vt/vn values are written as 0. Other
@@ -61,15 +57,5 @@ meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limi
  * MESHD_E_IO when writing fails, MESHD_E_NOMEM when the 32 KiB output buffer cannot be
  * allocated, MESHD_E_CANCELED / MESHD_E_TIMEOUT from run (the output is then partial). */
 meshd_status meshd_obj_write(FILE *f, const meshd_mesh *m, meshd_run *run);
-
-/* Room a formatted number needs, with its terminating NUL. */
-#define MESHD_NUMBER_BUF 32
-
-/* Format x as the shortest decimal that reads back as the same double (at most 17
- * significant digits; fixed notation for 1e-5 <= |x| < 1e17, else d.ddde[-]x), "-0" for
- * negative zero, "nan"/"inf"/"-inf" for non-finite x. Locale-free. The OBJ, JSON and CLI
- * writers share it. buf must hold MESHD_NUMBER_BUF bytes; returns the length written
- * (without the NUL). */
-size_t meshd_obj_format_number(char *buf, double x);
 
 #endif

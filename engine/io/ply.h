@@ -22,8 +22,8 @@
 
 #include <stdio.h>
 
+#include "io/number.h"
 #include "mesh.h"
-#include "io/obj.h"
 #include "run.h"
 
 /* Parse a PLY file held in memory (format ascii, binary_little_endian or binary_big_endian

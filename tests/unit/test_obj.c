@@ -1,5 +1,6 @@
-/* Tests of engine/obj: OBJ syntax, errors with their lines, the block reader, the writer,
- * the number parser and formatter, allocation failures, and the real meshes. */
+/* Tests of engine/io/obj: OBJ syntax, errors with their lines, the block reader, the
+ * writer, allocation failures, and the real meshes (the number parser and formatter it
+ * uses are tested in test_number.c). */
 #include <errno.h>
 #include <stdatomic.h>
 #include <stdint.h>
@@ -156,71 +157,6 @@ static void test_reads_one_triangle(void **state)
     assert_int_equal(m->unreferenced_vertices, 0);
     assert_int_equal(m->polygons_triangulated, 0);
     assert_int_equal(m->dropped_faces, 0);
-    meshd_mesh_free(m);
-}
-
-static void test_numbers_parse_to_the_nearest_double(void **state)
-{
-    (void)state;
-    static const char *nums[] = {
-        "0.348799", "-1.5e-3", "1E+2", "+3", ".5", "5.", "-0.0", "0", "1e-30", "123456789012",
-        "0.1", "0.2", "0.3", "2.2250738585072014e-308", "1.7976931348623157e308",
-        "4.9406564584124654e-324", "9007199254740993", "12345678901234567890123",
-        "0.1234567890123456789", "3.141592653589793238462643383279", "1e22", "1e23",
-        "8.98846567431158e307", "-2.5e-5", "0.000001", "1.00000000000000000000000001",
-        "7.0000000000000000000000000000000000000000001", "1e-400", "6.02214076e23",
-        "0.9999999999999999", "0.99999999999999995", "2.675", "1.0000000000000002",
-        "123456.78901234567", "00000.5000", "1e0000000000000000000001",
-    };
-    size_t n = sizeof nums / sizeof *nums;
-    text t = {0};
-    for (size_t i = 0; i < n; i++) text_add(&t, "v %s 1 %s\n", nums[i], nums[i]);
-    text_add(&t, "v 2 2 2\nv 3 3 3\n");
-    for (size_t i = 0; i < n; i++) text_add(&t, "f %zu %zu %zu\n", i + 1, n + 1, n + 2);
-    meshd_mesh *m = read_ok(t.s);
-    assert_int_equal(m->vertex_count, n + 2);
-    for (size_t i = 0; i < n; i++) {
-        assert_same_double(m->positions[3 * i], strtod(nums[i], NULL));
-        assert_same_double(m->positions[3 * i + 2], strtod(nums[i], NULL));
-    }
-    free(t.s);
-    meshd_mesh_free(m);
-}
-
-/* Random doubles printed with 17, 15, 9 and 6 digits (and as %e) read back exactly as
- * strtod reads them: the fast path, the extended-precision path and the fallback agree. */
-static void test_numbers_random_match_strtod(void **state)
-{
-    (void)state;
-    uint64_t seed = 0x9e3779b97f4a7c15u;
-    const int n = 6000;
-    text t = {0};
-    char (*strs)[40] = calloc((size_t)n, sizeof *strs);
-    assert_non_null(strs);
-    for (int i = 0; i < n; i++) {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        double x;
-        if (i % 3 == 0) {
-            uint64_t bits = seed & ~(UINT64_C(0x7ff) << 52);
-            bits |= (uint64_t)(1023 - 40 + (int)(seed >> 56) % 80) << 52;  /* 1e-12 .. 1e12 */
-            memcpy(&x, &bits, 8);
-        } else {
-            uint64_t bits = seed;
-            memcpy(&x, &bits, 8);
-            if (!isfinite(x)) x = 1.0 / (double)(seed | 1);
-        }
-        static const char *fmts[] = {"%.17g", "%.15g", "%.9g", "%.6f", "%.16e", "%.3g"};
-        snprintf(strs[i], sizeof strs[i], fmts[i % 6], x);
-        text_add(&t, "v %s 0 0\n", strs[i]);
-    }
-    for (int i = 0; i + 2 < n; i += 3) text_add(&t, "f %d %d %d\n", i + 1, i + 2, i + 3);
-    meshd_mesh *m = read_ok(t.s);
-    assert_int_equal(m->vertex_count, n);
-    for (int i = 0; i < n; i++) assert_same_double(m->positions[3 * i], strtod(strs[i], NULL));
-    free(strs);
-    free(t.s);
     meshd_mesh_free(m);
 }
 
@@ -930,67 +866,6 @@ static void test_write_reports_io_errors(void **state)
     meshd_mesh_free(m);
 }
 
-static size_t significant_digits(const char *s)
-{
-    const char *first = NULL, *last = NULL;
-    size_t n = 0, at_last = 0;
-    for (; *s && *s != 'e'; s++) {
-        if (*s < '0' || *s > '9') continue;
-        if (*s != '0' && !first) first = s;
-        if (first) n++;
-        if (*s != '0') {
-            last = s;
-            at_last = n;
-        }
-    }
-    (void)last;
-    return at_last;
-}
-
-static void test_format_number_is_shortest_round_trip(void **state)
-{
-    (void)state;
-    static const struct { double x; const char *s; } known[] = {
-        {0, "0"}, {-0.0, "-0"}, {1, "1"}, {-1.5, "-1.5"}, {0.1, "0.1"}, {0.348799, "0.348799"},
-        {1e-5, "0.00001"}, {1.5e-7, "1.5e-7"}, {123456789, "123456789"}, {1e21, "1e21"},
-        {1e16, "10000000000000000"}, {1e17, "1e17"}, {0.30000000000000004, "0.30000000000000004"},
-        {4.9406564584124654e-324, "5e-324"}, {1.7976931348623157e308, "1.7976931348623157e308"},
-        {NAN, "nan"}, {INFINITY, "inf"}, {-INFINITY, "-inf"}, {-37.83, "-37.83"},
-        {2.5e-5, "0.000025"}, {1e15, "1000000000000000"}, {123.456, "123.456"},
-    };
-    for (size_t i = 0; i < sizeof known / sizeof *known; i++) {
-        char buf[MESHD_NUMBER_BUF];
-        size_t n = meshd_obj_format_number(buf, known[i].x);
-        assert_int_equal(n, strlen(buf));
-        if (strcmp(buf, known[i].s) != 0)
-            fail_msg("%.17g formatted as '%s', expected '%s'", known[i].x, buf, known[i].s);
-    }
-    uint64_t seed = 777;
-    for (int i = 0; i < 200000; i++) {
-        seed = seed * 6364136223846793005u + 1442695040888963407u;
-        double x;
-        uint64_t bits = seed;
-        if (i % 4 == 1) bits = (bits & ~(UINT64_C(0x7ff) << 52)) | (UINT64_C(1000) << 52);
-        memcpy(&x, &bits, 8);
-        if (i % 4 == 2) x = (double)(int64_t)(seed >> 30) / 1e6;
-        if (i % 4 == 3) x = (double)(seed >> 11) * 0x1p-53;
-        if (!isfinite(x)) continue;
-        char buf[MESHD_NUMBER_BUF], ref[40];
-        size_t n = meshd_obj_format_number(buf, x);
-        assert_true(n < MESHD_NUMBER_BUF);
-        assert_same_double(strtod(buf, NULL), x);
-        /* no longer than the shortest %.{15,16,17}g that round-trips */
-        for (int p = 15; p <= 17; p++) {
-            snprintf(ref, sizeof ref, "%.*g", p, x);
-            if (strtod(ref, NULL) == x) break;
-        }
-        /* significant digits: from the first to the last nonzero digit of the mantissa
-         * (fixed notation adds zeros on either side: "0.00001", "71998378712076830") */
-        size_t sig = significant_digits(buf), rsig = significant_digits(ref);
-        if (sig > rsig) fail_msg("%.17g formatted as '%s', longer than '%s'", x, buf, ref);
-    }
-}
-
 /* ------------------------------------------------------------------ allocation failures */
 
 static void alloc_failures(bool from_file)
@@ -1148,8 +1023,6 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_reads_one_triangle),
-        cmocka_unit_test(test_numbers_parse_to_the_nearest_double),
-        cmocka_unit_test(test_numbers_random_match_strtod),
         cmocka_unit_test(test_vertex_w_and_colours_are_ignored),
         cmocka_unit_test(test_face_syntaxes_v_vt_vn_all_read),
         cmocka_unit_test(test_negative_indices_are_relative),
@@ -1193,7 +1066,6 @@ int main(void)
         cmocka_unit_test(test_write_read_round_trip_is_bit_exact),
         cmocka_unit_test(test_write_texcoords_and_normals),
         cmocka_unit_test(test_write_reports_io_errors),
-        cmocka_unit_test(test_format_number_is_shortest_round_trip),
         cmocka_unit_test(test_alloc_failure_reading_memory_is_nomem),
         cmocka_unit_test(test_alloc_failure_reading_file_is_nomem),
         cmocka_unit_test(test_alloc_failure_writing_is_nomem),
