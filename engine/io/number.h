@@ -47,7 +47,7 @@ const char *meshd_number_parse(const char *p, double *out, meshd_number_status *
 /* Format x as the shortest decimal that reads back as the same double (at most 17
  * significant digits; fixed notation for 1e-5 <= |x| < 1e17, else d.ddde[-]x), "-0" for
  * negative zero, "nan"/"inf"/"-inf" for non-finite x. Locale-free. The OBJ and JSON
- * writers print with it.
+ * writers print with it (through meshd_outbuf_number).
  * buf: room for MESHD_NUMBER_BUF bytes; receives the text and a NUL.
  * x:   any double.
  * Returns the length written (without the NUL). */

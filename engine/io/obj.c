@@ -11,7 +11,8 @@
  *
  * Numbers go through the locale-free parser of number.c, which needs a token to end at
  * a byte ends_token accepts; the blocks guarantee one (the newline). The writer prints
- * numbers with number.c's shortest round-trip formatter.
+ * through the shared buffered writer (outbuf.c) with number.c's shortest round-trip
+ * formatter.
  *
  * Faces are resolved as they are read; a positive index may refer to a vertex defined
  * later, so such forward references are remembered (only those that could be the first
@@ -30,6 +31,7 @@
 
 #include "alloc.h"
 #include "io/number.h"
+#include "io/outbuf.h"
 
 #define BLOCK_SIZE ((size_t)1 << 17)       /* bytes read from a file at a time */
 #define MAX_STATEMENT ((size_t)64 << 20)   /* longest statement (with continuations) */
@@ -753,67 +755,18 @@ meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limi
 
 /* ---------------------------------------------------------------- writer */
 
-typedef struct outbuf {
-    FILE *f;
-    size_t n;
-    bool err;
-    char b[1 << 15];
-} outbuf;
-
-static void ob_flush(outbuf *o)
-{
-    if (o->n && !o->err && fwrite(o->b, 1, o->n, o->f) != o->n) o->err = true;
-    o->n = 0;
-}
-
-/* Room for need bytes (need is small) at o->b + o->n. */
-static inline char *ob_room(outbuf *o, size_t need)
-{
-    if (o->n + need > sizeof o->b) ob_flush(o);
-    return o->b + o->n;
-}
-
-static void ob_str(outbuf *o, const char *s)
-{
-    size_t n = strlen(s);
-    memcpy(ob_room(o, n), s, n);
-    o->n += n;
-}
-
-static void ob_num(outbuf *o, double x)
-{
-    o->n += meshd_number_format(ob_room(o, MESHD_NUMBER_BUF), x);
-}
-
-static void ob_uint(outbuf *o, uint64_t u)
-{
-    char t[24];
-    int n = 0;
-    do t[n++] = (char)('0' + u % 10); while ((u /= 10) != 0);
-    char *p = ob_room(o, (size_t)n);
-    for (int i = 0; i < n; i++) p[i] = t[n - 1 - i];
-    o->n += (size_t)n;
-}
-
-static inline void ob_char(outbuf *o, char c)
-{
-    *ob_room(o, 1) = c;
-    o->n++;
-}
-
 /* A number for vt/vn lines: non-finite values (which OBJ cannot carry) become 0. */
-static void ob_attr(outbuf *o, double x)
+static void put_attr(meshd_outbuf *o, double x)
 {
-    ob_num(o, isfinite(x) ? x : 0.0);
+    meshd_outbuf_number(o, isfinite(x) ? x : 0.0);
 }
 
 meshd_status meshd_obj_write(FILE *f, const meshd_mesh *m, meshd_run *run)
 {
-    outbuf *o = meshd_malloc(sizeof *o);   /* 32 KiB: not on a worker thread's stack */
-    if (!o) return meshd_fail(run, MESHD_E_NOMEM, "out of memory writing OBJ");
-    o->f = f;
-    o->n = 0;
-    o->err = false;
+    char *mem = meshd_malloc(MESHD_OUTBUF_SIZE);
+    if (!mem) return meshd_fail(run, MESHD_E_NOMEM, "out of memory writing OBJ");
+    meshd_outbuf ob, *o = &ob;
+    meshd_outbuf_init(o, f, mem, MESHD_OUTBUF_SIZE);
     meshd_status st = MESHD_OK;
     const meshd_field *uv = meshd_mesh_field(m, false, "uv");
     if (uv && uv->dims != 2) uv = NULL;
@@ -823,67 +776,67 @@ meshd_status meshd_obj_write(FILE *f, const meshd_mesh *m, meshd_run *run)
     bool corner_tex = !uv && m->texcoords && m->face_texcoords;
     size_t total = m->vertex_count + m->face_count, done = 0;
 
-    ob_str(o, "# meshd: ");
-    ob_uint(o, m->vertex_count);
-    ob_str(o, " vertices, ");
-    ob_uint(o, m->face_count);
-    ob_str(o, " triangles\n");
+    meshd_outbuf_str(o, "# meshd: ");
+    meshd_outbuf_uint(o, m->vertex_count);
+    meshd_outbuf_str(o, " vertices, ");
+    meshd_outbuf_uint(o, m->face_count);
+    meshd_outbuf_str(o, " triangles\n");
     for (size_t v = 0; v < m->vertex_count; v++, done++) {
         if ((st = meshd_run_poll(run, done, total)) != MESHD_OK) goto out;
         const double *x = m->positions + 3 * v;
-        ob_str(o, "v ");
-        ob_num(o, x[0]);
-        ob_char(o, ' ');
-        ob_num(o, x[1]);
-        ob_char(o, ' ');
-        ob_num(o, x[2]);
-        ob_char(o, '\n');
+        meshd_outbuf_str(o, "v ");
+        meshd_outbuf_number(o, x[0]);
+        meshd_outbuf_char(o, ' ');
+        meshd_outbuf_number(o, x[1]);
+        meshd_outbuf_char(o, ' ');
+        meshd_outbuf_number(o, x[2]);
+        meshd_outbuf_char(o, '\n');
     }
     if (uv || corner_tex) {
         size_t nt = uv ? m->vertex_count : m->texcoord_count;
         const double *t = uv ? uv->data : m->texcoords;
         for (size_t i = 0; i < nt; i++) {
-            ob_str(o, "vt ");
-            ob_attr(o, t[2 * i]);
-            ob_char(o, ' ');
-            ob_attr(o, t[2 * i + 1]);
-            ob_char(o, '\n');
+            meshd_outbuf_str(o, "vt ");
+            put_attr(o, t[2 * i]);
+            meshd_outbuf_char(o, ' ');
+            put_attr(o, t[2 * i + 1]);
+            meshd_outbuf_char(o, '\n');
         }
     }
     if (nf) {
         for (size_t v = 0; v < m->vertex_count; v++) {
             const double *n = nf->data + 3 * v;
-            ob_str(o, "vn ");
-            ob_attr(o, n[0]);
-            ob_char(o, ' ');
-            ob_attr(o, n[1]);
-            ob_char(o, ' ');
-            ob_attr(o, n[2]);
-            ob_char(o, '\n');
+            meshd_outbuf_str(o, "vn ");
+            put_attr(o, n[0]);
+            meshd_outbuf_char(o, ' ');
+            put_attr(o, n[1]);
+            meshd_outbuf_char(o, ' ');
+            put_attr(o, n[2]);
+            meshd_outbuf_char(o, '\n');
         }
     }
     for (size_t fi = 0; fi < m->face_count; fi++, done++) {
         if ((st = meshd_run_poll(run, done, total)) != MESHD_OK) goto out;
-        ob_char(o, 'f');
+        meshd_outbuf_char(o, 'f');
         for (int k = 0; k < 3; k++) {
             uint64_t v = (uint64_t)m->faces[3 * fi + k] + 1;
-            ob_char(o, ' ');
-            ob_uint(o, v);
+            meshd_outbuf_char(o, ' ');
+            meshd_outbuf_uint(o, v);
             if (uv || corner_tex) {
-                ob_char(o, '/');
-                ob_uint(o, uv ? v : (uint64_t)m->face_texcoords[3 * fi + k] + 1);
+                meshd_outbuf_char(o, '/');
+                meshd_outbuf_uint(o, uv ? v : (uint64_t)m->face_texcoords[3 * fi + k] + 1);
             }
             if (nf) {
-                ob_str(o, (uv || corner_tex) ? "/" : "//");
-                ob_uint(o, v);
+                meshd_outbuf_str(o, (uv || corner_tex) ? "/" : "//");
+                meshd_outbuf_uint(o, v);
             }
         }
-        ob_char(o, '\n');
+        meshd_outbuf_char(o, '\n');
     }
-    ob_flush(o);
-    if (o->err || fflush(f) != 0 || ferror(f))
-        st = meshd_fail(run, MESHD_E_IO, "error writing OBJ: %s", strerror(errno));
+    int err = meshd_outbuf_end(o);
+    if (err) st = meshd_fail(run, MESHD_E_IO, "error writing OBJ: %s", strerror(err));
 out:
-    meshd_free(o);
+    /* canceled: what is still buffered is dropped */
+    meshd_free(mem);
     return st;
 }
