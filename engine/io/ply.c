@@ -23,6 +23,7 @@
 #include <sys/stat.h>
 
 #include "alloc.h"
+#include "io/number.h"
 #include "io/outbuf.h"
 
 /* A property name: the field name with bytes outside [A-Za-z0-9_] turned into '_'. */
@@ -602,9 +603,17 @@ static bool get_value(reader *R, ptype t, double *out)
     memcpy(R->token, b, keep);
     R->token[keep] = 0;
     if (n == 0 || n >= sizeof R->token) return false;
-    char *e;
-    double x = R->loc ? strtod_l(R->token, &e, R->loc) : strtod(R->token, &e);
-    if (*e != 0) return false;
+    /* the shared parser (number.h) first; strtod_l in the "C" locale for what it does not
+     * take and PLY has always accepted here: hexadecimal, nan, inf, beyond the double
+     * range. Both give the correctly rounded double, so the value is the same either way. */
+    double x;
+    meshd_number_status ns;
+    const char *q = meshd_number_parse(R->token, &x, &ns);
+    if (ns != MESHD_NUMBER_OK || q != R->token + n) {
+        char *e;
+        x = R->loc ? strtod_l(R->token, &e, R->loc) : strtod(R->token, &e);
+        if (*e != 0) return false;
+    }
     if (is_int_type(t)) {
         static const double lo[] = {0, -128, 0, -32768, 0, -2147483648.0, 0};
         static const double hi[] = {0, 127, 255, 32767, 65535, 2147483647.0, 4294967295.0};

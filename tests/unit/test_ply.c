@@ -515,6 +515,37 @@ static void test_read_ascii_polygons_dropped_and_unreferenced(void **state)
     meshd_mesh_free(m);
 }
 
+/* Ascii values are read by the shared number parser (number.h) and, for what it does not
+ * take, by strtod in the "C" locale: hexadecimal floats, nan and inf (fine in fields, not
+ * in coordinates) and integer-valued counts like 3.0 and 3e0 are accepted as ever; a token
+ * with bytes after the number is still a bad value. */
+static void test_read_ascii_values_beyond_plain_decimals(void **state)
+{
+    (void)state;
+    const char *h = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                    "property float z\nproperty double q\nelement face 1\n"
+                    "property list uchar int vertex_indices\nend_header\n";
+    char buf[512];
+    snprintf(buf, sizeof buf, "%s0 0 0 nan\n0x1p0 0 0 -Infinity\n0 1 0 0x1.8p1\n3.0 0 1 2\n", h);
+    meshd_mesh *m = read_ok(buf, strlen(buf));
+    assert_true(m->positions[3] == 1.0);
+    const meshd_field *q = meshd_mesh_field(m, false, "q");
+    assert_true(q && isnan(q->data[0]) && q->data[1] == -INFINITY && q->data[2] == 3.0);
+    meshd_mesh_free(m);
+    snprintf(buf, sizeof buf, "%s0 0 0 1e400\n1 0 0 .5\n0 1 0 5.\n3e0 0 1 2\n", h);
+    m = read_ok(buf, strlen(buf));
+    q = meshd_mesh_field(m, false, "q");
+    assert_true(q && q->data[0] == INFINITY && q->data[1] == 0.5 && q->data[2] == 5.0);
+    meshd_mesh_free(m);
+    static const char *bad[] = {"1#", "1\\\\", "1.5e", "1,5", "--1"};
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
+        char want[64];
+        snprintf(buf, sizeof buf, "%s0 0 0 0\n1 0 0 %s\n0 1 0 0\n3 0 1 2\n", h, bad[i]);
+        snprintf(want, sizeof want, "vertex 1: bad value '%s'", bad[i]);
+        read_err_s(buf, MESHD_E_INPUT, 0, want);
+    }
+}
+
 static void test_read_big_endian_mixed_types(void **state)
 {
     (void)state;
@@ -830,6 +861,7 @@ int main(void)
         cmocka_unit_test(test_alloc_failure_is_nomem),
         cmocka_unit_test(test_read_round_trip_keeps_geometry_fields_and_texcoords),
         cmocka_unit_test(test_read_ascii_polygons_dropped_and_unreferenced),
+        cmocka_unit_test(test_read_ascii_values_beyond_plain_decimals),
         cmocka_unit_test(test_read_big_endian_mixed_types),
         cmocka_unit_test(test_read_meshlab_colors_and_extra_elements),
         cmocka_unit_test(test_read_errors_name_line_or_offset),
