@@ -1,5 +1,5 @@
 /* draco: Draco (.drc) reader and writer over Google's Draco library (Debian's
- * libdraco-dev 1.5.x), the only C++ in the project (engine/draco.cc), behind this C API.
+ * libdraco-dev 1.5.x), the only C++ in the project (engine/io/draco.cc), behind this C API.
  * No C++ exception crosses it: every one is caught and returned as a status.
  *
  * Writer. One Draco mesh whose attributes are, in this order (the order fixes their Draco

@@ -1,3 +1,5 @@
+/* io: format names, extensions and sniffing, and the one read/write dispatch over the
+ * OBJ, PLY, Draco and JSON modules (see io.h). */
 #include "io/io.h"
 
 #include <stdlib.h>

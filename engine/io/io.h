@@ -1,5 +1,8 @@
-/* io: mesh formats by name, extension and content, and one entry point to read and write.
- * The CLI and the server both go through here, so a format is added in one place. */
+/* io: mesh formats by name, extension and content, one entry point to read and one to
+ * write, and the writers' output options. The CLI and the server both go through here, so
+ * a format is added in one place; the formats themselves live in obj, ply, draco and
+ * json_io, the numbers and read limits they share in number, their buffered writer in
+ * outbuf. */
 #ifndef MESHD_IO_H
 #define MESHD_IO_H
 

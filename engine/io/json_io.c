@@ -134,7 +134,8 @@ static void put_ints(meshd_outbuf *o, const int32_t *x, size_t n)
 }
 
 /* {"name": {"dims": d, "data": [...]}, ...} for fields of elems elements each. */
-static meshd_status put_fields(meshd_outbuf *o, const meshd_fields *fs, size_t elems, meshd_run *run)
+static meshd_status put_fields(meshd_outbuf *o, const meshd_fields *fs, size_t elems,
+                               meshd_run *run)
 {
     meshd_outbuf_char(o, '{');
     for (size_t i = 0; i < fs->count; i++) {

@@ -364,7 +364,8 @@ size_t meshd_number_format(char *buf, double x)
             double y;
             meshd_number_status ns;
             meshd_number_parse(s, &y, &ns);
-            if (ns == MESHD_NUMBER_OK && y == x) return (size_t)(p - buf) + emit_digits(p, c, want, ce);
+            if (ns == MESHD_NUMBER_OK && y == x)
+                return (size_t)(p - buf) + emit_digits(p, c, want, ce);
         }
     }
     return (size_t)(p - buf) + emit_digits(p, d, nd, e);

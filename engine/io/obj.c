@@ -176,9 +176,11 @@ static const char *token_error(parser *P, const char *p, const char *what, const
     return failf(P, MESHD_E_INPUT, "%s '%s' %s", what, tok, kind);
 }
 
-static const char *number_error(parser *P, const char *p, meshd_number_status ns, const char *what)
+static const char *number_error(parser *P, const char *p, meshd_number_status ns,
+                                const char *what)
 {
-    return token_error(P, p, what, ns == MESHD_NUMBER_NONFINITE ? "is not a finite number" : "is not a number");
+    return token_error(P, p, what,
+                       ns == MESHD_NUMBER_NONFINITE ? "is not a finite number" : "is not a number");
 }
 
 /* ---------------------------------------------------------------- statements */

@@ -7,7 +7,10 @@
  * faces that repeat a vertex are dropped (counted in dropped_faces). `vt` are kept per
  * face corner when every face gives them. Every error names its line: bad numbers, NaN or
  * inf coordinates, index 0 or out of range, too few corners, binary data, limits.
- * Read in large blocks (the upload path); numbers by number.h's locale-free parser. */
+ * Read in large blocks (the upload path); numbers by number.h's locale-free parser.
+ *
+ * Writer: v, vt, vn and f lines (below), numbers in number.h's shortest round-trip form,
+ * through the shared buffered writer (outbuf.h). */
 #ifndef MESHD_OBJ_H
 #define MESHD_OBJ_H
 
@@ -18,9 +21,13 @@
 #include "mesh.h"
 #include "run.h"
 
-/* Parse OBJ text from memory, in place (need not be NUL-terminated; data may be NULL when
- * size is 0; only the last, unterminated line is copied).
- * limits may be NULL. On success *out is a new mesh with at least one face, vertices in
+/* Parse OBJ text from memory, in place (only the last, unterminated line is copied).
+ * data:   the text, size bytes, need not be NUL-terminated; may be NULL when size is 0.
+ * size:   its length in bytes.
+ * limits: NULL for none (meshd_read_limits).
+ * out:    receives the new mesh on success; the caller frees it (meshd_mesh_free).
+ * run:    progress, cancellation and the error slot.
+ * On success *out is a new mesh with at least one face, vertices in
  * file order minus the unreferenced ones, triangles in file order (a polygon's fan in
  * corner order: (c0 c1 c2) (c0 c2 c3) ...), and the counts unreferenced_vertices,
  * polygons_triangulated (faces with more than 3 corners) and dropped_faces (triangles,
@@ -43,8 +50,10 @@ meshd_status meshd_obj_read(const char *data, size_t size, const meshd_read_limi
                             meshd_mesh **out, meshd_run *run);
 
 /* Parse an OBJ file, reading it in 128 KiB blocks (never the whole file in memory at
- * once; one statement may grow the block up to 64 MiB, beyond that MESHD_E_LIMIT). Same
- * results as meshd_obj_read, plus MESHD_E_IO when the file cannot be opened or read. */
+ * once; one statement may grow the block up to 64 MiB, beyond that MESHD_E_LIMIT).
+ * path:   the file.
+ * limits, out, run: as for meshd_obj_read.
+ * Same results as meshd_obj_read, plus MESHD_E_IO when the file cannot be opened or read. */
 meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limits,
                                  meshd_mesh **out, meshd_run *run);
 
@@ -54,8 +63,12 @@ meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limi
  * when both exist: one vt per vertex), vn from a 3-dimensional "normal" vertex field (one
  * per vertex), then f lines (1-based). Non-finite vt/vn values are written as 0. Other
  * fields cannot be carried by OBJ. pre: a valid mesh (meshd_mesh_validate).
- * MESHD_E_IO when writing fails, MESHD_E_NOMEM when the 32 KiB output buffer cannot be
- * allocated, MESHD_E_CANCELED / MESHD_E_TIMEOUT from run (the output is then partial). */
+ * f:   the destination, borrowed (flushed at the end, not closed).
+ * m:   the mesh.
+ * run: progress, cancellation and the error slot.
+ * Returns MESHD_OK; MESHD_E_IO when writing fails (with the cause), MESHD_E_NOMEM when the
+ * 32 KiB output buffer cannot be allocated, MESHD_E_CANCELED / MESHD_E_TIMEOUT from run
+ * (the output is then partial). */
 meshd_status meshd_obj_write(FILE *f, const meshd_mesh *m, meshd_run *run);
 
 #endif

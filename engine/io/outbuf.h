@@ -21,7 +21,8 @@ typedef struct meshd_outbuf {
     FILE *f;
     char *b;          /* the buffer, cap bytes */
     size_t cap, n;    /* n bytes of it wait to be written */
-    int error;        /* 0, or the errno of the first failed write: sticky, later output is dropped */
+    int error;        /* 0, or the errno of the first failed write; sticky: later output is
+                       * dropped */
 } meshd_outbuf;
 
 /* Start writing to f through mem.

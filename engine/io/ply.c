@@ -1,4 +1,5 @@
-/* ply: binary little-endian PLY writer (see ply.h).
+/* ply: PLY reader and binary little-endian PLY writer (see ply.h); the writer first, the
+ * reader below.
  *
  * Layout written (through the shared buffered writer, outbuf.h):
  *   ply / format binary_little_endian 1.0 / comment meshd

@@ -1,4 +1,6 @@
-/* ply: PLY reader (ascii and binary 1.0) and binary little-endian PLY writer.
+/* ply: PLY reader (ascii and binary 1.0) and binary little-endian PLY writer. Ascii
+ * values go through number.h's parser, with strtod_l in the "C" locale for the syntax only
+ * the C library takes (hexadecimal, nan, inf); the writer goes through outbuf.h.
  *
  * Reader: `vertex` (x y z required, any scalar type) and `face` (a list named
  * vertex_indices or vertex_index) elements; other elements are skipped. Vertex properties
@@ -27,9 +29,14 @@
 #include "run.h"
 
 /* Parse a PLY file held in memory (format ascii, binary_little_endian or binary_big_endian
- * 1.0; data may be NULL when size is 0). limits may be NULL (max_vertices counts the
- * file's vertices, max_faces triangles after fanning and dropping; both capped at
- * INT32_MAX). On success *out is a new mesh with at least one face: vertices in file order
+ * 1.0).
+ * data:   the file's bytes; may be NULL when size is 0.
+ * size:   their count.
+ * limits: NULL for none (max_vertices counts the file's vertices, max_faces triangles
+ *         after fanning and dropping; both capped at INT32_MAX).
+ * out:    receives the new mesh on success; the caller frees it (meshd_mesh_free).
+ * run:    progress, cancellation and the error slot.
+ * On success *out is a new mesh with at least one face: vertices in file order
  * minus unreferenced ones (unreferenced_vertices), polygons fanned from their first corner
  * (polygons_triangulated), triangles that repeat a vertex dropped (dropped_faces), fields
  * and texcoords as above (texcoords only when every face has 2 values per corner).
@@ -52,12 +59,19 @@ meshd_status meshd_ply_read(const void *data, size_t size, const meshd_read_limi
 
 /* Read a PLY file: the whole file is read into memory (simpler than blocks for binary
  * bodies; the fit check needs the size anyway), then meshd_ply_read.
+ * path:   the file.
+ * limits, out, run: as for meshd_ply_read.
  * Same results, plus MESHD_E_IO when the file cannot be opened or read. */
 meshd_status meshd_ply_read_file(const char *path, const meshd_read_limits *limits,
                                  meshd_mesh **out, meshd_run *run);
 
-/* Write m as binary PLY. MESHD_E_IO when writing fails, MESHD_E_NOMEM when the 32 KiB
- * output buffer cannot be allocated, MESHD_E_CANCELED/TIMEOUT from run (output partial). */
+/* Write m as binary PLY (the layout above). pre: a valid mesh (meshd_mesh_validate).
+ * f:   the destination, borrowed (flushed at the end, not closed).
+ * m:   the mesh, with its fields and texcoords.
+ * run: progress, cancellation and the error slot.
+ * Returns MESHD_OK; MESHD_E_IO when writing fails (with the cause), MESHD_E_NOMEM when the
+ * 32 KiB output buffer cannot be allocated, MESHD_E_CANCELED/TIMEOUT from run (output
+ * partial). */
 meshd_status meshd_ply_write(FILE *f, const meshd_mesh *m, meshd_run *run);
 
 #endif

@@ -175,7 +175,8 @@ static void test_mesh_writers_report_the_cause(void **state)
     meshd_mesh *m = meshd_shape_grid(40, &run);   /* more than one 32 KiB buffer of text */
     assert_non_null(m);
     static const meshd_format formats[] = {MESHD_FORMAT_OBJ, MESHD_FORMAT_PLY, MESHD_FORMAT_JSON};
-    static const char *names[] = {"error writing OBJ: ", "error writing PLY: ", "error writing JSON: "};
+    static const char *names[] = {"error writing OBJ: ", "error writing PLY: ",
+                                  "error writing JSON: "};
     for (size_t i = 0; i < 3; i++) {
         FILE *f = open_full();
         if (!f) break;
