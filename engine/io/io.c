@@ -1,3 +1,5 @@
+/* io: format names, extensions and sniffing, and the one read/write dispatch over the
+ * OBJ, PLY, Draco and JSON modules (see io.h). */
 #include "io/io.h"
 
 #include <stdlib.h>
@@ -6,6 +8,7 @@
 
 #include "alloc.h"
 #include "io/json_io.h"
+#include "io/obj.h"
 #include "io/ply.h"
 
 static const struct {
