@@ -543,24 +543,6 @@ static void test_passed_deadline_stops_with_timeout(void **state)
     meshd_mesh_free(m);
 }
 
-typedef struct progress_log {
-    double last, first;
-    size_t calls;
-    bool backwards;
-    size_t cancel_at;
-    atomic_int flag;
-} progress_log;
-
-static void record(void *user, double fraction, const char *stage)
-{
-    (void)stage;
-    progress_log *p = user;
-    if (p->calls == 0) p->first = fraction;
-    else if (fraction < p->last) p->backwards = true;
-    p->last = fraction;
-    if (++p->calls == p->cancel_at) atomic_store(&p->flag, 1);
-}
-
 static void test_progress_stays_in_the_callers_stage_and_never_goes_back(void **state)
 {
     (void)state;
@@ -568,7 +550,7 @@ static void test_progress_stays_in_the_callers_stage_and_never_goes_back(void **
     progress_log log = {0};
     meshd_run run;
     meshd_run_init(&run);
-    run.progress = record;
+    run.progress = progress_record;
     run.progress_user = &log;
     meshd_run_stage(&run, "cut", 0.25, 0.75);
     int32_t *src = NULL;
@@ -599,7 +581,7 @@ static void test_cancel_at_every_progress_report_frees_everything(void **state)
             log.cancel_at = at;
             meshd_run run;
             meshd_run_init(&run);
-            run.progress = record;
+            run.progress = progress_record;
             run.progress_user = &log;
             run.cancel = &log.flag;
             int32_t *src = NULL;

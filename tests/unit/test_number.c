@@ -9,14 +9,6 @@
 
 #include "io/number.h"
 
-static void assert_same_double(double a, double b)
-{
-    uint64_t x, y;
-    memcpy(&x, &a, 8);
-    memcpy(&y, &b, 8);
-    if (x != y) fail_msg("%.17g (0x%016llx) != %.17g (0x%016llx)", a, (unsigned long long)x, b,
-                         (unsigned long long)y);
-}
 
 /* s parses as a finite number that ends at s + strlen(s); its value. */
 static double parse_ok(const char *s)

@@ -69,14 +69,6 @@ static void assert_face(const meshd_mesh *m, size_t f, int a, int b, int c)
         fail_msg("face %zu is (%d %d %d), expected (%d %d %d)", f, t[0], t[1], t[2], a, b, c);
 }
 
-static void assert_same_double(double a, double b)
-{
-    uint64_t x, y;
-    memcpy(&x, &a, 8);
-    memcpy(&y, &b, 8);
-    if (x != y) fail_msg("%.17g (0x%016llx) != %.17g (0x%016llx)", a, (unsigned long long)x, b,
-                         (unsigned long long)y);
-}
 
 /* A growable text buffer for generated OBJ files. */
 typedef struct text {

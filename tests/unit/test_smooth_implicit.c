@@ -260,23 +260,6 @@ static void test_a_cancel_in_a_later_step_restores_the_input_positions(void **st
     meshd_mesh_free(m);
 }
 
-/* Progress seen by the callback: the last fraction, whether it ever went back or left the
- * caller's stage [0.2, 0.9], and how often it was called. */
-typedef struct progress_log {
-    double last;
-    bool bad;
-    unsigned calls;
-} progress_log;
-
-static void log_progress(void *user, double fraction, const char *stage)
-{
-    (void)stage;
-    progress_log *pr = user;
-    if (fraction < pr->last - 1e-12 || fraction < 0.2 - 1e-12 || fraction > 0.9 + 1e-12) pr->bad = true;
-    pr->last = fraction;
-    pr->calls++;
-}
-
 static void test_progress_grows_steadily_within_the_callers_stage(void **state)
 {
     (void)state;
@@ -284,12 +267,14 @@ static void test_progress_grows_steadily_within_the_callers_stage(void **state)
     fixture f;
     fixture_init(&f, m, NULL);
     meshd_run_stage(&f.run, "smooth", 0.2, 0.9);
-    progress_log pr = {0.2, false, 0};
-    f.run.progress = log_progress;
+    progress_log pr = {0};
+    f.run.progress = progress_record;
     f.run.progress_user = &pr;
     meshd_smooth_params p = implicit_params(MESHD_WEIGHTS_COTAN, 4, 1, false);
     assert_int_equal(meshd_smooth_implicit(&f.s, &p, &f.run), MESHD_OK);
-    assert_false(pr.bad);
+    /* never back, and within the caller's stage [0.2, 0.9] from the first report to the last */
+    assert_false(pr.backwards);
+    assert_true(pr.first >= 0.2 - 1e-12);
     assert_true(pr.calls >= 4 * 3); /* several reports per step */
     assert_near(pr.last, 0.9, 1e-12);
     /* the caller's stage is left as it was */

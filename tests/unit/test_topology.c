@@ -557,22 +557,6 @@ static void test_passed_deadline_stops_with_timeout(void **state)
     meshd_mesh_free(m);
 }
 
-typedef struct progress_log {
-    double last, first;
-    size_t calls;
-    bool backwards;
-} progress_log;
-
-static void record(void *user, double fraction, const char *stage)
-{
-    (void)stage;
-    progress_log *p = user;
-    if (p->calls == 0) p->first = fraction;
-    else if (fraction < p->last) p->backwards = true;
-    p->last = fraction;
-    p->calls++;
-}
-
 static void test_progress_stays_in_the_callers_stage_and_never_goes_back(void **state)
 {
     (void)state;
@@ -580,7 +564,7 @@ static void test_progress_stays_in_the_callers_stage_and_never_goes_back(void **
     progress_log log = {0};
     meshd_run run;
     meshd_run_init(&run);
-    run.progress = record;
+    run.progress = progress_record;
     run.progress_user = &log;
     meshd_run_stage(&run, "facts", 0.25, 0.75);
     meshd_topology *t = NULL;

@@ -220,3 +220,22 @@ int cmp_double(const void *a, const void *b)
     double x = *(const double *)a, y = *(const double *)b;
     return (x > y) - (x < y);
 }
+
+void assert_same_double(double a, double b)
+{
+    uint64_t x, y;
+    memcpy(&x, &a, 8);
+    memcpy(&y, &b, 8);
+    if (x != y) fail_msg("%.17g (0x%016llx) != %.17g (0x%016llx)", a, (unsigned long long)x, b,
+                         (unsigned long long)y);
+}
+
+void progress_record(void *user, double fraction, const char *stage)
+{
+    (void)stage;
+    progress_log *p = user;
+    if (p->calls == 0) p->first = fraction;
+    else if (fraction < p->last) p->backwards = true;
+    p->last = fraction;
+    if (++p->calls == p->cancel_at) atomic_store(&p->flag, 1);
+}

@@ -10,6 +10,7 @@
 
 #include <math.h>
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -83,5 +84,22 @@ double stat_number(const meshd_stats *s, const char *key);
 bool *boundary_flags(const meshd_mesh *m, size_t *count);
 /* qsort comparator of doubles, ascending. */
 int cmp_double(const void *a, const void *b);
+/* Fails unless a and b are the same double, bit for bit (so -0 != 0 and NaNs compare). */
+void assert_same_double(double a, double b);
+
+/* ---- progress ------------------------------------------------------------------------ */
+
+/* What a run's progress callback reported: the first and last fractions, how many calls,
+ * whether a fraction ever went back; raises flag at call number cancel_at (0: never), so
+ * a test can cancel from the n-th report (set run.cancel = &log.flag). */
+typedef struct progress_log {
+    double first, last;
+    size_t calls;
+    bool backwards;
+    size_t cancel_at;
+    atomic_int flag;
+} progress_log;
+/* The progress callback that fills a progress_log (user). */
+void progress_record(void *user, double fraction, const char *stage);
 
 #endif
