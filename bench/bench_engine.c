@@ -31,7 +31,7 @@ static double bytes_per_vertex(const char *path, size_t vertices)
         struct rusage before, after;
         getrusage(RUSAGE_SELF, &before);
         meshd_mesh *m = read_or_die(path), *out = NULL;
-        meshd_curvature(m, NULL, &out, NULL, NULL);
+        if (meshd_curvature(m, NULL, &out, NULL, NULL)) _exit(1);
         getrusage(RUSAGE_SELF, &after);
         double delta = 1024.0 * (double)(after.ru_maxrss - before.ru_maxrss);
         if (write(fd[1], &delta, sizeof delta) != sizeof delta) _exit(1);
@@ -70,7 +70,10 @@ static void bench_mesh(const char *path, const char *label)
             meshd_stats *s = meshd_stats_create(NULL);
             meshd_mesh *out = NULL;
             double t0 = meshd_now();
-            meshd_curvature(m, &p, &out, s, NULL);
+            if (meshd_curvature(m, &p, &out, s, NULL)) {
+                fprintf(stderr, "bench: curvature failed\n");
+                exit(1);
+            }
             stage[method][3][i] = meshd_now() - t0;
             stage[method][0][i] = stat_num(s, "time_geometry_s");
             stage[method][1][i] = stat_num(s, "time_adjacency_s");

@@ -33,7 +33,10 @@ static void write_pictures(const char *stem, const char *suffix, const meshd_mes
     char path[1200];
     snprintf(path, sizeof path, "%s%s.obj", stem, suffix);
     FILE *fo = fopen(path, "w");
-    if (fo) meshd_obj_write(fo, out, NULL), fclose(fo);
+    if (fo) {
+        meshd_status written = meshd_obj_write(fo, out, NULL);
+        if (fclose(fo) || written) fprintf(stderr, "bench: writing %s failed\n", path);
+    }
     unsigned char *png = NULL;
     size_t size = 0;
     if (meshd_png_map(map, resolution, resolution, &png, &size, NULL) == MESHD_OK) {

@@ -82,6 +82,7 @@ double meshd_mesh_mean_edge_length(const meshd_mesh *m);
 
 /* Check a mesh built by code rather than read from a file: indices in range, no repeated
  * index in a face, finite coordinates. MESHD_E_INPUT naming the face or vertex. */
-meshd_status meshd_mesh_validate(const meshd_mesh *m, meshd_run *run);
+meshd_status meshd_mesh_validate(const meshd_mesh *m, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 #endif

@@ -33,23 +33,25 @@ typedef enum meshd_param_ctype {
     MESHD_CTYPE_SIZE
 } meshd_param_ctype;
 
-/* The offset and storage of field F of struct S, for a declaration: {"name", TYPE,
- * MESHD_PARAM_AT(S, F), default, min, max, choices, description}. A field of another
- * type does not compile. */
-#define MESHD_PARAM_AT(S, F)                                                               \
-    offsetof(S, F), _Generic(((S *)0)->F, double: MESHD_CTYPE_DOUBLE, bool: MESHD_CTYPE_BOOL, \
-                             int: MESHD_CTYPE_INT, unsigned: MESHD_CTYPE_UINT,             \
-                             long: MESHD_CTYPE_LONG, size_t: MESHD_CTYPE_SIZE)
+/* The name, offset and storage of field F of struct S, which a declaration starts with:
+ * {MESHD_PARAM_FIELD(S, F), TYPE, default, min, max, choices, description}. The parameter
+ * is named after its field, so the two cannot drift apart, and a field that does not exist
+ * or has another C type does not compile. */
+#define MESHD_PARAM_FIELD(S, F)                                                            \
+    #F, offsetof(S, F),                                                                    \
+        _Generic(((S *)0)->F, double: MESHD_CTYPE_DOUBLE, bool: MESHD_CTYPE_BOOL,          \
+                 int: MESHD_CTYPE_INT, unsigned: MESHD_CTYPE_UINT, long: MESHD_CTYPE_LONG, \
+                 size_t: MESHD_CTYPE_SIZE)
 
 /* One parameter of an operation: its name, type, where it lives in the operation's params
  * struct, default, bounds, choices and description. This one declaration fills the
  * struct, checks the bounds (from text, JSON, or a struct a library caller filled), and
  * documents the parameter (`meshd ops`, GET /v1/operations, openapi.yaml). */
 typedef struct meshd_param_decl {
-    const char *name;
-    meshd_param_type type;
+    const char *name;             /* the field's name */
     size_t offset;                /* of the field in the params struct */
     meshd_param_ctype ctype;      /* its C type: DOUBLE for NUMBER, BOOL for BOOL */
+    meshd_param_type type;
     double def;                   /* default: the value, 0/1 for bool, index for enum */
     double min, max;              /* inclusive bounds for INT and NUMBER */
     const char *const *choices;   /* NULL-terminated, for ENUM */
@@ -110,15 +112,17 @@ void meshd_params_init(meshd_params *p, const meshd_op *op);
  * number/integer/boolean, out of range (giving the range), not one of the choices
  * (listing them). */
 meshd_status meshd_params_set_text(meshd_params *p, const char *name, const char *text,
-                                   meshd_run *run);
+                                   meshd_run *run) __attribute__((warn_unused_result));
 
 /* Set a parameter from a typed value (a JSON number, boolean or string): the JSON type
  * must fit the parameter's (number for INT/NUMBER, boolean for BOOL, string for ENUM),
  * else MESHD_E_PARAM "wrong type". */
-meshd_status meshd_params_set_number(meshd_params *p, const char *name, double x, meshd_run *run);
-meshd_status meshd_params_set_bool(meshd_params *p, const char *name, bool b, meshd_run *run);
+meshd_status meshd_params_set_number(meshd_params *p, const char *name, double x, meshd_run *run)
+    __attribute__((warn_unused_result));
+meshd_status meshd_params_set_bool(meshd_params *p, const char *name, bool b, meshd_run *run)
+    __attribute__((warn_unused_result));
 meshd_status meshd_params_set_string(meshd_params *p, const char *name, const char *s,
-                                     meshd_run *run);
+                                     meshd_run *run) __attribute__((warn_unused_result));
 
 /* The value of a parameter by name (the enum index for ENUM); the name must be declared. */
 double meshd_params_get(const meshd_params *p, const char *name);
@@ -133,23 +137,26 @@ void meshd_params_fill(const meshd_params *p, void *dst);
 void meshd_op_defaults(const meshd_op *op, void *dst);
 
 /* Validate the parameters as a whole (op->check), before a job is queued or run. */
-meshd_status meshd_op_check(const meshd_op *op, const meshd_params *params, meshd_run *run);
+meshd_status meshd_op_check(const meshd_op *op, const meshd_params *params, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* Validate a params struct a library caller filled: every field within its declared bounds
  * and choices (the same messages as for text), then op->check. The algorithms' entry
  * points call it, so a struct from code is held to the table as strictly as a request. */
-meshd_status meshd_op_validate(const meshd_op *op, const void *params, meshd_run *run);
+meshd_status meshd_op_validate(const meshd_op *op, const void *params, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* Run op on in with params (NULL: defaults), adding "operation" and "time_total_s" to the
  * stats. The engine's entry point for the CLI and the workers. */
 meshd_status meshd_op_run(const meshd_op *op, const meshd_mesh *in, const meshd_params *params,
-                          meshd_mesh **out, meshd_stats *stats, meshd_run *run);
+                          meshd_mesh **out, meshd_stats *stats, meshd_run *run)
+    __attribute__((warn_unused_result));
 /* The same, with the operation's picture (op->run_picture must not be NULL): *png and
  * *png_size are set only on success. */
 meshd_status meshd_op_run_picture(const meshd_op *op, const meshd_mesh *in,
                                   const meshd_params *params, meshd_mesh **out,
                                   meshd_stats *stats, unsigned char **png, size_t *png_size,
-                                  meshd_run *run);
+                                  meshd_run *run) __attribute__((warn_unused_result));
 
 /* The JSON type name of a parameter type ("integer", "number", "boolean", "string"). */
 const char *meshd_param_type_name(meshd_param_type t);
@@ -158,6 +165,7 @@ const char *meshd_param_type_name(meshd_param_type t);
 void meshd_param_write_value(FILE *f, const meshd_param_decl *d, double v);
 
 /* Write resolved params as a JSON object {"name": value, ...} (enums by name). */
-meshd_status meshd_params_write_json(FILE *f, const meshd_params *p, meshd_run *run);
+meshd_status meshd_params_write_json(FILE *f, const meshd_params *p, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 #endif

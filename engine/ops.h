@@ -18,6 +18,6 @@ const meshd_op *meshd_ops_find(const char *name);
 
 /* The table as JSON: {"operations": [{"name", "summary", "params": [...], "fields": [...]}]}.
  * Written by one function so `meshd ops --json` and GET /v1/operations are the same. */
-meshd_status meshd_ops_write_json(FILE *f, meshd_run *run);
+meshd_status meshd_ops_write_json(FILE *f, meshd_run *run) __attribute__((warn_unused_result));
 
 #endif

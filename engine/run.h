@@ -69,7 +69,8 @@ void meshd_run_stage(meshd_run *run, const char *name, double lo, double hi);
  * Cheap enough to call every element: it does real work only every 256 calls
  * and whenever done == 0 or done == total.
  * Returns MESHD_OK, or MESHD_E_CANCELED / MESHD_E_TIMEOUT (also recorded in run). */
-meshd_status meshd_run_poll(meshd_run *run, size_t done, size_t total);
+meshd_status meshd_run_poll(meshd_run *run, size_t done, size_t total)
+    __attribute__((warn_unused_result));
 
 /* ---- progress helpers ----
  *

@@ -33,7 +33,8 @@ meshd_status meshd_stats_set_num(meshd_stats *s, const char *key, double value);
 meshd_status meshd_stats_set_str(meshd_stats *s, const char *key, const char *text);
 
 /* MESHD_OK, or MESHD_E_NOMEM recorded in run when a set failed ("out of memory for stats"). */
-meshd_status meshd_stats_status(const meshd_stats *s, meshd_run *run);
+meshd_status meshd_stats_status(const meshd_stats *s, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* The entry of that key, or NULL. */
 const meshd_stat *meshd_stats_get(const meshd_stats *s, const char *key);

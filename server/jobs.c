@@ -122,8 +122,11 @@ static cJSON *params_json(const meshd_params *p)
     size_t len = 0;
     FILE *f = open_memstream(&text, &len);
     if (!f) return NULL;
-    meshd_params_write_json(f, p, NULL);
-    fclose(f);
+    meshd_status st = meshd_params_write_json(f, p, NULL);
+    if (fclose(f) || st) {
+        free(text);
+        return NULL;
+    }
     cJSON *o = cJSON_Parse(text);
     free(text);
     return o;
@@ -220,9 +223,13 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
     if (!cJSON_IsObject(params)) params = NULL;
     cJSON_ArrayForEach(p, params) {
         if (!p->string) continue;
-        if (cJSON_IsNumber(p)) meshd_params_set_number(&j->params, p->string, p->valuedouble, NULL);
-        if (cJSON_IsBool(p)) meshd_params_set_bool(&j->params, p->string, cJSON_IsTrue(p), NULL);
-        if (cJSON_IsString(p)) meshd_params_set_string(&j->params, p->string, p->valuestring, NULL);
+        /* the record was written from checked values; one that no longer fits the table (a
+         * parameter renamed by an upgrade, a hand-edited file) keeps its default, and says so */
+        meshd_status st = cJSON_IsNumber(p) ? meshd_params_set_number(&j->params, p->string, p->valuedouble, NULL)
+                          : cJSON_IsBool(p) ? meshd_params_set_bool(&j->params, p->string, cJSON_IsTrue(p), NULL)
+                          : cJSON_IsString(p) ? meshd_params_set_string(&j->params, p->string, p->valuestring, NULL)
+                                              : MESHD_E_PARAM;
+        if (st) log_event("warn", "job record param ignored", "id=%s param=%s", id, p->string);
     }
     j->created = num(o, "_created");
     j->started = num(o, "_started");

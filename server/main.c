@@ -232,9 +232,13 @@ static int cmd_process(int argc, char **argv)
         goto done;
     }
     if (sf) {
-        meshd_json_write_stats(sf, stats, &run);
+        meshd_status written = meshd_json_write_stats(sf, stats, &run);
         fputc('\n', sf);
-        if (sf != stdout) fclose(sf);
+        if ((sf != stdout ? fclose(sf) : fflush(sf)) || written) {
+            fprintf(stderr, "meshd: writing the stats to %s failed: %s\n",
+                    stats_path ? stats_path : "stdout", strerror(errno));
+            rc = EXIT_INTERNAL;
+        }
     }
 done:
     meshd_mesh_free(in);

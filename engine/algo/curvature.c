@@ -15,11 +15,11 @@
 static const char *const method_names[] = {"cotan", "fit", NULL};
 
 static const meshd_param_decl curvature_params[] = {
-    {"method", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_curvature_params, method),
+    {MESHD_PARAM_FIELD(meshd_curvature_params, method), MESHD_PARAM_ENUM,
      MESHD_CURVATURE_FIT, 0, 0, method_names,
      "cotan: Meyer et al. 2002 discrete operators; fit: cubic jet fit, accurate on irregular "
      "triangulations such as scans"},
-    {"fit_rings", MESHD_PARAM_INT, MESHD_PARAM_AT(meshd_curvature_params, fit_rings), 2, 1, 4, NULL,
+    {MESHD_PARAM_FIELD(meshd_curvature_params, fit_rings), MESHD_PARAM_INT, 2, 1, 4, NULL,
      "neighbourhood of the jet fit in rings of neighbours (grown until it holds enough "
      "points to fit)"},
 };
@@ -230,8 +230,7 @@ typedef struct field_range {
     const double *data;
 } field_range;
 
-static meshd_status add_stats(meshd_stats *stats, const meshd_mesh *m, const field_range *fr,
-                              size_t nfr)
+static void add_stats(meshd_stats *stats, const meshd_mesh *m, const field_range *fr, size_t nfr)
 {
     char key[96];
     for (size_t i = 0; i < nfr; i++) {
@@ -241,13 +240,12 @@ static meshd_status add_stats(meshd_stats *stats, const meshd_mesh *m, const fie
             lo = fmin(lo, x), hi = fmax(hi, x), sum += x;
         }
         snprintf(key, sizeof key, "%s_min", fr[i].name);
-        if (meshd_stats_set_num(stats, key, lo)) return MESHD_E_NOMEM;
+        meshd_stats_set_num(stats, key, lo);
         snprintf(key, sizeof key, "%s_mean", fr[i].name);
-        if (meshd_stats_set_num(stats, key, sum / (double)m->vertex_count)) return MESHD_E_NOMEM;
+        meshd_stats_set_num(stats, key, sum / (double)m->vertex_count);
         snprintf(key, sizeof key, "%s_max", fr[i].name);
-        if (meshd_stats_set_num(stats, key, hi)) return MESHD_E_NOMEM;
+        meshd_stats_set_num(stats, key, hi);
     }
-    return MESHD_OK;
 }
 
 meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params *p,
@@ -361,30 +359,27 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
                             {"k_min", kmin},          {"k_max", kmax},
                             {"vertex_area", area}};
         double expected = 2 * M_PI * (double)chi;
-        if (meshd_stats_set_str(stats, "method", method_names[p->method]) ||
-            meshd_stats_set_str(stats, "conventions",
-                                "H=(k_min+k_max)/2>0 on a sphere (H=1/r); K=k_min*k_max; "
-                                "k_min<=k_max; normals angle-weighted, outward on oriented "
-                                "closed meshes; dir_max=normal x dir_min; boundary vertices "
-                                "use the jet fit") ||
-            meshd_stats_set_num(stats, "vertices", (double)nv) ||
-            meshd_stats_set_num(stats, "boundary_vertices", (double)boundary_vertices) ||
-            meshd_stats_set_num(stats, "fitted_vertices", (double)fitted) ||
-            meshd_stats_set_num(stats, "reduced_fit_vertices", (double)reduced) ||
-            meshd_stats_set_num(stats, "unfitted_vertices", (double)unfitted) ||
-            meshd_stats_set_num(stats, "euler_characteristic", (double)chi) ||
-            meshd_stats_set_num(stats, "gauss_bonnet_sum", gauss_bonnet) ||
-            meshd_stats_set_num(stats, "gauss_bonnet_2pi_chi", expected) ||
-            meshd_stats_set_num(stats, "gauss_bonnet_relative_error",
-                                fabs(gauss_bonnet - expected) / fmax(fabs(expected), 2 * M_PI)) ||
-            meshd_stats_set_num(stats, "integral_gaussian_curvature", integral) ||
-            add_stats(stats, m, fr, sizeof fr / sizeof fr[0]) ||
-            meshd_stats_set_num(stats, "time_geometry_s", t1_geometry - t0) ||
-            meshd_stats_set_num(stats, "time_adjacency_s", t2_adjacency - t1_geometry) ||
-            meshd_stats_set_num(stats, "time_curvature_s", t3_curvature - t2_adjacency)) {
-            st = meshd_fail(run, MESHD_E_NOMEM, "curvature: out of memory for stats");
-            goto done;
-        }
+        meshd_stats_set_str(stats, "method", method_names[p->method]);
+        meshd_stats_set_str(stats, "conventions",
+                            "H=(k_min+k_max)/2>0 on a sphere (H=1/r); K=k_min*k_max; "
+                            "k_min<=k_max; normals angle-weighted, outward on oriented "
+                            "closed meshes; dir_max=normal x dir_min; boundary vertices "
+                            "use the jet fit");
+        meshd_stats_set_num(stats, "vertices", (double)nv);
+        meshd_stats_set_num(stats, "boundary_vertices", (double)boundary_vertices);
+        meshd_stats_set_num(stats, "fitted_vertices", (double)fitted);
+        meshd_stats_set_num(stats, "reduced_fit_vertices", (double)reduced);
+        meshd_stats_set_num(stats, "unfitted_vertices", (double)unfitted);
+        meshd_stats_set_num(stats, "euler_characteristic", (double)chi);
+        meshd_stats_set_num(stats, "gauss_bonnet_sum", gauss_bonnet);
+        meshd_stats_set_num(stats, "gauss_bonnet_2pi_chi", expected);
+        meshd_stats_set_num(stats, "gauss_bonnet_relative_error",
+                            fabs(gauss_bonnet - expected) / fmax(fabs(expected), 2 * M_PI));
+        meshd_stats_set_num(stats, "integral_gaussian_curvature", integral);
+        add_stats(stats, m, fr, sizeof fr / sizeof fr[0]);
+        meshd_stats_set_num(stats, "time_geometry_s", t1_geometry - t0);
+        meshd_stats_set_num(stats, "time_adjacency_s", t2_adjacency - t1_geometry);
+        meshd_stats_set_num(stats, "time_curvature_s", t3_curvature - t2_adjacency);
     }
 done:
     meshd_adjacency_free(adj);

@@ -61,6 +61,7 @@ static inline void meshd_curvature_params_init(meshd_curvature_params *p)
  * Returns MESHD_OK, MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT; on failure *out is
  * untouched. */
 meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params *p,
-                             meshd_mesh **out, meshd_stats *stats, meshd_run *run);
+                             meshd_mesh **out, meshd_stats *stats, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 #endif

@@ -35,7 +35,7 @@
  * stage. */
 meshd_status meshd_delaunay_constrained(const double *xy, size_t n, const int32_t *segs,
                                         size_t seg_count, int32_t **tris, size_t *tri_count,
-                                        meshd_run *run);
+                                        meshd_run *run) __attribute__((warn_unused_result));
 
 /* The same triangulation kept, for moving the points (Lloyd): build it, then move every
  * point and get the new triangulation. A move that turns no triangle over is repaired by
@@ -46,9 +46,10 @@ meshd_status meshd_delaunay_constrained(const double *xy, size_t n, const int32_
  * state may only be freed. */
 typedef struct meshd_cdt meshd_cdt;
 meshd_status meshd_cdt_build(const double *xy, size_t n, const int32_t *segs, size_t seg_count,
-                             meshd_cdt **cdt, int32_t **tris, size_t *tri_count, meshd_run *run);
+                             meshd_cdt **cdt, int32_t **tris, size_t *tri_count, meshd_run *run)
+    __attribute__((warn_unused_result));
 meshd_status meshd_cdt_move(meshd_cdt *cdt, const double *xy, int32_t **tris, size_t *tri_count,
-                            bool *rebuilt, meshd_run *run);
+                            bool *rebuilt, meshd_run *run) __attribute__((warn_unused_result));
 /* NULL does nothing. */
 void meshd_cdt_free(meshd_cdt *cdt);
 

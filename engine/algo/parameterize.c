@@ -19,30 +19,30 @@ static const char *const cut_names[] = {"auto", "none", NULL};
 static const char *const pinning_names[] = {"farthest", "free", NULL};
 
 static const meshd_param_decl param_params[] = {
-    {"method", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_param_params, method),
+    {MESHD_PARAM_FIELD(meshd_param_params, method), MESHD_PARAM_ENUM,
      MESHD_PARAM_LSCM, 0, 0, method_names,
      "tutte (uniform weights), shape_preserving (Floater 1997), mean_value (Floater 2003), "
      "harmonic (cotan): boundary fixed on a circle or square; lscm: free boundary, conformal "
      "(Levy et al. 2002)"},
-    {"boundary", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_param_params, boundary),
+    {MESHD_PARAM_FIELD(meshd_param_params, boundary), MESHD_PARAM_ENUM,
      MESHD_BOUNDARY_CIRCLE, 0, 0, boundary_names,
      "fixed-boundary methods: the boundary loop on the unit circle or square, by arc length"},
-    {"cut", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_param_params, cut),
+    {MESHD_PARAM_FIELD(meshd_param_params, cut), MESHD_PARAM_ENUM,
      MESHD_CUT_AUTO, 0, 0, cut_names,
      "auto: cut a closed or multiply-bounded surface into a disk along a short seam; "
      "none: refuse anything that is not a disk"},
-    {"pinning", MESHD_PARAM_ENUM, MESHD_PARAM_AT(meshd_param_params, pinning),
+    {MESHD_PARAM_FIELD(meshd_param_params, pinning), MESHD_PARAM_ENUM,
      MESHD_PINNING_FARTHEST, 0, 0, pinning_names,
      "lscm: farthest = the two boundary vertices farthest apart pinned (classic LSCM); free = "
      "no pins, the energy normalized over the boundary (Mullen et al. 2008; on a planar or "
      "developable disk any conformal map has zero energy, so it need not be a similarity)"},
-    {"pin_a", MESHD_PARAM_INT, MESHD_PARAM_AT(meshd_param_params, pin_a),
+    {MESHD_PARAM_FIELD(meshd_param_params, pin_a), MESHD_PARAM_INT,
      -1, -1, INT32_MAX, NULL,
      "lscm: first pinned vertex (input index), overriding pinning; -1 = none"},
-    {"pin_b", MESHD_PARAM_INT, MESHD_PARAM_AT(meshd_param_params, pin_b),
+    {MESHD_PARAM_FIELD(meshd_param_params, pin_b), MESHD_PARAM_INT,
      -1, -1, INT32_MAX, NULL,
      "lscm: second pinned vertex (input index), given with pin_a"},
-    {"repair_flips", MESHD_PARAM_BOOL, MESHD_PARAM_AT(meshd_param_params, repair_flips),
+    {MESHD_PARAM_FIELD(meshd_param_params, repair_flips), MESHD_PARAM_BOOL,
      1, 0, 0, NULL,
      "lscm: re-embed the neighbourhood of any folded triangle with convex weights"},
 };
@@ -1184,38 +1184,37 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
         for (size_t k = 0; k < d.nb; k++)
             boundary_length += dist3(pos(work, d.loop[k]), pos(work, d.loop[(k + 1) % d.nb]));
         bool fixed = p->method != MESHD_PARAM_LSCM;
-        if (meshd_stats_set_str(stats, "method", method_names[p->method]) ||
-            meshd_stats_set_str(stats, "boundary", fixed ? boundary_names[p->boundary] : "free") ||
-            meshd_stats_set_str(stats, "cut", is_disk ? "none needed" : "seam") ||
-            meshd_stats_set_num(stats, "seam_edges", (double)seam_edges) ||
-            meshd_stats_set_num(stats, "vertices", (double)nv) ||
-            meshd_stats_set_num(stats, "vertices_added", (double)(nv - in->vertex_count)) ||
-            meshd_stats_set_num(stats, "boundary_vertices", (double)d.nb) ||
-            meshd_stats_set_num(stats, "boundary_length", boundary_length) ||
-            meshd_stats_set_num(stats, "flipped_triangles", (double)quality.flipped) ||
-            meshd_stats_set_num(stats, "uv_degenerate_triangles", (double)quality.degenerate) ||
-            meshd_stats_set_num(stats, "boundary_overlaps", (double)overlaps) ||
-            meshd_stats_set_num(stats, "angle_distortion_mean", quality.angle_mean) ||
-            meshd_stats_set_num(stats, "angle_distortion_max", quality.angle_max) ||
-            meshd_stats_set_num(stats, "area_distortion_mean", quality.area_mean) ||
-            meshd_stats_set_num(stats, "area_distortion_max", quality.area_max) ||
-            meshd_stats_set_num(stats, "stretch_l2", quality.stretch_l2) ||
-            meshd_stats_set_num(stats, "stretch_linf", quality.stretch_linf) ||
-            (!fixed && (meshd_stats_set_num(stats, "pin_a", d.pins[0]) ||
-                        meshd_stats_set_num(stats, "pin_b", d.pins[1]) ||
-                        meshd_stats_set_num(stats, "inverse_iterations", (double)d.iterations) ||
-                        meshd_stats_set_num(stats, "folds_repaired", (double)d.repaired))) ||
-            meshd_stats_set_num(stats, "factor_nnz", (double)d.factor_nnz) ||
-            meshd_stats_set_num(stats, "time_topology_s", t_topology) ||
-            meshd_stats_set_num(stats, "time_cut_s", t_cut) ||
-            meshd_stats_set_num(stats, "time_assemble_s", d.t_assemble) ||
-            meshd_stats_set_num(stats, "time_factorize_s", d.t_factorize) ||
-            meshd_stats_set_num(stats, "time_solve_s", d.t_solve) ||
-            meshd_stats_set_num(stats, "time_solver_s", d.t_factorize + d.t_solve) ||
-            meshd_stats_set_num(stats, "time_distortion_s", t_distortion)) {
-            st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for stats");
-            goto done;
+        meshd_stats_set_str(stats, "method", method_names[p->method]);
+        meshd_stats_set_str(stats, "boundary", fixed ? boundary_names[p->boundary] : "free");
+        meshd_stats_set_str(stats, "cut", is_disk ? "none needed" : "seam");
+        meshd_stats_set_num(stats, "seam_edges", (double)seam_edges);
+        meshd_stats_set_num(stats, "vertices", (double)nv);
+        meshd_stats_set_num(stats, "vertices_added", (double)(nv - in->vertex_count));
+        meshd_stats_set_num(stats, "boundary_vertices", (double)d.nb);
+        meshd_stats_set_num(stats, "boundary_length", boundary_length);
+        meshd_stats_set_num(stats, "flipped_triangles", (double)quality.flipped);
+        meshd_stats_set_num(stats, "uv_degenerate_triangles", (double)quality.degenerate);
+        meshd_stats_set_num(stats, "boundary_overlaps", (double)overlaps);
+        meshd_stats_set_num(stats, "angle_distortion_mean", quality.angle_mean);
+        meshd_stats_set_num(stats, "angle_distortion_max", quality.angle_max);
+        meshd_stats_set_num(stats, "area_distortion_mean", quality.area_mean);
+        meshd_stats_set_num(stats, "area_distortion_max", quality.area_max);
+        meshd_stats_set_num(stats, "stretch_l2", quality.stretch_l2);
+        meshd_stats_set_num(stats, "stretch_linf", quality.stretch_linf);
+        if (!fixed) {
+            meshd_stats_set_num(stats, "pin_a", d.pins[0]);
+            meshd_stats_set_num(stats, "pin_b", d.pins[1]);
+            meshd_stats_set_num(stats, "inverse_iterations", (double)d.iterations);
+            meshd_stats_set_num(stats, "folds_repaired", (double)d.repaired);
         }
+        meshd_stats_set_num(stats, "factor_nnz", (double)d.factor_nnz);
+        meshd_stats_set_num(stats, "time_topology_s", t_topology);
+        meshd_stats_set_num(stats, "time_cut_s", t_cut);
+        meshd_stats_set_num(stats, "time_assemble_s", d.t_assemble);
+        meshd_stats_set_num(stats, "time_factorize_s", d.t_factorize);
+        meshd_stats_set_num(stats, "time_solve_s", d.t_solve);
+        meshd_stats_set_num(stats, "time_solver_s", d.t_factorize + d.t_solve);
+        meshd_stats_set_num(stats, "time_distortion_s", t_distortion);
     }
     goto done;
 done:

@@ -88,7 +88,8 @@ static inline void meshd_param_params_init(meshd_param_params *p)
  * MESHD_E_SOLVER, MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT; *out untouched on
  * failure. */
 meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *p,
-                                meshd_mesh **out, meshd_stats *stats, meshd_run *run);
+                                meshd_mesh **out, meshd_stats *stats, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* The distortion of a uv map of m (uv: 2 per vertex), for the stats and for tests. */
 typedef struct meshd_uv_quality {
@@ -103,11 +104,13 @@ typedef struct meshd_uv_quality {
 /* Measure uv on m; when angle_field / area_field are not NULL they get the per-vertex
  * averages (vertex_count doubles each). Returns MESHD_OK or MESHD_E_NOMEM. */
 meshd_status meshd_uv_measure(const meshd_mesh *m, const double *uv, meshd_uv_quality *q,
-                              double *angle_field, double *area_field, meshd_run *run);
+                              double *angle_field, double *area_field, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* Pairs of crossing boundary edges of a layout in [0,1]^2 (loop: the boundary's nb vertices
  * in order): 0 with no flipped triangle means one-to-one. MESHD_E_NOMEM. */
 meshd_status meshd_uv_boundary_overlaps(const double *uv, const int32_t *loop, size_t nb,
-                                        size_t *crossings, meshd_run *run);
+                                        size_t *crossings, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 #endif

@@ -103,6 +103,7 @@ static inline void meshd_remesh_params_init(meshd_remesh_params *p)
  * MESHD_E_SOLVER, MESHD_E_INTERNAL (the triangulation failed: a bug), MESHD_E_NOMEM,
  * MESHD_E_CANCELED, MESHD_E_TIMEOUT; on failure *out and *importance are untouched. */
 meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, meshd_mesh **out,
-                          double **importance, meshd_stats *stats, meshd_run *run);
+                          double **importance, meshd_stats *stats, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 #endif

@@ -67,7 +67,8 @@ typedef struct meshd_draco_options {
 void meshd_draco_options_init(meshd_draco_options *o);
 
 /* Check the option values: MESHD_E_PARAM naming draco_qp or draco_cl when out of range. */
-meshd_status meshd_draco_options_check(const meshd_draco_options *o, meshd_run *run);
+meshd_status meshd_draco_options_check(const meshd_draco_options *o, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* One attribute of the written file. */
 typedef struct meshd_draco_attribute {
@@ -94,24 +95,25 @@ size_t meshd_draco_layout(const meshd_mesh *m, meshd_draco_attribute *out, size_
  * MESHD_E_CANCELED / MESHD_E_TIMEOUT. On failure *out is untouched and nothing stays
  * allocated. */
 meshd_status meshd_draco_read(const void *data, size_t size, const meshd_read_limits *limits,
-                              meshd_mesh **out, meshd_run *run);
+                              meshd_mesh **out, meshd_run *run) __attribute__((warn_unused_result));
 
 /* The file as a decoder that knows nothing of meshd sees it (three.js's DRACOLoader,
  * draco3d, draco_decoder): one vertex per Draco point, in point order, and every attribute
  * but position and the texcoords as a field, vertex_id included. For tests and tools;
  * otherwise as meshd_draco_read (no limits). */
 meshd_status meshd_draco_read_points(const void *data, size_t size, meshd_mesh **out,
-                                     meshd_run *run);
+                                     meshd_run *run) __attribute__((warn_unused_result));
 
 /* Encode m (a valid mesh with at least one face) with options o (NULL: defaults).
  * On success *data (from meshd_malloc, the caller frees it with meshd_free) holds *size
  * bytes. MESHD_E_PARAM for bad options, MESHD_E_INPUT when m has no faces or more than
  * INT32_MAX vertices, MESHD_E_NOMEM, MESHD_E_INTERNAL when Draco refuses (its message). */
 meshd_status meshd_draco_encode(const meshd_mesh *m, const meshd_draco_options *o,
-                                unsigned char **data, size_t *size, meshd_run *run);
+                                unsigned char **data, size_t *size, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* meshd_draco_encode, then write the bytes to f (MESHD_E_IO when that fails). */
 meshd_status meshd_draco_write(FILE *f, const meshd_mesh *m, const meshd_draco_options *o,
-                               meshd_run *run);
+                               meshd_run *run) __attribute__((warn_unused_result));
 
 #endif

@@ -41,14 +41,16 @@ int meshd_format_writable(meshd_format f);
 
 /* Read a mesh from memory in the given format (UNKNOWN: sniffed). */
 meshd_status meshd_io_read(const void *data, size_t size, meshd_format format,
-                           const meshd_read_limits *limits, meshd_mesh **out, meshd_run *run);
+                           const meshd_read_limits *limits, meshd_mesh **out, meshd_run *run)
+    __attribute__((warn_unused_result));
 /* Read a mesh file; format UNKNOWN means by extension, then by content. */
 meshd_status meshd_io_read_file(const char *path, meshd_format format,
                                 const meshd_read_limits *limits, meshd_mesh **out,
-                                meshd_run *run);
+                                meshd_run *run) __attribute__((warn_unused_result));
 /* Write a mesh (with its fields; stats for JSON only, may be NULL) in the given format. */
 meshd_status meshd_io_write(FILE *f, meshd_format format, const meshd_mesh *m,
-                            const meshd_stats *stats, meshd_run *run);
+                            const meshd_stats *stats, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* Output options of the writers (only Draco has any: CLI --draco-qp/--draco-cl/
  * --draco-vertex-id, HTTP ?draco_qp=&draco_cl=&draco_vertex_id=). */
@@ -68,6 +70,6 @@ int meshd_write_options_set_text(meshd_write_options *o, const char *name, const
 /* meshd_io_write with output options (NULL: defaults). */
 meshd_status meshd_io_write_opts(FILE *f, meshd_format format, const meshd_mesh *m,
                                  const meshd_stats *stats, const meshd_write_options *opts,
-                                 meshd_run *run);
+                                 meshd_run *run) __attribute__((warn_unused_result));
 
 #endif

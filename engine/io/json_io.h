@@ -28,7 +28,7 @@
  * 32 KiB output buffer cannot be allocated, MESHD_E_CANCELED/TIMEOUT from run (output
  * partial: what was buffered is still written). */
 meshd_status meshd_json_write(FILE *f, const meshd_mesh *m, const meshd_stats *stats,
-                              meshd_run *run);
+                              meshd_run *run) __attribute__((warn_unused_result));
 
 /* Write stats alone as one flat JSON object (no trailing newline): keys in insertion
  * order, numbers or strings as values.
@@ -36,7 +36,8 @@ meshd_status meshd_json_write(FILE *f, const meshd_mesh *m, const meshd_stats *s
  * stats: NULL for {}.
  * run:   the error slot.
  * Returns MESHD_OK, or MESHD_E_IO when writing fails. */
-meshd_status meshd_json_write_stats(FILE *f, const meshd_stats *stats, meshd_run *run);
+meshd_status meshd_json_write_stats(FILE *f, const meshd_stats *stats, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* Write s as a JSON string literal (with the quotes).
  * f: the destination, borrowed (not flushed).

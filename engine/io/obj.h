@@ -47,7 +47,7 @@
  * progress as the fraction of bytes read). On failure *out is untouched and nothing is
  * left allocated. */
 meshd_status meshd_obj_read(const char *data, size_t size, const meshd_read_limits *limits,
-                            meshd_mesh **out, meshd_run *run);
+                            meshd_mesh **out, meshd_run *run) __attribute__((warn_unused_result));
 
 /* Parse an OBJ file, reading it in 128 KiB blocks (never the whole file in memory at
  * once; one statement may grow the block up to 64 MiB, beyond that MESHD_E_LIMIT).
@@ -55,7 +55,8 @@ meshd_status meshd_obj_read(const char *data, size_t size, const meshd_read_limi
  * limits, out, run: as for meshd_obj_read.
  * Same results as meshd_obj_read, plus MESHD_E_IO when the file cannot be opened or read. */
 meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limits,
-                                 meshd_mesh **out, meshd_run *run);
+                                 meshd_mesh **out, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* Write the mesh as OBJ: a "# meshd" comment, v lines (shortest round-trip numbers, see
  * meshd_number_format: reading the file back gives the same doubles), vt lines and
@@ -69,6 +70,7 @@ meshd_status meshd_obj_read_file(const char *path, const meshd_read_limits *limi
  * Returns MESHD_OK; MESHD_E_IO when writing fails (with the cause), MESHD_E_NOMEM when the
  * 32 KiB output buffer cannot be allocated, MESHD_E_CANCELED / MESHD_E_TIMEOUT from run
  * (the output is then partial). */
-meshd_status meshd_obj_write(FILE *f, const meshd_mesh *m, meshd_run *run);
+meshd_status meshd_obj_write(FILE *f, const meshd_mesh *m, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 #endif

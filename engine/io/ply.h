@@ -55,7 +55,7 @@
  * MESHD_E_CANCELED / MESHD_E_TIMEOUT (polled within the caller's stage, progress as the
  * fraction of bytes read). On failure *out is untouched and nothing stays allocated. */
 meshd_status meshd_ply_read(const void *data, size_t size, const meshd_read_limits *limits,
-                            meshd_mesh **out, meshd_run *run);
+                            meshd_mesh **out, meshd_run *run) __attribute__((warn_unused_result));
 
 /* Read a PLY file: the whole file is read into memory (simpler than blocks for binary
  * bodies; the fit check needs the size anyway), then meshd_ply_read.
@@ -63,7 +63,8 @@ meshd_status meshd_ply_read(const void *data, size_t size, const meshd_read_limi
  * limits, out, run: as for meshd_ply_read.
  * Same results, plus MESHD_E_IO when the file cannot be opened or read. */
 meshd_status meshd_ply_read_file(const char *path, const meshd_read_limits *limits,
-                                 meshd_mesh **out, meshd_run *run);
+                                 meshd_mesh **out, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* Write m as binary PLY (the layout above). pre: a valid mesh (meshd_mesh_validate).
  * f:   the destination, borrowed (flushed at the end, not closed).
@@ -72,6 +73,7 @@ meshd_status meshd_ply_read_file(const char *path, const meshd_read_limits *limi
  * Returns MESHD_OK; MESHD_E_IO when writing fails (with the cause), MESHD_E_NOMEM when the
  * 32 KiB output buffer cannot be allocated, MESHD_E_CANCELED/TIMEOUT from run (output
  * partial). */
-meshd_status meshd_ply_write(FILE *f, const meshd_mesh *m, meshd_run *run);
+meshd_status meshd_ply_write(FILE *f, const meshd_mesh *m, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 #endif

@@ -102,7 +102,7 @@ void meshd_triplets_free(meshd_triplets *t);
  * out: set to the new matrix on success.
  * Returns MESHD_OK, MESHD_E_NOMEM, or the failure recorded by meshd_triplets_add. */
 meshd_status meshd_sparse_from_triplets(const meshd_triplets *t, meshd_sparse **out,
-                                        meshd_run *run);
+                                        meshd_run *run) __attribute__((warn_unused_result));
 
 /* A symmetric matrix from the triplets: only entries with i <= j (upper triangle and
  * diagonal) are kept, entries with i > j are ignored, so the caller may add the full
@@ -110,7 +110,7 @@ meshd_status meshd_sparse_from_triplets(const meshd_triplets *t, meshd_sparse **
  * upper triangle. The matrix is stored as its upper triangle (CHOLMOD stype = 1).
  * pre: nrow == ncol. Otherwise as meshd_sparse_from_triplets. */
 meshd_status meshd_sparse_from_triplets_sym(const meshd_triplets *t, meshd_sparse **out,
-                                            meshd_run *run);
+                                            meshd_run *run) __attribute__((warn_unused_result));
 
 /* The arrays of a compressed-column matrix, for a caller that knows its pattern. */
 typedef struct meshd_csc {
@@ -125,7 +125,8 @@ typedef struct meshd_csc {
  * column). Faster than triplets where the pattern is known (a mesh's adjacency).
  * Returns MESHD_OK, MESHD_E_NOMEM, MESHD_E_INTERNAL (symmetric and not square). */
 meshd_status meshd_sparse_create_csc(size_t nrow, size_t ncol, size_t nnz, bool symmetric,
-                                    meshd_sparse **out, meshd_csc *csc, meshd_run *run);
+                                    meshd_sparse **out, meshd_csc *csc, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* Free a matrix; NULL does nothing. */
 void meshd_sparse_free(meshd_sparse *a);
@@ -148,24 +149,27 @@ double meshd_sparse_get(const meshd_sparse *a, size_t i, size_t j);
  * y:   nrow x k (ncol x k when transposed), overwritten on success.
  * Returns MESHD_OK, MESHD_E_NOMEM; y untouched on failure. */
 meshd_status meshd_sparse_multiply(const meshd_sparse *a, bool transpose, const double *x,
-                                   size_t k, double *y, meshd_run *run);
+                                   size_t k, double *y, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* out = A^T (a symmetric matrix is its own transpose: out is a copy).
  * Returns MESHD_OK or MESHD_E_NOMEM; *out untouched on failure. */
 meshd_status meshd_sparse_transpose(const meshd_sparse *a, meshd_sparse **out,
-                                    meshd_run *run);
+                                    meshd_run *run) __attribute__((warn_unused_result));
 
 /* out = A^T A, symmetric (upper triangle stored), ncol x ncol: the normal equations
  * matrix of a least-squares problem. A may be general or symmetric.
  * Returns MESHD_OK or MESHD_E_NOMEM; *out untouched on failure. */
-meshd_status meshd_sparse_ata(const meshd_sparse *a, meshd_sparse **out, meshd_run *run);
+meshd_status meshd_sparse_ata(const meshd_sparse *a, meshd_sparse **out, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* out = A + s B; symmetric when both are, general otherwise.
  * pre: same dimensions (else MESHD_E_INTERNAL); s finite.
  * The pattern of out is the union of both patterns (entries that cancel stay stored).
  * Returns MESHD_OK, MESHD_E_NOMEM, MESHD_E_INTERNAL; *out untouched on failure. */
 meshd_status meshd_sparse_add(const meshd_sparse *a, double s, const meshd_sparse *b,
-                              meshd_sparse **out, meshd_run *run);
+                              meshd_sparse **out, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* ---- Cholesky (symmetric positive definite) -------------------------------------- */
 
@@ -176,7 +180,7 @@ meshd_status meshd_sparse_add(const meshd_sparse *a, double s, const meshd_spars
  * Returns MESHD_OK, MESHD_E_NOMEM, MESHD_E_INTERNAL (not symmetric), MESHD_E_CANCELED,
  * MESHD_E_TIMEOUT; *out untouched on failure. */
 meshd_status meshd_cholesky_analyze(const meshd_sparse *a, meshd_cholesky **out,
-                                    meshd_run *run);
+                                    meshd_run *run) __attribute__((warn_unused_result));
 
 /* Numeric factorization A = L L^T; call again with new values to refactorize.
  * pre: a has exactly the pattern analyzed (same dimensions, same stored entries; checked,
@@ -187,7 +191,7 @@ meshd_status meshd_cholesky_analyze(const meshd_sparse *a, meshd_cholesky **out,
  * MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT. After a failure the object holds no
  * usable factor until a later factorize succeeds; it is still freed by _free. */
 meshd_status meshd_cholesky_factorize(meshd_cholesky *ch, const meshd_sparse *a,
-                                      meshd_run *run);
+                                      meshd_run *run) __attribute__((warn_unused_result));
 
 /* Solve A X = B for k right-hand sides at once.
  * pre: the last meshd_cholesky_factorize succeeded (else MESHD_E_INTERNAL).
@@ -195,7 +199,7 @@ meshd_status meshd_cholesky_factorize(meshd_cholesky *ch, const meshd_sparse *a,
  * Returns MESHD_OK, MESHD_E_NOMEM, MESHD_E_SOLVER (non-finite solution, e.g. from a
  * non-finite b), MESHD_E_CANCELED, MESHD_E_TIMEOUT; x untouched on failure. */
 meshd_status meshd_cholesky_solve(meshd_cholesky *ch, const double *b, size_t k, double *x,
-                                  meshd_run *run);
+                                  meshd_run *run) __attribute__((warn_unused_result));
 
 /* Order of the matrix, and nonzeros of L (0 before a successful factorize): for stats. */
 size_t meshd_cholesky_n(const meshd_cholesky *ch);
@@ -227,14 +231,14 @@ typedef enum meshd_lsq_method {
  * underdetermined (nrow < ncol); MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT;
  * *out untouched on failure. */
 meshd_status meshd_lsq_factor(const meshd_sparse *a, meshd_lsq_method method,
-                              meshd_lsq **out, meshd_run *run);
+                              meshd_lsq **out, meshd_run *run) __attribute__((warn_unused_result));
 
 /* The least-squares solutions of k right-hand sides at once.
  * b: nrow x k, not modified.  x: ncol x k, written on success (must not overlap b).
  * Returns MESHD_OK, MESHD_E_NOMEM, MESHD_E_SOLVER (non-finite solution),
  * MESHD_E_CANCELED, MESHD_E_TIMEOUT; x untouched on failure. */
 meshd_status meshd_lsq_solve(meshd_lsq *ls, const double *b, size_t k, double *x,
-                             meshd_run *run);
+                             meshd_run *run) __attribute__((warn_unused_result));
 
 /* Free the object; NULL does nothing. */
 void meshd_lsq_free(meshd_lsq *ls);
@@ -247,14 +251,15 @@ void meshd_lsq_free(meshd_lsq *ls);
  * Returns MESHD_OK; MESHD_E_SOLVER when A is singular (a zero pivot, or a pivot ratio
  * min/max |U_ii| below 10 n eps); MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT;
  * *out untouched on failure. */
-meshd_status meshd_lu_factor(const meshd_sparse *a, meshd_lu **out, meshd_run *run);
+meshd_status meshd_lu_factor(const meshd_sparse *a, meshd_lu **out, meshd_run *run)
+    __attribute__((warn_unused_result));
 
 /* Solve A X = B for k right-hand sides.
  * b: n x k, not modified.  x: n x k, written on success (may be the same array as b).
  * Returns MESHD_OK, MESHD_E_NOMEM, MESHD_E_SOLVER, MESHD_E_CANCELED, MESHD_E_TIMEOUT;
  * x untouched on failure. */
 meshd_status meshd_lu_solve(meshd_lu *lu, const double *b, size_t k, double *x,
-                            meshd_run *run);
+                            meshd_run *run) __attribute__((warn_unused_result));
 
 /* Free the object; NULL does nothing. */
 void meshd_lu_free(meshd_lu *lu);

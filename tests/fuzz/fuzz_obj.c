@@ -57,8 +57,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         meshd_mesh_free(r);
         free(text);
     }
-    meshd_ply_write(devnull, m, &run);
-    meshd_json_write(devnull, m, NULL, &run);
+    if (meshd_ply_write(devnull, m, &run) != MESHD_OK) __builtin_trap();
+    if (meshd_json_write(devnull, m, NULL, &run) != MESHD_OK) __builtin_trap();
     meshd_mesh_free(m);
     return 0;
 }

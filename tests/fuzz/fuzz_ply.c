@@ -81,8 +81,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         meshd_mesh_free(r);
         free(bin);
     }
-    meshd_obj_write(devnull, m, &run);
-    meshd_json_write(devnull, m, NULL, &run);
+    if (meshd_obj_write(devnull, m, &run) != MESHD_OK) __builtin_trap();
+    if (meshd_json_write(devnull, m, NULL, &run) != MESHD_OK) __builtin_trap();
     meshd_mesh_free(m);
     return 0;
 }
