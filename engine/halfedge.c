@@ -161,6 +161,24 @@ fail:
     return st;
 }
 
+meshd_status meshd_adjacency_corner_slots(const meshd_mesh *m, const meshd_adjacency *a,
+                                          uint32_t **out, meshd_run *run)
+{
+    size_t nf = m->face_count;
+    uint32_t *slots = meshd_malloc_array(nf ? 6 * nf : 1, sizeof *slots);
+    if (!slots) return meshd_fail(run, MESHD_E_NOMEM, "corner slots of %zu faces", nf);
+    for (size_t f = 0; f < nf; f++) {
+        const int32_t *t = m->faces + 3 * f;
+        for (int k = 0; k < 3; k++) {
+            int32_t i = t[k], j = t[(k + 1) % 3];
+            slots[6 * f + 2 * k] = meshd_adjacency_slot(a, i, j);
+            slots[6 * f + 2 * k + 1] = meshd_adjacency_slot(a, j, i);
+        }
+    }
+    *out = slots;
+    return MESHD_OK;
+}
+
 void meshd_halfedge_free(meshd_halfedge *h)
 {
     if (!h) return;

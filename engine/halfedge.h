@@ -41,6 +41,15 @@ static inline uint32_t meshd_adjacency_slot(const meshd_adjacency *a, int32_t i,
     return lo < a->start[i + 1] && a->neighbor[lo] == j ? lo : a->start[i + 1];
 }
 
+/* The adjacency slots of every face corner's edge, for code that accumulates per edge face
+ * by face many times (a Laplacian rebuilt every step): (*out)[6 f + 2 k] is the slot of
+ * faces[3f + (k+1)%3] in the row of faces[3f + k], (*out)[6 f + 2 k + 1] the reverse.
+ * A new array of 6 face_count entries (meshd_malloc; free with meshd_free).
+ * pre: a is the adjacency of m. Returns MESHD_OK or MESHD_E_NOMEM. */
+meshd_status meshd_adjacency_corner_slots(const meshd_mesh *m, const meshd_adjacency *a,
+                                          uint32_t **out, meshd_run *run)
+    __attribute__((warn_unused_result));
+
 /* Build the adjacency of m into *out (indices are checked). A vertex in no face has an
  * empty row. About 40 bytes per vertex (68 at peak while building). Returns MESHD_OK,
  * MESHD_E_INPUT, MESHD_E_LIMIT, MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT. */

@@ -35,22 +35,26 @@ meshd_status meshd_smooth_explicit(meshd_smooth_state *s, const meshd_smooth_par
     size_t nv = s->mesh->vertex_count, slots = adj->start[nv];
     double *lx = meshd_malloc_array(nv ? nv : 1, 3 * sizeof(double));
     double *w = meshd_malloc_array(slots ? slots : 1, sizeof(double));
+    uint32_t *corner_slots = NULL;
     meshd_status st = MESHD_OK;
     if (!lx || !w) {
         st = meshd_fail(run, MESHD_E_NOMEM, "smooth: out of memory for %zu vertices", nv);
         goto done;
     }
+    bool cotan = p->weights == MESHD_WEIGHTS_COTAN;
+    /* cotan weights are rebuilt every step: look their slots up once */
+    if (cotan && (st = meshd_adjacency_corner_slots(s->mesh, adj, &corner_slots, run))) goto done;
     /* cotan: each corner's cot clamped at 0, normalized by the row sum, so every step is a
      * convex combination like the umbrella (which it equals on a regular mesh) and
      * lambda <= 1 is stable at any triangle size. An area-normalized operator with one
      * global step is not: its stable step scales with the local edge length squared, and a
      * region of small triangles (spot's horns) blows up. */
     meshd_laplacian_options lo = {.weights = p->weights, .clamp = MESHD_CLAMP_EACH,
-                                  .normalize_rows = true, .positions = s->x};
+                                  .normalize_rows = true, .positions = s->x,
+                                  .corner_slots = corner_slots};
     bool taubin = p->method == MESHD_SMOOTH_TAUBIN;
     double mu = meshd_smooth_taubin_mu(p);
     if (taubin) meshd_stats_set_num(s->stats, "mu", mu);
-    bool cotan = p->weights == MESHD_WEIGHTS_COTAN;
     /* each iteration is a slice of the caller's stage, so the builder's polls within it
      * keep the progress growing */
     meshd_run_scope scope = meshd_run_enter(run);
@@ -80,5 +84,6 @@ meshd_status meshd_smooth_explicit(meshd_smooth_state *s, const meshd_smooth_par
 done:
     meshd_free(lx);
     meshd_free(w);
+    meshd_free(corner_slots);
     return st;
 }

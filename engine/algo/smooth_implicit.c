@@ -27,6 +27,7 @@ struct fairing {
     const meshd_adjacency *adj;
     const double *x;          /* current positions, interleaved */
     double *w;                /* Laplacian weights per adjacency slot */
+    uint32_t *corner_slots;   /* the slots of each face corner's edge (cotan) */
     size_t nv, nfree;
     int32_t *index;           /* nv: free index, or -1 for a fixed (eliminated) vertex */
     double h;
@@ -78,7 +79,8 @@ static meshd_status assemble_cotan(struct fairing *fw, meshd_sparse **a, meshd_r
     meshd_mesh view = *m; /* borrowed connectivity, current positions; never freed */
     view.positions = (double *)fw->x;
     meshd_vertex_geometry(&view, NULL, fw->mass, NULL, NULL);
-    meshd_laplacian_options lo = {.weights = MESHD_WEIGHTS_COTAN, .positions = fw->x};
+    meshd_laplacian_options lo = {.weights = MESHD_WEIGHTS_COTAN, .positions = fw->x,
+                                  .corner_slots = fw->corner_slots};
     meshd_status st = meshd_laplacian_edge_weights(m, adj, &lo, fw->w, run);
     if (st) return st;
     meshd_triplets_clear(fw->t);
@@ -189,6 +191,7 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
             if (adj->faces[e] == 1) closed = false;
     }
     if (fw.nfree == 0) goto done; /* everything fixed: nothing moves */
+    if (cotan && (st = meshd_adjacency_corner_slots(m, adj, &fw.corner_slots, run))) goto done;
     fw.h = cotan ? p->time_step * s->mean_edge * s->mean_edge : p->time_step;
     fw.b = meshd_malloc_array(fw.nfree, 3 * sizeof(double));
     sol = meshd_malloc_array(fw.nfree, 3 * sizeof(double));
@@ -265,6 +268,7 @@ done:
     meshd_run_leave(&scope);
     meshd_triplets_free(fw.t);
     meshd_free(fw.w);
+    meshd_free(fw.corner_slots);
     meshd_sparse_free(a);
     meshd_cholesky_free(ch);
     meshd_adjacency_free(adj);

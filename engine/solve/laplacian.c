@@ -102,8 +102,9 @@ meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjac
                 int32_t i = t[k], j = t[(k + 1) % 3], l = t[(k + 2) % 3];
                 double c = 0.5 * meshd_cot_at(x + 3 * (size_t)l, x + 3 * (size_t)i, x + 3 * (size_t)j);
                 if (each && !(c > 0)) c = 0;
-                w[meshd_adjacency_slot(adj, i, j)] += c;
-                w[meshd_adjacency_slot(adj, j, i)] += c;
+                const uint32_t *cs = o->corner_slots ? o->corner_slots + 6 * f + 2 * k : NULL;
+                w[cs ? cs[0] : meshd_adjacency_slot(adj, i, j)] += c;
+                w[cs ? cs[1] : meshd_adjacency_slot(adj, j, i)] += c;
             }
         }
         if (o->clamp == MESHD_CLAMP_SUM)

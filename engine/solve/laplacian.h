@@ -66,6 +66,9 @@ typedef struct meshd_laplacian_options {
                                     * the neighbours; a row whose sum is not positive gets
                                     * uniform weights 1 / valence */
     const double *positions;       /* 3 per vertex; NULL: the mesh's own */
+    const uint32_t *corner_slots;  /* meshd_adjacency_corner_slots of the adjacency, for
+                                    * callers that rebuild the weights often; NULL: the slots
+                                    * are looked up (a binary search per corner) */
 } meshd_laplacian_options;
 
 /* The Laplacian's edge weights on the slots of the adjacency: w[s] for slot s = (row i,
