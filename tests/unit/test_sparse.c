@@ -19,6 +19,17 @@
 /* Graph Laplacian of a g x g grid (4-neighbours) plus shift * I, full symmetric triplets.
  * dirichlet: the diagonal is 4 everywhere (as if the grid had a fixed border), which makes
  * it positive definite even with shift = 0. */
+/* A triplet list of n literal entries (row, column, value); fails the test when out of
+ * memory. */
+static meshd_triplets *triplets_of(size_t nrow, size_t ncol, const double (*e)[3], size_t n)
+{
+    meshd_triplets *t = meshd_triplets_create(nrow, ncol, n, NULL);
+    assert_non_null(t);
+    for (size_t k = 0; k < n; k++)
+        assert_int_equal(meshd_triplets_add(t, (size_t)e[k][0], (size_t)e[k][1], e[k][2]), MESHD_OK);
+    return t;
+}
+
 static meshd_triplets *grid(size_t g, double shift, bool dirichlet, meshd_run *run)
 {
     size_t n = g * g;
@@ -249,14 +260,8 @@ static void test_multiply_transpose_ata_and_add(void **state)
 {
     (void)state;
     /* A = [[1,0,2],[0,3,0],[4,0,5],[0,6,0]] (4 x 3) */
-    meshd_triplets *t = meshd_triplets_create(4, 3, 6, NULL);
-    assert_non_null(t);
-    meshd_triplets_add(t, 0, 0, 1);
-    meshd_triplets_add(t, 0, 2, 2);
-    meshd_triplets_add(t, 1, 1, 3);
-    meshd_triplets_add(t, 2, 0, 4);
-    meshd_triplets_add(t, 2, 2, 5);
-    meshd_triplets_add(t, 3, 1, 6);
+    meshd_triplets *t = triplets_of(
+        4, 3, (const double[][3]){{0, 0, 1}, {0, 2, 2}, {1, 1, 3}, {2, 0, 4}, {2, 2, 5}, {3, 1, 6}}, 6);
     meshd_sparse *a = NULL, *at = NULL, *ata = NULL, *sum = NULL;
     assert_int_equal(meshd_sparse_from_triplets(t, &a, NULL), MESHD_OK);
     meshd_triplets_free(t);
@@ -445,11 +450,7 @@ static void test_cholesky_not_positive_definite_is_solver_error(void **state)
 {
     (void)state;
     /* [[1,2],[2,1]]: eigenvalues 3 and -1 (simplicial path) */
-    meshd_triplets *t = meshd_triplets_create(2, 2, 4, NULL);
-    assert_non_null(t);
-    meshd_triplets_add(t, 0, 0, 1);
-    meshd_triplets_add(t, 0, 1, 2);
-    meshd_triplets_add(t, 1, 1, 1);
+    meshd_triplets *t = triplets_of(2, 2, (const double[][3]){{0, 0, 1}, {0, 1, 2}, {1, 1, 1}}, 3);
     meshd_sparse *a = sym_from(t);
     expect_not_posdef(a);
     meshd_sparse_free(a);
@@ -659,11 +660,7 @@ static void test_lu_singular_is_solver_error(void **state)
     (void)state;
     /* rows 0 and 2 equal: singular; and a structurally singular one (empty column) */
     for (int variant = 0; variant < 2; variant++) {
-        meshd_triplets *t = meshd_triplets_create(3, 3, 8, NULL);
-        assert_non_null(t);
-        meshd_triplets_add(t, 0, 0, 1);
-        meshd_triplets_add(t, 0, 1, 2);
-        meshd_triplets_add(t, 1, 1, 3);
+        meshd_triplets *t = triplets_of(3, 3, (const double[][3]){{0, 0, 1}, {0, 1, 2}, {1, 1, 3}}, 3);
         if (variant == 0) {
             meshd_triplets_add(t, 1, 2, 1);
             meshd_triplets_add(t, 2, 0, 1);
