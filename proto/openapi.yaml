@@ -2123,8 +2123,8 @@ x-meshd-operations:
       - name: weights
         type: string
         default: "cotan"
-        enum: [uniform, cotan]
-        description: "Laplacian weights: uniform (umbrella) or cotan"
+        enum: [uniform, cotan, robust]
+        description: "Laplacian weights: uniform (umbrella), cotan, or robust (Sharp and Crane 2020: the intrinsic Delaunay cotan Laplacian of the tufted cover, never negative, on any mesh; laplacian, taubin and implicit)"
       - name: iterations
         type: integer
         default: 5

@@ -11,7 +11,7 @@
 #include "vec3.h"
 
 static const char *const method_names[] = {"laplacian", "taubin", "implicit", "lmo", NULL};
-static const char *const weight_names[] = {"uniform", "cotan", NULL};
+static const char *const weight_names[] = {"uniform", "cotan", "robust", NULL};
 static const char *const lmo_mode_names[] = {"smooth", "shape", NULL};
 static const char *const weighting_names[] = {"constant", "curvature", NULL};
 
@@ -22,7 +22,9 @@ static const meshd_param_decl smooth_params[] = {
      "Desbrun et al. 1999 backward Euler; lmo: Nealen et al. 2006 least squares"},
     {MESHD_PARAM_FIELD(meshd_smooth_params, weights), MESHD_PARAM_ENUM,
      MESHD_WEIGHTS_COTAN, 0, 0, weight_names,
-     "Laplacian weights: uniform (umbrella) or cotan"},
+     "Laplacian weights: uniform (umbrella), cotan, or robust (Sharp and Crane 2020: the "
+     "intrinsic Delaunay cotan Laplacian of the tufted cover, never negative, on any mesh; "
+     "laplacian, taubin and implicit)"},
     {MESHD_PARAM_FIELD(meshd_smooth_params, iterations), MESHD_PARAM_INT,
      5, 1, 10000, NULL,
      "steps (laplacian: steps; taubin: lambda/mu pairs; implicit: time steps; lmo: solves)"},
@@ -85,6 +87,10 @@ const meshd_op meshd_op_smooth = {
 static meshd_status check_params(const void *params, meshd_run *run)
 {
     const meshd_smooth_params *p = params;
+    if (p->weights == MESHD_WEIGHTS_ROBUST && p->method == MESHD_SMOOTH_LMO)
+        return meshd_fail_param(run, MESHD_E_PARAM, "weights",
+                                "weights=robust is for methods laplacian, taubin and implicit; "
+                                "lmo takes uniform or cotan");
     if (p->method == MESHD_SMOOTH_TAUBIN) {
         double mu = meshd_smooth_taubin_mu(p);
         if (p->mu == 0 && p->pass_band >= 1.0 / p->lambda)

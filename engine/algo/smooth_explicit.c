@@ -29,12 +29,42 @@ static void step(meshd_smooth_state *s, const meshd_adjacency *adj, const double
     }
 }
 
+/* One step with the robust Laplacian of the current positions: its weights are an edge
+ * list (intrinsic flips can join vertices that share no mesh edge), normalized per vertex
+ * by their sum as the cotan ones are. lx 3V, wsum V scratch. */
+static meshd_status robust_step(meshd_smooth_state *s, double factor, double *lx, double *wsum,
+                                meshd_run *run)
+{
+    size_t nv = s->mesh->vertex_count;
+    meshd_laplacian_edges e = {0};
+    meshd_status st = meshd_laplacian_robust(s->mesh, s->x, &e, run);
+    if (st) return st;
+    memset(lx, 0, 3 * nv * sizeof *lx);
+    memset(wsum, 0, nv * sizeof *wsum);
+    for (size_t k = 0; k < e.count; k++) {
+        size_t i = (size_t)e.i[k], j = (size_t)e.j[k];
+        for (int c = 0; c < 3; c++) {
+            double d = e.w[k] * (s->x[3 * j + c] - s->x[3 * i + c]);
+            lx[3 * i + c] += d;
+            lx[3 * j + c] -= d;
+        }
+        wsum[i] += e.w[k];
+        wsum[j] += e.w[k];
+    }
+    meshd_laplacian_edges_free(&e);
+    for (size_t v = 0; v < nv; v++) {
+        if ((s->fixed && s->fixed[v]) || !(wsum[v] > 0)) continue;
+        for (int c = 0; c < 3; c++) s->x[3 * v + c] += factor * lx[3 * v + c] / wsum[v];
+    }
+    return MESHD_OK;
+}
+
 meshd_status meshd_smooth_explicit(meshd_smooth_state *s, const meshd_smooth_params *p,
                                    const meshd_adjacency *adj, meshd_run *run)
 {
     size_t nv = s->mesh->vertex_count, slots = adj->start[nv];
     double *lx = meshd_malloc_array(nv ? nv : 1, 3 * sizeof(double));
-    double *w = meshd_malloc_array(slots ? slots : 1, sizeof(double));
+    double *w = meshd_malloc_array((slots > nv ? slots : nv) + 1, sizeof(double));
     uint32_t *corner_slots = NULL;
     meshd_status st = MESHD_OK;
     if (!lx || !w) {
@@ -62,6 +92,13 @@ meshd_status meshd_smooth_explicit(meshd_smooth_state *s, const meshd_smooth_par
         meshd_run_substage(&scope, scope.stage, (double)it / p->iterations,
                            (double)(it + 1) / p->iterations);
         if ((st = meshd_run_poll(run, 0, 1))) break;
+        if (p->weights == MESHD_WEIGHTS_ROBUST) {
+            if ((st = robust_step(s, p->lambda, lx, w, run)) ||
+                (taubin && (st = robust_step(s, mu, lx, w, run))))
+                break;
+            s->iterations_run = it + 1;
+            continue;
+        }
         /* uniform weights do not depend on the positions: built once */
         if ((it == 0 || cotan) && (st = meshd_laplacian_edge_weights(s->mesh, adj, &lo, w, run))) break;
         step(s, adj, w, p->lambda, lx);

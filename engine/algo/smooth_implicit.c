@@ -1,4 +1,4 @@
-/* fairing: implicit fairing, the method "implicit" of the operation "smooth".
+/* smooth_implicit: implicit fairing, the method "implicit" of the operation "smooth".
  *
  * Desbrun, Meyer, Schröder, Barr, "Implicit fairing of irregular meshes using diffusion
  * and curvature flow", SIGGRAPH 1999: backward Euler steps  (M - h L) x' = M x.
@@ -8,12 +8,19 @@
  *   h = time_step * mean_edge^2.
  * - uniform weights: L the graph Laplacian and M = diag(valence), so that M^-1 L is the
  *   umbrella operator (§4) and h = time_step is dimensionless; factorized once.
+ * - robust weights: L the robust Laplacian of the current positions (solve/laplacian.h,
+ *   Sharp and Crane 2020) and M its lumped areas; its weights are never negative, so the
+ *   system is positive definite on any mesh. Its pattern follows the intrinsic flips, so
+ *   every step is analyzed anew. With cotan weights, a step whose system is not positive
+ *   definite (the mesh degenerated under the flow: non-manifold spots, slivers) is redone
+ *   with the robust operator, and so are the steps after it; the stat "laplacian" says so.
  * Fixed vertices (and vertices in no face, which no Laplacian moves) are eliminated: the
  * unknowns are the free vertices, renumbered in order, and the fixed ones' columns go to
  * the right-hand side, so the system stays symmetric positive definite.
  * The weights and mixed areas come from solve/laplacian.h for the current positions; the
  * eliminated system is assembled here from them, without extracting blocks of L. */
 #include <math.h>
+#include <stdio.h>
 #include <stdint.h>
 #include <string.h>
 
@@ -34,6 +41,7 @@ struct fairing {
     double *mass;             /* nv: mixed areas (cotan) or valences (uniform) */
     double *b;                /* nfree x 3, column-major */
     meshd_triplets *t;        /* the system, upper triangle */
+    meshd_laplacian_edges frozen; /* the input's robust operator, once the mesh collapsed */
 };
 
 /* The edge (i, j) with weight w of h L: into A = M - h L (free-free and diagonal parts)
@@ -89,6 +97,52 @@ static meshd_status assemble_cotan(struct fairing *fw, meshd_sparse **a, meshd_r
         for (uint32_t e = adj->start[v]; e < adj->start[v + 1]; e++)
             if ((size_t)adj->neighbor[e] > v) couple(fw, (int32_t)v, adj->neighbor[e], fw->h * fw->w[e], fw->b);
     return meshd_sparse_from_triplets_sym(fw->t, a, run);
+}
+
+/* The robust system of the current positions and its right-hand side: masses and weights
+ * of the intrinsic Delaunay cover. */
+static meshd_status assemble_robust(struct fairing *fw, meshd_sparse **a, meshd_run *run)
+{
+    meshd_laplacian_edges e = {0};
+    meshd_status st = meshd_laplacian_robust(fw->m, fw->x, &e, run);
+    if (st) return st;
+    memcpy(fw->mass, e.mass, fw->nv * sizeof *fw->mass);
+    meshd_triplets_clear(fw->t);
+    add_mass(fw, fw->b);
+    for (size_t k = 0; k < e.count; k++) couple(fw, e.i[k], e.j[k], fw->h * e.w[k], fw->b);
+    meshd_laplacian_edges_free(&e);
+    return meshd_sparse_from_triplets_sym(fw->t, a, run);
+}
+
+/* The system of the input's robust operator (once): its masses and weights, fixed. */
+static meshd_status assemble_frozen(struct fairing *fw, meshd_sparse **a, meshd_run *run)
+{
+    const meshd_laplacian_edges *e = &fw->frozen;
+    memcpy(fw->mass, e->mass, fw->nv * sizeof *fw->mass);
+    meshd_triplets_clear(fw->t);
+    add_mass(fw, NULL);
+    for (size_t k = 0; k < e->count; k++) couple(fw, e->i[k], e->j[k], fw->h * e->w[k], NULL);
+    return meshd_sparse_from_triplets_sym(fw->t, a, run);
+}
+
+/* Its right-hand side of the current positions: M x + h (columns of the fixed). */
+static void rhs_frozen(struct fairing *fw)
+{
+    const meshd_laplacian_edges *e = &fw->frozen;
+    size_t n = fw->nfree;
+    for (size_t v = 0; v < fw->nv; v++) {
+        int32_t fv = fw->index[v];
+        if (fv >= 0)
+            for (int c = 0; c < 3; c++) fw->b[c * n + (size_t)fv] = fw->mass[v] * fw->x[3 * v + c];
+    }
+    for (size_t k = 0; k < e->count; k++) {
+        int32_t fi = fw->index[e->i[k]], fj = fw->index[e->j[k]];
+        double hw = fw->h * e->w[k];
+        if (fi >= 0 && fj < 0)
+            for (int c = 0; c < 3; c++) fw->b[c * n + (size_t)fi] += hw * fw->x[3 * (size_t)e->j[k] + c];
+        if (fj >= 0 && fi < 0)
+            for (int c = 0; c < 3; c++) fw->b[c * n + (size_t)fj] += hw * fw->x[3 * (size_t)e->i[k] + c];
+    }
 }
 
 /* The uniform system (once): A = D - h L_graph on the free vertices. */
@@ -155,7 +209,10 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
 {
     const meshd_mesh *m = s->mesh;
     size_t nv = m->vertex_count;
-    bool cotan = p->weights == MESHD_WEIGHTS_COTAN;
+    bool cotan = p->weights == MESHD_WEIGHTS_COTAN, robust = p->weights == MESHD_WEIGHTS_ROBUST;
+    enum { MODE_UNIFORM, MODE_COTAN, MODE_ROBUST, MODE_FROZEN } mode =
+        cotan ? MODE_COTAN : robust ? MODE_ROBUST : MODE_UNIFORM;
+    unsigned robust_from = 0, frozen_from = 0;  /* the steps the fallbacks took over, 1-based */
     if (p->iterations == 0 || nv == 0) return MESHD_OK;
 
     /* the caller's stage, which is split over the steps and restored at the end */
@@ -192,7 +249,7 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
     }
     if (fw.nfree == 0) goto done; /* everything fixed: nothing moves */
     if (cotan && (st = meshd_adjacency_corner_slots(m, adj, &fw.corner_slots, run))) goto done;
-    fw.h = cotan ? p->time_step * s->mean_edge * s->mean_edge : p->time_step;
+    fw.h = cotan || robust ? p->time_step * s->mean_edge * s->mean_edge : p->time_step;
     fw.b = meshd_malloc_array(fw.nfree, 3 * sizeof(double));
     sol = meshd_malloc_array(fw.nfree, 3 * sizeof(double));
     if (!fw.b || !sol) {
@@ -208,14 +265,27 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
     double v0 = p->preserve_volume && closed ? meshd_mesh_volume(m, s->x) : 0;
 
     for (unsigned it = 0; it < p->iterations; it++) {
-        if (cotan || it == 0) {
+        /* the system of this step: assembled, analyzed (once, or every step for the
+         * robust operator, whose pattern follows its flips), factorized. A cotan system
+         * that is not positive definite is replaced by the robust one, for good; a robust
+         * one that still is not (the mesh collapsed: an open mesh with a free boundary
+         * shrinking to a point) by the robust operator of the input, fixed from then on,
+         * which is a plain linear heat flow and always positive definite. */
+        while (mode == MODE_COTAN || mode == MODE_ROBUST || it == 0 || !a) {
             step_stage(&scope, "implicit fairing: assemble", it, p->iterations, it ? 0 : 0.1, 0.5);
             if ((st = meshd_run_poll(run, 0, 1))) goto done;
             meshd_sparse_free(a);
             a = NULL;
-            st = cotan ? assemble_cotan(&fw, &a, run) : assemble_uniform(&fw, adj, &a, run);
+            st = mode == MODE_ROBUST ? assemble_robust(&fw, &a, run)
+                 : mode == MODE_COTAN ? assemble_cotan(&fw, &a, run)
+                 : mode == MODE_FROZEN ? assemble_frozen(&fw, &a, run)
+                                       : assemble_uniform(&fw, adj, &a, run);
             if (st) goto done;
             step_stage(&scope, "implicit fairing: factorize", it, p->iterations, 0.5, 0.8);
+            if (mode == MODE_ROBUST || mode == MODE_FROZEN) {
+                meshd_cholesky_free(ch);
+                ch = NULL;
+            }
             if (!ch) {
                 t = meshd_now();
                 st = meshd_cholesky_analyze(a, &ch, run);
@@ -225,9 +295,25 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
             t = meshd_now();
             st = meshd_cholesky_factorize(ch, a, run);
             t_factorize += meshd_now() - t;
+            if (st == MESHD_E_SOLVER && (mode == MODE_COTAN || mode == MODE_ROBUST)) {
+                meshd_run_clear(run);
+                if (mode == MODE_COTAN) {
+                    mode = MODE_ROBUST;
+                    robust_from = it + 1;
+                } else {
+                    if ((st = meshd_laplacian_robust(m, m->positions, &fw.frozen, run))) goto done;
+                    mode = MODE_FROZEN;
+                    frozen_from = it + 1;
+                }
+                meshd_sparse_free(a);
+                a = NULL;
+                continue;
+            }
             if (st) goto done;
+            break;
         }
-        if (!cotan) rhs_uniform(&fw, adj);
+        if (mode == MODE_UNIFORM) rhs_uniform(&fw, adj);
+        if (mode == MODE_FROZEN) rhs_frozen(&fw);
         step_stage(&scope, "implicit fairing: solve", it, p->iterations, 0.8, 1.0);
         if ((st = meshd_run_poll(run, 0, 1))) goto done;
         t = meshd_now();
@@ -255,6 +341,17 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
     }
     const char *preserved = !closed ? "no (open mesh)" : rescaled ? "yes" : "no (the volume collapsed: stopped early)";
     if (p->preserve_volume) meshd_stats_set_str(s->stats, "volume_preserved", preserved);
+    if (p->weights != MESHD_WEIGHTS_UNIFORM) {
+        char what[200];
+        int n = snprintf(what, sizeof what, "%s", p->weights == MESHD_WEIGHTS_COTAN ? "cotan" : "robust");
+        if (robust_from)
+            n += snprintf(what + n, sizeof what - (size_t)n, ", robust from step %u (the cotan "
+                          "system was not positive definite)", robust_from);
+        if (frozen_from)
+            snprintf(what + n, sizeof what - (size_t)n, ", the input's robust operator from step "
+                     "%u (the mesh collapsed)", frozen_from);
+        meshd_stats_set_str(s->stats, "laplacian", what);
+    }
     meshd_stats_set_num(s->stats, "time_analyze_s", t_analyze);
     meshd_stats_set_num(s->stats, "time_factorize_s", t_factorize);
     meshd_stats_set_num(s->stats, "time_solve_s", t_solve);
@@ -269,6 +366,7 @@ done:
     meshd_triplets_free(fw.t);
     meshd_free(fw.w);
     meshd_free(fw.corner_slots);
+    meshd_laplacian_edges_free(&fw.frozen);
     meshd_sparse_free(a);
     meshd_cholesky_free(ch);
     meshd_adjacency_free(adj);

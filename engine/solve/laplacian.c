@@ -89,6 +89,9 @@ meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjac
 {
     size_t nv = m->vertex_count, nf = m->face_count, slots = adj->start[nv];
     const double *x = o->positions ? o->positions : m->positions;
+    if (o->weights == MESHD_WEIGHTS_ROBUST)
+        return meshd_fail(run, MESHD_E_INTERNAL, "robust weights are not on the adjacency's slots "
+                                                 "(meshd_laplacian_robust gives their edge list)");
     bool cotan = o->weights == MESHD_WEIGHTS_COTAN;
     for (size_t s = 0; s < slots; s++) w[s] = cotan ? 0.0 : 1.0;
     if (cotan) {
@@ -122,11 +125,15 @@ meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjac
     return MESHD_OK;
 }
 
+static meshd_status robust_matrix(const meshd_mesh *m, const double *positions, meshd_sparse **out,
+                                  meshd_run *run);
+
 meshd_status meshd_laplacian_matrix(const meshd_mesh *m, const meshd_laplacian_options *o,
                                     meshd_sparse **out, meshd_run *run)
 {
     if (o->normalize_rows)
         return meshd_fail(run, MESHD_E_INTERNAL, "Laplacian matrix: rows normalized (not symmetric)");
+    if (o->weights == MESHD_WEIGHTS_ROBUST) return robust_matrix(m, o->positions, out, run);
     meshd_adjacency *adj = NULL;
     meshd_status st = meshd_adjacency_build(m, &adj, run);
     if (st) return st;
@@ -169,5 +176,285 @@ meshd_status meshd_mass_matrix(const meshd_mesh *m, meshd_sparse **out, meshd_ru
     }
     meshd_triplets_free(t);
     meshd_free(area);
+    return st;
+}
+
+/* ---- the robust Laplacian (Sharp and Crane 2020) ---- */
+
+/* The intrinsic tufted cover: two oppositely oriented copies of every face (cover
+ * triangle 2f + s), half-edge h = 3 T + k from corner k to corner k + 1 of triangle T,
+ * glued so that every edge has exactly two sides; only lengths are kept. */
+typedef struct cover {
+    size_t nh;
+    int32_t *vert;    /* tail vertex of each half-edge */
+    int32_t *twin;
+    double *len;
+} cover;
+
+static void cover_free(cover *c)
+{
+    meshd_free(c->vert), meshd_free(c->twin), meshd_free(c->len);
+}
+
+static inline size_t next_in(size_t h) { return h - h % 3 + (h % 3 + 1) % 3; }
+
+/* Area of a triangle from its side lengths (Kahan's stable Heron); 0 when they do not
+ * make a triangle. */
+static double area_of_sides(double a, double b, double c)
+{
+    double t;
+    if (a < b) t = a, a = b, b = t;
+    if (a < c) t = a, a = c, c = t;
+    if (b < c) t = b, b = c, c = t;
+    double q = (a + (b + c)) * (c - (a - b)) * (c + (a - b)) * (a + (b - c));
+    return q > 0 ? 0.25 * sqrt(q) : 0;
+}
+
+/* The cotangent of the angle opposite half-edge h in its triangle. */
+static double cot_opposite(const cover *c, size_t h)
+{
+    size_t h1 = next_in(h), h2 = next_in(h1);
+    double a = c->len[h], b = c->len[h1], d = c->len[h2];
+    double area = area_of_sides(a, b, d);
+    return area > 0 ? (b * b + d * d - a * a) / (4 * area) : 0;
+}
+
+/* The faces around the mesh edge of half-edges hs[0..k), sorted by their angle about the
+ * edge (u, v), so that the cover glues each face to its geometric neighbour. */
+static void sort_about_edge(const meshd_mesh *m, const double *x, int32_t u, int32_t v,
+                            uint32_t *hs, size_t k)
+{
+    double d[3], e1[3] = {0, 0, 0}, e2[3], ang[64];
+    meshd_sub3(d, x + 3 * (size_t)v, x + 3 * (size_t)u);
+    double dl = sqrt(meshd_dot3(d, d));
+    if (!(dl > 0) || k > 64) return;
+    for (int i = 0; i < 3; i++) d[i] /= dl;
+    for (size_t i = 0; i < k; i++) {
+        size_t h = hs[i], f = h / 3;
+        int32_t o = m->faces[3 * f + (h % 3 + 2) % 3];
+        double r[3];
+        meshd_sub3(r, x + 3 * (size_t)o, x + 3 * (size_t)u);
+        double along = meshd_dot3(r, d);
+        for (int j = 0; j < 3; j++) r[j] -= along * d[j];
+        if (i == 0) {
+            double rl = sqrt(meshd_dot3(r, r));
+            if (!(rl > 0)) return;
+            for (int j = 0; j < 3; j++) e1[j] = r[j] / rl;
+            meshd_cross3(e2, d, e1);
+        }
+        ang[i] = atan2(meshd_dot3(r, e2), meshd_dot3(r, e1));
+    }
+    for (size_t i = 1; i < k; i++) { /* insertion sort: k is small */
+        uint32_t hv = hs[i];
+        double av = ang[i];
+        size_t j = i;
+        for (; j > 0 && ang[j - 1] > av; j--) ang[j] = ang[j - 1], hs[j] = hs[j - 1];
+        ang[j] = av, hs[j] = hv;
+    }
+}
+
+/* Build the tufted cover of m with mollified lengths: every length grows by the same
+ * epsilon, the least that gives every triangle a margin of delta in the triangle
+ * inequality (Sharp and Crane §4.5), so degenerate faces get a tiny positive area. */
+static meshd_status build_cover(const meshd_mesh *m, const double *x, cover *c, meshd_run *run)
+{
+    size_t nf = m->face_count;
+    meshd_halfedge *he = NULL;
+    uint32_t *start = NULL, *list = NULL;
+    meshd_status st = meshd_halfedge_build(m, &he, run);
+    if (st) return st;
+    c->nh = 6 * nf;
+    c->vert = meshd_malloc_array(c->nh, sizeof *c->vert);
+    c->twin = meshd_malloc_array(c->nh, sizeof *c->twin);
+    c->len = meshd_malloc_array(c->nh, sizeof *c->len);
+    start = meshd_calloc(he->edge_count + 1, sizeof *start);
+    list = meshd_malloc_array(3 * nf, sizeof *list);
+    if (!c->vert || !c->twin || !c->len || !start || !list) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "robust Laplacian: out of memory for %zu faces", nf);
+        goto done;
+    }
+    /* lengths of the two copies, and the mollification */
+    double sum = 0, min_slack = INFINITY;
+    for (size_t f = 0; f < nf; f++) {
+        const int32_t *t = m->faces + 3 * f;
+        double l[3];
+        for (int k = 0; k < 3; k++) {
+            double e[3];
+            meshd_sub3(e, x + 3 * (size_t)t[(k + 1) % 3], x + 3 * (size_t)t[k]);
+            l[k] = sqrt(meshd_dot3(e, e));
+            sum += l[k];
+            /* copy 0: corners t0 t1 t2; copy 1: t0 t2 t1, whose half-edge 2 - k is the
+             * reverse of half-edge k of copy 0 */
+            c->vert[6 * f + k] = t[k];
+            c->len[6 * f + k] = c->len[6 * f + 3 + 2 - k] = l[k];
+            c->vert[6 * f + 3 + 2 - k] = t[(k + 1) % 3];
+        }
+        for (int k = 0; k < 3; k++) min_slack = fmin(min_slack, l[(k + 1) % 3] + l[(k + 2) % 3] - l[k]);
+    }
+    /* growing every length by eps grows every slack by eps */
+    double delta = 1e-5 * (nf ? sum / (3.0 * (double)nf) : 1);
+    double eps = nf ? fmax(delta - min_slack, 0) : 0;
+    if (eps > 0)
+        for (size_t h = 0; h < c->nh; h++) c->len[h] += eps;
+    /* the original half-edges of each mesh edge, then the gluing around it */
+    for (size_t h = 0; h < 3 * nf; h++) start[he->edge[h] + 1]++;
+    for (size_t e = 0; e < he->edge_count; e++) start[e + 1] += start[e];
+    for (size_t h = 0; h < 3 * nf; h++) list[start[he->edge[h]]++] = (uint32_t)h;
+    for (size_t e = he->edge_count; e > 0; e--) start[e] = start[e - 1];
+    start[0] = 0;
+    for (size_t e = 0; e < he->edge_count; e++) {
+        uint32_t *hs = list + start[e];
+        size_t k = start[e + 1] - start[e];
+        int32_t u = he->edge_vertices[2 * e], v = he->edge_vertices[2 * e + 1];
+        if (k > 2) sort_about_edge(m, x, u, v, hs, k);
+        /* P_i: face i's cover half-edge u -> v, Q_i: v -> u; P_i glues to Q_(i+1) */
+        for (size_t i = 0; i < k; i++) {
+            size_t a = hs[i], b = hs[(i + 1) % k];
+            size_t fa = a / 3, ka = a % 3, fb = b / 3, kb = b % 3;
+            size_t pa = m->faces[a] == u ? 6 * fa + ka : 6 * fa + 3 + 2 - ka;
+            size_t qb = m->faces[b] == u ? 6 * fb + 3 + 2 - kb : 6 * fb + kb;
+            c->twin[pa] = (int32_t)qb;
+            c->twin[qb] = (int32_t)pa;
+        }
+        if ((e & 4095) == 0 && (st = meshd_run_poll(run, e, he->edge_count))) goto done;
+    }
+done:
+    meshd_free(start);
+    meshd_free(list);
+    meshd_halfedge_free(he);
+    return st;
+}
+
+/* Flip the edge of half-edge h (triangle a b c, its twin b a d) to the edge c d, keeping
+ * the half-edges of each triangle in place. false (nothing changed) when the two sides are
+ * one triangle or the quad's outer sides are glued into it. */
+static bool flip(cover *c, size_t h)
+{
+    size_t t = (size_t)c->twin[h];
+    size_t h1 = next_in(h), h2 = next_in(h1), t1 = next_in(t), t2 = next_in(t1);
+    if (h / 3 == t / 3) return false;
+    size_t outer[4] = {h1, h2, t1, t2};
+    for (int i = 0; i < 4; i++) {
+        size_t o = (size_t)c->twin[outer[i]];
+        if (o / 3 == h / 3 || o / 3 == t / 3) return false;
+    }
+    int32_t a = c->vert[h], b = c->vert[t], cc = c->vert[h2], d = c->vert[t2];
+    /* the new length: the quad laid out in the plane, a at 0, b on the x axis */
+    double lab = c->len[h], lbc = c->len[h1], lca = c->len[h2], lad = c->len[t1], ldb = c->len[t2];
+    double cx = (lab * lab + lca * lca - lbc * lbc) / (2 * lab);
+    double cy = sqrt(fmax(lca * lca - cx * cx, 0));
+    double dx = (lab * lab + lad * lad - ldb * ldb) / (2 * lab);
+    double dy = -sqrt(fmax(lad * lad - dx * dx, 0));
+    double lcd = sqrt((cx - dx) * (cx - dx) + (cy - dy) * (cy - dy));
+    /* the moved sides: new h1 = old h2 (c->a), h2 = old t1 (a->d), t1 = old t2 (d->b),
+     * t2 = old h1 (b->c) */
+    int32_t tw[4] = {c->twin[h2], c->twin[t1], c->twin[t2], c->twin[h1]};
+    double ln[4] = {lca, lad, ldb, lbc};
+    int32_t vt[4] = {cc, a, d, b};
+    size_t slot[4] = {h1, h2, t1, t2};
+    for (int i = 0; i < 4; i++) {
+        c->twin[slot[i]] = tw[i];
+        c->twin[tw[i]] = (int32_t)slot[i];
+        c->len[slot[i]] = ln[i];
+        c->vert[slot[i]] = vt[i];
+    }
+    c->vert[h] = d, c->vert[t] = cc;
+    c->len[h] = c->len[t] = lcd;
+    return true;
+}
+
+/* Flip to an intrinsic Delaunay triangulation (cot a + cot b >= 0 on every edge), in sweeps
+ * over all edges until one makes no flip (Delaunay flips terminate: Bobenko and Springborn
+ * 2007); capped at 100 sweeps. *flips counts them. */
+static meshd_status flip_to_delaunay(cover *c, size_t *flips, meshd_run *run)
+{
+    size_t done = 0;
+    for (int sweep = 0; sweep < 100; sweep++) {
+        size_t before = done;
+        for (size_t h = 0; h < c->nh; h++) {
+            size_t t = (size_t)c->twin[h];
+            if (t < h) continue;
+            if (cot_opposite(c, h) + cot_opposite(c, t) < -1e-12 && flip(c, h)) done++;
+        }
+        meshd_status st = meshd_run_poll(run, 0, 1);
+        if (st) return st;
+        if (done == before) break;
+    }
+    *flips = done;
+    return MESHD_OK;
+}
+
+void meshd_laplacian_edges_free(meshd_laplacian_edges *e)
+{
+    if (!e) return;
+    meshd_free(e->i), meshd_free(e->j), meshd_free(e->w), meshd_free(e->mass);
+    memset(e, 0, sizeof *e);
+}
+
+meshd_status meshd_laplacian_robust(const meshd_mesh *m, const double *positions,
+                                    meshd_laplacian_edges *out, meshd_run *run)
+{
+    const double *x = positions ? positions : m->positions;
+    size_t nv = m->vertex_count, nf = m->face_count;
+    cover c = {0};
+    meshd_laplacian_edges e = {0};
+    size_t flips = 0;
+    meshd_status st = build_cover(m, x, &c, run);
+    if (!st) st = flip_to_delaunay(&c, &flips, run);
+    if (st) goto done;
+    e.i = meshd_malloc_array(3 * nf + 1, sizeof *e.i);
+    e.j = meshd_malloc_array(3 * nf + 1, sizeof *e.j);
+    e.w = meshd_malloc_array(3 * nf + 1, sizeof *e.w);
+    e.mass = meshd_calloc(nv ? nv : 1, sizeof *e.mass);
+    if (!e.i || !e.j || !e.w || !e.mass) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "robust Laplacian: out of memory for %zu faces", nf);
+        goto done;
+    }
+    /* each cover edge once; the cover counts every face twice, so weights and areas halve */
+    for (size_t h = 0; h < c.nh; h++) {
+        size_t t = (size_t)c.twin[h];
+        if (t < h) continue;
+        int32_t a = c.vert[h], b = c.vert[t];
+        if (a == b) continue; /* a loop of the intrinsic triangulation moves nothing */
+        double w = 0.25 * (cot_opposite(&c, h) + cot_opposite(&c, t));
+        e.i[e.count] = a < b ? a : b;
+        e.j[e.count] = a < b ? b : a;
+        e.w[e.count++] = w > 0 ? w : 0;
+    }
+    for (size_t T = 0; T < c.nh / 3; T++) {
+        double area = area_of_sides(c.len[3 * T], c.len[3 * T + 1], c.len[3 * T + 2]);
+        for (int k = 0; k < 3; k++) e.mass[c.vert[3 * T + k]] += area / 6;
+    }
+    e.flips = flips;
+    *out = e;
+    e = (meshd_laplacian_edges){0};
+done:
+    meshd_laplacian_edges_free(&e);
+    cover_free(&c);
+    return st;
+}
+
+/* The robust Laplacian as a matrix (upper triangle): its edges, rows summing to zero. */
+static meshd_status robust_matrix(const meshd_mesh *m, const double *positions, meshd_sparse **out,
+                                  meshd_run *run)
+{
+    meshd_laplacian_edges e = {0};
+    meshd_status st = meshd_laplacian_robust(m, positions, &e, run);
+    if (st) return st;
+    size_t nv = m->vertex_count;
+    meshd_triplets *t = meshd_triplets_create(nv, nv, 3 * e.count + nv, run);
+    if (!t) {
+        meshd_laplacian_edges_free(&e);
+        return MESHD_E_NOMEM; /* recorded in run */
+    }
+    /* a failed add is recorded in the list and reported by the conversion */
+    for (size_t k = 0; k < e.count; k++) {
+        (void)meshd_triplets_add(t, (size_t)e.i[k], (size_t)e.j[k], e.w[k]);
+        (void)meshd_triplets_add(t, (size_t)e.i[k], (size_t)e.i[k], -e.w[k]);
+        (void)meshd_triplets_add(t, (size_t)e.j[k], (size_t)e.j[k], -e.w[k]);
+    }
+    st = meshd_sparse_from_triplets_sym(t, out, run);
+    meshd_triplets_free(t);
+    meshd_laplacian_edges_free(&e);
     return st;
 }

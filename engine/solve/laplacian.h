@@ -50,7 +50,9 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
 
 typedef enum meshd_laplacian_weights {
     MESHD_WEIGHTS_UNIFORM,   /* w_ij = 1 for each edge (graph Laplacian, umbrella) */
-    MESHD_WEIGHTS_COTAN      /* w_ij = ½ (cot α_ij + cot β_ij), the opposite angles */
+    MESHD_WEIGHTS_COTAN,     /* w_ij = ½ (cot α_ij + cot β_ij), the opposite angles */
+    MESHD_WEIGHTS_ROBUST     /* the robust Laplacian below: an edge list of its own, not
+                              * on the adjacency's slots */
 } meshd_laplacian_weights;
 
 typedef enum meshd_laplacian_clamp {
@@ -91,6 +93,35 @@ meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjac
 meshd_status meshd_laplacian_matrix(const meshd_mesh *m, const meshd_laplacian_options *o,
                                     meshd_sparse **out, meshd_run *run)
     __attribute__((warn_unused_result));
+
+/* ---- the robust Laplacian ----
+ *
+ * Sharp and Crane, "A Laplacian for Nonmanifold Triangle Meshes" (SGP 2020): the cotan
+ * Laplacian of an intrinsic Delaunay triangulation of the mesh's tufted cover (two copies
+ * of every face, glued so every edge has two sides, non-manifold edges in the cyclic order
+ * of their faces about the edge), with the edge lengths mollified (all grown by the least
+ * epsilon that gives every triangle a margin of 1e-5 mean edge lengths). Its weights are
+ * never negative on any triangle mesh, non-manifold, degenerate or obtuse, so
+ * M - h L stays symmetric positive definite; on a mesh that is already intrinsically
+ * Delaunay it is the cotan Laplacian. The flips can join vertices that share no mesh edge,
+ * so it comes as an edge list, not on the adjacency's slots. */
+typedef struct meshd_laplacian_edges {
+    size_t count;
+    int32_t *i, *j;      /* endpoints, i < j (a pair may repeat: the weights add) */
+    double *w;           /* >= 0: L_ij = w, L_ii = -sum of the row */
+    double *mass;        /* per vertex: lumped (barycentric) area of the intrinsic triangles */
+    size_t flips;        /* intrinsic edge flips made */
+} meshd_laplacian_edges;
+
+/* The robust Laplacian of m with positions (3 per vertex; NULL: the mesh's own) into *out
+ * (free with meshd_laplacian_edges_free). pre: valid indices. Returns MESHD_OK, MESHD_E_INPUT
+ * (bad indices), MESHD_E_NOMEM, MESHD_E_CANCELED / MESHD_E_TIMEOUT; *out untouched on
+ * failure. */
+meshd_status meshd_laplacian_robust(const meshd_mesh *m, const double *positions,
+                                    meshd_laplacian_edges *out, meshd_run *run)
+    __attribute__((warn_unused_result));
+/* Free the arrays of e and zero it; NULL does nothing. */
+void meshd_laplacian_edges_free(meshd_laplacian_edges *e);
 
 /* Mass matrix: the diagonal of mixed Voronoi areas A_i (its trace is the surface area).
  * pre: valid indices. Returns MESHD_OK or MESHD_E_NOMEM; *out untouched on failure. */

@@ -403,6 +403,30 @@ def test_smooth_every_method_on_every_shared_mesh(d):
 
 
 @case(BASIC)
+def test_default_smooth_copes_where_the_cotan_system_fails(d):
+    # beast and suzanne: after a few implicit cotan steps the cotan system of the moved mesh
+    # is no longer positive definite; the job still succeeds, with the robust operator, and
+    # its stats say from which step
+    op_spec("smooth")
+    c = d.client
+    for name in ["beast.obj", "suzanne.obj"]:
+        mesh = upload(c, shared(name), where=name)["id"]
+        job = poll_job(c, submit(c, mesh, {}, operation="smooth", where=name)["id"], timeout=120)
+        expect(job["status"] == "succeeded", f"{name} default smooth: {job['status']} {job['error']}")
+        st = job["result"]["stats"]
+        expect(st["iterations_run"] == 5, f"{name}: {st['iterations_run']} steps")
+        expect("robust from step" in st["laplacian"], f"{name}: laplacian {st['laplacian']!r}")
+    mesh = upload(c, shared("suzanne.obj"))["id"]
+    job = poll_job(c, submit(c, mesh, {"method": "taubin", "weights": "robust", "iterations": 2},
+                             operation="smooth")["id"], timeout=120)
+    expect(job["status"] == "succeeded", f"suzanne taubin robust: {job['status']} {job['error']}")
+    r = c.post_json("/v1/jobs", {"mesh": mesh, "operation": "smooth",
+                                 "params": {"method": "lmo", "weights": "robust"}})
+    expect_problem(r, 400, "invalid-parameter", where="lmo with robust weights")
+    expect(r.json.get("param") == "weights", f"lmo robust: {r.json}")
+
+
+@case(BASIC)
 def test_long_taubin_run_is_canceled_promptly(d):
     op_spec("smooth")
     c = d.client

@@ -6,6 +6,7 @@
 #include "alloc.h"
 #include "solve/laplacian.h"
 #include "shapes.h"
+#include "vec3.h"
 
 /* x, y, z of the positions as three columns (column-major V x 3). */
 static double *columns(const meshd_mesh *m)
@@ -206,12 +207,137 @@ static void test_each_allocation_failure_is_reported(void **state)
     meshd_mesh_free(m);
 }
 
+/* ---- the robust Laplacian ---- */
+
+/* The robust operator as a dense n x n matrix (off-diagonal weights, rows summing to 0). */
+static double *robust_dense(const meshd_laplacian_edges *e, size_t n)
+{
+    double *L = calloc(n * n, sizeof(double));
+    for (size_t k = 0; k < e->count; k++) {
+        size_t i = (size_t)e->i[k], j = (size_t)e->j[k];
+        L[i * n + j] += e->w[k], L[j * n + i] += e->w[k];
+        L[i * n + i] -= e->w[k], L[j * n + j] -= e->w[k];
+    }
+    return L;
+}
+
+/* On a mesh that is already intrinsically Delaunay (an icosphere) it is the cotan
+ * Laplacian, and its mass sums to the surface area. */
+static void test_robust_equals_cotan_on_a_delaunay_mesh(void **state)
+{
+    (void)state;
+    meshd_mesh *m = meshd_shape_sphere(1, 2, NULL);
+    size_t n = m->vertex_count;
+    meshd_laplacian_edges e = {0};
+    assert_int_equal(meshd_laplacian_robust(m, NULL, &e, NULL), MESHD_OK);
+    assert_int_equal(e.flips, 0);
+    double *R = robust_dense(&e, n);
+    meshd_sparse *L = NULL;
+    assert_int_equal(cotan_matrix(m, &L, NULL), MESHD_OK);
+    double worst = 0, area = 0, mass = 0;
+    for (size_t i = 0; i < n; i++)
+        for (size_t j = i; j < n; j++) worst = fmax(worst, fabs(R[i * n + j] - meshd_sparse_get(L, i, j)));
+    double *a = calloc(n, sizeof(double));
+    meshd_vertex_geometry(m, NULL, a, NULL, NULL);
+    for (size_t v = 0; v < n; v++) area += a[v], mass += e.mass[v];
+    /* no triangle needs mollifying here, so the weights are the same up to rounding */
+    print_message("robust vs cotan on an icosphere: largest entry difference %.3g\n", worst);
+    assert_true(worst < 1e-12);
+    assert_near(mass / area, 1, 1e-4);
+    free(a), free(R);
+    meshd_sparse_free(L);
+    meshd_laplacian_edges_free(&e);
+    meshd_mesh_free(m);
+}
+
+/* Non-manifold fins (four triangles on one edge), a jittered torus with obtuse triangles
+ * and a degenerate triangle: every weight is finite and non-negative (the maximum
+ * principle), every mass positive, and the total mass is the area. */
+static void test_robust_weights_are_never_negative(void **state)
+{
+    (void)state;
+    static const double fin_pos[] = {0, 0, 0, 0, 0, 1, 1, 0, 0.5, -1, 0, 0.5, 0, 1, 0.5, 0, -1, 0.5,
+                                     0, 0, 0.5};
+    static const int32_t fin_faces[] = {0, 1, 2, 1, 0, 3, 0, 1, 4, 1, 0, 5, 2, 1, 6};
+    meshd_mesh *ms[] = {mesh_of(7, fin_pos, 5, fin_faces),
+                        meshd_shape_torus(1, 0.4, 24, 12, 0.45, true, 3, NULL),
+                        meshd_shape_grid(4, NULL)};
+    /* two vertices of the grid coincide: two zero-area triangles */
+    memcpy(ms[2]->positions + 3 * 6, ms[2]->positions + 3 * 7, 3 * sizeof(double));
+    for (size_t c = 0; c < 3; c++) {
+        meshd_mesh *m = ms[c];
+        meshd_laplacian_edges e = {0};
+        assert_int_equal(meshd_laplacian_robust(m, NULL, &e, NULL), MESHD_OK);
+        size_t negative_cotan = 0;
+        for (size_t k = 0; k < e.count; k++) {
+            assert_true(isfinite(e.w[k]));
+            assert_true(e.w[k] >= 0);
+        }
+        double mass = 0, area = 0;
+        for (size_t v = 0; v < m->vertex_count; v++) {
+            assert_true(e.mass[v] > 0);
+            mass += e.mass[v];
+        }
+        for (size_t f = 0; f < m->face_count; f++) {
+            const int32_t *t = m->faces + 3 * f;
+            double u[3], w[3], x[3];
+            meshd_sub3(u, m->positions + 3 * t[1], m->positions + 3 * t[0]);
+            meshd_sub3(w, m->positions + 3 * t[2], m->positions + 3 * t[0]);
+            meshd_cross3(x, u, w);
+            area += 0.5 * sqrt(meshd_dot3(x, x));
+        }
+        assert_near(mass / area, 1, 1e-3);
+        if (c == 1) { /* the torus has obtuse pairs: cotan weights below 0, flips made */
+            meshd_adjacency *adj = NULL;
+            assert_int_equal(meshd_adjacency_build(m, &adj, NULL), MESHD_OK);
+            double *w = calloc(adj->start[m->vertex_count], sizeof(double));
+            meshd_laplacian_options o = {.weights = MESHD_WEIGHTS_COTAN};
+            assert_int_equal(meshd_laplacian_edge_weights(m, adj, &o, w, NULL), MESHD_OK);
+            for (size_t k = 0; k < adj->start[m->vertex_count]; k++) negative_cotan += w[k] < 0;
+            print_message("jittered torus: %zu negative cotan weights, %zu intrinsic flips\n",
+                          negative_cotan, e.flips);
+            assert_true(negative_cotan > 0);
+            assert_true(e.flips > 0);
+            free(w);
+            meshd_adjacency_free(adj);
+        }
+        meshd_laplacian_edges_free(&e);
+        meshd_mesh_free(m);
+    }
+}
+
+static void test_robust_allocation_failures_are_reported(void **state)
+{
+    (void)state;
+    meshd_mesh *m = meshd_shape_torus(1, 0.4, 12, 8, 0.3, true, 5, NULL);
+    long n;
+    for (n = 0; n < 200; n++) {
+        meshd_run run;
+        meshd_run_init(&run);
+        meshd_laplacian_edges e = {0};
+        meshd_alloc_fail_at(n);
+        meshd_status st = meshd_laplacian_robust(m, NULL, &e, &run);
+        meshd_alloc_fail_at(-1);
+        if (st == MESHD_OK) {
+            meshd_laplacian_edges_free(&e);
+            break;
+        }
+        assert_int_equal(st, MESHD_E_NOMEM);
+        assert_null(e.w);
+    }
+    assert_true(n > 5 && n < 200);
+    meshd_mesh_free(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_mixed_areas_sum_to_the_surface_area),
         cmocka_unit_test(test_cotan_matrix_matches_the_geometry_pass_and_is_a_laplacian),
         cmocka_unit_test(test_edge_weights_follow_the_clamping_rules),
+        cmocka_unit_test(test_robust_equals_cotan_on_a_delaunay_mesh),
+        cmocka_unit_test(test_robust_weights_are_never_negative),
+        cmocka_unit_test(test_robust_allocation_failures_are_reported),
         cmocka_unit_test(test_uniform_matrix_has_valence_on_the_diagonal),
         cmocka_unit_test(test_mass_matrix_trace_is_the_area),
         cmocka_unit_test(test_degenerate_faces_give_finite_matrices),

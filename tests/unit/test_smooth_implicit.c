@@ -363,6 +363,81 @@ static void test_all_vertices_fixed_or_no_iterations_change_nothing(void **state
     meshd_mesh_free(m);
 }
 
+/* The robust operator smooths like the cotan one where both work: on the noisy sphere it
+ * removes the noise as well and, with preserve_volume, keeps the volume. */
+static void test_robust_fairing_removes_noise_like_cotan(void **state)
+{
+    (void)state;
+    meshd_mesh *m = mesh_noisy_sphere(4, 0.02, 7);
+    size_t nv = m->vertex_count;
+    double spread0 = radius_spread(nv, m->positions), v0 = volume_of(m, m->positions), spread[2];
+    for (int w = 0; w < 2; w++) {
+        fixture f;
+        fixture_init(&f, m, NULL);
+        meshd_smooth_params p = implicit_params(w ? MESHD_WEIGHTS_ROBUST : MESHD_WEIGHTS_COTAN, 3, 2, true);
+        assert_int_equal(meshd_smooth_implicit(&f.s, &p, &f.run), MESHD_OK);
+        spread[w] = radius_spread(nv, f.s.x);
+        assert_near(volume_of(m, f.s.x), v0, 1e-3 * v0);
+        const meshd_stat *e = meshd_stats_get(f.stats, "laplacian");
+        assert_non_null(e);
+        assert_string_equal(e->text, w ? "robust" : "cotan");
+        fixture_free(&f);
+    }
+    print_message("radius spread %.5f -> cotan %.5f, robust %.5f\n", spread0, spread[0], spread[1]);
+    assert_true(spread[1] < spread0 / 3);
+    assert_near(spread[1], spread[0], 0.2 * spread[0]);
+    meshd_mesh_free(m);
+}
+
+/* A jittered grid with a free boundary under large steps: the cotan system stops being
+ * positive definite (obtuse slivers), then the mesh collapses toward a point; the steps go
+ * on with the robust operator, then with the input's, all finite, and the stats say so. */
+static void test_fairing_copes_when_the_cotan_system_degenerates(void **state)
+{
+    (void)state;
+    unsigned n = 20;
+    meshd_mesh *m = meshd_shape_grid(n + 1, NULL);
+    uint64_t rng = 3;
+    bool *boundary = boundary_flags(m, NULL);
+    for (size_t v = 0; v < m->vertex_count; v++) {
+        if (boundary[v]) continue;
+        for (int c = 0; c < 2; c++) m->positions[3 * v + c] += 0.9 / n * (meshd_shape_random(&rng) - 0.5);
+        m->positions[3 * v + 2] = 0.04 * (meshd_shape_random(&rng) - 0.5);
+    }
+    free(boundary);
+    fixture f;
+    fixture_init(&f, m, NULL);
+    meshd_smooth_params p = implicit_params(MESHD_WEIGHTS_COTAN, 10, 10, false);
+    assert_int_equal(meshd_smooth_implicit(&f.s, &p, &f.run), MESHD_OK);
+    assert_int_equal(f.s.iterations_run, 10);
+    assert_true(all_finite(3 * m->vertex_count, f.s.x));
+    const meshd_stat *e = meshd_stats_get(f.stats, "laplacian");
+    assert_non_null(e);
+    print_message("laplacian: %s\n", e->text);
+    assert_non_null(strstr(e->text, "robust from step"));
+    fixture_free(&f);
+    meshd_mesh_free(m);
+}
+
+/* Non-manifold fins (four triangles on one edge): cotan and robust fairing both run and
+ * stay finite. */
+static void test_fairing_runs_on_a_nonmanifold_fin(void **state)
+{
+    (void)state;
+    static const double pos[] = {0, 0, 0, 0, 0, 1, 1, 0, 0.5, -1, 0, 0.5, 0, 1, 0.5, 0, -1, 0.5};
+    static const int32_t faces[] = {0, 1, 2, 1, 0, 3, 0, 1, 4, 1, 0, 5};
+    meshd_mesh *m = mesh_of(6, pos, 4, faces);
+    for (int w = 0; w < 2; w++) {
+        fixture f;
+        fixture_init(&f, m, NULL);
+        meshd_smooth_params p = implicit_params(w ? MESHD_WEIGHTS_ROBUST : MESHD_WEIGHTS_COTAN, 3, 1, false);
+        assert_int_equal(meshd_smooth_implicit(&f.s, &p, &f.run), MESHD_OK);
+        assert_true(all_finite(3 * m->vertex_count, f.s.x));
+        fixture_free(&f);
+    }
+    meshd_mesh_free(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -376,6 +451,9 @@ int main(void)
         cmocka_unit_test(test_every_allocation_failure_is_reported_without_leaks),
         cmocka_unit_test(test_coincident_vertices_give_finite_output),
         cmocka_unit_test(test_all_vertices_fixed_or_no_iterations_change_nothing),
+        cmocka_unit_test(test_robust_fairing_removes_noise_like_cotan),
+        cmocka_unit_test(test_fairing_copes_when_the_cotan_system_degenerates),
+        cmocka_unit_test(test_fairing_runs_on_a_nonmanifold_fin),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
