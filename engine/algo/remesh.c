@@ -1480,10 +1480,16 @@ static meshd_status stage_boundary(rm *r, meshd_run *run)
             (st = polygon_crossings(r, r->refine, L, &bad, run)))
             return st;
         if (bad == 0) break;
+        /* SIZE_MAX: the input's boundary overlaps itself in uv where a seam meets it, and a
+         * seam's two sides cannot be left out; a valid mesh remesh cannot do (yet), not a bug */
         if (bad == SIZE_MAX || attempt == 200)
-            return meshd_fail(run, MESHD_E_INTERNAL,
-                              "remesh: the parameterization's boundary overlaps itself in the "
-                              "plane (%zu boundary segments still cross)", bad);
+            return meshd_fail(run, MESHD_E_TOPOLOGY,
+                              "the conformal map of this mesh overlaps itself in the plane %s "
+                              "(cut open along %.0f seam edges), and remesh lays a surface out "
+                              "as one chart: close its small holes, or split it into parts and "
+                              "remesh those",
+                              bad == SIZE_MAX ? "where a seam meets the boundary" : "along its boundary",
+                              r->seam_edges);
         r->refined_chains += bad;
     }
     r->t_sample = meshd_now() - t0;

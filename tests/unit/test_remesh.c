@@ -448,6 +448,54 @@ static void test_allocation_failures(void **state)
     meshd_mesh_free(in);
 }
 
+/* A wavy square with ten one-cell holes: LSCM of the cut disk overlaps itself where a seam
+ * meets a hole. That is a mesh remesh cannot do as one chart, not an internal error: the
+ * refusal is a topology one (422 / exit 4) that says what to do, with no count wrapped
+ * around (it once said "18446744073709551615 boundary segments still cross", exit 5). */
+static void test_a_map_that_overlaps_itself_is_refused_as_topology(void **state)
+{
+    (void)state;
+    const int n = 40;
+    double *pos = malloc(3 * (size_t)(n + 1) * (n + 1) * sizeof(double));
+    int32_t *faces = malloc(6 * (size_t)n * n * sizeof(int32_t));
+    for (int i = 0; i <= n; i++)
+        for (int j = 0; j <= n; j++) {
+            double *p = pos + 3 * (i * (n + 1) + j);
+            p[0] = (double)i / n, p[1] = (double)j / n, p[2] = 0.01 * ((i * 7 + j * 3) % 5);
+        }
+    size_t nf = 0;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            bool hole = false;
+            for (int h = 0; h < 10; h++) {
+                int hx = 6 + 8 * (h / 3), hy = 6 + 8 * (h % 3);
+                hole |= i == hx && j == hy;
+            }
+            if (hole) continue;
+            int32_t a = i * (n + 1) + j, b = a + 1, c = a + n + 1, d = c + 1;
+            int32_t t[6] = {a, c, d, a, d, b};
+            memcpy(faces + 3 * nf, t, sizeof t);
+            nf += 2;
+        }
+    meshd_mesh *in = mesh_of((size_t)(n + 1) * (n + 1), pos, nf, faces);
+    free(pos), free(faces);
+    meshd_remesh_params p = params(2000);
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_mesh *out = NULL;
+    meshd_status st = meshd_remesh(in, &p, &out, NULL, NULL, &run);
+    if (st == MESHD_OK) { /* a remesher that can: then the result keeps the 11 loops */
+        assert_same_topology(in, out);
+        meshd_mesh_free(out);
+    } else {
+        print_message("refused: %s\n", run.message);
+        assert_int_equal(st, MESHD_E_TOPOLOGY);
+        assert_non_null(strstr(run.message, "split it into parts"));
+        assert_null(strstr(run.message, "18446744073709551615"));
+    }
+    meshd_mesh_free(in);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -461,6 +509,7 @@ int main(void)
         cmocka_unit_test(test_refusals),
         cmocka_unit_test(test_cancel),
         cmocka_unit_test(test_allocation_failures),
+        cmocka_unit_test(test_a_map_that_overlaps_itself_is_refused_as_topology),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
