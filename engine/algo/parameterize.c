@@ -232,7 +232,35 @@ static void shape_preserving_weights(const meshd_mesh *m, int32_t v, const int32
 /* The weights w_ij of a fixed-boundary method on the adjacency slots: w[s] for slot s =
  * (row i, neighbour j). Tutte 1, harmonic (cot a + cot b)/2, mean value from the corners at
  * i, shape-preserving from the ordered one-ring of each interior vertex. */
+static meshd_status convex_weights(disk *d, meshd_param_method method, double *w, meshd_run *run);
+
+/* A neighbour on top of the vertex (quantized input: Draco merges nearby positions) has
+ * no direction: Floater's polar map and the mean-value angles break there (a singular
+ * system, a fold), so such a vertex gets Tutte's uniform weights, convex like theirs. */
+static void uniform_where_coincident(const disk *d, double *w)
+{
+    const meshd_adjacency *adj = d->adj;
+    for (size_t v = 0; v < d->m->vertex_count; v++) {
+        if (d->index[v] < 0) continue;
+        double rmin = INFINITY, rmax = 0;
+        for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) {
+            double r = dist3(pos(d->m, (int32_t)v), pos(d->m, adj->neighbor[s]));
+            rmin = fmin(rmin, r), rmax = fmax(rmax, r);
+        }
+        if (rmin > 1e-9 * rmax) continue;
+        for (uint32_t s = adj->start[v]; s < adj->start[v + 1]; s++) w[s] = 1;
+    }
+}
+
 static meshd_status fixed_weights(disk *d, meshd_param_method method, double *w, meshd_run *run)
+{
+    meshd_status st = convex_weights(d, method, w, run);
+    if (!st && (method == MESHD_PARAM_SHAPE_PRESERVING || method == MESHD_PARAM_MEAN_VALUE))
+        uniform_where_coincident(d, w);
+    return st;
+}
+
+static meshd_status convex_weights(disk *d, meshd_param_method method, double *w, meshd_run *run)
 {
     const meshd_mesh *m = d->m;
     const meshd_adjacency *adj = d->adj;

@@ -216,10 +216,13 @@ static void test_boundary_shapes(void **state)
 static void test_shared_disks_no_flips(void **state)
 {
     (void)state;
-    const char *names[] = {"camelhead.obj", "face.obj", "camel_b.obj", "alligator.obj", "woody.obj"};
+    /* face.drc: Draco's quantization put a few vertices on one point (Floater's polar map
+     * once gave them a singular system there) */
+    const char *names[] = {"camelhead.obj", "face.obj", "camel_b.obj", "alligator.obj", "woody.obj",
+                           "face.drc"};
     meshd_param_method methods[] = {MESHD_PARAM_TUTTE, MESHD_PARAM_SHAPE_PRESERVING,
                                     MESHD_PARAM_MEAN_VALUE, MESHD_PARAM_LSCM};
-    for (size_t n = 0; n < 5; n++) {
+    for (size_t n = 0; n < 6; n++) {
         meshd_mesh *in = read_shared_mesh(names[n]);
         if (!in) continue;
         for (size_t i = 0; i < 4; i++) {
