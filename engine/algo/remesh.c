@@ -1697,9 +1697,10 @@ static meshd_status stage_improve(rm *r, meshd_stats *stats, meshd_run *run)
     return MESHD_OK;
 }
 
-/* The contract: a manifold with the input's topology. A seam that did not stitch (seen
- * only on inputs of a few dozen triangles, whose conformal map is far from conformal) is
- * reported rather than returned. */
+/* The contract: a manifold with the input's topology. A seam that did not stitch (seen on
+ * inputs of a few dozen triangles, whose conformal map is far from conformal, and with too
+ * few samples for a long seam: armadillo at 2,000 vertices) is reported rather than
+ * returned, with the advice that fits. */
 static meshd_status stage_check(rm *r, const meshd_mesh *in, meshd_run *run)
 {
     double t0 = meshd_now();
@@ -1710,13 +1711,15 @@ static meshd_status stage_check(rm *r, const meshd_mesh *in, meshd_run *run)
                  tb->components == ta->components && tb->boundary_loops == ta->boundary_loops &&
                  tb->euler_characteristic == ta->euler_characteristic))
         st = meshd_fail(run, MESHD_E_TOPOLOGY,
-                        "remesh: the result is not a manifold of the input's topology (%zu "
-                        "non-manifold edges, chi %ld instead of %ld, %zu boundary loops "
-                        "instead of %zu); the input (%zu faces) is too coarse for its "
-                        "parameterization: subdivide it first",
+                        "the result is not a manifold of the input's topology (%zu non-manifold "
+                        "edges, chi %ld instead of %ld, %zu boundary loops instead of %zu): %s",
                         tb->nonmanifold_edges, tb->euler_characteristic,
                         ta->euler_characteristic, tb->boundary_loops, ta->boundary_loops,
-                        in->face_count);
+                        /* few input faces per output vertex: the input is what is coarse */
+                        in->face_count < 2 * r->p->target_vertices
+                            ? "the input is too coarse for its parameterization: subdivide it first"
+                            : "the samples are too sparse for the seams of this mesh: raise "
+                              "target_vertices");
     meshd_topology_free(ta);
     meshd_topology_free(tb);
     r->t_lift += meshd_now() - t0;
