@@ -85,28 +85,23 @@ meshd_status meshd_smooth_explicit(meshd_smooth_state *s, const meshd_smooth_par
     bool taubin = p->method == MESHD_SMOOTH_TAUBIN;
     double mu = meshd_smooth_taubin_mu(p);
     if (taubin) meshd_stats_set_num(s->stats, "mu", mu);
-    /* each iteration is a slice of the caller's stage, so the builder's polls within it
-     * keep the progress growing */
+    /* an iteration is one step (laplacian) or two (taubin: lambda, then mu); each step is a
+     * slice of the caller's stage, so the builder's polls within it keep the progress
+     * growing */
+    const double factor[2] = {p->lambda, mu};
+    const unsigned nsteps = taubin ? 2 : 1, total = p->iterations * nsteps;
     meshd_run_scope scope = meshd_run_enter(run);
-    for (unsigned it = 0; it < p->iterations && !st; it++) {
-        meshd_run_substage(&scope, scope.stage, (double)it / p->iterations,
-                           (double)(it + 1) / p->iterations);
+    for (unsigned k = 0; k < total && !st; k++) {
+        meshd_run_substage(&scope, scope.stage, (double)k / total, (double)(k + 1) / total);
         if ((st = meshd_run_poll(run, 0, 1))) break;
         if (p->weights == MESHD_WEIGHTS_ROBUST) {
-            if ((st = robust_step(s, p->lambda, lx, w, run)) ||
-                (taubin && (st = robust_step(s, mu, lx, w, run))))
-                break;
-            s->iterations_run = it + 1;
-            continue;
+            if ((st = robust_step(s, factor[k % nsteps], lx, w, run))) break;
+        } else {
+            /* uniform weights do not depend on the positions: built once */
+            if ((k == 0 || cotan) && (st = meshd_laplacian_edge_weights(s->mesh, adj, &lo, w, run))) break;
+            step(s, adj, w, factor[k % nsteps], lx);
         }
-        /* uniform weights do not depend on the positions: built once */
-        if ((it == 0 || cotan) && (st = meshd_laplacian_edge_weights(s->mesh, adj, &lo, w, run))) break;
-        step(s, adj, w, p->lambda, lx);
-        if (taubin) {
-            if (cotan && (st = meshd_laplacian_edge_weights(s->mesh, adj, &lo, w, run))) break;
-            step(s, adj, w, mu, lx);
-        }
-        s->iterations_run = it + 1;
+        if (k % nsteps == nsteps - 1) s->iterations_run = k / nsteps + 1;
     }
     meshd_run_leave(&scope);
     if (st) goto done;

@@ -33,7 +33,7 @@ struct fairing {
     const meshd_mesh *m;
     const meshd_adjacency *adj;
     const double *x;          /* current positions, interleaved */
-    double *w;                /* Laplacian weights per adjacency slot */
+    double *w;                /* cotan: Laplacian weights per adjacency slot */
     uint32_t *corner_slots;   /* the slots of each face corner's edge (cotan) */
     size_t nv, nfree;
     int32_t *index;           /* nv: free index, or -1 for a fixed (eliminated) vertex */
@@ -232,9 +232,9 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
     fw.adj = adj;
     fw.index = meshd_malloc_array(nv, sizeof(int32_t));
     fw.mass = meshd_malloc_array(nv, sizeof(double));
-    fw.w = meshd_malloc_array(adj->start[nv] ? adj->start[nv] : 1, sizeof(double));
+    if (cotan) fw.w = meshd_malloc_array(adj->start[nv] ? adj->start[nv] : 1, sizeof(double));
     backup = meshd_malloc_array(nv, 3 * sizeof(double));
-    if (!fw.index || !fw.mass || !fw.w || !backup) {
+    if (!fw.index || !fw.mass || (cotan && !fw.w) || !backup) {
         st = meshd_fail(run, MESHD_E_NOMEM, "implicit fairing: out of memory for %zu vertices", nv);
         goto done;
     }

@@ -190,9 +190,11 @@ meshd_status meshd_smooth_lmo(meshd_smooth_state *s, const meshd_smooth_params *
     t_factor += meshd_now() - t0;
     if (st != MESHD_OK) goto done;
 
-    meshd_run_substage(&scope, "lmo solve", 0.5, 1);
     for (unsigned it = 0; it < p->iterations; it++) {
-        if ((st = meshd_run_poll(run, it, p->iterations)) != MESHD_OK) goto done;
+        /* a slice per iteration: the shape weights' polls within it keep progress growing */
+        meshd_run_substage(&scope, "lmo solve", 0.5 + 0.5 * it / p->iterations,
+                           0.5 + 0.5 * (it + 1) / p->iterations);
+        if ((st = meshd_run_poll(run, 0, 1)) != MESHD_OK) goto done;
         t0 = meshd_now();
         if (shape && (st = normalized_weights(m, adj, xw, true, wc, run)) != MESHD_OK) goto done;
         for (size_t r = 0; r < nl; r++) {

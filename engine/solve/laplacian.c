@@ -256,13 +256,16 @@ static void sort_about_edge(const meshd_mesh *m, const double *x, int32_t u, int
 /* Build the tufted cover of m with mollified lengths: every length grows by the same
  * epsilon, the least that gives every triangle a margin of delta in the triangle
  * inequality (Sharp and Crane §4.5), so degenerate faces get a tiny positive area. */
-static meshd_status build_cover(const meshd_mesh *m, const double *x, cover *c, meshd_run *run)
+static meshd_status build_cover(const meshd_mesh *m, const double *x, cover *c,
+                                const meshd_run_scope *scope, meshd_run *run)
 {
     size_t nf = m->face_count;
     meshd_halfedge *he = NULL;
     uint32_t *start = NULL, *list = NULL;
+    meshd_run_substage(scope, scope->stage, 0, 0.4);
     meshd_status st = meshd_halfedge_build(m, &he, run);
     if (st) return st;
+    meshd_run_substage(scope, scope->stage, 0.4, 0.6);
     c->nh = 6 * nf;
     c->vert = meshd_malloc_array(c->nh, sizeof *c->vert);
     c->twin = meshd_malloc_array(c->nh, sizeof *c->twin);
@@ -376,7 +379,7 @@ static meshd_status flip_to_delaunay(cover *c, size_t *flips, meshd_run *run)
             if (t < h) continue;
             if (cot_opposite(c, h) + cot_opposite(c, t) < -1e-12 && flip(c, h)) done++;
         }
-        meshd_status st = meshd_run_poll(run, 0, 1);
+        meshd_status st = meshd_run_poll(run, (size_t)sweep, 100);
         if (st) return st;
         if (done == before) break;
     }
@@ -399,8 +402,13 @@ meshd_status meshd_laplacian_robust(const meshd_mesh *m, const double *positions
     cover c = {0};
     meshd_laplacian_edges e = {0};
     size_t flips = 0;
-    meshd_status st = build_cover(m, x, &c, run);
+    /* the cover (half-edges, then the gluing) and the flips, each a part of the caller's
+     * stage, so that progress only grows */
+    meshd_run_scope scope = meshd_run_enter(run);
+    meshd_status st = build_cover(m, x, &c, &scope, run);
+    meshd_run_substage(&scope, scope.stage, 0.6, 1);
     if (!st) st = flip_to_delaunay(&c, &flips, run);
+    meshd_run_leave(&scope);
     if (st) goto done;
     e.i = meshd_malloc_array(3 * nf + 1, sizeof *e.i);
     e.j = meshd_malloc_array(3 * nf + 1, sizeof *e.j);
