@@ -652,213 +652,276 @@ static int cmp_trav_chain(const void *a, const void *b)
     return (int)y->forward - (int)x->forward;
 }
 
-/* forced: per position of the cut mesh's boundary loop, 1 when that input vertex must be a
- * sample (refinement); r->pt_tri is -1 - chain for boundary samples. */
-static meshd_status boundary_samples(rm *r, const uint8_t *forced, size_t *chain_count,
-                                     size_t *loop_length, meshd_run *run)
-{
-    meshd_status st = MESHD_OK;
-    const meshd_mesh *m = r->cm;
-    meshd_topology *topo = NULL;
-    uint64_t *keys = NULL;
-    int32_t *deg = NULL, *node_id = NULL;
-    trav *tv = NULL;
-    trav **byc = NULL;
-    csample *cs = NULL;
-    meshd_free(r->chain_twin);
-    size_t ncs = 0, cs_cap = 0, ntv = 0, nchain = 0;
-    double *cum = NULL;
-    size_t cum_cap = 0;
+/* The state of one boundary sampling: the cut mesh's boundary loop, its chains between
+ * branch points (traversals: a seam's chain is traversed twice), the samples of each
+ * chain; boundary_work_free is the only cleanup. */
+typedef struct boundary_work {
+    rm *r;
+    const meshd_mesh *m;
+    meshd_topology *topo;
+    const int32_t *loop;        /* the cut vertices of the loop */
+    size_t L;
+    uint64_t *keys;             /* the input edges of the loop, sorted, distinct */
+    size_t nk;
+    int32_t *deg;               /* per input vertex: its boundary edges (-1: a node by decree) */
+    int32_t *node_id;           /* per input vertex: its output vertex when a node */
+    trav *tv;                   /* traversals in loop order */
+    trav **byc;                 /* the same, by chain */
+    size_t ntv, nchain;
+    csample *cs;
+    size_t ncs, cs_cap;
+    double *cum;                /* per chain vertex: the integral of ds / h */
+    size_t cum_cap;
+} boundary_work;
 
-    if ((st = meshd_topology_compute(m, &topo, run))) return st;
-    if (topo->boundary_loops != 1) {
-        st = meshd_fail(run, MESHD_E_INTERNAL, "remesh: the cut mesh has %zu boundary loops",
-                        topo->boundary_loops);
-        goto done;
-    }
-    const int32_t *loop = topo->loop_vertices;
-    size_t L = topo->loop_start[1] - topo->loop_start[0];
-    keys = meshd_malloc_array(L, sizeof *keys);
-    deg = meshd_calloc(r->nv_in, sizeof *deg);
-    node_id = meshd_malloc_array(r->nv_in, sizeof *node_id);
-    tv = meshd_malloc_array(L, sizeof *tv);
-    byc = meshd_malloc_array(L, sizeof *byc);
+static void boundary_work_free(boundary_work *b)
+{
+    meshd_topology_free(b->topo);
+    meshd_free(b->keys), meshd_free(b->deg), meshd_free(b->node_id), meshd_free(b->tv);
+    meshd_free(b->byc), meshd_free(b->cs), meshd_free(b->cum);
+}
+
+/* The input vertex at loop position k (any k: taken mod L). */
+static inline int32_t loop_src(const boundary_work *b, size_t k)
+{
+    return b->r->src[b->loop[k % b->L]];
+}
+
+static meshd_status boundary_nomem(const boundary_work *b, meshd_run *run)
+{
+    return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples of a loop of %zu", b->L);
+}
+
+/* The loop split into traversals between nodes (input vertices on other than two boundary
+ * edges: where seams meet the boundary or each other), grouped by chain. */
+static meshd_status find_chains(boundary_work *b, meshd_run *run)
+{
+    rm *r = b->r;
+    meshd_status st = meshd_topology_compute(b->m, &b->topo, run);
+    if (st) return st;
+    if (b->topo->boundary_loops != 1)
+        return meshd_fail(run, MESHD_E_INTERNAL, "remesh: the cut mesh has %zu boundary loops",
+                          b->topo->boundary_loops);
+    b->loop = b->topo->loop_vertices;
+    size_t L = b->L = b->topo->loop_start[1] - b->topo->loop_start[0];
+    b->keys = meshd_malloc_array(L, sizeof *b->keys);
+    b->deg = meshd_calloc(r->nv_in, sizeof *b->deg);
+    b->node_id = meshd_malloc_array(r->nv_in, sizeof *b->node_id);
+    b->tv = meshd_malloc_array(L, sizeof *b->tv);
+    b->byc = meshd_malloc_array(L, sizeof *b->byc);
     r->chain_twin = meshd_calloc(L, 1);
-    if (!keys || !deg || !node_id || !tv || !byc || !r->chain_twin) {
-        st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary of %zu vertices", L);
-        goto done;
-    }
-#define SRC(k) r->src[loop[(k) % L]]
-    for (size_t k = 0; k < L; k++) keys[k] = edge_key(SRC(k), SRC(k + 1));
-    qsort(keys, L, sizeof *keys, cmp_u64);
-    size_t nk = 0;
+    if (!b->keys || !b->deg || !b->node_id || !b->tv || !b->byc || !r->chain_twin)
+        return boundary_nomem(b, run);
+    for (size_t k = 0; k < L; k++) b->keys[k] = edge_key(loop_src(b, k), loop_src(b, k + 1));
+    qsort(b->keys, L, sizeof *b->keys, cmp_u64);
     for (size_t k = 0; k < L; k++)
-        if (nk == 0 || keys[k] != keys[nk - 1]) keys[nk++] = keys[k];
-    for (size_t k = 0; k < nk; k++) {
-        deg[keys[k] >> 32]++;
-        deg[keys[k] & 0xffffffffu]++;
+        if (b->nk == 0 || b->keys[k] != b->keys[b->nk - 1]) b->keys[b->nk++] = b->keys[k];
+    for (size_t k = 0; k < b->nk; k++) {
+        b->deg[b->keys[k] >> 32]++;
+        b->deg[b->keys[k] & 0xffffffffu]++;
     }
-    for (size_t v = 0; v < r->nv_in; v++) node_id[v] = -1;
+    for (size_t v = 0; v < r->nv_in; v++) b->node_id[v] = -1;
     size_t k_start = SIZE_MAX;
     for (size_t k = 0; k < L; k++)
-        if (deg[SRC(k)] != 2) {
+        if (b->deg[loop_src(b, k)] != 2) {
             k_start = k;
             break;
         }
     if (k_start == SIZE_MAX) {
         k_start = 0;
-        deg[SRC(0)] = -1; /* a node by decree: the loop has no branch point */
+        b->deg[loop_src(b, 0)] = -1; /* a node by decree: the loop has no branch point */
     }
     /* traversals between node occurrences */
     for (size_t i = 0; i < L;) {
         size_t k0 = k_start + i, len = 1;
-        while (deg[SRC(k0 + len)] == 2) len++;
-        size_t e0 = key_index(keys, nk, edge_key(SRC(k0), SRC(k0 + 1)));
-        size_t e1 = key_index(keys, nk, edge_key(SRC(k0 + len - 1), SRC(k0 + len)));
-        trav *t = &tv[ntv++];
+        while (b->deg[loop_src(b, k0 + len)] == 2) len++;
+        size_t e0 = key_index(b->keys, b->nk, edge_key(loop_src(b, k0), loop_src(b, k0 + 1)));
+        size_t e1 = key_index(b->keys, b->nk, edge_key(loop_src(b, k0 + len - 1), loop_src(b, k0 + len)));
+        trav *t = &b->tv[b->ntv++];
         t->k0 = k0, t->len = len;
         t->chain = (uint64_t)(e0 < e1 ? e0 : e1) << 32 | (e0 < e1 ? e1 : e0);
-        t->forward = e0 < e1 || (e0 == e1 && SRC(k0) < SRC(k0 + len));
+        t->forward = e0 < e1 || (e0 == e1 && loop_src(b, k0) < loop_src(b, k0 + len));
         t->cs = t->cn = 0;
         i += len;
     }
-    for (size_t i = 0; i < ntv; i++) byc[i] = &tv[i];
-    qsort(byc, ntv, sizeof *byc, cmp_trav_chain);
-    /* sample each chain once, on its first traversal in this order (the forward one when
-     * there are two) */
-    for (size_t i = 0; i < ntv; i++) {
-        trav *t = byc[i];
-        if (i > 0 && byc[i - 1]->chain == t->chain) {
-            t->cs = byc[i - 1]->cs, t->cn = byc[i - 1]->cn;
-            t->chain_index = byc[i - 1]->chain_index;
+    for (size_t i = 0; i < b->ntv; i++) b->byc[i] = &b->tv[i];
+    qsort(b->byc, b->ntv, sizeof *b->byc, cmp_trav_chain);
+    return MESHD_OK;
+}
+
+/* The integral of ds / h along traversal t into b->cum (t->len + 1 values), h the edge of
+ * an equilateral triangulation of the density at the cut vertices. */
+static meshd_status chain_integral(boundary_work *b, const trav *t, meshd_run *run)
+{
+    const rm *r = b->r;
+    if (!meshd_array_reserve(&b->cum, &b->cum_cap, t->len + 1, sizeof *b->cum))
+        return boundary_nomem(b, run);
+    b->cum[0] = 0;
+    double hprev = 0;
+    for (size_t j = 0; j <= t->len; j++) {
+        int32_t cvtx = b->loop[(t->k0 + j) % b->L];
+        double s = bilinear(r->s_map, r->R, r->uv + 2 * cvtx);
+        double rho = r->K * s;
+        double h = sqrt(2.0 / (sqrt(3.0) * rho));
+        if (j > 0) {
+            const double *pa = b->m->positions + 3 * b->loop[(t->k0 + j - 1) % b->L];
+            const double *pb = b->m->positions + 3 * cvtx;
+            double d[3];
+            meshd_sub3(d, pb, pa);
+            b->cum[j] = b->cum[j - 1] + sqrt(meshd_dot3(d, d)) * 0.5 * (1 / hprev + 1 / h);
+        }
+        hprev = h;
+    }
+    return MESHD_OK;
+}
+
+/* A new boundary vertex at parameter tt of the loop edge j of traversal t, recorded as the
+ * chain's next sample. */
+static meshd_status add_chain_sample(boundary_work *b, const trav *t, size_t j, double tt,
+                                     meshd_run *run)
+{
+    rm *r = b->r;
+    if (!meshd_array_reserve(&b->cs, &b->cs_cap, b->ncs + 1, sizeof *b->cs)) return boundary_nomem(b, run);
+    const int32_t va = b->loop[(t->k0 + j) % b->L], vb = b->loop[(t->k0 + j + 1) % b->L];
+    const double *pa = b->m->positions + 3 * va, *pb = b->m->positions + 3 * vb;
+    double pos[3];
+    for (int k = 0; k < 3; k++) pos[k] = pa[k] + tt * (pb[k] - pa[k]);
+    const double *ua = r->uv + 2 * va, *ub = r->uv + 2 * vb;
+    double u[2] = {ua[0] + tt * (ub[0] - ua[0]), ua[1] + tt * (ub[1] - ua[1])};
+    int32_t id = new_bvertex(r, pos, bilinear(r->s_map, r->R, u));
+    if (id < 0) return boundary_nomem(b, run);
+    b->cs[b->ncs++] = (csample){j, tt, id};
+    return MESHD_OK;
+}
+
+/* The samples of one chain, on its traversal t (rev: the seam's other traversal, or NULL):
+ * regular samples at equal steps of the integral, merged with the forced input vertices
+ * (refinement where the polygon crossed itself); a regular sample closer than half a step
+ * to a forced one is left out. */
+static meshd_status sample_chain(boundary_work *b, trav *t, const trav *rev, const uint8_t *forced,
+                                 meshd_run *run)
+{
+    meshd_status st = chain_integral(b, t, run);
+    if (st) return st;
+    const double *cum = b->cum;
+    size_t L = b->L;
+    bool closed = loop_src(b, t->k0) == loop_src(b, t->k0 + t->len);
+    size_t nseg = (size_t)fmax(1, floor(cum[t->len] + 0.5));
+    size_t minseg = closed ? 3 : (rev ? 2 : 1);
+    if (nseg < minseg) nseg = minseg;
+    t->cs = b->ncs;
+    size_t j = 0, jf = 1, q = 1;
+    double step = cum[t->len] / (double)nseg;
+    for (;;) {
+        while (jf < t->len && !(forced[(t->k0 + jf) % L] || (rev && forced[(rev->k0 + t->len - jf) % L])))
+            jf++;
+        double target = q < nseg ? step * (double)q : INFINITY;
+        double tt;
+        if (jf < t->len && cum[jf] <= target) {
+            j = jf, tt = 0;
+            if (fabs(target - cum[jf]) < 0.5 * step) q++;
+            jf++;
+            double next = q < nseg ? step * (double)q : INFINITY;
+            while (q < nseg && fabs(next - cum[j]) < 0.5 * step) next = step * (double)++q;
+        } else if (q < nseg) {
+            if (jf < t->len && fabs(cum[jf] - target) < 0.5 * step) {
+                q++;
+                continue;
+            }
+            while (j + 1 < t->len && cum[j + 1] < target) j++;
+            double span = cum[j + 1] - cum[j];
+            tt = span > 0 ? (target - cum[j]) / span : 0.5;
+            tt = fmin(fmax(tt, 0), 1);
+            q++;
+        } else {
+            break;
+        }
+        if ((st = add_chain_sample(b, t, j, tt, run))) return st;
+    }
+    t->cn = b->ncs - t->cs;
+    return MESHD_OK;
+}
+
+/* Sample each chain once, on its first traversal in chain order (the forward one when
+ * there are two); the other traversal shares its samples. */
+static meshd_status sample_chains(boundary_work *b, const uint8_t *forced, meshd_run *run)
+{
+    for (size_t i = 0; i < b->ntv; i++) {
+        trav *t = b->byc[i];
+        if (i > 0 && b->byc[i - 1]->chain == t->chain) {
+            t->cs = b->byc[i - 1]->cs, t->cn = b->byc[i - 1]->cn;
+            t->chain_index = b->byc[i - 1]->chain_index;
             t->forward = false;
             continue;
         }
         t->forward = true;
-        t->chain_index = nchain++;
-        bool twin = i + 1 < ntv && byc[i + 1]->chain == t->chain;
-        r->chain_twin[t->chain_index] = twin;
-        if (!meshd_array_reserve(&cum, &cum_cap, t->len + 1, sizeof *cum)) {
-            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary chain");
-            goto done;
-        }
-        /* integral of ds / h along the chain; h from the density at the cut vertices */
-        cum[0] = 0;
-        double hprev = 0;
-        for (size_t j = 0; j <= t->len; j++) {
-            int32_t cvtx = loop[(t->k0 + j) % L];
-            double s = bilinear(r->s_map, r->R, r->uv + 2 * cvtx);
-            double rho = r->K * s;
-            double h = sqrt(2.0 / (sqrt(3.0) * rho));
-            if (j > 0) {
-                const double *pa = m->positions + 3 * loop[(t->k0 + j - 1) % L];
-                const double *pb = m->positions + 3 * cvtx;
-                double d[3];
-                meshd_sub3(d, pb, pa);
-                cum[j] = cum[j - 1] + sqrt(meshd_dot3(d, d)) * 0.5 * (1 / hprev + 1 / h);
-            }
-            hprev = h;
-        }
-        bool closed = SRC(t->k0) == SRC(t->k0 + t->len);
-        size_t nseg = (size_t)fmax(1, floor(cum[t->len] + 0.5));
-        size_t minseg = closed ? 3 : (twin ? 2 : 1);
-        if (nseg < minseg) nseg = minseg;
-        const trav *rev = twin ? byc[i + 1] : NULL;
-        t->cs = ncs;
-        /* the regular samples at equal steps of the integral, merged with the forced
-         * input vertices (refinement where the polygon crossed itself); a regular sample
-         * closer than half a step to a forced one is left out */
-        size_t j = 0, jf = 1, q = 1;
-        double step = cum[t->len] / (double)nseg;
-        for (;;) {
-            while (jf < t->len && !(forced[(t->k0 + jf) % L] ||
-                                    (rev && forced[(rev->k0 + t->len - jf) % L])))
-                jf++;
-            double target = q < nseg ? step * (double)q : INFINITY;
-            double tt;
-            if (jf < t->len && cum[jf] <= target) {
-                j = jf, tt = 0;
-                if (fabs(target - cum[jf]) < 0.5 * step) q++;
-                jf++;
-                double next = q < nseg ? step * (double)q : INFINITY;
-                while (q < nseg && fabs(next - cum[j]) < 0.5 * step) next = step * (double)++q;
-            } else if (q < nseg) {
-                if (jf < t->len && fabs(cum[jf] - target) < 0.5 * step) {
-                    q++;
-                    continue;
-                }
-                while (j + 1 < t->len && cum[j + 1] < target) j++;
-                double span = cum[j + 1] - cum[j];
-                tt = span > 0 ? (target - cum[j]) / span : 0.5;
-                tt = fmin(fmax(tt, 0), 1);
-                q++;
-            } else {
-                break;
-            }
-            if (!meshd_array_reserve(&cs, &cs_cap, ncs + 1, sizeof *cs)) {
-                st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples");
-                goto done;
-            }
-            const double *pa = m->positions + 3 * loop[(t->k0 + j) % L];
-            const double *pb = m->positions + 3 * loop[(t->k0 + j + 1) % L];
-            double pos[3];
-            for (int k = 0; k < 3; k++) pos[k] = pa[k] + tt * (pb[k] - pa[k]);
-            const double *ua = r->uv + 2 * loop[(t->k0 + j) % L], *ub = r->uv + 2 * loop[(t->k0 + j + 1) % L];
-            double u[2] = {ua[0] + tt * (ub[0] - ua[0]), ua[1] + tt * (ub[1] - ua[1])};
-            int32_t id = new_bvertex(r, pos, bilinear(r->s_map, r->R, u));
-            if (id < 0) {
-                st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples");
-                goto done;
-            }
-            cs[ncs++] = (csample){j, tt, id};
-        }
-        t->cn = ncs - t->cs;
+        t->chain_index = b->nchain++;
+        bool twin = i + 1 < b->ntv && b->byc[i + 1]->chain == t->chain;
+        b->r->chain_twin[t->chain_index] = twin;
+        meshd_status st = sample_chain(b, t, twin ? b->byc[i + 1] : NULL, forced, run);
+        if (st) return st;
     }
-    /* the uv polygon, in loop order */
-    for (size_t i = 0; i < ntv; i++) {
-        trav *t = &tv[i];
-        int32_t c0 = loop[t->k0 % L], s0 = SRC(t->k0);
-        if (node_id[s0] < 0) {
-            node_id[s0] = new_bvertex(r, m->positions + 3 * c0, bilinear(r->s_map, r->R, r->uv + 2 * c0));
-            if (node_id[s0] < 0) {
-                st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples");
-                goto done;
-            }
+    return MESHD_OK;
+}
+
+/* The uv polygon in loop order (r->pts, r->bid; pt_lambda holds, until the densities are
+ * computed, the sample's position along the loop, for the crossing check), and its
+ * segments. */
+static meshd_status boundary_polygon(boundary_work *b, meshd_run *run)
+{
+    rm *r = b->r;
+    size_t L = b->L;
+    for (size_t i = 0; i < b->ntv; i++) {
+        trav *t = &b->tv[i];
+        int32_t c0 = b->loop[t->k0 % L], s0 = loop_src(b, t->k0);
+        if (b->node_id[s0] < 0) {
+            b->node_id[s0] = new_bvertex(r, b->m->positions + 3 * c0, bilinear(r->s_map, r->R, r->uv + 2 * c0));
+            if (b->node_id[s0] < 0) return boundary_nomem(b, run);
         }
-        /* pt_lambda holds, until the densities are computed, the sample's position along
-         * the loop (loop index + edge parameter), for the crossing check */
         if (!excluded(r, (double)t->k0, L)) {
-            if (!add_point(r, r->uv + 2 * c0, (double)t->k0, -1 - (int32_t)t->chain_index)) goto nomem;
-            r->bid[r->npts - 1] = node_id[s0];
+            if (!add_point(r, r->uv + 2 * c0, (double)t->k0, -1 - (int32_t)t->chain_index))
+                return boundary_nomem(b, run);
+            r->bid[r->npts - 1] = b->node_id[s0];
         }
         for (size_t q = 0; q < t->cn; q++) {
-            const csample *c = &cs[t->cs + (t->forward ? q : t->cn - 1 - q)];
+            const csample *c = &b->cs[t->cs + (t->forward ? q : t->cn - 1 - q)];
             size_t j = t->forward ? c->j : t->len - 1 - c->j;
             double tt = t->forward ? c->t : 1 - c->t;
-            const double *ua = r->uv + 2 * loop[(t->k0 + j) % L], *ub = r->uv + 2 * loop[(t->k0 + j + 1) % L];
+            const double *ua = r->uv + 2 * b->loop[(t->k0 + j) % L], *ub = r->uv + 2 * b->loop[(t->k0 + j + 1) % L];
             double u[2] = {ua[0] + tt * (ub[0] - ua[0]), ua[1] + tt * (ub[1] - ua[1])};
             if (excluded(r, (double)(t->k0 + j) + tt, L)) continue;
-            if (!add_point(r, u, (double)(t->k0 + j) + tt, -1 - (int32_t)t->chain_index)) goto nomem;
+            if (!add_point(r, u, (double)(t->k0 + j) + tt, -1 - (int32_t)t->chain_index))
+                return boundary_nomem(b, run);
             r->bid[r->npts - 1] = c->id;
         }
     }
-#undef SRC
-    *chain_count = nchain;
-    *loop_length = L;
     r->nb = r->npts;
     r->segs = meshd_malloc_array(2 * r->nb, sizeof *r->segs);
-    if (!r->segs) goto nomem;
+    if (!r->segs) return boundary_nomem(b, run);
     for (size_t i = 0; i < r->nb; i++) {
         r->segs[2 * i] = (int32_t)i;
         r->segs[2 * i + 1] = (int32_t)((i + 1) % r->nb);
     }
-    goto done;
-nomem:
-    st = meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples");
-done:
-    meshd_topology_free(topo);
-    meshd_free(keys), meshd_free(deg), meshd_free(node_id), meshd_free(tv), meshd_free(byc);
-    meshd_free(cs), meshd_free(cum);
+    return MESHD_OK;
+}
+
+/* Samples on the boundary and the seams, shared by a seam's two sides: the loop's chains
+ * found, each sampled at the spacing of the density, and the uv polygon built.
+ * forced: per position of the cut mesh's boundary loop, 1 when that input vertex must be a
+ * sample (refinement); r->pt_tri is -1 - chain for boundary samples. */
+static meshd_status boundary_samples(rm *r, const uint8_t *forced, size_t *chain_count,
+                                     size_t *loop_length, meshd_run *run)
+{
+    boundary_work b = {.r = r, .m = r->cm};
+    meshd_free(r->chain_twin);
+    r->chain_twin = NULL;
+    meshd_status st;
+    if (!(st = find_chains(&b, run)) && !(st = sample_chains(&b, forced, run)) &&
+        !(st = boundary_polygon(&b, run))) {
+        *chain_count = b.nchain;
+        *loop_length = b.L;
+    }
+    boundary_work_free(&b);
     return st;
 }
 
