@@ -51,6 +51,23 @@ meshd_status meshd_fail_param(meshd_run *run, meshd_status code, const char *par
     return code;
 }
 
+void meshd_run_prefix(meshd_run *run, const char *fmt, ...)
+{
+    if (!run || run->status == MESHD_OK) return;
+    char head[256], msg[sizeof run->message];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(head, sizeof head, fmt, ap);
+    va_end(ap);
+    size_t n = strlen(head);
+    memcpy(msg, head, n);
+    msg[n] = ':', msg[n + 1] = ' ';
+    size_t room = sizeof msg - n - 3, len = strnlen(run->message, room); /* the tail may be cut */
+    memcpy(msg + n + 2, run->message, len);
+    msg[n + 2 + len] = 0;
+    memcpy(run->message, msg, sizeof msg);
+}
+
 void meshd_run_clear(meshd_run *run)
 {
     if (!run) return;

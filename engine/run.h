@@ -59,6 +59,10 @@ meshd_status meshd_fail_line(meshd_run *run, meshd_status code, long line, const
 meshd_status meshd_fail_param(meshd_run *run, meshd_status code, const char *param,
                               const char *fmt, ...) __attribute__((format(printf, 4, 5)));
 
+/* Put "what: " before the recorded failure's message (where it happened, e.g. which piece
+ * of a mesh); nothing when no failure is recorded. */
+void meshd_run_prefix(meshd_run *run, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
 /* Clear the error slot (status back to MESHD_OK). */
 void meshd_run_clear(meshd_run *run);
 

@@ -23,6 +23,12 @@ static inline void meshd_cross3(double *r, const double *a, const double *b)
     r[2] = a[0] * b[1] - a[1] * b[0];
 }
 
+static inline double meshd_dist3(const double *a, const double *b)
+{
+    double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+    return sqrt(meshd_dot3(d, d));
+}
+
 /* Scale a to unit length; -1 (a unchanged) when its length is 0 or not finite. */
 static inline int meshd_normalize3(double *a)
 {

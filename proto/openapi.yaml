@@ -2228,6 +2228,16 @@ x-meshd-operations:
         type: boolean
         default: true
         description: "lscm: re-embed the neighbourhood of any folded triangle with convex weights"
+      - name: split_charts
+        type: boolean
+        default: true
+        description: "split a chart whose map folds or overlaps itself into smaller charts until each is one-to-one (false: one chart per component, folds and overlaps counted)"
+      - name: padding
+        type: number
+        default: 0.005
+        minimum: 0
+        maximum: 0.2
+        description: "gap between packed charts, as a share of the atlas side (0.005: 5 texels at 1024)"
     fields:
       - name: uv
         dims: 2

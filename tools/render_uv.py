@@ -8,9 +8,12 @@ RESULT.json is the JSON mesh form (`meshd process parameterize in.obj out.json`)
 Left: the surface seen along its thinnest principal axis, flat-shaded, with a checkerboard
 evaluated at the interpolated uv -- even squares mean little area distortion, square
 corners mean little angle distortion. Right: the uv layout, each triangle coloured by its
-sigma1/sigma2 (white = conformal, red = 2 or more); folded triangles are black.
+sigma1/sigma2 (white = conformal, red = 2 or more); folded triangles are black. An atlas
+(a `chart` field with several charts) has each chart in its own hue, darker where the
+angle distortion is larger.
 """
 import argparse
+import colorsys
 import json
 import math
 import struct
@@ -120,19 +123,24 @@ def render(mesh, size, checker, margin=8):
 
     # the layout, coloured by each triangle's sigma1/sigma2 (from the per-vertex field)
     ad = mesh["fields"].get("angle_distortion", {}).get("data")
+    chart = mesh["fields"].get("chart", {}).get("data")
+    charts = int(max(chart)) + 1 if chart else 1
     tris = []
     for f in range(nf):
         t = faces[3 * f:3 * f + 3]
         P = [(margin + uv[2 * i] * inner, margin + (1 - uv[2 * i + 1]) * inner, 0.0) for i in t]
         area = -((P[1][0] - P[0][0]) * (P[2][1] - P[0][1]) - (P[1][1] - P[0][1]) * (P[2][0] - P[0][0]))
         d = sum(ad[i] for i in t) / 3 if ad else 1.0
-        tris.append(tuple(P) + ((area < 0, d),))
+        tris.append(tuple(P) + ((area < 0, d, int(chart[t[0]]) if chart else 0),))
 
     def layout_colour(data, l0, l1, l2):
-        flipped, d = data
+        flipped, d, k = data
         if flipped:
             return (0, 0, 0)
         s = max(0.0, min(1.0, d - 1.0))  # 1 -> white, 2 or more -> red
+        if charts > 1:  # an atlas: each chart its own hue, darker where distorted
+            r, g, b = colorsys.hsv_to_rgb((k * 0.618034) % 1.0, 0.45, 1.0 - 0.5 * s)
+            return (int(255 * r), int(255 * g), int(255 * b))
         return (255, int(255 * (1 - 0.85 * s)), int(255 * (1 - 0.85 * s)))
 
     right = raster(size, tris, layout_colour)

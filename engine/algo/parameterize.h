@@ -48,30 +48,11 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "algo/parameterize_params.h"
 #include "mesh.h"
 #include "op.h"
 #include "run.h"
 #include "stats.h"
-
-typedef enum {
-    MESHD_PARAM_TUTTE,
-    MESHD_PARAM_SHAPE_PRESERVING,
-    MESHD_PARAM_MEAN_VALUE,
-    MESHD_PARAM_HARMONIC,
-    MESHD_PARAM_LSCM
-} meshd_param_method;
-typedef enum { MESHD_BOUNDARY_CIRCLE, MESHD_BOUNDARY_SQUARE } meshd_param_boundary;
-typedef enum { MESHD_CUT_AUTO, MESHD_CUT_NONE } meshd_param_cut;
-typedef enum { MESHD_PINNING_FARTHEST, MESHD_PINNING_FREE } meshd_param_pinning;
-
-typedef struct meshd_param_params {
-    meshd_param_method method;
-    meshd_param_boundary boundary;  /* fixed-boundary methods */
-    meshd_param_cut cut;
-    meshd_param_pinning pinning;    /* lscm */
-    long pin_a, pin_b;              /* lscm: input vertex indices, -1 = from pinning */
-    bool repair_flips;              /* lscm */
-} meshd_param_params;
 
 /* The operation table entry "parameterize". */
 extern const meshd_op meshd_op_parameterize;

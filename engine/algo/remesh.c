@@ -10,6 +10,7 @@
 #include "algo/delaunay.h"
 #include "halfedge.h"
 #include "algo/parameterize.h"
+#include "algo/pieces.h"
 #include "algo/quality.h"
 #include "io/png.h"
 #include "topology.h"
@@ -346,7 +347,9 @@ typedef struct rm {
     /* for the stats */
     double flipped, seam_edges;
     size_t refined_chains, resampled, delaunay_rebuilds, collapsed, flips, moves;
+    size_t subdivisions;        /* midpoint refinements of a coarse input */
     double t_param, t_map, t_sample, t_lloyd, t_tri, t_lift, t_improve, t_dist;
+    meshd_run_scope scope;      /* the stage this piece runs in, split into the stages */
 } rm;
 
 /* the uv density at p located in cut triangle f with barycentrics b */
@@ -473,7 +476,7 @@ static meshd_status make_deposits(rm *r, meshd_run *run)
 }
 
 /* the curvature factor s per face and on the map; K */
-static meshd_status importance(rm *r, const meshd_mesh *in, meshd_stats *stats, meshd_run *run)
+static meshd_status importance(rm *r, const meshd_mesh *in, meshd_run *run)
 {
     const meshd_mesh *m = r->cm;
     unsigned R = r->R;
@@ -550,7 +553,6 @@ static meshd_status importance(rm *r, const meshd_mesh *in, meshd_stats *stats, 
     }
     r->K = (double)r->p->target_vertices / total_s;
     r->s_mean = total_s / total3;
-    (void)stats;
 done:
     meshd_mesh_free(curv);
     meshd_free(cv), meshd_free(cw), meshd_free(cs), meshd_free(cvert);
@@ -1483,11 +1485,12 @@ static void rm_free(rm *r)
 static meshd_status stage_parameterize(rm *r, const meshd_mesh *in, meshd_run *run)
 {
     double t0 = meshd_now();
-    meshd_run_stage(run, "parameterize", 0, 0.3);
+    meshd_run_substage(&r->scope, "parameterize", 0, 0.3);
     meshd_param_params pp;
     meshd_param_params_init(&pp);
     pp.method = MESHD_PARAM_LSCM;
     pp.cut = MESHD_CUT_AUTO;
+    pp.split_charts = false; /* the samples need one chart: overlaps are handled below */
     meshd_stats *pstats = meshd_stats_create(run);
     if (!pstats) return meshd_fail(run, MESHD_E_NOMEM, "remesh: stats");
     meshd_status st = meshd_parameterize(in, &pp, &r->cm, pstats, run);
@@ -1511,13 +1514,13 @@ static meshd_status stage_parameterize(rm *r, const meshd_mesh *in, meshd_run *r
 }
 
 /* 2. The importance map over the uv square. */
-static meshd_status stage_importance(rm *r, const meshd_mesh *in, meshd_stats *stats, meshd_run *run)
+static meshd_status stage_importance(rm *r, const meshd_mesh *in, meshd_run *run)
 {
     double t0 = meshd_now();
-    meshd_run_stage(run, "importance map", 0.3, 0.4);
+    meshd_run_substage(&r->scope, "importance map", 0.3, 0.4);
     meshd_status st;
     if ((st = stretch_field(r, run)) || (st = locator_build(&r->loc, r->cm, r->uv, run)) ||
-        (st = make_deposits(r, run)) || (st = importance(r, in, stats, run)))
+        (st = make_deposits(r, run)) || (st = importance(r, in, run)))
         return st;
     r->t_map = meshd_now() - t0;
     return MESHD_OK;
@@ -1529,7 +1532,7 @@ static meshd_status stage_importance(rm *r, const meshd_mesh *in, meshd_stats *s
 static meshd_status stage_boundary(rm *r, meshd_run *run)
 {
     double t0 = meshd_now();
-    meshd_run_stage(run, "sampling", 0.4, 0.5);
+    meshd_run_substage(&r->scope, "sampling", 0.4, 0.5);
     if (!(r->refine = meshd_calloc(r->cm->vertex_count + 1, 1)))
         return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary refinement");
     for (int attempt = 0;; attempt++) {
@@ -1571,7 +1574,7 @@ static meshd_status sample_and_triangulate(rm *r, double budget, size_t *got, me
     if (st) return st;
     r->t_sample += meshd_now() - ts;
     for (unsigned it = 0;; it++) {
-        meshd_run_stage(run, "lloyd", 0.5 + 0.3 * it / (p->lloyd_iterations + 1.0),
+        meshd_run_substage(&r->scope, "lloyd", 0.5 + 0.3 * it / (p->lloyd_iterations + 1.0),
                         0.5 + 0.3 * (it + 1) / (p->lloyd_iterations + 1.0));
         double ta = meshd_now();
         meshd_free(r->tris);
@@ -1685,10 +1688,10 @@ static void lift_samples(const rm *r, lifted *l)
 
 /* 6. Lift: the output mesh r->res from the triangulation, with the fields importance and
  * uv, dropping faces that stitching collapsed and the vertices no face uses. */
-static meshd_status stage_lift(rm *r, meshd_stats *stats, meshd_run *run)
+static meshd_status stage_lift(rm *r, meshd_run *run)
 {
     double t0 = meshd_now();
-    meshd_run_stage(run, "lift", 0.8, 0.85);
+    meshd_run_substage(&r->scope, "lift", 0.8, 0.85);
     meshd_status st = MESHD_OK;
     size_t ni = r->npts - r->nb, nv = r->nbid + ni;
     lifted l = {
@@ -1736,7 +1739,6 @@ static meshd_status stage_lift(rm *r, meshd_stats *stats, meshd_run *run)
         fu[2 * o] = l.uvo[2 * v], fu[2 * o + 1] = l.uvo[2 * v + 1];
     }
     for (size_t i = 0; i < 3 * nf; i++) r->res->faces[i] = l.remap[tris[i]];
-    meshd_stats_set_num(stats, "collapsed_triangles", (double)r->collapsed);
     r->t_lift = meshd_now() - t0;
 done:
     lifted_free(&l);
@@ -1744,7 +1746,7 @@ done:
 }
 
 /* 7. 3D clean-up: flips, tangential relaxation, flips again. */
-static meshd_status stage_improve(rm *r, meshd_stats *stats, meshd_run *run)
+static meshd_status stage_improve(rm *r, meshd_run *run)
 {
     const meshd_remesh_params *p = r->p;
     double t0 = meshd_now();
@@ -1754,8 +1756,6 @@ static meshd_status stage_improve(rm *r, meshd_stats *stats, meshd_run *run)
     if (p->relax_iterations && (st = relax_pass(r->res, r, r->vtri, p->relax_iterations, &r->moves, run)))
         return st;
     if (p->flips && p->relax_iterations && (st = flip_pass(r->res, &r->flips, run))) return st;
-    meshd_stats_set_num(stats, "edge_flips", (double)r->flips);
-    meshd_stats_set_num(stats, "relax_moves", (double)r->moves);
     r->t_improve = meshd_now() - t0;
     return MESHD_OK;
 }
@@ -1801,7 +1801,7 @@ static meshd_status stage_stats(rm *r, const meshd_mesh *in, meshd_stats *stats,
     double hin = NAN, hout = NAN, min_ = NAN, mout = NAN;
     double t0 = meshd_now();
     if (p->measure_distance) {
-        meshd_run_stage(run, "distance", 0.9, 1.0);
+        meshd_run_substage(&r->scope, "distance", 0.9, 1.0);
         meshd_status st;
         if ((st = meshd_quality_distance(res, in, &hout, &mout, run)) ||
             (st = meshd_quality_distance(in, res, &hin, &min_, run)))
@@ -1816,11 +1816,15 @@ static meshd_status stage_stats(rm *r, const meshd_mesh *in, meshd_stats *stats,
                         ((double)res->vertex_count - (double)p->target_vertices) / (double)p->target_vertices);
     meshd_stats_set_num(stats, "boundary_vertices", (double)r->nbid);
     meshd_stats_set_num(stats, "seam_edges", r->seam_edges);
+    meshd_stats_set_num(stats, "input_subdivisions", (double)r->subdivisions);
     meshd_stats_set_num(stats, "boundary_segments_refined", (double)r->refined_chains);
     meshd_stats_set_num(stats, "boundary_samples_excised", (double)r->excised);
     meshd_stats_set_num(stats, "resampled", (double)r->resampled);
     meshd_stats_set_num(stats, "delaunay_rebuilds", (double)r->delaunay_rebuilds);
     meshd_stats_set_num(stats, "uv_flipped_triangles", r->flipped);
+    meshd_stats_set_num(stats, "collapsed_triangles", (double)r->collapsed);
+    meshd_stats_set_num(stats, "edge_flips", (double)r->flips);
+    meshd_stats_set_num(stats, "relax_moves", (double)r->moves);
     meshd_stats_set_num(stats, "min_angle_deg", q.min_angle_deg);
     meshd_stats_set_num(stats, "triangles_below_30_share", q.tris_below_30);
     meshd_stats_set_num(stats, "angles_below_30_share", q.angles_below_30);
@@ -1842,6 +1846,183 @@ static meshd_status stage_stats(rm *r, const meshd_mesh *in, meshd_stats *stats,
     return MESHD_OK;
 }
 
+/* Remesh one connected, manifold piece (all of the input when it is one) into r->res. */
+/* Split every triangle into four at its edge midpoints: the same surface, four times the
+ * triangles. *out: a new mesh without fields. */
+static meshd_status subdivide_midpoints(const meshd_mesh *in, meshd_mesh **out, meshd_run *run)
+{
+    meshd_halfedge *he = NULL;
+    meshd_status st = meshd_halfedge_build(in, &he, run);
+    if (st) return st;
+    size_t nv = in->vertex_count, nf = in->face_count;
+    meshd_mesh *m = meshd_mesh_create(nv + he->edge_count, 4 * nf, run);
+    if (!m) {
+        meshd_halfedge_free(he);
+        return MESHD_E_NOMEM;
+    }
+    memcpy(m->positions, in->positions, 3 * nv * sizeof(double));
+    for (size_t e = 0; e < he->edge_count; e++)
+        for (int c = 0; c < 3; c++)
+            m->positions[3 * (nv + e) + (size_t)c] = 0.5 * (in->positions[3 * (size_t)he->edge_vertices[2 * e] + (size_t)c] +
+                                                           in->positions[3 * (size_t)he->edge_vertices[2 * e + 1] + (size_t)c]);
+    for (size_t f = 0; f < nf; f++) {
+        const int32_t *t = in->faces + 3 * f;
+        /* mid[k]: the midpoint of edge t[k] -> t[k+1] */
+        int32_t mid[3] = {(int32_t)nv + he->edge[3 * f], (int32_t)nv + he->edge[3 * f + 1],
+                          (int32_t)nv + he->edge[3 * f + 2]};
+        int32_t *o = m->faces + 12 * f;
+        int32_t sub[12] = {t[0], mid[0], mid[2], t[1], mid[1], mid[0], t[2], mid[2], mid[1],
+                           mid[0], mid[1], mid[2]};
+        memcpy(o, sub, sizeof sub);
+    }
+    meshd_halfedge_free(he);
+    *out = m;
+    return MESHD_OK;
+}
+
+/* An input with fewer faces than this many per target vertex is refined first: the
+ * parameterization of a coarse mesh is too coarse for the seams and the lift (a cone of 80
+ * faces remeshed to 2,500 vertices did not stitch). Refining at midpoints keeps the
+ * surface exactly. */
+#define FACES_PER_TARGET_VERTEX 2
+
+/* Remesh one connected, manifold piece (all of the input when it is one) into r->res. */
+static meshd_status remesh_piece(rm *r, const meshd_mesh *in, const meshd_remesh_params *p,
+                                 meshd_run *run)
+{
+    *r = (rm){.p = p, .R = p->resolution, .scope = meshd_run_enter(run)};
+    meshd_mesh *fine = NULL;
+    meshd_status st = MESHD_OK;
+    while (!st && in->face_count < FACES_PER_TARGET_VERTEX * p->target_vertices) {
+        meshd_mesh *next = NULL;
+        if ((st = subdivide_midpoints(in, &next, run))) break;
+        meshd_mesh_free(fine);
+        in = fine = next;
+        r->subdivisions++;
+    }
+    r->nv_in = in->vertex_count;
+    if (!st) st = stage_parameterize(r, in, run);
+    if (!st) st = stage_importance(r, in, run);
+    if (!st) st = stage_boundary(r, run);
+    if (!st) st = stage_interior(r, run);
+    if (!st) st = stage_lift(r, run);
+    if (!st) st = stage_improve(r, run);
+    if (!st) st = stage_check(r, in, run);
+    meshd_mesh_free(fine);
+    meshd_run_leave(&r->scope);
+    return st;
+}
+
+/* The counters and times of the pieces, summed for the stats. */
+static void add_counts(rm *sum, const rm *r)
+{
+    sum->nbid += r->nbid;
+    if (r->subdivisions > sum->subdivisions) sum->subdivisions = r->subdivisions;
+    sum->seam_edges += r->seam_edges;
+    sum->refined_chains += r->refined_chains;
+    sum->excised += r->excised;
+    sum->resampled += r->resampled;
+    sum->delaunay_rebuilds += r->delaunay_rebuilds;
+    sum->flipped += r->flipped;
+    sum->collapsed += r->collapsed;
+    sum->flips += r->flips;
+    sum->moves += r->moves;
+    sum->t_param += r->t_param, sum->t_map += r->t_map, sum->t_sample += r->t_sample;
+    sum->t_lloyd += r->t_lloyd, sum->t_tri += r->t_tri, sum->t_lift += r->t_lift;
+    sum->t_improve += r->t_improve;
+}
+
+/* Pieces with fewer vertices than this in their share of the budget are kept as they are:
+ * a handful of samples cannot keep a piece's shape, let alone its topology. */
+#define MIN_PIECE_VERTICES 24
+
+typedef struct remeshed {
+    meshd_pieces *pieces;
+    meshd_mesh **res;   /* per piece: its remesh, or NULL when kept */
+    size_t kept, kept_faces;
+    size_t largest;     /* the piece with the largest budget: its importance map is returned */
+    double *map;
+} remeshed;
+
+/* Each piece with its share of the vertex budget by area, in its slice of the progress. */
+static meshd_status remesh_pieces(remeshed *rs, rm *sum, const meshd_remesh_params *p, meshd_run *run)
+{
+    const meshd_pieces *ps = rs->pieces;
+    double total = 0, done = 0;
+    for (size_t i = 0; i < ps->count; i++) total += ps->items[i].area;
+    if (!(rs->res = meshd_calloc(ps->count + 1, sizeof *rs->res)))
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory for %zu pieces", ps->count);
+    meshd_run_scope scope = meshd_run_enter(run);
+    meshd_status st = MESHD_OK;
+    double best = -1;
+    for (size_t i = 0; i < ps->count && !st; i++) {
+        const meshd_piece *pc = &ps->items[i];
+        double share = total > 0 ? pc->area / total : 1.0 / (double)ps->count;
+        meshd_remesh_params pp = *p;
+        pp.target_vertices = (size_t)(share * (double)p->target_vertices + 0.5);
+        meshd_run_substage(&scope, "remesh piece", 0.9 * done, 0.9 * (done + share));
+        done += share;
+        if (pp.target_vertices < MIN_PIECE_VERTICES) {
+            rs->kept++;
+            rs->kept_faces += pc->mesh->face_count;
+            continue;
+        }
+        rm r;
+        st = remesh_piece(&r, pc->mesh, &pp, run);
+        if (st == MESHD_E_TOPOLOGY && ps->count > 1)
+            meshd_run_prefix(run, "piece %zu of %zu (%zu faces, %.0f%% of the area)", i + 1,
+                              ps->count, pc->mesh->face_count, 100 * share);
+        if (!st) {
+            add_counts(sum, &r);
+            rs->res[i] = r.res;
+            r.res = NULL;
+            if (share > best) {
+                best = share, rs->largest = i;
+                meshd_free(rs->map);
+                rs->map = r.h_map;
+                r.h_map = NULL;
+            }
+        }
+        rm_free(&r);
+    }
+    meshd_run_leave(&scope);
+    return st;
+}
+
+/* The output: the remeshed pieces, then the kept ones (importance 0 and uv 0 on those). */
+static meshd_status assemble(const remeshed *rs, meshd_mesh **out, meshd_run *run)
+{
+    const meshd_pieces *ps = rs->pieces;
+    size_t nv = 0, nf = 0;
+    for (size_t pass = 0; pass < 2; pass++)
+        for (size_t i = 0; i < ps->count; i++) {
+            const meshd_mesh *m = pass == 0 ? rs->res[i] : rs->res[i] ? NULL : ps->items[i].mesh;
+            if (m) nv += m->vertex_count, nf += m->face_count;
+        }
+    meshd_mesh *res = meshd_mesh_create(nv, nf, run);
+    double *fi = res ? meshd_mesh_add_field(res, false, "importance", 1, run) : NULL;
+    double *fu = fi ? meshd_mesh_add_field(res, false, "uv", 2, run) : NULL;
+    if (!fu) {
+        meshd_mesh_free(res);
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: output mesh");
+    }
+    size_t v0 = 0, f0 = 0;
+    for (size_t pass = 0; pass < 2; pass++)
+        for (size_t i = 0; i < ps->count; i++) {
+            const meshd_mesh *m = pass == 0 ? rs->res[i] : rs->res[i] ? NULL : ps->items[i].mesh;
+            if (!m) continue;
+            memcpy(res->positions + 3 * v0, m->positions, 3 * m->vertex_count * sizeof(double));
+            for (size_t k = 0; k < 3 * m->face_count; k++) res->faces[3 * f0 + k] = m->faces[k] + (int32_t)v0;
+            if (pass == 0) {
+                memcpy(fi + v0, meshd_mesh_field(m, false, "importance")->data, m->vertex_count * sizeof(double));
+                memcpy(fu + 2 * v0, meshd_mesh_field(m, false, "uv")->data, 2 * m->vertex_count * sizeof(double));
+            }
+            v0 += m->vertex_count, f0 += m->face_count;
+        }
+    *out = res;
+    return MESHD_OK;
+}
+
 meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, meshd_mesh **out,
                           double **importance_map, meshd_stats *stats, meshd_run *run)
 {
@@ -1852,25 +2033,52 @@ meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, me
     }
     meshd_status st = meshd_op_validate(&meshd_op_remesh, p, run);
     if (st) return st;
-    rm r = {.p = p, .R = p->resolution, .nv_in = in->vertex_count};
-    if ((st = stage_parameterize(&r, in, run)) || (st = stage_importance(&r, in, stats, run)) ||
-        (st = stage_boundary(&r, run)) || (st = stage_interior(&r, run)) ||
-        (st = stage_lift(&r, stats, run)) || (st = stage_improve(&r, stats, run)) ||
-        (st = stage_check(&r, in, run)) || (stats && (st = stage_stats(&r, in, stats, run))))
+    rm sum = {.p = p, .R = p->resolution, .nv_in = in->vertex_count, .scope = meshd_run_enter(run)};
+    remeshed rs = {0};
+    meshd_run_substage(&sum.scope, "topology", 0, 0.02);
+    if ((st = meshd_pieces_split(in, NULL, &rs.pieces, run))) goto done;
+    if (rs.pieces->count == 0) {
+        st = meshd_fail(run, MESHD_E_TOPOLOGY, "the mesh has no faces");
         goto done;
-    if (importance_map) {
-        size_t n = (size_t)r.R * r.R;
-        double *map = meshd_malloc_array(n, sizeof *map);
-        if (!map) {
-            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory for the importance map");
-            goto done;
-        }
-        memcpy(map, r.h_map, n * sizeof *map);
-        *importance_map = map;
     }
-    *out = r.res;
-    r.res = NULL;
+    meshd_run_substage(&sum.scope, "remesh", 0.02, 1.0);
+    if ((st = remesh_pieces(&rs, &sum, p, run))) goto done;
+    if (rs.kept == rs.pieces->count) {
+        st = meshd_fail_param(run, MESHD_E_PARAM, "target_vertices",
+                              "target_vertices = %zu is too few for this mesh: each of its %zu pieces "
+                              "would get fewer than %d vertices", p->target_vertices,
+                              rs.pieces->count, MIN_PIECE_VERTICES);
+        goto done;
+    }
+    if (rs.pieces->count == 1) {
+        sum.res = rs.res[0];
+        rs.res[0] = NULL;
+    } else if ((st = assemble(&rs, &sum.res, run))) {
+        goto done;
+    }
+    if (stats) {
+        if ((st = stage_stats(&sum, in, stats, run))) goto done;
+        meshd_stats_set_num(stats, "pieces", (double)rs.pieces->count);
+        meshd_stats_set_num(stats, "pieces_kept", (double)rs.kept);
+        meshd_stats_set_num(stats, "faces_kept", (double)rs.kept_faces);
+        meshd_stats_set_num(stats, "nonmanifold_edges_split", (double)rs.pieces->nonmanifold_edges);
+        meshd_stats_set_num(stats, "misoriented_edges_split", (double)rs.pieces->misoriented_edges);
+        meshd_stats_set_num(stats, "faces_reoriented", (double)rs.pieces->faces_reoriented);
+        meshd_stats_set_num(stats, "nonmanifold_vertex_copies", (double)rs.pieces->vertices_added);
+    }
+    if (importance_map) {
+        *importance_map = rs.map;
+        rs.map = NULL;
+    }
+    *out = sum.res;
+    sum.res = NULL;
 done:
-    rm_free(&r);
+    meshd_run_leave(&sum.scope);
+    if (rs.res)
+        for (size_t i = 0; i < rs.pieces->count; i++) meshd_mesh_free(rs.res[i]);
+    meshd_free(rs.res);
+    meshd_free(rs.map);
+    meshd_pieces_free(rs.pieces);
+    meshd_mesh_free(sum.res);
     return st;
 }

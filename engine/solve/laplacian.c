@@ -83,6 +83,47 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
 }
 
 
+/* Area of a triangle from its side lengths (Kahan's stable Heron); 0 when they do not
+ * make a triangle. */
+static double area_of_sides(double a, double b, double c)
+{
+    double t;
+    if (a < b) t = a, a = b, b = t;
+    if (a < c) t = a, a = c, c = t;
+    if (b < c) t = b, b = c, c = t;
+    double q = (a + (b + c)) * (c - (a - b)) * (c + (a - b)) * (a + (b - c));
+    return q > 0 ? 0.25 * sqrt(q) : 0;
+}
+
+/* The cotangent of the angle facing side a of the triangle with sides a, b, c (0 when they
+ * make no triangle). */
+static double cot_of_sides(double a, double b, double c)
+{
+    double area = area_of_sides(a, b, c);
+    return area > 0 ? (b * b + c * c - a * a) / (4 * area) : 0;
+}
+
+/* The margin every triangle is given in the triangle inequality: 1e-5 mean edge lengths. */
+static double mollification_margin(double length_sum, size_t faces)
+{
+    return 1e-5 * (faces ? length_sum / (3.0 * (double)faces) : 1);
+}
+
+/* The least epsilon that, added to every edge length of m (positions x), leaves every
+ * triangle that margin (0 when all already have it). */
+static double mollification(const meshd_mesh *m, const double *x)
+{
+    double sum = 0, min_slack = INFINITY;
+    for (size_t f = 0; f < m->face_count; f++) {
+        const int32_t *t = m->faces + 3 * f;
+        double l[3];
+        for (int k = 0; k < 3; k++) l[k] = meshd_dist3(x + 3 * (size_t)t[(k + 1) % 3], x + 3 * (size_t)t[(k + 2) % 3]);
+        sum += l[0] + l[1] + l[2];
+        for (int k = 0; k < 3; k++) min_slack = fmin(min_slack, l[(k + 1) % 3] + l[(k + 2) % 3] - l[k]);
+    }
+    return m->face_count ? fmax(mollification_margin(sum, m->face_count) - min_slack, 0) : 0;
+}
+
 meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjacency *adj,
                                           const meshd_laplacian_options *o, double *w,
                                           meshd_run *run)
@@ -97,13 +138,19 @@ meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjac
     if (cotan) {
         meshd_status st;
         bool each = o->clamp == MESHD_CLAMP_EACH;
+        double eps = o->mollify ? mollification(m, x) : 0;
         for (size_t f = 0; f < nf; f++) {
             if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) return st;
             const int32_t *t = m->faces + 3 * f;
+            double len[3]; /* len[k]: the side facing corner k */
+            if (o->mollify)
+                for (int k = 0; k < 3; k++)
+                    len[k] = meshd_dist3(x + 3 * (size_t)t[(k + 1) % 3], x + 3 * (size_t)t[(k + 2) % 3]) + eps;
             for (int k = 0; k < 3; k++) {
                 /* the corner at l faces the edge (i, j) */
                 int32_t i = t[k], j = t[(k + 1) % 3], l = t[(k + 2) % 3];
-                double c = 0.5 * meshd_cot_at(x + 3 * (size_t)l, x + 3 * (size_t)i, x + 3 * (size_t)j);
+                double c = 0.5 * (o->mollify ? cot_of_sides(len[(k + 2) % 3], len[k], len[(k + 1) % 3])
+                                             : meshd_cot_at(x + 3 * (size_t)l, x + 3 * (size_t)i, x + 3 * (size_t)j));
                 if (each && !(c > 0)) c = 0;
                 const uint32_t *cs = o->corner_slots ? o->corner_slots + 6 * f + 2 * k : NULL;
                 w[cs ? cs[0] : meshd_adjacency_slot(adj, i, j)] += c;
@@ -198,25 +245,12 @@ static void cover_free(cover *c)
 
 static inline size_t next_in(size_t h) { return h - h % 3 + (h % 3 + 1) % 3; }
 
-/* Area of a triangle from its side lengths (Kahan's stable Heron); 0 when they do not
- * make a triangle. */
-static double area_of_sides(double a, double b, double c)
-{
-    double t;
-    if (a < b) t = a, a = b, b = t;
-    if (a < c) t = a, a = c, c = t;
-    if (b < c) t = b, b = c, c = t;
-    double q = (a + (b + c)) * (c - (a - b)) * (c + (a - b)) * (a + (b - c));
-    return q > 0 ? 0.25 * sqrt(q) : 0;
-}
 
 /* The cotangent of the angle opposite half-edge h in its triangle. */
 static double cot_opposite(const cover *c, size_t h)
 {
     size_t h1 = next_in(h), h2 = next_in(h1);
-    double a = c->len[h], b = c->len[h1], d = c->len[h2];
-    double area = area_of_sides(a, b, d);
-    return area > 0 ? (b * b + d * d - a * a) / (4 * area) : 0;
+    return cot_of_sides(c->len[h], c->len[h1], c->len[h2]);
 }
 
 /* The faces around the mesh edge of half-edges hs[0..k), sorted by their angle about the
@@ -295,7 +329,7 @@ static meshd_status build_cover(const meshd_mesh *m, const double *x, cover *c,
         for (int k = 0; k < 3; k++) min_slack = fmin(min_slack, l[(k + 1) % 3] + l[(k + 2) % 3] - l[k]);
     }
     /* growing every length by eps grows every slack by eps */
-    double delta = 1e-5 * (nf ? sum / (3.0 * (double)nf) : 1);
+    double delta = mollification_margin(sum, nf);
     double eps = nf ? fmax(delta - min_slack, 0) : 0;
     if (eps > 0)
         for (size_t h = 0; h < c->nh; h++) c->len[h] += eps;

@@ -64,6 +64,14 @@ typedef enum meshd_laplacian_clamp {
 typedef struct meshd_laplacian_options {
     meshd_laplacian_weights weights;
     meshd_laplacian_clamp clamp;   /* cotan only */
+    bool mollify;                  /* cotan only: the cotangents of the side lengths all
+                                    * grown by the least epsilon that leaves every triangle
+                                    * a margin of 1e-5 mean edge lengths in the triangle
+                                    * inequality (Sharp and Crane's intrinsic mollification,
+                                    * below): needles and zero-area triangles get bounded
+                                    * weights, each triangle a valid metric; epsilon is 0
+                                    * (the weights those of the positions, up to rounding)
+                                    * on a mesh without such triangles */
     bool normalize_rows;           /* divide each row by its sum: a convex combination of
                                     * the neighbours; a row whose sum is not positive gets
                                     * uniform weights 1 / valence */

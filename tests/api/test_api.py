@@ -39,6 +39,8 @@ from api_harness import (HEX32, RFC3339_MS, ROOT, SCHEMA, TMP, Daemon, Failure, 
                          free_port, metric, metrics_samples, poll_job, raw_connect,
                          read_response, rst_close, send_all_tolerant)
 import api_meshes as M  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "messy"))
+import messy_meshes  # noqa: E402
 
 MESHD = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("-")
                         else os.path.join(ROOT, "build", "meshd"))
@@ -360,17 +362,23 @@ def test_smooth_every_method_through_process_and_jobs(d):
 def test_parameterize_every_method_on_the_disks_and_cut_on_closed(d):
     op_spec("parameterize")
     c = d.client
-    for name in ["camelhead.obj", "face.obj", "camel_b.obj", "alligator.obj", "woody.obj"]:
+    # the disks, and two meshes of several parts with non-manifold spots (an atlas of charts)
+    for name in ["camelhead.obj", "face.obj", "camel_b.obj", "alligator.obj", "woody.obj",
+                 "suzanne.obj", "beast.obj"]:
         mesh = upload(c, shared(name), where=name)["id"]
         for method in ["tutte", "shape_preserving", "mean_value", "harmonic", "lscm"]:
             job = poll_job(c, submit(c, mesh, {"method": method}, operation="parameterize",
                                      where=f"{name} {method}")["id"], timeout=120)
             expect(job["status"] == "succeeded", f"{name} {method}: {job['status']} {job['error']}")
             st = job["result"]["stats"]
-            if method != "harmonic":
-                expect(st["flipped_triangles"] == 0, f"{name} {method}: {st['flipped_triangles']} flips")
+            # one-to-one: charts that fold or overlap are split
+            expect(st["flipped_triangles"] == 0 and st["boundary_overlaps"] == 0,
+                   f"{name} {method}: {st['flipped_triangles']} flips, {st['boundary_overlaps']} overlaps")
+            expect(st["charts"] >= st["pieces"] >= 1 and 0 < st["packing_efficiency"] <= 1, st)
+            if name in ("suzanne.obj", "beast.obj"):
+                expect(st["pieces"] > 1 and st["nonmanifold_vertex_copies"] > 0, f"{name}: {st}")
             expect(sorted(job["result"]["fields"]) ==
-                   ["angle_distortion", "area_distortion", "source_vertex", "uv"], job["result"])
+                   ["angle_distortion", "area_distortion", "chart", "source_vertex", "uv"], job["result"])
     # a closed mesh is cut (one-shot process, OBJ out: uv as vt), or refused with cut=none
     r = c.post("/v1/process?operation=parameterize&format=obj", shared("spot.obj"), "model/obj")
     expect(r.status == 200, f"process spot: {r.brief()[:300]}")
@@ -381,6 +389,27 @@ def test_parameterize_every_method_on_the_disks_and_cut_on_closed(d):
     r = c.post("/v1/process?operation=parameterize&cut=none", shared("spot.obj"), "model/obj")
     expect_problem(r, 422, "unprocessable-mesh", where="spot cut=none")
     expect("genus 0" in r.json["detail"] and "0 boundary loops" in r.json["detail"], r.json)
+
+
+@case(BASIC)
+def test_parameterize_and_remesh_take_meshes_of_several_parts_and_non_manifold_spots(d):
+    # generated (tests/messy): four parts with a tiny lone triangle, and a box with a fin
+    c = d.client
+    for name in ["parts", "fin", "pinched"]:
+        body = messy_meshes.obj(*messy_meshes.MESHES[name]()).encode()
+        r = c.post("/v1/process?operation=parameterize&format=json", body, "model/obj")
+        expect(r.status == 200, f"parameterize {name}: {r.brief()[:300]}")
+        res = r.json
+        st = res["stats"]
+        expect(st["flipped_triangles"] == 0 and st["boundary_overlaps"] == 0 and st["charts"] >= 2, st)
+        uv = res["fields"]["uv"]["data"]
+        expect(min(uv) >= 0 and max(uv) <= 1, f"{name}: uv outside the square")
+        r = c.post("/v1/process?operation=remesh&format=json&target_vertices=3000", body, "model/obj")
+        expect(r.status == 200, f"remesh {name}: {r.brief()[:300]}")
+        st = r.json["stats"]
+        expect(st["pieces"] >= 1 and st["min_angle_deg"] >= 15, f"remesh {name}: {st}")
+        if name == "parts":
+            expect(st["pieces"] == 4 and st["pieces_kept"] == 1, f"remesh parts: {st}")
 
 
 @case(BASIC)

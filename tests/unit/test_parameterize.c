@@ -231,10 +231,16 @@ static void test_shared_disks_no_flips(void **state)
             meshd_mesh *out = flatten(in, &p, &s);
             if (count_flips(out) != 0) fail_msg("%s, method %zu: %zu flips", names[n], i, count_flips(out));
             assert_int_equal(stat_number(s, "flipped_triangles"), 0);
-            /* a convex boundary cannot overlap itself; LSCM's count is checked below */
-            if (methods[i] != MESHD_PARAM_LSCM) assert_int_equal(stat_number(s, "boundary_overlaps"), 0);
-            assert_int_equal((size_t)stat_number(s, "boundary_overlaps"), brute_overlaps(out));
-            assert_int_equal(out->vertex_count, in->vertex_count);
+            /* one-to-one: a convex boundary cannot overlap itself, and an LSCM chart that
+             * overlaps (camel_b's legs) is split until none does */
+            assert_int_equal(stat_number(s, "boundary_overlaps"), 0);
+            if (stat_number(s, "charts") == 1) {
+                assert_int_equal(brute_overlaps(out), 0);
+                assert_int_equal(out->vertex_count, in->vertex_count);
+            } else {
+                print_message("%s, method %zu: %.0f charts\n", names[n], i, stat_number(s, "charts"));
+                assert_true(methods[i] == MESHD_PARAM_LSCM);
+            }
             assert_uv_normalized(out);
             meshd_stats_free(s);
             meshd_mesh_free(out);
@@ -273,16 +279,29 @@ static void test_distortion_anchors(void **state)
     }
 }
 
-/* Harmonic weights can be negative: whatever folds is counted, the same as a recount. */
+/* Harmonic weights can be negative: a chart that folds is split until none does; with
+ * split_charts=false whatever folds is counted, the same as a recount. */
 static void test_harmonic_flips_reported(void **state)
 {
     (void)state;
     meshd_mesh *in = bumpy_disk(12, 1.9); /* heavy jitter: obtuse triangles */
     meshd_param_params p = params(MESHD_PARAM_HARMONIC);
+    p.split_charts = false;
     meshd_stats *s;
     meshd_mesh *out = flatten(in, &p, &s);
-    assert_int_equal((size_t)stat_number(s, "flipped_triangles"), count_flips(out));
+    size_t folds = count_flips(out);
+    assert_true(folds > 0);
+    assert_int_equal((size_t)stat_number(s, "flipped_triangles"), folds);
+    assert_int_equal(stat_number(s, "charts"), 1);
     assert_uv_normalized(out);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+    p.split_charts = true;
+    out = flatten(in, &p, &s);
+    print_message("harmonic: %zu folds in one chart, %.0f charts without\n", folds, stat_number(s, "charts"));
+    assert_int_equal(count_flips(out), 0);
+    assert_int_equal(stat_number(s, "flipped_triangles"), 0);
+    assert_true(stat_number(s, "charts") > 1);
     meshd_stats_free(s);
     meshd_mesh_free(out);
     meshd_mesh_free(in);
@@ -394,23 +413,141 @@ static void test_refusals(void **state)
     assert_null(out);
     meshd_mesh_free(sphere);
 
-    meshd_mesh *two = two_components();
-    p.cut = MESHD_CUT_AUTO;
-    meshd_run_init(&run);
-    assert_int_equal(meshd_parameterize(two, &p, &out, NULL, &run), MESHD_E_TOPOLOGY);
-    assert_non_null(strstr(run.message, "2 components"));
-    meshd_mesh_free(two);
-
-    /* one face turned over: orientable, not oriented */
+    /* one face turned over: orientable, not oriented: turned back, even with cut=none */
     meshd_mesh *grid = meshd_shape_grid(4, NULL);
     int32_t t = grid->faces[3 * 5 + 1];
     grid->faces[3 * 5 + 1] = grid->faces[3 * 5 + 2];
     grid->faces[3 * 5 + 2] = t;
-    meshd_run_init(&run);
-    assert_int_equal(meshd_parameterize(grid, &p, &out, NULL, &run), MESHD_E_TOPOLOGY);
-    assert_non_null(strstr(run.message, "oriented"));
+    meshd_stats *s;
+    out = flatten(grid, &p, &s);
+    assert_int_equal(stat_number(s, "faces_reoriented"), 1);
+    assert_int_equal(stat_number(s, "charts"), 1);
+    assert_int_equal(count_flips(out), 0);
+    assert_int_equal(out->faces[3 * 5 + 1], grid->faces[3 * 5 + 2]); /* corners 0, 2, 1 */
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
     meshd_mesh_free(grid);
+
+    /* a Moebius band cannot be oriented: cut=none refuses it, cut=auto cuts it there */
+    meshd_mesh *band = mesh_moebius(12);
+    meshd_run_init(&run);
+    out = NULL;
+    assert_int_equal(meshd_parameterize(band, &p, &out, NULL, &run), MESHD_E_TOPOLOGY);
+    assert_non_null(strstr(run.message, "orientable"));
     assert_null(out);
+    p.cut = MESHD_CUT_AUTO;
+    out = flatten(band, &p, &s);
+    assert_int_equal(stat_number(s, "misoriented_edges_split"), 1);
+    assert_int_equal(stat_number(s, "charts"), 1);
+    assert_int_equal(count_flips(out), 0);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+    meshd_mesh_free(band);
+}
+
+/* The charts of an atlas: each in [0,1]^2, scaled to its 3D area, apart by the padding. */
+static void assert_packed(const meshd_mesh *out, size_t charts, double padding)
+{
+    const double *uv = uv_of(out);
+    const meshd_field *id = meshd_mesh_field(out, false, "chart");
+    assert_non_null(id);
+    double lo[64][2], hi[64][2], a3[64] = {0}, auv[64] = {0};
+    assert_true(charts <= 64);
+    for (size_t k = 0; k < charts; k++) lo[k][0] = lo[k][1] = INFINITY, hi[k][0] = hi[k][1] = -INFINITY;
+    for (size_t v = 0; v < out->vertex_count; v++) {
+        size_t k = (size_t)id->data[v];
+        assert_true(k < charts);
+        for (int c = 0; c < 2; c++) {
+            assert_true(uv[2 * v + c] >= 0 && uv[2 * v + c] <= 1);
+            lo[k][c] = fmin(lo[k][c], uv[2 * v + c]), hi[k][c] = fmax(hi[k][c], uv[2 * v + c]);
+        }
+    }
+    for (size_t f = 0; f < out->face_count; f++) {
+        const int32_t *t = out->faces + 3 * f;
+        size_t k = (size_t)id->data[t[0]];
+        assert_true(id->data[t[1]] == (double)k && id->data[t[2]] == (double)k); /* faces stay in a chart */
+        const double *a = uv + 2 * t[0], *b = uv + 2 * t[1], *c = uv + 2 * t[2];
+        auv[k] += 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
+        const double *p = out->positions + 3 * t[0], *q = out->positions + 3 * t[1], *r = out->positions + 3 * t[2];
+        double e[3] = {q[0] - p[0], q[1] - p[1], q[2] - p[2]}, g[3] = {r[0] - p[0], r[1] - p[1], r[2] - p[2]};
+        double n[3] = {e[1] * g[2] - e[2] * g[1], e[2] * g[0] - e[0] * g[2], e[0] * g[1] - e[1] * g[0]};
+        a3[k] += 0.5 * sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    }
+    for (size_t i = 0; i < charts; i++) {
+        for (size_t j = i + 1; j < charts; j++) { /* boxes apart by the padding on one axis */
+            double gap = fmax(fmax(lo[j][0] - hi[i][0], lo[i][0] - hi[j][0]),
+                              fmax(lo[j][1] - hi[i][1], lo[i][1] - hi[j][1]));
+            assert_true(gap >= padding * (1 - 1e-9));
+        }
+        /* texel density: uv area per 3D area the same in every chart */
+        assert_true(fabs(auv[i] / a3[i] - auv[0] / a3[0]) <= 1e-9 * auv[0] / a3[0]);
+    }
+}
+
+/* Several components: one chart each, packed into [0,1]^2 without overlap. */
+static void test_components_packed(void **state)
+{
+    (void)state;
+    meshd_mesh *three = mesh_join(two_components(), meshd_shape_sphere(1, 2, NULL), 5.0);
+    /* two disks and a closed sphere */
+    meshd_param_params p = params(MESHD_PARAM_LSCM);
+    meshd_stats *s;
+    meshd_mesh *out = flatten(three, &p, &s);
+    assert_int_equal(stat_number(s, "pieces"), 3);
+    assert_int_equal(stat_number(s, "charts"), 3);
+    assert_int_equal(stat_number(s, "flipped_triangles"), 0);
+    assert_int_equal(stat_number(s, "boundary_overlaps"), 0);
+    double eff = stat_number(s, "packing_efficiency");
+    print_message("3 charts: packing efficiency %.3f\n", eff);
+    assert_true(eff > 0.3 && eff <= 1);
+    assert_packed(out, 3, p.padding);
+    /* source_vertex maps every output vertex to the input vertex at its position */
+    const meshd_field *src = meshd_mesh_field(out, false, "source_vertex");
+    for (size_t v = 0; v < out->vertex_count; v++)
+        assert_memory_equal(out->positions + 3 * v, three->positions + 3 * (size_t)src->data[v], 3 * sizeof(double));
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+    /* the fixed-boundary methods and cut=none on the two disks */
+    p = params(MESHD_PARAM_MEAN_VALUE);
+    p.cut = MESHD_CUT_NONE;
+    p.padding = 0.05;
+    meshd_mesh *two = two_components();
+    out = flatten(two, &p, &s);
+    assert_int_equal(stat_number(s, "charts"), 2);
+    assert_packed(out, 2, 0.05);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+    meshd_mesh_free(two);
+    meshd_mesh_free(three);
+}
+
+/* Non-manifold spots: a fin (three faces on one edge) and a bowtie (two fans at a vertex)
+ * are split into manifold charts, with the copies counted. */
+static void test_nonmanifold_split(void **state)
+{
+    (void)state;
+    meshd_mesh *fin = mesh_three_on_edge();
+    double bow_pos[15] = {0, 0, 0, 1, 0, 0, 1, 1, 0, -1, 0, 0, -1, -1, 0};
+    int32_t bow_faces[6] = {0, 1, 2, 0, 3, 4};
+    meshd_mesh *bow = mesh_of(5, bow_pos, 2, bow_faces);
+    meshd_mesh *m = mesh_join(fin, bow, 4.0);
+    meshd_param_params p = params(MESHD_PARAM_LSCM);
+    meshd_stats *s;
+    meshd_mesh *out = flatten(m, &p, &s);
+    assert_int_equal(stat_number(s, "nonmanifold_edges_split"), 1);
+    /* the fin's edge ends are in three pieces each, the bow's tip in two */
+    assert_int_equal(stat_number(s, "nonmanifold_vertex_copies"), 2 + 2 + 1);
+    assert_int_equal(stat_number(s, "charts"), 5);
+    assert_int_equal(count_flips(out), 0);
+    assert_packed(out, 5, p.padding);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+    p.cut = MESHD_CUT_NONE; /* refused: taken as it is, it is not a manifold */
+    meshd_run run;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_parameterize(m, &p, &out, NULL, &run), MESHD_E_TOPOLOGY);
+    assert_non_null(strstr(run.message, "1 non-manifold edges"));
+    meshd_mesh_free(m);
 }
 
 /* cut = auto: closed surfaces of genus 0 and 4 and a multiply-bounded scan come out as one
@@ -526,6 +663,8 @@ int main(void)
         cmocka_unit_test(test_given_pins),
         cmocka_unit_test(test_free_pinning),
         cmocka_unit_test(test_refusals),
+        cmocka_unit_test(test_components_packed),
+        cmocka_unit_test(test_nonmanifold_split),
         cmocka_unit_test(test_cut_auto),
         cmocka_unit_test(test_allocation_failures),
         cmocka_unit_test(test_op_table),

@@ -356,6 +356,33 @@ static void test_importance_png(void **state)
     meshd_mesh_free(in);
 }
 
+/* Several pieces in one job: each remeshed with its share of the budget by area, keeping
+ * its topology; a piece too small for its share is kept as it is and counted. */
+static void test_pieces_each_remeshed(void **state)
+{
+    (void)state;
+    meshd_mesh *grid = meshd_shape_grid(24, NULL); /* a square of side 4: about the torus' area */
+    for (size_t k = 0; k < 3 * grid->vertex_count; k++) grid->positions[k] *= 4;
+    meshd_mesh *torus = meshd_shape_torus(1, 0.4, 48, 24, 0, false, 1, NULL); /* closed, genus 1 */
+    meshd_mesh *m = mesh_join(mesh_join(grid, torus, 3.0), mesh_triangle(), 7.0);
+    for (size_t k = 0; k < 9; k++) m->positions[3 * (m->vertex_count - 3) + k] *= 0.01; /* tiny */
+    meshd_remesh_params p = params(3000);
+    meshd_stats *s;
+    meshd_mesh *out = remesh(m, &p, &s);
+    assert_int_equal(stat_number(s, "pieces"), 3);
+    assert_int_equal(stat_number(s, "pieces_kept"), 1);
+    assert_int_equal(stat_number(s, "faces_kept"), 1);
+    assert_same_topology(m, out);
+    double n = (double)out->vertex_count;
+    print_message("3 pieces: %.0f vertices, min angle %.1f\n", n, stat_number(s, "min_angle_deg"));
+    assert_true(fabs(n - 3000) < 0.05 * 3000);
+    assert_true(stat_number(s, "min_angle_deg") >= 20);
+    assert_true(stat_number(s, "hausdorff") < 0.01);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+    meshd_mesh_free(m);
+}
+
 /* Bad parameters name the parameter; refused topologies say why; *out untouched. */
 static void test_refusals(void **state)
 {
@@ -373,17 +400,16 @@ static void test_refusals(void **state)
     assert_int_equal(meshd_remesh(in, &p, &out, NULL, NULL, &run), MESHD_E_PARAM);
     assert_string_equal(run.param, "resolution");
     assert_ptr_equal(out, (meshd_mesh *)0x1);
-    /* two components: parameterize refuses it */
-    meshd_mesh *two = meshd_mesh_create(6, 2, NULL);
-    double pos[18] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 5, 0, 0, 6, 0, 0, 5, 1, 0};
-    int32_t faces[6] = {0, 1, 2, 3, 4, 5};
-    memcpy(two->positions, pos, sizeof pos);
-    memcpy(two->faces, faces, sizeof faces);
+    /* five triangles apart: each would get 20 vertices, too few to keep a shape */
+    meshd_mesh *five = mesh_triangle();
+    for (int i = 0; i < 4; i++) five = mesh_join(five, mesh_triangle(), 3.0);
     meshd_run_init(&run);
-    p = params(500);
-    assert_int_equal(meshd_remesh(two, &p, &out, NULL, NULL, &run), MESHD_E_TOPOLOGY);
-    print_message("two triangles: %s\n", run.message);
+    p = params(100);
+    assert_int_equal(meshd_remesh(five, &p, &out, NULL, NULL, &run), MESHD_E_PARAM);
+    assert_string_equal(run.param, "target_vertices");
+    print_message("five triangles: %s\n", run.message);
     assert_ptr_equal(out, (meshd_mesh *)0x1);
+    meshd_mesh_free(five);
     /* the operation table: defaults and the bounds of the declaration */
     const meshd_op *op = meshd_ops_find("remesh");
     assert_non_null(op);
@@ -394,7 +420,6 @@ static void test_refusals(void **state)
     meshd_run_init(&run);
     assert_int_equal(meshd_params_set_text(&t, "target_vertices", "50", &run), MESHD_E_PARAM);
     assert_string_equal(run.param, "target_vertices");
-    meshd_mesh_free(two);
     meshd_mesh_free(in);
 }
 
@@ -507,6 +532,7 @@ int main(void)
         cmocka_unit_test(test_quality_on_scans),
         cmocka_unit_test(test_importance_png),
         cmocka_unit_test(test_refusals),
+        cmocka_unit_test(test_pieces_each_remeshed),
         cmocka_unit_test(test_cancel),
         cmocka_unit_test(test_allocation_failures),
         cmocka_unit_test(test_a_map_that_overlaps_itself_is_refused_as_topology),

@@ -1,0 +1,43 @@
+/* flatten: one disk to the plane, with the methods of parameterize (parameterize.h has the
+ * formulas and the references). The operation cuts and splits the input into charts and
+ * calls this on each; this file is the linear algebra of one chart. */
+#ifndef MESHD_FLATTEN_H
+#define MESHD_FLATTEN_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "algo/parameterize_params.h"
+#include "mesh.h"
+#include "run.h"
+
+/* What the solves did, summed over the disks flattened with the same report. */
+typedef struct meshd_flatten_report {
+    double t_assemble, t_factorize, t_solve;
+    size_t factor_nnz;      /* entries of the Cholesky factors */
+    size_t iterations;      /* lscm pinning=free: inverse iterations */
+    size_t repaired;        /* lscm: folded triangles repaired */
+    int32_t pins[2];        /* lscm: the pinned vertices of the last disk (-1: none) */
+} meshd_flatten_report;
+
+/* Flatten the disk m into uv (2 per vertex, in the method's own scale; lscm turned so that
+ * its smallest bounding rectangle is axis-aligned, the longer side along u).
+ * pre: m is connected, manifold, consistently oriented, one boundary loop (loop: its nb
+ *      vertices in the half-edges' direction), Euler characteristic 1; p valid, its
+ *      pin_a / pin_b vertices of m or -1.
+ * Progress: stages assemble, factorize and solve within the caller's current stage.
+ * Returns MESHD_OK; MESHD_E_TOPOLOGY (boundary=square with fewer than 4 boundary
+ * vertices), MESHD_E_SOLVER (a singular system; a solution that is not finite),
+ * MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT. */
+meshd_status meshd_flatten_disk(const meshd_mesh *m, const int32_t *loop, size_t nb,
+                                const meshd_param_params *p, double *uv,
+                                meshd_flatten_report *rep, meshd_run *run)
+    __attribute__((warn_unused_result));
+
+/* p relative to the directed line a -> b: > 0 on its left (twice the signed area of abp). */
+static inline double meshd_uv_side(const double *a, const double *b, const double *p)
+{
+    return (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+}
+
+#endif
