@@ -1,5 +1,6 @@
 #!/bin/sh
-# make bench: the engine benchmark on ../shared/meshes (skips what is missing).
+# make bench: the engine benchmark on ../shared/meshes (skips what is missing), then the
+# many-components benchmark (generated meshes).
 set -eu
 BUILD=${1:-build}
 MESHES=${MESHD_SHARED_MESHES:-../shared/meshes}
@@ -14,3 +15,5 @@ echo
 "$BUILD/bench/bench_draco" "$MESHES" "$BUILD"
 echo
 "$BUILD/bench/bench_remesh" "$MESHES"
+echo
+"$BUILD/bench/bench_pieces" 10000

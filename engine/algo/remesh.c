@@ -348,6 +348,7 @@ typedef struct rm {
     double flipped, seam_edges;
     size_t refined_chains, resampled, delaunay_rebuilds, collapsed, flips, moves;
     size_t subdivisions;        /* midpoint refinements of a coarse input */
+    size_t collapses;           /* needles collapsed */
     double t_param, t_map, t_sample, t_lloyd, t_tri, t_lift, t_improve, t_dist;
     meshd_run_scope scope;      /* the stage this piece runs in, split into the stages */
 } rm;
@@ -1366,6 +1367,188 @@ out:
     return st;
 }
 
+/* Drop the faces marked dead and the vertices into[] maps elsewhere (into[v] = v: kept),
+ * renumbering the rest in order; vertex fields and vtri follow. */
+static meshd_status compact_after_collapses(meshd_mesh *m, int32_t *vtri, const int32_t *into,
+                                            const uint8_t *dead, meshd_run *run)
+{
+    size_t nv = m->vertex_count, nf = m->face_count, kept = 0, faces = 0;
+    int32_t *index = meshd_malloc_array(nv + 1, sizeof(int32_t));
+    if (!index) return meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory collapsing needles");
+    for (size_t v = 0; v < nv; v++) {
+        index[v] = into[v] == (int32_t)v ? (int32_t)kept : -1;
+        if (index[v] < 0) continue;
+        memmove(m->positions + 3 * kept, m->positions + 3 * v, 3 * sizeof(double));
+        for (size_t i = 0; i < m->vertex_fields.count; i++) {
+            meshd_field *f = &m->vertex_fields.items[i];
+            memmove(f->data + f->dims * kept, f->data + f->dims * v, f->dims * sizeof(double));
+        }
+        vtri[kept] = vtri[v];
+        kept++;
+    }
+    for (size_t f = 0; f < nf; f++) {
+        if (dead[f]) continue;
+        for (int k = 0; k < 3; k++) m->faces[3 * faces + (size_t)k] = index[m->faces[3 * f + (size_t)k]];
+        faces++;
+    }
+    m->vertex_count = kept;
+    m->face_count = faces;
+    meshd_free(index);
+    return MESHD_OK;
+}
+
+/* Does the boundary run straight through vertex a towards its boundary neighbour b: a has
+ * exactly two boundary edges, and its other boundary neighbour, a and b are within 10
+ * degrees of a line? */
+static bool straight_boundary(const meshd_mesh *m, const meshd_halfedge *he, const uint32_t *start,
+                              const uint32_t *ring, int32_t a, int32_t b)
+{
+    int32_t other = -1;
+    int n = 0;
+    for (uint32_t q = start[a]; q < start[a + 1]; q++) {
+        uint32_t c = ring[q], base = c - c % 3;
+        /* the boundary edges of this face at a: a -> next, and prev -> a */
+        uint32_t out = c, in = base + (c % 3 + 2) % 3;
+        int32_t nb[2] = {m->faces[base + (c % 3 + 1) % 3], m->faces[in]};
+        uint32_t hs[2] = {out, in};
+        for (int e = 0; e < 2; e++)
+            if (he->twin[hs[e]] < 0) {
+                n++;
+                if (nb[e] != b) other = nb[e];
+            }
+    }
+    if (n != 2 || other < 0) return false;
+    const double *A = m->positions + 3 * a, *B = m->positions + 3 * b, *O = m->positions + 3 * other;
+    double u[3], v[3];
+    meshd_sub3(u, B, A), meshd_sub3(v, O, A);
+    double nu = sqrt(meshd_dot3(u, u)), nv = sqrt(meshd_dot3(v, v));
+    return nu > 0 && nv > 0 && meshd_dot3(u, v) / (nu * nv) < -cos(10 * M_PI / 180);
+}
+
+/* Needles the flips and the relaxation leave (a short edge between two long ones, where a
+ * seam meets a strongly shrunk part of the map) are collapsed: in each triangle whose
+ * smallest angle is under 20 degrees, the shortest edge, one endpoint removed into the
+ * other, which stays where it is (on the input surface). Only an endpoint off the boundary
+ * goes, or one on a straight run of the boundary along a boundary edge; the endpoints must
+ * share exactly the vertices opposite the edge (the link condition: the topology is kept); no triangle around may turn by more than 60 degrees;
+ * and the smallest angle there must rise. Each pass touches a neighbourhood once; up to
+ * four passes. */
+static meshd_status collapse_needles(meshd_mesh *m, int32_t *vtri, size_t *collapses, meshd_run *run)
+{
+    const double sin_limit = sin(20 * M_PI / 180), cos_turn = cos(60 * M_PI / 180);
+    meshd_status st = MESHD_OK;
+    for (int pass = 0; pass < 4 && !st; pass++) {
+        size_t nv = m->vertex_count, nf = m->face_count, done = 0;
+        meshd_halfedge *he = NULL;
+        uint32_t *start = NULL, *ring = NULL;
+        int32_t *into = meshd_malloc_array(nv + 1, sizeof(int32_t));
+        uint32_t *stamp = meshd_calloc(nv + 1, sizeof(uint32_t));
+        uint8_t *locked = meshd_calloc(nv + 1, 1), *boundary = meshd_calloc(nv + 1, 1);
+        uint8_t *dead = meshd_calloc(nf + 1, 1);
+        if (!into || !stamp || !locked || !boundary || !dead) {
+            st = meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory collapsing needles");
+            goto next;
+        }
+        if ((st = meshd_halfedge_build(m, &he, run)) || (st = meshd_vertex_corners(m, &start, &ring, run)))
+            goto next;
+        for (size_t v = 0; v < nv; v++) into[v] = (int32_t)v;
+        for (size_t h = 0; h < 3 * nf; h++)
+            if (he->twin[h] < 0)
+                boundary[m->faces[h]] = boundary[m->faces[h - h % 3 + (h % 3 + 1) % 3]] = 1;
+        uint32_t mark = 0;
+        for (size_t f = 0; f < nf && !st; f++) {
+            const int32_t *t = m->faces + 3 * f;
+            const double *P[3] = {m->positions + 3 * t[0], m->positions + 3 * t[1], m->positions + 3 * t[2]};
+            if (dead[f] || locked[t[0]] || locked[t[1]] || locked[t[2]] ||
+                min_angle3(P[0], P[1], P[2]) >= sin_limit)
+                continue;
+            /* the shortest edge, corner k -> k+1 */
+            int k = 0;
+            double best = INFINITY;
+            for (int e = 0; e < 3; e++) {
+                double l = meshd_dist3(P[e], P[(e + 1) % 3]);
+                if (l < best) best = l, k = e;
+            }
+            int32_t h = (int32_t)(3 * f) + k;
+            bool on_boundary = he->twin[h] < 0;
+            int32_t ends[2] = {t[k], t[(k + 1) % 3]};
+            int32_t opp[2] = {t[(k + 2) % 3],
+                              on_boundary ? -1 : m->faces[3 * (he->twin[h] / 3) + (he->twin[h] % 3 + 2) % 3]};
+            for (int which = 0; which < 2; which++) {
+                int32_t a = ends[which], b = ends[1 - which]; /* a goes into b */
+                /* off the boundary; or along it, where the boundary runs straight on through
+                 * a (its other boundary neighbour, b and a within 10 degrees of a line), so
+                 * the boundary keeps its shape */
+                if (boundary[a] && !(on_boundary && straight_boundary(m, he, start, ring, a, b)))
+                    continue;
+                /* link condition */
+                mark++;
+                for (uint32_t q = start[b]; q < start[b + 1]; q++) {
+                    uint32_t c = ring[q];
+                    stamp[m->faces[c - c % 3 + (c % 3 + 1) % 3]] = mark;
+                    stamp[m->faces[c - c % 3 + (c % 3 + 2) % 3]] = mark;
+                }
+                size_t common = 0;
+                bool other = false;
+                for (uint32_t q = start[a]; q < start[a + 1]; q++) {
+                    uint32_t c = ring[q];
+                    for (int j = 1; j < 3; j++) {
+                        int32_t w = m->faces[c - c % 3 + (c % 3 + (uint32_t)j) % 3];
+                        if (w == b || stamp[w] != mark) continue;
+                        stamp[w] = 0; /* count each once */
+                        if (w == opp[0] || w == opp[1]) common++;
+                        else other = true;
+                    }
+                }
+                if (other || common != (on_boundary ? 1u : 2u)) continue;
+                /* the triangles around a before and after */
+                double before = INFINITY, after = INFINITY;
+                bool turned = false;
+                for (uint32_t q = start[a]; q < start[a + 1] && !turned; q++) {
+                    uint32_t c = ring[q], g = c / 3;
+                    const int32_t *u = m->faces + 3 * g;
+                    const double *Q[3] = {m->positions + 3 * u[0], m->positions + 3 * u[1], m->positions + 3 * u[2]};
+                    before = fmin(before, min_angle3(Q[0], Q[1], Q[2]));
+                    if (u[0] == b || u[1] == b || u[2] == b) continue; /* goes away */
+                    const double *R[3] = {Q[0], Q[1], Q[2]};
+                    R[c % 3] = m->positions + 3 * b;
+                    double n0[3], n1[3];
+                    face_normal(Q[0], Q[1], Q[2], n0);
+                    face_normal(R[0], R[1], R[2], n1);
+                    turned = meshd_dot3(n0, n1) < cos_turn;
+                    after = fmin(after, min_angle3(R[0], R[1], R[2]));
+                }
+                if (turned || !(after > before)) continue;
+                for (uint32_t q = start[a]; q < start[a + 1]; q++) {
+                    uint32_t c = ring[q], g = c / 3;
+                    int32_t *u = m->faces + 3 * g;
+                    if (u[0] == b || u[1] == b || u[2] == b) dead[g] = 1;
+                    else u[c % 3] = b;
+                }
+                into[a] = b;
+                /* lock the neighbourhood: the corner lists are stale there until the next pass */
+                for (int e = 0; e < 2; e++)
+                    for (uint32_t q = start[ends[e]]; q < start[ends[e] + 1]; q++) {
+                        uint32_t c = ring[q];
+                        for (int j = 0; j < 3; j++) locked[m->faces[c - c % 3 + (uint32_t)j]] = 1;
+                    }
+                locked[a] = locked[b] = 1;
+                done++;
+                break;
+            }
+            if ((f & 1023) == 0) st = meshd_run_poll(run, f, nf);
+        }
+        if (!st && done) st = compact_after_collapses(m, vtri, into, dead, run);
+        *collapses += done;
+    next:
+        meshd_halfedge_free(he);
+        meshd_free(start), meshd_free(ring), meshd_free(into), meshd_free(stamp);
+        meshd_free(locked), meshd_free(boundary), meshd_free(dead);
+        if (!done) break;
+    }
+    return st;
+}
+
 /* Tangential relaxation on the input surface: each vertex that is not a boundary or seam
  * sample moves towards the weighted centroid of its triangles' centroids (weights: 3D area
  * times the squared mean importance of the corners, the Lloyd density), the step mapped to
@@ -1756,6 +1939,9 @@ static meshd_status stage_improve(rm *r, meshd_run *run)
     if (p->relax_iterations && (st = relax_pass(r->res, r, r->vtri, p->relax_iterations, &r->moves, run)))
         return st;
     if (p->flips && p->relax_iterations && (st = flip_pass(r->res, &r->flips, run))) return st;
+    size_t before = r->collapses;
+    if (p->flips && (st = collapse_needles(r->res, r->vtri, &r->collapses, run))) return st;
+    if (r->collapses > before && (st = flip_pass(r->res, &r->flips, run))) return st;
     r->t_improve = meshd_now() - t0;
     return MESHD_OK;
 }
@@ -1825,6 +2011,7 @@ static meshd_status stage_stats(rm *r, const meshd_mesh *in, meshd_stats *stats,
     meshd_stats_set_num(stats, "collapsed_triangles", (double)r->collapsed);
     meshd_stats_set_num(stats, "edge_flips", (double)r->flips);
     meshd_stats_set_num(stats, "relax_moves", (double)r->moves);
+    meshd_stats_set_num(stats, "needles_collapsed", (double)r->collapses);
     meshd_stats_set_num(stats, "min_angle_deg", q.min_angle_deg);
     meshd_stats_set_num(stats, "triangles_below_30_share", q.tris_below_30);
     meshd_stats_set_num(stats, "angles_below_30_share", q.angles_below_30);
@@ -1927,6 +2114,7 @@ static void add_counts(rm *sum, const rm *r)
     sum->collapsed += r->collapsed;
     sum->flips += r->flips;
     sum->moves += r->moves;
+    sum->collapses += r->collapses;
     sum->t_param += r->t_param, sum->t_map += r->t_map, sum->t_sample += r->t_sample;
     sum->t_lloyd += r->t_lloyd, sum->t_tri += r->t_tri, sum->t_lift += r->t_lift;
     sum->t_improve += r->t_improve;
@@ -1935,6 +2123,8 @@ static void add_counts(rm *sum, const rm *r)
 /* Pieces with fewer vertices than this in their share of the budget are kept as they are:
  * a handful of samples cannot keep a piece's shape, let alone its topology. */
 #define MIN_PIECE_VERTICES 24
+/* the smallest importance map of a piece, pixels per side (the parameter's lower bound) */
+#define MIN_PIECE_RESOLUTION 64
 
 typedef struct remeshed {
     meshd_pieces *pieces;
@@ -1960,6 +2150,10 @@ static meshd_status remesh_pieces(remeshed *rs, rm *sum, const meshd_remesh_para
         double share = total > 0 ? pc->area / total : 1.0 / (double)ps->count;
         meshd_remesh_params pp = *p;
         pp.target_vertices = (size_t)(share * (double)p->target_vertices + 0.5);
+        /* the map keeps its pixels per vertex: a piece with a 1 % share gets a tenth of
+         * the side (a 512^2 map for 50 vertices was most of the time of a small piece) */
+        if (ps->count > 1)
+            pp.resolution = (unsigned)fmax(MIN_PIECE_RESOLUTION, ceil(p->resolution * sqrt(share)));
         meshd_run_substage(&scope, "remesh piece", 0.9 * done, 0.9 * (done + share));
         done += share;
         if (pp.target_vertices < MIN_PIECE_VERTICES) {

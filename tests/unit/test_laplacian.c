@@ -250,6 +250,74 @@ static void test_robust_equals_cotan_on_a_delaunay_mesh(void **state)
     meshd_mesh_free(m);
 }
 
+/* |H| at each vertex from a Laplacian: |sum_j w_ij (x_j - x_i)| / (2 A_i), the RMS of its
+ * error relative to the exact |H|; hx: the exact value at a point. */
+static double rms_h_error(const meshd_mesh *m, const double *lx, const double *area,
+                          double (*hx)(const double *))
+{
+    double sum = 0;
+    for (size_t v = 0; v < m->vertex_count; v++) {
+        double h = sqrt(meshd_dot3(lx + 3 * v, lx + 3 * v)) / (2 * area[v]), e = hx(m->positions + 3 * v);
+        sum += (h - e) * (h - e) / (e * e);
+    }
+    return sqrt(sum / (double)m->vertex_count);
+}
+
+static double sphere_h(const double *p)
+{
+    (void)p;
+    return 1;
+}
+
+static double torus_h(const double *p) /* R = 1, r = 0.4 */
+{
+    double v = atan2(p[2], sqrt(p[0] * p[0] + p[1] * p[1]) - 1);
+    return fabs((1 + 0.8 * cos(v)) / (0.8 * (1 + 0.4 * cos(v))));
+}
+
+/* The accuracy of the robust Laplacian against the cotan one, as mean curvature |H| =
+ * |L x| / 2A, on the analytic surfaces of the curvature tests (the README's table): the
+ * same where the mesh is intrinsically Delaunay (sphere, regular torus: no flips), and the
+ * intrinsic Delaunay flips are what makes it better on an irregular torus. With its own
+ * mass (a third of the intrinsic triangles' areas) it is coarser pointwise than with the
+ * mixed Voronoi areas. */
+static void test_robust_accuracy_on_analytic_surfaces(void **state)
+{
+    (void)state;
+    struct { const char *name; meshd_mesh *m; double (*h)(const double *); } cases[] = {
+        {"sphere 2,562", meshd_shape_sphere(1, 4, NULL), sphere_h},
+        {"sphere 10,242", meshd_shape_sphere(1, 5, NULL), sphere_h},
+        {"regular torus 8,192", meshd_shape_torus(1, 0.4, 128, 64, 0, false, 3, NULL), torus_h},
+        {"irregular torus 8,192", meshd_shape_torus(1, 0.4, 128, 64, 0.35, true, 7, NULL), torus_h},
+        {"irregular torus 32,768", meshd_shape_torus(1, 0.4, 256, 128, 0.35, true, 7, NULL), torus_h},
+    };
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        meshd_mesh *m = cases[c].m;
+        size_t n = m->vertex_count;
+        double *area = calloc(n, sizeof(double)), *lx = calloc(3 * n, sizeof(double));
+        double *rx = calloc(3 * n, sizeof(double));
+        meshd_vertex_geometry(m, NULL, area, NULL, lx);
+        meshd_laplacian_edges e = {0};
+        assert_int_equal(meshd_laplacian_robust(m, NULL, &e, NULL), MESHD_OK);
+        for (size_t k = 0; k < e.count; k++)
+            for (int d = 0; d < 3; d++) {
+                double diff = e.w[k] * (m->positions[3 * e.j[k] + d] - m->positions[3 * e.i[k] + d]);
+                rx[3 * e.i[k] + d] += diff;
+                rx[3 * e.j[k] + d] -= diff;
+            }
+        double cot = rms_h_error(m, lx, area, cases[c].h);
+        double rob = rms_h_error(m, rx, area, cases[c].h), rob_mass = rms_h_error(m, rx, e.mass, cases[c].h);
+        print_message("%-24s flips %6zu  |H| rms error: cotan %7.4f%%  robust %7.4f%%  "
+                      "robust with its mass %7.4f%%\n", cases[c].name, e.flips, 100 * cot,
+                      100 * rob, 100 * rob_mass);
+        if (e.flips == 0) assert_true(fabs(rob - cot) <= 1e-9);
+        else assert_true(rob < cot);
+        free(area), free(lx), free(rx);
+        meshd_laplacian_edges_free(&e);
+        meshd_mesh_free(m);
+    }
+}
+
 /* Non-manifold fins (four triangles on one edge), a jittered torus with obtuse triangles
  * and a degenerate triangle: every weight is finite and non-negative (the maximum
  * principle), every mass positive, and the total mass is the area. */
@@ -337,6 +405,7 @@ int main(void)
         cmocka_unit_test(test_edge_weights_follow_the_clamping_rules),
         cmocka_unit_test(test_robust_equals_cotan_on_a_delaunay_mesh),
         cmocka_unit_test(test_robust_weights_are_never_negative),
+        cmocka_unit_test(test_robust_accuracy_on_analytic_surfaces),
         cmocka_unit_test(test_robust_allocation_failures_are_reported),
         cmocka_unit_test(test_uniform_matrix_has_valence_on_the_diagonal),
         cmocka_unit_test(test_mass_matrix_trace_is_the_area),
