@@ -2084,6 +2084,11 @@ x-meshd-operations:
         minimum: 1
         maximum: 4
         description: "neighbourhood of the jet fit in rings of neighbours (grown until it holds enough points to fit)"
+      - name: weights
+        type: string
+        default: "cotan"
+        enum: [cotan, robust]
+        description: "method=cotan: the Laplacian whose mean curvature normal gives H: cotan (Meyer et al.) or robust (Sharp and Crane 2020: intrinsic Delaunay, mollified; the same on Delaunay meshes, closer on irregular ones)"
     fields:
       - name: normal
         dims: 3

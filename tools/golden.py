@@ -22,6 +22,7 @@ MESHD = os.environ.get("MESHD", os.path.join(ROOT, "build", "meshd"))
 
 # every method of every operation, plus the variants that take other code paths
 EXTRA = {
+    "curvature": [["method=cotan", "weights=robust"]],
     "smooth": [["method=laplacian", "weights=uniform"], ["method=taubin", "weights=uniform"],
                ["method=implicit", "weights=uniform"], ["method=lmo", "weights=uniform"],
                ["method=lmo", "lmo_mode=shape"], ["method=lmo", "position_weighting=curvature"]],

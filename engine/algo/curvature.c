@@ -13,6 +13,7 @@
 #define MAX_FIT_POINTS 384
 
 static const char *const method_names[] = {"cotan", "fit", NULL};
+static const char *const weight_names[] = {"cotan", "robust", NULL};
 
 static const meshd_param_decl curvature_params[] = {
     {MESHD_PARAM_FIELD(meshd_curvature_params, method), MESHD_PARAM_ENUM,
@@ -22,6 +23,11 @@ static const meshd_param_decl curvature_params[] = {
     {MESHD_PARAM_FIELD(meshd_curvature_params, fit_rings), MESHD_PARAM_INT, 2, 1, 4, NULL,
      "neighbourhood of the jet fit in rings of neighbours (grown until it holds enough "
      "points to fit)"},
+    {MESHD_PARAM_FIELD(meshd_curvature_params, weights), MESHD_PARAM_ENUM,
+     MESHD_CURVATURE_WEIGHTS_COTAN, 0, 0, weight_names,
+     "method=cotan: the Laplacian whose mean curvature normal gives H: cotan (Meyer et al.) "
+     "or robust (Sharp and Crane 2020: intrinsic Delaunay, mollified; the same on Delaunay "
+     "meshes, closer on irregular ones)"},
 };
 
 static const meshd_field_decl curvature_fields[] = {
@@ -248,6 +254,25 @@ static void add_stats(meshd_stats *stats, const meshd_mesh *m, const field_range
     }
 }
 
+/* A_i Δx_i of the robust Laplacian (solve/laplacian.h) into lap (3 per vertex), replacing
+ * the cotan one: the mean curvature normal of the intrinsic Delaunay triangulation. */
+static meshd_status robust_laplace(const meshd_mesh *m, double *lap, size_t *flips, meshd_run *run)
+{
+    meshd_laplacian_edges e = {0};
+    meshd_status st = meshd_laplacian_robust(m, NULL, &e, run);
+    if (st) return st;
+    memset(lap, 0, 3 * m->vertex_count * sizeof(double));
+    for (size_t k = 0; k < e.count; k++)
+        for (int d = 0; d < 3; d++) {
+            double diff = e.w[k] * (m->positions[3 * (size_t)e.j[k] + (size_t)d] - m->positions[3 * (size_t)e.i[k] + (size_t)d]);
+            lap[3 * (size_t)e.i[k] + (size_t)d] += diff;
+            lap[3 * (size_t)e.j[k] + (size_t)d] -= diff;
+        }
+    *flips = e.flips;
+    meshd_laplacian_edges_free(&e);
+    return MESHD_OK;
+}
+
 meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params *p,
                              meshd_mesh **out, meshd_stats *stats, meshd_run *run)
 {
@@ -260,7 +285,7 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
     if (st) return st;
     meshd_adjacency *adj = NULL;
     int32_t *stamp = NULL;
-    size_t nv = in->vertex_count;
+    size_t nv = in->vertex_count, flips = 0;
     double t0 = meshd_now();
 
     meshd_mesh *m = meshd_mesh_copy(in, run);
@@ -286,6 +311,9 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
     double *lap = dmax, *angle_sum = kmin;
     meshd_run_stage(run, "geometry", 0.0, 0.2);
     meshd_vertex_geometry(m, normal, area, angle_sum, lap);
+    if (p->method == MESHD_CURVATURE_COTAN && p->weights == MESHD_CURVATURE_WEIGHTS_ROBUST &&
+        (st = robust_laplace(m, lap, &flips, run)))
+        goto done;
     double t1_geometry = meshd_now();
     if ((st = meshd_run_poll(run, 1, 1))) goto done;
 
@@ -360,6 +388,11 @@ meshd_status meshd_curvature(const meshd_mesh *in, const meshd_curvature_params 
                             {"vertex_area", area}};
         double expected = 2 * M_PI * (double)chi;
         meshd_stats_set_str(stats, "method", method_names[p->method]);
+        if (p->method == MESHD_CURVATURE_COTAN) {
+            meshd_stats_set_str(stats, "weights", weight_names[p->weights]);
+            if (p->weights == MESHD_CURVATURE_WEIGHTS_ROBUST)
+                meshd_stats_set_num(stats, "intrinsic_flips", (double)flips);
+        }
         meshd_stats_set_str(stats, "conventions",
                             "H=(k_min+k_max)/2>0 on a sphere (H=1/r); K=k_min*k_max; "
                             "k_min<=k_max; normals angle-weighted, outward on oriented "

@@ -6,6 +6,10 @@
  *   (2π − Σθ) / A, k_min,max = H ∓ sqrt(max(H² − K, 0)); directions from a least-squares
  *   fit of the second fundamental form over the one-ring (z = a x² + b xy + c y² in the
  *   tangent frame). Exact in the limit on regular triangulations, not on irregular ones.
+ *   weights "robust": Δx from the robust Laplacian (solve/laplacian.h: the cotan Laplacian
+ *   of the intrinsic Delaunay triangulation of the mollified tufted cover) over the same
+ *   mixed areas: the same on an intrinsically Delaunay mesh, closer on irregular ones (an
+ *   irregular torus: 7.7 % RMS error of H against 9.9 %); K stays the angle defect.
  * method "fit": a cubic jet fit (Cazals and Pouget, "Estimating differential quantities
  *   using polynomial fitting of osculating jets", 2003): per vertex, the height function
  *   z = Σ c_ij x^i y^j (1 ≤ i + j ≤ 3) is fitted by least squares to the vertices of the
@@ -37,8 +41,14 @@ typedef enum meshd_curvature_method {
     MESHD_CURVATURE_FIT = 1
 } meshd_curvature_method;
 
+typedef enum meshd_curvature_weights {
+    MESHD_CURVATURE_WEIGHTS_COTAN,
+    MESHD_CURVATURE_WEIGHTS_ROBUST
+} meshd_curvature_weights;
+
 typedef struct meshd_curvature_params {
     meshd_curvature_method method;
+    meshd_curvature_weights weights; /* method=cotan: the Laplacian H comes from */
     unsigned fit_rings;   /* rings of neighbours the fit uses, 1..4 */
 } meshd_curvature_params;
 

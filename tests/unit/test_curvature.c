@@ -119,6 +119,39 @@ static void test_torus_regular_cotan_textbook_accuracy(void **state)
     }
 }
 
+/* method=cotan, weights=robust: H from the intrinsic Delaunay Laplacian. The same as cotan
+ * on a regular torus (intrinsically Delaunay), closer on an irregular one; K and with it
+ * Gauss-Bonnet unchanged. */
+static void test_cotan_robust_weights(void **state)
+{
+    (void)state;
+    for (int irregular = 0; irregular < 2; irregular++) {
+        meshd_mesh *in = meshd_shape_torus(R, r, 128, 64, irregular ? 0.35 : 0, irregular, 7, NULL);
+        meshd_curvature_params p;
+        meshd_curvature_params_init(&p);
+        p.method = MESHD_CURVATURE_COTAN;
+        meshd_mesh *cot = NULL, *rob = NULL;
+        meshd_stats *s = meshd_stats_create(NULL);
+        assert_int_equal(meshd_curvature(in, &p, &cot, NULL, NULL), MESHD_OK);
+        p.weights = MESHD_CURVATURE_WEIGHTS_ROBUST;
+        assert_int_equal(meshd_curvature(in, &p, &rob, s, NULL), MESHD_OK);
+        double ec = torus_rms_error(cot, 0), er = torus_rms_error(rob, 0);
+        print_message("%s torus: H rms error cotan %.3f%%, robust %.3f%% (%.0f intrinsic flips)\n",
+                      irregular ? "irregular" : "regular", 100 * ec, 100 * er, stat_number(s, "intrinsic_flips"));
+        if (irregular) {
+            assert_true(er < 0.85 * ec);
+        } else {
+            assert_int_equal(stat_number(s, "intrinsic_flips"), 0);
+            assert_true(fabs(er - ec) < 1e-9);
+        }
+        const double *kc = field(cot, "gaussian_curvature"), *kr = field(rob, "gaussian_curvature");
+        for (size_t v = 0; v < in->vertex_count; v++) assert_true(kc[v] == kr[v]);
+        assert_all_finite(rob);
+        meshd_stats_free(s);
+        meshd_mesh_free(cot), meshd_mesh_free(rob), meshd_mesh_free(in);
+    }
+}
+
 static void test_torus_irregular_fit_converges(void **state)
 {
     (void)state;
@@ -338,6 +371,7 @@ int main(void)
         cmocka_unit_test(test_sphere_exact_values_both_methods),
         cmocka_unit_test(test_torus_regular_cotan_textbook_accuracy),
         cmocka_unit_test(test_torus_irregular_fit_converges),
+        cmocka_unit_test(test_cotan_robust_weights),
         cmocka_unit_test(test_torus_directions_follow_parameter_lines),
         cmocka_unit_test(test_torus_gauss_bonnet_is_zero),
         cmocka_unit_test(test_cylinder_flat_gaussian_and_boundary_flag),

@@ -269,7 +269,7 @@ describe('against meshd serve', () => {
     assert.equal(facts.vertices, 6); assert.equal(facts.faces, 8); assert.equal(facts.genus, 0);
     const job = await c.submit(facts, 'curvature', { method: 'cotan' });
     assert.match(job.id, HEX32);
-    assert.deepEqual(job.params, { method: 'cotan', fit_rings: 2 });
+    assert.deepEqual(job.params, { method: 'cotan', fit_rings: 2, weights: 'cotan' });
     const done = await c.wait(job, { timeout: 30 });
     assert.equal(done.status, 'succeeded');
     const m = await c.result(done);

@@ -293,7 +293,7 @@ def test_upload_submit_wait_result_octahedron():
     expect(facts["vertices"] == 6 and facts["faces"] == 8 and facts["genus"] == 0, facts)
     job = c.submit(facts, "curvature", {"method": "cotan"})
     expect(HEX32.match(job["id"]) and job["status"] in ("queued", "running", "succeeded"), job)
-    expect(job["params"] == {"method": "cotan", "fit_rings": 2}, f"resolved {job['params']}")
+    expect(job["params"] == {"method": "cotan", "fit_rings": 2, "weights": "cotan"}, f"resolved {job['params']}")
     done = c.wait(job, timeout=30)
     expect(done["status"] == "succeeded", done)
     m = c.result(done)
