@@ -64,6 +64,7 @@ static const meshd_field_decl param_fields[] = {
     {"angle_distortion", 1, "sigma1/sigma2 of the triangles' Jacobians, area-weighted per vertex (1 = conformal)"},
     {"area_distortion", 1, "log of the normalized uv/3D area ratio, area-weighted per vertex (0 = kept)"},
     {"source_vertex", 1, "input vertex of each output vertex (vertices on a seam are duplicated)"},
+    {"chart", 1, "the chart of each vertex, 0, 1, ... (one per part, more where a chart was split)"},
 };
 
 static meshd_status check_pins(const void *params, meshd_run *run)
@@ -382,6 +383,10 @@ static void local_pins(const atlas *A, const int32_t *source, size_t nv, long *p
 static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsigned depth,
                                 meshd_run *run);
 
+/* Splits in a row, at most: far more than any mesh needs (each halves a chart, about), and
+ * a bound on the recursion's stack. */
+#define MAX_SPLIT_DEPTH 64
+
 /* Split a chart whose map is not one-to-one into two halves: the faces nearer (in steps
  * across edges) to one or the other of two faces far apart, a and b (the farthest from
  * face 0, and the farthest from a). Each half of a graph Voronoi split is connected, and
@@ -453,7 +458,7 @@ static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsign
     if (topo->boundary_loops != 1 || topo->euler_characteristic != 1) {
         char what[160];
         describe(topo, what, sizeof what);
-        if (p->cut == MESHD_CUT_NONE) {
+        if (p->cut == MESHD_CUT_NONE && depth == 0) { /* a split half is cut already */
             st = meshd_fail(run, MESHD_E_TOPOLOGY,
                             "cut=none needs a disk (1 boundary loop, Euler characteristic 1)%s; "
                             "this %s has %s%s; use cut=auto to cut it open",
@@ -489,6 +494,9 @@ static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsign
         st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for %zu vertices", nv);
         goto fail;
     }
+    int32_t pins[2] = {-1, -1}; /* the input vertices lscm pinned here */
+    long pa = -1, pb = -1;      /* the caller's pins, when both are in this chart */
+    local_pins(A, source, nv, &pa, &pb);
     if (nf == 1) {
         layout_triangle(m, c.uv);
     } else {
@@ -499,11 +507,11 @@ static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsign
         meshd_run_substage(&A->scope, "flatten", lo, hi);
         A->floor = hi;
         meshd_param_params pp = *p;
-        local_pins(A, source, nv, &pp.pin_a, &pp.pin_b);
+        pp.pin_a = pa, pp.pin_b = pb;
         if (pp.method != MESHD_PARAM_LSCM && pp.boundary == MESHD_BOUNDARY_SQUARE && c.nb < 4)
             pp.boundary = MESHD_BOUNDARY_CIRCLE; /* a 3-vertex boundary cannot take 4 corners */
         st = meshd_flatten_disk(m, c.loop, c.nb, &pp, c.uv, &A->rep, run);
-        if (st == MESHD_E_SOLVER && p->split_charts) {
+        if (st == MESHD_E_SOLVER && p->split_charts && depth < MAX_SPLIT_DEPTH) {
             /* degenerate triangles can make a chart's system singular: smaller charts */
             meshd_run_clear(run);
             A->solver_retries++;
@@ -513,9 +521,8 @@ static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsign
             return split_chart(A, m, source, depth, run);
         }
         if (st) goto fail;
-        if (pp.pin_a >= 0) A->pins_used = true;
         if (pp.method == MESHD_PARAM_LSCM)
-            for (int k = 0; k < 2; k++) A->pins[k] = A->rep.pins[k] >= 0 ? source[A->rep.pins[k]] : -1;
+            for (int k = 0; k < 2; k++) pins[k] = A->rep.pins[k] >= 0 ? source[A->rep.pins[k]] : -1;
     }
     double signed_area = 0;
     for (size_t f = 0; f < nf; f++) signed_area += uv_area2(m, c.uv, f);
@@ -531,8 +538,8 @@ static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsign
     meshd_topology_free(topo);
     topo = NULL;
     /* a chart that folds or overlaps itself is split, down to single triangles at worst
-     * (each half is smaller, so this ends; 64 levels is far more than any mesh needs) */
-    if ((flips || c.overlaps) && p->split_charts && nf > 1 && depth < 64) {
+     * (each half is smaller, so this ends) */
+    if ((flips || c.overlaps) && p->split_charts && nf > 1 && depth < MAX_SPLIT_DEPTH) {
         meshd_free(c.uv);
         meshd_free(c.loop);
         return split_chart(A, m, source, depth, run);
@@ -543,6 +550,8 @@ static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsign
     }
     A->charts[A->count++] = c;
     A->faces_done += nf;
+    if (pa >= 0) A->pins_used = true; /* kept: the caller's pins are in one chart */
+    if (pins[0] >= 0) A->pins[0] = pins[0], A->pins[1] = pins[1];
     return MESHD_OK;
 fail:
     meshd_topology_free(topo);
@@ -721,12 +730,15 @@ static meshd_status stage_pieces(atlas *A, meshd_run *run)
                           "of faces meet; use cut=auto to split it there",
                           ps->nonmanifold_edges, ps->misoriented_edges, ps->vertices_added);
     if (A->p->pin_a >= 0) {
-        size_t piece[2] = {SIZE_MAX, SIZE_MAX};
-        for (size_t i = 0; i < ps->count; i++)
+        bool together = false; /* some piece has both (a pinch vertex is in several) */
+        for (size_t i = 0; i < ps->count && !together; i++) {
+            bool has[2] = {false, false};
             for (size_t v = 0; v < ps->items[i].mesh->vertex_count; v++)
                 for (int k = 0; k < 2; k++)
-                    if (ps->items[i].source_vertex[v] == (k ? A->p->pin_b : A->p->pin_a)) piece[k] = i;
-        if (piece[0] == SIZE_MAX || piece[0] != piece[1])
+                    has[k] |= ps->items[i].source_vertex[v] == (k ? A->p->pin_b : A->p->pin_a);
+            together = has[0] && has[1];
+        }
+        if (!together)
             return meshd_fail_param(run, MESHD_E_PARAM, "pin_b",
                                     "pin_a = %ld and pin_b = %ld must be vertices of one component "
                                     "(the mesh has %zu)", A->p->pin_a, A->p->pin_b, ps->count);
@@ -776,6 +788,7 @@ static void write_stats(const atlas *A, const meshd_mesh *out, const meshd_uv_qu
     meshd_stats_set_num(stats, "misoriented_edges_split", (double)ps->misoriented_edges);
     meshd_stats_set_num(stats, "faces_reoriented", (double)ps->faces_reoriented);
     meshd_stats_set_num(stats, "nonmanifold_vertex_copies", (double)ps->vertices_added);
+    meshd_stats_set_num(stats, "unused_vertices_dropped", (double)ps->unused_vertices);
     meshd_stats_set_num(stats, "seam_edges", (double)(A->seam_edges + A->split_edges));
     meshd_stats_set_num(stats, "vertices", (double)out->vertex_count);
     meshd_stats_set_num(stats, "vertices_added", (double)out->vertex_count - (double)A->in->vertex_count);
@@ -825,7 +838,9 @@ meshd_status meshd_parameterize(const meshd_mesh *in, const meshd_param_params *
     if ((st = stage_pieces(&A, run)) || (st = stage_charts(&A, run))) goto done;
     if (A.pins_used == false && p->pin_a >= 0) {
         st = meshd_fail_param(run, MESHD_E_PARAM, "pin_b",
-                              "pin_a = %ld and pin_b = %ld ended in different charts", p->pin_a, p->pin_b);
+                              "pin_a = %ld and pin_b = %ld ended in different charts (the chart "
+                              "holding both folded or overlapped and was split; split_charts=false "
+                              "keeps it)", p->pin_a, p->pin_b);
         goto done;
     }
     meshd_run_substage(&A.scope, "pack", 0.9, 0.92);

@@ -4,13 +4,15 @@
  * every mesh-repair tool does the same. Faces are glued across each edge that has exactly
  * two faces, and oriented consistently (a face turned over is turned back: the orientation
  * most faces of a piece have wins); every other edge is cut open:
- * - an edge with more than two faces (a fin, a volumetric mesh's inner wall) becomes a
- *   boundary edge of each face's piece;
+ * - an edge with more than two faces (a fin, a volumetric mesh's inner wall) is glued to
+ *   none of them (where the faces stay joined through both end vertices' fans, as a fin's
+ *   two surface faces on a closed box, the output still has the edge, between two faces);
  * - where no orientation agrees (a Moebius band) the edge that closes the loop is cut;
  * - a vertex whose faces form several fans (a pinch, two cones touching at the tip) gets
  *   one copy per fan.
  * A piece is then a face-connected set of glued faces. Vertices in no face are in no piece.
- * O(V + F) time; about 40 bytes per face of work memory besides the pieces. */
+ * O(V + F) time (each vertex's edges are sorted, a short insertion sort or qsort); about
+ * 100 bytes per face and 8 per vertex of work memory besides the pieces. */
 #ifndef MESHD_PIECES_H
 #define MESHD_PIECES_H
 
@@ -45,8 +47,9 @@ typedef struct meshd_pieces {
  *        vertices are in input order (copies of one vertex by their lowest corner), so a
  *        connected, manifold, oriented mesh without unused vertices comes back as one piece
  *        equal to it, with identity maps.
- * Texture coordinates are dropped. Returns MESHD_OK, MESHD_E_NOMEM, MESHD_E_CANCELED,
- * MESHD_E_TIMEOUT (polled within the caller's stage). pre: m passes meshd_mesh_validate. */
+ * Texture coordinates are dropped. Returns MESHD_OK, MESHD_E_NOMEM, MESHD_E_LIMIT (more
+ * than INT32_MAX / 3 faces), MESHD_E_CANCELED, MESHD_E_TIMEOUT (polled within the caller's
+ * stage). pre: m passes meshd_mesh_validate. */
 meshd_status meshd_pieces_split(const meshd_mesh *m, const uint32_t *group, meshd_pieces **out,
                                 meshd_run *run) __attribute__((warn_unused_result));
 

@@ -331,10 +331,15 @@ typedef struct rm {
     double *bimp;               /* per boundary output vertex: s there */
     size_t nbid, bpos_cap, bimp_cap;
     /* boundary pieces left out where the input's boundary overlaps itself in uv: open
-     * intervals of loop positions */
+     * intervals of positions of a loop (lo, hi, loop) */
     double *excl;
     size_t nexcl, excl_cap;
     uint8_t *chain_twin;        /* per chain: a seam (two traversals) */
+    /* the cut mesh's boundary loops (one per chart): loop l is at the global positions
+     * lstart[l] .. lstart[l+1] of the loops' vertices, its polygon points are
+     * pstart[l] .. pstart[l+1] of pts */
+    size_t nloops;
+    size_t *lstart, *pstart;
     size_t excised;
     bool bdens_ready;           /* pt_lambda of the boundary samples computed */
     uint8_t *refine;            /* per cut vertex (+1): a boundary vertex made a sample */
@@ -349,6 +354,7 @@ typedef struct rm {
     size_t refined_chains, resampled, delaunay_rebuilds, collapsed, flips, moves;
     size_t subdivisions;        /* midpoint refinements of a coarse input */
     size_t collapses;           /* needles collapsed */
+    size_t charts;              /* of the parameterization */
     double t_param, t_map, t_sample, t_lloyd, t_tri, t_lift, t_improve, t_dist;
     meshd_run_scope scope;      /* the stage this piece runs in, split into the stages */
 } rm;
@@ -624,18 +630,48 @@ static int32_t new_bvertex(rm *r, const double *pos, double s)
     return (int32_t)r->nbid++;
 }
 
-static bool excluded(const rm *r, double pos, size_t L)
+/* The length of loop l, in positions. */
+static inline size_t loop_len(const rm *r, size_t l)
 {
-    for (size_t i = 0; i < r->nexcl; i++)
+    return r->lstart[l + 1] - r->lstart[l];
+}
+
+/* The global position of offset k along loop l (any k: taken mod the loop's length). */
+static inline size_t lpos(const rm *r, size_t l, size_t k)
+{
+    return r->lstart[l] + k % loop_len(r, l);
+}
+
+/* The loop of polygon point i. */
+static size_t point_loop(const rm *r, size_t i)
+{
+    size_t lo = 0, hi = r->nloops; /* the last l with pstart[l] <= i */
+    while (hi - lo > 1) {
+        size_t mid = (lo + hi) / 2;
+        if (r->pstart[mid] <= i) lo = mid;
+        else hi = mid;
+    }
+    return lo;
+}
+
+/* Is position pos of loop l (lstart[l] + an offset that may run past the loop's length) in
+ * a stretch of that loop left out? */
+static bool excluded(const rm *r, size_t l, double pos)
+{
+    double L = (double)loop_len(r, l);
+    for (size_t i = 0; i < r->nexcl; i++) {
+        if (r->excl[3 * i + 2] != (double)l) continue;
         for (int w = -1; w <= 1; w++) {
-            double x = pos + w * (double)L;
-            if (x > r->excl[2 * i] && x < r->excl[2 * i + 1]) return true;
+            double x = pos + w * L;
+            if (x > r->excl[3 * i] && x < r->excl[3 * i + 1]) return true;
         }
+    }
     return false;
 }
 
 typedef struct trav {
-    size_t k0, len;        /* loop positions k0 .. k0 + len (edges), cyclic */
+    size_t loop;           /* on this loop, */
+    size_t k0, len;        /* its offsets k0 .. k0 + len (edges), cyclic */
     uint64_t chain;        /* (first edge index, last edge index) sorted */
     bool forward;
     size_t cs, cn;         /* the chain's samples in csamp: start, count */
@@ -662,8 +698,8 @@ typedef struct boundary_work {
     rm *r;
     const meshd_mesh *m;
     meshd_topology *topo;
-    const int32_t *loop;        /* the cut vertices of the loop */
-    size_t L;
+    const int32_t *loop;        /* the cut vertices of the loops, one after the other */
+    size_t L;                   /* all loops' positions */
     uint64_t *keys;             /* the input edges of the loop, sorted, distinct */
     size_t nk;
     int32_t *deg;               /* per input vertex: its boundary edges (-1: a node by decree) */
@@ -684,29 +720,39 @@ static void boundary_work_free(boundary_work *b)
     meshd_free(b->byc), meshd_free(b->cs), meshd_free(b->cum);
 }
 
-/* The input vertex at loop position k (any k: taken mod L). */
-static inline int32_t loop_src(const boundary_work *b, size_t k)
+/* The cut vertex at offset k of loop l (any k: taken mod the loop's length). */
+static inline int32_t loop_vertex(const boundary_work *b, size_t l, size_t k)
 {
-    return b->r->src[b->loop[k % b->L]];
+    return b->loop[lpos(b->r, l, k)];
+}
+
+/* Its input vertex. */
+static inline int32_t loop_src(const boundary_work *b, size_t l, size_t k)
+{
+    return b->r->src[loop_vertex(b, l, k)];
 }
 
 static meshd_status boundary_nomem(const boundary_work *b, meshd_run *run)
 {
-    return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples of a loop of %zu", b->L);
+    return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary samples of loops of %zu", b->L);
 }
 
-/* The loop split into traversals between nodes (input vertices on other than two boundary
- * edges: where seams meet the boundary or each other), grouped by chain. */
+/* The loops split into traversals between nodes (input vertices on other than two boundary
+ * edges of all the loops: where seams meet the boundary or each other), grouped by chain:
+ * a seam, within one chart or between two, is one chain traversed twice. */
 static meshd_status find_chains(boundary_work *b, meshd_run *run)
 {
     rm *r = b->r;
     meshd_status st = meshd_topology_compute(b->m, &b->topo, run);
     if (st) return st;
-    if (b->topo->boundary_loops != 1)
-        return meshd_fail(run, MESHD_E_INTERNAL, "remesh: the cut mesh has %zu boundary loops",
-                          b->topo->boundary_loops);
+    size_t nl = b->topo->boundary_loops;
+    if (nl == 0) return meshd_fail(run, MESHD_E_INTERNAL, "remesh: the cut mesh has no boundary");
+    meshd_free(r->lstart);
+    if (!(r->lstart = meshd_malloc_array(nl + 1, sizeof *r->lstart))) return boundary_nomem(b, run);
+    memcpy(r->lstart, b->topo->loop_start, (nl + 1) * sizeof *r->lstart);
+    r->nloops = nl;
     b->loop = b->topo->loop_vertices;
-    size_t L = b->L = b->topo->loop_start[1] - b->topo->loop_start[0];
+    size_t L = b->L = r->lstart[nl];
     b->keys = meshd_malloc_array(L, sizeof *b->keys);
     b->deg = meshd_calloc(r->nv_in, sizeof *b->deg);
     b->node_id = meshd_malloc_array(r->nv_in, sizeof *b->node_id);
@@ -715,7 +761,8 @@ static meshd_status find_chains(boundary_work *b, meshd_run *run)
     r->chain_twin = meshd_calloc(L, 1);
     if (!b->keys || !b->deg || !b->node_id || !b->tv || !b->byc || !r->chain_twin)
         return boundary_nomem(b, run);
-    for (size_t k = 0; k < L; k++) b->keys[k] = edge_key(loop_src(b, k), loop_src(b, k + 1));
+    for (size_t l = 0, n = 0; l < nl; l++)
+        for (size_t k = 0; k < loop_len(r, l); k++) b->keys[n++] = edge_key(loop_src(b, l, k), loop_src(b, l, k + 1));
     qsort(b->keys, L, sizeof *b->keys, cmp_u64);
     for (size_t k = 0; k < L; k++)
         if (b->nk == 0 || b->keys[k] != b->keys[b->nk - 1]) b->keys[b->nk++] = b->keys[k];
@@ -724,28 +771,36 @@ static meshd_status find_chains(boundary_work *b, meshd_run *run)
         b->deg[b->keys[k] & 0xffffffffu]++;
     }
     for (size_t v = 0; v < r->nv_in; v++) b->node_id[v] = -1;
-    size_t k_start = SIZE_MAX;
-    for (size_t k = 0; k < L; k++)
-        if (b->deg[loop_src(b, k)] != 2) {
-            k_start = k;
-            break;
+    for (size_t l = 0; l < nl; l++) {
+        size_t len = loop_len(r, l), k_start = SIZE_MAX;
+        for (size_t k = 0; k < len; k++)
+            if (b->deg[loop_src(b, l, k)] != 2) {
+                k_start = k;
+                break;
+            }
+        if (k_start == SIZE_MAX) {
+            /* a node by decree: the loop has no branch point. Where it is the seam between
+             * two charts both loops must decree the same vertex: the lowest input one (one
+             * loop keeps its first vertex, as always) */
+            k_start = 0;
+            if (nl > 1)
+                for (size_t k = 1; k < len; k++)
+                    if (loop_src(b, l, k) < loop_src(b, l, k_start)) k_start = k;
+            b->deg[loop_src(b, l, k_start)] = -1;
         }
-    if (k_start == SIZE_MAX) {
-        k_start = 0;
-        b->deg[loop_src(b, 0)] = -1; /* a node by decree: the loop has no branch point */
-    }
-    /* traversals between node occurrences */
-    for (size_t i = 0; i < L;) {
-        size_t k0 = k_start + i, len = 1;
-        while (b->deg[loop_src(b, k0 + len)] == 2) len++;
-        size_t e0 = key_index(b->keys, b->nk, edge_key(loop_src(b, k0), loop_src(b, k0 + 1)));
-        size_t e1 = key_index(b->keys, b->nk, edge_key(loop_src(b, k0 + len - 1), loop_src(b, k0 + len)));
-        trav *t = &b->tv[b->ntv++];
-        t->k0 = k0, t->len = len;
-        t->chain = (uint64_t)(e0 < e1 ? e0 : e1) << 32 | (e0 < e1 ? e1 : e0);
-        t->forward = e0 < e1 || (e0 == e1 && loop_src(b, k0) < loop_src(b, k0 + len));
-        t->cs = t->cn = 0;
-        i += len;
+        /* traversals between node occurrences */
+        for (size_t i = 0; i < len;) {
+            size_t k0 = k_start + i, n = 1;
+            while (b->deg[loop_src(b, l, k0 + n)] == 2) n++;
+            size_t e0 = key_index(b->keys, b->nk, edge_key(loop_src(b, l, k0), loop_src(b, l, k0 + 1)));
+            size_t e1 = key_index(b->keys, b->nk, edge_key(loop_src(b, l, k0 + n - 1), loop_src(b, l, k0 + n)));
+            trav *t = &b->tv[b->ntv++];
+            t->loop = l, t->k0 = k0, t->len = n;
+            t->chain = (uint64_t)(e0 < e1 ? e0 : e1) << 32 | (e0 < e1 ? e1 : e0);
+            t->forward = e0 < e1 || (e0 == e1 && loop_src(b, l, k0) < loop_src(b, l, k0 + n));
+            t->cs = t->cn = 0;
+            i += n;
+        }
     }
     for (size_t i = 0; i < b->ntv; i++) b->byc[i] = &b->tv[i];
     qsort(b->byc, b->ntv, sizeof *b->byc, cmp_trav_chain);
@@ -762,12 +817,12 @@ static meshd_status chain_integral(boundary_work *b, const trav *t, meshd_run *r
     b->cum[0] = 0;
     double hprev = 0;
     for (size_t j = 0; j <= t->len; j++) {
-        int32_t cvtx = b->loop[(t->k0 + j) % b->L];
+        int32_t cvtx = loop_vertex(b, t->loop, t->k0 + j);
         double s = bilinear(r->s_map, r->R, r->uv + 2 * cvtx);
         double rho = r->K * s;
         double h = sqrt(2.0 / (sqrt(3.0) * rho));
         if (j > 0) {
-            const double *pa = b->m->positions + 3 * b->loop[(t->k0 + j - 1) % b->L];
+            const double *pa = b->m->positions + 3 * loop_vertex(b, t->loop, t->k0 + j - 1);
             const double *pb = b->m->positions + 3 * cvtx;
             double d[3];
             meshd_sub3(d, pb, pa);
@@ -785,7 +840,7 @@ static meshd_status add_chain_sample(boundary_work *b, const trav *t, size_t j, 
 {
     rm *r = b->r;
     if (!meshd_array_reserve(&b->cs, &b->cs_cap, b->ncs + 1, sizeof *b->cs)) return boundary_nomem(b, run);
-    const int32_t va = b->loop[(t->k0 + j) % b->L], vb = b->loop[(t->k0 + j + 1) % b->L];
+    const int32_t va = loop_vertex(b, t->loop, t->k0 + j), vb = loop_vertex(b, t->loop, t->k0 + j + 1);
     const double *pa = b->m->positions + 3 * va, *pb = b->m->positions + 3 * vb;
     double pos[3];
     for (int k = 0; k < 3; k++) pos[k] = pa[k] + tt * (pb[k] - pa[k]);
@@ -807,8 +862,8 @@ static meshd_status sample_chain(boundary_work *b, trav *t, const trav *rev, con
     meshd_status st = chain_integral(b, t, run);
     if (st) return st;
     const double *cum = b->cum;
-    size_t L = b->L;
-    bool closed = loop_src(b, t->k0) == loop_src(b, t->k0 + t->len);
+    const rm *r = b->r;
+    bool closed = loop_src(b, t->loop, t->k0) == loop_src(b, t->loop, t->k0 + t->len);
     size_t nseg = (size_t)fmax(1, floor(cum[t->len] + 0.5));
     size_t minseg = closed ? 3 : (rev ? 2 : 1);
     if (nseg < minseg) nseg = minseg;
@@ -816,7 +871,8 @@ static meshd_status sample_chain(boundary_work *b, trav *t, const trav *rev, con
     size_t j = 0, jf = 1, q = 1;
     double step = cum[t->len] / (double)nseg;
     for (;;) {
-        while (jf < t->len && !(forced[(t->k0 + jf) % L] || (rev && forced[(rev->k0 + t->len - jf) % L])))
+        while (jf < t->len && !(forced[lpos(r, t->loop, t->k0 + jf)] ||
+                                (rev && forced[lpos(r, rev->loop, rev->k0 + t->len - jf)])))
             jf++;
         double target = q < nseg ? step * (double)q : INFINITY;
         double tt;
@@ -873,16 +929,20 @@ static meshd_status sample_chains(boundary_work *b, const uint8_t *forced, meshd
 static meshd_status boundary_polygon(boundary_work *b, meshd_run *run)
 {
     rm *r = b->r;
-    size_t L = b->L;
+    meshd_free(r->pstart);
+    if (!(r->pstart = meshd_calloc(r->nloops + 1, sizeof *r->pstart))) return boundary_nomem(b, run);
     for (size_t i = 0; i < b->ntv; i++) {
         trav *t = &b->tv[i];
-        int32_t c0 = b->loop[t->k0 % L], s0 = loop_src(b, t->k0);
+        size_t l = t->loop;
+        if (i == 0 || b->tv[i - 1].loop != l) r->pstart[l] = r->npts; /* traversals in loop order */
+        double base = (double)r->lstart[l];
+        int32_t c0 = loop_vertex(b, l, t->k0), s0 = loop_src(b, l, t->k0);
         if (b->node_id[s0] < 0) {
             b->node_id[s0] = new_bvertex(r, b->m->positions + 3 * c0, bilinear(r->s_map, r->R, r->uv + 2 * c0));
             if (b->node_id[s0] < 0) return boundary_nomem(b, run);
         }
-        if (!excluded(r, (double)t->k0, L)) {
-            if (!add_point(r, r->uv + 2 * c0, (double)t->k0, -1 - (int32_t)t->chain_index))
+        if (!excluded(r, l, base + (double)t->k0)) {
+            if (!add_point(r, r->uv + 2 * c0, base + (double)t->k0, -1 - (int32_t)t->chain_index))
                 return boundary_nomem(b, run);
             r->bid[r->npts - 1] = b->node_id[s0];
         }
@@ -890,21 +950,24 @@ static meshd_status boundary_polygon(boundary_work *b, meshd_run *run)
             const csample *c = &b->cs[t->cs + (t->forward ? q : t->cn - 1 - q)];
             size_t j = t->forward ? c->j : t->len - 1 - c->j;
             double tt = t->forward ? c->t : 1 - c->t;
-            const double *ua = r->uv + 2 * b->loop[(t->k0 + j) % L], *ub = r->uv + 2 * b->loop[(t->k0 + j + 1) % L];
+            const double *ua = r->uv + 2 * loop_vertex(b, l, t->k0 + j), *ub = r->uv + 2 * loop_vertex(b, l, t->k0 + j + 1);
             double u[2] = {ua[0] + tt * (ub[0] - ua[0]), ua[1] + tt * (ub[1] - ua[1])};
-            if (excluded(r, (double)(t->k0 + j) + tt, L)) continue;
-            if (!add_point(r, u, (double)(t->k0 + j) + tt, -1 - (int32_t)t->chain_index))
-                return boundary_nomem(b, run);
+            double at = base + (double)(t->k0 + j) + tt;
+            if (excluded(r, l, at)) continue;
+            if (!add_point(r, u, at, -1 - (int32_t)t->chain_index)) return boundary_nomem(b, run);
             r->bid[r->npts - 1] = c->id;
         }
+        if (i + 1 == b->ntv || b->tv[i + 1].loop != l) r->pstart[l + 1] = r->npts;
     }
     r->nb = r->npts;
-    r->segs = meshd_malloc_array(2 * r->nb, sizeof *r->segs);
+    r->segs = meshd_malloc_array(2 * r->nb + 1, sizeof *r->segs);
     if (!r->segs) return boundary_nomem(b, run);
-    for (size_t i = 0; i < r->nb; i++) {
-        r->segs[2 * i] = (int32_t)i;
-        r->segs[2 * i + 1] = (int32_t)((i + 1) % r->nb);
-    }
+    /* each loop's points a closed polygon */
+    for (size_t l = 0; l < r->nloops; l++)
+        for (size_t i = r->pstart[l]; i < r->pstart[l + 1]; i++) {
+            r->segs[2 * i] = (int32_t)i;
+            r->segs[2 * i + 1] = (int32_t)(i + 1 < r->pstart[l + 1] ? i + 1 : r->pstart[l]);
+        }
     return MESHD_OK;
 }
 
@@ -913,7 +976,7 @@ static meshd_status boundary_polygon(boundary_work *b, meshd_run *run)
  * forced: per position of the cut mesh's boundary loop, 1 when that input vertex must be a
  * sample (refinement); r->pt_tri is -1 - chain for boundary samples. */
 static meshd_status boundary_samples(rm *r, const uint8_t *forced, size_t *chain_count,
-                                     size_t *loop_length, meshd_run *run)
+                                     meshd_run *run)
 {
     boundary_work b = {.r = r, .m = r->cm};
     meshd_free(r->chain_twin);
@@ -922,7 +985,6 @@ static meshd_status boundary_samples(rm *r, const uint8_t *forced, size_t *chain
     if (!(st = find_chains(&b, run)) && !(st = sample_chains(&b, forced, run)) &&
         !(st = boundary_polygon(&b, run))) {
         *chain_count = b.nchain;
-        *loop_length = b.L;
     }
     boundary_work_free(&b);
     return st;
@@ -931,9 +993,10 @@ static meshd_status boundary_samples(rm *r, const uint8_t *forced, size_t *chain
 /* Mark as forced the input boundary vertices inside every segment of the sample polygon
  * that crosses or touches another segment; *bad counts the segments that got a new forced
  * vertex. A uniform grid over the segments' boxes. */
-static meshd_status polygon_crossings(rm *r, uint8_t *forced, size_t L, size_t *bad, meshd_run *run)
+static meshd_status polygon_crossings(rm *r, uint8_t *forced, size_t *bad, meshd_run *run)
 {
     size_t nb = r->nb;
+    const int32_t *next = r->segs + 1; /* next[2 i]: the point after i on its loop */
     *bad = 0;
     unsigned g = (unsigned)fmin(1024, fmax(1, ceil(sqrt((double)nb))));
     size_t cells = (size_t)g * g;
@@ -953,7 +1016,7 @@ static meshd_status polygon_crossings(rm *r, uint8_t *forced, size_t L, size_t *
 #define GC(x, k) (unsigned)fmin(g - 1, fmax(0, floor(((x) - lo[k]) / span * g)))
     for (int pass = 0; pass < 2; pass++) {
         for (size_t i = 0; i < nb; i++) {
-            const double *a = r->pts + 2 * i, *b = r->pts + 2 * ((i + 1) % nb);
+            const double *a = r->pts + 2 * i, *b = r->pts + 2 * next[2 * i];
             unsigned x0 = GC(fmin(a[0], b[0]), 0), x1 = GC(fmax(a[0], b[0]), 0);
             unsigned y0 = GC(fmin(a[1], b[1]), 1), y1 = GC(fmax(a[1], b[1]), 1);
             for (unsigned y = y0; y <= y1; y++)
@@ -980,18 +1043,19 @@ static meshd_status polygon_crossings(rm *r, uint8_t *forced, size_t L, size_t *
         for (uint32_t p = start[c]; p < start[c + 1]; p++)
             for (uint32_t q = p + 1; q < start[c + 1]; q++) {
                 size_t i = (size_t)items[p], j = (size_t)items[q];
-                if (i == j || (i + 1) % nb == j || (j + 1) % nb == i) {
+                size_t ni = (size_t)next[2 * i], nj = (size_t)next[2 * j];
+                if (i == j || ni == j || nj == i) {
                     /* neighbours: only a fold-back (the shared point between, collinear
                      * overlapping) counts */
-                    size_t s = (i + 1) % nb == j ? i : j, t = s == i ? j : i;
-                    const double *a = r->pts + 2 * s, *m = r->pts + 2 * t, *b = r->pts + 2 * ((t + 1) % nb);
+                    size_t s = ni == j ? i : j, t = s == i ? j : i;
+                    const double *a = r->pts + 2 * s, *m = r->pts + 2 * t, *b = r->pts + 2 * next[2 * t];
                     if (i != j && meshd_orient2d(a, m, b) == 0 &&
                         (a[0] - m[0]) * (b[0] - m[0]) + (a[1] - m[1]) * (b[1] - m[1]) > 0)
                         hit[i] = hit[j] = 1;
                     continue;
                 }
-                const double *a = r->pts + 2 * i, *b = r->pts + 2 * ((i + 1) % nb);
-                const double *c2 = r->pts + 2 * j, *d = r->pts + 2 * ((j + 1) % nb);
+                const double *a = r->pts + 2 * i, *b = r->pts + 2 * ni;
+                const double *c2 = r->pts + 2 * j, *d = r->pts + 2 * nj;
                 double o1 = meshd_orient2d(a, b, c2), o2 = meshd_orient2d(a, b, d);
                 double o3 = meshd_orient2d(c2, d, a), o4 = meshd_orient2d(c2, d, b);
                 bool cross = ((o1 >= 0 && o2 <= 0) || (o1 <= 0 && o2 >= 0)) &&
@@ -1014,10 +1078,11 @@ static meshd_status polygon_crossings(rm *r, uint8_t *forced, size_t L, size_t *
     /* hit[i] = 2: the segment got a new forced vertex */
     for (size_t i = 0; i < nb; i++)
         if (hit[i]) {
-            double a = r->pt_lambda[i], b = i + 1 < nb ? r->pt_lambda[i + 1] : r->pt_lambda[0] + (double)L;
+            size_t l = point_loop(r, i), n = (size_t)next[2 * i], L = loop_len(r, l), base = r->lstart[l];
+            double a = r->pt_lambda[i], b = n > i ? r->pt_lambda[n] : r->pt_lambda[n] + (double)L;
             bool any = false;
             for (double k = floor(a) + 1; k < b; k++) {
-                size_t kk = (size_t)k % L;
+                size_t kk = base + ((size_t)k - base) % L;
                 if (!forced[kk]) forced[kk] = 1, any = true;
             }
             if (any) hit[i] = 2;
@@ -1029,21 +1094,27 @@ static meshd_status polygon_crossings(rm *r, uint8_t *forced, size_t L, size_t *
     for (size_t q = 0; q < npairs; q++) {
         size_t i = pairs[2 * q], j = pairs[2 * q + 1];
         if (hit[i] == 2 || hit[j] == 2) continue;
-        size_t from = i, to = j; /* drop from+1 .. to */
-        if (j - i > nb / 2) from = j, to = i + nb;
+        size_t l = point_loop(r, i);
+        if (point_loop(r, j) != l) { /* two charts' boundaries: not a stretch of one loop */
+            *bad = SIZE_MAX;
+            break;
+        }
+        size_t ps = r->pstart[l], np = r->pstart[l + 1] - ps, L = loop_len(r, l);
+        size_t from = i - ps, to = j - ps; /* drop from+1 .. to, offsets in the loop's points */
+        if (to - from > np / 2) from = j - ps, to = i - ps + np;
         bool seam = false;
-        for (size_t k = from + 1; k <= to; k++) seam |= r->chain_twin[-1 - r->pt_tri[k % nb]] != 0;
+        for (size_t k = from + 1; k <= to; k++) seam |= r->chain_twin[-1 - r->pt_tri[ps + k % np]] != 0;
         if (seam) {
             *bad = SIZE_MAX;
             break;
         }
-        double elo = r->pt_lambda[from % nb], ehi = r->pt_lambda[(to + 1) % nb];
-        if (from % nb > (to + 1) % nb || ehi <= elo) ehi += (double)L;
-        if (!meshd_array_reserve(&r->excl, &r->excl_cap, 2 * (r->nexcl + 1), sizeof *r->excl)) {
+        double elo = r->pt_lambda[ps + from % np], ehi = r->pt_lambda[ps + (to + 1) % np];
+        if (from % np > (to + 1) % np || ehi <= elo) ehi += (double)L;
+        if (!meshd_array_reserve(&r->excl, &r->excl_cap, 3 * (r->nexcl + 1), sizeof *r->excl)) {
             meshd_free(start), meshd_free(items), meshd_free(hit), meshd_free(pairs);
             return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary check");
         }
-        r->excl[2 * r->nexcl] = elo, r->excl[2 * r->nexcl + 1] = ehi;
+        r->excl[3 * r->nexcl] = elo, r->excl[3 * r->nexcl + 1] = ehi, r->excl[3 * r->nexcl + 2] = (double)l;
         r->nexcl++;
         r->excised += to - from;
         (*bad)++;
@@ -1658,13 +1729,16 @@ static void rm_free(rm *r)
     meshd_free(r->h_map), meshd_free(r->dep), meshd_free(r->dep_start);
     meshd_free(r->pts), meshd_free(r->pt_tri), meshd_free(r->pt_lambda), meshd_free(r->bid);
     meshd_free(r->segs), meshd_free(r->bpos), meshd_free(r->bimp);
-    meshd_free(r->excl), meshd_free(r->chain_twin);
+    meshd_free(r->excl), meshd_free(r->chain_twin), meshd_free(r->lstart), meshd_free(r->pstart);
     meshd_free(r->refine), meshd_free(r->tris), meshd_free(r->vtri);
     meshd_cdt_free(r->cdt);
     meshd_mesh_free(r->res);
 }
 
-/* 1. LSCM with automatic seams: r->cm, its uv and the source vertices. */
+/* 1. LSCM with automatic seams: r->cm, its uv and the source vertices. One chart, unless
+ * that chart overlaps itself (a free boundary lets strongly shrunk protrusions cross:
+ * camel_b's legs): then the atlas of charts that parameterize splits it into, the seams
+ * between charts sampled like any seam, shared by their two sides. */
 static meshd_status stage_parameterize(rm *r, const meshd_mesh *in, meshd_run *run)
 {
     double t0 = meshd_now();
@@ -1673,15 +1747,24 @@ static meshd_status stage_parameterize(rm *r, const meshd_mesh *in, meshd_run *r
     meshd_param_params_init(&pp);
     pp.method = MESHD_PARAM_LSCM;
     pp.cut = MESHD_CUT_AUTO;
-    pp.split_charts = false; /* the samples need one chart: overlaps are handled below */
+    pp.split_charts = false;
     meshd_stats *pstats = meshd_stats_create(run);
     if (!pstats) return meshd_fail(run, MESHD_E_NOMEM, "remesh: stats");
     meshd_status st = meshd_parameterize(in, &pp, &r->cm, pstats, run);
+    const meshd_stat *e = st ? NULL : meshd_stats_get(pstats, "boundary_overlaps");
+    if (e && e->number > 0) {
+        meshd_mesh_free(r->cm);
+        r->cm = NULL;
+        pp.split_charts = true;
+        st = meshd_parameterize(in, &pp, &r->cm, pstats, run);
+    }
     if (st == MESHD_OK) {
-        const meshd_stat *e = meshd_stats_get(pstats, "flipped_triangles");
+        e = meshd_stats_get(pstats, "flipped_triangles");
         r->flipped = e ? e->number : 0;
         e = meshd_stats_get(pstats, "seam_edges");
         r->seam_edges = e ? e->number : 0;
+        e = meshd_stats_get(pstats, "charts");
+        r->charts = e ? (size_t)e->number : 1;
     }
     meshd_stats_free(pstats);
     if (st) return st;
@@ -1719,14 +1802,14 @@ static meshd_status stage_boundary(rm *r, meshd_run *run)
     if (!(r->refine = meshd_calloc(r->cm->vertex_count + 1, 1)))
         return meshd_fail(run, MESHD_E_NOMEM, "remesh: boundary refinement");
     for (int attempt = 0;; attempt++) {
-        size_t nchains = 0, bad = 0, L = 0;
+        size_t nchains = 0, bad = 0;
         r->npts = r->nb = r->nbid = 0;
         r->bdens_ready = false;
         meshd_free(r->segs);
         r->segs = NULL;
         meshd_status st;
-        if ((st = boundary_samples(r, r->refine, &nchains, &L, run)) ||
-            (st = polygon_crossings(r, r->refine, L, &bad, run)))
+        if ((st = boundary_samples(r, r->refine, &nchains, run)) ||
+            (st = polygon_crossings(r, r->refine, &bad, run)))
             return st;
         if (bad == 0) break;
         /* SIZE_MAX: the input's boundary overlaps itself in uv where a seam meets it, and a
@@ -1928,7 +2011,8 @@ done:
     return st;
 }
 
-/* 7. 3D clean-up: flips, tangential relaxation, flips again. */
+/* 7. 3D clean-up: flips, tangential relaxation, flips again, then (with flips) the needles
+ * collapsed and the flips once more. */
 static meshd_status stage_improve(rm *r, meshd_run *run)
 {
     const meshd_remesh_params *p = r->p;
@@ -1946,10 +2030,9 @@ static meshd_status stage_improve(rm *r, meshd_run *run)
     return MESHD_OK;
 }
 
-/* The contract: a manifold with the input's topology. A seam that did not stitch (seen on
- * inputs of a few dozen triangles, whose conformal map is far from conformal, and with too
- * few samples for a long seam: armadillo at 2,000 vertices) is reported rather than
- * returned, with the advice that fits. */
+/* The contract: a manifold with the input's topology. A seam that did not stitch (too few
+ * samples for a long seam: armadillo at 2,000 vertices; coarse inputs did before they were
+ * refined first) is reported rather than returned, with the advice. */
 static meshd_status stage_check(rm *r, const meshd_mesh *in, meshd_run *run)
 {
     double t0 = meshd_now();
@@ -1961,14 +2044,10 @@ static meshd_status stage_check(rm *r, const meshd_mesh *in, meshd_run *run)
                  tb->euler_characteristic == ta->euler_characteristic))
         st = meshd_fail(run, MESHD_E_TOPOLOGY,
                         "the result is not a manifold of the input's topology (%zu non-manifold "
-                        "edges, chi %ld instead of %ld, %zu boundary loops instead of %zu): %s",
+                        "edges, chi %ld instead of %ld, %zu boundary loops instead of %zu): the "
+                        "samples are too sparse for the seams of this mesh: raise target_vertices",
                         tb->nonmanifold_edges, tb->euler_characteristic,
-                        ta->euler_characteristic, tb->boundary_loops, ta->boundary_loops,
-                        /* few input faces per output vertex: the input is what is coarse */
-                        in->face_count < 2 * r->p->target_vertices
-                            ? "the input is too coarse for its parameterization: subdivide it first"
-                            : "the samples are too sparse for the seams of this mesh: raise "
-                              "target_vertices");
+                        ta->euler_characteristic, tb->boundary_loops, ta->boundary_loops);
     meshd_topology_free(ta);
     meshd_topology_free(tb);
     r->t_lift += meshd_now() - t0;
@@ -2012,6 +2091,7 @@ static meshd_status stage_stats(rm *r, const meshd_mesh *in, meshd_stats *stats,
     meshd_stats_set_num(stats, "edge_flips", (double)r->flips);
     meshd_stats_set_num(stats, "relax_moves", (double)r->moves);
     meshd_stats_set_num(stats, "needles_collapsed", (double)r->collapses);
+    meshd_stats_set_num(stats, "charts", (double)r->charts);
     meshd_stats_set_num(stats, "min_angle_deg", q.min_angle_deg);
     meshd_stats_set_num(stats, "triangles_below_30_share", q.tris_below_30);
     meshd_stats_set_num(stats, "angles_below_30_share", q.angles_below_30);
@@ -2033,7 +2113,6 @@ static meshd_status stage_stats(rm *r, const meshd_mesh *in, meshd_stats *stats,
     return MESHD_OK;
 }
 
-/* Remesh one connected, manifold piece (all of the input when it is one) into r->res. */
 /* Split every triangle into four at its edge midpoints: the same surface, four times the
  * triangles. *out: a new mesh without fields. */
 static meshd_status subdivide_midpoints(const meshd_mesh *in, meshd_mesh **out, meshd_run *run)
@@ -2115,6 +2194,7 @@ static void add_counts(rm *sum, const rm *r)
     sum->flips += r->flips;
     sum->moves += r->moves;
     sum->collapses += r->collapses;
+    sum->charts += r->charts;
     sum->t_param += r->t_param, sum->t_map += r->t_map, sum->t_sample += r->t_sample;
     sum->t_lloyd += r->t_lloyd, sum->t_tri += r->t_tri, sum->t_lift += r->t_lift;
     sum->t_improve += r->t_improve;
@@ -2132,7 +2212,7 @@ typedef struct remeshed {
     meshd_pieces *pieces;
     meshd_mesh **res;   /* per piece: its remesh, or NULL when kept */
     size_t kept, kept_faces;
-    size_t largest;     /* the piece with the largest budget: its importance map is returned */
+    unsigned map_resolution; /* of map: the largest piece's, at its share of the pixels */
     double *map;
 } remeshed;
 
@@ -2154,8 +2234,10 @@ static meshd_status remesh_pieces(remeshed *rs, rm *sum, const meshd_remesh_para
         pp.target_vertices = (size_t)(share * (double)p->target_vertices + 0.5);
         /* the map keeps its pixels per vertex: a piece with a 1 % share gets a tenth of
          * the side (a 512^2 map for 50 vertices was most of the time of a small piece) */
-        if (ps->count > 1)
+        if (ps->count > 1) {
             pp.resolution = (unsigned)fmax(MIN_PIECE_RESOLUTION, ceil(p->resolution * sqrt(share)));
+            pp.filter_radius = p->filter_radius * pp.resolution / p->resolution; /* the same blur */
+        }
         meshd_run_substage(&scope, "remesh piece", 0.9 * done, 0.9 * (done + share));
         done += share;
         if (pp.target_vertices < MIN_PIECE_VERTICES) {
@@ -2173,9 +2255,10 @@ static meshd_status remesh_pieces(remeshed *rs, rm *sum, const meshd_remesh_para
             rs->res[i] = r.res;
             r.res = NULL;
             if (share > best) {
-                best = share, rs->largest = i;
+                best = share;
                 meshd_free(rs->map);
                 rs->map = r.h_map;
+                rs->map_resolution = r.R;
                 r.h_map = NULL;
             }
         }
@@ -2216,6 +2299,27 @@ static meshd_status assemble(const remeshed *rs, meshd_mesh **out, meshd_run *ru
             v0 += m->vertex_count, f0 += m->face_count;
         }
     *out = res;
+    return MESHD_OK;
+}
+
+/* The importance map as remesh.h promises it, resolution^2 pixels: the largest piece's,
+ * which has fewer pixels when there are several pieces, resampled (nearest pixel, counts
+ * scaled by the pixel areas so that they stay vertices per pixel). */
+static meshd_status importance_at_resolution(remeshed *rs, unsigned R, double **out, meshd_run *run)
+{
+    unsigned r = rs->map_resolution;
+    if (r == R) {
+        *out = rs->map;
+        rs->map = NULL;
+        return MESHD_OK;
+    }
+    double *map = meshd_malloc_array((size_t)R * R, sizeof *map);
+    if (!map) return meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory for the importance map");
+    double scale = (double)r * r / ((double)R * R);
+    for (size_t y = 0; y < R; y++)
+        for (size_t x = 0; x < R; x++)
+            map[y * R + x] = scale * rs->map[(y * r / R) * r + x * r / R];
+    *out = map;
     return MESHD_OK;
 }
 
@@ -2261,11 +2365,10 @@ meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, me
         meshd_stats_set_num(stats, "misoriented_edges_split", (double)rs.pieces->misoriented_edges);
         meshd_stats_set_num(stats, "faces_reoriented", (double)rs.pieces->faces_reoriented);
         meshd_stats_set_num(stats, "nonmanifold_vertex_copies", (double)rs.pieces->vertices_added);
+        meshd_stats_set_num(stats, "unused_vertices_dropped", (double)rs.pieces->unused_vertices);
     }
-    if (importance_map) {
-        *importance_map = rs.map;
-        rs.map = NULL;
-    }
+    if (importance_map && (st = importance_at_resolution(&rs, p->resolution, importance_map, run)))
+        goto done;
     *out = sum.res;
     sum.res = NULL;
 done:

@@ -234,6 +234,17 @@ static void test_shared_disks_no_flips(void **state)
             /* one-to-one: a convex boundary cannot overlap itself, and an LSCM chart that
              * overlaps (camel_b's legs) is split until none does */
             assert_int_equal(stat_number(s, "boundary_overlaps"), 0);
+            if (methods[i] == MESHD_PARAM_LSCM && stat_number(s, "charts") > 1) {
+                /* cut=none splits a chart that overlaps too: the halves are cut already */
+                meshd_param_params q = p;
+                q.cut = MESHD_CUT_NONE;
+                meshd_stats *s2;
+                meshd_mesh *o2 = flatten(in, &q, &s2);
+                assert_int_equal(stat_number(s2, "boundary_overlaps"), 0);
+                assert_int_equal(count_flips(o2), 0);
+                meshd_stats_free(s2);
+                meshd_mesh_free(o2);
+            }
             if (stat_number(s, "charts") == 1) {
                 assert_int_equal(brute_overlaps(out), 0);
                 assert_int_equal(out->vertex_count, in->vertex_count);

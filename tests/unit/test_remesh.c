@@ -353,7 +353,21 @@ static void test_importance_png(void **state)
     meshd_free(png);
     meshd_free(map);
     meshd_mesh_free(out);
-    meshd_mesh_free(in);
+    /* two spheres: the map is still resolution^2 pixels (the larger piece's, resampled from
+     * its share of the pixels), holding about that piece's interior budget */
+    meshd_mesh *two = mesh_join(in, meshd_shape_sphere(0.5, 3, NULL), 3.0);
+    map = NULL;
+    assert_int_equal(meshd_remesh(two, &p, &out, &map, NULL, &run), MESHD_OK);
+    sum = 0;
+    for (size_t i = 0; i < 64 * 64; i++) {
+        assert_true(map[i] >= 0 && isfinite(map[i]));
+        sum += map[i];
+    }
+    print_message("two spheres: the larger one's map holds %.0f of its 400 vertices\n", sum);
+    assert_true(sum > 250 && sum <= 400);
+    meshd_free(map);
+    meshd_mesh_free(out);
+    meshd_mesh_free(two);
 }
 
 /* Several pieces in one job: each remeshed with its share of the budget by area, keeping
@@ -474,10 +488,11 @@ static void test_allocation_failures(void **state)
 }
 
 /* A wavy square with ten one-cell holes: LSCM of the cut disk overlaps itself where a seam
- * meets a hole. That is a mesh remesh cannot do as one chart, not an internal error: the
- * refusal is a topology one (422 / exit 4) that says what to do, with no count wrapped
- * around (it once said "18446744073709551615 boundary segments still cross", exit 5). */
-static void test_a_map_that_overlaps_itself_is_refused_as_topology(void **state)
+ * meets a hole. Remesh then lays it out over the charts parameterize splits it into, the
+ * seams between them shared: the result keeps the 11 loops. (It was once refused, and
+ * before that an "internal error" saying "18446744073709551615 boundary segments still
+ * cross".) */
+static void test_a_map_that_overlaps_itself_is_remeshed_over_charts(void **state)
 {
     (void)state;
     const int n = 40;
@@ -507,17 +522,22 @@ static void test_a_map_that_overlaps_itself_is_refused_as_topology(void **state)
     meshd_remesh_params p = params(2000);
     meshd_run run;
     meshd_run_init(&run);
+    meshd_stats *s = meshd_stats_create(NULL);
     meshd_mesh *out = NULL;
-    meshd_status st = meshd_remesh(in, &p, &out, NULL, NULL, &run);
-    if (st == MESHD_OK) { /* a remesher that can: then the result keeps the 11 loops */
-        assert_same_topology(in, out);
-        meshd_mesh_free(out);
-    } else {
-        print_message("refused: %s\n", run.message);
-        assert_int_equal(st, MESHD_E_TOPOLOGY);
-        assert_non_null(strstr(run.message, "split it into parts"));
-        assert_null(strstr(run.message, "18446744073709551615"));
-    }
+    if (meshd_remesh(in, &p, &out, NULL, s, &run) != MESHD_OK) fail_msg("remesh: %s", run.message);
+    assert_same_topology(in, out);
+    print_message("ten holes: %.0f charts, %zu vertices, min angle %.1f, %.2f%% under 30, "
+                  "Hausdorff %.3f%%\n", stat_number(s, "charts"), out->vertex_count,
+                  stat_number(s, "min_angle_deg"), 100 * stat_number(s, "triangles_below_30_share"),
+                  100 * stat_number(s, "hausdorff"));
+    /* 2,000 vertices over a dozen charts' seams: below the bar of the clean meshes (measured
+     * 15 degrees, 1.4 % under 30, Hausdorff 1.4 %), asserted with a margin */
+    assert_true(stat_number(s, "charts") > 1);
+    assert_true(stat_number(s, "min_angle_deg") > 10);
+    assert_true(stat_number(s, "triangles_below_30_share") < 0.03);
+    assert_true(stat_number(s, "hausdorff") < 0.03);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
     meshd_mesh_free(in);
 }
 
@@ -535,7 +555,7 @@ int main(void)
         cmocka_unit_test(test_pieces_each_remeshed),
         cmocka_unit_test(test_cancel),
         cmocka_unit_test(test_allocation_failures),
-        cmocka_unit_test(test_a_map_that_overlaps_itself_is_refused_as_topology),
+        cmocka_unit_test(test_a_map_that_overlaps_itself_is_remeshed_over_charts),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
