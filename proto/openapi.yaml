@@ -2256,6 +2256,9 @@ x-meshd-operations:
       - name: source_vertex
         dims: 1
         description: "input vertex of each output vertex (vertices on a seam are duplicated)"
+      - name: chart
+        dims: 1
+        description: "the chart of each vertex, 0, 1, ... (one per part, more where a chart was split)"
   - name: remesh
     summary: "importance-map remeshing (Alliez et al. 2002): LSCM, importance map of area stretch and curvature, error-diffusion sampling, Lloyd, constrained Delaunay, lift"
     params:
