@@ -5,6 +5,7 @@
 #include "algo/curvature.h"
 #include "algo/parameterize.h"
 #include "algo/remesh.h"
+#include "algo/simplify.h"
 #include "algo/smooth.h"
 #include "io/json_io.h"
 
@@ -14,6 +15,7 @@ static const meshd_op *const table[] = {
     &meshd_op_smooth,
     &meshd_op_parameterize,
     &meshd_op_remesh,
+    &meshd_op_simplify,
 };
 
 size_t meshd_ops_count(void)

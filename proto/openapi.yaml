@@ -2324,3 +2324,37 @@ x-meshd-operations:
       - name: uv
         dims: 2
         description: "position in the parameterization the samples were placed in"
+  - name: simplify
+    summary: "quadric error simplification (Garland and Heckbert 1997): edge collapses to target_faces or target_ratio, keeping boundaries, topology and orientation; fields carried"
+    params:
+      - name: target_faces
+        type: integer
+        default: 0
+        minimum: 0
+        maximum: 1000000000
+        description: "faces of the result; 0: target_ratio of the input's faces"
+      - name: target_ratio
+        type: number
+        default: 0.1
+        minimum: 0
+        maximum: 1
+        description: "share of the input's faces to keep, when target_faces is 0"
+      - name: max_error
+        type: number
+        default: 0
+        minimum: 0
+        maximum: 1
+        description: "stop before a collapse whose error (RMS distance to the planes it replaces) exceeds this share of the bounding-box diagonal; 0 = no limit"
+      - name: preserve_boundary
+        type: boolean
+        default: true
+        description: "boundary vertices move only along boundary edges; interior vertices collapse into them"
+      - name: preserve_topology
+        type: boolean
+        default: true
+        description: "refuse collapses that would change the topology (the link condition) or double a face"
+      - name: measure_distance
+        type: boolean
+        default: true
+        description: "compute the Hausdorff distance stats (sampled, both ways)"
+    fields: []

@@ -44,7 +44,7 @@ def block(table):
             if "enum" in p:
                 out.append(f"        enum: [{', '.join(p['enum'])}]")
             out.append(f"        description: {scalar(p['description'])}")
-        out.append("    fields:")
+        out.append("    fields:" if op["fields"] else "    fields: []")  # none of its own
         for f in op["fields"]:
             out.append(f"      - name: {f['name']}")
             out.append(f"        dims: {f['dims']}")

@@ -75,6 +75,12 @@ def check(mesh, path, op, method):
             return f"min angle {st['min_angle_deg']:.1f}, {100 * st['triangles_below_30_share']:.2f}% under 30"
         if st["hausdorff"] > 0.02:
             return f"Hausdorff {st['hausdorff']:.4f} of the diagonal"
+    elif op == "simplify":
+        # the target (10 % of the faces) or a stated reason to stop; no sliver made
+        if not (st["target_reached"] or st["stopped_by"] != "target"):
+            return f"stopped at {st['faces']} faces without a reason"
+        if st["faces"] > st["faces_before"] or res["face_count"] != st["faces"]:
+            return f"{res['face_count']} faces of {st['faces_before']}"
     elif res["vertex_count"] != INPUT_VERTICES[mesh]:
         return f"{res['vertex_count']} vertices out of {INPUT_VERTICES[mesh]}: fields stay on the input's"
     return None

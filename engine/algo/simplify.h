@@ -1,0 +1,66 @@
+/* simplify: mesh simplification by quadric error metrics, the operation "simplify".
+ *
+ * Garland and Heckbert, "Surface Simplification Using Quadric Error Metrics" (SIGGRAPH
+ * 1997): each vertex carries the quadric of the planes of its faces (area-weighted and
+ * normalized, so that v^T Q v is the mean squared distance of v to those planes); the edge
+ * whose collapse costs least is collapsed, to the point minimizing the summed quadric of
+ * its two ends when that 3x3 system is well conditioned, else to the better of the ends and
+ * the midpoint; the cost is kept in a heap with lazily dropped stale entries. Boundary
+ * edges add the plane through the edge perpendicular to its face (weight 100), so the
+ * boundary keeps its shape.
+ *
+ * A collapse is refused when it would
+ * - change the topology (preserve_topology): the ends must share exactly the vertices
+ *   opposite the edge (the link condition), and no face may end up twice;
+ * - move the boundary (preserve_boundary): a boundary vertex only collapses along a
+ *   boundary edge, and an interior vertex into a boundary one (which stays where it is);
+ *   an interior edge between two boundary vertices is never collapsed;
+ * - flip or fold a face (its normal turning by more than 80 degrees), or make one
+ *   degenerate (its smallest angle under 1 degree where it was not already).
+ * Edges of three or more faces are never collapsed, and their vertices stay where they
+ * are: non-manifold spots are kept as they are.
+ * Per-vertex fields of the input are carried over, interpolated along each collapsed edge
+ * at the new position's parameter; texture coordinates per face corner are dropped.
+ *
+ * Stats: faces and vertices before and after, target_faces, target_reached (0/1, and why it
+ * stopped: "target", "max_error", "no valid collapse"), collapses, max_error (the largest
+ * sqrt of a performed collapse's cost, relative to the bbox diagonal), refusals by reason,
+ * min angle, the Hausdorff distance to the input both ways (sampled, relative to the
+ * diagonal) and the times. */
+#ifndef MESHD_SIMPLIFY_H
+#define MESHD_SIMPLIFY_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "mesh.h"
+#include "op.h"
+#include "run.h"
+#include "stats.h"
+
+typedef struct meshd_simplify_params {
+    size_t target_faces;     /* faces of the result; 0: target_ratio of the input's */
+    double target_ratio;     /* used when target_faces is 0 */
+    double max_error;        /* stop before a collapse costing more (relative to the bbox
+                                diagonal); 0 = no limit */
+    bool preserve_boundary;
+    bool preserve_topology;
+    bool measure_distance;   /* the Hausdorff stats */
+} meshd_simplify_params;
+
+/* The operation table entry "simplify". */
+extern const meshd_op meshd_op_simplify;
+
+static inline void meshd_simplify_params_init(meshd_simplify_params *p)
+{
+    meshd_op_defaults(&meshd_op_simplify, p);
+}
+
+/* Simplify `in` into a new mesh *out (the input's vertex fields carried); stats may be NULL.
+ * Returns MESHD_OK (also when the target cannot be reached: the stats say how far it got),
+ * MESHD_E_PARAM, MESHD_E_INPUT (bad indices), MESHD_E_NOMEM, MESHD_E_CANCELED,
+ * MESHD_E_TIMEOUT; *out untouched on failure. */
+meshd_status meshd_simplify(const meshd_mesh *in, const meshd_simplify_params *p, meshd_mesh **out,
+                            meshd_stats *stats, meshd_run *run) __attribute__((warn_unused_result));
+
+#endif
