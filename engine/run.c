@@ -77,13 +77,21 @@ void meshd_run_clear(meshd_run *run)
     run->line = 0;
 }
 
+/* Report fraction f, or the highest one reported before when f is lower. */
+static void report(meshd_run *run, double f, const char *stage)
+{
+    if (f < run->reported) f = run->reported;
+    run->reported = f;
+    run->progress(run->progress_user, f, stage);
+}
+
 void meshd_run_stage(meshd_run *run, const char *name, double lo, double hi)
 {
     if (!run) return;
     run->stage = name;
     run->stage_lo = lo;
     run->stage_hi = hi;
-    if (run->progress) run->progress(run->progress_user, lo, name);
+    if (run->progress) report(run, lo, name);
 }
 
 double meshd_now(void)
@@ -107,8 +115,7 @@ meshd_status meshd_run_poll(meshd_run *run, size_t done, size_t total)
     if (run->progress) {
         double local = total ? (double)done / (double)total : 1.0;
         if (local > 1) local = 1;
-        run->progress(run->progress_user,
-                      run->stage_lo + (run->stage_hi - run->stage_lo) * local, run->stage);
+        report(run, run->stage_lo + (run->stage_hi - run->stage_lo) * local, run->stage);
     }
     return MESHD_OK;
 }

@@ -25,7 +25,9 @@ typedef enum meshd_status {
     MESHD_E_INTERNAL = 10   /* a bug: an invariant did not hold (exit 5) */
 } meshd_status;
 
-/* Progress callback: fraction in [0, 1] over the whole call, stage a short static name. */
+/* Progress callback: fraction in [0, 1] over the whole call, never decreasing (a pass that
+ * goes over its stage again reports the highest fraction so far), stage a short static
+ * name. */
 typedef void (*meshd_progress_fn)(void *user, double fraction, const char *stage);
 
 typedef struct meshd_run {
@@ -44,6 +46,7 @@ typedef struct meshd_run {
     double stage_lo, stage_hi;
     const char *stage;
     unsigned long polls;
+    double reported;              /* the highest fraction reported: progress never goes back */
 } meshd_run;
 
 /* Initialize a run with no callback, no cancel flag and no deadline. */

@@ -308,7 +308,17 @@ static void test_harmonic_flips_reported(void **state)
     meshd_stats_free(s);
     meshd_mesh_free(out);
     p.split_charts = true;
-    out = flatten(in, &p, &s);
+    /* the halves of a split chart are solved again: progress still only goes forward */
+    progress_log log = {.first = -1};
+    meshd_run run;
+    meshd_run_init(&run);
+    run.progress = progress_record;
+    run.progress_user = &log;
+    out = NULL;
+    s = meshd_stats_create(NULL);
+    assert_int_equal(meshd_parameterize(in, &p, &out, s, &run), MESHD_OK);
+    assert_false(log.backwards);
+    assert_true(log.last > 0.9);
     print_message("harmonic: %zu folds in one chart, %.0f charts without\n", folds, stat_number(s, "charts"));
     assert_int_equal(count_flips(out), 0);
     assert_int_equal(stat_number(s, "flipped_triangles"), 0);
