@@ -2203,6 +2203,8 @@ static void add_counts(rm *sum, const rm *r)
 /* Pieces with fewer vertices than this in their share of the budget are kept as they are:
  * a handful of samples cannot keep a piece's shape, let alone its topology. */
 #define MIN_PIECE_VERTICES 24
+/* A piece of fewer faces that cannot be remeshed with its topology is kept as it is too. */
+#define MIN_PIECE_FACES 8
 /* the smallest importance map of a piece, pixels per side: below the parameter's bound of
  * 64, which is for a whole mesh; 64 for a piece of 42 vertices overshot the count by 10 %
  * and had 30 times the share of triangles under 30 degrees that 16 has */
@@ -2247,6 +2249,16 @@ static meshd_status remesh_pieces(remeshed *rs, rm *sum, const meshd_remesh_para
         }
         rm r;
         st = remesh_piece(&r, pc->mesh, &pp, run);
+        if (st == MESHD_E_TOPOLOGY && ps->count > 1 && pc->mesh->face_count < MIN_PIECE_FACES) {
+            /* a handful of faces that will not remesh (two faces back to back: a closed
+             * surface without volume) is kept as it is, like a tiny piece */
+            meshd_run_clear(run);
+            st = MESHD_OK;
+            rs->kept++;
+            rs->kept_faces += pc->mesh->face_count;
+            rm_free(&r);
+            continue;
+        }
         if (st == MESHD_E_TOPOLOGY && ps->count > 1)
             meshd_run_prefix(run, "piece %zu of %zu (%zu faces, %.0f%% of the area)", i + 1,
                               ps->count, pc->mesh->face_count, 100 * share);
@@ -2345,9 +2357,10 @@ meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, me
     if ((st = remesh_pieces(&rs, &sum, p, run))) goto done;
     if (rs.kept == rs.pieces->count) {
         st = meshd_fail_param(run, MESHD_E_PARAM, "target_vertices",
-                              "target_vertices = %zu is too few for this mesh: each of its %zu pieces "
-                              "would get fewer than %d vertices", p->target_vertices,
-                              rs.pieces->count, MIN_PIECE_VERTICES);
+                              "target_vertices = %zu is too few for this mesh: none of its %zu pieces "
+                              "could be remeshed (each needs %d vertices of the budget; a piece of a "
+                              "handful of faces that does not remesh is kept as it is)",
+                              p->target_vertices, rs.pieces->count, MIN_PIECE_VERTICES);
         goto done;
     }
     if (rs.pieces->count == 1) {

@@ -395,6 +395,20 @@ static void test_pieces_each_remeshed(void **state)
     meshd_stats_free(s);
     meshd_mesh_free(out);
     meshd_mesh_free(m);
+    /* a big pillow of two faces back to back (closed, no volume) cannot be remeshed with its
+     * topology: as a handful of faces it is kept as it is, and the rest remeshed */
+    double pos[9] = {0, 0, 0, 4, 0, 0, 0, 4, 0};
+    int32_t faces[6] = {0, 1, 2, 0, 2, 1};
+    meshd_mesh *grid2 = meshd_shape_grid(24, NULL);
+    for (size_t k = 0; k < 3 * grid2->vertex_count; k++) grid2->positions[k] *= 4;
+    m = mesh_join(grid2, mesh_of(3, pos, 2, faces), 6.0);
+    out = remesh(m, &p, &s);
+    assert_int_equal(stat_number(s, "pieces"), 2);
+    assert_int_equal(stat_number(s, "pieces_kept"), 1);
+    assert_int_equal(stat_number(s, "faces_kept"), 2);
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+    meshd_mesh_free(m);
 }
 
 /* Bad parameters name the parameter; refused topologies say why; *out untouched. */
