@@ -2353,6 +2353,12 @@ x-meshd-operations:
         type: boolean
         default: true
         description: "refuse collapses that would change the topology (the link condition) or double a face"
+      - name: attribute_weight
+        type: number
+        default: 0
+        minimum: 0
+        maximum: 100
+        description: "weight of the per-vertex fields in the quadrics (Hoppe 1999): a field's whole range counts as this share of the bbox diagonal; 0 = geometry only, the fields interpolated"
       - name: measure_distance
         type: boolean
         default: true

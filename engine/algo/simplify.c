@@ -29,6 +29,10 @@ static const meshd_param_decl simplify_params[] = {
     {MESHD_PARAM_FIELD(meshd_simplify_params, preserve_topology), MESHD_PARAM_BOOL,
      1, 0, 0, NULL,
      "refuse collapses that would change the topology (the link condition) or double a face"},
+    {MESHD_PARAM_FIELD(meshd_simplify_params, attribute_weight), MESHD_PARAM_NUMBER,
+     0, 0, 100, NULL,
+     "weight of the per-vertex fields in the quadrics (Hoppe 1999): a field's whole range counts "
+     "as this share of the bbox diagonal; 0 = geometry only, the fields interpolated"},
     {MESHD_PARAM_FIELD(meshd_simplify_params, measure_distance), MESHD_PARAM_BOOL,
      1, 0, 0, NULL,
      "compute the Hausdorff distance stats (sampled, both ways)"},
@@ -109,6 +113,26 @@ static bool quadric_optimum(const quadric *Q, double x[3])
     return isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2]);
 }
 
+/* The attribute terms of a quadric (Hoppe, "New quadric metric for simplifying meshes with
+ * appearance attributes", 1999): per vertex W (the faces' summed weight) and, per
+ * attribute j, G_j (3) and D_j, the weighted sums of the face's attribute gradient and
+ * offset (s_j = G_j . p + D_j on the face). The error at (p, s) is the plane part plus
+ * sum_j (g_j . p + d_j - s_j)^2; minimized over s it leaves the quadric of p with
+ * A - sum G G^T / W, b - sum D G / W, c - sum D^2 / W, which `reduce` returns. */
+static void reduce(const quadric *Q, const double *qa, size_t m, quadric *R)
+{
+    *R = *Q;
+    double W = qa ? qa[0] : 0;
+    if (!(W > 0)) return;
+    for (size_t j = 0; j < m; j++) {
+        const double *g = qa + 1 + 4 * j, D = qa[4 + 4 * j];
+        double p[4] = {g[0], g[1], g[2], D};
+        int k = 0;
+        for (int a = 0; a < 4; a++)
+            for (int b = a; b < 4; b++) R->q[k++] -= p[a] * p[b] / W;
+    }
+}
+
 /* ---- the state ---- */
 
 typedef struct candidate {
@@ -135,6 +159,10 @@ typedef struct simp {
     size_t heap_n, heap_cap;
     double *fields;        /* the vertex fields, one block per field, for interpolation */
     size_t field_stride;   /* numbers per vertex over all fields */
+    double *attr_scale;    /* per field number: its weight in the quadrics (0: none) */
+    uint8_t *integral;     /* per field number: every value an integer (an id, a flag) */
+    double *qa;            /* per vertex 1 + 4 field_stride attribute terms, or NULL */
+    double *qa_tmp;        /* one vertex's worth, for a sum */
     double diag;
     double max_cost;       /* of the collapses made */
     size_t collapses, refused_topology, refused_boundary, refused_fold;
@@ -148,6 +176,7 @@ static void simp_free(simp *s)
         for (size_t v = 0; v < s->nv; v++) meshd_free(s->vf[v]);
     meshd_free(s->vf), meshd_free(s->vf_n), meshd_free(s->vf_cap), meshd_free(s->stamp);
     meshd_free(s->heap), meshd_free(s->fields);
+    meshd_free(s->attr_scale), meshd_free(s->qa), meshd_free(s->qa_tmp), meshd_free(s->integral);
 }
 
 static bool heap_push(simp *s, candidate c)
@@ -220,8 +249,13 @@ static bool placement(simp *s, int32_t a, int32_t b, double pos[3], int32_t *kee
     size_t ef = edge_faces(s, a, b);
     if (ef == 0 || ef > 2) return false;
     bool ba = s->boundary[a], bb = s->boundary[b];
-    quadric Q;
-    quadric_sum(&Q, &s->Q[a], &s->Q[b]);
+    quadric Q, QS;
+    quadric_sum(&QS, &s->Q[a], &s->Q[b]);
+    if (s->qa) {
+        size_t n = 1 + 4 * s->field_stride;
+        for (size_t k = 0; k < n; k++) s->qa_tmp[k] = s->qa[a * n + k] + s->qa[b * n + k];
+    }
+    reduce(&QS, s->qa ? s->qa_tmp : NULL, s->field_stride, &Q);
     const double *xa = s->x + 3 * (size_t)a, *xb = s->x + 3 * (size_t)b;
     if (s->pinned[a] && s->pinned[b]) return false;
     int fixed = s->pinned[a] ? 0 : s->pinned[b] ? 1 : -1; /* the end that must stay, if any */
@@ -377,9 +411,17 @@ static bool collapse(simp *s, int32_t a, int32_t b, const double pos[3])
     double e[3], d[3];
     meshd_sub3(e, xb, xa), meshd_sub3(d, pos, xa);
     double ee = meshd_dot3(e, e), t = ee > 0 ? fmin(1, fmax(0, meshd_dot3(d, e) / ee)) : 0;
+    size_t n = 1 + 4 * s->field_stride;
+    if (s->qa)
+        for (size_t k = 0; k < n; k++) s->qa[(size_t)a * n + k] += s->qa[(size_t)b * n + k];
+    const double *qa = s->qa ? s->qa + (size_t)a * n : NULL;
     for (size_t k = 0; k < s->field_stride; k++) {
         double *fa = s->fields + (size_t)a * s->field_stride + k;
-        *fa += t * (s->fields[(size_t)b * s->field_stride + k] - *fa);
+        if (s->integral[k]) continue; /* an id or a flag: the staying vertex's */
+        if (qa && s->attr_scale[k] > 0 && qa[0] > 0) /* the quadric's best value at pos */
+            *fa = (meshd_dot3(qa + 1 + 4 * k, pos) + qa[4 + 4 * k]) / qa[0] / s->attr_scale[k];
+        else
+            *fa += t * (s->fields[(size_t)b * s->field_stride + k] - *fa);
     }
     memcpy(s->x + 3 * (size_t)a, pos, 3 * sizeof(double));
     quadric_sum(&s->Q[a], &s->Q[a], &s->Q[b]);
@@ -424,6 +466,84 @@ static bool collapse(simp *s, int32_t a, int32_t b, const double pos[3])
 
 /* ---- setup and output ---- */
 
+/* Solve the 4x4 system M x = r by Gaussian elimination with partial pivoting; false when
+ * M is singular. */
+static bool solve4(double M[4][4], double r[4], double x[4])
+{
+    int perm[4] = {0, 1, 2, 3};
+    for (int c = 0; c < 4; c++) {
+        int best = c;
+        for (int i = c + 1; i < 4; i++)
+            if (fabs(M[perm[i]][c]) > fabs(M[perm[best]][c])) best = i;
+        int t = perm[c];
+        perm[c] = perm[best], perm[best] = t;
+        double pv = M[perm[c]][c];
+        if (!(fabs(pv) > 1e-300)) return false;
+        for (int i = c + 1; i < 4; i++) {
+            double f = M[perm[i]][c] / pv;
+            for (int k = c; k < 4; k++) M[perm[i]][k] -= f * M[perm[c]][k];
+            r[perm[i]] -= f * r[perm[c]];
+        }
+    }
+    for (int c = 3; c >= 0; c--) {
+        double v = r[perm[c]];
+        for (int k = c + 1; k < 4; k++) v -= M[perm[c]][k] * x[k];
+        x[c] = v / M[perm[c]][c];
+    }
+    return isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2]) && isfinite(x[3]);
+}
+
+/* The attribute terms: per face and field component, the gradient g (in the face's plane)
+ * and offset d of the component's linear interpolant, added to the corners' quadrics. */
+static meshd_status attribute_quadrics(simp *s, const meshd_mesh *in, meshd_run *run)
+{
+    size_t m = s->field_stride, n = 1 + 4 * m, nv = s->nv;
+    s->attr_scale = meshd_calloc(m, sizeof(double));
+    s->qa = meshd_calloc(nv * n + 1, sizeof(double));
+    s->qa_tmp = meshd_calloc(n, sizeof(double));
+    if (!s->attr_scale || !s->qa || !s->qa_tmp)
+        return meshd_fail(run, MESHD_E_NOMEM, "simplify: out of memory for the attribute quadrics");
+    for (size_t k = 0; k < m; k++) {
+        double lo = INFINITY, hi = -INFINITY;
+        for (size_t v = 0; v < nv; v++) lo = fmin(lo, s->fields[v * m + k]), hi = fmax(hi, s->fields[v * m + k]);
+        if (hi > lo && !s->integral[k]) s->attr_scale[k] = s->p->attribute_weight * s->diag / (hi - lo);
+    }
+    for (size_t f = 0; f < s->nf; f++) {
+        const int32_t *t = in->faces + 3 * f;
+        const double *P[3] = {s->x + 3 * (size_t)t[0], s->x + 3 * (size_t)t[1], s->x + 3 * (size_t)t[2]};
+        double u[3], w[3], nrm[3];
+        meshd_sub3(u, P[1], P[0]), meshd_sub3(w, P[2], P[0]), meshd_cross3(nrm, u, w);
+        double len = sqrt(meshd_dot3(nrm, nrm)), weight = 0.5 * len;
+        if (!(len > 0)) continue;
+        for (int k = 0; k < 3; k++) nrm[k] /= len;
+        for (int c = 0; c < 3; c++) s->qa[(size_t)t[c] * n] += weight;
+        for (size_t k = 0; k < m; k++) {
+            if (!(s->attr_scale[k] > 0)) continue;
+            double M[4][4], r[4], x[4];
+            for (int i = 0; i < 3; i++) {
+                M[i][0] = P[i][0], M[i][1] = P[i][1], M[i][2] = P[i][2], M[i][3] = 1;
+                r[i] = s->attr_scale[k] * s->fields[(size_t)t[i] * m + k];
+            }
+            M[3][0] = nrm[0], M[3][1] = nrm[1], M[3][2] = nrm[2], M[3][3] = 0, r[3] = 0;
+            if (!solve4(M, r, x)) continue;
+            for (int c = 0; c < 3; c++) {
+                quadric *Q = &s->Q[t[c]];
+                double wsum = Q->wsum;
+                quadric_add_plane(Q, x, x[3], weight); /* (g . p + d)^2, not a plane's weight */
+                Q->wsum = wsum;
+                double *qa = s->qa + (size_t)t[c] * n + 1 + 4 * k;
+                for (int i = 0; i < 3; i++) qa[i] += weight * x[i];
+                qa[3] += weight * x[3];
+            }
+        }
+        if ((f & 4095) == 0) {
+            meshd_status st = meshd_run_poll(run, f, s->nf);
+            if (st) return st;
+        }
+    }
+    return MESHD_OK;
+}
+
 static meshd_status setup(simp *s, const meshd_mesh *in, meshd_run *run)
 {
     size_t nv = s->nv = in->vertex_count, nf = s->nf = s->alive_faces = in->face_count;
@@ -446,12 +566,21 @@ static meshd_status setup(simp *s, const meshd_mesh *in, meshd_run *run)
         return meshd_fail(run, MESHD_E_NOMEM, "simplify: out of memory for %zu vertices", nv);
     memcpy(s->x, in->positions, 3 * nv * sizeof(double));
     memcpy(s->faces, in->faces, 3 * nf * sizeof(int32_t));
+    if (!(s->integral = meshd_malloc_array(s->field_stride + 1, 1)))
+        return meshd_fail(run, MESHD_E_NOMEM, "simplify: out of memory for the fields");
     for (size_t v = 0, off = 0; v < nv; v++)
         for (size_t i = 0; i < in->vertex_fields.count; i++) {
             const meshd_field *f = &in->vertex_fields.items[i];
             memcpy(s->fields + off, f->data + f->dims * v, f->dims * sizeof(double));
             off += f->dims;
         }
+    for (size_t k = 0; k < s->field_stride; k++) {
+        s->integral[k] = 1;
+        for (size_t v = 0; v < nv && s->integral[k]; v++) {
+            double x = s->fields[v * s->field_stride + k];
+            s->integral[k] = x == floor(x);
+        }
+    }
     /* each vertex's face list sized once, with room for a few collapses */
     for (size_t c = 0; c < 3 * nf; c++) s->vf_cap[in->faces[c]]++;
     for (size_t v = 0; v < nv; v++) {
@@ -474,6 +603,10 @@ static meshd_status setup(simp *s, const meshd_mesh *in, meshd_run *run)
         if (!(len > 0)) continue;
         for (int k = 0; k < 3; k++) n[k] /= len;
         for (int k = 0; k < 3; k++) quadric_add_plane(&s->Q[t[k]], n, -meshd_dot3(n, A), 0.5 * len);
+    }
+    if (s->p->attribute_weight > 0 && s->field_stride > 0) {
+        meshd_status ast = attribute_quadrics(s, in, run);
+        if (ast) return ast;
     }
     /* edges: boundary planes, non-manifold pins, the first candidates */
     meshd_adjacency *adj = NULL;

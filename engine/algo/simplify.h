@@ -20,7 +20,15 @@
  * Edges of three or more faces are never collapsed, and their vertices stay where they
  * are: non-manifold spots are kept as they are.
  * Per-vertex fields of the input are carried over, interpolated along each collapsed edge
- * at the new position's parameter; texture coordinates per face corner are dropped.
+ * at the new position's parameter; with attribute_weight > 0 they take part in the
+ * quadrics instead (Hoppe, "New quadric metric for simplifying meshes with appearance
+ * attributes", 1999: each face adds, per field component, the squared difference from the
+ * field's linear interpolant over the face, the component scaled so that its whole range
+ * counts as attribute_weight bbox diagonals), so collapses avoid where the fields vary and
+ * the new vertex gets the quadric's best values. A field component whose values are all
+ * integers (an id such as source_vertex, a chart number, a flag) is neither interpolated
+ * nor weighed: the vertex that stays keeps its value. Texture coordinates per face corner
+ * are dropped.
  *
  * Stats: faces and vertices before and after, target_faces, target_reached (0/1, and why it
  * stopped: "target", "max_error", "no valid collapse"), collapses, max_error (the largest
@@ -45,6 +53,7 @@ typedef struct meshd_simplify_params {
                                 diagonal); 0 = no limit */
     bool preserve_boundary;
     bool preserve_topology;
+    double attribute_weight; /* the fields in the quadrics (Hoppe 1999); 0 = interpolated */
     bool measure_distance;   /* the Hausdorff stats */
 } meshd_simplify_params;
 

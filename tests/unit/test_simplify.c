@@ -129,8 +129,29 @@ static void test_fields_are_carried(void **state)
     assert_non_null(g);
     double worst = 0;
     for (size_t v = 0; v < out->vertex_count; v++) worst = fmax(worst, fabs(g->data[v] - out->positions[3 * v + 2]));
-    print_message("height field: worst difference %.4f of the radius\n", worst);
+    print_message("height field, interpolated: worst difference %.4f of the radius\n", worst);
     assert_true(worst < 0.05);
+    meshd_mesh_free(out);
+    /* in the quadrics (Hoppe 1999) the new vertex takes the field's best value there:
+     * closer to the height at its position; an id field keeps input values exactly */
+    double *id = meshd_mesh_add_field(in, false, "source_vertex", 1, NULL);
+    for (size_t v = 0; v < in->vertex_count; v++) id[v] = (double)v;
+    p.attribute_weight = 0.1;
+    meshd_stats *s;
+    out = simplify(in, &p, &s);
+    g = meshd_mesh_field(out, false, "height");
+    const meshd_field *ids = meshd_mesh_field(out, false, "source_vertex");
+    double worst_q = 0;
+    for (size_t v = 0; v < out->vertex_count; v++) {
+        worst_q = fmax(worst_q, fabs(g->data[v] - out->positions[3 * v + 2]));
+        double k = ids->data[v];
+        assert_true(k == floor(k) && k >= 0 && k < (double)in->vertex_count);
+    }
+    print_message("height field in the quadrics: worst difference %.4f, Hausdorff %.4f\n", worst_q,
+                  stat_number(s, "hausdorff"));
+    assert_true(worst_q < worst);
+    assert_true(stat_number(s, "hausdorff") < 0.02);
+    meshd_stats_free(s);
     meshd_mesh_free(out);
     meshd_mesh_free(in);
 }
