@@ -784,11 +784,7 @@ static void write_stats(const atlas *A, const meshd_mesh *out, const meshd_uv_qu
     meshd_stats_set_num(stats, "charts_split", (double)A->splits);
     meshd_stats_set_num(stats, "singular_charts_split", (double)A->solver_retries);
     meshd_stats_set_num(stats, "packing_efficiency", A->packing_efficiency);
-    meshd_stats_set_num(stats, "nonmanifold_edges_split", (double)ps->nonmanifold_edges);
-    meshd_stats_set_num(stats, "misoriented_edges_split", (double)ps->misoriented_edges);
-    meshd_stats_set_num(stats, "faces_reoriented", (double)ps->faces_reoriented);
-    meshd_stats_set_num(stats, "nonmanifold_vertex_copies", (double)ps->vertices_added);
-    meshd_stats_set_num(stats, "unused_vertices_dropped", (double)ps->unused_vertices);
+    meshd_pieces_stats(ps, stats);
     meshd_stats_set_num(stats, "seam_edges", (double)(A->seam_edges + A->split_edges));
     meshd_stats_set_num(stats, "vertices", (double)out->vertex_count);
     meshd_stats_set_num(stats, "vertices_added", (double)out->vertex_count - (double)A->in->vertex_count);

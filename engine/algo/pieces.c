@@ -323,6 +323,15 @@ done:
     return st;
 }
 
+void meshd_pieces_stats(const meshd_pieces *ps, meshd_stats *stats)
+{
+    meshd_stats_set_num(stats, "nonmanifold_edges_split", (double)ps->nonmanifold_edges);
+    meshd_stats_set_num(stats, "misoriented_edges_split", (double)ps->misoriented_edges);
+    meshd_stats_set_num(stats, "faces_reoriented", (double)ps->faces_reoriented);
+    meshd_stats_set_num(stats, "nonmanifold_vertex_copies", (double)ps->vertices_added);
+    meshd_stats_set_num(stats, "unused_vertices_dropped", (double)ps->unused_vertices);
+}
+
 void meshd_pieces_free(meshd_pieces *ps)
 {
     if (!ps) return;

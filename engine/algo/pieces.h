@@ -21,6 +21,7 @@
 
 #include "mesh.h"
 #include "run.h"
+#include "stats.h"
 
 typedef struct meshd_piece {
     meshd_mesh *mesh;        /* positions, faces, vertex and face fields of the input's */
@@ -52,6 +53,11 @@ typedef struct meshd_pieces {
  * stage). pre: m passes meshd_mesh_validate. */
 meshd_status meshd_pieces_split(const meshd_mesh *m, const uint32_t *group, meshd_pieces **out,
                                 meshd_run *run) __attribute__((warn_unused_result));
+
+/* What the split did, into stats (the same keys for every operation that splits):
+ * nonmanifold_edges_split, misoriented_edges_split, faces_reoriented,
+ * nonmanifold_vertex_copies, unused_vertices_dropped. */
+void meshd_pieces_stats(const meshd_pieces *p, meshd_stats *stats);
 
 /* Free the pieces and everything they own; NULL does nothing. */
 void meshd_pieces_free(meshd_pieces *p);

@@ -2374,11 +2374,7 @@ meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, me
         meshd_stats_set_num(stats, "pieces", (double)rs.pieces->count);
         meshd_stats_set_num(stats, "pieces_kept", (double)rs.kept);
         meshd_stats_set_num(stats, "faces_kept", (double)rs.kept_faces);
-        meshd_stats_set_num(stats, "nonmanifold_edges_split", (double)rs.pieces->nonmanifold_edges);
-        meshd_stats_set_num(stats, "misoriented_edges_split", (double)rs.pieces->misoriented_edges);
-        meshd_stats_set_num(stats, "faces_reoriented", (double)rs.pieces->faces_reoriented);
-        meshd_stats_set_num(stats, "nonmanifold_vertex_copies", (double)rs.pieces->vertices_added);
-        meshd_stats_set_num(stats, "unused_vertices_dropped", (double)rs.pieces->unused_vertices);
+        meshd_pieces_stats(rs.pieces, stats);
     }
     if (importance_map && (st = importance_at_resolution(&rs, p->resolution, importance_map, run)))
         goto done;

@@ -82,7 +82,8 @@ static void quadric_sum(quadric *r, const quadric *a, const quadric *b)
     r->wsum = a->wsum + b->wsum;
 }
 
-/* Mean squared distance of x to the planes of Q. */
+/* The quadric's value at x over its summed plane weights: the mean squared distance to
+ * the planes (with attributes in Q, their squared deviations too). */
 static double quadric_eval(const quadric *Q, const double x[3])
 {
     const double *q = Q->q;
@@ -149,9 +150,10 @@ typedef struct simp {
     uint8_t *dead_face, *dead_vertex;
     uint8_t *boundary;     /* on an edge of one face */
     uint8_t *pinned;       /* on an edge of three or more faces: does not move */
+    uint8_t *refused;      /* a collapse at this vertex was refused: retried when its ring changes */
     quadric *Q;
     uint32_t *version;
-    int32_t **vf;          /* per vertex: its faces (dead ones dropped as met) */
+    int32_t **vf;          /* per vertex: its faces (compacted as faces die) */
     uint32_t *vf_n, *vf_cap;
     uint32_t *stamp;       /* per vertex, for neighbour sets */
     uint32_t mark;
@@ -160,7 +162,9 @@ typedef struct simp {
     double *fields;        /* the vertex fields, one block per field, for interpolation */
     size_t field_stride;   /* numbers per vertex over all fields */
     double *attr_scale;    /* per field number: its weight in the quadrics (0: none) */
-    uint8_t *integral;     /* per field number: every value an integer (an id, a flag) */
+    uint8_t *integral;     /* per field number: an id (source_vertex, chart, ...): not averaged */
+    double *lo, *hi;       /* per field number: the input's range (collapsed values stay in it) */
+    double *normal0;       /* per face: the input's unit normal (0 when degenerate) */
     double *qa;            /* per vertex 1 + 4 field_stride attribute terms, or NULL */
     double *qa_tmp;        /* one vertex's worth, for a sum */
     double diag;
@@ -172,11 +176,13 @@ static void simp_free(simp *s)
 {
     meshd_free(s->x), meshd_free(s->faces), meshd_free(s->dead_face), meshd_free(s->dead_vertex);
     meshd_free(s->boundary), meshd_free(s->pinned), meshd_free(s->Q), meshd_free(s->version);
+    meshd_free(s->refused);
     if (s->vf)
         for (size_t v = 0; v < s->nv; v++) meshd_free(s->vf[v]);
     meshd_free(s->vf), meshd_free(s->vf_n), meshd_free(s->vf_cap), meshd_free(s->stamp);
     meshd_free(s->heap), meshd_free(s->fields);
     meshd_free(s->attr_scale), meshd_free(s->qa), meshd_free(s->qa_tmp), meshd_free(s->integral);
+    meshd_free(s->lo), meshd_free(s->hi), meshd_free(s->normal0);
 }
 
 static bool heap_push(simp *s, candidate c)
@@ -223,6 +229,17 @@ static void vf_compact(simp *s, int32_t v)
     for (uint32_t i = 0; i < s->vf_n[v]; i++)
         if (!s->dead_face[s->vf[v][i]]) s->vf[v][n++] = s->vf[v][i];
     s->vf_n[v] = n;
+}
+
+/* A fresh pair of stamp values (mark - 1, mark), the stamps reset when they wrap. */
+static uint32_t next_mark(simp *s)
+{
+    s->mark += 2;
+    if (s->mark < 2) {
+        memset(s->stamp, 0, s->nv * sizeof *s->stamp);
+        s->mark = 2;
+    }
+    return s->mark;
 }
 
 static bool face_has(const simp *s, int32_t f, int32_t v)
@@ -275,7 +292,7 @@ static bool placement(simp *s, int32_t a, int32_t b, double pos[3], int32_t *kee
     }
     *keep = a;
     double mid[3] = {0.5 * (xa[0] + xb[0]), 0.5 * (xa[1] + xb[1]), 0.5 * (xa[2] + xb[2])};
-    /* a boundary edge's vertex stays on the segment; elsewhere the optimum when it is
+    /* between two boundary vertices the vertex stays on the segment; elsewhere the optimum when it is
      * well defined (and not far away: within the edge's length of the midpoint) */
     if (!(ba && bb) && quadric_optimum(&Q, pos)) {
         double d[3], e[3];
@@ -318,12 +335,7 @@ static double sin_min_angle(const double *A, const double *B, const double *C)
 static bool collapse_ok(simp *s, int32_t a, int32_t b, const double pos[3])
 {
     /* the link condition: the common neighbours are exactly the vertices opposite the edge */
-    s->mark += 2;
-    if (s->mark < 2) { /* wrapped: restart the stamps */
-        memset(s->stamp, 0, s->nv * sizeof *s->stamp);
-        s->mark = 2;
-    }
-    uint32_t in_a = s->mark - 1, common = s->mark;
+    uint32_t common = next_mark(s), in_a = common - 1;
     for (uint32_t i = 0; i < s->vf_n[a]; i++) {
         const int32_t *t = s->faces + 3 * (size_t)s->vf[a][i];
         if (s->dead_face[s->vf[a][i]]) continue;
@@ -358,6 +370,23 @@ static bool collapse_ok(simp *s, int32_t a, int32_t b, const double pos[3])
         s->refused_topology++;
         return false;
     }
+    /* the edge part: each edge (a, c), (b, c) to a vertex c opposite the edge merges into
+     * one; it must keep a face (else a triangle hanging by that edge or a vertex vanishes)
+     * and, where it had three or more, stay non-manifold */
+    for (uint32_t i = 0; i < s->vf_n[b] && s->p->preserve_topology; i++) {
+        int32_t f = s->vf[b][i];
+        if (s->dead_face[f] || !face_has(s, f, a)) continue;
+        const int32_t *t = s->faces + 3 * (size_t)f;
+        for (int k = 0; k < 3; k++) {
+            int32_t c = t[k];
+            if (c == a || c == b) continue;
+            size_t fa = edge_faces(s, a, c), fb = edge_faces(s, b, c), merged = fa + fb - 2;
+            if (merged == 0 || ((fa > 2 || fb > 2) && merged < 3)) {
+                s->refused_topology++;
+                return false;
+            }
+        }
+    }
     /* no face twice: a surviving face of b, with a for b, must not be a face of a */
     for (uint32_t i = 0; i < s->vf_n[b] && s->p->preserve_topology; i++) {
         int32_t f = s->vf[b][i];
@@ -391,7 +420,10 @@ static bool collapse_ok(simp *s, int32_t a, int32_t b, const double pos[3])
             meshd_sub3(u, P[1], P[0]), meshd_sub3(w, P[2], P[0]), meshd_cross3(n0, u, w);
             meshd_sub3(u, Q[1], Q[0]), meshd_sub3(w, Q[2], Q[0]), meshd_cross3(n1, u, w);
             double l0 = sqrt(meshd_dot3(n0, n0)), l1 = sqrt(meshd_dot3(n1, n1));
-            if (!(l1 > 0) || (l0 > 0 && meshd_dot3(n0, n1) < cos_fold * l0 * l1)) {
+            const double *n_in = s->normal0 + 3 * (size_t)f; /* the input face's unit normal */
+            bool was = n_in[0] != 0 || n_in[1] != 0 || n_in[2] != 0;
+            if (!(l1 > 0) || (l0 > 0 && meshd_dot3(n0, n1) < cos_fold * l0 * l1) ||
+                (was && meshd_dot3(n_in, n1) < cos_fold * l1)) {
                 s->refused_fold++;
                 return false;
             }
@@ -422,6 +454,7 @@ static bool collapse(simp *s, int32_t a, int32_t b, const double pos[3])
             *fa = (meshd_dot3(qa + 1 + 4 * k, pos) + qa[4 + 4 * k]) / qa[0] / s->attr_scale[k];
         else
             *fa += t * (s->fields[(size_t)b * s->field_stride + k] - *fa);
+        *fa = fmin(s->hi[k], fmax(s->lo[k], *fa)); /* a colour stays a colour */
     }
     memcpy(s->x + 3 * (size_t)a, pos, 3 * sizeof(double));
     quadric_sum(&s->Q[a], &s->Q[a], &s->Q[b]);
@@ -449,8 +482,7 @@ static bool collapse(simp *s, int32_t a, int32_t b, const double pos[3])
     s->version[a]++, s->version[b]++;
     vf_compact(s, a);
     for (int k = 0; k < nopp; k++) vf_compact(s, opposite[k]); /* the only other dead entries */
-    s->mark += 2;
-    uint32_t seen = s->mark;
+    uint32_t seen = next_mark(s);
     for (uint32_t i = 0; i < s->vf_n[a]; i++) {
         const int32_t *tf = s->faces + 3 * (size_t)s->vf[a][i];
         for (int k = 0; k < 3; k++) {
@@ -458,6 +490,24 @@ static bool collapse(simp *s, int32_t a, int32_t b, const double pos[3])
             if (w == a || s->stamp[w] == seen) continue;
             s->stamp[w] = seen;
             if (!push_edge(s, a, w)) return false;
+        }
+    }
+    /* a collapse refused before at a vertex whose ring just changed may pass now */
+    for (uint32_t i = 0; i < s->vf_n[a]; i++) {
+        const int32_t *tf = s->faces + 3 * (size_t)s->vf[a][i];
+        for (int k = 0; k < 3; k++) {
+            int32_t w = tf[k];
+            if (w == a || !s->refused[w]) continue;
+            s->refused[w] = 0;
+            uint32_t once = next_mark(s); /* each of w's edges once */
+            for (uint32_t j = 0; j < s->vf_n[w]; j++) {
+                const int32_t *tw = s->faces + 3 * (size_t)s->vf[w][j];
+                for (int q = 0; q < 3; q++)
+                    if (tw[q] != w && tw[q] != a && s->stamp[tw[q]] != once) {
+                        s->stamp[tw[q]] = once;
+                        if (!push_edge(s, w, tw[q])) return false;
+                    }
+            }
         }
     }
     s->collapses++;
@@ -504,9 +554,10 @@ static meshd_status attribute_quadrics(simp *s, const meshd_mesh *in, meshd_run 
     if (!s->attr_scale || !s->qa || !s->qa_tmp)
         return meshd_fail(run, MESHD_E_NOMEM, "simplify: out of memory for the attribute quadrics");
     for (size_t k = 0; k < m; k++) {
-        double lo = INFINITY, hi = -INFINITY;
-        for (size_t v = 0; v < nv; v++) lo = fmin(lo, s->fields[v * m + k]), hi = fmax(hi, s->fields[v * m + k]);
-        if (hi > lo && !s->integral[k]) s->attr_scale[k] = s->p->attribute_weight * s->diag / (hi - lo);
+        bool finite = true; /* a component with a NaN or an infinity stays out */
+        for (size_t v = 0; v < nv && finite; v++) finite = isfinite(s->fields[v * m + k]);
+        if (finite && s->hi[k] > s->lo[k] && !s->integral[k])
+            s->attr_scale[k] = s->p->attribute_weight * s->diag / (s->hi[k] - s->lo[k]);
     }
     for (size_t f = 0; f < s->nf; f++) {
         const int32_t *t = in->faces + 3 * f;
@@ -544,6 +595,15 @@ static meshd_status attribute_quadrics(simp *s, const meshd_mesh *in, meshd_run 
     return MESHD_OK;
 }
 
+/* Fields that name things rather than measure them: carried from the vertex that stays. */
+static bool is_id_field(const char *name)
+{
+    static const char *const ids[] = {"source_vertex", "vertex_id", "chart", "is_boundary", NULL};
+    for (int i = 0; ids[i]; i++)
+        if (strcmp(name, ids[i]) == 0) return true;
+    return false;
+}
+
 static meshd_status setup(simp *s, const meshd_mesh *in, meshd_run *run)
 {
     size_t nv = s->nv = in->vertex_count, nf = s->nf = s->alive_faces = in->face_count;
@@ -553,6 +613,7 @@ static meshd_status setup(simp *s, const meshd_mesh *in, meshd_run *run)
     s->dead_vertex = meshd_calloc(nv + 1, 1);
     s->boundary = meshd_calloc(nv + 1, 1);
     s->pinned = meshd_calloc(nv + 1, 1);
+    s->refused = meshd_calloc(nv + 1, 1);
     s->Q = meshd_calloc(nv + 1, sizeof *s->Q);
     s->version = meshd_calloc(nv + 1, sizeof *s->version);
     s->vf = meshd_calloc(nv + 1, sizeof *s->vf);
@@ -561,7 +622,7 @@ static meshd_status setup(simp *s, const meshd_mesh *in, meshd_run *run)
     s->stamp = meshd_calloc(nv + 1, sizeof *s->stamp);
     for (size_t i = 0; i < in->vertex_fields.count; i++) s->field_stride += in->vertex_fields.items[i].dims;
     s->fields = meshd_malloc_array(s->field_stride * nv + 1, sizeof(double));
-    if (!s->x || !s->faces || !s->dead_face || !s->dead_vertex || !s->boundary || !s->pinned ||
+    if (!s->x || !s->faces || !s->dead_face || !s->dead_vertex || !s->boundary || !s->pinned || !s->refused ||
         !s->Q || !s->version || !s->vf || !s->vf_n || !s->vf_cap || !s->stamp || !s->fields)
         return meshd_fail(run, MESHD_E_NOMEM, "simplify: out of memory for %zu vertices", nv);
     memcpy(s->x, in->positions, 3 * nv * sizeof(double));
@@ -574,11 +635,19 @@ static meshd_status setup(simp *s, const meshd_mesh *in, meshd_run *run)
             memcpy(s->fields + off, f->data + f->dims * v, f->dims * sizeof(double));
             off += f->dims;
         }
-    for (size_t k = 0; k < s->field_stride; k++) {
-        s->integral[k] = 1;
-        for (size_t v = 0; v < nv && s->integral[k]; v++) {
-            double x = s->fields[v * s->field_stride + k];
-            s->integral[k] = x == floor(x);
+    s->lo = meshd_malloc_array(s->field_stride + 1, sizeof(double));
+    s->hi = meshd_malloc_array(s->field_stride + 1, sizeof(double));
+    s->normal0 = meshd_calloc(3 * nf + 1, sizeof(double));
+    if (!s->lo || !s->hi || !s->normal0) return meshd_fail(run, MESHD_E_NOMEM, "simplify: out of memory");
+    for (size_t i = 0, k = 0; i < in->vertex_fields.count; i++) {
+        bool id = is_id_field(in->vertex_fields.items[i].name);
+        for (uint32_t d = 0; d < in->vertex_fields.items[i].dims; d++, k++) {
+            s->integral[k] = id;
+            s->lo[k] = INFINITY, s->hi[k] = -INFINITY;
+            for (size_t v = 0; v < nv; v++) {
+                double x = s->fields[v * s->field_stride + k];
+                if (isfinite(x)) s->lo[k] = fmin(s->lo[k], x), s->hi[k] = fmax(s->hi[k], x);
+            }
         }
     }
     /* each vertex's face list sized once, with room for a few collapses */
@@ -602,6 +671,7 @@ static meshd_status setup(simp *s, const meshd_mesh *in, meshd_run *run)
         double len = sqrt(meshd_dot3(n, n));
         if (!(len > 0)) continue;
         for (int k = 0; k < 3; k++) n[k] /= len;
+        memcpy(s->normal0 + 3 * f, n, sizeof n);
         for (int k = 0; k < 3; k++) quadric_add_plane(&s->Q[t[k]], n, -meshd_dot3(n, A), 0.5 * len);
     }
     if (s->p->attribute_weight > 0 && s->field_stride > 0) {
@@ -737,9 +807,15 @@ meshd_status meshd_simplify(const meshd_mesh *in, const meshd_simplify_params *p
         }
         double pos[3], cost;
         int32_t keep;
-        if (!placement(&s, c.a, c.b, pos, &keep, &cost)) continue;
+        if (!placement(&s, c.a, c.b, pos, &keep, &cost)) {
+            s.refused_boundary++;
+            continue;
+        }
         int32_t gone = keep == c.a ? c.b : c.a;
-        if (!collapse_ok(&s, keep, gone, pos)) continue;
+        if (!collapse_ok(&s, keep, gone, pos)) {
+            s.refused[keep] = s.refused[gone] = 1;
+            continue;
+        }
         if (!collapse(&s, keep, gone, pos)) {
             st = meshd_fail(run, MESHD_E_NOMEM, "simplify: out of memory collapsing edges");
             goto done;
@@ -770,6 +846,7 @@ meshd_status meshd_simplify(const meshd_mesh *in, const meshd_simplify_params *p
         meshd_stats_set_num(stats, "max_error", sqrt(s.max_cost) / dn);
         meshd_stats_set_num(stats, "refused_topology", (double)s.refused_topology);
         meshd_stats_set_num(stats, "refused_fold", (double)s.refused_fold);
+        meshd_stats_set_num(stats, "refused_boundary", (double)s.refused_boundary);
         meshd_stats_set_num(stats, "min_angle_deg", q.min_angle_deg);
         meshd_stats_set_num(stats, "triangles_below_30_share", q.tris_below_30);
         meshd_stats_set_num(stats, "degenerate_faces", (double)q.degenerate);

@@ -182,6 +182,53 @@ static void test_max_error_and_unreachable_targets(void **state)
     meshd_mesh_free(in);
 }
 
+/* A part must not vanish through a vertex or a non-manifold edge: three triangles on one
+ * edge (a fin) and two sharing only a vertex (a bowtie) keep every face even at target 0
+ * (a collapse there would drop the triangles hanging on it). */
+static void test_hanging_triangles_do_not_vanish(void **state)
+{
+    (void)state;
+    double bow_pos[15] = {0, 0, 0, 1, 0, 0, 1, 1, 0, -1, 0, 0, -1, -1, 0};
+    int32_t bow_faces[6] = {0, 1, 2, 0, 3, 4};
+    meshd_mesh *meshes[2] = {mesh_three_on_edge(), mesh_of(5, bow_pos, 2, bow_faces)};
+    for (int i = 0; i < 2; i++) {
+        meshd_simplify_params p = ratio(0);
+        meshd_stats *s;
+        meshd_mesh *out = simplify(meshes[i], &p, &s);
+        assert_int_equal(out->face_count, meshes[i]->face_count);
+        assert_int_equal(stat_number(s, "target_reached"), 0);
+        meshd_stats_free(s);
+        meshd_mesh_free(out);
+        meshd_mesh_free(meshes[i]);
+    }
+}
+
+/* Colours are measurements, not ids, even when integers (PLY uchar): they are interpolated
+ * (or weighed), and stay within the input's range. */
+static void test_integer_colours_are_interpolated(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_sphere(1, 4, NULL);
+    double *red = meshd_mesh_add_field(in, false, "red", 1, NULL);
+    for (size_t v = 0; v < in->vertex_count; v++) red[v] = round(127.5 * (in->positions[3 * v] + 1));
+    meshd_simplify_params p = ratio(0.05);
+    meshd_mesh *out = simplify(in, &p, NULL);
+    const meshd_field *r = meshd_mesh_field(out, false, "red");
+    size_t fractional = 0;
+    double worst = 0;
+    for (size_t v = 0; v < out->vertex_count; v++) {
+        assert_true(r->data[v] >= 0 && r->data[v] <= 255);
+        fractional += r->data[v] != floor(r->data[v]);
+        worst = fmax(worst, fabs(r->data[v] - 127.5 * (out->positions[3 * v] + 1)));
+    }
+    print_message("integer colour: %zu of %zu values interpolated, worst %.1f of 255\n", fractional,
+                  out->vertex_count, worst);
+    assert_true(fractional > 0);
+    assert_true(worst < 10);
+    meshd_mesh_free(out);
+    meshd_mesh_free(in);
+}
+
 /* Several parts and a fin: each part simplified, the fin's edge kept, nothing lost. */
 static void test_parts_and_non_manifold_edges(void **state)
 {
@@ -233,6 +280,8 @@ int main(void)
         cmocka_unit_test(test_closed_surfaces_keep_topology_and_orientation),
         cmocka_unit_test(test_fields_are_carried),
         cmocka_unit_test(test_max_error_and_unreachable_targets),
+        cmocka_unit_test(test_hanging_triangles_do_not_vanish),
+        cmocka_unit_test(test_integer_colours_are_interpolated),
         cmocka_unit_test(test_parts_and_non_manifold_edges),
         cmocka_unit_test(test_allocation_failures),
     };
