@@ -2237,6 +2237,12 @@ x-meshd-operations:
         type: boolean
         default: true
         description: "split a chart whose map folds or overlaps itself into smaller charts until each is one-to-one (false: one chart per component, folds and overlaps counted)"
+      - name: max_area_shrink
+        type: number
+        default: 0
+        minimum: 0
+        maximum: 1000000000000000
+        description: "with split_charts: also split a chart where a triangle gets less than 1/max_area_shrink of its share of the surface in the chart's uv area (a conformal map shrinks protrusions exponentially; 1000 keeps the texel density within that factor); 0 = no limit"
       - name: padding
         type: number
         default: 0.005

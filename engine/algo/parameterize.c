@@ -54,6 +54,12 @@ static const meshd_param_decl param_params[] = {
      1, 0, 0, NULL,
      "split a chart whose map folds or overlaps itself into smaller charts until each is "
      "one-to-one (false: one chart per component, folds and overlaps counted)"},
+    {MESHD_PARAM_FIELD(meshd_param_params, max_area_shrink), MESHD_PARAM_NUMBER,
+     0, 0, 1e15, NULL,
+     "with split_charts: also split a chart where a triangle gets less than 1/max_area_shrink "
+     "of its share of the surface in the chart's uv area (a conformal map shrinks "
+     "protrusions exponentially; 1000 keeps the texel density within that factor); 0 = no "
+     "limit"},
     {MESHD_PARAM_FIELD(meshd_param_params, padding), MESHD_PARAM_NUMBER,
      0.005, 0, 0.2, NULL,
      "gap between packed charts, as a share of the atlas side (0.005: 5 texels at 1024)"},
@@ -383,6 +389,18 @@ static void local_pins(const atlas *A, const int32_t *source, size_t nv, long *p
 static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsigned depth,
                                 meshd_run *run);
 
+/* The most any triangle of chart c shrinks: its share of the surface's area over its share
+ * of the chart's uv area (triangles of no 3D area left out). */
+static double area_shrink(const meshd_mesh *m, const chart *c)
+{
+    double worst = 0;
+    for (size_t f = 0; f < m->face_count; f++) {
+        double a3 = area3(m, f) / c->area3d, au = 0.5 * fabs(uv_area2(m, c->uv, f)) / c->area_uv;
+        if (a3 > 1e-12) worst = fmax(worst, au > 0 ? a3 / au : INFINITY);
+    }
+    return worst;
+}
+
 /* Splits in a row, at most: far more than any mesh needs (each halves a chart, about), and
  * a bound on the recursion's stack. */
 #define MAX_SPLIT_DEPTH 64
@@ -537,9 +555,11 @@ static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsign
     if ((st = meshd_uv_boundary_overlaps(c.uv, c.loop, c.nb, &c.overlaps, run))) goto fail;
     meshd_topology_free(topo);
     topo = NULL;
-    /* a chart that folds or overlaps itself is split, down to single triangles at worst
-     * (each half is smaller, so this ends) */
-    if ((flips || c.overlaps) && p->split_charts && nf > 1 && depth < MAX_SPLIT_DEPTH) {
+    /* a chart that folds or overlaps itself, or shrinks a triangle's share of the texture
+     * more than max_area_shrink, is split, down to single triangles at worst (each half is
+     * smaller, so this ends) */
+    if ((flips || c.overlaps || (p->max_area_shrink > 0 && area_shrink(m, &c) > p->max_area_shrink)) &&
+        p->split_charts && nf > 1 && depth < MAX_SPLIT_DEPTH) {
         meshd_free(c.uv);
         meshd_free(c.loop);
         return split_chart(A, m, source, depth, run);

@@ -25,6 +25,7 @@ typedef struct meshd_param_params {
     long pin_a, pin_b;              /* lscm: input vertex indices, -1 = from pinning */
     bool repair_flips;              /* lscm */
     bool split_charts;              /* split a chart whose map folds or overlaps itself */
+    double max_area_shrink;         /* split a chart shrinking a triangle more; 0 = no limit */
     double padding;                 /* between packed charts, a share of the atlas side */
 } meshd_param_params;
 

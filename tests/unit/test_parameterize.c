@@ -505,6 +505,31 @@ static void assert_packed(const meshd_mesh *out, size_t charts, double padding)
     }
 }
 
+/* max_area_shrink: a conformal map of the bunny shrinks its ears' triangles by e^19 as one
+ * chart; asked to keep every triangle within a factor 1000 of its share, the atlas splits
+ * until it does, still one-to-one, and the stretch falls. */
+static void test_max_area_shrink_splits_charts(void **state)
+{
+    (void)state;
+    meshd_mesh *in = read_shared_mesh("stanford-bunny.obj");
+    if (!in) return;
+    meshd_param_params p = params(MESHD_PARAM_LSCM);
+    meshd_stats *s1, *s2;
+    meshd_mesh *one = flatten(in, &p, &s1);
+    p.max_area_shrink = 1000;
+    meshd_mesh *atlas = flatten(in, &p, &s2);
+    print_message("bunny: %.0f chart, stretch %.3g; max_area_shrink 1000: %.0f charts, stretch %.3g\n",
+                  stat_number(s1, "charts"), stat_number(s1, "stretch_l2"), stat_number(s2, "charts"),
+                  stat_number(s2, "stretch_l2"));
+    assert_true(stat_number(s2, "charts") > 1);
+    assert_true(stat_number(s2, "stretch_l2") < stat_number(s1, "stretch_l2") / 10);
+    assert_int_equal(stat_number(s2, "flipped_triangles"), 0);
+    assert_int_equal(stat_number(s2, "boundary_overlaps"), 0);
+    assert_packed(atlas, (size_t)stat_number(s2, "charts"), p.padding);
+    meshd_stats_free(s1), meshd_stats_free(s2);
+    meshd_mesh_free(one), meshd_mesh_free(atlas), meshd_mesh_free(in);
+}
+
 /* Several components: one chart each, packed into [0,1]^2 without overlap. */
 static void test_components_packed(void **state)
 {
@@ -685,6 +710,7 @@ int main(void)
         cmocka_unit_test(test_free_pinning),
         cmocka_unit_test(test_refusals),
         cmocka_unit_test(test_components_packed),
+        cmocka_unit_test(test_max_area_shrink_splits_charts),
         cmocka_unit_test(test_nonmanifold_split),
         cmocka_unit_test(test_cut_auto),
         cmocka_unit_test(test_allocation_failures),
