@@ -29,6 +29,30 @@ static inline double meshd_dist3(const double *a, const double *b)
     return sqrt(meshd_dot3(d, d));
 }
 
+/* Area of the triangle a, b, c. */
+static inline double meshd_triangle_area(const double *a, const double *b, const double *c)
+{
+    double u[3], v[3], w[3];
+    meshd_sub3(u, b, a);
+    meshd_sub3(v, c, a);
+    meshd_cross3(w, u, v);
+    return 0.5 * sqrt(meshd_dot3(w, w));
+}
+
+/* sin of the triangle's smallest angle (it is at most 60 degrees, so this orders triangles
+ * as the smallest angle does): |cross| over the product of the two longest sides; 0 for a
+ * degenerate one. */
+static inline double meshd_sin_min_angle(const double *a, const double *b, const double *c)
+{
+    double u[3], v[3], w[3], x[3];
+    meshd_sub3(u, b, a), meshd_sub3(v, c, a), meshd_sub3(w, c, b);
+    double l0 = meshd_dot3(u, u), l1 = meshd_dot3(v, v), l2 = meshd_dot3(w, w);
+    double lo = fmin(l0, fmin(l1, l2));
+    double prod = lo == l0 ? l1 * l2 : lo == l1 ? l0 * l2 : l0 * l1;
+    meshd_cross3(x, u, v);
+    return prod > 0 ? sqrt(meshd_dot3(x, x)) / sqrt(prod) : 0;
+}
+
 /* Scale a to unit length; -1 (a unchanged) when its length is 0 or not finite. */
 static inline int meshd_normalize3(double *a)
 {

@@ -614,18 +614,10 @@ done:
     return st;
 }
 
-/* Twice the signed uv area of face f. */
-static double uv_area2(const meshd_mesh *m, const double *uv, size_t f)
-{
-    const int32_t *t = m->faces + 3 * f;
-    const double *a = uv + 2 * t[0], *b = uv + 2 * t[1], *c = uv + 2 * t[2];
-    return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-}
-
 static size_t count_folds(const meshd_mesh *m, const double *uv)
 {
     size_t n = 0;
-    for (size_t f = 0; f < m->face_count; f++) n += uv_area2(m, uv, f) < 0;
+    for (size_t f = 0; f < m->face_count; f++) n += meshd_uv_area2(m, uv, f) < 0;
     return n;
 }
 
@@ -713,7 +705,7 @@ static meshd_status repair_flips(disk *d, meshd_run *run)
     for (int pass = 0; pass < 10; pass++) {
         bool moved = false;
         for (size_t f = 0; f < nf; f++)
-            for (int c = 0; c < 3 && uv_area2(m, d->uv, f) < 0; c++) {
+            for (int c = 0; c < 3 && meshd_uv_area2(m, d->uv, f) < 0; c++) {
                 int r = move_into_kernel(m, d->uv, m->faces[3 * f + c], d->cstart, d->corner, &kb);
                 if (r < 0) {
                     meshd_free(kb.data);

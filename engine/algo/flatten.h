@@ -40,4 +40,11 @@ static inline double meshd_uv_side(const double *a, const double *b, const doubl
     return (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
 }
 
+/* Twice the signed uv area of face f of m (uv: 2 per vertex): > 0 counter-clockwise. */
+static inline double meshd_uv_area2(const meshd_mesh *m, const double *uv, size_t f)
+{
+    const int32_t *t = m->faces + 3 * f;
+    return meshd_uv_side(uv + 2 * t[0], uv + 2 * t[1], uv + 2 * t[2]);
+}
+
 #endif

@@ -17,6 +17,13 @@ static const double *pos(const meshd_mesh *m, int32_t v)
     return m->positions + 3 * (size_t)v;
 }
 
+/* 3D area of face f. */
+static double area3(const meshd_mesh *m, size_t f)
+{
+    const int32_t *t = m->faces + 3 * f;
+    return meshd_triangle_area(pos(m, t[0]), pos(m, t[1]), pos(m, t[2]));
+}
+
 static const char *const method_names[] = {"tutte", "shape_preserving", "mean_value", "harmonic",
                                            "lscm", NULL};
 static const char *const boundary_names[] = {"circle", "square", NULL};
@@ -125,11 +132,7 @@ meshd_status meshd_uv_measure(const meshd_mesh *m, const double *uv, meshd_uv_qu
     double total3 = 0, total_uv = 0;
     for (size_t f = 0; f < nf; f++) {
         const int32_t *t = m->faces + 3 * f;
-        double e1[3], e2[3], c[3];
-        meshd_sub3(e1, pos(m, t[1]), pos(m, t[0]));
-        meshd_sub3(e2, pos(m, t[2]), pos(m, t[0]));
-        meshd_cross3(c, e1, e2);
-        total3 += 0.5 * sqrt(meshd_dot3(c, c));
+        total3 += area3(m, f);
         const double *u0 = uv + 2 * t[0], *u1 = uv + 2 * t[1], *u2 = uv + 2 * t[2];
         double a = 0.5 * ((u1[0] - u0[0]) * (u2[1] - u0[1]) - (u1[1] - u0[1]) * (u2[0] - u0[0]));
         q->signed_area += a;
@@ -331,22 +334,6 @@ static void describe(const meshd_topology *t, char *buf, size_t len)
     }
 }
 
-static double uv_area2(const meshd_mesh *m, const double *uv, size_t f)
-{
-    const int32_t *t = m->faces + 3 * f;
-    return meshd_uv_side(uv + 2 * t[0], uv + 2 * t[1], uv + 2 * t[2]);
-}
-
-static double area3(const meshd_mesh *m, size_t f)
-{
-    const int32_t *t = m->faces + 3 * f;
-    double e1[3], e2[3], n[3];
-    meshd_sub3(e1, pos(m, t[1]), pos(m, t[0]));
-    meshd_sub3(e2, pos(m, t[2]), pos(m, t[0]));
-    meshd_cross3(n, e1, e2);
-    return 0.5 * sqrt(meshd_dot3(n, n));
-}
-
 /* Mirror a clockwise layout, then fit it into [0,1]^2 keeping the aspect ratio. */
 static void normalize_uv(double *uv, size_t nv, bool mirror)
 {
@@ -395,7 +382,7 @@ static double area_shrink(const meshd_mesh *m, const chart *c)
 {
     double worst = 0;
     for (size_t f = 0; f < m->face_count; f++) {
-        double a3 = area3(m, f) / c->area3d, au = 0.5 * fabs(uv_area2(m, c->uv, f)) / c->area_uv;
+        double a3 = area3(m, f) / c->area3d, au = 0.5 * fabs(meshd_uv_area2(m, c->uv, f)) / c->area_uv;
         if (a3 > 1e-12) worst = fmax(worst, au > 0 ? a3 / au : INFINITY);
     }
     return worst;
@@ -543,11 +530,11 @@ static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsign
             for (int k = 0; k < 2; k++) pins[k] = A->rep.pins[k] >= 0 ? source[A->rep.pins[k]] : -1;
     }
     double signed_area = 0;
-    for (size_t f = 0; f < nf; f++) signed_area += uv_area2(m, c.uv, f);
+    for (size_t f = 0; f < nf; f++) signed_area += meshd_uv_area2(m, c.uv, f);
     normalize_uv(c.uv, nv, signed_area < 0);
     size_t flips = 0;
     for (size_t f = 0; f < nf; f++) {
-        double a = uv_area2(m, c.uv, f);
+        double a = meshd_uv_area2(m, c.uv, f);
         flips += a < 0;
         c.area_uv += 0.5 * fabs(a);
         c.area3d += area3(m, f);

@@ -263,14 +263,9 @@ static meshd_status build(split *s, meshd_pieces *ps, const size_t *nverts, cons
             pc->mesh->faces[3 * g + k] = s->local[find(s->corner_parent, (int32_t)(3 * f + (size_t)kk))];
         }
         pc->source_face[g] = (int32_t)f;
-        const double *a = m->positions + 3 * (size_t)m->faces[3 * f];
-        const double *b = m->positions + 3 * (size_t)m->faces[3 * f + 1];
-        const double *c = m->positions + 3 * (size_t)m->faces[3 * f + 2];
-        double e1[3], e2[3], n[3];
-        meshd_sub3(e1, b, a);
-        meshd_sub3(e2, c, a);
-        meshd_cross3(n, e1, e2);
-        pc->area += 0.5 * sqrt(meshd_dot3(n, n));
+        pc->area += meshd_triangle_area(m->positions + 3 * (size_t)m->faces[3 * f],
+                                        m->positions + 3 * (size_t)m->faces[3 * f + 1],
+                                        m->positions + 3 * (size_t)m->faces[3 * f + 2]);
     }
     meshd_status st;
     for (size_t p = 0; p < ps->count; p++)

@@ -7,15 +7,6 @@
 #include "alloc.h"
 #include "vec3.h"
 
-static double tri_area3(const double *a, const double *b, const double *c)
-{
-    double u[3], v[3], w[3];
-    meshd_sub3(u, b, a);
-    meshd_sub3(v, c, a);
-    meshd_cross3(w, u, v);
-    return 0.5 * sqrt(meshd_dot3(w, w));
-}
-
 
 static void tri_angles(const double *a, const double *b, const double *c, double *ang, double *area)
 {
@@ -33,7 +24,7 @@ static void tri_angles(const double *a, const double *b, const double *c, double
         meshd_cross3(w, u, v);
         ang[k] = atan2(sqrt(meshd_dot3(w, w)), meshd_dot3(u, v)) * (180 / M_PI);
     }
-    *area = tri_area3(a, b, c);
+    *area = meshd_triangle_area(a, b, c);
     (void)l2;
 }
 

@@ -116,15 +116,6 @@ static double rng_unit(uint64_t *s)
     return (double)(rng_next(s) >> 11) * (1.0 / 9007199254740992.0);
 }
 
-static double tri_area3(const double *a, const double *b, const double *c)
-{
-    double u[3], v[3], w[3];
-    meshd_sub3(u, b, a);
-    meshd_sub3(v, c, a);
-    meshd_cross3(w, u, v);
-    return 0.5 * sqrt(meshd_dot3(w, w));
-}
-
 static double tri_area2(const double *a, const double *b, const double *c)
 {
     return 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
@@ -385,7 +376,7 @@ static meshd_status stretch_field(rm *r, meshd_run *run)
     double total3 = 0, totaluv = 0;
     for (size_t f = 0; f < nf; f++) {
         const int32_t *t = m->faces + 3 * f;
-        r->a3[f] = tri_area3(m->positions + 3 * t[0], m->positions + 3 * t[1], m->positions + 3 * t[2]);
+        r->a3[f] = meshd_triangle_area(m->positions + 3 * t[0], m->positions + 3 * t[1], m->positions + 3 * t[2]);
         total3 += r->a3[f];
         totaluv += fabs(tri_area2(r->uv + 2 * t[0], r->uv + 2 * t[1], r->uv + 2 * t[2]));
     }
@@ -1333,20 +1324,6 @@ static meshd_status lloyd_step(rm *r, const int32_t *tris, size_t nt, meshd_run 
 
 /* ---- the final 3D pass: edge flips ---- */
 
-/* sin of the smallest angle (it is at most 60 degrees, so this orders triangles as the
- * smallest angle does): |cross| over the product of the two longest sides */
-static double min_angle3(const double *a, const double *b, const double *c)
-{
-    double u[3], v[3], w[3], x[3];
-    meshd_sub3(u, b, a), meshd_sub3(v, c, a), meshd_sub3(w, c, b);
-    double l0 = meshd_dot3(u, u), l1 = meshd_dot3(v, v), l2 = meshd_dot3(w, w);
-    double lo = fmin(l0, fmin(l1, l2));
-    double prod = lo == l0 ? l1 * l2 : lo == l1 ? l0 * l2 : l0 * l1;
-    meshd_cross3(x, u, v);
-    double cr = sqrt(meshd_dot3(x, x));
-    return prod > 0 ? cr / sqrt(prod) : 0;
-}
-
 static void face_normal(const double *a, const double *b, const double *c, double *n)
 {
     double u[3], v[3];
@@ -1401,8 +1378,8 @@ static meshd_status flip_pass(meshd_mesh *m, size_t *flips, meshd_run *run)
             if (m->faces[3 * g + j] != b || m->faces[3 * g + (j + 1) % 3] != a || c == d) continue;
             const double *A = m->positions + 3 * a, *B = m->positions + 3 * b, *C = m->positions + 3 * c,
                          *D = m->positions + 3 * d;
-            double before = fmin(min_angle3(A, B, C), min_angle3(B, A, D));
-            double after = fmin(min_angle3(C, D, B), min_angle3(D, C, A));
+            double before = fmin(meshd_sin_min_angle(A, B, C), meshd_sin_min_angle(B, A, D));
+            double after = fmin(meshd_sin_min_angle(C, D, B), meshd_sin_min_angle(D, C, A));
             if (!(after > before + 1e-9)) continue;
             double n1[3], n2[3], n3[3], n4[3];
             face_normal(A, B, C, n1), face_normal(B, A, D, n2);
@@ -1531,7 +1508,7 @@ static meshd_status collapse_needles(meshd_mesh *m, int32_t *vtri, size_t *colla
             const int32_t *t = m->faces + 3 * f;
             const double *P[3] = {m->positions + 3 * t[0], m->positions + 3 * t[1], m->positions + 3 * t[2]};
             if (dead[f] || locked[t[0]] || locked[t[1]] || locked[t[2]] ||
-                min_angle3(P[0], P[1], P[2]) >= sin_limit)
+                meshd_sin_min_angle(P[0], P[1], P[2]) >= sin_limit)
                 continue;
             /* the shortest edge, corner k -> k+1 */
             int k = 0;
@@ -1579,7 +1556,7 @@ static meshd_status collapse_needles(meshd_mesh *m, int32_t *vtri, size_t *colla
                     uint32_t c = ring[q], g = c / 3;
                     const int32_t *u = m->faces + 3 * g;
                     const double *Q[3] = {m->positions + 3 * u[0], m->positions + 3 * u[1], m->positions + 3 * u[2]};
-                    before = fmin(before, min_angle3(Q[0], Q[1], Q[2]));
+                    before = fmin(before, meshd_sin_min_angle(Q[0], Q[1], Q[2]));
                     if (u[0] == b || u[1] == b || u[2] == b) continue; /* goes away */
                     const double *R[3] = {Q[0], Q[1], Q[2]};
                     R[c % 3] = m->positions + 3 * b;
@@ -1587,7 +1564,7 @@ static meshd_status collapse_needles(meshd_mesh *m, int32_t *vtri, size_t *colla
                     face_normal(Q[0], Q[1], Q[2], n0);
                     face_normal(R[0], R[1], R[2], n1);
                     turned = meshd_dot3(n0, n1) < cos_turn;
-                    after = fmin(after, min_angle3(R[0], R[1], R[2]));
+                    after = fmin(after, meshd_sin_min_angle(R[0], R[1], R[2]));
                 }
                 if (turned || !(after > before)) continue;
                 for (uint32_t q = start[a]; q < start[a + 1]; q++) {
@@ -1653,7 +1630,7 @@ static meshd_status relax_pass(meshd_mesh *m, const rm *r, int32_t *vtri, unsign
                 double wt = area * imp * imp;
                 for (int k = 0; k < 3; k++) acc[k] += wt * (A[k] + B[k] + C[k]) / 3, n[k] += c[k];
                 W += wt;
-                before = fmin(before, min_angle3(A, B, C));
+                before = fmin(before, meshd_sin_min_angle(A, B, C));
             }
             if (!(W > 0) || meshd_normalize3(n)) continue;
             double d[3];
@@ -1702,7 +1679,7 @@ static meshd_status relax_pass(meshd_mesh *m, const rm *r, int32_t *vtri, unsign
                 double nn[3];
                 face_normal(A, B, C, nn);
                 if (meshd_dot3(nn, nold[q - start[v]]) < 0.5) ok = false;
-                after = fmin(after, min_angle3(A, B, C));
+                after = fmin(after, meshd_sin_min_angle(A, B, C));
             }
             if (!ok || after < before) {
                 memcpy(x, old, sizeof old);

@@ -320,17 +320,6 @@ static bool push_edge(simp *s, int32_t a, int32_t b)
     return heap_push(s, (candidate){cost, keep, other, s->version[keep], s->version[other]});
 }
 
-static double sin_min_angle(const double *A, const double *B, const double *C)
-{
-    double u[3], v[3], w[3], x[3];
-    meshd_sub3(u, B, A), meshd_sub3(v, C, A), meshd_sub3(w, C, B);
-    double l0 = meshd_dot3(u, u), l1 = meshd_dot3(v, v), l2 = meshd_dot3(w, w);
-    double lo = fmin(l0, fmin(l1, l2));
-    double prod = lo == l0 ? l1 * l2 : lo == l1 ? l0 * l2 : l0 * l1;
-    meshd_cross3(x, u, v);
-    return prod > 0 ? sqrt(meshd_dot3(x, x)) / sqrt(prod) : 0;
-}
-
 /* May b go into a at pos? The link condition, no doubled face, no fold, no new sliver. */
 static bool collapse_ok(simp *s, int32_t a, int32_t b, const double pos[3])
 {
@@ -427,7 +416,7 @@ static bool collapse_ok(simp *s, int32_t a, int32_t b, const double pos[3])
                 s->refused_fold++;
                 return false;
             }
-            if (sin_min_angle(Q[0], Q[1], Q[2]) < sin_sliver && sin_min_angle(P[0], P[1], P[2]) >= sin_sliver) {
+            if (meshd_sin_min_angle(Q[0], Q[1], Q[2]) < sin_sliver && meshd_sin_min_angle(P[0], P[1], P[2]) >= sin_sliver) {
                 s->refused_fold++;
                 return false;
             }
@@ -562,11 +551,9 @@ static meshd_status attribute_quadrics(simp *s, const meshd_mesh *in, meshd_run 
     for (size_t f = 0; f < s->nf; f++) {
         const int32_t *t = in->faces + 3 * f;
         const double *P[3] = {s->x + 3 * (size_t)t[0], s->x + 3 * (size_t)t[1], s->x + 3 * (size_t)t[2]};
-        double u[3], w[3], nrm[3];
-        meshd_sub3(u, P[1], P[0]), meshd_sub3(w, P[2], P[0]), meshd_cross3(nrm, u, w);
-        double len = sqrt(meshd_dot3(nrm, nrm)), weight = 0.5 * len;
-        if (!(len > 0)) continue;
-        for (int k = 0; k < 3; k++) nrm[k] /= len;
+        const double *nrm = s->normal0 + 3 * f; /* the plane's normal, from setup */
+        double weight = meshd_triangle_area(P[0], P[1], P[2]);
+        if (!(weight > 0)) continue;
         for (int c = 0; c < 3; c++) s->qa[(size_t)t[c] * n] += weight;
         for (size_t k = 0; k < m; k++) {
             if (!(s->attr_scale[k] > 0)) continue;
