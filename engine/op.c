@@ -47,6 +47,26 @@ static meshd_status bad_choice(const meshd_param_decl *d, const char *s, meshd_r
                             "parameter %s: '%.64s' is not one of %s", d->name, s, list);
 }
 
+static meshd_status list_too_long(const meshd_param_decl *d, meshd_run *run)
+{
+    return meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                            "parameter %s: more than %d numbers (the limit of all lists of one call)",
+                            d->name, MESHD_MAX_LIST_VALUES);
+}
+
+/* A list's number k: finite and in range. */
+static meshd_status check_list_number(const meshd_param_decl *d, size_t k, double x, meshd_run *run)
+{
+    if (!isfinite(x))
+        return meshd_fail_param(run, MESHD_E_PARAM, d->name, "parameter %s: number %zu is not finite",
+                                d->name, k + 1);
+    if (x < d->min || x > d->max)
+        return meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                                "parameter %s: number %zu = %g is out of range [%g, %g]", d->name,
+                                k + 1, x, d->min, d->max);
+    return MESHD_OK;
+}
+
 /* Check range and integrality, then store. */
 static meshd_status store_number(meshd_params *p, int i, double x, meshd_run *run)
 {
@@ -73,6 +93,7 @@ const char *meshd_param_type_name(meshd_param_type t)
     case MESHD_PARAM_NUMBER: return "number";
     case MESHD_PARAM_BOOL: return "boolean";
     case MESHD_PARAM_ENUM: return "string";
+    case MESHD_PARAM_LIST: return "array";
     }
     return "?";
 }
@@ -109,6 +130,33 @@ meshd_status meshd_params_set_text(meshd_params *p, const char *name, const char
     }
     case MESHD_PARAM_ENUM:
         return meshd_params_set_string(p, name, text, run);
+    case MESHD_PARAM_LIST: {
+        /* numbers separated by commas (and spaces): "12,40, 7" */
+        double v[MESHD_MAX_LIST_VALUES];
+        size_t n = 0;
+        for (const char *at = text;;) {
+            while (*at == ' ') at++;
+            if (!*at && n == 0) break; /* "" is the empty list */
+            char *end;
+            errno = 0;
+            double x = strtod(at, &end);
+            if (end == at || errno == ERANGE)
+                return meshd_fail_param(run, MESHD_E_PARAM, name,
+                                        "parameter %s: '%.64s' is not a list of numbers (number %zu "
+                                        "is not a number; separate them by commas)",
+                                        name, text, n + 1);
+            if (n == MESHD_MAX_LIST_VALUES) return list_too_long(d, run);
+            v[n++] = x;
+            for (at = end; *at == ' '; at++) {}
+            if (!*at) break;
+            if (*at++ != ',')
+                return meshd_fail_param(run, MESHD_E_PARAM, name,
+                                        "parameter %s: '%.64s' is not a list of numbers (separate "
+                                        "them by commas)",
+                                        name, text);
+        }
+        return meshd_params_set_list(p, name, v, n, run);
+    }
     }
     return meshd_fail(run, MESHD_E_INTERNAL, "parameter %s has no type", name);
 }
@@ -117,8 +165,8 @@ static meshd_status wrong_type(const meshd_param_decl *d, const char *got, meshd
 {
     const char *want = meshd_param_type_name(d->type);
     return meshd_fail_param(run, MESHD_E_PARAM, d->name, "parameter %s must be %s %s, got %s %s",
-                            d->name, want[0] == 'i' ? "an" : "a", want, got[0] == 'i' ? "an" : "a",
-                            got);
+                            d->name, strchr("aeiou", want[0]) ? "an" : "a", want,
+                            strchr("aeiou", got[0]) ? "an" : "a", got);
 }
 
 meshd_status meshd_params_set_number(meshd_params *p, const char *name, double x, meshd_run *run)
@@ -158,6 +206,35 @@ meshd_status meshd_params_set_string(meshd_params *p, const char *name, const ch
     return bad_choice(d, s, run);
 }
 
+meshd_status meshd_params_set_list(meshd_params *p, const char *name, const double *v, size_t n,
+                                   meshd_run *run)
+{
+    int i = find_param(p->op, name);
+    if (i < 0) return unknown_param(p, name, run);
+    const meshd_param_decl *d = &p->op->params[i];
+    if (d->type != MESHD_PARAM_LIST) return wrong_type(d, "array", run);
+    for (size_t k = 0; k < n; k++) {
+        meshd_status st = check_list_number(d, k, v[k], run);
+        if (st) return st;
+    }
+    /* drop the list given before, then append: the lists stay packed */
+    size_t old = p->list_count[i], at = p->list_start[i];
+    if (old) {
+        memmove(p->list + at, p->list + at + old, (p->list_used - at - old) * sizeof *p->list);
+        for (size_t k = 0; k < p->op->param_count; k++)
+            if (p->list_start[k] > at) p->list_start[k] -= old;
+        p->list_used -= old;
+    }
+    p->list_count[i] = 0;
+    if (n > MESHD_MAX_LIST_VALUES - p->list_used) return list_too_long(d, run);
+    memcpy(p->list + p->list_used, v, n * sizeof *v);
+    p->list_start[i] = p->list_used;
+    p->list_count[i] = n;
+    p->list_used += n;
+    p->given[i] = true;
+    return MESHD_OK;
+}
+
 double meshd_params_get(const meshd_params *p, const char *name)
 {
     int i = find_param(p->op, name);
@@ -183,6 +260,7 @@ static void store_field(const meshd_param_decl *d, void *dst, double v)
     case MESHD_CTYPE_UINT: *(unsigned *)at = (unsigned)v; break;
     case MESHD_CTYPE_LONG: *(long *)at = (long)v; break;
     case MESHD_CTYPE_SIZE: *(size_t *)at = (size_t)v; break;
+    case MESHD_CTYPE_LIST: break; /* by meshd_params_fill */
     }
 }
 
@@ -196,6 +274,7 @@ static double load_field(const meshd_param_decl *d, const void *src)
     case MESHD_CTYPE_UINT: return *(const unsigned *)at;
     case MESHD_CTYPE_LONG: return (double)*(const long *)at;
     case MESHD_CTYPE_SIZE: return (double)*(const size_t *)at;
+    case MESHD_CTYPE_LIST: return 0;
     }
     return NAN;
 }
@@ -203,7 +282,14 @@ static double load_field(const meshd_param_decl *d, const void *src)
 void meshd_params_fill(const meshd_params *p, void *dst)
 {
     memset(dst, 0, p->op->params_size);
-    for (size_t i = 0; i < p->op->param_count; i++) store_field(&p->op->params[i], dst, p->value[i]);
+    for (size_t i = 0; i < p->op->param_count; i++) {
+        const meshd_param_decl *d = &p->op->params[i];
+        if (d->ctype == MESHD_CTYPE_LIST)
+            *(meshd_list *)((char *)dst + d->offset) =
+                (meshd_list){p->list_count[i] ? p->list + p->list_start[i] : NULL, p->list_count[i]};
+        else
+            store_field(d, dst, p->value[i]);
+    }
 }
 
 void meshd_op_defaults(const meshd_op *op, void *dst)
@@ -227,6 +313,12 @@ meshd_status meshd_op_validate(const meshd_op *op, const void *params, meshd_run
             if (!(v >= 0 && v < n))
                 st = meshd_fail_param(run, MESHD_E_PARAM, d->name,
                                       "parameter %s: %g is not a choice (0..%d)", d->name, v, n - 1);
+        } else if (d->type == MESHD_PARAM_LIST) {
+            const meshd_list *l = (const meshd_list *)((const char *)params + d->offset);
+            if (l->count && !l->values)
+                st = meshd_fail_param(run, MESHD_E_PARAM, d->name,
+                                      "parameter %s: %zu numbers and no array", d->name, l->count);
+            for (size_t k = 0; !st && k < l->count; k++) st = check_list_number(d, k, l->values[k], run);
         } else if (d->type != MESHD_PARAM_BOOL) {
             st = store_number(&p, (int)i, v, run);
         }
@@ -303,6 +395,8 @@ void meshd_param_write_value(FILE *f, const meshd_param_decl *d, double v)
 {
     if (d->type == MESHD_PARAM_BOOL)
         fputs(v != 0 ? "true" : "false", f);
+    else if (d->type == MESHD_PARAM_LIST)
+        fputs("[]", f);
     else if (d->type == MESHD_PARAM_ENUM)
         meshd_json_write_string(f, d->choices[(int)v]);
     else
@@ -316,7 +410,16 @@ meshd_status meshd_params_write_json(FILE *f, const meshd_params *p, meshd_run *
         if (i) fputs(", ", f);
         meshd_json_write_string(f, p->op->params[i].name);
         fputs(": ", f);
-        meshd_param_write_value(f, &p->op->params[i], p->value[i]);
+        if (p->op->params[i].type == MESHD_PARAM_LIST) {
+            fputs("[", f);
+            for (size_t k = 0; k < p->list_count[i]; k++) {
+                if (k) fputs(", ", f);
+                meshd_json_write_number(f, p->list[p->list_start[i] + k]);
+            }
+            fputs("]", f);
+        } else {
+            meshd_param_write_value(f, &p->op->params[i], p->value[i]);
+        }
     }
     fputs("}", f);
     if (ferror(f)) return meshd_fail(run, MESHD_E_IO, "writing parameters failed");

@@ -19,8 +19,21 @@ typedef enum meshd_param_type {
     MESHD_PARAM_INT,      /* integer in [min, max] */
     MESHD_PARAM_NUMBER,   /* finite double in [min, max] */
     MESHD_PARAM_BOOL,     /* true/false (CLI also 1/0, yes/no, on/off) */
-    MESHD_PARAM_ENUM      /* one of choices */
+    MESHD_PARAM_ENUM,     /* one of choices */
+    MESHD_PARAM_LIST      /* a list of finite numbers, each in [min, max] (CLI "1,2,3",
+                           * JSON an array, nested arrays such as points flattened) */
 } meshd_param_type;
+
+/* A LIST parameter's value in an operation's params struct: count numbers. Filled from a
+ * meshd_params, values points into it (valid while it lives); a library caller points it
+ * at its own array. */
+typedef struct meshd_list {
+    const double *values;
+    size_t count;
+} meshd_list;
+
+/* Room for the numbers of all LIST parameters of one call together. */
+#define MESHD_MAX_LIST_VALUES 3072
 
 /* How a parameter is stored in its operation's params struct (from the field's C type). */
 typedef enum meshd_param_ctype {
@@ -30,7 +43,8 @@ typedef enum meshd_param_ctype {
     MESHD_CTYPE_UINT,       /* unsigned, and enums (gcc gives an enum without negative
                              * constants the type unsigned int) */
     MESHD_CTYPE_LONG,
-    MESHD_CTYPE_SIZE
+    MESHD_CTYPE_SIZE,
+    MESHD_CTYPE_LIST        /* meshd_list */
 } meshd_param_ctype;
 
 /* The name, offset and storage of field F of struct S, which a declaration starts with:
@@ -41,7 +55,7 @@ typedef enum meshd_param_ctype {
     #F, offsetof(S, F),                                                                    \
         _Generic(((S *)0)->F, double: MESHD_CTYPE_DOUBLE, bool: MESHD_CTYPE_BOOL,          \
                  int: MESHD_CTYPE_INT, unsigned: MESHD_CTYPE_UINT, long: MESHD_CTYPE_LONG, \
-                 size_t: MESHD_CTYPE_SIZE)
+                 size_t: MESHD_CTYPE_SIZE, meshd_list: MESHD_CTYPE_LIST)
 
 /* One parameter of an operation: its name, type, where it lives in the operation's params
  * struct, default, bounds, choices and description. This one declaration fills the
@@ -52,8 +66,10 @@ typedef struct meshd_param_decl {
     size_t offset;                /* of the field in the params struct */
     meshd_param_ctype ctype;      /* its C type: DOUBLE for NUMBER, BOOL for BOOL */
     meshd_param_type type;
-    double def;                   /* default: the value, 0/1 for bool, index for enum */
-    double min, max;              /* inclusive bounds for INT and NUMBER */
+    double def;                   /* default: the value, 0/1 for bool, index for enum; a
+                                   * list's default is empty */
+    double min, max;              /* inclusive bounds for INT and NUMBER, and for each
+                                   * number of a LIST */
     const char *const *choices;   /* NULL-terminated, for ENUM */
     const char *description;      /* one line, with the unit for lengths and times */
 } meshd_param_decl;
@@ -92,6 +108,10 @@ typedef struct meshd_op {
                                 meshd_stats *stats, unsigned char **png, size_t *png_size,
                                 meshd_run *run);
     const char *picture_name;
+    /* NULL, or a parameter (NAME=VALUE, as CLI text) with which the operation runs on any
+     * mesh, for one whose defaults it refuses (geodesic needs a source): what tools that
+     * run every operation add, listed as "example" in `meshd ops --json` */
+    const char *example;
 } meshd_op;
 
 /* Room for any operation's params struct (checked against params_size by the tests). */
@@ -102,6 +122,10 @@ typedef struct meshd_params {
     const meshd_op *op;
     double value[MESHD_MAX_PARAMS];
     bool given[MESHD_MAX_PARAMS];   /* set explicitly rather than defaulted */
+    /* LIST values: parameter i's numbers are list[list_start[i] .. + list_count[i]] */
+    size_t list_start[MESHD_MAX_PARAMS], list_count[MESHD_MAX_PARAMS];
+    size_t list_used;
+    double list[MESHD_MAX_LIST_VALUES];
 } meshd_params;
 
 /* Fill p with op's defaults. */
@@ -123,6 +147,12 @@ meshd_status meshd_params_set_bool(meshd_params *p, const char *name, bool b, me
     __attribute__((warn_unused_result));
 meshd_status meshd_params_set_string(meshd_params *p, const char *name, const char *s,
                                      meshd_run *run) __attribute__((warn_unused_result));
+
+/* Set a LIST parameter from n numbers (a JSON array): each finite and in the declared
+ * range, all lists of the call together at most MESHD_MAX_LIST_VALUES numbers (else
+ * MESHD_E_LIMIT naming the parameter). A list given again replaces the earlier one. */
+meshd_status meshd_params_set_list(meshd_params *p, const char *name, const double *v, size_t n,
+                                   meshd_run *run) __attribute__((warn_unused_result));
 
 /* The value of a parameter by name (the enum index for ENUM); the name must be declared. */
 double meshd_params_get(const meshd_params *p, const char *name);
@@ -161,7 +191,8 @@ meshd_status meshd_op_run_picture(const meshd_op *op, const meshd_mesh *in,
 /* The JSON type name of a parameter type ("integer", "number", "boolean", "string"). */
 const char *meshd_param_type_name(meshd_param_type t);
 
-/* A parameter value as JSON: the number, true/false, or the choice's name. */
+/* A parameter value as JSON: the number, true/false, or the choice's name (a LIST's value
+ * is written by meshd_params_write_json; here, its default: []). */
 void meshd_param_write_value(FILE *f, const meshd_param_decl *d, double v);
 
 /* Write resolved params as a JSON object {"name": value, ...} (enums by name). */

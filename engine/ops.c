@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "algo/curvature.h"
+#include "algo/geodesic.h"
 #include "algo/parameterize.h"
 #include "algo/remesh.h"
 #include "algo/simplify.h"
@@ -16,6 +17,7 @@ static const meshd_op *const table[] = {
     &meshd_op_parameterize,
     &meshd_op_remesh,
     &meshd_op_simplify,
+    &meshd_op_geodesic,
 };
 
 size_t meshd_ops_count(void)
@@ -34,6 +36,39 @@ const meshd_op *meshd_ops_find(const char *name)
     for (size_t i = 0; i < meshd_ops_count(); i++)
         if (strcmp(table[i]->name, name) == 0) return table[i];
     return NULL;
+}
+
+/* "example": {"NAME": value}: op->example as the JSON a request would send. */
+static meshd_status write_example(FILE *f, const meshd_op *op, meshd_run *run)
+{
+    const char *eq = strchr(op->example, '=');
+    char name[64];
+    if (!eq || (size_t)(eq - op->example) >= sizeof name)
+        return meshd_fail(run, MESHD_E_INTERNAL, "%s: example '%s' is not NAME=VALUE", op->name, op->example);
+    memcpy(name, op->example, (size_t)(eq - op->example));
+    name[eq - op->example] = 0;
+    meshd_params ex;
+    meshd_params_init(&ex, op);
+    if (meshd_params_set_text(&ex, name, eq + 1, run)) return MESHD_E_INTERNAL;
+    fputs(",\n   \"example\": {", f);
+    meshd_json_write_string(f, name);
+    fputs(": ", f);
+    for (size_t k = 0; k < op->param_count; k++) {
+        const meshd_param_decl *d = &op->params[k];
+        if (strcmp(d->name, name) != 0) continue;
+        if (d->type == MESHD_PARAM_LIST) {
+            fputs("[", f);
+            for (size_t j = 0; j < ex.list_count[k]; j++) {
+                if (j) fputs(", ", f);
+                meshd_json_write_number(f, ex.list[ex.list_start[k] + j]);
+            }
+            fputs("]", f);
+        } else {
+            meshd_param_write_value(f, d, ex.value[k]);
+        }
+    }
+    fputs("}", f);
+    return MESHD_OK;
 }
 
 meshd_status meshd_ops_write_json(FILE *f, meshd_run *run)
@@ -58,6 +93,13 @@ meshd_status meshd_ops_write_json(FILE *f, meshd_run *run)
                 fputs(", \"maximum\": ", f);
                 meshd_json_write_number(f, d->max);
             }
+            if (d->type == MESHD_PARAM_LIST) {
+                fputs(", \"items\": {\"type\": \"number\", \"minimum\": ", f);
+                meshd_json_write_number(f, d->min);
+                fputs(", \"maximum\": ", f);
+                meshd_json_write_number(f, d->max);
+                fputs("}", f);
+            }
             if (d->type == MESHD_PARAM_ENUM) {
                 fputs(", \"enum\": [", f);
                 for (int c = 0; d->choices[c]; c++) {
@@ -70,7 +112,9 @@ meshd_status meshd_ops_write_json(FILE *f, meshd_run *run)
             meshd_json_write_string(f, d->description);
             fputs("}", f);
         }
-        fputs("],\n   \"fields\": [", f);
+        fputs("]", f);
+        if (op->example && write_example(f, op, run)) return MESHD_E_INTERNAL;
+        fputs(",\n   \"fields\": [", f);
         for (size_t k = 0; k < op->field_count; k++) {
             const meshd_field_decl *fd = &op->fields[k];
             fputs(k ? ",\n     {\"name\": " : "\n     {\"name\": ", f);

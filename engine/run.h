@@ -47,6 +47,10 @@ typedef struct meshd_run {
     const char *stage;
     unsigned long polls;
     double reported;              /* the highest fraction reported: progress never goes back */
+    /* work an operation may keep for the next call on the same input (cache.h): the cache,
+     * and the key naming the input (the daemon's stored mesh id); NULL: nothing is kept */
+    struct meshd_cache *cache;
+    const char *cache_key;
 } meshd_run;
 
 /* Initialize a run with no callback, no cancel flag and no deadline. */

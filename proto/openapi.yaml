@@ -959,7 +959,8 @@ components:
       description: >-
         The operation's parameters, each as its own NAME=VALUE query parameter (for
         example `method=cotan&fit_rings=3`), parsed like `meshd process --param`: numbers
-        in C locale, booleans true/false/1/0/yes/no/on/off, enums by choice name. Unknown
+        in C locale, booleans true/false/1/0/yes/no/on/off, enums by choice name, lists as
+        numbers separated by commas (`sources=0,512`). Unknown
         names, bad values and out-of-range values are 400 invalid-parameter with `param`.
       style: form
       explode: true
@@ -1578,10 +1579,31 @@ components:
           type: array
           items:
             $ref: "#/components/schemas/Param"
+        example:
+          description: >-
+            parameter values with which the operation runs on any mesh, for an operation
+            whose defaults it refuses (geodesic needs a source)
+          $ref: "#/components/schemas/ParamValues"
         fields:
           type: array
           items:
             $ref: "#/components/schemas/Field"
+    ParamValues:
+      description: >-
+        parameter values by name, JSON typed: numbers for integer and number parameters,
+        booleans, strings for enums, arrays of numbers for lists (nested arrays such as
+        [[x, y, z], ...] are flattened)
+      type: object
+      additionalProperties:
+        oneOf:
+          - type: [number, boolean, string]
+          - type: array
+            items:
+              oneOf:
+                - type: number
+                - type: array
+                  items:
+                    type: number
     ParamName:
       description: "a parameter name; `operation`, `format` and the Draco output options `draco_qp`, `draco_cl`, `draco_vertex_id` are reserved (query names of POST /v1/process)"
       type: string
@@ -1638,6 +1660,31 @@ components:
               const: boolean
             default:
               type: boolean
+            description:
+              type: string
+              minLength: 1
+        - type: object
+          additionalProperties: false
+          required: [name, type, default, items, description]
+          properties:
+            name:
+              $ref: "#/components/schemas/ParamName"
+            type:
+              const: array
+            default:
+              type: array
+              maxItems: 0
+            items:
+              type: object
+              additionalProperties: false
+              required: [type, minimum, maximum]
+              properties:
+                type:
+                  const: number
+                minimum:
+                  type: number
+                maximum:
+                  type: number
             description:
               type: string
               minLength: 1
@@ -1807,10 +1854,7 @@ components:
           description: an operation's name (x-meshd-operations)
           type: string
         params:
-          description: "parameter values by name, JSON typed: numbers for integer and number parameters, booleans, strings for enums"
-          type: object
-          additionalProperties:
-            type: [number, boolean, string]
+          $ref: "#/components/schemas/ParamValues"
       example:
         mesh: "3f2a9c0d5e6b47a18c9d0e1f2a3b4c5d"
         operation: curvature
@@ -1838,10 +1882,14 @@ components:
           description: the input mesh
           $ref: "#/components/schemas/Id"
         params:
-          description: "the resolved parameters: every parameter of the operation with its value (enums by name)"
+          description: "the resolved parameters: every parameter of the operation with its value (enums by name, lists flat)"
           type: object
           additionalProperties:
-            type: [number, boolean, string]
+            oneOf:
+              - type: [number, boolean, string]
+              - type: array
+                items:
+                  type: number
         progress:
           type: number
           minimum: 0
@@ -2370,3 +2418,37 @@ x-meshd-operations:
         default: true
         description: "compute the Hausdorff distance stats (sampled, both ways)"
     fields: []
+  - name: geodesic
+    summary: "geodesic distance from source vertices or points by the heat method (Crane, Weischedel and Wardetzky 2013) on the robust Laplacian; factors reused per stored mesh"
+    params:
+      - name: sources
+        type: array
+        default: []
+        items: {type: number, minimum: 0, maximum: 2147483647}
+        description: "source vertices (0-based indices), e.g. 0,512"
+      - name: source_points
+        type: array
+        default: []
+        items: {type: number, minimum: -1.0e+300, maximum: 1.0e+300}
+        description: "source points x,y,z,... (JSON: [[x, y, z], ...]), each snapped to the nearest vertex on a face"
+      - name: time_factor
+        type: number
+        default: 1
+        minimum: 0.001
+        maximum: 10000
+        description: "heat time t = time_factor h^2, h the mean edge length (larger: smoother, less accurate)"
+      - name: boundary
+        type: string
+        default: "neumann"
+        enum: [neumann, dirichlet, average]
+        description: "boundary condition of the heat flow: neumann, dirichlet, or their average"
+      - name: laplacian
+        type: string
+        default: "robust"
+        enum: [robust, cotan]
+        description: "operators on the robust Laplacian's intrinsic Delaunay triangulation, or on the mesh's faces"
+    example: {"source_points": [0, 0, 0]}
+    fields:
+      - name: distance
+        dims: 1
+        description: "geodesic distance to the nearest source (0 at sources, -1 where none is reachable)"

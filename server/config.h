@@ -12,6 +12,7 @@ struct config {
     long queue;
     long max_upload_mb;
     long max_vertices;
+    long factor_cache_mb;    /* matrix factors kept per stored mesh */
     double job_timeout;      /* seconds */
     double result_ttl;       /* seconds */
     char data_dir[1024];     /* "" = memory store */

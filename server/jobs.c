@@ -205,6 +205,58 @@ static double num(const cJSON *o, const char *key)
 }
 
 /* A job record from disk; a job that was queued or running is failed as interrupted. */
+/* Numbers of a JSON array into v (at most cap), nested arrays flattened ([[x, y, z], ...]):
+ * the count, or -1 when an element is not a number or there are more than cap. */
+static long json_numbers(const cJSON *a, double *v, size_t cap, size_t n)
+{
+    const cJSON *e;
+    cJSON_ArrayForEach(e, a) {
+        if (cJSON_IsArray(e)) {
+            long k = json_numbers(e, v, cap, n);
+            if (k < 0) return -1;
+            n = (size_t)k;
+        } else if (cJSON_IsNumber(e) && n < cap) {
+            v[n++] = e->valuedouble;
+        } else {
+            return -1;
+        }
+    }
+    return (long)n;
+}
+
+int jobs_params_from_json(meshd_params *p, const cJSON *obj, meshd_run *run)
+{
+    const cJSON *v;
+    cJSON_ArrayForEach(v, obj) {
+        meshd_status st;
+        if (cJSON_IsNumber(v)) {
+            st = meshd_params_set_number(p, v->string, v->valuedouble, run);
+        } else if (cJSON_IsBool(v)) {
+            st = meshd_params_set_bool(p, v->string, cJSON_IsTrue(v), run);
+        } else if (cJSON_IsString(v)) {
+            st = meshd_params_set_string(p, v->string, v->valuestring, run);
+        } else if (cJSON_IsArray(v)) {
+            static _Thread_local double numbers[MESHD_MAX_LIST_VALUES];
+            long n = json_numbers(v, numbers, MESHD_MAX_LIST_VALUES, 0);
+            st = n >= 0 ? meshd_params_set_list(p, v->string, numbers, (size_t)n, run)
+                 : cJSON_GetArraySize(v) > MESHD_MAX_LIST_VALUES
+                     ? meshd_fail_param(run, MESHD_E_PARAM, v->string,
+                                        "parameter %s: more than %d numbers", v->string,
+                                        MESHD_MAX_LIST_VALUES)
+                     : meshd_fail_param(run, MESHD_E_PARAM, v->string,
+                                        "parameter %s: an array must hold only numbers (or arrays "
+                                        "of numbers), at most %d",
+                                        v->string, MESHD_MAX_LIST_VALUES);
+        } else {
+            st = meshd_fail_param(run, MESHD_E_PARAM, v->string,
+                                  "parameter %s must be a number, boolean, string or array",
+                                  v->string);
+        }
+        if (st) return -1;
+    }
+    return 0;
+}
+
 static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
 {
     const char *id = cJSON_GetStringValue(cJSON_GetObjectItem(o, "id"));
@@ -219,18 +271,14 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
     snprintf(j->mesh_id, sizeof j->mesh_id, "%s", mesh);
     j->op = op;
     meshd_params_init(&j->params, op);
-    const cJSON *p, *params = cJSON_GetObjectItem(o, "params");
+    const cJSON *params = cJSON_GetObjectItem(o, "params");
     if (!cJSON_IsObject(params)) params = NULL;
-    cJSON_ArrayForEach(p, params) {
-        if (!p->string) continue;
-        /* the record was written from checked values; one that no longer fits the table (a
-         * parameter renamed by an upgrade, a hand-edited file) keeps its default, and says so */
-        meshd_status st = cJSON_IsNumber(p) ? meshd_params_set_number(&j->params, p->string, p->valuedouble, NULL)
-                          : cJSON_IsBool(p) ? meshd_params_set_bool(&j->params, p->string, cJSON_IsTrue(p), NULL)
-                          : cJSON_IsString(p) ? meshd_params_set_string(&j->params, p->string, p->valuestring, NULL)
-                                              : MESHD_E_PARAM;
-        if (st) log_event("warn", "job record param ignored", "id=%s param=%s", id, p->string);
-    }
+    /* the record was written from checked values; one that no longer fits the table (a
+     * parameter renamed by an upgrade, a hand-edited file) keeps its default, and says so */
+    meshd_run prun;
+    meshd_run_init(&prun);
+    if (params && jobs_params_from_json(&j->params, params, &prun))
+        log_event("warn", "job record param ignored", "id=%s param=%s", id, prun.param);
     j->created = num(o, "_created");
     j->started = num(o, "_started");
     j->finished = num(o, "_finished");
@@ -342,6 +390,8 @@ static void run_job(struct jobs *js, struct job *j)
     run.progress_user = &ctx;
     run.cancel = &j->cancel;
     run.deadline = meshd_now() + srv->cfg.job_timeout;
+    run.cache = store_factor_cache(srv->store);
+    run.cache_key = j->input->id;
     double t0 = meshd_now();
     meshd_stats *stats = meshd_stats_create(&run);
     meshd_mesh *out = NULL;

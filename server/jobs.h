@@ -63,6 +63,11 @@ struct job {
 
 enum submit_result { SUBMIT_OK, SUBMIT_QUEUE_FULL, SUBMIT_DRAINING };
 
+/* Set params from a JSON object (a request's "params", a job record's), each value by its
+ * JSON type; an array is a LIST parameter's numbers, nested arrays ([[x, y, z], ...])
+ * flattened. 0, or -1 with run filled (naming the parameter). */
+int jobs_params_from_json(meshd_params *p, const cJSON *obj, meshd_run *run);
+
 /* Create the table (loading DIR/jobs when there is a data dir) and start the workers. */
 struct jobs *jobs_create(struct server *srv)
     __attribute__((warn_unused_result));

@@ -288,6 +288,7 @@ static const char *type_label(const meshd_param_decl *d, char *buf, size_t n)
     case MESHD_PARAM_INT: snprintf(buf, n, "int %g..%g, default %g", d->min, d->max, d->def); break;
     case MESHD_PARAM_NUMBER: snprintf(buf, n, "number %g..%g, default %g", d->min, d->max, d->def); break;
     case MESHD_PARAM_BOOL: snprintf(buf, n, "bool, default %s", d->def ? "true" : "false"); break;
+    case MESHD_PARAM_LIST: snprintf(buf, n, "list of numbers %g..%g, e.g. 3,17,40", d->min, d->max); break;
     case MESHD_PARAM_ENUM: {
         size_t len = 0;
         for (int c = 0; d->choices[c] && len < n; c++)

@@ -147,6 +147,21 @@ char *metrics_render(struct metrics *m, const struct metrics_gauges *g, size_t *
                "meshd_meshes_stored %zu\n", g->meshes_stored);
     fprintf(f, "# HELP meshd_stored_bytes Memory the held meshes take.\n# TYPE meshd_stored_bytes gauge\n"
                "meshd_stored_bytes %zu\n", g->stored_bytes);
+    fprintf(f, "# HELP meshd_factor_cache_entries Precomputations (matrix factors) kept for stored meshes.\n"
+               "# TYPE meshd_factor_cache_entries gauge\nmeshd_factor_cache_entries %zu\n", g->factor_entries);
+    fprintf(f, "# HELP meshd_factor_cache_bytes Memory they take.\n# TYPE meshd_factor_cache_bytes gauge\n"
+               "meshd_factor_cache_bytes %zu\n", g->factor_bytes);
+    fprintf(f, "# HELP meshd_factor_cache_budget_bytes --factor-cache-mb.\n"
+               "# TYPE meshd_factor_cache_budget_bytes gauge\nmeshd_factor_cache_budget_bytes %zu\n",
+            g->factor_budget);
+    fprintf(f, "# HELP meshd_factor_cache_lookups_total Lookups, by result (hit: a job reused the factors).\n"
+               "# TYPE meshd_factor_cache_lookups_total counter\n"
+               "meshd_factor_cache_lookups_total{result=\"hit\"} %llu\n"
+               "meshd_factor_cache_lookups_total{result=\"miss\"} %llu\n",
+            g->factor_hits, g->factor_misses);
+    fprintf(f, "# HELP meshd_factor_cache_evictions_total Entries evicted to stay within the budget.\n"
+               "# TYPE meshd_factor_cache_evictions_total counter\nmeshd_factor_cache_evictions_total %llu\n",
+            g->factor_evictions);
     fclose(f);
     return text;
 }

@@ -14,6 +14,9 @@ struct metrics_gauges {
     size_t jobs_running;
     size_t meshes_stored;
     size_t stored_bytes;     /* memory the held meshes take */
+    /* the factor cache (cache.h) */
+    size_t factor_entries, factor_bytes, factor_budget;
+    unsigned long long factor_hits, factor_misses, factor_evictions;
 };
 
 struct metrics *metrics_create(void)

@@ -9,26 +9,6 @@
 #include "routes.h"
 #include "store.h"
 
-/* Set params from a JSON object, each value by its JSON type. 0, or -1 with run filled. */
-static int params_from_json(meshd_params *p, const cJSON *obj, meshd_run *run)
-{
-    const cJSON *v;
-    cJSON_ArrayForEach(v, obj) {
-        meshd_status st;
-        if (cJSON_IsNumber(v))
-            st = meshd_params_set_number(p, v->string, v->valuedouble, run);
-        else if (cJSON_IsBool(v))
-            st = meshd_params_set_bool(p, v->string, cJSON_IsTrue(v), run);
-        else if (cJSON_IsString(v))
-            st = meshd_params_set_string(p, v->string, v->valuestring, run);
-        else
-            st = meshd_fail_param(run, MESHD_E_PARAM, v->string,
-                                  "parameter %s must be a number, boolean or string", v->string);
-        if (st) return -1;
-    }
-    return 0;
-}
-
 enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r)
 {
     if (r == SUBMIT_DRAINING)
@@ -94,7 +74,7 @@ enum MHD_Result routes_job_post(struct request *rq)
     meshd_params_init(&p, op);
     meshd_run run;
     meshd_run_init(&run);
-    if ((params && params_from_json(&p, params, &run)) || meshd_op_check(op, &p, &run)) {
+    if ((params && jobs_params_from_json(&p, params, &run)) || meshd_op_check(op, &p, &run)) {
         ret = reply_run_error(rq, &run);
         goto done;
     }

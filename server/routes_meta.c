@@ -2,6 +2,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "cache.h"
 #include "jobs.h"
 #include "metrics.h"
 #include "ops.h"
@@ -57,6 +58,9 @@ enum MHD_Result routes_metrics(struct request *rq)
     size_t held;
     jobs_counts(srv->jobs, &g.queue_depth, &g.queue_capacity, &g.jobs_running, &held);
     store_counts(srv->store, &g.meshes_stored, &g.stored_bytes);
+    meshd_cache_stats cs = meshd_cache_get_stats(store_factor_cache(srv->store));
+    g.factor_entries = cs.entries, g.factor_bytes = cs.bytes, g.factor_budget = cs.budget;
+    g.factor_hits = cs.hits, g.factor_misses = cs.misses, g.factor_evictions = cs.evictions;
     size_t len = 0;
     char *text = metrics_render(srv->metrics, &g, &len);
     if (!text) return reply_problem(rq, PROBLEM_INTERNAL, NULL, 0, "cannot render the metrics");

@@ -11,6 +11,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "cache.h"
 #include "alloc.h"
 #include "config.h"
 #include "io/draco.h"
@@ -27,6 +28,7 @@ struct store {
     size_t count, memory;
     double ttl;
     char dir[1100];            /* DIR/meshes, "" for memory only */
+    meshd_cache *factors;      /* work kept per mesh, keys "ID|..." */
 };
 
 void store_new_id(char id[33])
@@ -279,11 +281,16 @@ struct store *store_create(const struct config *cfg)
     if (!s) return NULL;
     pthread_mutex_init(&s->lock, NULL);
     s->ttl = cfg->result_ttl;
+    if (!(s->factors = meshd_cache_create((size_t)cfg->factor_cache_mb << 20))) {
+        free(s);
+        return NULL;
+    }
     if (cfg->data_dir[0]) {
         snprintf(s->dir, sizeof s->dir, "%s/meshes", cfg->data_dir);
         mkdir(cfg->data_dir, 0700);
         if (mkdir(s->dir, 0700) && errno != EEXIST) {
             log_event("error", "data dir", "dir=%s detail=\"%s\"", s->dir, strerror(errno));
+            meshd_cache_free(s->factors);
             free(s);
             return NULL;
         }
@@ -300,6 +307,7 @@ void store_free(struct store *s)
             next = e->next;
             entry_free(e);
         }
+    meshd_cache_free(s->factors);
     pthread_mutex_destroy(&s->lock);
     free(s);
 }
@@ -406,6 +414,9 @@ static bool drop(struct store *s, struct stored *e)
 {
     unlink_entry(s, e);
     if (s->dir[0]) remove_files(s, e->id);
+    char prefix[40];
+    snprintf(prefix, sizeof prefix, "%s|", e->id);
+    meshd_cache_drop_prefix(s->factors, prefix);
     e->deleted = true;
     return e->refs == 0;
 }
@@ -438,6 +449,11 @@ void store_expire(struct store *s, double now)
         entry_free(dead);
         dead = next;
     }
+}
+
+meshd_cache *store_factor_cache(struct store *s)
+{
+    return s->factors;
 }
 
 void store_counts(struct store *s, size_t *meshes, size_t *bytes)

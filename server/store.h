@@ -61,6 +61,11 @@ cJSON *store_describe(const struct stored *e)
 /* Forget what has expired. */
 void store_expire(struct store *s, double now);
 
+/* The cache of work kept per stored mesh between jobs (matrix factors), within
+ * --factor-cache-mb: a job's run gets it with the mesh's id as cache_key; a mesh's entries
+ * go when it is deleted or expires. */
+struct meshd_cache *store_factor_cache(struct store *s);
+
 /* Meshes held and the bytes they take in memory. */
 void store_counts(struct store *s, size_t *meshes, size_t *bytes);
 

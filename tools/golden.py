@@ -16,6 +16,8 @@ import subprocess
 import sys
 import tempfile
 
+import optable
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MESHES = os.path.join(ROOT, "..", "shared", "meshes")
 MESHD = os.environ.get("MESHD", os.path.join(ROOT, "build", "meshd"))
@@ -32,18 +34,16 @@ EXTRA = {
 
 
 def cases():
-    ops = json.loads(subprocess.check_output([MESHD, "ops", "--json"]))
-    ops = ops["operations"] if isinstance(ops, dict) else ops
     meshes = sorted(f for f in os.listdir(MESHES) if f.endswith((".obj", ".ply", ".drc")))
-    for op in ops:
-        variants = [[]]
-        for p in op["params"]:
-            if p["name"] == "method":
-                variants = [["method=" + m] for m in p["enum"]]
-        variants += EXTRA.get(op["name"], [])
+    variants = {}
+    for name, _, params in optable.operations(MESHD):
+        variants.setdefault(name, []).append(params)
+    for name, vs in variants.items():
+        needed = [p for p in vs[0] if not p.startswith("method=")]
+        vs += [needed + extra for extra in EXTRA.get(name, [])]
         for mesh in meshes:
-            for v in variants:
-                yield op["name"], mesh, v
+            for v in vs:
+                yield name, mesh, v
 
 
 def strip_times(obj):

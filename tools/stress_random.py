@@ -16,6 +16,8 @@ import subprocess
 import sys
 import tempfile
 
+import optable
+
 MESHD = sys.argv[1]
 COUNT = int(sys.argv[2]) if len(sys.argv) > 2 else 30
 rng = random.Random(int(sys.argv[3]) if len(sys.argv) > 3 else 1)
@@ -73,19 +75,8 @@ def write(path, v, f):
     return used
 
 
-def cases():
-    ops = json.loads(subprocess.check_output([MESHD, "ops", "--json"]))["operations"]
-    for op in ops:
-        methods = [None]
-        for p in op["params"]:
-            if p["name"] == "method":
-                methods = p["enum"]
-        for m in methods:
-            yield op["name"], m
-
-
 def main():
-    ops = list(cases())
+    ops = list(optable.operations(MESHD))
     bad = 0
     runs = 0
     for k in range(COUNT):
@@ -95,10 +86,10 @@ def main():
             continue
         path = os.path.join(TMP, f"{k}-{make.__name__}.obj")
         write(path, v, f)
-        for op, m in ops:
+        for op, m, params in ops:
             cmd = [MESHD, "process", op, path, os.path.join(TMP, "out.json")]
-            if m:
-                cmd += ["--param", "method=" + m]
+            for p in params:
+                cmd += ["--param", p]
             if op == "remesh":
                 cmd += ["--param", "target_vertices=200"]
             runs += 1

@@ -37,13 +37,19 @@ def block(table):
         for p in op["params"]:
             out.append(f"      - name: {p['name']}")
             out.append(f"        type: {p['type']}")
-            out.append(f"        default: {scalar(p['default'])}")
+            out.append(f"        default: {json.dumps(p['default']) if isinstance(p['default'], list) else scalar(p['default'])}")
             for k in ("minimum", "maximum"):
                 if k in p:
                     out.append(f"        {k}: {scalar(p[k])}")
+            if "items" in p:
+                it = p["items"]
+                out.append(f"        items: {{type: {it['type']}, minimum: {scalar(it['minimum'])}, "
+                           f"maximum: {scalar(it['maximum'])}}}")
             if "enum" in p:
                 out.append(f"        enum: [{', '.join(p['enum'])}]")
             out.append(f"        description: {scalar(p['description'])}")
+        if "example" in op:
+            out.append("    example: " + json.dumps(op["example"]))
         out.append("    fields:" if op["fields"] else "    fields: []")  # none of its own
         for f in op["fields"]:
             out.append(f"      - name: {f['name']}")

@@ -14,6 +14,7 @@
 
 #include "alloc.h"
 #include "halfedge.h"
+#include "unionfind.h"
 
 enum { FREE = 0, TREE = 1, COTREE = 2 };
 
@@ -26,30 +27,12 @@ static inline size_t corner_in(const int32_t *fv, size_t f, int32_t v)
     return 3 * f + (fv[3 * f] == v ? 0 : fv[3 * f + 1] == v ? 1 : 2);
 }
 
-/* Union-find with path halving; the root of a class is its smallest element. */
-static inline int32_t uf_find(int32_t *p, int32_t x)
-{
-    while (p[x] != x) {
-        p[x] = p[p[x]];
-        x = p[x];
-    }
-    return x;
-}
-
-static inline void uf_union(int32_t *p, int32_t a, int32_t b)
-{
-    a = uf_find(p, a);
-    b = uf_find(p, b);
-    if (a < b) p[b] = a;
-    else if (b < a) p[a] = b;
-}
-
 /* Join the corners on either side of the two-face edge of half-edge h (twin t). */
 static inline void join_across(int32_t *p, const int32_t *fv, size_t h, size_t t)
 {
     size_t g = t / 3, hn = next_he(h);
-    uf_union(p, (int32_t)h, (int32_t)corner_in(fv, g, fv[h]));
-    uf_union(p, (int32_t)hn, (int32_t)corner_in(fv, g, fv[hn]));
+    meshd_uf_union(p, (int32_t)h, (int32_t)corner_in(fv, g, fv[h]));
+    meshd_uf_union(p, (int32_t)hn, (int32_t)corner_in(fv, g, fv[hn]));
 }
 
 /* ---- Dijkstra over the vertex graph ------------------------------------------------------ */
@@ -253,8 +236,8 @@ static meshd_status check_surface(cutter *k)
     for (size_t v = 0; v < nv; v++) vuf[v] = (int32_t)v, wedge[v] = 0;
     for (size_t f = 0; f < nf; f++) {
         wedge[fv[3 * f]] = wedge[fv[3 * f + 1]] = wedge[fv[3 * f + 2]] = 1;
-        uf_union(vuf, fv[3 * f], fv[3 * f + 1]);
-        uf_union(vuf, fv[3 * f], fv[3 * f + 2]);
+        meshd_uf_union(vuf, fv[3 * f], fv[3 * f + 1]);
+        meshd_uf_union(vuf, fv[3 * f], fv[3 * f + 2]);
         if ((st = meshd_run_tick(&k->c, 3)) != MESHD_OK) return st;
     }
     size_t components = 0;
@@ -262,7 +245,7 @@ static meshd_status check_surface(cutter *k)
         if (!wedge[v])
             return meshd_fail(run, MESHD_E_TOPOLOGY, "vertex %zu is in no face; parameterize "
                                                      "needs every vertex in a face", v);
-        components += uf_find(vuf, (int32_t)v) == (int32_t)v;
+        components += meshd_uf_find(vuf, (int32_t)v) == (int32_t)v;
     }
     if (components > 1)
         return meshd_fail(run, MESHD_E_TOPOLOGY, "mesh has %zu components; parameterize needs "
@@ -282,7 +265,7 @@ static meshd_status check_surface(cutter *k)
     size_t nm_vertices = 0;
     for (size_t v = 0; v < nv; v++) wedge[v] = 0;
     for (size_t h = 0; h < nh; h++) {
-        if (uf_find(cuf, (int32_t)h) != (int32_t)h) continue;
+        if (meshd_uf_find(cuf, (int32_t)h) != (int32_t)h) continue;
         if (wedge[fv[h]]++ == 1) nm_vertices++;
     }
     if (nm_vertices)
@@ -432,9 +415,9 @@ static meshd_status dual_tree(cutter *k)
     size_t cotree = 0;
     for (size_t i = 0; i < ncand; i++) {
         int32_t e = k->cand[i].edge, h = k->edge_he[e];
-        int32_t a = uf_find(fuf, h / 3), b = uf_find(fuf, he->twin[h] / 3);
+        int32_t a = meshd_uf_find(fuf, h / 3), b = meshd_uf_find(fuf, he->twin[h] / 3);
         if (a != b) {
-            uf_union(fuf, a, b);
+            meshd_uf_union(fuf, a, b);
             k->state[e] = COTREE;
             cotree++;
         }

@@ -5,26 +5,11 @@
 #include <string.h>
 
 #include "alloc.h"
+#include "unionfind.h"
 #include "vec3.h"
 
-/* Union-find whose root is the smallest member: a face class is named by its lowest face
+/* The union-find's root is the smallest member: a face class is named by its lowest face
  * and a corner class (a wedge) by its lowest corner, which fixes every order below. */
-static int32_t find(int32_t *parent, int32_t x)
-{
-    while (parent[x] != x) {
-        parent[x] = parent[parent[x]];
-        x = parent[x];
-    }
-    return x;
-}
-
-static void unite(int32_t *parent, int32_t a, int32_t b)
-{
-    a = find(parent, a);
-    b = find(parent, b);
-    if (a < b) parent[b] = a;
-    else if (b < a) parent[a] = b;
-}
 
 static int cmp_u64(const void *a, const void *b)
 {
@@ -170,10 +155,10 @@ static void glue(split *s)
     for (size_t c = 0; c < s->nc; c++) {
         int32_t t = s->twin[c];
         if (t < (int32_t)c) continue;
-        unite(s->face_parent, (int32_t)c / 3, t / 3);
+        meshd_uf_union(s->face_parent, (int32_t)c / 3, t / 3);
         bool same = fv[c] == fv[t];
-        unite(s->corner_parent, (int32_t)c, same ? t : (int32_t)next_corner((size_t)t));
-        unite(s->corner_parent, (int32_t)next_corner(c), same ? (int32_t)next_corner((size_t)t) : t);
+        meshd_uf_union(s->corner_parent, (int32_t)c, same ? t : (int32_t)next_corner((size_t)t));
+        meshd_uf_union(s->corner_parent, (int32_t)next_corner(c), same ? (int32_t)next_corner((size_t)t) : t);
     }
 }
 
@@ -186,13 +171,13 @@ static meshd_status number(split *s, meshd_pieces *ps, size_t **nverts, size_t *
     size_t nv = m->vertex_count, nf = m->face_count;
     size_t npieces = 0;
     for (size_t f = 0; f < nf; f++) {
-        int32_t r = find(s->face_parent, (int32_t)f);
+        int32_t r = meshd_uf_find(s->face_parent, (int32_t)f);
         if (s->piece[r] < 0) s->piece[r] = (int32_t)npieces++;
     }
     *nverts = meshd_calloc(npieces + 1, sizeof **nverts);
     *nfaces = meshd_calloc(npieces + 1, sizeof **nfaces);
     if (!*nverts || !*nfaces) return meshd_fail(run, MESHD_E_NOMEM, "pieces: out of memory");
-    for (size_t f = 0; f < nf; f++) (*nfaces)[s->piece[find(s->face_parent, (int32_t)f)]]++;
+    for (size_t f = 0; f < nf; f++) (*nfaces)[s->piece[meshd_uf_find(s->face_parent, (int32_t)f)]]++;
     memset(s->start, 0, (nv + 1) * sizeof *s->start);
     for (size_t c = 0; c < s->nc; c++) s->start[m->faces[c] + 1]++;
     for (size_t v = 0; v < nv; v++) s->start[v + 1] += s->start[v];
@@ -204,9 +189,9 @@ static meshd_status number(split *s, meshd_pieces *ps, size_t **nverts, size_t *
         if (s->start[v] == s->start[v + 1]) ps->unused_vertices++;
         else used++;
         for (size_t i = s->start[v]; i < s->start[v + 1]; i++) {
-            int32_t w = find(s->corner_parent, s->corners[i]);
+            int32_t w = meshd_uf_find(s->corner_parent, s->corners[i]);
             if (s->local[w] >= 0) continue;
-            int32_t p = s->piece[find(s->face_parent, w / 3)];
+            int32_t p = s->piece[meshd_uf_find(s->face_parent, w / 3)];
             s->local[w] = (int32_t)(*nverts)[p]++;
             s->wedges[s->nwedges++] = w;
         }
@@ -250,17 +235,17 @@ static meshd_status build(split *s, meshd_pieces *ps, const size_t *nverts, cons
     }
     for (size_t i = 0; i < s->nwedges; i++) {
         int32_t w = s->wedges[i], v = m->faces[w];
-        meshd_piece *pc = &ps->items[s->piece[find(s->face_parent, w / 3)]];
+        meshd_piece *pc = &ps->items[s->piece[meshd_uf_find(s->face_parent, w / 3)]];
         memcpy(pc->mesh->positions + 3 * (size_t)s->local[w], m->positions + 3 * (size_t)v,
                3 * sizeof(double));
         pc->source_vertex[s->local[w]] = v;
     }
     for (size_t f = 0; f < m->face_count; f++) {
-        meshd_piece *pc = &ps->items[s->piece[find(s->face_parent, (int32_t)f)]];
+        meshd_piece *pc = &ps->items[s->piece[meshd_uf_find(s->face_parent, (int32_t)f)]];
         size_t g = pc->mesh->face_count++;
         for (int k = 0; k < 3; k++) {
             int kk = s->flip[f] ? (3 - k) % 3 : k; /* reversed: corners 0, 2, 1 */
-            pc->mesh->faces[3 * g + k] = s->local[find(s->corner_parent, (int32_t)(3 * f + (size_t)kk))];
+            pc->mesh->faces[3 * g + k] = s->local[meshd_uf_find(s->corner_parent, (int32_t)(3 * f + (size_t)kk))];
         }
         pc->source_face[g] = (int32_t)f;
         pc->area += meshd_triangle_area(m->positions + 3 * (size_t)m->faces[3 * f],

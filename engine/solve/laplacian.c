@@ -97,7 +97,7 @@ static double area_of_sides(double a, double b, double c)
 
 /* The cotangent of the angle facing side a of the triangle with sides a, b, c (0 when they
  * make no triangle). */
-static double cot_of_sides(double a, double b, double c)
+double meshd_cot_of_sides(double a, double b, double c)
 {
     double area = area_of_sides(a, b, c);
     return area > 0 ? (b * b + c * c - a * a) / (4 * area) : 0;
@@ -149,7 +149,7 @@ meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjac
             for (int k = 0; k < 3; k++) {
                 /* the corner at l faces the edge (i, j) */
                 int32_t i = t[k], j = t[(k + 1) % 3], l = t[(k + 2) % 3];
-                double c = 0.5 * (o->mollify ? cot_of_sides(len[(k + 2) % 3], len[k], len[(k + 1) % 3])
+                double c = 0.5 * (o->mollify ? meshd_cot_of_sides(len[(k + 2) % 3], len[k], len[(k + 1) % 3])
                                              : meshd_cot_at(x + 3 * (size_t)l, x + 3 * (size_t)i, x + 3 * (size_t)j));
                 if (each && !(c > 0)) c = 0;
                 const uint32_t *cs = o->corner_slots ? o->corner_slots + 6 * f + 2 * k : NULL;
@@ -250,7 +250,7 @@ static inline size_t next_in(size_t h) { return h - h % 3 + (h % 3 + 1) % 3; }
 static double cot_opposite(const cover *c, size_t h)
 {
     size_t h1 = next_in(h), h2 = next_in(h1);
-    return cot_of_sides(c->len[h], c->len[h1], c->len[h2]);
+    return meshd_cot_of_sides(c->len[h], c->len[h1], c->len[h2]);
 }
 
 /* The faces around the mesh edge of half-edges hs[0..k), sorted by their angle about the
@@ -428,6 +428,61 @@ void meshd_laplacian_edges_free(meshd_laplacian_edges *e)
     memset(e, 0, sizeof *e);
 }
 
+/* The tufted cover of m flipped to intrinsic Delaunay: the cover (half-edges, then the
+ * gluing) and the flips, each a part of the caller's stage, so that progress only grows. */
+static meshd_status delaunay_cover(const meshd_mesh *m, const double *x, cover *c, size_t *flips,
+                                   meshd_run *run)
+{
+    meshd_run_scope scope = meshd_run_enter(run);
+    meshd_status st = build_cover(m, x, c, &scope, run);
+    meshd_run_substage(&scope, scope.stage, 0.6, 1);
+    if (!st) st = flip_to_delaunay(c, flips, run);
+    meshd_run_leave(&scope);
+    return st;
+}
+
+meshd_status meshd_intrinsic_build(const meshd_mesh *m, const double *positions, bool robust,
+                                   meshd_intrinsic *out, meshd_run *run)
+{
+    const double *x = positions ? positions : m->positions;
+    size_t nf = m->face_count;
+    if (robust) {
+        cover c = {0};
+        size_t flips = 0;
+        meshd_status st = delaunay_cover(m, x, &c, &flips, run);
+        if (st) {
+            cover_free(&c);
+            return st;
+        }
+        meshd_free(c.twin);
+        *out = (meshd_intrinsic){.count = c.nh / 3, .vert = c.vert, .len = c.len, .weight = 0.5,
+                                 .flips = flips};
+        return MESHD_OK;
+    }
+    meshd_intrinsic t = {.count = nf, .weight = 1};
+    t.vert = meshd_malloc_array(3 * nf + 1, sizeof *t.vert);
+    t.len = meshd_malloc_array(3 * nf + 1, sizeof *t.len);
+    if (!t.vert || !t.len) {
+        meshd_intrinsic_free(&t);
+        return meshd_fail(run, MESHD_E_NOMEM, "intrinsic triangulation: out of memory for %zu faces", nf);
+    }
+    double eps = mollification(m, x);
+    memcpy(t.vert, m->faces, 3 * nf * sizeof *t.vert);
+    for (size_t f = 0; f < nf; f++)
+        for (int k = 0; k < 3; k++)
+            t.len[3 * f + k] = meshd_dist3(x + 3 * (size_t)t.vert[3 * f + k],
+                                           x + 3 * (size_t)t.vert[3 * f + (k + 1) % 3]) + eps;
+    *out = t;
+    return MESHD_OK;
+}
+
+void meshd_intrinsic_free(meshd_intrinsic *t)
+{
+    if (!t) return;
+    meshd_free(t->vert), meshd_free(t->len);
+    memset(t, 0, sizeof *t);
+}
+
 meshd_status meshd_laplacian_robust(const meshd_mesh *m, const double *positions,
                                     meshd_laplacian_edges *out, meshd_run *run)
 {
@@ -436,13 +491,7 @@ meshd_status meshd_laplacian_robust(const meshd_mesh *m, const double *positions
     cover c = {0};
     meshd_laplacian_edges e = {0};
     size_t flips = 0;
-    /* the cover (half-edges, then the gluing) and the flips, each a part of the caller's
-     * stage, so that progress only grows */
-    meshd_run_scope scope = meshd_run_enter(run);
-    meshd_status st = build_cover(m, x, &c, &scope, run);
-    meshd_run_substage(&scope, scope.stage, 0.6, 1);
-    if (!st) st = flip_to_delaunay(&c, &flips, run);
-    meshd_run_leave(&scope);
+    meshd_status st = delaunay_cover(m, x, &c, &flips, run);
     if (st) goto done;
     e.i = meshd_malloc_array(3 * nf + 1, sizeof *e.i);
     e.j = meshd_malloc_array(3 * nf + 1, sizeof *e.j);

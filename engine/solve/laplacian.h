@@ -131,6 +131,38 @@ meshd_status meshd_laplacian_robust(const meshd_mesh *m, const double *positions
 /* Free the arrays of e and zero it; NULL does nothing. */
 void meshd_laplacian_edges_free(meshd_laplacian_edges *e);
 
+/* ---- intrinsic triangulations ----
+ *
+ * A triangulation of the mesh's vertices known by its edge lengths: the robust Laplacian's
+ * (the tufted cover flipped to intrinsic Delaunay) or the mesh's own faces, both with the
+ * mollified lengths above. An algorithm that needs operators besides the Laplacian's
+ * weights (the gradient and divergence of the heat method) computes all of them on these
+ * triangles, so that they agree with the Laplacian: the cotan weights of a triangulation's
+ * triangles, times `weight`, are its Laplacian. A triangle may repeat a vertex (an
+ * intrinsic triangulation can have loops); its lengths are a valid metric. */
+typedef struct meshd_intrinsic {
+    size_t count;          /* triangles */
+    int32_t *vert;         /* 3 per triangle: its corners */
+    double *len;           /* 3 per triangle: len[3 T + k] from corner k to corner k + 1 */
+    double weight;         /* what each triangle counts for: 1/2 in the tufted cover (two
+                            * copies of every face), 1 for the mesh's faces */
+    size_t flips;          /* intrinsic edge flips made (robust) */
+} meshd_intrinsic;
+
+/* The robust Laplacian's triangulation (robust) or the mesh's faces (not robust), with
+ * positions (3 per vertex; NULL: the mesh's own), into *out (free with
+ * meshd_intrinsic_free). pre: valid indices. Returns MESHD_OK, MESHD_E_NOMEM,
+ * MESHD_E_CANCELED / MESHD_E_TIMEOUT; *out untouched on failure. */
+meshd_status meshd_intrinsic_build(const meshd_mesh *m, const double *positions, bool robust,
+                                   meshd_intrinsic *out, meshd_run *run)
+    __attribute__((warn_unused_result));
+/* Free the arrays of t and zero it; NULL does nothing. */
+void meshd_intrinsic_free(meshd_intrinsic *t);
+
+/* The cotangent of the angle facing side a of a triangle with sides a, b, c: 0 when they
+ * make no triangle. */
+double meshd_cot_of_sides(double a, double b, double c);
+
 /* Mass matrix: the diagonal of mixed Voronoi areas A_i (its trace is the surface area).
  * pre: valid indices. Returns MESHD_OK or MESHD_E_NOMEM; *out untouched on failure. */
 meshd_status meshd_mass_matrix(const meshd_mesh *m, meshd_sparse **out, meshd_run *run)

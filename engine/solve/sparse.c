@@ -789,6 +789,35 @@ size_t meshd_cholesky_factor_nnz(const meshd_cholesky *ch)
     return total;
 }
 
+meshd_status meshd_cholesky_copy(const meshd_cholesky *ch, meshd_cholesky **out, meshd_run *run)
+{
+    meshd_cholesky *cp = meshd_calloc(1, sizeof *cp);
+    if (!cp) return meshd_fail(run, MESHD_E_NOMEM, "%s: out of memory for a copy", ch->what);
+    ss_start(&cp->c);
+    cp->n = ch->n, cp->nnz = ch->nnz, cp->pattern = ch->pattern, cp->what = ch->what;
+    cp->factored = ch->factored;
+    ss_reset();
+    /* cholmod_l_copy_factor does not modify its input */
+    if (!(cp->L = cholmod_l_copy_factor((cholmod_factor *)ch->L, &cp->c))) {
+        meshd_status st = ss_fail(run, &cp->c, ch->what);
+        meshd_cholesky_free(cp);
+        return st;
+    }
+    *out = cp;
+    return MESHD_OK;
+}
+
+size_t meshd_cholesky_bytes(const meshd_cholesky *ch)
+{
+    const cholmod_factor *L = ch->L;
+    size_t b = sizeof *ch + 4 * L->n * sizeof(ss_long); /* perm, column counts and the like */
+    if (L->is_super)
+        b += L->xsize * sizeof(double) + L->ssize * sizeof(ss_long) + 3 * L->nsuper * sizeof(ss_long);
+    else
+        b += L->nzmax * (sizeof(double) + sizeof(ss_long)) + 4 * L->n * sizeof(ss_long);
+    return b;
+}
+
 void meshd_cholesky_free(meshd_cholesky *ch)
 {
     if (!ch) return;

@@ -205,6 +205,13 @@ meshd_status meshd_cholesky_solve(meshd_cholesky *ch, const double *b, size_t k,
 size_t meshd_cholesky_n(const meshd_cholesky *ch);
 size_t meshd_cholesky_factor_nnz(const meshd_cholesky *ch);
 
+/* A copy of the object (its analysis, and its factor when it has one): two matrices of one
+ * pattern analyzed once, each factorized into its own copy.
+ * Returns MESHD_OK or MESHD_E_NOMEM; *out untouched on failure. */
+meshd_status meshd_cholesky_copy(const meshd_cholesky *ch, meshd_cholesky **out, meshd_run *run)
+    __attribute__((warn_unused_result));
+/* The memory the object holds, bytes (for caches that keep factors). */
+size_t meshd_cholesky_bytes(const meshd_cholesky *ch);
 /* Free the object; NULL does nothing. */
 void meshd_cholesky_free(meshd_cholesky *ch);
 

@@ -898,7 +898,11 @@ def check_engine_outputs(c, spec, meshd):
     ops = json.loads(out)["operations"] if rc == 0 else []
     for op in ops:
         dst = os.path.join(tmp, f"{op['name']}.json")
-        rc, out, err = run([meshd, "process", op["name"], grid, dst])
+        example = []
+        for name, value in (op.get("example") or {}).items():
+            text = ",".join(str(x) for x in value) if isinstance(value, list) else str(value)
+            example += ["--param", f"{name}={text}"]
+        rc, out, err = run([meshd, "process", op["name"], grid, dst] + example)
         if rc != 0:
             c.skip(f"engine: meshd process {op['name']} output fits JsonMesh",
                    f"exit {rc} on a 6x6 grid: {err.strip()[:200]}")

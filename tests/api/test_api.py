@@ -542,6 +542,62 @@ def test_bunny_curvature_job_end_to_end(d):
 
 
 @case(BASIC)
+def test_geodesic_sources_as_lists_and_factors_kept_per_mesh(d):
+    c = d.client
+    mesh = upload(c, M.icosphere(3))["id"]
+
+    def geodesic(params):
+        job = poll_job(c, submit(c, mesh, params, operation="geodesic")["id"], timeout=60)
+        expect(job["status"] == "succeeded", f"geodesic {params}: {job['status']} {job['error']}")
+        return job
+
+    def factor_entries():
+        return metric(metrics_samples(c.get("/metrics").text), "meshd_factor_cache_entries")
+
+    j1 = geodesic({"sources": [0]})
+    expect(j1["params"]["sources"] == [0] and j1["params"]["source_points"] == [], j1["params"])
+    expect(j1["result"]["stats"]["factor_reused"] == 0, j1["result"]["stats"])
+    # points as [[x, y, z], ...], flattened; the same mesh: the factors are reused
+    j2 = geodesic({"source_points": [[1, 0, 0], [0, 1, 0]]})
+    expect(j2["params"]["source_points"] == [1, 0, 0, 0, 1, 0], j2["params"])
+    st = j2["result"]["stats"]
+    expect(st["factor_reused"] == 1 and st["sources"] == 2, st)
+    data = c.get(f"/v1/meshes/{j1['result']['mesh']}/data?format=json").json
+    dist = data["fields"]["distance"]["data"]
+    expect(dist[0] == 0 and min(dist) == 0 and abs(max(dist) - 3.14159) < 0.1,
+           f"distances from vertex 0 of the unit sphere: {min(dist)} .. {max(dist)}")
+    # deleting the mesh drops its factors
+    before = factor_entries()
+    expect(before >= 1, f"{before} factor cache entries")
+    expect(c.delete(f"/v1/meshes/{mesh}").status == 204, "delete")
+    expect(factor_entries() == before - 1, f"factor cache entries {before} -> {factor_entries()}")
+    # lists as text in a query string
+    r = c.post("/v1/process?operation=geodesic&format=json&sources=0,5", M.icosphere(2), "model/obj")
+    expect(r.status == 200, r.brief()[:300])
+    expect(r.json["stats"]["sources"] == 2 and len(r.json["fields"]["distance"]["data"]) == 162,
+           r.json["stats"])
+
+
+@case(BASIC)
+def test_geodesic_source_errors_name_the_parameter(d):
+    c = d.client
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    for params, name in [({}, "sources"), ({"sources": ["a"]}, "sources"),
+                         ({"sources": {"a": 1}}, "sources"), ({"sources": [0.5]}, "sources"),
+                         ({"source_points": [1, 2]}, "source_points"), ({"sources": [-1]}, "sources"),
+                         ({"sources": list(range(4000))}, "sources")]:
+        r = c.post_json("/v1/jobs", {"mesh": mesh, "operation": "geodesic", "params": params})
+        expect_problem(r, 400, "invalid-parameter", param=name, where=f"params {str(params)[:60]}")
+    r = c.post("/v1/process?operation=geodesic&sources=1,x", M.OCTAHEDRON, "model/obj")
+    expect_problem(r, 400, "invalid-parameter", param="sources", where="sources=1,x")
+    # a vertex the mesh does not have: known when the job runs
+    job = poll_job(c, submit(c, mesh, {"sources": [6]}, operation="geodesic")["id"])
+    expect(job["status"] == "failed", job["status"])
+    expect_problem_object(job["error"], "unprocessable-mesh", 422, "job error")
+    expect(job["error"].get("param") == "sources" and "out of range" in job["error"]["detail"], job["error"])
+
+
+@case(BASIC)
 def test_mesh_data_in_obj_ply_json_with_content_types_and_cache_headers(d):
     c = d.client
     mid = upload(c, M.OCTAHEDRON)["id"]

@@ -18,20 +18,11 @@ import tempfile
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import messy_meshes  # noqa: E402
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+import optable  # noqa: E402
+
 MESHD = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 else "build/meshd")
 TMP = tempfile.mkdtemp(prefix="meshd-messy-")
-
-
-def operations():
-    ops = json.loads(subprocess.check_output([MESHD, "ops", "--json"]))
-    ops = ops["operations"] if isinstance(ops, dict) else ops
-    for op in ops:
-        methods = [None]
-        for p in op["params"]:
-            if p["name"] == "method":
-                methods = p["enum"]
-        for m in methods:
-            yield op["name"], m
 
 
 def numbers(x):
@@ -45,10 +36,12 @@ def numbers(x):
         yield x
 
 
-def check(mesh, path, op, method):
+def check(mesh, path, op, method, params):
     """None when the run holds up, else what is wrong."""
     out = os.path.join(TMP, f"{mesh}-{op}-{method}.json")
-    cmd = [MESHD, "process", op, path, out] + (["--param", "method=" + method] if method else [])
+    cmd = [MESHD, "process", op, path, out]
+    for p in params:
+        cmd += ["--param", p]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     if r.returncode != 0:
         return f"exit {r.returncode}: {r.stderr.strip()[:300]}"
@@ -81,6 +74,10 @@ def check(mesh, path, op, method):
             return f"stopped at {st['faces']} faces without a reason"
         if st["faces"] > st["faces_before"] or res["face_count"] != st["faces"]:
             return f"{res['face_count']} faces of {st['faces_before']}"
+    elif op == "geodesic" and any(not (x >= 0 or x == -1) for x in fields["distance"]["data"]):
+        return "distances neither >= 0 nor -1 (unreachable)"
+    elif op == "geodesic" and min(x for x in fields["distance"]["data"] if x >= 0) != 0:
+        return "no vertex at distance 0 (the source)"
     elif res["vertex_count"] != INPUT_VERTICES[mesh]:
         return f"{res['vertex_count']} vertices out of {INPUT_VERTICES[mesh]}: fields stay on the input's"
     return None
@@ -94,11 +91,12 @@ def main():
     for name, make in messy_meshes.MESHES.items():
         v, f = make()
         INPUT_VERTICES[name], INPUT_FACES[name] = len(v), len(f)
-    cases = [(mesh, path, op, m) for mesh, path in paths.items() for op, m in operations()]
+    cases = [(mesh, path, op, m, params) for mesh, path in paths.items()
+             for op, m, params in optable.operations(MESHD)]
     passed = failed = 0
     with concurrent.futures.ThreadPoolExecutor(2) as pool:
         for case, why in zip(cases, pool.map(lambda c: check(*c), cases)):
-            mesh, _, op, m = case
+            mesh, _, op, m, _ = case
             what = f"{op}{' method=' + m if m else ''} on {mesh}"
             if why is None:
                 passed += 1

@@ -133,10 +133,18 @@ static void test_every_declaration_fills_its_own_field(void **state)
         meshd_op_defaults(op, typed);
         meshd_run run;
         meshd_run_init(&run);
-        assert_int_equal(meshd_op_validate(op, typed, &run), MESHD_OK);
+        /* the defaults are in bounds; only a check between parameters may refuse them, for
+         * an operation with a parameter no default can stand for (geodesic's sources) */
+        meshd_status st = meshd_op_validate(op, typed, &run);
+        if (st != MESHD_OK) {
+            assert_int_equal(st, MESHD_E_PARAM);
+            assert_non_null(op->check);
+            assert_true(run.param[0] != 0);
+        }
         for (size_t k = 0; k < op->param_count; k++) {
             const meshd_param_decl *d = &op->params[k];
-            size_t size = d->ctype == MESHD_CTYPE_DOUBLE || d->ctype == MESHD_CTYPE_LONG ||
+            size_t size = d->ctype == MESHD_CTYPE_LIST ? sizeof(meshd_list)
+                          : d->ctype == MESHD_CTYPE_DOUBLE || d->ctype == MESHD_CTYPE_LONG ||
                                   d->ctype == MESHD_CTYPE_SIZE ? 8
                           : d->ctype == MESHD_CTYPE_BOOL ? 1 : 4;
             assert_true(d->offset + size <= op->params_size);
@@ -146,9 +154,20 @@ static void test_every_declaration_fills_its_own_field(void **state)
                 assert_true(d->ctype != MESHD_CTYPE_DOUBLE && d->ctype != MESHD_CTYPE_BOOL);
             /* no two declarations share a field */
             for (size_t j = 0; j < k; j++) assert_true(op->params[j].offset != d->offset);
+            assert_int_equal(d->type == MESHD_PARAM_LIST, d->ctype == MESHD_CTYPE_LIST);
             /* a value other than the default, set by name, is what the field holds */
             meshd_params p;
             meshd_params_init(&p, op);
+            if (d->type == MESHD_PARAM_LIST) {
+                double list[] = {d->min, d->max, d->max};
+                assert_int_equal(meshd_params_set_list(&p, d->name, list, 3, &run), MESHD_OK);
+                memset(typed, 0xa5, sizeof typed);
+                meshd_params_fill(&p, typed);
+                const meshd_list *l = (const meshd_list *)(typed + d->offset);
+                assert_int_equal(l->count, 3);
+                assert_memory_equal(l->values, list, sizeof list);
+                continue;
+            }
             double v = d->type == MESHD_PARAM_BOOL ? !d->def
                        : d->type == MESHD_PARAM_ENUM ? (d->def == 0 ? 1 : 0)
                        : d->max;
@@ -184,6 +203,46 @@ static void test_validate_refuses_a_struct_out_of_bounds(void **state)
     assert_non_null(strstr(run.message, "out of range [1, 4]"));
 }
 
+/* A list parameter from text and JSON-like arrays: parsed, bounded, written back. */
+static void test_list_parameters(void **state)
+{
+    (void)state;
+    const meshd_op *op = meshd_ops_find("geodesic");
+    assert_non_null(op);
+    meshd_params p;
+    meshd_params_init(&p, op);
+    meshd_run run;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_params_set_text(&p, "sources", " 3, 17,40", &run), MESHD_OK);
+    assert_int_equal(meshd_params_set_text(&p, "source_points", "1,2,3", &run), MESHD_OK);
+    assert_int_equal(meshd_params_set_text(&p, "sources", "5,6", &run), MESHD_OK); /* replaces */
+    char *text = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&text, &len);
+    assert_int_equal(meshd_params_write_json(f, &p, &run), MESHD_OK);
+    fclose(f);
+    assert_non_null(strstr(text, "\"sources\": [5, 6], \"source_points\": [1, 2, 3]"));
+    free(text);
+    const char *bad[] = {"1,,2", "a", "1 2", "1,", "-1", "nan"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        meshd_run_init(&run);
+        assert_int_equal(meshd_params_set_text(&p, "sources", bad[i], &run), MESHD_E_PARAM);
+        assert_string_equal(run.param, "sources");
+    }
+    meshd_run_init(&run);
+    assert_int_equal(meshd_params_set_text(&p, "sources", "", &run), MESHD_OK); /* empty */
+    assert_int_equal(p.list_count[0], 0);
+    /* all lists of a call share MESHD_MAX_LIST_VALUES numbers */
+    static double many[MESHD_MAX_LIST_VALUES];
+    assert_int_equal(meshd_params_set_list(&p, "source_points", many, MESHD_MAX_LIST_VALUES - 3, &run), MESHD_OK);
+    assert_int_equal(meshd_params_set_list(&p, "sources", many, 3, &run), MESHD_OK);
+    assert_int_equal(meshd_params_set_list(&p, "sources", many, 4, &run), MESHD_E_PARAM);
+    assert_non_null(strstr(run.message, "more than 3072 numbers"));
+    meshd_run_init(&run);
+    assert_int_equal(meshd_params_set_number(&p, "sources", 3, &run), MESHD_E_PARAM);
+    assert_non_null(strstr(run.message, "must be an array"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -195,6 +254,7 @@ int main(void)
         cmocka_unit_test(test_run_adds_operation_and_total_time),
         cmocka_unit_test(test_every_declaration_fills_its_own_field),
         cmocka_unit_test(test_validate_refuses_a_struct_out_of_bounds),
+        cmocka_unit_test(test_list_parameters),
     };
     return cmocka_run_group_tests_name("ops", tests, NULL, NULL);
 }

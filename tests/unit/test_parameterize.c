@@ -650,23 +650,7 @@ static void test_allocation_failures(void **state)
         meshd_param_params p = params(methods[i]);
         if (i == 4) p.pinning = MESHD_PINNING_FREE;
         const meshd_mesh *in = i == 3 ? sphere : disk;
-        long n;
-        for (n = 0; n < 100000; n++) {
-            meshd_run run;
-            meshd_run_init(&run);
-            meshd_stats *s = meshd_stats_create(NULL);
-            meshd_mesh *out = (meshd_mesh *)0x1;
-            meshd_alloc_fail_at(n);
-            meshd_status st = meshd_parameterize(in, &p, &out, s, &run);
-            meshd_alloc_fail_at(-1);
-            meshd_stats_free(s);
-            if (st == MESHD_OK) {
-                meshd_mesh_free(out);
-                break;
-            }
-            if (st != MESHD_E_NOMEM) fail_msg("method %zu, allocation %ld: %s", i, n, run.message);
-            assert_ptr_equal(out, (meshd_mesh *)0x1);
-        }
+        long n = assert_op_survives_allocation_failures(&meshd_op_parameterize, in, &p, 100000);
         assert_true(n > 10 && n < 100000);
     }
     meshd_mesh_free(disk);

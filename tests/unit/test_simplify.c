@@ -251,23 +251,7 @@ static void test_allocation_failures(void **state)
     (void)state;
     meshd_mesh *in = meshd_shape_sphere(1, 2, NULL);
     meshd_simplify_params p = ratio(0.2);
-    long n;
-    for (n = 0; n < 100000; n++) {
-        meshd_run run;
-        meshd_run_init(&run);
-        meshd_stats *s = meshd_stats_create(NULL);
-        meshd_mesh *out = (meshd_mesh *)0x1;
-        meshd_alloc_fail_at(n);
-        meshd_status st = meshd_simplify(in, &p, &out, s, &run);
-        meshd_alloc_fail_at(-1);
-        meshd_stats_free(s);
-        if (st == MESHD_OK) {
-            meshd_mesh_free(out);
-            break;
-        }
-        if (st != MESHD_E_NOMEM) fail_msg("allocation %ld: %s", n, run.message);
-        assert_ptr_equal(out, (meshd_mesh *)0x1);
-    }
+    long n = assert_op_survives_allocation_failures(&meshd_op_simplify, in, &p, 100000);
     print_message("simplify: %ld allocations\n", n);
     assert_true(n > 10 && n < 100000);
     meshd_mesh_free(in);

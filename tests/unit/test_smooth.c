@@ -233,23 +233,7 @@ static void test_each_allocation_failure_is_reported(void **state)
         meshd_smooth_params p;
         meshd_smooth_params_init(&p);
         p.method = method;
-        long n;
-        for (n = 0; n < 10000; n++) {
-            meshd_run run;
-            meshd_run_init(&run);
-            meshd_stats *s = meshd_stats_create(NULL);
-            meshd_mesh *out = (meshd_mesh *)0x1;
-            meshd_alloc_fail_at(n);
-            meshd_status st = meshd_smooth(in, &p, &out, s, &run);
-            meshd_alloc_fail_at(-1);
-            meshd_stats_free(s);
-            if (st == MESHD_OK) {
-                meshd_mesh_free(out);
-                break;
-            }
-            assert_int_equal(st, MESHD_E_NOMEM);
-            assert_ptr_equal(out, (meshd_mesh *)0x1);
-        }
+        long n = assert_op_survives_allocation_failures(&meshd_op_smooth, in, &p, 10000);
         assert_true(n > 0 && n < 10000);
     }
     meshd_mesh_free(in);

@@ -3,6 +3,7 @@
 
 #include <string.h>
 
+#include "alloc.h"
 #include "halfedge.h"
 #include "run.h"
 #include "shapes.h"
@@ -238,4 +239,29 @@ void progress_record(void *user, double fraction, const char *stage)
     else if (fraction < p->last) p->backwards = true;
     p->last = fraction;
     if (++p->calls == p->cancel_at) atomic_store(&p->flag, 1);
+}
+
+long assert_op_survives_allocation_failures(const meshd_op *op, const meshd_mesh *in,
+                                            const void *params, long limit)
+{
+    long n;
+    for (n = 0; n < limit; n++) {
+        meshd_run run;
+        meshd_run_init(&run);
+        meshd_stats *s = meshd_stats_create(NULL);
+        meshd_mesh *out = (meshd_mesh *)0x1;
+        meshd_alloc_fail_at(n);
+        meshd_status st = op->run(in, params, &out, s, &run);
+        meshd_alloc_fail_at(-1);
+        meshd_stats_free(s);
+        if (st == MESHD_OK) {
+            meshd_mesh_free(out);
+            return n;
+        }
+        if (st != MESHD_E_NOMEM)
+            fail_msg("%s, allocation %ld failing: %s (%s)", op->name, n, run.message, meshd_status_name(st));
+        assert_ptr_equal(out, (meshd_mesh *)0x1);
+    }
+    fail_msg("%s: still failing after %ld allocations", op->name, limit);
+    return n;
 }

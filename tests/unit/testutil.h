@@ -21,6 +21,7 @@
 
 #include "io/io.h"
 #include "mesh.h"
+#include "op.h"
 #include "stats.h"
 
 /* cmocka's assert_float_equal compares as float: this one is for doubles, |a-b| <= tol. */
@@ -86,6 +87,13 @@ bool *boundary_flags(const meshd_mesh *m, size_t *count);
 int cmp_double(const void *a, const void *b);
 /* Fails unless a and b are the same double, bit for bit (so -0 != 0 and NaNs compare). */
 void assert_same_double(double a, double b);
+
+/* Run op on in with its params struct (op->run), failing allocation n for n = 0, 1, ...
+ * until a run succeeds (before limit): every failed run must answer MESHD_E_NOMEM and
+ * leave its output untouched (and free what it took: the sanitizer build checks).
+ * Returns the n at which the run succeeded. */
+long assert_op_survives_allocation_failures(const meshd_op *op, const meshd_mesh *in,
+                                            const void *params, long limit);
 
 /* ---- progress ------------------------------------------------------------------------ */
 
