@@ -347,6 +347,12 @@ describe('against meshd serve', () => {
     assert.deepEqual(Object.keys(s.fields), ['displacement']); assert.equal(s.fields.displacement.dims, 3);
     const ply = await c.process(OCTAHEDRON, 'curvature', {}, { format: 'ply' });
     assert.equal(new TextDecoder().decode(ply.subarray(0, 4)), 'ply\n'); assert.match(ply.job, HEX32);
+    // lists as text: geodesic sources, and points nested as [[x, y, z]]
+    const g = await c.process(OCTAHEDRON, 'geodesic', { sources: [0, 1], source_points: [[0, 0, -1]] });
+    const gp = (await c.job(g.job)).params;
+    assert.deepEqual(gp.sources, [0, 1]); assert.deepEqual(gp.source_points, [0, 0, -1]);
+    const d = g.fields.distance.data;
+    assert.equal(d[0], 0); assert.equal(d[1], 0); assert.equal(d[5], 0);
   });
 
   test('problems throw MeshdError with title, detail, status', async () => {

@@ -576,9 +576,24 @@ class Client:
 
 
 def _text_params(params):
-    """Query parameters as text: booleans as true/false."""
-    return [(k, ("true" if v else "false") if isinstance(v, bool) else str(v))
-            for k, v in (params or {}).items()]
+    """Query parameters as text: booleans as true/false, lists (points nested or flat) as
+    numbers separated by commas."""
+    def flat(v):
+        for x in v:
+            if isinstance(x, (list, tuple)):
+                yield from flat(x)
+            else:
+                yield x
+
+    def text(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (list, tuple)):
+            return ",".join(repr(x) if isinstance(x, float) else str(x) for x in flat(v))
+        if hasattr(v, "tolist"):  # a numpy array
+            return text(v.tolist())
+        return str(v)
+    return [(k, text(v)) for k, v in (params or {}).items()]
 
 
 def _mesh_id(x):

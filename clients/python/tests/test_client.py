@@ -432,6 +432,14 @@ def test_process_one_round_trip():
     expect(c.process(src, "curvature").vertex_count == 6, "process from a path")
     with open(src, "rb") as f:
         expect(c.process(f, "curvature").vertex_count == 6, "process from a file object")
+    # lists as text: geodesic sources, and points nested as [[x, y, z]]
+    m = c.process(OCTAHEDRON, "geodesic", {"sources": [0, 1], "source_points": [[0, 0, -1]]})
+    p = c.job(m.job)["params"]
+    expect(p["sources"] == [0, 1] and p["source_points"] == [0, 0, -1], p)
+    d = m.fields["distance"]
+    expect(d[0] == 0 and d[1] == 0 and d[5] == 0 and min(d) == 0, d)
+    job = c.wait(c.submit(c.upload(OCTAHEDRON), "geodesic", {"sources": [2]}))
+    expect(job["result"]["stats"]["sources"] == 1, job["result"]["stats"])
 
 
 @case

@@ -1,9 +1,10 @@
 // meshd's web viewer: upload a mesh, run an operation from a form generated from
 // GET /v1/operations, follow the job, and look at the result (colour maps of its fields,
-// reflection lines, before/after, wireframe, uv layout), its stats, and download it.
+// reflection lines, iso-lines, before/after, a simplified mesh beside its input,
+// wireframe, uv layout), its stats, and download it.
 // Meshes travel as binary PLY and stay typed arrays from the network to the GPU buffers.
 import { Viewer } from './viewer.js';
-import { scaleFor, colorize, drawBar, fmt } from './colormap.js';
+import { scaleFor, colorize, drawBar, fmt, scalarAt } from './colormap.js';
 import { vertexNormals } from './ply.js';
 
 const $ = (id) => document.getElementById(id);
@@ -11,12 +12,15 @@ const FORMATS = ['obj', 'ply', 'json', 'drc'];
 const UPLOAD_TYPES = { obj: 'model/obj', ply: 'application/x-ply', drc: 'application/x-draco' };
 // fields that are not worth a colour map (unit vectors), and the preferred first field
 const NOT_COLOURED = /^(normal|dir_min|dir_max)$/;
-const PREFERRED = ['mean_curvature', 'angle_distortion', 'displacement', 'importance'];
+const PREFERRED = ['distance', 'mean_curvature', 'angle_distortion', 'displacement', 'importance'];
+// fields whose level sets are the point of looking (iso-lines on from the start)
+const LEVEL_SETS = /^distance$/;
 
 const state = {
   token: localStorage.getItem('meshd-token') || '',
   operations: [],
   input: null,      // {id, name, facts}
+  inputMesh: null,  // {id, mesh}: the input loaded to stand beside a result
   job: null,        // the finished job shown
   mesh: null,       // the loaded mesh shown ({positions, index, normals, fields})
   fields: [],       // fields offered in the colour map select
@@ -131,7 +135,10 @@ function showMesh(mesh, { job = null } = {}) {
   $('before').checked = false;
 
   $('shading').value = uv ? 'checker' : state.fields.length ? 'field' : 'plain';
+  $('isolines').checked = state.fields.length > 0 && LEVEL_SETS.test(state.fields[first].name);
   $('wireframe').checked = false;
+  $('beside-toggle').hidden = true;
+  $('beside').checked = false;
   $('view-panel').hidden = false;
   applyShading();
   // what the load cost, for the test and the curious (window.meshd.timings)
@@ -142,9 +149,16 @@ function showMesh(mesh, { job = null } = {}) {
 function applyField() {
   const f = state.fields[Number($('field').value)];
   const legend = $('legend');
-  if (!f || $('shading').value !== 'field') { legend.hidden = true; return; }
+  if (!f || $('shading').value !== 'field') { legend.hidden = true; viewer.setIsolines(null, 0); return; }
   const scale = scaleFor(f, $('range').value === 'robust');
   viewer.setColors(colorize(f, scale, new Float32Array((f.data.length / f.dims) * 3)));
+  if ($('isolines').checked) {
+    const n = f.data.length / f.dims, t = new Float32Array(n), inv = 1 / (scale.hi - scale.lo);
+    for (let i = 0; i < n; i++) t[i] = Math.min(Math.max((scalarAt(f.data, f.dims, i) - scale.lo) * inv, 0), 1);
+    viewer.setIsolines(t, Number($('stripes').value));
+  } else {
+    viewer.setIsolines(null, 0);
+  }
   drawBar($('legend-bar'), scale.map);
   $('legend-field').textContent = fieldLabel(f) + (scale.diverging ? ' (diverging, 0 at white)' : '');
   $('legend-lo').textContent = fmt(scale.lo);
@@ -165,14 +179,20 @@ function applyShading() {
   viewer.setMode(mode);
   $('field').disabled = mode !== 'field' || state.fields.length === 0;
   $('range').disabled = mode !== 'field';
-  $('stripes').disabled = mode !== 'zebra';
+  $('isolines').disabled = mode !== 'field' || state.fields.length === 0;
+  $('stripes').disabled = mode !== 'zebra' && !(mode === 'field' && $('isolines').checked);
   applyField();
 }
 
 $('shading').onchange = applyShading;
 $('field').onchange = applyField;
 $('range').onchange = applyField;
-$('stripes').oninput = () => viewer.setStripes(Number($('stripes').value));
+$('stripes').oninput = () => {
+  viewer.setStripes(Number($('stripes').value));
+  if ($('isolines').checked) applyField();
+};
+$('isolines').onchange = applyShading;
+$('beside').onchange = () => showInputBeside($('beside').checked);
 $('wireframe').onchange = () => viewer.setWireframe($('wireframe').checked);
 $('before').onchange = () => {
   $('uvlayout').checked = false;
@@ -294,6 +314,7 @@ function paramInput(p) {
       if (p.maximum !== undefined) el.max = String(p.maximum);
     } else el.type = 'text';
     el.value = p.default === undefined || p.default === null ? '' : String(p.default);
+    if (p.type === 'array') el.placeholder = p.name === 'sources' ? 'vertex indices, or double-click the mesh' : 'numbers, comma separated';
   }
   el.name = p.name;
   el.id = `param-${p.name}`;
@@ -323,6 +344,11 @@ function formParams(op) {
     const el = $(`param-${p.name}`);
     if (p.type === 'boolean') params[p.name] = el.checked;
     else if (p.enum || p.type === 'string') params[p.name] = el.value;
+    else if (p.type === 'array') {
+      if (el.value.trim() === '') continue;
+      const xs = el.value.split(/[\s,]+/).filter(Boolean).map(Number);
+      params[p.name] = xs.every(Number.isFinite) ? xs : el.value;   // the daemon says what is wrong
+    }
     else if (el.value.trim() !== '') {
       const x = Number(el.value);
       params[p.name] = Number.isFinite(x) ? x : el.value;   // let the daemon say what is wrong
@@ -330,6 +356,15 @@ function formParams(op) {
   }
   return params;
 }
+
+// A double-click on the mesh adds the vertex under the pointer to the form's sources.
+$('canvas').ondblclick = (e) => {
+  const el = $('param-sources');
+  if (!el) return;
+  const v = viewer.pick(e.clientX, e.clientY);
+  if (v < 0) return;
+  el.value = el.value.trim() ? `${el.value.trim()}, ${v}` : String(v);
+};
 
 // -- jobs -----------------------------------------------------------------------------------
 function showProgress(job) {
@@ -408,8 +443,26 @@ async function showResult(job) {
     const loadMs = performance.now() - t0;
     showMesh(mesh, { job });
     window.meshd.timings.load_ms = loadMs;
+    if (job.operation === 'simplify') {
+      $('beside-toggle').hidden = false;
+      $('beside').checked = true;
+      await showInputBeside(true);
+    }
   } catch (e) {
     showError(`Cannot show the ${job.operation} result`, e.message);
+  }
+}
+
+// The input mesh beside the result (a simplified mesh and what it came from).
+async function showInputBeside(on) {
+  if (!on || !state.input) { viewer.setCompanion(null); return; }
+  try {
+    if (!state.inputMesh || state.inputMesh.id !== state.input.id)
+      state.inputMesh = { id: state.input.id, mesh: await loadMesh(state.input.id, [], 'the input') };
+    viewer.setCompanion(state.inputMesh.mesh);
+    document.body.dataset.beside = 'shown';
+  } catch (e) {
+    showError('Cannot show the input beside the result', e.message);
   }
 }
 

@@ -3,8 +3,11 @@
 // plain grey, reflection lines (zebra stripes: the reflection of a set of parallel line
 // lights, Tosun, Gingold, Reisman and Zorin 2007 — a kink in the stripes is a kink in the
 // surface's normal, a corner in the stripes a jump in curvature), and a checkerboard
-// textured through the `uv` field. Renders on demand (on a camera move or a change),
-// never in a loop.
+// textured through the `uv` field. The colour map can draw iso-lines, the level sets of
+// the field (a geodesic distance's rings), the way the reflection lines are drawn: a
+// fract() of the interpolated value, antialiased with fwidth. A second mesh can stand
+// beside the first (a simplified mesh and its input). Renders on demand (on a camera move
+// or a change), never in a loop.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 
@@ -36,6 +39,31 @@ const ZEBRA_FRAGMENT = /* glsl */ `
     float shade = 0.55 + 0.45 * max(dot(n, v), 0.0);
     gl_FragColor = vec4(vec3(mix(0.06, 0.97, c) * shade), 1.0);
   }`;
+
+// The colour map's material with iso-lines: the vertex attribute `iso` (the field scaled
+// to the colour bar, 0..1) interpolated, and a dark line wherever iso * isoCount crosses an
+// integer; isoCount 0 draws none.
+function fieldMaterial(surface) {
+  const m = new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.75, metalness: 0, ...surface });
+  m.userData.isoCount = { value: 0 };
+  m.onBeforeCompile = (shader) => {
+    shader.uniforms.isoCount = m.userData.isoCount;
+    shader.vertexShader = shader.vertexShader
+      .replace('#include <common>', '#include <common>\nattribute float iso;\nvarying float vIso;')
+      .replace('#include <begin_vertex>', '#include <begin_vertex>\nvIso = iso;');
+    shader.fragmentShader = shader.fragmentShader
+      .replace('#include <common>', '#include <common>\nuniform float isoCount;\nvarying float vIso;')
+      .replace('#include <dithering_fragment>', `#include <dithering_fragment>
+        if (isoCount > 0.0) {
+          float s = vIso * isoCount;
+          float d = abs(fract(s) - 0.5) * 2.0;             // 1 on a level set, 0 between
+          float w = clamp(fwidth(s) * 1.5, 0.0001, 0.5);
+          float line = smoothstep(1.0 - 2.0 * w, 1.0 - 0.5 * w, d);
+          gl_FragColor.rgb = mix(gl_FragColor.rgb, vec3(0.04, 0.05, 0.08), 0.85 * line);
+        }`);
+  };
+  return m;
+}
 
 function checkerTexture() {
   const size = 512, squares = 16;
@@ -87,7 +115,7 @@ export class Viewer {
     this.controls.addEventListener('change', () => this.render());
     const surface = { side: THREE.DoubleSide, polygonOffset: true, polygonOffsetFactor: 1, polygonOffsetUnits: 1 };
     this.materials = {
-      field: new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.75, metalness: 0, ...surface }),
+      field: fieldMaterial(surface),
       plain: new THREE.MeshStandardMaterial({ color: 0xb9c3d3, roughness: 0.6, metalness: 0, ...surface }),
       zebra: new THREE.ShaderMaterial({ uniforms: { stripes: { value: 14 } }, vertexShader: ZEBRA_VERTEX,
         fragmentShader: ZEBRA_FRAGMENT, ...surface }),
@@ -96,6 +124,7 @@ export class Viewer {
     this.wireMaterial = new THREE.LineBasicMaterial({ color: 0x1a1f2b, transparent: true, opacity: 0.35 });
     this.mesh = null;
     this.wire = null;
+    this.companion = null;   // {mesh, wire}: a second mesh beside the first
     this.mode = 'plain';
     new ResizeObserver(() => this.resize()).observe(canvas.parentElement);
     this.resize();
@@ -121,6 +150,7 @@ export class Viewer {
       this.mesh.geometry.dispose();
     }
     this.clearWire();
+    this.setCompanion(null);
     const g = new THREE.BufferGeometry();
     g.setIndex(new THREE.BufferAttribute(m.index, 1));
     this.positions = { after: new THREE.BufferAttribute(m.positions, 3) };
@@ -129,6 +159,8 @@ export class Viewer {
     g.setAttribute('normal', this.normals.after);
     this.colors = new THREE.BufferAttribute(new Float32Array(m.positions.length), 3);
     g.setAttribute('color', this.colors);
+    this.iso = new THREE.BufferAttribute(new Float32Array(m.positions.length / 3), 1);
+    g.setAttribute('iso', this.iso);
     g.computeBoundingSphere();
     this.sphere = g.boundingSphere.clone();
     this.geometry = g;
@@ -161,7 +193,67 @@ export class Viewer {
   setMode(mode) {
     this.mode = mode;
     if (this.mesh) this.mesh.material = this.materials[mode];
+    // the companion has none of the result's fields or uv: plain where the result is coloured
+    if (this.companion) this.companion.mesh.material = this.materials[mode === 'zebra' ? 'zebra' : 'plain'];
     this.render();
+  }
+
+  // Iso-lines of the coloured field: t (Float32Array, per vertex, the value on the colour
+  // bar's 0..1) and how many lines span the bar (0: none).
+  setIsolines(t, count) {
+    if (t) { this.iso.array.set(t); this.iso.needsUpdate = true; }
+    this.materials.field.userData.isoCount.value = t ? count : 0;
+    this.render();
+  }
+
+  // A second mesh ({positions, index, normals}) beside the first, to its left on the screen
+  // as the view starts, their bounding spheres apart (null: none); the view fits both.
+  setCompanion(m) {
+    if (this.companion) {
+      for (const o of [this.companion.mesh, this.companion.wire]) {
+        if (!o) continue;
+        this.scene.remove(o);
+        o.geometry.dispose();
+      }
+      this.companion = null;
+    }
+    if (!m) return;
+    const g = new THREE.BufferGeometry();
+    g.setIndex(new THREE.BufferAttribute(m.index, 1));
+    g.setAttribute('position', new THREE.BufferAttribute(m.positions, 3));
+    g.setAttribute('normal', new THREE.BufferAttribute(m.normals, 3));
+    g.computeBoundingSphere();
+    this.fit(this.sphere, false);
+    this.camera.updateMatrixWorld();
+    const right = new THREE.Vector3().setFromMatrixColumn(this.camera.matrixWorld, 0);
+    const mesh = new THREE.Mesh(g, this.materials[this.mode === 'zebra' ? 'zebra' : 'plain']);
+    const apart = 1.05 * (this.sphere.radius + g.boundingSphere.radius);
+    mesh.position.copy(this.sphere.center).addScaledVector(right, -apart).sub(g.boundingSphere.center);
+    this.scene.add(mesh);
+    this.companion = { mesh, wire: null };
+    if (this.wire) this.companion.wire = this.wireOf(g, mesh.position);
+    const both = this.sphere.clone().union(g.boundingSphere.clone().translate(mesh.position));
+    this.fit(both, false);
+    this.render();
+  }
+
+  // The index of the vertex nearest to where the ray through canvas pixel (x, y) first hits
+  // the shown mesh, or -1.
+  pick(x, y) {
+    if (!this.mesh) return -1;
+    const r = this.canvas.getBoundingClientRect();
+    const ndc = new THREE.Vector2(((x - r.left) / r.width) * 2 - 1, -((y - r.top) / r.height) * 2 + 1);
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(ndc, this.camera);
+    const hit = ray.intersectObject(this.mesh, false)[0];
+    if (!hit || !hit.face) return -1;
+    const p = this.positions[this.shape];
+    let best = -1, bd = Infinity;
+    for (const v of [hit.face.a, hit.face.b, hit.face.c]) {
+      const d = new THREE.Vector3().fromBufferAttribute(p, v).distanceToSquared(hit.point);
+      if (d < bd) { bd = d; best = v; }
+    }
+    return best;
   }
 
   setStripes(n) {
@@ -218,18 +310,18 @@ export class Viewer {
   }
 
   clearWire() {
-    if (!this.wire) return;
-    this.scene.remove(this.wire);
-    this.wire.geometry.dispose();
-    this.wire = null;
+    for (const owner of [this, this.companion]) {
+      if (!owner || !owner.wire) continue;
+      this.scene.remove(owner.wire);
+      owner.wire.geometry.dispose();
+      owner.wire = null;
+    }
   }
 
-  // Wireframe as line segments over the same position buffer; the edge index (two per
-  // triangle side) is built once, in a typed array.
-  setWireframe(on) {
-    if (!on) { this.clearWire(); this.render(); return; }
-    if (!this.mesh || this.wire) return;
-    const tri = this.geometry.index.array;
+  // Wireframe of a geometry as line segments over its position buffer (the edge index, two
+  // per triangle side, built once in a typed array), placed at `at`.
+  wireOf(geometry, at) {
+    const tri = geometry.index.array;
     const edges = new Uint32Array(tri.length * 2);
     for (let t = 0, e = 0; t < tri.length; t += 3) {
       const a = tri[t], b = tri[t + 1], c = tri[t + 2];
@@ -237,10 +329,19 @@ export class Viewer {
     }
     const g = new THREE.BufferGeometry();
     g.setIndex(new THREE.BufferAttribute(edges, 1));
-    g.setAttribute('position', this.positions[this.shape]);
-    g.boundingSphere = this.sphere;
-    this.wire = new THREE.LineSegments(g, this.wireMaterial);
-    this.scene.add(this.wire);
+    g.setAttribute('position', geometry.getAttribute('position'));
+    g.boundingSphere = geometry.boundingSphere;
+    const wire = new THREE.LineSegments(g, this.wireMaterial);
+    if (at) wire.position.copy(at);
+    this.scene.add(wire);
+    return wire;
+  }
+
+  setWireframe(on) {
+    if (!on) { this.clearWire(); this.render(); return; }
+    if (!this.mesh || this.wire) return;
+    this.wire = this.wireOf(this.geometry, null);
+    if (this.companion) this.companion.wire = this.wireOf(this.companion.mesh.geometry, this.companion.mesh.position);
     this.render();
   }
 }

@@ -2,7 +2,9 @@
 // by playwright-core): a daemon on a free loopback port serves the built viewer; the test
 // uploads spot.obj, runs curvature, waits for the render, checks the legend's range
 // against the job's stats, looks at the pixels, tries the other views, an error from the
-// daemon, smoothing with its before/after toggle, and saves the README's screenshot.
+// daemon, smoothing with its before/after toggle, geodesic distance from a double-clicked
+// vertex with its iso-lines, a simplified mesh beside its input, and saves the README's
+// screenshot.
 //
 //   node test/viewer.test.mjs            (env: MESHD, WEB_DIR, MESH, SCREENSHOT, CHROMIUM)
 //
@@ -266,6 +268,55 @@ async function main() {
     await page.check('#uvlayout');
     await shot(page, 'param-layout');
     await page.uncheck('#uvlayout');
+  }
+
+  // geodesic: a source picked by double-clicking the mesh, the distance with iso-lines
+  if (table.operations.some((o) => o.name === 'geodesic')) {
+    await page.selectOption('#operation', 'geodesic');
+    const box = await page.locator('#canvas').boundingBox();
+    await page.mouse.dblclick(box.x + box.width / 2, box.y + box.height / 2);
+    const picked = await page.inputValue('#param-sources');
+    check('geodesic: a double-click on the mesh picks a source vertex', /^\d+$/.test(picked), picked);
+    if (!/^\d+$/.test(picked)) await page.fill('#param-sources', '0');
+    await page.click('#run');
+    await page.waitForFunction(() => ['rendered', 'error'].includes(document.body.dataset.state)
+      && window.meshd.job && window.meshd.job.operation === 'geodesic', null, { timeout: 30000 }).catch(() => {});
+    const gv = await page.evaluate(() => ({ state: document.body.dataset.state,
+      field: document.getElementById('legend').dataset.field, iso: document.getElementById('isolines').checked,
+      lines: window.meshd.viewer.materials.field.userData.isoCount.value,
+      source: window.meshd.job && window.meshd.job.params.sources }));
+    check('geodesic: distance shown with iso-lines', gv.state === 'rendered' && gv.field === 'distance' && gv.iso
+      && gv.lines > 0 && gv.source && String(gv.source[0]) === (/^\d+$/.test(picked) ? picked : '0'),
+      `${JSON.stringify(gv)} ${await page.textContent('#error')}`);
+    const withLines = await pixels();
+    await shot(page, 'geodesic');
+    await page.uncheck('#isolines');
+    const without = await pixels();
+    check('iso-lines darken the colour map', withLines.dark > without.dark + 0.01, `${JSON.stringify(withLines)} vs ${JSON.stringify(without)}`);
+  }
+
+  // simplify: the result beside its input
+  if (table.operations.some((o) => o.name === 'simplify')) {
+    await page.selectOption('#operation', 'simplify');
+    await page.click('#run');
+    await page.waitForFunction(() => document.body.dataset.beside === 'shown'
+      && window.meshd.job && window.meshd.job.operation === 'simplify', null, { timeout: 30000 }).catch(() => {});
+    const sv = await page.evaluate(() => {
+      const v = window.meshd.viewer;
+      const c = v.companion && v.companion.mesh;
+      const s = c && c.geometry.boundingSphere.clone().translate(c.position);
+      return { state: document.body.dataset.state, beside: document.getElementById('beside').checked,
+        result: v.geometry.index.count / 3, input: c ? c.geometry.index.count / 3 : 0,
+        apart: c ? s.center.distanceTo(v.sphere.center) > s.radius + v.sphere.radius : false };
+    });
+    await page.check('#wireframe');
+    await shot(page, 'simplify');
+    await page.uncheck('#wireframe');
+    check('simplify: the input stands beside the result, with ten times its faces',
+      sv.beside && sv.input > 0 && Math.abs(sv.input / sv.result - 10) < 1 && sv.apart, JSON.stringify(sv));
+    await page.uncheck('#beside');
+    const gone = await page.evaluate(() => window.meshd.viewer.companion === null);
+    check('unchecking "input beside" removes it', gone);
   }
 
   // a mesh with a field uv (dims 2), as parameterize makes: checkerboard and the flat layout
