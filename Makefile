@@ -129,9 +129,16 @@ test-unit: $(UNIT_BIN)
 run: $(MESHD) web
 	$(MESHD) serve $(ARGS)
 
-bench: $(BENCH_BIN) $(MESHD)
+bench: $(BENCH_BIN) $(MESHD) $(BUILD)/bench/cgal_heat
 	@MESHD=$(MESHD) ./bench/run.sh $(BUILD)
 	@MESHD=$(MESHD) ./bench/http.sh $(BUILD)
+
+# The anchors: other libraries on the same meshes, in the benchmarks only (never in meshd);
+# CGAL's heat method, header-only over Eigen (the bench set of tools/deps.sh)
+$(BUILD)/bench/cgal_heat: bench/anchors/cgal_heat.cc
+	@MESHD_DEPS=bench ./tools/deps.sh
+	@mkdir -p $(dir $@)
+	$(CXX) -std=c++17 -O2 -DNDEBUG -DCGAL_EIGEN3_ENABLED -I/usr/include/eigen3 $< -o $@ -lgmp -lmpfr
 
 # libFuzzer targets, clang only: `make fuzz FUZZ_TIME=60` runs each for that many seconds.
 FUZZ_TIME ?= 60

@@ -16,4 +16,8 @@ echo
 echo
 "$BUILD/bench/bench_remesh" "$MESHES"
 echo
+"$BUILD/bench/bench_geodesic" "$MESHES"
+echo
+"$BUILD/bench/cgal_heat" "$MESHES"
+echo
 "$BUILD/bench/bench_pieces" 10000

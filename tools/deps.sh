@@ -6,7 +6,8 @@
 #                             when its node_modules is missing (what `make deps` runs)
 #   tools/deps.sh build       only what compiles meshd (the Dockerfile's build stage)
 #   tools/deps.sh container   podman, runc, debootstrap (tests/container/run.sh)
-#   tools/deps.sh --list SET  print a set (build, test, container, runtime) and install nothing
+#   tools/deps.sh bench       the anchors of `make bench` (CGAL over Eigen: header-only)
+#   tools/deps.sh --list SET  print a set (build, test, container, bench, runtime) and install nothing
 # Without an argument, MESHD_DEPS names the set (the Dockerfile runs `MESHD_DEPS=build make`).
 #
 # RUNTIME is what the built binary needs at run time: the Dockerfile's runtime stage
@@ -17,6 +18,7 @@ BUILD="gcc g++ make pkg-config libsuitesparse-dev libopenblas-dev libcjson-dev
 libmicrohttpd-dev libdraco-dev"
 TEST="clang libclang-rt-14-dev python3 curl wrk libcmocka-dev chromium draco"
 CONTAINER="podman runc debootstrap"
+BENCH="libcgal-dev libeigen3-dev libgmp-dev libmpfr-dev"
 RUNTIME="libc6 libgcc-s1 libstdc++6 libcholmod3 libspqr2 libumfpack5 libsuitesparseconfig5
 libopenblas0-pthread libmicrohttpd12 libcjson1 libdraco7"
 
@@ -25,8 +27,9 @@ set_of() {
         build) echo "$BUILD" ;;
         test) echo "$TEST" ;;
         container) echo "$CONTAINER" ;;
+        bench) echo "$BENCH" ;;
         runtime) echo "$RUNTIME" ;;
-        *) echo "deps: unknown set '$1' (build, test, container, runtime)" >&2; exit 2 ;;
+        *) echo "deps: unknown set '$1' (build, test, container, bench, runtime)" >&2; exit 2 ;;
     esac
 }
 

@@ -587,6 +587,9 @@ meshd_status meshd_geodesic(const meshd_mesh *in, const meshd_geodesic_params *p
         meshd_stats_set_num(stats, "factor_nnz", (double)(meshd_cholesky_factor_nnz(f->heat_neumann) +
                                                           meshd_cholesky_factor_nnz(f->poisson)));
         meshd_stats_set_num(stats, "factor_bytes", (double)f->bytes);
+        /* one analysis, so every factorization has the same count */
+        meshd_stats_set_num(stats, "factor_flops",
+                            (f->heat_dirichlet ? 3 : 2) * meshd_cholesky_flops(f->poisson));
         meshd_stats_set_num(stats, reused ? "time_lookup_s" : "time_precompute_s", t_pre);
         if (!reused) {
             meshd_stats_set_num(stats, "time_intrinsic_s", f->time_intrinsic);

@@ -668,6 +668,7 @@ struct meshd_cholesky {
     cholmod_factor *L;
     size_t n, nnz;
     uint64_t pattern;
+    double flops;     /* of one numeric factorization, from the analysis */
     bool factored;
     const char *what; /* context for messages: "Cholesky" or the least-squares path */
 };
@@ -698,6 +699,7 @@ static meshd_status cholesky_analyze(const meshd_sparse *a, const char *what,
         st = ss_fail(run, &ch->c, what);
         goto done;
     }
+    ch->flops = ch->c.fl;
     *out = ch;
     ch = NULL;
 done:
@@ -795,6 +797,7 @@ meshd_status meshd_cholesky_copy(const meshd_cholesky *ch, meshd_cholesky **out,
     if (!cp) return meshd_fail(run, MESHD_E_NOMEM, "%s: out of memory for a copy", ch->what);
     ss_start(&cp->c);
     cp->n = ch->n, cp->nnz = ch->nnz, cp->pattern = ch->pattern, cp->what = ch->what;
+    cp->flops = ch->flops;
     cp->factored = ch->factored;
     ss_reset();
     /* cholmod_l_copy_factor does not modify its input */
@@ -805,6 +808,11 @@ meshd_status meshd_cholesky_copy(const meshd_cholesky *ch, meshd_cholesky **out,
     }
     *out = cp;
     return MESHD_OK;
+}
+
+double meshd_cholesky_flops(const meshd_cholesky *ch)
+{
+    return ch->flops;
 }
 
 size_t meshd_cholesky_bytes(const meshd_cholesky *ch)

@@ -210,6 +210,9 @@ size_t meshd_cholesky_factor_nnz(const meshd_cholesky *ch);
  * Returns MESHD_OK or MESHD_E_NOMEM; *out untouched on failure. */
 meshd_status meshd_cholesky_copy(const meshd_cholesky *ch, meshd_cholesky **out, meshd_run *run)
     __attribute__((warn_unused_result));
+/* The floating-point operations of one numeric factorization (CHOLMOD's count from the
+ * analysis): what a factorization's time is measured against. */
+double meshd_cholesky_flops(const meshd_cholesky *ch);
 /* The memory the object holds, bytes (for caches that keep factors). */
 size_t meshd_cholesky_bytes(const meshd_cholesky *ch);
 /* Free the object; NULL does nothing. */
