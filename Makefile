@@ -129,7 +129,10 @@ test-unit: $(UNIT_BIN)
 run: $(MESHD) web
 	$(MESHD) serve $(ARGS)
 
-bench: $(BENCH_BIN) $(MESHD) $(BUILD)/bench/cgal_heat
+# OPENMESH=PREFIX (an OpenMesh built outside the project: PREFIX/src and PREFIX/lib, or
+# include/ and lib/) adds OpenMesh's decimater beside meshd's simplify
+OPENMESH ?=
+bench: $(BENCH_BIN) $(MESHD) $(BUILD)/bench/cgal_heat $(if $(OPENMESH),$(BUILD)/bench/openmesh_decimate)
 	@MESHD=$(MESHD) ./bench/run.sh $(BUILD)
 	@MESHD=$(MESHD) ./bench/http.sh $(BUILD)
 
@@ -139,6 +142,11 @@ $(BUILD)/bench/cgal_heat: bench/anchors/cgal_heat.cc
 	@MESHD_DEPS=bench ./tools/deps.sh
 	@mkdir -p $(dir $@)
 	$(CXX) -std=c++17 -O2 -DNDEBUG -DCGAL_EIGEN3_ENABLED -I/usr/include/eigen3 $< -o $@ -lgmp -lmpfr
+
+$(BUILD)/bench/openmesh_decimate: bench/anchors/openmesh_decimate.cc
+	@mkdir -p $(dir $@)
+	$(CXX) -std=c++11 -O2 -DNDEBUG -D_USE_MATH_DEFINES -I$(OPENMESH)/src -I$(OPENMESH)/include $< -o $@ \
+	  -L$(OPENMESH)/lib -lOpenMeshTools -lOpenMeshCore -Wl,-rpath,$(OPENMESH)/lib
 
 # libFuzzer targets, clang only: `make fuzz FUZZ_TIME=60` runs each for that many seconds.
 FUZZ_TIME ?= 60

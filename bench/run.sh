@@ -16,6 +16,19 @@ echo
 echo
 "$BUILD/bench/bench_remesh" "$MESHES"
 echo
+# simplify, beside OpenMesh's decimater at the same face counts when it was built (OPENMESH=)
+compare=""
+if [ -x "$BUILD/bench/openmesh_decimate" ]; then
+    for m in stanford-bunny face fertility armadillo; do
+        [ -f "$MESHES/$m.obj" ] || continue
+        faces=$(grep -c '^f ' "$MESHES/$m.obj")
+        "$BUILD/bench/openmesh_decimate" "$MESHES/$m.obj" $(( (faces + 5) / 10 )) "$BUILD/bench/openmesh-$m.obj"
+        compare="$compare --compare $m.obj $BUILD/bench/openmesh-$m.obj"
+    done
+fi
+# shellcheck disable=SC2086
+"$BUILD/bench/bench_simplify" "$MESHES" $compare
+echo
 "$BUILD/bench/bench_geodesic" "$MESHES"
 echo
 "$BUILD/bench/cgal_heat" "$MESHES"

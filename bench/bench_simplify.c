@@ -1,0 +1,98 @@
+/* Simplification to 10 % of the faces (default parameters) per shared mesh: time (setup +
+ * collapses, medians of 3), the sampled Hausdorff distance to the input both ways, min
+ * angle. With `--compare NAME RESULT.obj ...`, the same distance measured on another
+ * simplifier's result of that mesh (an anchor: bench/anchors/openmesh_decimate.cc), so
+ * both are measured alike, at that result's face count for meshd.
+ *
+ * usage: bench_simplify MESH_DIR [--compare MESH RESULT.obj]... */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "algo/quality.h"
+#include "algo/simplify.h"
+#include "bench_util.h"
+
+#define RUNS 3
+
+/* The symmetric sampled Hausdorff distance of a and b, relative to b's bbox diagonal. */
+static double hausdorff(const meshd_mesh *a, const meshd_mesh *b)
+{
+    double d1, d2, mean;
+    if (meshd_quality_distance(a, b, &d1, &mean, NULL) || meshd_quality_distance(b, a, &d2, &mean, NULL)) {
+        fprintf(stderr, "bench_simplify: out of memory\n");
+        exit(1);
+    }
+    return (d1 > d2 ? d1 : d2) / meshd_mesh_bbox_diagonal(b);
+}
+
+static void row(const char *label, const meshd_mesh *in, size_t target, const char *other)
+{
+    meshd_simplify_params p;
+    meshd_simplify_params_init(&p);
+    p.target_faces = target;
+    p.measure_distance = false;
+    double ms[RUNS];
+    meshd_mesh *out = NULL;
+    meshd_stats *s = NULL;
+    for (int i = 0; i < RUNS; i++) {
+        meshd_mesh_free(out);
+        meshd_stats_free(s);
+        s = meshd_stats_create(NULL);
+        out = NULL;
+        meshd_run run;
+        meshd_run_init(&run);
+        if (meshd_simplify(in, &p, &out, s, &run)) {
+            fprintf(stderr, "bench_simplify: %s: %s\n", label, run.message);
+            exit(1);
+        }
+        ms[i] = 1e3 * (stat_num(s, "time_setup_s") + stat_num(s, "time_collapse_s"));
+    }
+    meshd_tri_quality q;
+    meshd_quality_triangles(out, &q);
+    printf("%-20s %-10s %8zu %8zu %9.2f %%  %6.1f %9.1f\n", label, "meshd", in->face_count, out->face_count,
+           100 * hausdorff(out, in), q.min_angle_deg, median(ms, RUNS));
+    if (other) {
+        meshd_mesh *o = read_or_die(other);
+        meshd_quality_triangles(o, &q);
+        printf("%-20s %-10s %8zu %8zu %9.2f %%  %6.1f %9s\n", label, "compared", in->face_count, o->face_count,
+               100 * hausdorff(o, in), q.min_angle_deg, "-");
+        meshd_mesh_free(o);
+    }
+    meshd_stats_free(s);
+    meshd_mesh_free(out);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        fprintf(stderr, "usage: bench_simplify MESH_DIR [--compare MESH RESULT.obj]...\n");
+        return 2;
+    }
+    printf("simplify to 10 %% of the faces, default parameters; medians of %d runs, ms\n", RUNS);
+    printf("%-20s %-10s %8s %8s %11s %7s %9s\n", "mesh", "by", "faces", "result", "Hausdorff", "min°", "ms");
+    const char *meshes[] = {"stanford-bunny.obj", "face.obj", "fertility.obj", "armadillo.obj"};
+    for (size_t i = 0; i < sizeof meshes / sizeof meshes[0]; i++) {
+        char path[1024];
+        snprintf(path, sizeof path, "%s/%s", argv[1], meshes[i]);
+        struct stat sb;
+        if (stat(path, &sb)) {
+            printf("%-20s (missing, skipped)\n", meshes[i]);
+            continue;
+        }
+        meshd_mesh *in = read_or_die(path);
+        const char *other = NULL;
+        for (int a = 2; a + 2 < argc; a += 3)
+            if (strcmp(argv[a], "--compare") == 0 && strcmp(argv[a + 1], meshes[i]) == 0) other = argv[a + 2];
+        size_t target = (size_t)(0.1 * (double)in->face_count + 0.5);
+        if (other) { /* at the other's face count */
+            meshd_mesh *o = read_or_die(other);
+            target = o->face_count;
+            meshd_mesh_free(o);
+        }
+        row(meshes[i], in, target, other);
+        meshd_mesh_free(in);
+    }
+    return 0;
+}
