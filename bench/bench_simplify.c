@@ -94,5 +94,35 @@ int main(int argc, char **argv)
         row(meshes[i], in, target, other);
         meshd_mesh_free(in);
     }
+    /* a scan-sized mesh: armadillo split 1-to-4 three times (2.77 M vertices), to 1 % */
+    char path[1024];
+    snprintf(path, sizeof path, "%s/armadillo.obj", argv[1]);
+    struct stat sb;
+    if (!stat(path, &sb)) {
+        meshd_mesh *m = read_or_die(path);
+        for (int k = 0; k < 3; k++) {
+            meshd_mesh *sub = subdivide(m);
+            meshd_mesh_free(m);
+            m = sub;
+        }
+        meshd_simplify_params p;
+        meshd_simplify_params_init(&p);
+        p.target_ratio = 0.01;
+        p.measure_distance = false;
+        meshd_stats *s = meshd_stats_create(NULL);
+        meshd_mesh *out = NULL;
+        meshd_run run;
+        meshd_run_init(&run);
+        if (meshd_simplify(m, &p, &out, s, &run)) {
+            fprintf(stderr, "bench_simplify: armadillo x64: %s\n", run.message);
+            return 1;
+        }
+        printf("%-20s %-10s %8zu %8zu %11s %7s %9.0f  (one run; setup %.0f ms)\n", "armadillo x64", "meshd",
+               m->face_count, out->face_count, "-", "-",
+               1e3 * (stat_num(s, "time_setup_s") + stat_num(s, "time_collapse_s")), 1e3 * stat_num(s, "time_setup_s"));
+        meshd_stats_free(s);
+        meshd_mesh_free(out);
+        meshd_mesh_free(m);
+    }
     return 0;
 }

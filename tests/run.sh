@@ -57,6 +57,7 @@ fi
 # the suites that talk to build/meshd: CLI, the generated messy meshes, the openapi document,
 # the API against a daemon
 for suite in "tests/cli/test_cli.py $MESHD" "tests/cli/test_draco.py $MESHD" "tests/messy/test_messy.py $MESHD" \
+             "tests/geodesic/test_geodesic_exact.py $MESHD" \
              "tests/api/schema.py" \
              "tests/api/openapi_check.py $MESHD" "tests/api/test_api.py $MESHD" \
              "tests/api/test_static.py $MESHD" "clients/python/tests/test_client.py $MESHD"; do

@@ -10,21 +10,29 @@ pseudo-source unfolded into the plane of the edge's frame and that source's dist
 sigma: every point x of the interval is reached by a straight (unfolded) path of length
 sigma + |s - x|. Windows are processed in a priority queue by their smallest distance; a
 window crossing a face splits at the ray through the face's opposite vertex into at most
-two children on the face's other edges. Saddle vertices (angle sum >= 2 pi: shortest paths
-may pass through them), boundary, non-manifold and degenerate-face vertices become pseudo-
-sources that emit windows to every face around them, once their distance is known.
+two children on the face's other edges, and gives that vertex its distance when the ray
+falls inside it.
 
-Pruning (ICH's filter, in a form whose safety is easy to see): a point x of a window is
-dropped when some vertex P of a face containing the window's edge already offers a
-strictly shorter real path d(P) + |P x| (the segment P x lies in that face). A dropped
-point cannot lie on a shortest path, because the window would give it its true distance.
-Against the edge's own end points the dropped set is an end of the interval (a closed
-form, so the window is trimmed); against the opposite vertices of the two faces a whole
-window is dropped only when even its nearest point is worse than the vertex's farthest.
+Pseudo-sources. A shortest path can pass through a vertex only where it has an angle of
+at least pi on both sides: through saddles (angle sum above 2 pi), reflex boundary
+corners (above pi), pinches and non-manifold or degenerate spots. Those vertices emit,
+once their distance is final, a window over the opposite edge of every face around them.
+Flat vertices (exactly 2 pi, or pi on a boundary) need not: the two children of a window
+split at them already cover both sides. (The option every_vertex_emits checks that this
+changes nothing.)
+
+Pruning (ICH's filter, and MMP's trimming of windows against each other, in a form whose
+safety is easy to see): a point x of a window is dropped when a real path known so far is
+strictly shorter there: through an end point of the edge or the opposite vertex of the
+face ahead (d(P) + |P x|, the segment P x lies in the face), or by any other window ever
+queued on the same edge. A point of a shortest path is never dropped, since its window
+gives it its true distance; everything else is bookkeeping. Comparisons keep a margin of
+1e-12 of the longest edge in favour of the window, and the cut points are exact (roots of
+a quadratic, refined by bisection), so rounding never removes a true path.
 
 Distances are intrinsic (edge lengths only). Zero-area faces are not crossed (paths along
 their edges still count). Pure Python, no dependencies: meant for meshes of a few
-thousand vertices.
+thousand vertices (about a second for 1,000).
 """
 import heapq
 import math
@@ -34,7 +42,8 @@ TWO_PI = 2.0 * math.pi
 
 def _mesh_tables(vertices, faces):
     """Edges (a < b) with lengths and faces, per-vertex incident faces and pseudo-source
-    flags. Returns (edge_id, edge_len, edge_faces, vert_faces, pseudo, degenerate)."""
+    flags, zero-area faces. Returns (edge_id, edge_len, edge_faces, vert_faces, pseudo,
+    degenerate)."""
     nv = len(vertices)
     edge_id, edge_len, edge_faces = {}, [], []
     vert_faces = [[] for _ in range(nv)]
@@ -60,7 +69,7 @@ def _mesh_tables(vertices, faces):
         for v in set(tri):
             vert_faces[v].append(f)
         lij, ljk, lki = length(i, j), length(j, k), length(k, i)
-        # twice the area by Heron (intrinsic, like everything below)
+        # the squared area by Heron (intrinsic, like everything below)
         s = 0.5 * (lij + ljk + lki)
         q = s * (s - lij) * (s - ljk) * (s - lki)
         lmax = max(lij, ljk, lki)
@@ -73,20 +82,25 @@ def _mesh_tables(vertices, faces):
             cosv = (l1 * l1 + l2 * l2 - lo * lo) / (2.0 * l1 * l2)
             angle[v] += math.acos(max(-1.0, min(1.0, cosv)))
 
+    boundary = [0] * nv
     for (a, b), e in edge_id.items():
-        if len(edge_faces[e]) != 2:  # boundary or non-manifold edge
+        n = len(edge_faces[e])
+        if n == 1:
+            boundary[a] += 1
+            boundary[b] += 1
+        elif n > 2:  # a non-manifold edge: paths may change sheets at its ends
             pseudo[a] = pseudo[b] = True
     for v in range(nv):
         if not vert_faces[v] or pseudo[v]:
             continue
-        # angle sum >= 2 pi (flat vertices included: straight paths go through them)
-        if angle[v] >= TWO_PI - 1e-9:
-            pseudo[v] = True
-            continue
-        # a pinch (several fans of faces around v): paths between fans go through v
-        fans = _fan_count(v, vert_faces[v], faces)
-        if fans > 1:
-            pseudo[v] = True
+        if _fan_count(v, vert_faces[v], faces) > 1:
+            pseudo[v] = True  # a pinch: paths between its fans go through v
+        elif boundary[v] == 0:
+            pseudo[v] = angle[v] > TWO_PI + 1e-9  # a saddle, not a flat vertex
+        elif boundary[v] == 2:
+            pseudo[v] = angle[v] > math.pi + 1e-9  # a reflex boundary corner
+        else:
+            pseudo[v] = True  # an odd boundary
     return edge_id, edge_len, edge_faces, vert_faces, pseudo, degenerate
 
 
@@ -146,12 +160,22 @@ def _ray_hits(b, sx, sy, ax, ay, ex, ey):
 
 
 def _unbeaten(b0, b1, sx, sy, sigma, px, py, dp):
-    """The pieces of [b0, b1] (points (t, 0)) where the window is not strictly beaten by
-    the vertex at (px, py) of distance dp: sigma + |s - x| <= dp + |p - x|. The two sides
-    are equal only at roots of a quadratic in t (square |s - x| = |p - x| + k twice), so
-    between consecutive roots one midpoint decides."""
+    """The pieces of [b0, b1] (points (t, 0)) where the window is not strictly beaten by a
+    path of length dp + |p - x| (p a vertex of distance dp, or another window's source):
+    sigma + |s - x| <= dp + |p - x|.
+
+    The two sides can be equal only at roots of a quadratic in t (square
+    |s - x| = |p - x| + k twice), or where its two roots merge (at k = 0 the single
+    crossing of the bisector is a double root of the square): between consecutive such
+    cuts a midpoint decides, and each change from kept to beaten is then found again by
+    bisection on the unsquared comparison, so no kept point is lost to rounding."""
     if dp == math.inf:
         return [(b0, b1)]
+    hypot = math.hypot
+
+    def kept(t):
+        return sigma + hypot(t - sx, sy) <= dp + hypot(t - px, py)
+
     k = dp - sigma
     alpha = sx * sx + sy * sy - px * px - py * py - k * k
     beta = 2.0 * (sx - px)
@@ -159,37 +183,62 @@ def _unbeaten(b0, b1, sx, sy, sigma, px, py, dp):
     qa = beta * beta - 4.0 * k * k
     qb = -2.0 * alpha * beta + 8.0 * k * k * px
     qc = alpha * alpha - 4.0 * k * k * (px * px + py * py)
-    cuts = [b0]
-    if abs(qa) > 1e-14 * (abs(qb) + abs(qc) + 1e-300):
+    cuts = []
+    if qb != 0.0:
+        cuts.append(-qc / qb)  # the root when qa vanishes
+    if qa != 0.0:
+        cuts.append(-0.5 * qb / qa)
         disc = qb * qb - 4.0 * qa * qc
-        if disc >= 0.0:
+        if disc > 0.0:
             sq = math.sqrt(disc)
-            # the stable pair of roots
-            q = -0.5 * (qb + (sq if qb >= 0.0 else -sq))
-            roots = [q / qa] + ([qc / q] if q != 0.0 else [])
-            cuts += sorted(t for t in roots if b0 < t < b1)
-    elif qb != 0.0:
-        t = -qc / qb
-        if b0 < t < b1:
-            cuts.append(t)
-    cuts.append(b1)
-    pieces = []
-    for t0, t1 in zip(cuts, cuts[1:]):
+            q = -0.5 * (qb + (sq if qb >= 0.0 else -sq))  # the stable pair of roots
+            cuts.append(q / qa)
+            if q != 0.0:
+                cuts.append(qc / q)
+    bounds = [b0] + sorted(t for t in cuts if b0 < t < b1) + [b1]
+    # runs of equally classified sub-intervals: [t0, t1, kept, first midpoint, last one]
+    runs = []
+    for t0, t1 in zip(bounds, bounds[1:]):
         if t1 <= t0:
             continue
-        t = 0.5 * (t0 + t1)
-        if sigma + math.hypot(t - sx, sy) <= dp + math.hypot(t - px, py):
-            if pieces and pieces[-1][1] == t0:
-                pieces[-1] = (pieces[-1][0], t1)
-            else:
-                pieces.append((t0, t1))
+        m = 0.5 * (t0 + t1)
+        keep = kept(m)
+        if runs and runs[-1][2] == keep:
+            runs[-1][1], runs[-1][4] = t1, m
+        else:
+            runs.append([t0, t1, keep, m, m])
+    pieces = []
+    for i, (t0, t1, keep, first, last) in enumerate(runs):
+        if not keep:
+            continue
+        if i > 0:
+            t0 = _change(kept, first, runs[i - 1][4])
+        if i + 1 < len(runs):
+            t1 = _change(kept, last, runs[i + 1][3])
+        pieces.append((t0, t1))
     return pieces
 
 
-def distances(vertices, faces, source):
+def _change(kept, inside, outside):
+    """The beaten point next to where kept() turns False, between a kept point `inside`
+    and a beaten point `outside` (bisection to the last bits)."""
+    for _ in range(64):
+        mid = 0.5 * (inside + outside)
+        if mid == inside or mid == outside:
+            break
+        if kept(mid):
+            inside = mid
+        else:
+            outside = mid
+    return outside
+
+
+def distances(vertices, faces, source, every_vertex_emits=False):
     """Exact geodesic distance along the surface from vertex `source` to every vertex.
 
     vertices: sequence of (x, y, z); faces: sequence of (i, j, k) 0-based.
+    every_vertex_emits: make every vertex a pseudo-source (slower; for checking that
+    the saddle rule loses no path).
     Returns a list of floats, one per vertex: 0 at the source, math.inf where no path
     along the faces reaches (other components, vertices on no face).
     distances.last_stats holds the run's counts (windows queued, faces crossed, pseudo-
@@ -199,6 +248,8 @@ def distances(vertices, faces, source):
         raise ValueError(f"source {source} is not a vertex (0..{nv - 1})")
     faces = [tuple(f) for f in faces]
     edge_id, edge_len, edge_faces, vert_faces, pseudo, degenerate = _mesh_tables(vertices, faces)
+    if every_vertex_emits:
+        pseudo = [True] * nv
     sqrt, hypot, inf = math.sqrt, math.hypot, math.inf
 
     scale = max(edge_len) if edge_len else 1.0
@@ -256,7 +307,13 @@ def distances(vertices, faces, source):
                     out.extend(_unbeaten(o0, o1, sx, sy, sigma, wx, wy, ws + tol))
                 if o1 < c1:
                     out.append((o1, c1))
-            pieces = out
+            # the cut points of a cutter that beat nothing join up again
+            pieces = []
+            for c0, c1 in out:
+                if pieces and pieces[-1][1] == c0:
+                    pieces[-1] = (pieces[-1][0], c1)
+                else:
+                    pieces.append((c0, c1))
         return [(c0, c1) for c0, c1 in pieces if c1 - c0 > tiny * L]
 
     def push(e, a, b, g, b0, b1, sx, sy, sigma):
@@ -324,6 +381,13 @@ def distances(vertices, faces, source):
         a -> r, the rest onto side r -> b."""
         stats["crossed"] += 1
         pa, pb, pr = (0.0, 0.0), (L, 0.0), (rx, ry)
+        # a ray through r within rounding of an end of the window does not split it: the
+        # sliver would pass r on the wrong side and breed slivers of its own
+        snap = 1e-9 * L
+        if tr < b0 + snap:
+            tr = -inf
+        elif tr > b1 - snap:
+            tr = inf
         if tr > b0:
             l0 = _ray_hits(b0, sx, sy, 0.0, 0.0, rx, ry)
             l1 = 1.0 if tr < b1 else _ray_hits(b1, sx, sy, 0.0, 0.0, rx, ry)
