@@ -140,11 +140,27 @@ static enum MHD_Result too_large(struct request *rq)
                          rq->srv->cfg.max_upload_mb);
 }
 
-static struct request *request_create(struct server *srv, struct MHD_Connection *c,
-                                      const char *url, const char *method)
+/* The raw request line's target, before MHD decodes it (MHD_OPTION_URI_LOG_CALLBACK): the
+ * request is allocated here, so that what only the raw path shows is kept. An encoded
+ * separator (%2F, %5C) or NUL (%00) in the path would reach a resource other than the
+ * path's segments say once decoded; docs/http.md promises 404 for them. */
+static void *on_uri(void *cls, const char *uri, struct MHD_Connection *c)
 {
+    (void)cls, (void)c;
     struct request *rq = calloc(1, sizeof *rq);
     if (!rq) return NULL;
+    for (const char *p = uri; p && *p && *p != '?'; p++)
+        if (p[0] == '%' && p[1] && p[2] &&
+            ((p[1] == '2' && (p[2] == 'f' || p[2] == 'F')) || (p[1] == '5' && (p[2] == 'c' || p[2] == 'C')) ||
+             (p[1] == '0' && p[2] == '0')))
+            rq->encoded_separator = true;
+    return rq;
+}
+
+static struct request *request_create(struct server *srv, struct request *rq, struct MHD_Connection *c,
+                                      const char *url, const char *method)
+{
+    if (!rq && !(rq = calloc(1, sizeof *rq))) return NULL;
     rq->srv = srv;
     rq->conn = c;
     rq->method = method;
@@ -158,18 +174,27 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
                                   const char *method, const char *version,
                                   const char *upload_data, size_t *upload_size, void **con_cls)
 {
-    (void)version;
     struct server *srv = cls;
     struct request *rq = *con_cls;
-    if (!rq) {
-        if (!(rq = request_create(srv, c, url, method))) return MHD_NO;
+    if (!rq || !rq->srv) {
+        /* the headers are in: everything that can be decided on them is, before any body
+         * is read (and before a 100 Continue) */
+        if (!(rq = request_create(srv, rq, c, url, method))) return MHD_NO;
         *con_cls = rq;
         track_phase(srv, c, READ_BODY, 0);
         if (strlen(url) >= sizeof rq->path)
             return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "path too long");
+        if (rq->encoded_separator)
+            return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0,
+                                 "no resource: the path has an encoded '/', '\\' or NUL");
+        if (strcmp(version, MHD_HTTP_VERSION_1_0) != 0 &&
+            !MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST))
+            return reply_problem(rq, PROBLEM_BAD_REQUEST, NULL, 0, "an HTTP/1.1 request needs a Host header");
         const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND,
                                                      MHD_HTTP_HEADER_CONTENT_LENGTH);
         if (cl && strtoull(cl, NULL, 10) > upload_limit(srv)) return too_large(rq);
+        enum MHD_Result refused;
+        if (router_refuse(rq, &refused)) return refused;
         return MHD_YES;
     }
     if (rq->done) { /* a response is queued (e.g. 413): drop what still arrives */
@@ -219,6 +244,11 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
     struct request *rq = *con_cls;
     if (!rq) return;
     *con_cls = NULL;
+    if (!rq->srv) { /* allocated by on_uri, but the request never reached on_request (MHD
+                     * refused it: a header too large, a malformed line) */
+        free(rq);
+        return;
+    }
     const char *route = rq->route ? rq->route->pattern : "unmatched";
     unsigned status = rq->status;
     metrics_request(srv->metrics, route, rq->method, status);
@@ -296,6 +326,7 @@ int http_start(struct server *srv)
         MHD_OPTION_THREAD_POOL_SIZE, (unsigned)HTTP_THREADS, MHD_OPTION_CONNECTION_TIMEOUT,
         (unsigned)CONNECTION_TIMEOUT_S, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
         (size_t)CONNECTION_MEMORY, MHD_OPTION_CONNECTION_LIMIT, (unsigned)1000,
+        MHD_OPTION_URI_LOG_CALLBACK, on_uri, srv,
         MHD_OPTION_NOTIFY_COMPLETED, on_completed, srv, MHD_OPTION_NOTIFY_CONNECTION,
         on_connection, srv, MHD_OPTION_LISTENING_ADDRESS_REUSE, (unsigned)1, MHD_OPTION_END);
     if (!srv->mhd) {

@@ -26,6 +26,7 @@ struct request {
     char path[512];               /* decoded by MHD (no query) */
     const struct route *route;    /* matched route, NULL when none */
     char id[33];                  /* the {id} of the path, when the route has one */
+    bool encoded_separator;       /* the raw path has %2F, %5C or %00: never a resource */
     double started;               /* meshd_now() at the first call */
 
     /* body */

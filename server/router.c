@@ -1,6 +1,7 @@
 #include "router.h"
 
 #include <string.h>
+#include <strings.h>
 
 #include "reply.h"
 #include "store.h"
@@ -70,46 +71,67 @@ bool router_takes_body(const struct request *rq)
     return rq->route && strcmp(rq->method, "POST") == 0 && rq->route->post;
 }
 
-/* Constant-time comparison of the presented token with the configured one. */
+/* Constant-time comparison of the presented token with the configured one. The scheme is
+ * case-insensitive (RFC 7235: "bearer" is Bearer), one or more spaces after it. (A NUL in
+ * the header line never reaches here: libmicrohttpd 0.9.75 ends the value there, so
+ * "Bearer TOKEN<NUL>junk" is the right token; docs/http.md says so.) */
 static bool token_ok(const struct request *rq)
 {
     const char *auth = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND,
                                                    MHD_HTTP_HEADER_AUTHORIZATION);
     const char *want = rq->srv->cfg.token;
-    if (!auth || strncmp(auth, "Bearer ", 7) != 0) return false;
+    if (!auth || strncasecmp(auth, "Bearer ", 7) != 0) return false;
     const char *got = auth + 7;
+    while (*got == ' ') got++;
     size_t ng = strlen(got), nw = strlen(want);
     unsigned char diff = (unsigned char)(ng != nw);
     for (size_t i = 0; i < nw; i++) diff |= (unsigned char)(want[i] ^ (i < ng ? got[i] : 0));
     return diff == 0;
 }
 
+bool router_refuse(struct request *rq, enum MHD_Result *ret)
+{
+    const struct route *r = rq->route;
+    if (!r) {
+        *ret = reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no route %s", rq->path);
+        return true;
+    }
+    if (strcmp(rq->method, "OPTIONS") == 0) return false; /* a preflight carries no token */
+    if (!r->open && rq->srv->cfg.token[0] && !token_ok(rq)) {
+        reply_header(rq, MHD_HTTP_HEADER_WWW_AUTHENTICATE, "Bearer realm=\"meshd\"");
+        *ret = reply_problem(rq, PROBLEM_UNAUTHORIZED, NULL, 0,
+                             "this route needs an Authorization: Bearer token");
+        return true;
+    }
+    if (!handler_for(r, rq->method)) {
+        char allow[64];
+        allow_list(r, allow, sizeof allow);
+        reply_header(rq, MHD_HTTP_HEADER_ALLOW, allow);
+        *ret = reply_problem(rq, PROBLEM_METHOD_NOT_ALLOWED, NULL, 0, "%s does not take %s (allowed: %s)",
+                             r->pattern, rq->method, allow);
+        return true;
+    }
+    return false;
+}
+
 enum MHD_Result router_dispatch(struct request *rq)
 {
     const struct route *r = rq->route;
-    if (!r) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no route %s", rq->path);
+    enum MHD_Result refused;
+    if (router_refuse(rq, &refused)) return refused;
     char allow[64];
     allow_list(r, allow, sizeof allow);
     if (strcmp(rq->method, "OPTIONS") == 0) {
         reply_header(rq, MHD_HTTP_HEADER_ALLOW, allow);
         if (rq->srv->cfg.cors_origin[0]) {
             reply_header(rq, "Access-Control-Allow-Methods", allow);
-            reply_header(rq, "Access-Control-Allow-Headers", "Authorization, Content-Type");
+            /* If-None-Match: the conditional GET of mesh data the contract documents */
+            reply_header(rq, "Access-Control-Allow-Headers", "Authorization, Content-Type, If-None-Match");
             reply_header(rq, "Access-Control-Max-Age", "600");
         }
         return reply_empty(rq, MHD_HTTP_NO_CONTENT);
     }
-    if (!r->open && rq->srv->cfg.token[0] && !token_ok(rq)) {
-        reply_header(rq, MHD_HTTP_HEADER_WWW_AUTHENTICATE, "Bearer realm=\"meshd\"");
-        return reply_problem(rq, PROBLEM_UNAUTHORIZED, NULL, 0,
-                             "this route needs an Authorization: Bearer token");
-    }
     route_fn fn = handler_for(r, rq->method);
-    if (!fn) {
-        reply_header(rq, MHD_HTTP_HEADER_ALLOW, allow);
-        return reply_problem(rq, PROBLEM_METHOD_NOT_ALLOWED, NULL, 0, "%s does not take %s (allowed: %s)",
-                             r->pattern, rq->method, allow);
-    }
     if (rq->body_len && !router_takes_body(rq))
         return reply_problem(rq, PROBLEM_BAD_REQUEST, NULL, 0, "%s %s takes no request body",
                              rq->method, r->pattern);

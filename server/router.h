@@ -19,6 +19,11 @@ struct route {
 /* Match rq->path against the table: sets rq->route (NULL for none) and rq->id. */
 void router_match(struct request *rq);
 
+/* The checks made on the headers alone, before the body is read: no route (404), no
+ * token where one is needed (401), a method the route does not take (405). true when it
+ * answered (*ret: the reply's result); a preflight (OPTIONS) is left to router_dispatch. */
+bool router_refuse(struct request *rq, enum MHD_Result *ret);
+
 /* Run the checks and the handler for a complete request. */
 enum MHD_Result router_dispatch(struct request *rq)
     __attribute__((warn_unused_result));

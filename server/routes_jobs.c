@@ -28,14 +28,56 @@ void routes_job_location(struct request *rq, const struct job *j)
     reply_header(rq, MHD_HTTP_HEADER_LOCATION, location);
 }
 
+/* The first key that appears twice in an object of o (at any depth), or NULL: cJSON keeps
+ * both, and which one a lookup finds is not what the sender may have meant. */
+static const char *duplicate_key(const cJSON *o)
+{
+    const cJSON *a, *b;
+    cJSON_ArrayForEach(a, o) {
+        if (cJSON_IsObject(o) && a->string)
+            for (b = a->next; b; b = b->next)
+                if (b->string && strcmp(a->string, b->string) == 0) return a->string;
+        const char *d = cJSON_IsObject(a) || cJSON_IsArray(a) ? duplicate_key(a) : NULL;
+        if (d) return d;
+    }
+    return NULL;
+}
+
 enum MHD_Result routes_job_post(struct request *rq)
 {
     const char *ct = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
-    if (ct && strncasecmp(ct, "application/json", 16) != 0)
+    /* the media type exactly (application/jsonx is another one), parameters allowed */
+    if (ct && (strncasecmp(ct, "application/json", 16) != 0 || (ct[16] && !strchr("; \t", ct[16]))))
         return reply_problem(rq, PROBLEM_UNSUPPORTED_MEDIA_TYPE, NULL, 0,
                              "POST /v1/jobs takes application/json, not '%.100s'", ct);
+    /* a NUL would cut a string short (a mesh id, a parameter name) without an error */
+    const char *nul = rq->body ? memchr(rq->body, 0, rq->body_len) : NULL;
+    if (nul)
+        return reply_problem(rq, PROBLEM_INVALID_JSON, NULL, 0, "a NUL byte at byte %ld of the body",
+                             (long)(nul - rq->body));
+    for (size_t i = 0; rq->body && i + 6 <= rq->body_len; i++)
+        if (rq->body[i] == '\\' && (rq->body[i + 1] == 'u' || rq->body[i + 1] == 'U') &&
+            strncmp(rq->body + i + 2, "0000", 4) == 0)
+            return reply_problem(rq, PROBLEM_INVALID_JSON, NULL, 0,
+                                 "a \\u0000 (NUL) in a string at byte %zu: no member may hold one", i);
+        else if (rq->body[i] == '\\')
+            i++; /* an escaped character: \\u0000 is not an escape of u */
     const char *end = NULL;
     cJSON *body = rq->body ? cJSON_ParseWithLengthOpts(rq->body, rq->body_len, &end, 0) : NULL;
+    if (body) {
+        size_t at = (size_t)(end - rq->body);
+        while (at < rq->body_len && strchr(" \t\r\n", rq->body[at])) at++;
+        const char *dup = duplicate_key(body);
+        if (at < rq->body_len || dup) {
+            char key[65] = "";
+            if (dup) snprintf(key, sizeof key, "%s", dup); /* it lives in the tree */
+            cJSON_Delete(body);
+            if (dup)
+                return reply_problem(rq, PROBLEM_INVALID_JSON, NULL, 0, "the key '%s' appears twice", key);
+            return reply_problem(rq, PROBLEM_INVALID_JSON, NULL, 0,
+                                 "%zu bytes after the JSON value, from byte %zu", rq->body_len - at, at);
+        }
+    }
     if (!body) {
         if (!rq->body_len)
             return reply_problem(rq, PROBLEM_INVALID_JSON, NULL, 0,

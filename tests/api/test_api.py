@@ -630,6 +630,52 @@ def test_mesh_data_unknown_format_is_400_param_format(d):
 
 
 @case(BASIC)
+def test_encoded_separators_in_the_path_are_404(d):
+    # decided on the raw path: decoded, these would reach another resource (issue 18, 9)
+    c = d.client
+    mid = upload(c, M.OCTAHEDRON)["id"]
+    for path in [f"/v1/meshes/{mid}%2fdata", f"/v1/meshes/{mid}%2Fdata", f"/v1/meshes/{mid}%00",
+                 "/index.html%00.js", f"/v1/meshes%5C{mid}", "/%2e%2e%2fetc%2fpasswd"]:
+        expect_problem(c.get(path), 404, "not-found", where=f"GET {path}")
+    expect(c.get(f"/v1/meshes/{mid}/data").status == 200, "the plain path still works")
+
+
+@case(BASIC)
+def test_http11_without_host_is_400(d):
+    s = raw_connect(d.port)
+    s.sendall(b"GET /v1/health HTTP/1.1\r\n\r\n")
+    r = read_response(s)
+    s.close()
+    expect(r is not None and r.status == 400, f"HTTP/1.1 without Host: {r and r.brief()}")
+    s = raw_connect(d.port)
+    s.sendall(b"GET /v1/health HTTP/1.0\r\n\r\n")  # HTTP/1.0 has no Host requirement
+    r = read_response(s)
+    s.close()
+    expect(r is not None and r.status == 200, f"HTTP/1.0 without Host: {r and r.brief()}")
+
+
+@case(BASIC)
+def test_job_json_is_strict(d):
+    c = d.client
+    mesh = upload(c, M.OCTAHEDRON)["id"]
+    good = '{"mesh": "%s", "operation": "curvature"}' % mesh
+    for body, words in [(good + " x", "after the JSON value"), (good + "{}", "after the JSON value"),
+                        ('{"mesh": "%s", "mesh": "%s", "operation": "curvature"}' % (mesh, mesh), "appears twice"),
+                        ('{"mesh": "%s", "operation": "curvature", "params": {"method": "fit", "method": "cotan"}}' % mesh,
+                         "appears twice"),
+                        ('{"mesh": "%s\\u0000junk", "operation": "curvature"}' % mesh, "NUL"),
+                        (good[:-1] + ', "x\u0000": 1}', "NUL")]:
+        r = c.post("/v1/jobs", body.encode("latin-1"), "application/json")
+        expect_problem(r, 400, "invalid-json", where=f"body {body[-40:]!r}")
+        expect(words in (r.json or {}).get("detail", ""), f"{body[-30:]!r}: {r.json}")
+    r = c.post("/v1/jobs", good.encode(), "application/jsonx")
+    expect_problem(r, 415, "unsupported-media-type", where="application/jsonx")
+    for ct in ["application/json", "application/json; charset=utf-8", "Application/JSON"]:
+        r = c.post("/v1/jobs", (good + " \n").encode(), ct)
+        expect(r.status == 202, f"{ct} with trailing whitespace: {r.brief()}")
+
+
+@case(BASIC)
 def test_delete_mesh_is_204_then_404(d):
     c = d.client
     before = health(c)
@@ -1658,6 +1704,30 @@ def test_wrong_token_is_401(d):
 
 
 @case(AUTH)
+def test_bearer_scheme_is_case_insensitive(d):
+    for value in [f"bearer {TOKEN}", f"BEARER {TOKEN}", f"Bearer   {TOKEN}"]:
+        r = d.client.request("GET", "/v1/operations", headers={"Authorization": value}, token=False)
+        expect(r.status == 200, f"Authorization {value!r}: {r.brief()}")
+
+
+@case(AUTH)
+def test_no_token_is_refused_before_the_body(d):
+    # the headers decide: no 100 Continue and no body read for a request that will be 401
+    s = raw_connect(d.port)
+    s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+              b"Content-Length: 200000000\r\nExpect: 100-continue\r\n\r\n")
+    r = read_response(s, timeout=5)
+    s.close()
+    expect(r is not None and r.status == 401, f"POST without a token, before its body: {r and r.brief()}")
+    s = raw_connect(d.port)
+    s.sendall(b"PUT /v1/meshes HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + TOKEN.encode()
+              + b"\r\nContent-Length: 200000000\r\nExpect: 100-continue\r\n\r\n")
+    r = read_response(s, timeout=5)
+    s.close()
+    expect(r is not None and r.status == 405, f"PUT, before its body: {r and r.brief()}")
+
+
+@case(AUTH)
 def test_right_token_works(d):
     c = d.client
     expect(c.get("/v1/operations").status == 200, "operations with the token")
@@ -1758,6 +1828,9 @@ def test_preflight_is_204_with_methods_headers_and_max_age(d):
             "Access-Control-Request-Headers": "Authorization, Content-Type"})
         expect(r.status == 204 and r.body == b"", f"OPTIONS {path}: {r.brief()}")
         expect(r.header("Access-Control-Allow-Origin") == ORIGIN, f"OPTIONS {path}: ACAO")
+        allowed = {h.strip().lower() for h in (r.header("Access-Control-Allow-Headers") or "").split(",")}
+        expect("if-none-match" in allowed, f"OPTIONS {path}: a conditional GET needs If-None-Match "
+               f"allowed ({sorted(allowed)})")
         methods = {m.strip().upper() for m in
                    (r.header("Access-Control-Allow-Methods") or "").split(",")}
         expect(method in methods, f"OPTIONS {path}: Allow-Methods "
