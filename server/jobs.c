@@ -707,7 +707,8 @@ void jobs_drain(struct jobs *js, double grace)
     pthread_mutex_lock(&js->lock);
     js->draining = true;
     struct stored *inputs[1024];
-    size_t ninputs = 0, canceled = 0;
+    struct job *gone[1024]; /* held, to be written as canceled once the lock is let go */
+    size_t ninputs = 0, canceled = 0, ngone = 0;
     const char *op = NULL;
     for (size_t i = 0; i < js->qlen; i++) {
         struct job *j = js->queue[(js->qhead + i) % js->qcap];
@@ -716,6 +717,7 @@ void jobs_drain(struct jobs *js, double grace)
         canceled++;
         op = j->op->name;
         if (ninputs < 1024) inputs[ninputs++] = j->input, j->input = NULL;
+        if (ngone < 1024) j->refs++, gone[ngone++] = j;
     }
     struct timespec until;
     clock_gettime(CLOCK_REALTIME, &until);
@@ -729,6 +731,11 @@ void jobs_drain(struct jobs *js, double grace)
         while (js->running > 0) pthread_cond_wait(&js->idle, &js->lock);
     }
     pthread_mutex_unlock(&js->lock);
+    /* a restart finds them canceled, as they were, not interrupted */
+    for (size_t i = 0; i < ngone; i++) {
+        persist(js, gone[i]);
+        jobs_release(js, gone[i]);
+    }
     for (size_t i = 0; i < ninputs; i++) store_release(js->srv->store, inputs[i]);
     for (size_t i = 0; i < canceled; i++) metrics_job(js->srv->metrics, op, "canceled", 0);
 }

@@ -258,6 +258,16 @@ static void load_dir(struct store *s)
             cJSON_Delete(o);
             continue;
         }
+        /* a record without its mesh file is not a mesh: not loaded, not counted */
+        char mesh_path[1200];
+        struct stat sb;
+        path_of(s, id->valuestring, ".mesh", mesh_path, sizeof mesh_path);
+        if (stat(mesh_path, &sb) || !S_ISREG(sb.st_mode) || sb.st_size == 0) {
+            log_event("warn", "store record without its mesh", "id=%s path=%s", id->valuestring, mesh_path);
+            free(e);
+            cJSON_Delete(o);
+            continue;
+        }
         snprintf(e->id, sizeof e->id, "%s", id->valuestring);
         e->format = meshd_format_from_name(cJSON_GetStringValue(cJSON_GetObjectItem(o, "format")));
         e->bytes = (size_t)cJSON_GetNumberValue(cJSON_GetObjectItem(o, "bytes"));
@@ -390,10 +400,16 @@ struct stored *store_get(struct store *s, const char *id, bool use)
         m = NULL;
     }
     bool ok = e->mesh != NULL;
+    /* a record whose mesh file does not read is no mesh: it leaves the table (and the
+     * counts), its files stay for whoever wants to look at them */
+    if (!ok && !e->deleted) {
+        unlink_entry(s, e);
+        e->deleted = true;
+    }
     pthread_mutex_unlock(&s->lock);
     meshd_mesh_free(m);
     if (!ok) {
-        log_event("error", "store read", "id=%s path=%s", id, path);
+        log_event("error", "store read", "id=%s path=%s (dropped from the store)", id, path);
         store_release(s, e);
         return NULL;
     }

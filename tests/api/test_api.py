@@ -2181,6 +2181,36 @@ def test_meshes_and_jobs_survive_a_restart(d):
 
 
 @case(RESTART)
+def test_jobs_canceled_by_shutdown_stay_canceled_and_broken_records_do_not_count(d):
+    # issue 18, item 3: a queued job canceled by SIGTERM is canceled after a restart, not
+    # failed as interrupted; a record whose mesh file is gone is not a stored mesh
+    ddir = os.path.join(TMP, "data-drain")
+    os.makedirs(ddir, exist_ok=True)
+    dm = spawn("data-drain1", ["--workers", "1", "--max-upload-mb", "64"], data_dir=ddir)
+    c = dm.client
+    mesh = upload(c, fan())["id"]
+    a = submit(c, mesh, SLOW)["id"]
+    wait_status(c, a, ("running",) + FINAL)
+    b = submit(c, mesh, SLOW)["id"]
+    expect(c.get(f"/v1/jobs/{b}").json["status"] == "queued", "job b queued at the shutdown")
+    other = upload(c, M.OCTAHEDRON)["id"]
+    stop_clean(dm, "drained daemon")
+    os.unlink(os.path.join(ddir, "meshes", f"{other}.mesh"))
+    dm = spawn("data-drain2", ["--workers", "1", "--max-upload-mb", "64"], data_dir=ddir)
+    c = dm.client
+    # the running one had its grace to finish (it may have); the queued one was canceled
+    expect(c.get(f"/v1/jobs/{a}").json["status"] in ("succeeded", "canceled"), "the running job")
+    job = c.get(f"/v1/jobs/{b}").json
+    expect(job["status"] == "canceled", f"queued job canceled by the shutdown, after a restart: {job['status']}")
+    expect_problem_object(job["error"], "job-canceled", 409, "queued job")
+    expect_problem(c.get(f"/v1/meshes/{other}"), 404, "not-found", where="a record without its mesh file")
+    files = [f for f in os.listdir(os.path.join(ddir, "meshes")) if f.endswith(".mesh")]
+    expect(health(c)["meshes_stored"] == len(files),
+           f"only the meshes with their file count: {len(files)} files, {health(c)['meshes_stored']} stored")
+    stop_clean(dm, "restarted daemon")
+
+
+@case(RESTART)
 def test_job_killed_mid_run_is_failed_job_interrupted(d):
     if "restart" not in CTX:
         ddir = os.path.join(TMP, "data-kill")
