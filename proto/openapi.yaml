@@ -50,7 +50,10 @@ tags:
     description: stored meshes (uploads and job results)
   - name: jobs
     description: operations run on stored meshes
+# a daemon started with --token-file wants the bearer token on every route but health,
+# ready, metrics and preflights; one without it wants none: both are allowed here
 security:
+  - {}
   - bearer: []
 
 paths:
@@ -89,6 +92,8 @@ paths:
       responses:
         '204':
           $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
 
   "/v1/ready":
     get:
@@ -154,6 +159,8 @@ paths:
       responses:
         '204':
           $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
 
   "/metrics":
     get:
@@ -196,6 +203,8 @@ paths:
       responses:
         '204':
           $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
 
   "/v1/operations":
     get:
@@ -233,6 +242,8 @@ paths:
       responses:
         '204':
           $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
 
   "/v1/meshes":
     post:
@@ -301,6 +312,8 @@ paths:
       responses:
         '204':
           $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
 
   "/v1/meshes/{id}":
     parameters:
@@ -366,6 +379,8 @@ paths:
       responses:
         '204':
           $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
 
   "/v1/meshes/{id}/data":
     parameters:
@@ -425,7 +440,7 @@ paths:
             Access-Control-Expose-Headers:
               $ref: "#/components/headers/AccessControlExposeHeaders"
         '400':
-          description: "unknown `format` (`invalid-parameter` with param `format`), or a request body (`bad-request`)"
+          description: "unknown `format`, or a Draco option out of range (`invalid-parameter` with param `format`, `draco_qp`, `draco_cl` or `draco_vertex_id`), or a request body (`bad-request`)"
           headers:
             Cache-Control:
               $ref: "#/components/headers/CacheControlNoStore"
@@ -446,7 +461,7 @@ paths:
                           type:
                             const: "urn:meshd:problem:invalid-parameter"
                           param:
-                            const: format
+                            enum: [format, draco_qp, draco_cl, draco_vertex_id]
                       - properties:
                           type:
                             const: "urn:meshd:problem:bad-request"
@@ -466,6 +481,8 @@ paths:
       responses:
         '204':
           $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
 
   "/v1/jobs":
     post:
@@ -550,6 +567,8 @@ paths:
       responses:
         '204':
           $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
 
   "/v1/jobs/{id}":
     parameters:
@@ -643,6 +662,8 @@ paths:
       responses:
         '204':
           $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
 
   "/v1/process":
     post:
@@ -856,6 +877,8 @@ paths:
       responses:
         '204':
           $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
 
 # Answers that belong to no documented operation: an unknown route (404, before
 # authentication) and a method a route does not have (405; 401 first on a route that needs

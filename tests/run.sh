@@ -106,5 +106,24 @@ else
     fi
 fi
 
+# the contract through a linter (Redocly's recommended rules, npm @redocly/cli from
+# proto/package-lock.json): zero errors; its warnings are printed, not counted
+echo "== redocly lint proto/openapi.yaml"
+if [ -x proto/node_modules/.bin/redocly ]; then
+    if REDOCLY_TELEMETRY=off REDOCLY_SUPPRESS_UPDATE_NOTICE=true \
+        proto/node_modules/.bin/redocly lint proto/openapi.yaml --format=summary >"$log" 2>&1; then
+        grep -E '^(warning|error) |valid|warnings' "$log"
+        echo "  ok   redocly lint: no errors"
+        passed=$((passed + 1))
+    else
+        cat "$log"
+        echo "  FAIL redocly lint: errors in proto/openapi.yaml"
+        failed=$((failed + 1))
+    fi
+else
+    echo "  FAIL proto/node_modules is missing (make deps runs npm ci in proto/)"
+    failed=$((failed + 1))
+fi
+
 echo "tests: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -2,8 +2,9 @@
 # Install the Debian packages meshd needs to build and test, when they are missing.
 # Runs apt-get through sudo when not root. Quiet and fast when everything is there.
 #
-#   tools/deps.sh             build + test packages, Node.js/npm, and `npm ci` in clients/web
-#                             when its node_modules is missing (what `make deps` runs)
+#   tools/deps.sh             build + test packages, Node.js/npm, and `npm ci` in clients/web,
+#                             clients/js and proto when their node_modules is missing (what
+#                             `make deps` runs)
 #   tools/deps.sh build       only what compiles meshd (the Dockerfile's build stage)
 #   tools/deps.sh container   podman, runc, debootstrap (tests/container/run.sh)
 #   tools/deps.sh bench       the anchors of `make bench` (CGAL over Eigen: header-only)
@@ -70,6 +71,12 @@ web="$(dirname "$0")/../clients/web"
 if [ "${1:-all}" = all ] && [ -f "$web/package-lock.json" ] && [ ! -d "$web/node_modules" ]; then
     echo "deps: npm ci in clients/web" >&2
     (cd "$web" && npm ci --no-audit --no-fund --loglevel=error)
+fi
+# the contract's linter (@redocly/cli, for make test), from its lock file
+proto="$(dirname "$0")/../proto"
+if [ "${1:-all}" = all ] && [ -f "$proto/package-lock.json" ] && [ ! -d "$proto/node_modules" ]; then
+    echo "deps: npm ci in proto" >&2
+    (cd "$proto" && npm ci --no-audit --no-fund --loglevel=error)
 fi
 # the JS client's npm packages (draco3d, for its Draco interop test), from its lock file
 js="$(dirname "$0")/../clients/js"

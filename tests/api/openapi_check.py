@@ -631,8 +631,10 @@ def check_security(c, spec):
     if not (isinstance(scheme, dict) and scheme.get("type") == "http"
             and str(scheme.get("scheme", "")).lower() == "bearer"):
         errs.append("components.securitySchemes.bearer must be {type: http, scheme: bearer}")
-    if spec.get("security") != [{"bearer": []}]:
-        errs.append(f"the global security must be [{{bearer: []}}], got {spec.get('security')!r}")
+    # anonymous or the token: a daemon without --token-file needs none (issue 18, 16)
+    TOKEN_OR_NONE = [{}, {"bearer": []}]
+    if spec.get("security") != TOKEN_OR_NONE:
+        errs.append(f"the global security must be [{{}}, {{bearer: []}}], got {spec.get('security')!r}")
     for method, path, op in operations(spec):
         public = method == "OPTIONS" or (method, path) in PUBLIC_ROUTES
         sec = op.get("security", spec.get("security"))
@@ -643,8 +645,8 @@ def check_security(c, spec):
             if has401:
                 errs.append(f"{method} {path}: needs no token but documents 401")
         else:
-            if sec != [{"bearer": []}]:
-                errs.append(f"{method} {path}: must use the bearer token (got {sec!r})")
+            if sec != TOKEN_OR_NONE:
+                errs.append(f"{method} {path}: must use the bearer token when there is one (got {sec!r})")
             if not has401:
                 errs.append(f"{method} {path}: needs a token but documents no 401")
     c.check("security: bearer everywhere except health, ready, metrics and OPTIONS", errs)
@@ -686,7 +688,7 @@ def check_headers(c, spec):
             errs.append(f"{where}: 401 without a required WWW-Authenticate")
         if code == "405" and not required_header(r, "Allow"):
             errs.append(f"{where}: 405 without a required Allow")
-        if method == "OPTIONS":
+        if method == "OPTIONS" and code == "204":
             names = header_names(r)
             errs += [f"{where}: preflight does not document {h}" for h in PREFLIGHT_HEADERS
                      if h.lower() not in names]
