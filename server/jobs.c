@@ -757,7 +757,14 @@ void jobs_counts(struct jobs *js, size_t *queued, size_t *capacity, size_t *runn
 double jobs_retry_after(struct jobs *js)
 {
     pthread_mutex_lock(&js->lock);
-    double t = js->mean_duration * (double)js->qlen / (double)(js->nthreads ? js->nthreads : 1);
+    /* a job's duration: the recent mean, but at least how long the running ones have run
+     * so far (before any job has ended the mean says nothing); the new job would wait for
+     * the queue ahead of it, a worker's share each */
+    double d = js->mean_duration, now = log_wall_now();
+    for (size_t b = 0; b < BUCKETS && js->running; b++)
+        for (const struct job *j = js->bucket[b]; j; j = j->next)
+            if (j->status == JOB_RUNNING && now - j->started > d) d = now - j->started;
+    double t = d * (double)(js->qlen + 1) / (double)(js->nthreads ? js->nthreads : 1);
     pthread_mutex_unlock(&js->lock);
     return t < 1 ? 1 : ceil(t);
 }

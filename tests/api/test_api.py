@@ -1348,6 +1348,14 @@ def test_queue_full_is_429_with_retry_after(d):
     expect_problem(r, 429, "queue-full", where="7th job")
     ra = r.header("Retry-After")
     expect(ra is not None and ra.isdigit() and int(ra) >= 1, f"Retry-After {ra!r}")
+    # estimated from the queue and the jobs' durations: with nothing finished yet, from how
+    # long the running ones have run (issue 18, 13: it said 1 whatever the queue held)
+    time.sleep(1.6)
+    if health(c)["jobs_running"] == 2:
+        r = c.post_json("/v1/jobs", {"mesh": CTX["fan"], "operation": "curvature"})
+        ra = r.header("Retry-After") or ""
+        expect(r.status == 429 and ra.isdigit() and int(ra) >= 3,
+               f"Retry-After {ra!r} with 4 queued behind 2 jobs running for 1.6 s on 2 workers")
     r = c.post("/v1/process?operation=curvature", M.OCTAHEDRON, "model/obj")
     expect_problem(r, 429, "queue-full", where="/v1/process with a full queue")
     expect((r.header("Retry-After") or "").isdigit(), f"process Retry-After "
