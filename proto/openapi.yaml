@@ -258,6 +258,8 @@ paths:
       requestBody:
         $ref: "#/components/requestBodies/MeshFile"
       responses:
+        '403':
+          $ref: "#/components/responses/ForbiddenOrigin"
         '201':
           description: stored; the body is the mesh's facts
           headers:
@@ -352,6 +354,8 @@ paths:
       summary: Remove a stored mesh
       description: Jobs that already hold the mesh finish normally.
       responses:
+        '403':
+          $ref: "#/components/responses/ForbiddenOrigin"
         '204':
           description: removed
           headers:
@@ -501,6 +505,8 @@ paths:
             schema:
               $ref: "#/components/schemas/JobRequest"
       responses:
+        '403':
+          $ref: "#/components/responses/ForbiddenOrigin"
         '202':
           description: queued; the body is the job
           headers:
@@ -610,6 +616,8 @@ paths:
         its status stays `running` until the engine stops at its next progress point; asking
         again answers 202 again). A finished job (succeeded, failed or canceled) is 409.
       responses:
+        '403':
+          $ref: "#/components/responses/ForbiddenOrigin"
         '200':
           description: the job was queued and is now canceled
           headers:
@@ -689,6 +697,8 @@ paths:
       requestBody:
         $ref: "#/components/requestBodies/MeshFile"
       responses:
+        '403':
+          $ref: "#/components/responses/ForbiddenOrigin"
         '200':
           description: the job succeeded; the body is the result mesh in `format`
           headers:
@@ -1285,6 +1295,28 @@ components:
               - properties:
                   type:
                     enum: ["urn:meshd:problem:unsupported-media-type"]
+    ForbiddenOrigin:
+      description: >-
+        a state-changing request (POST, DELETE) from a web page of another origin than the
+        daemon's own or --cors-origin (its Origin header says which): a browser sends such
+        "simple" requests without a preflight, so they are refused here
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:forbidden-origin"]
     QueueFull:
       description: the job queue is full; try again after Retry-After seconds
       headers:

@@ -89,6 +89,21 @@ static bool token_ok(const struct request *rq)
     return diff == 0;
 }
 
+/* Whether a request that changes state may come from its Origin: none (not a browser), the
+ * daemon's own (http:// and the Host it was asked by: the viewer it serves), or the
+ * configured --cors-origin (any, for *). A page elsewhere can make a browser send a POST
+ * with a text/plain or form body without a preflight, so CORS alone does not stop it. */
+static bool origin_ok(const struct request *rq)
+{
+    if (strcmp(rq->method, "POST") != 0 && strcmp(rq->method, "DELETE") != 0) return true;
+    const char *origin = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, "Origin");
+    if (!origin) return true;
+    const char *cors = rq->srv->cfg.cors_origin;
+    if (cors[0] && (strcmp(cors, "*") == 0 || strcasecmp(cors, origin) == 0)) return true;
+    const char *host = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST);
+    return host && strncasecmp(origin, "http://", 7) == 0 && strcasecmp(origin + 7, host) == 0;
+}
+
 bool router_refuse(struct request *rq, enum MHD_Result *ret)
 {
     const struct route *r = rq->route;
@@ -97,6 +112,14 @@ bool router_refuse(struct request *rq, enum MHD_Result *ret)
         return true;
     }
     if (strcmp(rq->method, "OPTIONS") == 0) return false; /* a preflight carries no token */
+    if (!origin_ok(rq)) {
+        const char *origin = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, "Origin");
+        *ret = reply_problem(rq, PROBLEM_FORBIDDEN_ORIGIN, NULL, 0,
+                             "%s %s from the origin '%.100s', which is neither this daemon's nor "
+                             "--cors-origin",
+                             rq->method, r->pattern, origin);
+        return true;
+    }
     if (!r->open && rq->srv->cfg.token[0] && !token_ok(rq)) {
         reply_header(rq, MHD_HTTP_HEADER_WWW_AUTHENTICATE, "Bearer realm=\"meshd\"");
         *ret = reply_problem(rq, PROBLEM_UNAUTHORIZED, NULL, 0,

@@ -676,6 +676,28 @@ def test_job_json_is_strict(d):
 
 
 @case(BASIC)
+def test_state_changes_from_another_origin_are_403(d):
+    # a page elsewhere can make a browser POST text/plain or a form without a preflight
+    # (issue 18, 14): refused unless it comes from the daemon's own origin
+    c = d.client
+    evil = {"Origin": "https://evil.example"}
+    r = c.post("/v1/meshes", M.OCTAHEDRON, "text/plain", headers=evil)
+    expect_problem(r, 403, "forbidden-origin", where="upload from another origin")
+    mid = upload(c, M.OCTAHEDRON)["id"]
+    r = c.post("/v1/jobs", json.dumps({"mesh": mid, "operation": "curvature"}).encode(), "text/plain",
+               headers=evil)
+    expect_problem(r, 403, "forbidden-origin", where="a job from another origin")
+    r = c.post("/v1/process?operation=curvature", M.OCTAHEDRON, "text/plain", headers={"Origin": "null"})
+    expect_problem(r, 403, "forbidden-origin", where="process from an opaque origin")
+    expect_problem(c.delete(f"/v1/meshes/{mid}", headers=evil), 403, "forbidden-origin",
+                   where="DELETE from another origin")
+    expect(c.get(f"/v1/meshes/{mid}", headers=evil).status == 200, "a GET changes nothing: answered")
+    own = {"Origin": f"http://{c.host}:{c.port}"}  # the viewer's own page
+    expect(c.post("/v1/meshes", M.OCTAHEDRON, "model/obj", headers=own).status == 201, "upload from the daemon's origin")
+    expect(c.delete(f"/v1/meshes/{mid}", headers=own).status == 204, "DELETE from the daemon's origin")
+
+
+@case(BASIC)
 def test_delete_mesh_is_204_then_404(d):
     c = d.client
     before = health(c)
@@ -1824,6 +1846,16 @@ def test_cors_headers_on_every_response(d):
             ("process", c.post("/v1/process?operation=curvature", M.OCTAHEDRON, "model/obj",
                                headers=o))]:
         _expect_cors(resp, ORIGIN, what)
+
+
+@case(CORS)
+def test_cors_origin_may_change_state_and_others_may_not(d):
+    c = d.client
+    r = c.post("/v1/meshes", M.OCTAHEDRON, "model/obj", headers={"Origin": ORIGIN})
+    expect(r.status == 201, f"upload from --cors-origin: {r.brief()}")
+    r = c.post("/v1/meshes", M.OCTAHEDRON, "model/obj", headers={"Origin": "https://other.example"})
+    expect_problem(r, 403, "forbidden-origin", where="upload from an origin not configured")
+    _expect_cors(r, ORIGIN, "403 forbidden-origin")
 
 
 @case(CORS)
