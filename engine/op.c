@@ -403,6 +403,20 @@ void meshd_param_write_value(FILE *f, const meshd_param_decl *d, double v)
         meshd_json_write_number(f, v);
 }
 
+void meshd_params_write_one(FILE *f, const meshd_params *p, size_t i)
+{
+    if (p->op->params[i].type != MESHD_PARAM_LIST) {
+        meshd_param_write_value(f, &p->op->params[i], p->value[i]);
+        return;
+    }
+    fputs("[", f);
+    for (size_t k = 0; k < p->list_count[i]; k++) {
+        if (k) fputs(", ", f);
+        meshd_json_write_number(f, p->list[p->list_start[i] + k]);
+    }
+    fputs("]", f);
+}
+
 meshd_status meshd_params_write_json(FILE *f, const meshd_params *p, meshd_run *run)
 {
     fputs("{", f);
@@ -410,16 +424,7 @@ meshd_status meshd_params_write_json(FILE *f, const meshd_params *p, meshd_run *
         if (i) fputs(", ", f);
         meshd_json_write_string(f, p->op->params[i].name);
         fputs(": ", f);
-        if (p->op->params[i].type == MESHD_PARAM_LIST) {
-            fputs("[", f);
-            for (size_t k = 0; k < p->list_count[i]; k++) {
-                if (k) fputs(", ", f);
-                meshd_json_write_number(f, p->list[p->list_start[i] + k]);
-            }
-            fputs("]", f);
-        } else {
-            meshd_param_write_value(f, &p->op->params[i], p->value[i]);
-        }
+        meshd_params_write_one(f, p, i);
     }
     fputs("}", f);
     if (ferror(f)) return meshd_fail(run, MESHD_E_IO, "writing parameters failed");

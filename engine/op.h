@@ -192,8 +192,11 @@ meshd_status meshd_op_run_picture(const meshd_op *op, const meshd_mesh *in,
 const char *meshd_param_type_name(meshd_param_type t);
 
 /* A parameter value as JSON: the number, true/false, or the choice's name (a LIST's value
- * is written by meshd_params_write_json; here, its default: []). */
+ * is written by meshd_params_write_one; here, its default: []). */
 void meshd_param_write_value(FILE *f, const meshd_param_decl *d, double v);
+
+/* Parameter i's resolved value as JSON: meshd_param_write_value's, a list as an array. */
+void meshd_params_write_one(FILE *f, const meshd_params *p, size_t i);
 
 /* Write resolved params as a JSON object {"name": value, ...} (enums by name). */
 meshd_status meshd_params_write_json(FILE *f, const meshd_params *p, meshd_run *run)

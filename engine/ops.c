@@ -53,20 +53,8 @@ static meshd_status write_example(FILE *f, const meshd_op *op, meshd_run *run)
     fputs(",\n   \"example\": {", f);
     meshd_json_write_string(f, name);
     fputs(": ", f);
-    for (size_t k = 0; k < op->param_count; k++) {
-        const meshd_param_decl *d = &op->params[k];
-        if (strcmp(d->name, name) != 0) continue;
-        if (d->type == MESHD_PARAM_LIST) {
-            fputs("[", f);
-            for (size_t j = 0; j < ex.list_count[k]; j++) {
-                if (j) fputs(", ", f);
-                meshd_json_write_number(f, ex.list[ex.list_start[k] + j]);
-            }
-            fputs("]", f);
-        } else {
-            meshd_param_write_value(f, d, ex.value[k]);
-        }
-    }
+    for (size_t k = 0; k < op->param_count; k++)
+        if (strcmp(op->params[k].name, name) == 0) meshd_params_write_one(f, &ex, k);
     fputs("}", f);
     return MESHD_OK;
 }

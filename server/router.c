@@ -139,9 +139,7 @@ bool router_refuse(struct request *rq, enum MHD_Result *ret)
 
 enum MHD_Result router_dispatch(struct request *rq)
 {
-    const struct route *r = rq->route;
-    enum MHD_Result refused;
-    if (router_refuse(rq, &refused)) return refused;
+    const struct route *r = rq->route; /* router_refuse passed on the headers (http.c) */
     char allow[64];
     allow_list(r, allow, sizeof allow);
     if (strcmp(rq->method, "OPTIONS") == 0) {

@@ -24,7 +24,8 @@ void router_match(struct request *rq);
  * answered (*ret: the reply's result); a preflight (OPTIONS) is left to router_dispatch. */
 bool router_refuse(struct request *rq, enum MHD_Result *ret);
 
-/* Run the checks and the handler for a complete request. */
+/* Run the checks left once the body is in (a preflight, a body where the route takes
+ * none) and the handler, for a complete request that router_refuse passed. */
 enum MHD_Result router_dispatch(struct request *rq)
     __attribute__((warn_unused_result));
 

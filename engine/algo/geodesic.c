@@ -123,9 +123,7 @@ static void triangle_geometry(factors *f)
         /* corner k faces the side from corner k+1 to k+2: len[(k+1) % 3] */
         for (int k = 0; k < 3; k++)
             f->cot[3 * T + k] = meshd_cot_of_sides(l[(k + 1) % 3], l[(k + 2) % 3], l[k]);
-        double a = l[0], b = l[1], c = l[2];
-        double s = 0.5 * (a + b + c), q = s * (s - a) * (s - b) * (s - c);
-        f->area[T] = q > 0 ? sqrt(q) : 0;
+        f->area[T] = meshd_area_of_sides(l[0], l[1], l[2]);
     }
 }
 
@@ -212,22 +210,22 @@ static void fix_rows(size_t nv, const int64_t *colptr, const int64_t *rowind, do
         }
 }
 
+/* The matrix of the pattern with these values factorized, into a copy of the analysis. */
 static meshd_status factorize(const meshd_cholesky *analysis, size_t nv, const int64_t *colptr,
                               const int64_t *rowind, size_t nnz, const double *values,
-                              meshd_cholesky **out, meshd_sparse **keep, meshd_run *run)
+                              meshd_cholesky **out, meshd_run *run)
 {
     meshd_sparse *a = NULL;
     meshd_cholesky *ch = NULL;
     meshd_status st = pattern_matrix(nv, colptr, rowind, nnz, values, &a, run);
     if (!st) st = meshd_cholesky_copy(analysis, &ch, run);
     if (!st) st = meshd_cholesky_factorize(ch, a, run);
+    meshd_sparse_free(a);
     if (st) {
         meshd_cholesky_free(ch);
-        meshd_sparse_free(a);
         return st;
     }
     *out = ch;
-    if (keep) *keep = a; else meshd_sparse_free(a);
     return MESHD_OK;
 }
 
@@ -308,12 +306,7 @@ static meshd_status precompute(const meshd_mesh *m, const meshd_geodesic_params 
     for (size_t v = 0; v < nv; v++)
         if (f->component[v] >= 0 && meshd_uf_find(parent, (int32_t)v) == (int32_t)v)
             f->root[f->component[v]] = (int32_t)v;
-    /* the mean edge length and t */
-    double lsum = 0;
-    for (size_t k = 0; k < 3 * m->face_count; k++)
-        lsum += meshd_dist3(m->positions + 3 * (size_t)m->faces[k],
-                            m->positions + 3 * (size_t)m->faces[k - k % 3 + (k % 3 + 1) % 3]);
-    f->mean_edge = lsum / (3.0 * (double)m->face_count);
+    f->mean_edge = meshd_mesh_mean_edge_length(m);
     f->t = p->time_factor * f->mean_edge * f->mean_edge;
     if (p->boundary != MESHD_GEODESIC_NEUMANN) {
         meshd_halfedge *he = NULL;
@@ -338,27 +331,28 @@ static meshd_status precompute(const meshd_mesh *m, const meshd_geodesic_params 
     for (size_t v = 0; v < nv; v++) val[colptr[v + 1] - 1] += mass[v];
     fix_rows(nv, colptr, rowind, val, fixed);
     {
+        /* the heat matrix is analyzed and factorized as it is, and kept where the
+         * Dirichlet condition needs it */
         meshd_sparse *a = NULL;
         if ((st = pattern_matrix(nv, colptr, rowind, nnz, val, &a, run))) goto done;
-        st = meshd_cholesky_analyze(a, &analysis, run);
-        meshd_sparse_free(a);
+        if (!(st = meshd_cholesky_analyze(a, &analysis, run)) &&
+            !(st = meshd_cholesky_copy(analysis, &f->heat_neumann, run)))
+            st = meshd_cholesky_factorize(f->heat_neumann, a, run);
+        if (!st && f->on_boundary) f->heat = a;
+        else meshd_sparse_free(a);
         if (st) goto done;
     }
-    if ((st = factorize(analysis, nv, colptr, rowind, nnz, val, &f->heat_neumann,
-                        f->on_boundary ? &f->heat : NULL, run)))
-        goto done;
     if (f->on_boundary) {
         for (size_t v = 0; v < nv; v++) fixed[v] = !(mass[v] > 0) || f->on_boundary[v];
         fix_rows(nv, colptr, rowind, val, fixed);
-        if ((st = factorize(analysis, nv, colptr, rowind, nnz, val, &f->heat_dirichlet, NULL, run)))
-            goto done;
+        if ((st = factorize(analysis, nv, colptr, rowind, nnz, val, &f->heat_dirichlet, run))) goto done;
     }
     /* the Poisson matrix L with the smallest vertex of each component fixed */
     memcpy(val, lap, nnz * sizeof *val);
     for (size_t v = 0; v < nv; v++) fixed[v] = !(mass[v] > 0);
     for (size_t c = 0; c < f->components; c++) fixed[f->root[c]] = 1;
     fix_rows(nv, colptr, rowind, val, fixed);
-    if ((st = factorize(analysis, nv, colptr, rowind, nnz, val, &f->poisson, NULL, run))) goto done;
+    if ((st = factorize(analysis, nv, colptr, rowind, nnz, val, &f->poisson, run))) goto done;
 
     f->time_intrinsic = t1 - t0, f->time_operators = t2 - t1, f->time_factorize = meshd_now() - t2;
     f->bytes = sizeof *f + nt * (3 * sizeof(int32_t) + 3 * sizeof(double)) /* tri */

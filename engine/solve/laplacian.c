@@ -85,7 +85,7 @@ void meshd_vertex_geometry(const meshd_mesh *m, double *normal, double *area,
 
 /* Area of a triangle from its side lengths (Kahan's stable Heron); 0 when they do not
  * make a triangle. */
-static double area_of_sides(double a, double b, double c)
+double meshd_area_of_sides(double a, double b, double c)
 {
     double t;
     if (a < b) t = a, a = b, b = t;
@@ -99,7 +99,7 @@ static double area_of_sides(double a, double b, double c)
  * make no triangle). */
 double meshd_cot_of_sides(double a, double b, double c)
 {
-    double area = area_of_sides(a, b, c);
+    double area = meshd_area_of_sides(a, b, c);
     return area > 0 ? (b * b + c * c - a * a) / (4 * area) : 0;
 }
 
@@ -513,7 +513,7 @@ meshd_status meshd_laplacian_robust(const meshd_mesh *m, const double *positions
         e.w[e.count++] = w > 0 ? w : 0;
     }
     for (size_t T = 0; T < c.nh / 3; T++) {
-        double area = area_of_sides(c.len[3 * T], c.len[3 * T + 1], c.len[3 * T + 2]);
+        double area = meshd_area_of_sides(c.len[3 * T], c.len[3 * T + 1], c.len[3 * T + 2]);
         for (int k = 0; k < 3; k++) e.mass[c.vert[3 * T + k]] += area / 6;
     }
     e.flips = flips;

@@ -162,6 +162,9 @@ void meshd_intrinsic_free(meshd_intrinsic *t);
 /* The cotangent of the angle facing side a of a triangle with sides a, b, c: 0 when they
  * make no triangle. */
 double meshd_cot_of_sides(double a, double b, double c);
+/* The area of a triangle with sides a, b, c (Kahan's stable Heron): 0 when they make no
+ * triangle. */
+double meshd_area_of_sides(double a, double b, double c);
 
 /* Mass matrix: the diagonal of mixed Voronoi areas A_i (its trace is the surface area).
  * pre: valid indices. Returns MESHD_OK or MESHD_E_NOMEM; *out untouched on failure. */
