@@ -149,6 +149,8 @@ $(BUILD)/bench/openmesh_decimate: bench/anchors/openmesh_decimate.cc
 	  -L$(OPENMESH)/lib -lOpenMeshTools -lOpenMeshCore -Wl,-rpath,$(OPENMESH)/lib
 
 # libFuzzer targets, clang only: `make fuzz FUZZ_TIME=60` runs each for that many seconds.
+# -timeout=30: libdraco 1.5 decodes some crafted files of a few KB for ~8 s (a count read
+# from the file drives a loop, docs/draco.md); that is the library's bound, not a hang.
 FUZZ_TIME ?= 60
 FUZZ_SRC := $(wildcard tests/fuzz/fuzz_*.c)
 FUZZ_BIN := $(FUZZ_SRC:tests/fuzz/%.c=build-fuzz/%)
@@ -166,7 +168,7 @@ fuzz: $(FUZZ_BIN)
 	@for f in $(FUZZ_BIN); do \
 	  name=$$(basename $$f); corpus=build-fuzz/corpus-$$name; mkdir -p $$corpus; \
 	  echo "fuzz: $$name for $(FUZZ_TIME)s"; \
-	  $$f -max_total_time=$(FUZZ_TIME) -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
+	  $$f -max_total_time=$(FUZZ_TIME) -max_len=65536 -timeout=30 -rss_limit_mb=2048 \
 	      -print_final_stats=1 $$corpus tests/fuzz/seeds/$$name >build-fuzz/$$name.log 2>&1 \
 	    || { tail -40 build-fuzz/$$name.log; exit 1; }; \
 	  grep -E 'stat::number_of_executed_units' build-fuzz/$$name.log || true; \

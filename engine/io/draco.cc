@@ -264,8 +264,10 @@ meshd_status read_impl(const unsigned char *data, size_t size, const meshd_read_
         const draco::AttributeValueIndex avi(value_of(pos, first_point[v])); // checked above
         if (!pos->ConvertValue<double>(avi, 3, x))
             return meshd_fail(run, MESHD_E_INPUT, "Draco: position value %u cannot be read", avi.value());
-        if (!std::isfinite(x[0]) || !std::isfinite(x[1]) || !std::isfinite(x[2]))
-            return meshd_fail(run, MESHD_E_INPUT, "Draco: vertex %zu (position value %u) is not finite", v,
+        // a float64 attribute can hold more than meshd writes back (float32 positions)
+        if (!(std::fabs(x[0]) <= FLT_MAX && std::fabs(x[1]) <= FLT_MAX && std::fabs(x[2]) <= FLT_MAX))
+            return meshd_fail(run, MESHD_E_INPUT,
+                              "Draco: vertex %zu (position value %u) is not finite in float32", v,
                               avi.value());
     }
 
@@ -357,6 +359,19 @@ Values classify(const double *x, size_t n)
     return ints ? Values::integers : Values::finite;
 }
 
+// Whether Draco can quantize these values: its quantizer works in float on the largest
+// per-component range, and a range that overflows float (values near +-FLT_MAX) makes it
+// compute garbage and crash; such values are stored unquantized.
+bool quantizable(const double *x, size_t n, uint32_t dims)
+{
+    for (uint32_t k = 0; k < dims; k++) {
+        double lo = HUGE_VAL, hi = -HUGE_VAL;
+        for (size_t i = k; i < n; i += dims) lo = std::min(lo, x[i]), hi = std::max(hi, x[i]);
+        if (n > 0 && !(hi - lo <= 1e37)) return false;
+    }
+    return true;
+}
+
 bool unit_vectors(const double *x, size_t n)
 {
     for (size_t i = 0; i < n; i++) {
@@ -441,6 +456,7 @@ meshd_status encode_impl(const meshd_mesh *m, const meshd_draco_options *o,
             how = how == Values::other ? Values::other : Values::finite;  // stored as float
         bool quantized = qp > 0 && how == Values::finite && s.kind != Kind::texcoord && s.kind != Kind::uv;
         if (quantized && s.kind == Kind::normal && !unit_vectors(src, nvalues)) quantized = false;
+        if (quantized && !quantizable(src, n, s.dims)) quantized = false;
 
         const bool as_int = how == Values::integers;
         std::unique_ptr<draco::PointAttribute> pa(new draco::PointAttribute());

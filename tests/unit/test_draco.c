@@ -280,6 +280,40 @@ static void test_qp_0_is_exact_to_float32(void **state)
     meshd_mesh_free(m);
 }
 
+static void test_values_near_float_max_are_stored_unquantized(void **state)
+{
+    /* a range over float's (from -3e38 to 3e38) crashed Draco's quantizer (a fuzzer find):
+     * such attributes are written unquantized, exact to float32 */
+    (void)state;
+    meshd_mesh *m = sphere_with_fields(1);
+    double *h = meshd_mesh_field(m, false, "height")->data;
+    for (size_t i = 0; i < 3 * m->vertex_count; i++) m->positions[i] *= 1.5e38;
+    for (size_t i = 0; i < m->vertex_count; i++) h[i] = i % 2 ? 3e38 : -3e38;
+    size_t size;
+    unsigned char *data = encode(m, MESHD_DRACO_QP_DEFAULT, MESHD_DRACO_CL_DEFAULT, true, &size);
+    meshd_mesh *d = decode(data, size);
+    assert_int_equal(d->vertex_count, m->vertex_count);
+    const double *h1 = meshd_mesh_field(d, false, "height")->data;
+    for (size_t i = 0; i < m->vertex_count; i++) {
+        for (int k = 0; k < 3; k++)
+            assert_true(d->positions[3 * i + k] == (double)(float)m->positions[3 * i + k]);
+        assert_true(h1[i] == (double)(float)h[i]);
+    }
+    meshd_mesh_free(d);
+    meshd_free(data);
+    meshd_mesh_free(m);
+}
+
+static void test_float64_positions_beyond_float32_are_refused(void **state)
+{
+    /* meshd writes float32 positions: a float64 1e300 read would be a mesh it cannot write */
+    (void)state;
+    size_t size;
+    char *data = read_test_data("position_float64_1e300.drc", &size);
+    decode_err(data, size, MESHD_E_INPUT, "vertex 1 (position value 1) is not finite in float32");
+    free(data);
+}
+
 static void test_without_vertex_id_there_is_no_such_field(void **state)
 {
     (void)state;
@@ -688,6 +722,8 @@ int main(void)
         cmocka_unit_test(test_edgebreaker_reorders_and_vertex_id_maps_back),
         cmocka_unit_test(test_level_0_is_sequential_and_keeps_the_order),
         cmocka_unit_test(test_qp_0_is_exact_to_float32),
+        cmocka_unit_test(test_values_near_float_max_are_stored_unquantized),
+        cmocka_unit_test(test_float64_positions_beyond_float32_are_refused),
         cmocka_unit_test(test_without_vertex_id_there_is_no_such_field),
         cmocka_unit_test(test_nonmanifold_vertex_is_split_and_mapped_back),
         cmocka_unit_test(test_nonmanifold_edge_survives_with_its_fields),
