@@ -64,14 +64,14 @@ now() { printf '%s\n' "$EPOCHREALTIME"; }
 
 # ---- the daemon ----
 BASE=""
-start_daemon() {
+start_daemon() { # [EXTRA_FLAGS...]
     local port
     for _ in 1 2 3 4 5; do
         port=$((20000 + RANDOM % 40000))
         # something answers there already: pick another
         if (exec 3<>"/dev/tcp/127.0.0.1/$port") 2>/dev/null; then continue; fi
         "$MESHD" serve --listen "127.0.0.1:$port" --workers "$WORKERS" --queue "$QUEUE" \
-            --result-ttl "$TTL" >"$TMP/meshd.log" 2>&1 &
+            --result-ttl "$TTL" "$@" >"$TMP/meshd.log" 2>&1 &
         PID=$!
         for _ in $(seq 50); do
             if curl -sf -o /dev/null "http://127.0.0.1:$port/v1/ready"; then
@@ -253,6 +253,33 @@ if [ -f "$BUNNY" ]; then
 else
     say "bench-http: $BUNNY missing; CLI/HTTP comparison skipped"
 fi
+# ---- what durability costs: an upload answered after its files and directory are fsync'ed ----
+upload_times() { # OUT_FILE
+    local code secs
+    : >"$1"
+    for _ in $(seq "$RUNS"); do
+        read -r code secs < <(curl -s -o /dev/null -w '%{http_code} %{time_total}\n' \
+            -H 'Content-Type: model/obj' --data-binary "@$BUNNY" "$BASE/v1/meshes")
+        [ "$code" = 201 ] || say "bench-http: an upload answered $code"
+        printf '%s\n' "$secs" >>"$1"
+    done
+}
+if [ -f "$BUNNY" ]; then
+    start_daemon
+    upload_times "$TMP/mem_times" && upload_times "$TMP/mem_times"
+    stop_daemon "uploads, memory only"
+    mkdir -p "$TMP/data"
+    start_daemon --data-dir "$TMP/data"
+    upload_times "$TMP/dir_times" && upload_times "$TMP/dir_times"
+    stop_daemon "uploads, --data-dir (fsync)"
+    say ""
+    say "POST /v1/meshes stanford-bunny.obj (2.8 MB OBJ, 1.6 MB stored), median of $RUNS (after $RUNS warm-up),"
+    say "data dir on $(df -P "$TMP" | awk 'NR == 2 { print $1 }'):"
+    awk -v m="$(median <"$TMP/mem_times")" -v d="$(median <"$TMP/dir_times")" 'BEGIN {
+        printf "  memory only                  %8.1f ms\n", m * 1000
+        printf "  --data-dir, written + fsync  %8.1f ms  (ratio %.2f)\n", d * 1000, d / m }'
+fi
+
 say ""
 say "daemons (SIGTERM; exit 0 expected):$DAEMON_NOTES"
 say "load at end$(uptime | sed 's/.*load average//')"

@@ -306,6 +306,8 @@ paths:
           $ref: "#/components/responses/Internal"
         '503':
           $ref: "#/components/responses/Unavailable"
+        '507':
+          $ref: "#/components/responses/InsufficientStorage"
     options:
       operationId: optionsMeshes
       tags: [meshes]
@@ -565,6 +567,8 @@ paths:
           $ref: "#/components/responses/Internal"
         '503':
           $ref: "#/components/responses/Unavailable"
+        '507':
+          $ref: "#/components/responses/InsufficientStorage"
     options:
       operationId: optionsJobs
       tags: [jobs]
@@ -856,6 +860,31 @@ paths:
                   - properties:
                       type:
                         enum: ["urn:meshd:problem:out-of-memory", "urn:meshd:problem:shutting-down"]
+        '507':
+          description: >-
+            `insufficient-storage`: the data directory cannot store the upload, or the job's
+            result (then with X-Meshd-Job and Location)
+          headers:
+            X-Meshd-Job:
+              $ref: "#/components/headers/XMeshdJobIfAny"
+            Location:
+              $ref: "#/components/headers/LocationJobIfAny"
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - $ref: "#/components/schemas/Problem"
+                  - properties:
+                      type:
+                        enum: ["urn:meshd:problem:insufficient-storage"]
         '504':
           description: the job ran longer than --job-timeout
           headers:
@@ -891,12 +920,15 @@ paths:
           $ref: "#/components/responses/NotFound"
 
 # Answers that belong to no documented operation: an unknown route (404, before
-# authentication) and a method a route does not have (405; 401 first on a route that needs
-# a token). tests/api/schema.py validate_response uses them for path_template None and for
+# authentication), a method a route does not have (405; 401 first on a route that needs
+# a token), and a request target with over 100 query parameters on any route (414, before
+# anything else). tests/api/schema.py validate_response uses them for path_template None and for
 # a method the path item lacks.
 x-meshd-routing-responses:
   '401':
     $ref: "#/components/responses/Unauthorized"
+  '414':
+    $ref: "#/components/responses/UriTooLong"
   '404':
     $ref: "#/components/responses/NotFound"
   '405':
@@ -1376,6 +1408,48 @@ components:
               - properties:
                   type:
                     enum: ["urn:meshd:problem:bad-request"]
+    UriTooLong:
+      description: >-
+        more than 100 query parameters (`uri-too-long`), answered before routing, with
+        Connection: close
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:uri-too-long"]
+    InsufficientStorage:
+      description: >-
+        the data directory cannot store it (`insufficient-storage`: the disk is full, or a
+        write failed; the detail says why); nothing was stored
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:insufficient-storage"]
     OutOfMemory:
       description: not enough memory to write the answer (`out-of-memory`)
       headers:
@@ -1527,6 +1601,12 @@ components:
                   const: "urn:meshd:problem:out-of-memory"
                 status:
                   const: 503
+            - description: the data directory could not store the result
+              properties:
+                type:
+                  const: "urn:meshd:problem:insufficient-storage"
+                status:
+                  const: 507
             - description: an internal error
               properties:
                 type:

@@ -1,6 +1,8 @@
-/* files: whole-file reads and atomic writes for the data directory. */
+/* files: whole-file reads and durable atomic writes for the data directory. */
 #ifndef MESHD_SERVER_FILES_H
 #define MESHD_SERVER_FILES_H
+
+#include <stdio.h>
 
 #include <cjson/cJSON.h>
 
@@ -8,9 +10,16 @@
 char *files_read(const char *path)
     __attribute__((warn_unused_result));
 
-/* Write o as JSON to path through a temporary file and a rename, so a reader (or a
- * restart after a crash) sees the old record or the new one, never half of one.
- * 0, or -1 on failure. */
+/* Write path through a temporary file that write_body fills (0, or -1 on a failed
+ * write), fsync'ed, renamed over path, and the directory fsync'ed: a reader or a restart
+ * sees the old file or the new one, never half of one, and once this returns 0 the new
+ * one survives a power loss. 0, or -1 with errno saying why (ENOSPC: the disk is full);
+ * on failure nothing is left behind. */
+int files_write_atomic(const char *path, int (*write_body)(FILE *f, const void *arg),
+                       const void *arg)
+    __attribute__((warn_unused_result));
+
+/* files_write_atomic of o as JSON. */
 int files_write_json(const char *path, const cJSON *o)
     __attribute__((warn_unused_result));
 

@@ -13,6 +13,7 @@
 #include "jobs.h"
 #include "log.h"
 #include "metrics.h"
+#include "problems.h"
 #include "reply.h"
 #include "request.h"
 #include "router.h"
@@ -21,6 +22,7 @@
 #define CONNECTION_TIMEOUT_S 30
 #define CONNECTION_MEMORY (64 * 1024)
 #define HTTP_THREADS 4
+#define MAX_QUERY_ARGS 100 /* an operation has ~20 parameters; MHD's pool holds ~900 */
 
 /* ---- the slow-client watchdog ----
  * libmicrohttpd's connection timeout is an idle timeout: a client that sends one byte a
@@ -140,20 +142,64 @@ static enum MHD_Result too_large(struct request *rq)
                          rq->srv->cfg.max_upload_mb);
 }
 
+/* Answer a request MHD has not parsed yet straight on its socket, and close it: for what
+ * MHD would otherwise fail on without answering (no MHD response can be queued before the
+ * request reaches on_request). */
+static void refuse_unparsed(const struct server *srv, struct MHD_Connection *c,
+                            enum problem_type type, const char *detail)
+{
+    const union MHD_ConnectionInfo *ci = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+    cJSON *o = problems_object(type, detail, NULL, 0, NULL);
+    char *body = o ? cJSON_PrintUnformatted(o) : NULL;
+    cJSON_Delete(o);
+    if (ci && body) {
+        char cors[600] = "";
+        if (srv->cfg.cors_origin[0])
+            snprintf(cors, sizeof cors,
+                     "Access-Control-Allow-Origin: %s\r\nVary: Origin\r\n"
+                     "Access-Control-Expose-Headers: " REPLY_EXPOSED_HEADERS "\r\n",
+                     srv->cfg.cors_origin);
+        char head[1000];
+        int n = snprintf(head, sizeof head,
+                         "HTTP/1.1 %u %s\r\nContent-Type: application/problem+json\r\n"
+                         "Cache-Control: no-store\r\n%sConnection: close\r\nContent-Length: %zu\r\n\r\n",
+                         problems_get(type)->status, problems_get(type)->title, cors, strlen(body));
+        /* a fresh connection's send buffer takes these few hundred bytes at once */
+        if (send(ci->connect_fd, head, (size_t)n, MSG_NOSIGNAL | MSG_DONTWAIT) == n)
+            (void)!send(ci->connect_fd, body, strlen(body), MSG_NOSIGNAL | MSG_DONTWAIT);
+        shutdown(ci->connect_fd, SHUT_RDWR);
+    }
+    cJSON_free(body);
+    struct tracked *t = tracked_of(c);
+    if (t) t->fd = -1; /* nothing left for the watchdog to cut */
+}
+
 /* The raw request line's target, before MHD decodes it (MHD_OPTION_URI_LOG_CALLBACK): the
  * request is allocated here, so that what only the raw path shows is kept. An encoded
  * separator (%2F, %5C) or NUL (%00) in the path would reach a resource other than the
- * path's segments say once decoded; docs/http.md promises 404 for them. */
+ * path's segments say once decoded; docs/http.md promises 404 for them. Too many query
+ * arguments are refused here: MHD keeps each in the connection's memory pool, and past
+ * ~900 of them (64 KiB) it fails to queue its own 431 and leaves the client waiting. */
 static void *on_uri(void *cls, const char *uri, struct MHD_Connection *c)
 {
-    (void)cls, (void)c;
+    const struct server *srv = cls;
     struct request *rq = calloc(1, sizeof *rq);
     if (!rq) return NULL;
-    for (const char *p = uri; p && *p && *p != '?'; p++)
+    const char *p = uri;
+    for (; p && *p && *p != '?'; p++)
         if (p[0] == '%' && p[1] && p[2] &&
             ((p[1] == '2' && (p[2] == 'f' || p[2] == 'F')) || (p[1] == '5' && (p[2] == 'c' || p[2] == 'C')) ||
              (p[1] == '0' && p[2] == '0')))
             rq->encoded_separator = true;
+    size_t args = p && *p == '?';
+    for (; p && *p; p++) args += *p == '&' || *p == ';';
+    if (args > MAX_QUERY_ARGS) {
+        char detail[160];
+        snprintf(detail, sizeof detail, "%zu query parameters, over the limit of %d", args, MAX_QUERY_ARGS);
+        log_event("warn", "request refused", "status=414 detail=\"%s\"", detail);
+        refuse_unparsed(srv, c, PROBLEM_URI_TOO_LONG, detail);
+        rq->refused_unparsed = true;
+    }
     return rq;
 }
 
@@ -179,6 +225,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
     if (!rq || !rq->srv) {
         /* the headers are in: everything that can be decided on them is, before any body
          * is read (and before a 100 Continue) */
+        if (rq && rq->refused_unparsed) return MHD_NO; /* answered by on_uri */
         if (!(rq = request_create(srv, rq, c, url, method))) return MHD_NO;
         *con_cls = rq;
         track_phase(srv, c, READ_BODY, 0);

@@ -170,9 +170,10 @@ static cJSON *describe(const struct job *j)
 
 /* ---- persistence (data dir) ---- */
 
-static void persist(struct jobs *js, struct job *j)
+/* Write j's record: 0, or -1 with errno saying why (logged). */
+static int persist(struct jobs *js, struct job *j)
 {
-    if (!js->dir[0]) return;
+    if (!js->dir[0]) return 0;
     pthread_mutex_lock(&js->persist_lock);
     pthread_mutex_lock(&js->lock);
     cJSON *o = describe(j);
@@ -185,9 +186,13 @@ static void persist(struct jobs *js, struct job *j)
     pthread_mutex_unlock(&js->lock);
     char path[1200];
     snprintf(path, sizeof path, "%s/%s.json", js->dir, j->id);
-    if (!o || files_write_json(path, o)) log_event("error", "job write", "id=%s path=%s", j->id, path);
+    int r = o ? files_write_json(path, o) : (errno = ENOMEM, -1);
+    int err = errno;
+    if (r) log_event("error", "job write", "id=%s path=%s detail=\"%s\"", j->id, path, strerror(err));
     pthread_mutex_unlock(&js->persist_lock);
     cJSON_Delete(o);
+    errno = err;
+    return r;
 }
 
 static void unpersist(struct jobs *js, const char *id)
@@ -548,13 +553,25 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const mesh
     j->stage = "queued";
     j->created = log_wall_now();
     j->refs = 3; /* the table, the queue, the caller */
+    /* accepted means written: the record goes to the data dir before the job is in the
+     * queue (where a worker could take it); the queue is checked before and after */
     pthread_mutex_lock(&js->lock);
-    if (js->qlen == js->qcap || js->draining) {
-        enum submit_result why = js->draining ? SUBMIT_DRAINING : SUBMIT_QUEUE_FULL;
+    enum submit_result why = js->draining ? SUBMIT_DRAINING
+                             : js->qlen == js->qcap ? SUBMIT_QUEUE_FULL : SUBMIT_OK;
+    pthread_mutex_unlock(&js->lock);
+    if (why == SUBMIT_OK && persist(js, j)) why = SUBMIT_NO_STORAGE;
+    int err = errno;
+    pthread_mutex_lock(&js->lock);
+    if (why == SUBMIT_OK && (js->qlen == js->qcap || js->draining)) {
+        why = js->draining ? SUBMIT_DRAINING : SUBMIT_QUEUE_FULL;
+        unpersist(js, j->id);
+    }
+    if (why != SUBMIT_OK) {
         pthread_mutex_unlock(&js->lock);
         j->input = NULL;
         store_release(js->srv->store, input);
         free(j);
+        errno = err;
         return why;
     }
     insert(js, j);
@@ -562,7 +579,6 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const mesh
     js->qlen++;
     pthread_cond_signal(&js->work);
     pthread_mutex_unlock(&js->lock);
-    persist(js, j);
     log_event("info", "job", "id=%s op=%s mesh=%s status=queued", j->id, op->name, j->mesh_id);
     *out = j;
     return SUBMIT_OK;

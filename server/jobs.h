@@ -61,7 +61,9 @@ struct job {
     struct job *next;
 };
 
-enum submit_result { SUBMIT_OK, SUBMIT_QUEUE_FULL, SUBMIT_DRAINING };
+/* SUBMIT_NO_STORAGE: the job's record could not be written to the data dir (errno says
+ * why); the job was not accepted. */
+enum submit_result { SUBMIT_OK, SUBMIT_QUEUE_FULL, SUBMIT_DRAINING, SUBMIT_NO_STORAGE };
 
 /* Set params from a JSON object (a request's "params", a job record's), each value by its
  * JSON type; an array is a LIST parameter's numbers, nested arrays ([[x, y, z], ...])

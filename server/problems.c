@@ -80,6 +80,7 @@ enum problem_type problems_for_status(meshd_status st)
     case MESHD_E_NOMEM: return PROBLEM_OUT_OF_MEMORY;
     case MESHD_E_CANCELED: return PROBLEM_JOB_CANCELED;
     case MESHD_E_TIMEOUT: return PROBLEM_JOB_TIMEOUT;
+    case MESHD_E_IO: return PROBLEM_INSUFFICIENT_STORAGE; /* the daemon writes only its data dir */
     default: return PROBLEM_INTERNAL;
     }
 }

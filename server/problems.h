@@ -32,7 +32,8 @@ enum problem_type problems_find(const char *slug);
 void problems_type(const struct problem *p, char *buf, size_t n);
 
 /* The problem for an engine status (invalid-parameter, invalid-mesh, mesh-too-large,
- * unprocessable-mesh, out-of-memory, job-canceled, job-timeout, internal): the one table
+ * unprocessable-mesh, out-of-memory, insufficient-storage, job-canceled, job-timeout,
+ * internal): the one table
  * from meshd_status to problem types. */
 enum problem_type problems_for_status(meshd_status st);
 

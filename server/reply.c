@@ -30,8 +30,7 @@ static enum MHD_Result queue(struct request *rq, unsigned status, const char *co
     if (origin[0]) {
         MHD_add_response_header(r, MHD_HTTP_HEADER_ACCESS_CONTROL_ALLOW_ORIGIN, origin);
         MHD_add_response_header(r, MHD_HTTP_HEADER_VARY, "Origin");
-        MHD_add_response_header(r, "Access-Control-Expose-Headers",
-                                "Location, Retry-After, ETag, X-Meshd-Job");
+        MHD_add_response_header(r, "Access-Control-Expose-Headers", REPLY_EXPOSED_HEADERS);
     }
     enum MHD_Result ret = MHD_queue_response(rq->conn, status, r);
     MHD_destroy_response(r);

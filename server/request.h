@@ -27,6 +27,7 @@ struct request {
     const struct route *route;    /* matched route, NULL when none */
     char id[33];                  /* the {id} of the path, when the route has one */
     bool encoded_separator;       /* the raw path has %2F, %5C or %00: never a resource */
+    bool refused_unparsed;        /* answered on the socket before MHD parsed it (http.c) */
     double started;               /* meshd_now() at the first call */
 
     /* body */

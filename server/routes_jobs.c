@@ -1,4 +1,5 @@
 /* POST /v1/jobs, GET /v1/jobs/{id}, DELETE /v1/jobs/{id} */
+#include <errno.h>
 #include <stdio.h>
 #include <string.h>
 #include <strings.h>
@@ -13,6 +14,9 @@ enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r)
 {
     if (r == SUBMIT_DRAINING)
         return reply_problem(rq, PROBLEM_SHUTTING_DOWN, NULL, 0, "the daemon is shutting down; no new jobs");
+    if (r == SUBMIT_NO_STORAGE)
+        return reply_problem(rq, PROBLEM_INSUFFICIENT_STORAGE, NULL, 0,
+                             "the data directory cannot store the job: %s", strerror(errno));
     char retry[32];
     snprintf(retry, sizeof retry, "%.0f", jobs_retry_after(rq->srv->jobs));
     reply_header(rq, MHD_HTTP_HEADER_RETRY_AFTER, retry);

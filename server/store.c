@@ -83,12 +83,9 @@ static int write_fields(FILE *f, const meshd_fields *fs, size_t elems)
     return 0;
 }
 
-static int write_mesh_file(const char *path, const meshd_mesh *m)
+static int write_mesh_body(FILE *f, const void *arg)
 {
-    char tmp[1300];
-    snprintf(tmp, sizeof tmp, "%s.tmp", path);
-    FILE *f = fopen(tmp, "wb");
-    if (!f) return -1;
+    const meshd_mesh *m = arg;
     uint64_t h[8] = {m->vertex_count, m->face_count, m->texcoord_count, m->vertex_fields.count,
                      m->face_fields.count, m->unreferenced_vertices, m->polygons_triangulated,
                      m->dropped_faces};
@@ -100,12 +97,7 @@ static int write_mesh_file(const char *path, const meshd_mesh *m)
               fwrite(m->face_texcoords, 4, 3 * m->face_count, f) != 3 * m->face_count;
     if (!bad) bad = write_fields(f, &m->vertex_fields, m->vertex_count) ||
                     write_fields(f, &m->face_fields, m->face_count);
-    bad |= fclose(f) != 0;
-    if (bad || rename(tmp, path)) {
-        unlink(tmp);
-        return -1;
-    }
-    return 0;
+    return bad ? -1 : 0;
 }
 
 static int read_fields(FILE *f, meshd_mesh *m, bool per_face, uint64_t count)
@@ -182,13 +174,16 @@ static cJSON *meta_json(const struct stored *e)
     return o;
 }
 
-static void write_meta(const struct store *s, const struct stored *e)
+static int write_meta(const struct store *s, const struct stored *e)
 {
     char path[1200];
     path_of(s, e->id, ".json", path, sizeof path);
     cJSON *o = meta_json(e);
-    if (!o || files_write_json(path, o)) log_event("error", "store write", "id=%s path=%s", e->id, path);
+    int r = o ? files_write_json(path, o) : (errno = ENOMEM, -1);
+    int err = errno;
     cJSON_Delete(o);
+    errno = err;
+    return r;
 }
 
 static void remove_files(const struct store *s, const char *id)
@@ -362,14 +357,21 @@ struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format,
     e->expires = e->created + s->ttl;
     snprintf(e->source_job, sizeof e->source_job, "%s", source_job ? source_job : "");
     e->refs = 1;
+    /* with a data dir, stored means written: the mesh file, then its record (the record
+     * is what a restart loads, so a mesh is there whole or not at all) */
     if (s->dir[0]) {
         char path[1200];
         path_of(s, e->id, ".mesh", path, sizeof path);
-        if (write_mesh_file(path, mesh))
+        if (files_write_atomic(path, write_mesh_body, mesh) || write_meta(s, e)) {
+            int err = errno;
             log_event("error", "store write", "id=%s path=%s detail=\"%s\"", e->id, path,
-                      strerror(errno));
-        else
-            write_meta(s, e);
+                      strerror(err));
+            meshd_fail(run, MESHD_E_IO, "the data directory cannot store the mesh: %s",
+                       strerror(err));
+            remove_files(s, e->id);
+            entry_free(e);
+            return NULL;
+        }
     }
     pthread_mutex_lock(&s->lock);
     insert(s, e);

@@ -655,6 +655,25 @@ def test_http11_without_host_is_400(d):
 
 
 @case(BASIC)
+def test_too_many_query_parameters_are_414_at_once(d):
+    # issue 18, item 7: ~1,000 query parameters exhausted libmicrohttpd's pool: no answer
+    # and a 20 s hang; now a 414 problem before anything else, and the daemon goes on
+    for n in (101, 1000, 5000):
+        query = "&".join(f"p{i}=1" for i in range(n))
+        s = raw_connect(d.port)
+        t0 = time.monotonic()
+        s.sendall(f"GET /v1/health?{query} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+        r = read_response(s, timeout=5)
+        s.close()
+        took = time.monotonic() - t0
+        expect(r is not None and r.status == 414, f"{n} query parameters: {r and r.brief()} after {took:.1f} s")
+        expect_problem_object(json.loads(r.body), "uri-too-long", 414, f"{n} parameters")
+        expect(f"{n} query parameters" in json.loads(r.body)["detail"], r.body)
+    query = "&".join(f"p{i}=1" for i in range(100))
+    expect(d.client.get(f"/v1/health?{query}").status == 200, "100 query parameters are fine")
+
+
+@case(BASIC)
 def test_job_json_is_strict(d):
     c = d.client
     mesh = upload(c, M.OCTAHEDRON)["id"]
@@ -2247,6 +2266,77 @@ def test_jobs_canceled_by_shutdown_stay_canceled_and_broken_records_do_not_count
     files = [f for f in os.listdir(os.path.join(ddir, "meshes")) if f.endswith(".mesh")]
     expect(health(c)["meshes_stored"] == len(files),
            f"only the meshes with their file count: {len(files)} files, {health(c)['meshes_stored']} stored")
+    stop_clean(dm, "restarted daemon")
+
+
+def mount_small_tmpfs(path, size="2m"):
+    """A tmpfs of that size at path (root only; Skip where mounting is not allowed)."""
+    os.makedirs(path, exist_ok=True)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size},mode=0700", "tmpfs", path],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        raise Skip(f"cannot mount a tmpfs here ({r.stderr.strip() or r.returncode})")
+    atexit.register(lambda: subprocess.run(["umount", "-l", path], capture_output=True))
+
+
+def fill_disk(path, leave):
+    """Fill the file system of path with one file, then give back `leave` bytes."""
+    filler = os.path.join(path, "filler")
+    with open(filler, "wb") as f:
+        try:
+            while True:
+                f.write(b"\0" * 65536)
+                f.flush()
+        except OSError:
+            pass
+    size = os.path.getsize(filler)
+    os.truncate(filler, max(0, size - leave))
+    return filler
+
+
+@case(RESTART)
+def test_full_disk_refuses_with_507_and_loses_nothing_acknowledged(d):
+    # issue 18, item 1: on a full data dir an upload is 507 insufficient-storage, not 201 with
+    # a lost file; a job whose result cannot be written fails with that problem; everything
+    # that was acknowledged is there after a restart
+    ddir = os.path.join(TMP, "data-full")
+    mount_small_tmpfs(ddir)
+    dm = spawn("full1", ["--workers", "1"], data_dir=ddir)
+    c = dm.client
+    body = M.icosphere(3)  # ~40 KB stored
+    stored, refused = [], None
+    for i in range(200):
+        r = c.post("/v1/meshes", body, "model/obj")
+        if r.status != 201:
+            refused = r
+            break
+        stored.append(r.json)
+    expect(refused is not None and len(stored) > 3, f"{len(stored)} uploads before a refusal")
+    expect_problem(refused, 507, "insufficient-storage", where="upload on a full disk")
+    expect("No space left" in refused.json["detail"], refused.json["detail"])
+    expect(not [f for f in os.listdir(os.path.join(ddir, "meshes")) if f.endswith(".tmp")],
+           "temporary files left behind")
+    # room for a job record but not for its result
+    for _ in range(4):
+        expect(c.delete(f"/v1/meshes/{stored.pop()['id']}").status == 204, "delete")
+    filler = fill_disk(ddir, 16384)
+    job = submit(c, stored[0]["id"], {"method": "cotan"}, where="job on a nearly full disk")
+    job = poll_job(c, job["id"])
+    expect(job["status"] == "failed", f"job whose result cannot be written: {job['status']}")
+    expect_problem_object(job["error"], "insufficient-storage", 507, "job on a full disk")
+    expect(health(c)["meshes_stored"] == len(stored), "the failed result is not stored")
+    os.unlink(filler)
+    again = run_job(c, stored[0]["id"], {"method": "cotan"})
+    expect(again["status"] == "succeeded", f"with space again: {again['status']}")
+    stop_clean(dm, "daemon on a full disk")
+    dm = spawn("full2", ["--workers", "1"], data_dir=ddir)
+    c = dm.client
+    for facts in stored:
+        r = c.get(f"/v1/meshes/{facts['id']}")
+        expect(r.status == 200, f"acknowledged upload {facts['id']} after a restart: {r.brief()}")
+    r = c.get(f"/v1/meshes/{again['result']['mesh']}/data")
+    expect(r.status == 200, f"acknowledged result after a restart: {r.brief()}")
+    expect(c.get(f"/v1/jobs/{job['id']}").json["status"] == "failed", "the failed job after a restart")
     stop_clean(dm, "restarted daemon")
 
 
