@@ -223,6 +223,28 @@ meshd_status read_impl(const unsigned char *data, size_t size, const meshd_read_
         if (i == 0 || keyed[i].first != keyed[i - 1].first) first_point.push_back(keyed[i].second);
         vertex_of[keyed[i].second] = (int64_t)first_point.size() - 1;
     }
+    // a vertex only faces that repeat a vertex use (they are dropped below) is no vertex:
+    // keep the vertices of the other faces, in their order
+    std::vector<char> kept_vertex(first_point.size(), 0);
+    for (size_t f = 0; f < nf_in; f++) {
+        const draco::Mesh::Face &face = dm->face(draco::FaceIndex((uint32_t)f));
+        const int64_t a = vertex_of[face[0].value()], b = vertex_of[face[1].value()],
+                      c = vertex_of[face[2].value()];
+        if (a != b && b != c && a != c) kept_vertex[a] = kept_vertex[b] = kept_vertex[c] = 1;
+    }
+    std::vector<int64_t> renumber(first_point.size(), -1);
+    size_t only_in_dropped = 0;
+    for (size_t v = 0, w = 0; v < first_point.size(); v++) {
+        if (!kept_vertex[v]) {
+            only_in_dropped++;
+            continue;
+        }
+        renumber[v] = (int64_t)w;
+        first_point[w++] = first_point[v];
+    }
+    first_point.resize(first_point.size() - only_in_dropped);
+    for (size_t p = 0; p < np; p++)
+        if (vertex_of[p] >= 0) vertex_of[p] = renumber[vertex_of[p]];
     const size_t nv = first_point.size();
     size_t unused_values = 0;
     for (size_t v = 0; v < nvals; v++) unused_values += !value_used[v];
@@ -242,7 +264,7 @@ meshd_status read_impl(const unsigned char *data, size_t size, const meshd_read_
         const draco::Mesh::Face &face = dm->face(draco::FaceIndex((uint32_t)f));
         int32_t c[3];
         for (int k = 0; k < 3; k++) c[k] = (int32_t)vertex_of[face[k].value()];
-        if (c[0] == c[1] || c[1] == c[2] || c[0] == c[2]) continue;
+        if (c[0] < 0 || c[1] < 0 || c[2] < 0 || c[0] == c[1] || c[1] == c[2] || c[0] == c[2]) continue;
         faces.insert(faces.end(), c, c + 3);
         face_src.push_back((uint32_t)f);
     }
@@ -256,7 +278,7 @@ meshd_status read_impl(const unsigned char *data, size_t size, const meshd_read_
     MeshGuard g;
     if (!(g.m = meshd_mesh_create(nv, nf, run))) return MESHD_E_NOMEM;
     meshd_mesh *m = g.m;
-    m->unreferenced_vertices = unused_values;
+    m->unreferenced_vertices = unused_values + only_in_dropped;
     m->dropped_faces = nf_in - nf;
     std::memcpy(m->faces, faces.data(), 3 * nf * sizeof(int32_t));
     for (size_t v = 0; v < nv; v++) {
@@ -392,14 +414,20 @@ meshd_status encode_impl(const meshd_mesh *m, const meshd_draco_options *o,
     const bool has_tc = m->texcoords && m->face_texcoords;
     meshd_status st;
 
-    // points: one per vertex, or one per distinct (vertex, texcoord) pair, in vertex order
+    // points: one per vertex, or one per distinct (vertex, texcoord) pair, in vertex order.
+    // Only vertices a face uses: edgebreaker cannot carry the others, and Draco's
+    // sequential decoder refuses a file with more points than 3 per face.
+    std::vector<char> used(nv, 0);
+    for (size_t c = 0; c < 3 * nf; c++) used[(uint32_t)m->faces[c]] = 1;
+    const bool all_used = std::find(used.begin(), used.end(), 0) == used.end();
+    const bool mapped = has_tc || !all_used;
     size_t np = nv;
     std::vector<uint32_t> corner_point, point_vertex, point_tc;
-    if (has_tc) {
+    if (mapped) {
         std::vector<uint64_t> key(3 * nf);
         for (size_t c = 0; c < 3 * nf; c++) {
-            const int32_t t = m->face_texcoords[c];
-            if (t < 0 || (size_t)t >= m->texcoord_count)
+            const int32_t t = has_tc ? m->face_texcoords[c] : 0;
+            if (has_tc && (t < 0 || (size_t)t >= m->texcoord_count))
                 return meshd_fail(run, MESHD_E_INPUT, "Draco: corner %zu: texcoord %d out of range", c, t);
             key[c] = (uint64_t)(uint32_t)m->faces[c] << 32 | (uint32_t)t;
         }
@@ -426,7 +454,7 @@ meshd_status encode_impl(const meshd_mesh *m, const meshd_draco_options *o,
         if ((st = meshd_run_poll(run, f, nf))) return st;
         draco::Mesh::Face face;
         for (int k = 0; k < 3; k++)
-            face[k] = draco::PointIndex(has_tc ? corner_point[3 * f + k] : (uint32_t)m->faces[3 * f + k]);
+            face[k] = draco::PointIndex(mapped ? corner_point[3 * f + k] : (uint32_t)m->faces[3 * f + k]);
         dm.SetFace(draco::FaceIndex((uint32_t)f), face);
     }
 
@@ -470,7 +498,7 @@ meshd_status encode_impl(const meshd_mesh *m, const meshd_draco_options *o,
             for (size_t i = 0; i < n; i++) fbuf[i] = (float)src[i];
             pa->buffer()->Write(0, fbuf.data(), n * sizeof(float));
         }
-        if (has_tc) {
+        if (mapped) {
             const std::vector<uint32_t> &map = s.kind == Kind::texcoord ? point_tc : point_vertex;
             pa->SetExplicitMapping(np);
             for (size_t p = 0; p < np; p++)

@@ -314,6 +314,48 @@ static void test_float64_positions_beyond_float32_are_refused(void **state)
     free(data);
 }
 
+static void test_vertices_no_face_uses_are_not_written(void **state)
+{
+    /* edgebreaker cannot carry them, and Draco's sequential decoder refuses more points
+     * than 3 per face (a fuzzer find: level 0 wrote files nobody could read) */
+    (void)state;
+    meshd_mesh *m = meshd_mesh_create(5, 1, NULL);
+    assert_non_null(m);
+    const double x[15] = {0, 0, 0, 9, 9, 9, 1, 0, 0, 8, 8, 8, 0, 1, 0};
+    memcpy(m->positions, x, sizeof x);
+    m->faces[0] = 0, m->faces[1] = 2, m->faces[2] = 4;
+    double *h = meshd_mesh_add_field(m, false, "height", 1, NULL);
+    for (int i = 0; i < 5; i++) h[i] = 10 + i;
+    for (int cl = 0; cl <= MESHD_DRACO_CL_MAX; cl += 7) {
+        size_t size;
+        unsigned char *data = encode(m, 0, cl, true, &size);
+        meshd_mesh *d = decode(data, size);
+        assert_int_equal(d->vertex_count, 3);
+        assert_int_equal(d->face_count, 1);
+        const double *h1 = meshd_mesh_field(d, false, "height")->data;
+        assert_true(h1[0] == 10 && h1[1] == 12 && h1[2] == 14); /* the used ones, in order */
+        assert_true(d->positions[3] == 1 && d->positions[7] == 1);
+        meshd_mesh_free(d);
+        meshd_free(data);
+    }
+    meshd_mesh_free(m);
+}
+
+static void test_a_vertex_only_dropped_faces_use_is_no_vertex(void **state)
+{
+    /* a face repeating a vertex is dropped; a vertex only such faces used goes with it */
+    (void)state;
+    size_t size;
+    char *data = read_test_data("vertex_only_in_a_dropped_face.drc", &size);
+    meshd_mesh *m = decode((const unsigned char *)data, size);
+    assert_int_equal(m->vertex_count, 3);
+    assert_int_equal(m->face_count, 1);
+    assert_int_equal(m->dropped_faces, 1);
+    assert_int_equal(m->unreferenced_vertices, 1);
+    meshd_mesh_free(m);
+    free(data);
+}
+
 static void test_without_vertex_id_there_is_no_such_field(void **state)
 {
     (void)state;
@@ -724,6 +766,8 @@ int main(void)
         cmocka_unit_test(test_qp_0_is_exact_to_float32),
         cmocka_unit_test(test_values_near_float_max_are_stored_unquantized),
         cmocka_unit_test(test_float64_positions_beyond_float32_are_refused),
+        cmocka_unit_test(test_vertices_no_face_uses_are_not_written),
+        cmocka_unit_test(test_a_vertex_only_dropped_faces_use_is_no_vertex),
         cmocka_unit_test(test_without_vertex_id_there_is_no_such_field),
         cmocka_unit_test(test_nonmanifold_vertex_is_split_and_mapped_back),
         cmocka_unit_test(test_nonmanifold_edge_survives_with_its_fields),
