@@ -21,6 +21,7 @@ static const struct setting {
     {"--queue", "MESHD_QUEUE", INTEGER, S(queue), "64", 1, 1000000, "jobs waiting beyond the running ones"},
     {"--max-upload-mb", "MESHD_MAX_UPLOAD_MB", INTEGER, S(max_upload_mb), "256", 1, 65536, "largest request body, MiB"},
     {"--max-vertices", "MESHD_MAX_VERTICES", INTEGER, S(max_vertices), "20000000", 3, 2000000000, "largest mesh, vertices"},
+    {"--max-stored-mb", "MESHD_MAX_STORED_MB", INTEGER, S(max_stored_mb), "4096", 1, 1048576, "memory for the meshes held (uploads and results), MiB: over it uploads and jobs are 507; with --data-dir the least recently used leave memory instead and are read back when used"},
     {"--factor-cache-mb", "MESHD_FACTOR_CACHE_MB", INTEGER, S(factor_cache_mb), "512", 0, 1048576, "memory for matrix factors kept between jobs on one stored mesh (geodesic), MiB; 0 = none"},
     {"--job-timeout", "MESHD_JOB_TIMEOUT", SECONDS, S(job_timeout), "300", 0.01, 86400, "seconds a job may run"},
     {"--result-ttl", "MESHD_RESULT_TTL", SECONDS, S(result_ttl), "3600", 0.5, 31536000, "seconds meshes and finished jobs are kept"},

@@ -13,6 +13,7 @@ struct config {
     long max_upload_mb;
     long max_vertices;
     long factor_cache_mb;    /* matrix factors kept per stored mesh */
+    long max_stored_mb;      /* meshes held in memory (uploads and results) */
     double job_timeout;      /* seconds */
     double result_ttl;       /* seconds */
     char data_dir[1024];     /* "" = memory store */

@@ -539,6 +539,10 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const mesh
         store_release(js->srv->store, input);
         return SUBMIT_DRAINING;
     }
+    if (store_full(js->srv->store)) {
+        store_release(js->srv->store, input);
+        return SUBMIT_STORE_FULL;
+    }
     struct job *j = calloc(1, sizeof *j);
     if (!j) {
         store_release(js->srv->store, input);

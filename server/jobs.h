@@ -62,8 +62,9 @@ struct job {
 };
 
 /* SUBMIT_NO_STORAGE: the job's record could not be written to the data dir (errno says
- * why); the job was not accepted. */
-enum submit_result { SUBMIT_OK, SUBMIT_QUEUE_FULL, SUBMIT_DRAINING, SUBMIT_NO_STORAGE };
+ * why); SUBMIT_STORE_FULL: its result could not be held (store_full); the job was not
+ * accepted. */
+enum submit_result { SUBMIT_OK, SUBMIT_QUEUE_FULL, SUBMIT_DRAINING, SUBMIT_NO_STORAGE, SUBMIT_STORE_FULL };
 
 /* Set params from a JSON object (a request's "params", a job record's), each value by its
  * JSON type; an array is a LIST parameter's numbers, nested arrays ([[x, y, z], ...])

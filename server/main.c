@@ -33,7 +33,7 @@ static const char usage_text[] =
     "  meshd serve   [--listen HOST:PORT] [--workers N] [--queue N] [--max-upload-mb N]\n"
     "                [--max-vertices N] [--job-timeout S] [--result-ttl S] [--data-dir DIR]\n"
     "                [--token-file FILE] [--cors-origin ORIGIN] [--web-dir DIR]\n"
-    "                [--factor-cache-mb N]   (each has a MESHD_* twin)\n"
+    "                [--max-stored-mb N] [--factor-cache-mb N]   (each has a MESHD_* twin)\n"
     "  meshd process OPERATION INPUT OUTPUT [--param NAME=VALUE]... [--stats FILE]\n"
     "                [--importance-png FILE]   (remesh: its importance map as a PNG)\n"
     "                [--format obj|ply|drc|json] [--draco-qp N] [--draco-cl N]\n"

@@ -2,6 +2,7 @@
 
 #include <pthread.h>
 #include <stdio.h>
+#include <unistd.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -147,6 +148,15 @@ char *metrics_render(struct metrics *m, const struct metrics_gauges *g, size_t *
                "meshd_meshes_stored %zu\n", g->meshes_stored);
     fprintf(f, "# HELP meshd_stored_bytes Memory the held meshes take.\n# TYPE meshd_stored_bytes gauge\n"
                "meshd_stored_bytes %zu\n", g->stored_bytes);
+    fprintf(f, "# HELP meshd_stored_budget_bytes --max-stored-mb.\n# TYPE meshd_stored_budget_bytes gauge\n"
+               "meshd_stored_budget_bytes %zu\n", g->stored_budget);
+    long pages = 0, resident = 0;
+    FILE *statm = fopen("/proc/self/statm", "r");
+    if (statm && fscanf(statm, "%ld %ld", &pages, &resident) == 2)
+        fprintf(f, "# HELP process_resident_memory_bytes Resident memory of the daemon.\n"
+                   "# TYPE process_resident_memory_bytes gauge\nprocess_resident_memory_bytes %ld\n",
+                resident * sysconf(_SC_PAGESIZE));
+    if (statm) fclose(statm);
     fprintf(f, "# HELP meshd_factor_cache_entries Precomputations (matrix factors) kept for stored meshes.\n"
                "# TYPE meshd_factor_cache_entries gauge\nmeshd_factor_cache_entries %zu\n", g->factor_entries);
     fprintf(f, "# HELP meshd_factor_cache_bytes Memory they take.\n# TYPE meshd_factor_cache_bytes gauge\n"

@@ -14,6 +14,7 @@ struct metrics_gauges {
     size_t jobs_running;
     size_t meshes_stored;
     size_t stored_bytes;     /* memory the held meshes take */
+    size_t stored_budget;    /* --max-stored-mb */
     /* the factor cache (cache.h) */
     size_t factor_entries, factor_bytes, factor_budget;
     unsigned long long factor_hits, factor_misses, factor_evictions;

@@ -14,6 +14,14 @@ enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r)
 {
     if (r == SUBMIT_DRAINING)
         return reply_problem(rq, PROBLEM_SHUTTING_DOWN, NULL, 0, "the daemon is shutting down; no new jobs");
+    if (r == SUBMIT_STORE_FULL) {
+        size_t meshes, bytes;
+        store_counts(rq->srv->store, &meshes, &bytes);
+        return reply_problem(rq, PROBLEM_INSUFFICIENT_STORAGE, NULL, 0,
+                             "the store is full: %zu meshes take %.1f MiB, --max-stored-mb is %zu; "
+                             "delete meshes or let them expire", meshes, bytes / 1048576.0,
+                             store_budget(rq->srv->store) >> 20);
+    }
     if (r == SUBMIT_NO_STORAGE)
         return reply_problem(rq, PROBLEM_INSUFFICIENT_STORAGE, NULL, 0,
                              "the data directory cannot store the job: %s", strerror(errno));

@@ -58,6 +58,7 @@ enum MHD_Result routes_metrics(struct request *rq)
     size_t held;
     jobs_counts(srv->jobs, &g.queue_depth, &g.queue_capacity, &g.jobs_running, &held);
     store_counts(srv->store, &g.meshes_stored, &g.stored_bytes);
+    g.stored_budget = store_budget(srv->store);
     meshd_cache_stats cs = meshd_cache_get_stats(store_factor_cache(srv->store));
     g.factor_entries = cs.entries, g.factor_bytes = cs.bytes, g.factor_budget = cs.budget;
     g.factor_hits = cs.hits, g.factor_misses = cs.misses, g.factor_evictions = cs.evictions;

@@ -8,6 +8,7 @@
 #include <signal.h>
 #include <unistd.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -67,6 +68,13 @@ int serve_main(int argc, char **argv)
      * bound so an idle daemon still gives back most of a large job's memory */
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, 64 << 20);
+    /* one arena for every thread: malloc_trim, which the store calls when what it holds
+     * drops by half, cannot shrink the top of glibc's per-thread arenas, and with one per
+     * HTTP, parse and worker thread ~50 MB stayed resident after the store emptied (one
+     * arena: back to the start; measured no slower with 2 workers, as the engine's large
+     * arrays are few per job and small allocations go through the per-thread cache).
+     * MALLOC_ARENA_MAX in the environment still decides. */
+    if (!getenv("MALLOC_ARENA_MAX")) mallopt(M_ARENA_MAX, 1);
     meshd_sparse_init();
     srv.started = meshd_now();
     int rc = 5;

@@ -1,6 +1,7 @@
 #include "store.h"
 
 #include <dirent.h>
+#include <malloc.h>
 #include <errno.h>
 #include <pthread.h>
 #include <stdint.h>
@@ -26,6 +27,8 @@ struct store {
     pthread_mutex_t lock;
     struct stored *bucket[BUCKETS];
     size_t count, memory;
+    size_t budget;             /* --max-stored-mb in bytes */
+    size_t trimmed_at;         /* memory at the last malloc_trim (or its peak since) */
     double ttl;
     char dir[1100];            /* DIR/meshes, "" for memory only */
     meshd_cache *factors;      /* work kept per mesh, keys "ID|..." */
@@ -211,6 +214,7 @@ static void insert(struct store *s, struct stored *e)
     s->bucket[b] = e;
     s->count++;
     s->memory += e->mesh ? e->memory : 0;
+    if (s->memory > s->trimmed_at) s->trimmed_at = s->memory;
 }
 
 static struct stored *find(struct store *s, const char *id)
@@ -286,6 +290,7 @@ struct store *store_create(const struct config *cfg)
     if (!s) return NULL;
     pthread_mutex_init(&s->lock, NULL);
     s->ttl = cfg->result_ttl;
+    s->budget = (size_t)cfg->max_stored_mb << 20;
     if (!(s->factors = meshd_cache_create((size_t)cfg->factor_cache_mb << 20))) {
         free(s);
         return NULL;
@@ -327,6 +332,44 @@ static void add_draco_attributes(cJSON *facts, const meshd_mesh *mesh)
     if (a) n = meshd_draco_layout(mesh, a, n);
     for (size_t i = 0; a && i < n; i++) cJSON_AddNumberToObject(o, a[i].name, a[i].id);
     free(a);
+}
+
+/* ---- memory: the budget, eviction to the data dir, giving memory back ---- */
+
+/* With a data dir, meshes nobody uses leave memory, least recently used first, until the
+ * store is within its budget (they are read back on use). Lock held; the meshes to free
+ * are returned through *out (freed outside the lock). */
+static void evict_cold(struct store *s, meshd_mesh **out, size_t cap, size_t *n)
+{
+    while (s->dir[0] && s->memory > s->budget && *n < cap) {
+        struct stored *coldest = NULL;
+        for (size_t b = 0; b < BUCKETS; b++)
+            for (struct stored *e = s->bucket[b]; e; e = e->next)
+                if (e->mesh && e->refs == 0 && (!coldest || e->used < coldest->used)) coldest = e;
+        if (!coldest) break;
+        out[(*n)++] = coldest->mesh;
+        coldest->mesh = NULL;
+        s->memory -= coldest->memory;
+    }
+}
+
+/* glibc keeps freed memory in its arenas: after a large drop of what the store holds
+ * (half of its peak since the last trim, and 16 MiB at least), or when it empties, give it
+ * back to the system.
+ * Lock held; returns whether to call malloc_trim (outside the lock). */
+static bool should_trim(struct store *s)
+{
+    bool emptied = s->memory == 0 && s->trimmed_at > 0;
+    if (!emptied && (s->trimmed_at - s->memory < (16u << 20) || s->memory > s->trimmed_at / 2))
+        return false;
+    s->trimmed_at = s->memory;
+    return true;
+}
+
+static void free_evicted(meshd_mesh **m, size_t n, bool trim)
+{
+    for (size_t i = 0; i < n; i++) meshd_mesh_free(m[i]);
+    if (trim) malloc_trim(0);
 }
 
 struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format, size_t bytes,
@@ -373,9 +416,24 @@ struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format,
             return NULL;
         }
     }
+    meshd_mesh *evicted[8];
+    size_t nevicted = 0;
     pthread_mutex_lock(&s->lock);
+    if (!s->dir[0] && s->memory + e->memory > s->budget) {
+        size_t held = s->memory;
+        pthread_mutex_unlock(&s->lock);
+        meshd_fail(run, MESHD_E_IO,
+                   "the store is full: %.1f MiB of meshes held, this one takes %.1f MiB, "
+                   "--max-stored-mb is %zu (delete meshes or let them expire)",
+                   held / 1048576.0, e->memory / 1048576.0, s->budget >> 20);
+        entry_free(e);
+        return NULL;
+    }
+    e->used = meshd_now();
     insert(s, e);
+    evict_cold(s, evicted, 8, &nevicted);
     pthread_mutex_unlock(&s->lock);
+    free_evicted(evicted, nevicted, false);
     return e;
 }
 
@@ -387,6 +445,7 @@ struct stored *store_get(struct store *s, const char *id, bool use)
     if (e && e->expires < now) e = NULL;
     if (e) {
         e->refs++;
+        e->used = meshd_now();
         if (use && e->expires < now + s->ttl) e->expires = now + s->ttl;
     }
     pthread_mutex_unlock(&s->lock);
@@ -396,10 +455,13 @@ struct stored *store_get(struct store *s, const char *id, bool use)
     path_of(s, id, ".mesh", path, sizeof path);
     meshd_mesh *m = read_mesh_file(path);
     pthread_mutex_lock(&s->lock);
+    meshd_mesh *evicted[8];
+    size_t nevicted = 0;
     if (!e->mesh && m && !e->deleted) { /* a deleted entry is no longer counted */
         e->mesh = m;
         s->memory += e->memory;
         m = NULL;
+        evict_cold(s, evicted, 8, &nevicted);
     }
     bool ok = e->mesh != NULL;
     /* a record whose mesh file does not read is no mesh: it leaves the table (and the
@@ -410,6 +472,7 @@ struct stored *store_get(struct store *s, const char *id, bool use)
     }
     pthread_mutex_unlock(&s->lock);
     meshd_mesh_free(m);
+    free_evicted(evicted, nevicted, false);
     if (!ok) {
         log_event("error", "store read", "id=%s path=%s (dropped from the store)", id, path);
         store_release(s, e);
@@ -421,10 +484,14 @@ struct stored *store_get(struct store *s, const char *id, bool use)
 void store_release(struct store *s, struct stored *e)
 {
     if (!e) return;
+    meshd_mesh *evicted[8];
+    size_t nevicted = 0;
     pthread_mutex_lock(&s->lock);
     bool gone = --e->refs == 0 && e->deleted;
+    if (!gone) evict_cold(s, evicted, 8, &nevicted);
     pthread_mutex_unlock(&s->lock);
     if (gone) entry_free(e);
+    free_evicted(evicted, nevicted, false);
 }
 
 /* Remove e (lock held): freed now when unused, else when its last user releases it. */
@@ -444,8 +511,10 @@ int store_delete(struct store *s, const char *id)
     pthread_mutex_lock(&s->lock);
     struct stored *e = find(s, id);
     bool free_now = e && drop(s, e);
+    bool trim = should_trim(s);
     pthread_mutex_unlock(&s->lock);
     if (free_now) entry_free(e);
+    free_evicted(NULL, 0, trim);
     return e ? 0 : -1;
 }
 
@@ -461,12 +530,14 @@ void store_expire(struct store *s, double now)
                 dead = e;
             }
         }
+    bool trim = should_trim(s);
     pthread_mutex_unlock(&s->lock);
     while (dead) {
         struct stored *next = dead->next;
         entry_free(dead);
         dead = next;
     }
+    free_evicted(NULL, 0, trim);
 }
 
 meshd_cache *store_factor_cache(struct store *s)
@@ -499,4 +570,17 @@ cJSON *store_describe(const struct stored *e)
     else
         cJSON_AddNullToObject(o, "source_job");
     return o;
+}
+
+size_t store_budget(const struct store *s)
+{
+    return s->budget;
+}
+
+bool store_full(struct store *s)
+{
+    pthread_mutex_lock(&s->lock);
+    bool full = !s->dir[0] && s->memory >= s->budget;
+    pthread_mutex_unlock(&s->lock);
+    return full;
 }

@@ -4,7 +4,12 @@
  * a DELETE or an expiry never frees a mesh in use. Meshes expire result_ttl seconds after
  * their last use. With a data directory, every mesh is also written there (DIR/meshes/
  * ID.mesh, a lossless binary form of the mesh with its fields, and ID.json, its facts) and
- * loaded again on demand after a restart. */
+ * loaded again on demand after a restart.
+ *
+ * The meshes held in memory stay within --max-stored-mb: without a data dir, a mesh that
+ * would pass it is refused (MESHD_E_IO: 507 insufficient-storage); with one, the least
+ * recently used meshes nobody holds leave memory and are read back when asked for. When
+ * what it holds drops by half, the store gives the freed memory back (malloc_trim). */
 #ifndef MESHD_SERVER_STORE_H
 #define MESHD_SERVER_STORE_H
 
@@ -27,6 +32,7 @@ struct stored {
     size_t bytes;              /* size of the upload / of the result as stored */
     size_t memory;             /* bytes the mesh takes in memory */
     double created, expires;   /* wall clock */
+    double used;               /* when it was last put or taken (eviction order) */
     char source_job[33];       /* "" for an upload */
     int refs;
     bool deleted;
@@ -68,6 +74,11 @@ struct meshd_cache *store_factor_cache(struct store *s);
 
 /* Meshes held and the bytes they take in memory. */
 void store_counts(struct store *s, size_t *meshes, size_t *bytes);
+
+/* --max-stored-mb in bytes; and whether a new job should be refused because its result
+ * could not be held (no data dir, the store at its budget). */
+size_t store_budget(const struct store *s);
+bool store_full(struct store *s);
 
 /* 32 random hex characters. */
 void store_new_id(char id[33]);

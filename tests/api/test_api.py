@@ -2111,6 +2111,97 @@ def test_port_in_use_exits_non_zero(d):
 # drain: SIGTERM with work in flight
 # ================================================================================
 
+def store_metrics(c):
+    r = c.get("/metrics")
+    expect(r.status == 200, f"/metrics: {r.brief()}")
+    s = metrics_samples(r.body.decode())
+    return {k: metric(s, k) for k in ("meshd_stored_bytes", "meshd_stored_budget_bytes",
+                                      "meshd_meshes_stored", "process_resident_memory_bytes")}
+
+
+@case(CONFIG)
+def test_max_stored_mb_refuses_with_507_in_memory(d):
+    # issue 18, item 2: without a data dir the meshes held stay within --max-stored-mb;
+    # over it uploads and new jobs are 507 insufficient-storage, and /metrics shows it
+    dm = spawn("stored-1mb", ["--max-stored-mb", "1", "--workers", "1"])
+    c = dm.client
+    body = M.icosphere(3)  # 30 KB in memory
+    ids, refused = [], None
+    for _ in range(100):
+        r = c.post("/v1/meshes", body, "model/obj")
+        if r.status != 201:
+            refused = r
+            break
+        ids.append(r.json["id"])
+    expect(refused is not None and 10 < len(ids) < 40, f"{len(ids)} uploads of 30 KB fit in 1 MiB")
+    expect_problem(refused, 507, "insufficient-storage", where="upload over --max-stored-mb")
+    expect("--max-stored-mb is 1" in refused.json["detail"], refused.json["detail"])
+    m = store_metrics(c)
+    expect(m["meshd_stored_budget_bytes"] == 1 << 20, m)
+    expect(0 < m["meshd_stored_bytes"] <= 1 << 20 and m["meshd_meshes_stored"] == len(ids), m)
+    expect(m["process_resident_memory_bytes"] > 1 << 20, m)
+    # a job's result would not fit: refused at once, or failed with the same problem
+    r = c.post_json("/v1/jobs", {"mesh": ids[0], "operation": "curvature"})
+    if r.status == 202:
+        job = poll_job(c, r.json["id"])
+        expect(job["status"] == "failed", job["status"])
+        expect_problem_object(job["error"], "insufficient-storage", 507, "result over the budget")
+    else:
+        expect_problem(r, 507, "insufficient-storage", where="job on a full store")
+    for i in ids[:8]:
+        expect(c.delete(f"/v1/meshes/{i}").status == 204, "delete")
+    expect(run_job(c, ids[8], {"method": "cotan"})["status"] == "succeeded", "with room again")
+    stop_clean(dm, "daemon with --max-stored-mb 1")
+
+
+@case(CONFIG)
+def test_max_stored_mb_with_a_data_dir_reads_cold_meshes_back(d):
+    # with a data dir nothing is refused: the least recently used meshes leave memory and
+    # are read back from the disk when used
+    ddir = os.path.join(TMP, "data-budget")
+    os.makedirs(ddir, exist_ok=True)
+    dm = spawn("stored-dir", ["--max-stored-mb", "1", "--workers", "1"], data_dir=ddir)
+    c = dm.client
+    bodies = [M.icosphere(3), M.obj_text(*M.icosphere_vf(2))]
+    ids = [upload(c, bodies[i % 2], where=f"upload {i}")["id"] for i in range(60)]
+    m = store_metrics(c)
+    expect(m["meshd_meshes_stored"] == 60, m)
+    expect(m["meshd_stored_bytes"] <= (1 << 20) + 40000, f"in memory with 60 meshes of ~30 KB: {m}")
+    first = c.get(f"/v1/meshes/{ids[0]}/data?format=obj")
+    expect(first.status == 200 and first.body.count(b"\nf ") == 1280, f"the first, read back: {first.brief()}")
+    job = run_job(c, ids[1], {"method": "cotan"})
+    expect(job["status"] == "succeeded", f"a job on a mesh read back: {job['status']}")
+    expect(store_metrics(c)["meshd_stored_bytes"] <= (1 << 20) + 200000, "still within the budget")
+    stop_clean(dm, "daemon with --max-stored-mb 1 and a data dir")
+
+
+@case(CONFIG)
+def test_memory_goes_back_to_the_system_when_the_store_empties(d):
+    # issue 18, item 4: after a soak that leaves nothing stored, the resident memory was
+    # still at its peak (glibc kept the freed memory); now it returns near the start
+    dm = spawn("rss", ["--workers", "2"])
+    c = dm.client
+    start = store_metrics(c)["process_resident_memory_bytes"]
+    body = M.icosphere(6)  # 41k vertices
+    ids = []
+    for i in range(16):
+        ids.append(upload(c, body, where=f"upload {i}")["id"])
+        if i % 4 == 0:
+            ids.append(run_job(c, ids[-1], {"method": "cotan"})["result"]["mesh"])
+    peak = store_metrics(c)["process_resident_memory_bytes"]
+    for i in ids:
+        expect(c.delete(f"/v1/meshes/{i}").status == 204, "delete")
+    end = store_metrics(c)
+    expect(end["meshd_meshes_stored"] == 0, end)
+    mib = 1 << 20
+    expect(peak - start > 40 * mib, f"the soak grew the daemon: {start / mib:.0f} -> {peak / mib:.0f} MiB")
+    back = end["process_resident_memory_bytes"]
+    expect(back - start < 0.25 * (peak - start),
+           f"resident memory after the store emptied: {back / mib:.0f} MiB (start {start / mib:.0f}, "
+           f"peak {peak / mib:.0f})")
+    stop_clean(dm, "rss daemon")
+
+
 DRAIN = group("drain", own=True)
 
 
