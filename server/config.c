@@ -24,6 +24,7 @@ static const struct setting {
     {"--max-stored-mb", "MESHD_MAX_STORED_MB", INTEGER, S(max_stored_mb), "4096", 1, 1048576, "memory for the meshes held (uploads and results), MiB: over it uploads and jobs are 507; with --data-dir the least recently used leave memory instead and are read back when used"},
     {"--factor-cache-mb", "MESHD_FACTOR_CACHE_MB", INTEGER, S(factor_cache_mb), "512", 0, 1048576, "memory for matrix factors kept between jobs on one stored mesh (geodesic), MiB; 0 = none"},
     {"--job-timeout", "MESHD_JOB_TIMEOUT", SECONDS, S(job_timeout), "300", 0.01, 86400, "seconds a job may run"},
+    {"--drain-timeout", "MESHD_DRAIN_TIMEOUT", SECONDS, S(drain_timeout), "30", 0, 3600, "seconds the answers in flight at a SIGTERM may take to finish (after the running jobs)"},
     {"--result-ttl", "MESHD_RESULT_TTL", SECONDS, S(result_ttl), "3600", 0.5, 31536000, "seconds meshes and finished jobs are kept"},
     {"--data-dir", "MESHD_DATA_DIR", STRING, S(data_dir), "", 0, 0, "keep meshes and jobs on disk here (survive restarts)"},
     {"--token-file", "MESHD_TOKEN_FILE", STRING, S(token_file), "", 0, 0, "file holding the bearer token clients must send"},

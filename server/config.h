@@ -15,6 +15,7 @@ struct config {
     long factor_cache_mb;    /* matrix factors kept per stored mesh */
     long max_stored_mb;      /* meshes held in memory (uploads and results) */
     double job_timeout;      /* seconds */
+    double drain_timeout;    /* seconds transfers in flight may take after SIGTERM */
     double result_ttl;       /* seconds */
     char data_dir[1024];     /* "" = memory store */
     char token_file[1024];   /* "" = no auth */

@@ -208,6 +208,7 @@ static struct request *request_create(struct server *srv, struct request *rq, st
 {
     if (!rq && !(rq = calloc(1, sizeof *rq))) return NULL;
     rq->srv = srv;
+    atomic_fetch_add(&srv->in_flight, 1);
     rq->conn = c;
     rq->method = method;
     rq->started = meshd_now();
@@ -252,6 +253,17 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
         size_t n = *upload_size;
         *upload_size = 0;
         track_phase(srv, c, READ_BODY, n);
+        if (!rq->body_too_large && !rq->body_dropped_draining && atomic_load(&srv->draining)) {
+            /* the drain began while the body arrived: it is dropped and answered 503 */
+            free(rq->body);
+            rq->body = NULL;
+            rq->body_cap = 0;
+            rq->body_dropped_draining = true;
+        }
+        if (rq->body_dropped_draining) {
+            rq->body_len += n;
+            return MHD_YES;
+        }
         if (rq->body_too_large || rq->body_len + n > upload_limit(srv)) {
             /* MHD cannot answer in the middle of a body: drop the rest (nothing is kept)
              * and answer 413 when it ends; a client that keeps sending far past the limit
@@ -281,6 +293,9 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
     }
     track_phase(srv, c, BUSY, 0);
     if (rq->body_too_large) return too_large(rq);
+    if (rq->body_dropped_draining)
+        return reply_problem(rq, PROBLEM_SHUTTING_DOWN, NULL, 0,
+                             "the daemon began shutting down while the body arrived; it was not kept");
     return router_dispatch(rq);
 }
 
@@ -312,6 +327,7 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
     track_phase(srv, c, WAIT_HEADERS, 0); /* keep-alive: the next request's headers */
     free(rq->body);
     free(rq);
+    atomic_fetch_sub(&srv->in_flight, 1);
 }
 
 static void mhd_log(void *cls, const char *fmt, va_list ap)
@@ -387,9 +403,18 @@ int http_start(struct server *srv)
     return 0;
 }
 
-void http_quiesce(struct server *srv)
+void http_drain(struct server *srv, double timeout)
 {
-    if (srv->mhd) MHD_quiesce_daemon(srv->mhd);
+    if (!srv->mhd) return;
+    MHD_quiesce_daemon(srv->mhd);
+    double until = meshd_now() + timeout;
+    int left;
+    while ((left = atomic_load(&srv->in_flight)) > 0 && meshd_now() < until) {
+        struct timespec tick = {0, 20 * 1000 * 1000};
+        nanosleep(&tick, NULL);
+    }
+    if (left > 0)
+        log_event("warn", "drain timeout", "requests_cut=%d drain_timeout_s=%g", left, timeout);
 }
 
 void http_stop(struct server *srv)

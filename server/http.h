@@ -16,8 +16,10 @@ struct request;
 /* Start the daemon on cfg->listen. 0, or -1 after logging why. */
 int http_start(struct server *srv)
     __attribute__((warn_unused_result));
-/* Stop accepting connections (before draining). */
-void http_quiesce(struct server *srv);
+/* After SIGTERM and the jobs' drain: stop accepting connections and wait until the
+ * requests in flight (answers being sent, bodies being received: those are answered 503)
+ * have completed, at most timeout seconds. */
+void http_drain(struct server *srv, double timeout);
 /* Stop the daemon (all suspended connections must have been resumed). */
 void http_stop(struct server *srv);
 

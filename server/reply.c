@@ -32,6 +32,8 @@ static enum MHD_Result queue(struct request *rq, unsigned status, const char *co
         MHD_add_response_header(r, MHD_HTTP_HEADER_VARY, "Origin");
         MHD_add_response_header(r, "Access-Control-Expose-Headers", REPLY_EXPOSED_HEADERS);
     }
+    /* draining: no connection stays open for another request */
+    if (atomic_load(&rq->srv->draining)) MHD_add_response_header(r, MHD_HTTP_HEADER_CONNECTION, "close");
     enum MHD_Result ret = MHD_queue_response(rq->conn, status, r);
     MHD_destroy_response(r);
     rq->status = status;

@@ -34,6 +34,7 @@ struct request {
     char *body;
     size_t body_len, body_cap;
     bool body_too_large;          /* limit passed: the rest is read and dropped */
+    bool body_dropped_draining;   /* the drain began during the body: dropped, then 503 */
 
     /* reply */
     unsigned status;              /* 0 until a response is queued */

@@ -104,10 +104,9 @@ int serve_main(int argc, char **argv)
     log_event("info", "draining", "signal=%s grace_s=%g", sig == SIGTERM ? "SIGTERM" : "SIGINT", grace);
     parsers_drain(srv.parsers);
     jobs_drain(srv.jobs, grace);
-    /* waiting /v1/process requests have been resumed; let them write their answers */
-    struct timespec settle = {0, 200 * 1000 * 1000};
-    nanosleep(&settle, NULL);
-    http_quiesce(&srv);
+    /* the waiting /v1/process requests have been resumed: they, downloads and uploads in
+     * flight finish (or get their 503) within --drain-timeout */
+    http_drain(&srv, srv.cfg.drain_timeout);
     rc = 0;
 done:
     if (srv.parsers) parsers_drain(srv.parsers); /* no request may stay suspended */

@@ -22,6 +22,7 @@ struct server {
     struct metrics *metrics;
     struct http_watch *watch;  /* the slow-client watchdog (http.c) */
     atomic_int draining;      /* SIGTERM received: not ready, no new jobs */
+    atomic_int in_flight;     /* requests begun and not completed (http.c) */
     double started;           /* meshd_now() at start */
 };
 

@@ -2261,6 +2261,88 @@ def test_sigterm_drains_503_then_exits_0(d):
            f"--job-timeout {grace} (grace {grace} s, then cancel: want <= {limit:.0f}s)")
 
 
+def slow_socket(port):
+    """A raw connection with a small receive buffer, so an answer stays in flight."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8192)
+    s.settimeout(10)
+    s.connect(("127.0.0.1", port))
+    return s
+
+
+@case(DRAIN)
+def test_sigterm_finishes_transfers_in_flight(d):
+    # issue 18, item 8: SIGTERM cut a download in flight (the HTTP layer stopped 200 ms after
+    # the drain began) and closed a half-received upload without an answer: the download
+    # finishes, the upload is answered 503 shutting-down, and then the daemon exits 0
+    dm = spawn("drain-transfers", ["--workers", "1", "--max-upload-mb", "64"])
+    c = dm.client
+    mesh = upload(c, M.icosphere(6))["id"]
+    result = run_job(c, mesh, {"method": "cotan"})["result"]["mesh"]
+    want = c.get(f"/v1/meshes/{result}/data?format=json").body
+    expect(len(want) > 4 << 20, f"a large answer to hold in flight: {len(want)} bytes")
+    dl = slow_socket(dm.port)
+    dl.sendall(f"GET /v1/meshes/{result}/data?format=json HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+    got = dl.recv(8192)
+    up = raw_connect(dm.port)
+    body = M.OCTAHEDRON.encode() * 2000
+    up.sendall(f"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+               f"Content-Length: {len(body)}\r\n\r\n".encode() + body[:len(body) // 2])
+    time.sleep(0.2)
+    dm.proc.send_signal(signal.SIGTERM)
+    time.sleep(1.0)  # the old daemon had stopped its HTTP layer by now
+    try:
+        up.sendall(body[len(body) // 2:])
+    except OSError as e:
+        raise Failure(f"the half-received upload was cut by the drain: {e!r}")
+    r = read_response(up, timeout=10, method="POST", path="/v1/meshes")
+    up.close()
+    expect(r is not None, "the half-received upload got no answer")
+    expect_problem_object(json.loads(r.body), "shutting-down", 503, "upload received during the drain")
+    try:
+        while True:
+            chunk = dl.recv(65536)
+            if not chunk:
+                break
+            got += chunk
+            time.sleep(0.001)
+    except OSError as e:
+        raise Failure(f"the download was cut after {len(got)} bytes: {e!r}")
+    dl.close()
+    head, _, data = got.partition(b"\r\n\r\n")
+    expect(head.startswith(b"HTTP/1.1 200") and data == want,
+           f"download in flight at the SIGTERM: {len(data)} of {len(want)} bytes")
+    try:
+        dm.proc.wait(10)
+    except subprocess.TimeoutExpired:
+        pass
+    stop_clean(dm, "daemon drained with transfers in flight", expect_running=False)
+
+
+@case(DRAIN)
+def test_drain_timeout_bounds_a_client_that_never_reads(d):
+    dm = spawn("drain-timeout", ["--workers", "1", "--drain-timeout", "1"])
+    c = dm.client
+    mesh = upload(c, M.icosphere(6))["id"]
+    result = run_job(c, mesh, {"method": "cotan"})["result"]["mesh"]
+    dl = slow_socket(dm.port)
+    dl.sendall(f"GET /v1/meshes/{result}/data?format=json HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+    dl.recv(100)
+    time.sleep(0.5)
+    expect(metric(metrics_samples(c.get("/metrics").body.decode()), "meshd_jobs_running") == 0, "idle")
+    t0 = time.monotonic()
+    dm.proc.send_signal(signal.SIGTERM)
+    try:
+        dm.proc.wait(15)
+    except subprocess.TimeoutExpired:
+        pass
+    took = time.monotonic() - t0
+    dl.close()
+    stop_clean(dm, "daemon with a stuck download", expect_running=False)
+    expect(0.9 < took < 5, f"exited {took:.1f} s after SIGTERM with --drain-timeout 1 and a reader "
+           "that never reads (it waits for the answer in flight, then cuts it)")
+
+
 @case(DRAIN)
 def test_sigint_exits_0_like_sigterm(d):
     dm = spawn("sigint")
