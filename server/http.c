@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/socket.h>
 #include <time.h>
 
@@ -22,6 +23,7 @@
 #define CONNECTION_TIMEOUT_S 30
 #define CONNECTION_MEMORY (64 * 1024)
 #define HTTP_THREADS 4
+#define LINGER_MAX (64u << 20) /* a refused body up to this is read before the answer */
 #define MAX_QUERY_ARGS 100 /* an operation has ~20 parameters; MHD's pool holds ~900 */
 
 /* ---- the slow-client watchdog ----
@@ -217,6 +219,25 @@ static struct request *request_create(struct server *srv, struct request *rq, st
     return rq;
 }
 
+/* Everything that can be decided on the headers, before any body is read (and before a
+ * 100 Continue): MHD_YES when the request goes on, else the refusal's result. */
+static enum MHD_Result refuse_on_headers(struct request *rq, const char *url, const char *version,
+                                         unsigned long long declared_length)
+{
+    if (strlen(url) >= sizeof rq->path)
+        return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "path too long");
+    if (rq->encoded_separator)
+        return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0,
+                             "no resource: the path has an encoded '/', '\\' or NUL");
+    if (strcmp(version, MHD_HTTP_VERSION_1_0) != 0 &&
+        !MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST))
+        return reply_problem(rq, PROBLEM_BAD_REQUEST, NULL, 0, "an HTTP/1.1 request needs a Host header");
+    if (declared_length > upload_limit(rq->srv)) return too_large(rq);
+    enum MHD_Result refused = MHD_YES;
+    router_refuse(rq, &refused);
+    return refused;
+}
+
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const char *url,
                                   const char *method, const char *version,
                                   const char *upload_data, size_t *upload_size, void **con_cls)
@@ -230,20 +251,33 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
         if (!(rq = request_create(srv, rq, c, url, method))) return MHD_NO;
         *con_cls = rq;
         track_phase(srv, c, READ_BODY, 0);
-        if (strlen(url) >= sizeof rq->path)
-            return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "path too long");
-        if (rq->encoded_separator)
-            return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0,
-                                 "no resource: the path has an encoded '/', '\\' or NUL");
-        if (strcmp(version, MHD_HTTP_VERSION_1_0) != 0 &&
-            !MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST))
-            return reply_problem(rq, PROBLEM_BAD_REQUEST, NULL, 0, "an HTTP/1.1 request needs a Host header");
-        const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND,
-                                                     MHD_HTTP_HEADER_CONTENT_LENGTH);
-        if (cl && strtoull(cl, NULL, 10) > upload_limit(srv)) return too_large(rq);
-        enum MHD_Result refused;
-        if (router_refuse(rq, &refused)) return refused;
-        return MHD_YES;
+        /* a refusal of a request with a body is answered before the body when the client
+         * waits for it (Expect: 100-continue) or the body is large; else after the body has
+         * been read and dropped: clients that send the whole body before they read
+         * (Python's http.client) would see the connection closed under them instead */
+        const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_LENGTH);
+        const char *te = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_TRANSFER_ENCODING);
+        const char *expect = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_EXPECT);
+        unsigned long long declared = cl ? strtoull(cl, NULL, 10) : 0;
+        rq->defer_reply = (declared > 0 || te) && declared <= LINGER_MAX &&
+                          !(expect && strcasecmp(expect, "100-continue") == 0);
+        enum MHD_Result ret = refuse_on_headers(rq, url, version, declared);
+        rq->defer_reply = false;
+        return ret;
+    }
+    if (rq->deferred) {
+        if (*upload_size) { /* the refused request's body: dropped */
+            track_phase(srv, c, READ_BODY, *upload_size);
+            rq->body_len += *upload_size;
+            *upload_size = 0;
+            return rq->body_len > LINGER_MAX ? MHD_NO : MHD_YES;
+        }
+        struct MHD_Response *r = rq->deferred;
+        rq->deferred = NULL;
+        rq->done = true;
+        enum MHD_Result ret = MHD_queue_response(c, rq->deferred_status, r);
+        MHD_destroy_response(r);
+        return ret;
     }
     if (rq->done) { /* a response is queued (e.g. 413): drop what still arrives */
         *upload_size = 0;
@@ -322,6 +356,7 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
               : why == MHD_REQUEST_TERMINATED_TIMEOUT_REACHED ? " end=timeout"
               : why == MHD_REQUEST_TERMINATED_CLIENT_ABORT ? " end=client-abort"
                                                             : " end=error");
+    if (rq->deferred) MHD_destroy_response(rq->deferred); /* the client went away first */
     if (rq->job) jobs_detach(srv->jobs, rq->job, rq);
     if (rq->upload) store_release(srv->store, rq->upload);
     track_phase(srv, c, WAIT_HEADERS, 0); /* keep-alive: the next request's headers */

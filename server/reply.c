@@ -34,6 +34,13 @@ static enum MHD_Result queue(struct request *rq, unsigned status, const char *co
     }
     /* draining: no connection stays open for another request */
     if (atomic_load(&rq->srv->draining)) MHD_add_response_header(r, MHD_HTTP_HEADER_CONNECTION, "close");
+    if (rq->defer_reply) { /* http.c queues it once the body is in */
+        rq->deferred = r;
+        rq->deferred_status = status;
+        rq->status = status;
+        rq->reply_bytes = len;
+        return MHD_YES;
+    }
     enum MHD_Result ret = MHD_queue_response(rq->conn, status, r);
     MHD_destroy_response(r);
     rq->status = status;

@@ -15,6 +15,7 @@
 #define MAX_REPLY_HEADERS 8
 
 struct MHD_Connection;
+struct MHD_Response;
 struct route;
 struct job;
 struct stored;
@@ -52,6 +53,12 @@ struct request {
     struct job *job;
     bool suspended;
     bool done;                    /* the response has been queued */
+
+    /* a refusal decided on the headers while a body follows: kept until the body has been
+     * read (and dropped), so that a client that sends it all before reading can read it */
+    bool defer_reply;             /* set by http.c around the header checks */
+    struct MHD_Response *deferred;
+    unsigned deferred_status;
 };
 
 #endif

@@ -1618,18 +1618,35 @@ MIB = 1024 * 1024
 
 @case(LIMITS)
 def test_413_from_content_length_before_the_body_is_sent(d):
+    # with Expect: 100-continue the client waits: 413 at once, no 100 Continue, no body read
     for path in ["/v1/meshes", "/v1/process?operation=curvature"]:
-        for expect_100 in (False, True):
-            s = raw_connect(d.port)
-            s.sendall(f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
-                      f"Content-Length: {2 * MIB}\r\n".encode() +
-                      (b"Expect: 100-continue\r\n" if expect_100 else b"") + b"\r\n")
-            r = read_response(s, timeout=5, method="POST", path=path)
-            s.close()
-            expect(r is not None, f"{path}: no answer to a 2 MiB Content-Length within 5s "
-                   "without sending the body")
-            expect_problem(r, 413, "payload-too-large",
-                           where=f"{path} Content-Length 2 MiB{', Expect' if expect_100 else ''}")
+        s = raw_connect(d.port)
+        s.sendall(f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+                  f"Content-Length: {2 * MIB}\r\nExpect: 100-continue\r\n\r\n".encode())
+        r = read_response(s, timeout=5, method="POST", path=path)
+        s.close()
+        expect(r is not None, f"{path}: no answer to a 2 MiB Content-Length within 5s "
+               "without sending the body")
+        expect_problem(r, 413, "payload-too-large", where=f"{path} Content-Length 2 MiB, Expect")
+
+
+@case(LIMITS)
+def test_413_is_readable_by_clients_that_send_the_whole_body_first(d):
+    # issue 18, item 13: Python's http.client sends the body before it reads; the 413 came
+    # before the body and the connection closed under it (a broken pipe, no answer). A
+    # refused body up to 64 MiB is read and dropped, then answered
+    import http.client
+    for path in ["/v1/meshes", "/v1/process?operation=curvature", "/v1/no-such-route"]:
+        conn = http.client.HTTPConnection("127.0.0.1", d.port, timeout=20)
+        try:
+            conn.request("POST", path, body=b"v 0 0 0\n" * (2 * MIB // 8), headers={"Content-Type": "model/obj"})
+            r = conn.getresponse()
+            status, body = r.status, r.read()
+        except OSError as e:
+            raise Failure(f"POST {path} with a 2 MiB body over the 1 MiB limit: {e!r} instead of the 413")
+        finally:
+            conn.close()
+        expect(status == 413 and b"payload-too-large" in body, f"POST {path}: {status} {body[:100]!r}")
 
 
 @case(LIMITS)
@@ -1774,6 +1791,23 @@ def test_no_token_is_refused_before_the_body(d):
     r = read_response(s, timeout=5)
     s.close()
     expect(r is not None and r.status == 405, f"PUT, before its body: {r and r.brief()}")
+
+
+@case(AUTH)
+def test_401_is_readable_by_clients_that_send_the_whole_body_first(d):
+    # the refusal of a body that is sent without waiting comes after the body, dropped
+    # unread (issue 18, items 5 and 13): the daemon keeps none of it in memory
+    import http.client
+    conn = http.client.HTTPConnection("127.0.0.1", d.port, timeout=20)
+    try:
+        conn.request("POST", "/v1/meshes", body=b"v 0 0 0\n" * (4 * MIB // 8), headers={"Content-Type": "model/obj"})
+        r = conn.getresponse()
+        status, body = r.status, r.read()
+    except OSError as e:
+        raise Failure(f"POST without a token and a 4 MiB body: {e!r} instead of the 401")
+    finally:
+        conn.close()
+    expect(status == 401 and b"unauthorized" in body, f"POST without a token: {status} {body[:100]!r}")
 
 
 @case(AUTH)
