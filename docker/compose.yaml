@@ -13,11 +13,14 @@ services:
       MESHD_DATA_DIR: /var/lib/meshd/data
       # MESHD_WORKERS: "4"          # default: the CPU count the container sees
       # MESHD_TOKEN_FILE: /run/secrets/meshd_token
+      # the names clients use besides localhost and IP addresses (DNS rebinding guard):
+      # MESHD_ALLOWED_HOSTS: "meshd.example.com"
     volumes:
       - meshd-data:/var/lib/meshd/data
     restart: unless-stopped
-    # SIGTERM drains: running jobs get up to 30 s
-    stop_grace_period: 40s
+    # SIGTERM drains: running jobs get up to 30 s, then the answers in flight up to
+    # --drain-timeout (30 s)
+    stop_grace_period: 70s
 
 volumes:
   meshd-data:

@@ -921,14 +921,16 @@ paths:
 
 # Answers that belong to no documented operation: an unknown route (404, before
 # authentication), a method a route does not have (405; 401 first on a route that needs
-# a token), and a request target with over 100 query parameters on any route (414, before
-# anything else). tests/api/schema.py validate_response uses them for path_template None and for
+# a token), a request target with over 100 query parameters on any route (414, before
+# anything else) and a Host the daemon does not serve (421, before routing: DNS rebinding). tests/api/schema.py validate_response uses them for path_template None and for
 # a method the path item lacks.
 x-meshd-routing-responses:
   '401':
     $ref: "#/components/responses/Unauthorized"
   '414':
     $ref: "#/components/responses/UriTooLong"
+  '421':
+    $ref: "#/components/responses/MisdirectedRequest"
   '404':
     $ref: "#/components/responses/NotFound"
   '405':
@@ -1408,6 +1410,28 @@ components:
               - properties:
                   type:
                     enum: ["urn:meshd:problem:bad-request"]
+    MisdirectedRequest:
+      description: >-
+        the Host header names a host this daemon does not serve (`misdirected-request`):
+        it serves localhost, IP addresses, the --listen host and --allowed-hosts; a guard
+        against DNS rebinding, checked before routing
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:misdirected-request"]
     UriTooLong:
       description: >-
         more than 100 query parameters (`uri-too-long`), answered before routing, with

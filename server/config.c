@@ -21,6 +21,7 @@ static const struct setting {
     {"--queue", "MESHD_QUEUE", INTEGER, S(queue), "64", 1, 1000000, "jobs waiting beyond the running ones"},
     {"--max-upload-mb", "MESHD_MAX_UPLOAD_MB", INTEGER, S(max_upload_mb), "256", 1, 65536, "largest request body, MiB"},
     {"--max-vertices", "MESHD_MAX_VERTICES", INTEGER, S(max_vertices), "20000000", 3, 2000000000, "largest mesh, vertices"},
+    {"--max-client-connections", "MESHD_MAX_CLIENT_CONNECTIONS", INTEGER, S(max_client_connections), "128", 0, 1000, "connections one client address may hold open (of 1000 in all); 0 = no limit (behind a proxy all clients share its address)"},
     {"--max-stored-mb", "MESHD_MAX_STORED_MB", INTEGER, S(max_stored_mb), "4096", 1, 1048576, "memory for the meshes held (uploads and results), MiB: over it uploads and jobs are 507; with --data-dir the least recently used leave memory instead and are read back when used"},
     {"--factor-cache-mb", "MESHD_FACTOR_CACHE_MB", INTEGER, S(factor_cache_mb), "512", 0, 1048576, "memory for matrix factors kept between jobs on one stored mesh (geodesic), MiB; 0 = none"},
     {"--job-timeout", "MESHD_JOB_TIMEOUT", SECONDS, S(job_timeout), "300", 0.01, 86400, "seconds a job may run"},
@@ -29,6 +30,7 @@ static const struct setting {
     {"--data-dir", "MESHD_DATA_DIR", STRING, S(data_dir), "", 0, 0, "keep meshes and jobs on disk here (survive restarts)"},
     {"--token-file", "MESHD_TOKEN_FILE", STRING, S(token_file), "", 0, 0, "file holding the bearer token clients must send"},
     {"--cors-origin", "MESHD_CORS_ORIGIN", STRING, S(cors_origin), "", 0, 0, "origin allowed by CORS (or *)"},
+    {"--allowed-hosts", "MESHD_ALLOWED_HOSTS", STRING, S(allowed_hosts), "", 0, 0, "comma-separated host names requests may name in Host, besides localhost, IP addresses and the --listen host (* = any): against DNS rebinding"},
     {"--web-dir", "MESHD_WEB_DIR", STRING, S(web_dir), "", 0, 0, "the web viewer's files, served at / (default: web/ beside the binary, else ../share/meshd/web)"},
 #undef S
 };

@@ -14,12 +14,14 @@ struct config {
     long max_vertices;
     long factor_cache_mb;    /* matrix factors kept per stored mesh */
     long max_stored_mb;      /* meshes held in memory (uploads and results) */
+    long max_client_connections; /* open connections per client address, 0 = no limit */
     double job_timeout;      /* seconds */
     double drain_timeout;    /* seconds transfers in flight may take after SIGTERM */
     double result_ttl;       /* seconds */
     char data_dir[1024];     /* "" = memory store */
     char token_file[1024];   /* "" = no auth */
     char cors_origin[256];   /* "" = no CORS */
+    char allowed_hosts[1024]; /* Host names served besides localhost and IP literals; "*" any */
     char web_dir[1024];      /* the web viewer's files ("" = found beside the binary) */
     char token[256];         /* read from token_file */
 };

@@ -32,9 +32,19 @@
  * connection whose request headers have not all arrived SLOW_HEADERS_S after it started
  * waiting for them, or whose body arrives slower than SLOW_BODY_RATE bytes/s once it has
  * taken SLOW_BODY_S. */
-#define SLOW_HEADERS_S 20.0
+#define SLOW_HEADERS_S 10.0
 #define SLOW_BODY_S 20.0
 #define SLOW_BODY_RATE 4096.0
+
+/* Connection slots. MHD refuses connections past CONNECTION_LIMIT (and, per client
+ * address, past --max-client-connections); so that idle or slow connections cannot take
+ * them all, once CROWDED of them are open the watchdog cuts the ones that have waited for
+ * their request headers longest (at least CROWDED_AGE_S), down to UNCROWDED: a probe or a
+ * client with a request to send gets a slot. */
+#define CONNECTION_LIMIT 1000
+#define CROWDED 900
+#define UNCROWDED 800
+#define CROWDED_AGE_S 0.5
 
 enum phase { WAIT_HEADERS, READ_BODY, BUSY };
 
@@ -49,7 +59,8 @@ struct tracked {
 struct http_watch {
     pthread_mutex_t lock;
     pthread_cond_t wake;
-    struct tracked *list;
+    struct tracked *list;         /* newest first */
+    size_t count;
     bool stop;
     pthread_t thread;
 };
@@ -93,6 +104,7 @@ static void on_connection(void *cls, struct MHD_Connection *c, void **socket_con
         t->next = w->list;
         if (w->list) w->list->prev = t;
         w->list = t;
+        if (++w->count >= CROWDED) pthread_cond_signal(&w->wake);
         pthread_mutex_unlock(&w->lock);
         *socket_context = t;
     } else if (code == MHD_CONNECTION_NOTIFY_CLOSED && *socket_context) {
@@ -100,10 +112,32 @@ static void on_connection(void *cls, struct MHD_Connection *c, void **socket_con
         pthread_mutex_lock(&w->lock);
         if (t->prev) t->prev->next = t->next; else w->list = t->next;
         if (t->next) t->next->prev = t->prev;
+        w->count--;
         pthread_mutex_unlock(&w->lock);
         free(t);
         *socket_context = NULL;
     }
+}
+
+/* Crowded: cut the connections waiting longest for their headers (lock held). The list
+ * is newest first; a connection's wait begins at its start or its previous request's end,
+ * so the oldest entries are not always the longest waiting: take them by age. */
+static void uncrowd(struct http_watch *w, double now)
+{
+    size_t open = 0, cut = 0;
+    for (struct tracked *t = w->list; t; t = t->next) open += t->fd >= 0;
+    while (open - cut > UNCROWDED) {
+        struct tracked *longest = NULL;
+        for (struct tracked *t = w->list; t; t = t->next)
+            if (t->fd >= 0 && t->phase == WAIT_HEADERS && now - t->since >= CROWDED_AGE_S &&
+                (!longest || t->since < longest->since))
+                longest = t;
+        if (!longest) break;
+        shutdown(longest->fd, SHUT_RDWR);
+        longest->fd = -1;
+        cut++;
+    }
+    if (cut) log_event("warn", "connections crowded", "open=%zu cut=%zu waiting_for_headers", open, cut);
 }
 
 static void *watchdog(void *arg)
@@ -113,9 +147,13 @@ static void *watchdog(void *arg)
     while (!w->stop) {
         struct timespec until;
         clock_gettime(CLOCK_REALTIME, &until);
-        until.tv_sec += 1;
+        bool crowded = w->count >= CROWDED;
+        until.tv_nsec += crowded ? 100000000L : 0; /* crowded: look again in 0.1 s */
+        until.tv_sec += crowded ? until.tv_nsec / 1000000000L : 1;
+        until.tv_nsec %= 1000000000L;
         pthread_cond_timedwait(&w->wake, &w->lock, &until);
         double now = meshd_now();
+        if (w->count >= CROWDED) uncrowd(w, now);
         for (struct tracked *t = w->list; t; t = t->next) {
             double age = now - t->since;
             bool slow = (t->phase == WAIT_HEADERS && age > SLOW_HEADERS_S) ||
@@ -423,7 +461,8 @@ int http_start(struct server *srv)
         MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss,
         MHD_OPTION_THREAD_POOL_SIZE, (unsigned)HTTP_THREADS, MHD_OPTION_CONNECTION_TIMEOUT,
         (unsigned)CONNECTION_TIMEOUT_S, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
-        (size_t)CONNECTION_MEMORY, MHD_OPTION_CONNECTION_LIMIT, (unsigned)1000,
+        (size_t)CONNECTION_MEMORY, MHD_OPTION_CONNECTION_LIMIT, (unsigned)CONNECTION_LIMIT,
+        MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)srv->cfg.max_client_connections,
         MHD_OPTION_URI_LOG_CALLBACK, on_uri, srv,
         MHD_OPTION_NOTIFY_COMPLETED, on_completed, srv, MHD_OPTION_NOTIFY_CONNECTION,
         on_connection, srv, MHD_OPTION_LISTENING_ADDRESS_REUSE, (unsigned)1, MHD_OPTION_END);

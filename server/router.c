@@ -1,5 +1,6 @@
 #include "router.h"
 
+#include <arpa/inet.h>
 #include <string.h>
 #include <strings.h>
 
@@ -104,8 +105,62 @@ static bool origin_ok(const struct request *rq)
     return host && strncasecmp(origin, "http://", 7) == 0 && strcasecmp(origin + 7, host) == 0;
 }
 
+/* Whether the n characters at name are among the comma-separated names of list. */
+static bool listed(const char *list, const char *name, size_t n)
+{
+    for (const char *p = list; *p;) {
+        size_t len = strcspn(p, ",");
+        while (len && p[len - 1] == ' ') len--;
+        if (len == n && strncasecmp(p, name, n) == 0) return true;
+        p += strcspn(p, ",");
+        while (*p == ',' || *p == ' ') p++;
+    }
+    return false;
+}
+
+/* DNS rebinding: a page whose name an attacker points at 127.0.0.1 reaches the daemon as
+ * same-origin, with its own name in Host. So Host must be localhost, an IP address (what a
+ * rebinding cannot produce), the --listen host or one of --allowed-hosts. */
+static bool host_ok(const struct request *rq)
+{
+    const struct config *cfg = &rq->srv->cfg;
+    const char *host = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST);
+    if (!host || strcmp(cfg->allowed_hosts, "*") == 0) return true; /* HTTP/1.0: checked before */
+    char name[256];
+    size_t n;
+    if (host[0] == '[') { /* [v6]:port */
+        n = strcspn(host + 1, "]");
+        if (host[1 + n] != ']' || n >= sizeof name) return false;
+        memcpy(name, host + 1, n);
+        name[n] = 0;
+        struct in6_addr a6;
+        return inet_pton(AF_INET6, name, &a6) == 1;
+    }
+    n = strcspn(host, ":");
+    if (n >= sizeof name) return false;
+    memcpy(name, host, n);
+    name[n] = 0;
+    if (n && name[n - 1] == '.') name[--n] = 0;
+    struct in_addr a4;
+    if (inet_pton(AF_INET, name, &a4) == 1) return true;
+    if (strcasecmp(name, "localhost") == 0 ||
+        (n > 10 && strcasecmp(name + n - 10, ".localhost") == 0))
+        return true;
+    size_t listen_host = strcspn(cfg->listen, ":");
+    if (listen_host == n && strncasecmp(cfg->listen, name, n) == 0) return true;
+    return listed(cfg->allowed_hosts, name, n);
+}
+
 bool router_refuse(struct request *rq, enum MHD_Result *ret)
 {
+    if (!host_ok(rq)) {
+        const char *host = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST);
+        *ret = reply_problem(rq, PROBLEM_MISDIRECTED_REQUEST, NULL, 0,
+                             "this daemon does not serve the host '%.100s' (Host): it serves "
+                             "localhost, IP addresses, the --listen host and --allowed-hosts",
+                             host);
+        return true;
+    }
     const struct route *r = rq->route;
     if (!r) {
         *ret = reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no route %s", rq->path);

@@ -662,7 +662,7 @@ def test_too_many_query_parameters_are_414_at_once(d):
         query = "&".join(f"p{i}=1" for i in range(n))
         s = raw_connect(d.port)
         t0 = time.monotonic()
-        s.sendall(f"GET /v1/health?{query} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+        s.sendall(f"GET /v1/health?{query} HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n".encode())
         r = read_response(s, timeout=5)
         s.close()
         took = time.monotonic() - t0
@@ -671,6 +671,31 @@ def test_too_many_query_parameters_are_414_at_once(d):
         expect(f"{n} query parameters" in json.loads(r.body)["detail"], r.body)
     query = "&".join(f"p{i}=1" for i in range(100))
     expect(d.client.get(f"/v1/health?{query}").status == 200, "100 query parameters are fine")
+
+
+def raw_status(port, request):
+    s = raw_connect(port)
+    s.sendall(request)
+    r = read_response(s, timeout=5)
+    s.close()
+    return r
+
+
+@case(BASIC)
+def test_a_host_the_daemon_does_not_serve_is_421(d):
+    # issue 18, item 14: DNS rebinding points a name the attacker owns at 127.0.0.1, and a
+    # page of that name then reaches the daemon as same-origin, its name in Host
+    for host in ["evil.example", "evil.example:8080", "127.0.0.1.evil.example", "localhost.evil.example"]:
+        for req in [f"GET /v1/health HTTP/1.1\r\nHost: {host}\r\n\r\n",
+                    f"POST /v1/meshes HTTP/1.1\r\nHost: {host}\r\nContent-Type: model/obj\r\n"
+                    f"Content-Length: {len(M.OCTAHEDRON)}\r\n\r\n{M.OCTAHEDRON}"]:
+            r = raw_status(d.port, req.encode())
+            expect(r is not None and r.status == 421, f"Host {host}: {r and r.brief()}")
+            expect_problem_object(json.loads(r.body), "misdirected-request", 421, f"Host {host}")
+    for host in ["127.0.0.1", f"127.0.0.1:{d.port}", "localhost", f"LOCALHOST:{d.port}", "app.localhost",
+                 "[::1]", f"[::1]:{d.port}", "10.1.2.3:80"]:
+        r = raw_status(d.port, f"GET /v1/health HTTP/1.1\r\nHost: {host}\r\n\r\n".encode())
+        expect(r is not None and r.status == 200, f"Host {host}: {r and r.brief()}")
 
 
 @case(BASIC)
@@ -1168,12 +1193,12 @@ def test_truncated_upload_client_closes_mid_body(d):
     body = M.icosphere(3).encode()
     for close in (lambda s: s.close(), rst_close):
         s = raw_connect(d.port)
-        s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+        s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/obj\r\n"
                   b"Content-Length: %d\r\n\r\n" % len(body) + body[: len(body) // 3])
         time.sleep(0.1)
         close(s)
         s = raw_connect(d.port)  # chunked, stops without the last chunk
-        s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+        s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/obj\r\n"
                   b"Transfer-Encoding: chunked\r\n\r\n" + b"%x\r\n" % 5000 + body[:5000] + b"\r\n")
         time.sleep(0.1)
         close(s)
@@ -1189,7 +1214,7 @@ def test_client_disconnects_mid_download(d):
     for fmt in ["json", "obj", "ply"]:
         for close in (lambda s: s.close(), rst_close):
             s = raw_connect(d.port)
-            s.sendall(f"GET /v1/meshes/{mesh}/data?format={fmt} HTTP/1.1\r\nHost: x\r\n\r\n"
+            s.sendall(f"GET /v1/meshes/{mesh}/data?format={fmt} HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"
                       .encode())
             got = s.recv(4096)
             expect(got.startswith(b"HTTP/1.1 200"), f"{fmt}: {got[:100]!r}")
@@ -1203,11 +1228,11 @@ def test_client_disconnects_mid_download(d):
 @case(BASIC)
 def test_oversized_headers_are_refused_and_the_daemon_keeps_serving(d):
     for what, req in [
-            ("100 KB header", b"GET /v1/health HTTP/1.1\r\nHost: x\r\nX-Big: " + b"a" * 102400 +
+            ("100 KB header", b"GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: " + b"a" * 102400 +
              b"\r\n\r\n"),
             ("100 KB request target", b"GET /v1/meshes/" + b"a" * 102400 +
-             b" HTTP/1.1\r\nHost: x\r\n\r\n"),
-            ("2000 headers", b"GET /v1/health HTTP/1.1\r\nHost: x\r\n" +
+             b" HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"),
+            ("2000 headers", b"GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
              b"".join(b"X-H%d: %s\r\n" % (i, b"v" * 40) for i in range(2000)) + b"\r\n")]:
         s = raw_connect(d.port)
         send_all_tolerant(s, req)
@@ -1221,13 +1246,13 @@ def test_oversized_headers_are_refused_and_the_daemon_keeps_serving(d):
 def test_malformed_http_does_not_wedge_the_daemon(d):
     for what, req in [("garbage request line", b"GARBAGE\r\n\r\n"),
                       ("binary junk", bytes(range(256)) * 8),
-                      ("bad Content-Length", b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\n"
+                      ("bad Content-Length", b"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\n"
                        b"Content-Length: abc\r\n\r\nv 0 0 0\n"),
-                      ("negative Content-Length", b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\n"
+                      ("negative Content-Length", b"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\n"
                        b"Content-Length: -5\r\n\r\n"),
-                      ("two Content-Lengths", b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\n"
+                      ("two Content-Lengths", b"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\n"
                        b"Content-Length: 5\r\nContent-Length: 500\r\n\r\nv 0 0"),
-                      ("HTTP/9", b"GET /v1/health HTTP/9.9\r\nHost: x\r\n\r\n")]:
+                      ("HTTP/9", b"GET /v1/health HTTP/9.9\r\nHost: 127.0.0.1\r\n\r\n")]:
         s = raw_connect(d.port)
         send_all_tolerant(s, req)
         r = read_response(s, timeout=5)
@@ -1243,8 +1268,8 @@ def test_malformed_http_does_not_wedge_the_daemon(d):
 @case(BASIC)
 def test_pipelined_requests_are_answered_in_order(d):
     s = raw_connect(d.port)
-    s.sendall(b"GET /v1/health HTTP/1.1\r\nHost: x\r\n\r\nGET /v1/ready HTTP/1.1\r\nHost: x\r\n"
-              b"\r\nGET /v1/nope HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+    s.sendall(b"GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\nGET /v1/ready HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+              b"\r\nGET /v1/nope HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n")
     data = b""
     s.settimeout(10)
     try:
@@ -1621,7 +1646,7 @@ def test_413_from_content_length_before_the_body_is_sent(d):
     # with Expect: 100-continue the client waits: 413 at once, no 100 Continue, no body read
     for path in ["/v1/meshes", "/v1/process?operation=curvature"]:
         s = raw_connect(d.port)
-        s.sendall(f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+        s.sendall(f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/obj\r\n"
                   f"Content-Length: {2 * MIB}\r\nExpect: 100-continue\r\n\r\n".encode())
         r = read_response(s, timeout=5, method="POST", path=path)
         s.close()
@@ -1654,7 +1679,7 @@ def test_413_while_streaming_a_chunked_body(d):
     line = b"# " + b"x" * 1000 + b"\n"
     for path in ["/v1/meshes", "/v1/process?operation=curvature"]:
         s = raw_connect(d.port)
-        s.sendall(f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+        s.sendall(f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/obj\r\n"
                   "Transfer-Encoding: chunked\r\n\r\n".encode())
         sent = 0
         t0 = time.monotonic()
@@ -1679,7 +1704,7 @@ def test_exactly_the_upload_limit_is_accepted(d):
     r = d.client.post("/v1/meshes", body, "model/obj")
     expect(r.status == 201, f"a body of exactly 1 MiB with --max-upload-mb 1: {r.brief()}")
     s = raw_connect(d.port)
-    send_all_tolerant(s, b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+    send_all_tolerant(s, b"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/obj\r\n"
                       b"Content-Length: %d\r\n\r\n" % (MIB + 1) + body + b"\n")
     r = read_response(s, timeout=5, method="POST", path="/v1/meshes")
     s.close()
@@ -1780,13 +1805,13 @@ def test_bearer_scheme_is_case_insensitive(d):
 def test_no_token_is_refused_before_the_body(d):
     # the headers decide: no 100 Continue and no body read for a request that will be 401
     s = raw_connect(d.port)
-    s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+    s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/obj\r\n"
               b"Content-Length: 200000000\r\nExpect: 100-continue\r\n\r\n")
     r = read_response(s, timeout=5)
     s.close()
     expect(r is not None and r.status == 401, f"POST without a token, before its body: {r and r.brief()}")
     s = raw_connect(d.port)
-    s.sendall(b"PUT /v1/meshes HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + TOKEN.encode()
+    s.sendall(b"PUT /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " + TOKEN.encode()
               + b"\r\nContent-Length: 200000000\r\nExpect: 100-continue\r\n\r\n")
     r = read_response(s, timeout=5)
     s.close()
@@ -2154,6 +2179,19 @@ def store_metrics(c):
 
 
 @case(CONFIG)
+def test_allowed_hosts_adds_names_and_star_allows_any(d):
+    dm = spawn("hosts", ["--allowed-hosts", "meshd.internal, api.example.com"])
+    for host, want in [("meshd.internal", 200), ("API.example.com:443", 200), ("other.example", 421)]:
+        r = raw_status(dm.port, f"GET /v1/health HTTP/1.1\r\nHost: {host}\r\n\r\n".encode())
+        expect(r is not None and r.status == want, f"--allowed-hosts, Host {host}: {r and r.brief()}")
+    stop_clean(dm, "daemon with --allowed-hosts")
+    dm = spawn("hosts-any", ["--allowed-hosts", "*"])
+    r = raw_status(dm.port, b"GET /v1/health HTTP/1.1\r\nHost: anything.example\r\n\r\n")
+    expect(r is not None and r.status == 200, f"--allowed-hosts '*': {r and r.brief()}")
+    stop_clean(dm, "daemon with --allowed-hosts *")
+
+
+@case(CONFIG)
 def test_max_stored_mb_refuses_with_507_in_memory(d):
     # issue 18, item 2: without a data dir the meshes held stay within --max-stored-mb;
     # over it uploads and new jobs are 507 insufficient-storage, and /metrics shows it
@@ -2316,11 +2354,11 @@ def test_sigterm_finishes_transfers_in_flight(d):
     want = c.get(f"/v1/meshes/{result}/data?format=json").body
     expect(len(want) > 4 << 20, f"a large answer to hold in flight: {len(want)} bytes")
     dl = slow_socket(dm.port)
-    dl.sendall(f"GET /v1/meshes/{result}/data?format=json HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+    dl.sendall(f"GET /v1/meshes/{result}/data?format=json HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n".encode())
     got = dl.recv(8192)
     up = raw_connect(dm.port)
     body = M.OCTAHEDRON.encode() * 2000
-    up.sendall(f"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+    up.sendall(f"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/obj\r\n"
                f"Content-Length: {len(body)}\r\n\r\n".encode() + body[:len(body) // 2])
     time.sleep(0.2)
     dm.proc.send_signal(signal.SIGTERM)
@@ -2360,7 +2398,7 @@ def test_drain_timeout_bounds_a_client_that_never_reads(d):
     mesh = upload(c, M.icosphere(6))["id"]
     result = run_job(c, mesh, {"method": "cotan"})["result"]["mesh"]
     dl = slow_socket(dm.port)
-    dl.sendall(f"GET /v1/meshes/{result}/data?format=json HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+    dl.sendall(f"GET /v1/meshes/{result}/data?format=json HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n".encode())
     dl.recv(100)
     time.sleep(0.5)
     expect(metric(metrics_samples(c.get("/metrics").body.decode()), "meshd_jobs_running") == 0, "idle")
@@ -2619,13 +2657,13 @@ def test_slow_clients_do_not_block_others(d):
     dm = spawn("slowloris")
     CTX["slow_daemon"] = dm
     CTX["slow"] = []
-    for what, payload in [("headers", b"GET /v1/health HTTP/1.1\r\nHost: x\r\nX-Slow: " +
+    for what, payload in [("headers", b"GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: " +
                            b"a" * 4000),
                           ("body", None)]:
         out = {"what": what}
         if payload is None:  # complete headers, then the body one byte per second
             s = raw_connect(dm.port)
-            s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\n"
+            s.sendall(b"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/obj\r\n"
                       b"Content-Length: 100000\r\n\r\n")
             out["sock"] = s
             t = threading.Thread(target=_trickle_sock, args=(s, M.OCTAHEDRON.encode() * 1000,
@@ -2689,9 +2727,82 @@ def test_slow_clients_are_cut_off(d):
                 msgs.append(f"slow {out['what']}: answered {out['answer']!r}")
         expect(dm.client.health().status == 200, "health after the slow clients")
         expect(not msgs, "; ".join(msgs) + f" (want <= {SLOW_CLIENT_CUT_S}s: http.md's "
-               "watchdog cuts a connection 20 s after it began waiting)")
+               "watchdog cuts a connection 10 s (headers) or 20 s (a slow body) after it began waiting)")
     finally:
         stop_clean(dm, "slowloris daemon")
+
+
+def _probe_health(port, source="127.0.0.1", timeout=3):
+    """One GET /v1/health on a new connection from source: the status, or the error."""
+    try:
+        s = socket.create_connection(("127.0.0.1", port), timeout=timeout, source_address=(source, 0))
+        s.sendall(b"GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n")
+        r = read_response(s, timeout=timeout)
+        s.close()
+        return r.status if r else "closed"
+    except OSError as e:
+        return repr(e)
+
+
+def _open_idle(port, n, source="127.0.0.1"):
+    socks = []
+    for _ in range(n):
+        try:
+            socks.append(socket.create_connection(("127.0.0.1", port), timeout=2,
+                                                  source_address=(source, 0)))
+        except OSError:
+            break
+    return socks
+
+
+@case(SLOW_END)
+def test_idle_connections_do_not_take_every_slot(d):
+    # issue 18, item 6: 2,000 idle connections took the 1,000 slots and /v1/health stopped
+    # answering for ~20 s; once the slots are crowded the connections waiting longest for
+    # their headers are cut, so probes are served
+    import resource
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if hard < 2600:
+        raise Skip(f"needs 2,600 file descriptors (the hard limit is {hard})")
+    resource.setrlimit(resource.RLIMIT_NOFILE, (max(soft, 2600), hard))
+    dm = spawn("crowd", ["--max-client-connections", "0"])
+    socks = _open_idle(dm.port, 1500)
+    try:
+        time.sleep(1)
+        answers = []
+        for _ in range(16):
+            answers.append(_probe_health(dm.port))
+            time.sleep(0.1)
+        good = answers.count(200)
+        expect(good >= 15, f"/v1/health beside 1,500 idle connections: {good} of 16 answered ({answers[:6]})")
+    finally:
+        for s in socks:
+            s.close()
+    stop_clean(dm, "crowded daemon")
+
+
+@case(SLOW_END)
+def test_one_client_address_cannot_hold_every_connection(d):
+    dm = spawn("per-client", ["--max-client-connections", "20"])
+    socks = _open_idle(dm.port, 60)
+    try:
+        time.sleep(0.5)
+        cut = 0
+        for s in socks:
+            s.settimeout(0.2)
+            try:
+                cut += s.recv(1) == b""
+            except socket.timeout:
+                pass
+            except OSError:
+                cut += 1
+        expect(cut >= 40, f"of 60 connections from one address with --max-client-connections 20, "
+               f"{cut} were refused")
+        expect(_probe_health(dm.port, source="127.0.0.2") == 200, "a probe from another address")
+    finally:
+        for s in socks:
+            s.close()
+    stop_clean(dm, "daemon with --max-client-connections 20")
 
 
 # the slow clients run through every other group: move their groups to both ends
