@@ -837,9 +837,12 @@ paths:
         '503':
           description: >-
             `out-of-memory` (the job ran out of memory), `shutting-down` (draining: refused
-            before the upload, or the job was canceled by the shutdown); X-Meshd-Job and
+            before the upload, or the job was canceled by the shutdown), `uploads-busy` (the
+            bodies in flight at --upload-budget-mb, with Retry-After); X-Meshd-Job and
             Location when a job was created
           headers:
+            Retry-After:
+              $ref: "#/components/headers/RetryAfterIfAny"
             X-Meshd-Job:
               $ref: "#/components/headers/XMeshdJobIfAny"
             Location:
@@ -859,7 +862,8 @@ paths:
                   - $ref: "#/components/schemas/Problem"
                   - properties:
                       type:
-                        enum: ["urn:meshd:problem:out-of-memory", "urn:meshd:problem:shutting-down"]
+                        enum: ["urn:meshd:problem:out-of-memory", "urn:meshd:problem:shutting-down",
+                               "urn:meshd:problem:uploads-busy"]
         '507':
           description: >-
             `insufficient-storage`: the data directory cannot store the upload, or the job's
@@ -1157,6 +1161,12 @@ components:
       schema:
         type: integer
         minimum: 1
+    RetryAfterIfAny:
+      description: seconds to wait before trying again (`uploads-busy`)
+      required: false
+      schema:
+        type: integer
+        minimum: 1
     WWWAuthenticate:
       description: Bearer
       required: true
@@ -1373,8 +1383,12 @@ components:
                   type:
                     enum: ["urn:meshd:problem:queue-full"]
     Unavailable:
-      description: "draining (`shutting-down`), or not enough memory for the request (`out-of-memory`)"
+      description: >-
+        draining (`shutting-down`), not enough memory for the request (`out-of-memory`), or
+        the request bodies in flight at --upload-budget-mb (`uploads-busy`, with Retry-After)
       headers:
+        Retry-After:
+          $ref: "#/components/headers/RetryAfterIfAny"
         Cache-Control:
           $ref: "#/components/headers/CacheControlNoStore"
         Access-Control-Allow-Origin:
@@ -1390,7 +1404,8 @@ components:
               - $ref: "#/components/schemas/Problem"
               - properties:
                   type:
-                    enum: ["urn:meshd:problem:shutting-down", "urn:meshd:problem:out-of-memory"]
+                    enum: ["urn:meshd:problem:shutting-down", "urn:meshd:problem:out-of-memory",
+                           "urn:meshd:problem:uploads-busy"]
     UnexpectedBody:
       description: a request body on a method that takes none (`bad-request`)
       headers:

@@ -20,6 +20,7 @@ static const struct setting {
     {"--workers", "MESHD_WORKERS", INTEGER, S(workers), "0", 0, 256, "worker threads (0 = CPU count)"},
     {"--queue", "MESHD_QUEUE", INTEGER, S(queue), "64", 1, 1000000, "jobs waiting beyond the running ones"},
     {"--max-upload-mb", "MESHD_MAX_UPLOAD_MB", INTEGER, S(max_upload_mb), "256", 1, 65536, "largest request body, MiB"},
+    {"--upload-budget-mb", "MESHD_UPLOAD_BUDGET_MB", INTEGER, S(upload_budget_mb), "1024", 1, 1048576, "memory for all request bodies in flight together, MiB (at least --max-upload-mb); past it 503 uploads-busy with Retry-After"},
     {"--max-vertices", "MESHD_MAX_VERTICES", INTEGER, S(max_vertices), "20000000", 3, 2000000000, "largest mesh, vertices"},
     {"--max-client-connections", "MESHD_MAX_CLIENT_CONNECTIONS", INTEGER, S(max_client_connections), "128", 0, 1000, "connections one client address may hold open (of 1000 in all); 0 = no limit (behind a proxy all clients share its address)"},
     {"--max-stored-mb", "MESHD_MAX_STORED_MB", INTEGER, S(max_stored_mb), "4096", 1, 1048576, "memory for the meshes held (uploads and results), MiB: over it uploads and jobs are 507; with --data-dir the least recently used leave memory instead and are read back when used"},

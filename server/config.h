@@ -11,6 +11,7 @@ struct config {
     long workers;
     long queue;
     long max_upload_mb;
+    long upload_budget_mb;   /* all request bodies in flight together */
     long max_vertices;
     long factor_cache_mb;    /* matrix factors kept per stored mesh */
     long max_stored_mb;      /* meshes held in memory (uploads and results) */

@@ -175,6 +175,44 @@ static size_t upload_limit(const struct server *srv)
     return (size_t)srv->cfg.max_upload_mb << 20;
 }
 
+/* ---- the memory of request bodies: all in flight together within --upload-budget-mb ---- */
+
+static size_t upload_budget(const struct server *srv)
+{
+    size_t budget = (size_t)srv->cfg.upload_budget_mb << 20;
+    return budget > upload_limit(srv) + 1 ? budget : upload_limit(srv) + 1;
+}
+
+/* Grow rq's reservation to bytes: false (nothing reserved) when the budget has no room. */
+static bool body_reserve(struct request *rq, size_t bytes)
+{
+    if (bytes <= rq->body_reserved) return true;
+    size_t more = bytes - rq->body_reserved;
+    if (atomic_fetch_add(&rq->srv->body_bytes, more) + more > upload_budget(rq->srv)) {
+        atomic_fetch_sub(&rq->srv->body_bytes, more);
+        return false;
+    }
+    rq->body_reserved = bytes;
+    return true;
+}
+
+void http_body_free(struct request *rq)
+{
+    free(rq->body);
+    rq->body = NULL;
+    rq->body_cap = 0;
+    atomic_fetch_sub(&rq->srv->body_bytes, rq->body_reserved);
+    rq->body_reserved = 0;
+}
+
+static enum MHD_Result uploads_busy(struct request *rq)
+{
+    reply_header(rq, MHD_HTTP_HEADER_RETRY_AFTER, "2");
+    return reply_problem(rq, PROBLEM_UPLOADS_BUSY, NULL, 0,
+                         "the uploads in flight take the memory they may (--upload-budget-mb %ld); retry after 2 s",
+                         rq->srv->cfg.upload_budget_mb);
+}
+
 static enum MHD_Result too_large(struct request *rq)
 {
     return reply_problem(rq, PROBLEM_PAYLOAD_TOO_LARGE, NULL, 0,
@@ -272,8 +310,9 @@ static enum MHD_Result refuse_on_headers(struct request *rq, const char *url, co
         return reply_problem(rq, PROBLEM_BAD_REQUEST, NULL, 0, "an HTTP/1.1 request needs a Host header");
     if (declared_length > upload_limit(rq->srv)) return too_large(rq);
     enum MHD_Result refused = MHD_YES;
-    router_refuse(rq, &refused);
-    return refused;
+    if (router_refuse(rq, &refused)) return refused;
+    if (declared_length && !body_reserve(rq, declared_length + 1)) return uploads_busy(rq);
+    return MHD_YES;
 }
 
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const char *url,
@@ -327,12 +366,10 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
         track_phase(srv, c, READ_BODY, n);
         if (!rq->body_too_large && !rq->body_dropped_draining && atomic_load(&srv->draining)) {
             /* the drain began while the body arrived: it is dropped and answered 503 */
-            free(rq->body);
-            rq->body = NULL;
-            rq->body_cap = 0;
+            http_body_free(rq);
             rq->body_dropped_draining = true;
         }
-        if (rq->body_dropped_draining) {
+        if (rq->body_dropped_draining || rq->body_over_budget) {
             rq->body_len += n;
             return MHD_YES;
         }
@@ -341,9 +378,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
              * and answer 413 when it ends; a client that keeps sending far past the limit
              * is cut off */
             if (!rq->body_too_large) {
-                free(rq->body);
-                rq->body = NULL;
-                rq->body_cap = 0;
+                http_body_free(rq);
                 rq->body_too_large = true;
             }
             rq->body_len += n;
@@ -352,7 +387,14 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
         if (rq->body_len + n + 1 > rq->body_cap) {
             size_t cap = rq->body_cap ? rq->body_cap : 64 * 1024;
             while (cap < rq->body_len + n + 1) cap *= 2;
+            if (rq->body_reserved >= rq->body_len + n + 1) cap = rq->body_reserved; /* Content-Length */
             if (cap > upload_limit(srv) + 1) cap = upload_limit(srv) + 1;
+            if (!body_reserve(rq, cap)) { /* a chunked body past the budget: dropped, then 503 */
+                http_body_free(rq);
+                rq->body_over_budget = true;
+                rq->body_len += n;
+                return MHD_YES;
+            }
             char *b = realloc(rq->body, cap);
             if (!b) return reply_problem(rq, PROBLEM_OUT_OF_MEMORY, NULL, 0, "no memory for the body");
             rq->body = b;
@@ -368,6 +410,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
     if (rq->body_dropped_draining)
         return reply_problem(rq, PROBLEM_SHUTTING_DOWN, NULL, 0,
                              "the daemon began shutting down while the body arrived; it was not kept");
+    if (rq->body_over_budget) return uploads_busy(rq);
     return router_dispatch(rq);
 }
 
@@ -398,7 +441,7 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
     if (rq->job) jobs_detach(srv->jobs, rq->job, rq);
     if (rq->upload) store_release(srv->store, rq->upload);
     track_phase(srv, c, WAIT_HEADERS, 0); /* keep-alive: the next request's headers */
-    free(rq->body);
+    http_body_free(rq);
     free(rq);
     atomic_fetch_sub(&srv->in_flight, 1);
 }

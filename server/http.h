@@ -23,6 +23,9 @@ void http_drain(struct server *srv, double timeout);
 /* Stop the daemon (all suspended connections must have been resumed). */
 void http_stop(struct server *srv);
 
+/* Free rq's body and give its memory back to the upload budget (--upload-budget-mb). */
+void http_body_free(struct request *rq);
+
 /* Suspend rq's connection (from its handler) / resume it (from any thread). */
 void http_suspend(struct request *rq);
 void http_resume(struct request *rq);

@@ -31,8 +31,9 @@ enum { EXIT_DONE = 0, EXIT_USAGE = 2, EXIT_INPUT = 3, EXIT_FAILED = 4, EXIT_INTE
 static const char usage_text[] =
     "usage:\n"
     "  meshd serve   [--listen HOST:PORT] [--workers N] [--queue N] [--max-upload-mb N]\n"
-    "                [--max-vertices N] [--job-timeout S] [--drain-timeout S] [--result-ttl S]\n"
-    "                [--data-dir DIR] [--token-file FILE] [--cors-origin ORIGIN]\n"
+    "                [--upload-budget-mb N] [--max-vertices N] [--job-timeout S]\n"
+    "                [--drain-timeout S] [--result-ttl S] [--data-dir DIR]\n"
+    "                [--token-file FILE] [--cors-origin ORIGIN]\n"
     "                [--allowed-hosts LIST] [--web-dir DIR] [--max-client-connections N]\n"
     "                [--max-stored-mb N] [--factor-cache-mb N]   (each has a MESHD_* twin)\n"
     "  meshd process OPERATION INPUT OUTPUT [--param NAME=VALUE]... [--stats FILE]\n"

@@ -36,9 +36,7 @@ static void parse_one(struct parsers *p, struct request *rq, meshd_format format
     if (meshd_io_read(rq->body, rq->body_len, format, &limits, &m, run) == MESHD_OK) {
         size_t bytes = rq->body_len;
         /* the body is parsed: give its memory back before the mesh is stored */
-        free(rq->body);
-        rq->body = NULL;
-        rq->body_cap = 0;
+        http_body_free(rq);
         e = store_put(p->srv->store, m, format == MESHD_FORMAT_UNKNOWN ? MESHD_FORMAT_OBJ : format,
                       bytes, NULL, run);
     }

@@ -36,6 +36,8 @@ struct request {
     size_t body_len, body_cap;
     bool body_too_large;          /* limit passed: the rest is read and dropped */
     bool body_dropped_draining;   /* the drain began during the body: dropped, then 503 */
+    bool body_over_budget;        /* --upload-budget-mb reached during the body: dropped, 503 */
+    size_t body_reserved;         /* this body's share of srv->body_bytes */
 
     /* reply */
     unsigned status;              /* 0 until a response is queued */

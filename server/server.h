@@ -23,6 +23,7 @@ struct server {
     struct http_watch *watch;  /* the slow-client watchdog (http.c) */
     atomic_int draining;      /* SIGTERM received: not ready, no new jobs */
     atomic_int in_flight;     /* requests begun and not completed (http.c) */
+    atomic_size_t body_bytes; /* memory reserved for the request bodies in flight (http.c) */
     double started;           /* meshd_now() at start */
 };
 

@@ -2192,6 +2192,35 @@ def test_allowed_hosts_adds_names_and_star_allows_any(d):
 
 
 @case(CONFIG)
+def test_uploads_in_flight_share_one_memory_budget(d):
+    # issue 18, item 5: each upload was bounded, all of them together were not (four 200 MiB
+    # bodies took the daemon to 768 MB): past --upload-budget-mb a new upload is 503
+    # uploads-busy with Retry-After, and the ones in flight go on
+    dm = spawn("budget", ["--max-upload-mb", "4", "--upload-budget-mb", "7"])
+    body = (M.OCTAHEDRON + "#" + " " * 1000 + "\n").encode()
+    body = body * (3 * MIB // len(body))
+    held = []
+    for i in range(2):  # 2 x 3 MiB in flight: within the 7 MiB
+        s = raw_connect(dm.port)
+        s.sendall(f"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/obj\r\n"
+                  f"Content-Length: {len(body)}\r\n\r\n".encode() + body[:MIB])
+        held.append(s)
+    time.sleep(0.3)
+    r = raw_status(dm.port, f"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/obj\r\n"
+                            f"Content-Length: {len(body)}\r\nExpect: 100-continue\r\n\r\n".encode())
+    expect(r is not None and r.status == 503, f"a third 3 MiB upload: {r and r.brief()}")
+    expect_problem_object(json.loads(r.body), "uploads-busy", 503, "third upload")
+    expect(r.header("Retry-After") == "2", f"Retry-After {r.header('Retry-After')!r}")
+    for s in held:
+        s.sendall(body[MIB:])
+        r = read_response(s, timeout=10, method="POST", path="/v1/meshes")
+        s.close()
+        expect(r is not None and r.status == 201, f"an upload in flight: {r and r.brief()}")
+    expect(dm.client.post("/v1/meshes", body, "model/obj").status == 201, "room again")
+    stop_clean(dm, "daemon with --upload-budget-mb 7")
+
+
+@case(CONFIG)
 def test_max_stored_mb_refuses_with_507_in_memory(d):
     # issue 18, item 2: without a data dir the meshes held stay within --max-stored-mb;
     # over it uploads and new jobs are 507 insufficient-storage, and /metrics shows it
