@@ -699,6 +699,27 @@ def test_a_host_the_daemon_does_not_serve_is_421(d):
 
 
 @case(BASIC)
+def test_malformed_http_is_refused_by_the_library(d):
+    # issue 18, item 12: libmicrohttpd answers these itself (an HTML body it does not let
+    # meshd replace, docs/http.md): the statuses are right and the daemon keeps serving
+    cases = [
+        ("a bad chunk size", b"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nTransfer-Encoding: chunked\r\n"
+         b"Content-Type: model/obj\r\n\r\nZZZ\r\nabc\r\n0\r\n\r\n", 400),
+        ("Content-Length -1", b"POST /v1/meshes HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: -1\r\n\r\n", 400),
+        ("HTTP/0.9", b"GET /v1/health\r\n\r\n", 400),
+        ("a header without a colon", b"GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nBad\r\n\r\n", 400),
+        ("the HTTP/2 preface", b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n", 505),
+        ("HTTP/3.0", b"GET /v1/health HTTP/3.0\r\nHost: 127.0.0.1\r\n\r\n", 505),
+        ("a TLS hello", b"\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03\r\n\r\n", None),
+    ]
+    for what, req, want in cases:
+        r = raw_status(d.port, req)
+        got = r.status if r else None
+        expect(got == want, f"{what}: {r and r.brief()} (want {want})")
+        expect(d.client.health().status == 200, f"health after {what}")
+
+
+@case(BASIC)
 def test_job_json_is_strict(d):
     c = d.client
     mesh = upload(c, M.OCTAHEDRON)["id"]
