@@ -394,6 +394,26 @@ bool quantizable(const double *x, size_t n, uint32_t dims)
     return true;
 }
 
+// Whether quantizing to bits keeps a field's typical values apart: Draco spreads its levels
+// evenly over [min, max], so one outlier (a capped distortion of 1e12 on a degenerate uv
+// triangle) made every ordinary value the same level (25,902 values decoded to 4). The step
+// must be at most 1/256 of the middle half of the values (their interquartile range);
+// otherwise the field is written unquantized, exact to float32.
+bool quantization_resolves(const double *x, size_t n, int bits)
+{
+    if (n < 2) return true;
+    double lo = x[0], hi = x[0];
+    for (size_t i = 1; i < n; i++) lo = std::min(lo, x[i]), hi = std::max(hi, x[i]);
+    if (hi == lo) return true;
+    std::vector<double> v(x, x + n);
+    std::nth_element(v.begin(), v.begin() + n / 4, v.end());
+    const double q1 = v[n / 4];
+    std::nth_element(v.begin(), v.begin() + 3 * n / 4, v.end());
+    const double q3 = v[3 * n / 4];
+    const double step = (hi - lo) / (double)((1u << bits) - 1);
+    return step <= (q3 - q1) / 256;
+}
+
 bool unit_vectors(const double *x, size_t n)
 {
     for (size_t i = 0; i < n; i++) {
@@ -485,6 +505,7 @@ meshd_status encode_impl(const meshd_mesh *m, const meshd_draco_options *o,
         bool quantized = qp > 0 && how == Values::finite && s.kind != Kind::texcoord && s.kind != Kind::uv;
         if (quantized && s.kind == Kind::normal && !unit_vectors(src, nvalues)) quantized = false;
         if (quantized && !quantizable(src, n, s.dims)) quantized = false;
+        if (quantized && s.kind == Kind::generic && !quantization_resolves(src, n, qp)) quantized = false;
 
         const bool as_int = how == Values::integers;
         std::unique_ptr<draco::PointAttribute> pa(new draco::PointAttribute());

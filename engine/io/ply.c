@@ -4,7 +4,8 @@
  * Layout written (through the shared buffered writer, outbuf.h):
  *   ply / format binary_little_endian 1.0 / comment meshd
  *   element vertex V: double x y z, then per vertex field float properties
- *     ("normal" of 3 dims as nx ny nz, dims 1 as <name>, else <name>_0 .. <name>_{d-1})
+ *     ("normal" of 3 dims as nx ny nz, "uv" of 2 as s t: the names other readers take
+ *     for texture coordinates; dims 1 as <name>, else <name>_0 .. <name>_{d-1})
  *   element face F: list uchar int vertex_indices, then, when the mesh has per-corner
  *     texture coordinates, list uchar float texcoord (u0 v0 u1 v1 u2 v2, MeshLab's wedge
  *     texcoords), then per face field float properties named like the vertex ones.
@@ -44,6 +45,11 @@ static void field_properties(meshd_outbuf *o, const meshd_field *fd, bool vertex
 {
     if (vertex && fd->dims == 3 && strcmp(fd->name, "normal") == 0) {
         meshd_outbuf_str(o, "property float nx\nproperty float ny\nproperty float nz\n");
+        return;
+    }
+    /* the names Blender, assimp and three.js read as per-vertex texture coordinates */
+    if (vertex && fd->dims == 2 && strcmp(fd->name, "uv") == 0) {
+        meshd_outbuf_str(o, "property float s\nproperty float t\n");
         return;
     }
     for (uint32_t d = 0; d < fd->dims; d++) {
@@ -408,8 +414,18 @@ static bool prop_named(const pelem *e, const char *name)
     return false;
 }
 
+/* s t, u v, texture_u texture_v (or _s _t): per-vertex texture coordinates, the field uv. */
+static bool is_uv_pair(const char *a, const char *b)
+{
+    static const char *const pairs[][2] = {{"s", "t"}, {"u", "v"}, {"texture_u", "texture_v"},
+                                           {"texture_s", "texture_t"}};
+    for (size_t i = 0; i < sizeof pairs / sizeof pairs[0]; i++)
+        if (strcmp(a, pairs[i][0]) == 0 && strcmp(b, pairs[i][1]) == 0) return true;
+    return false;
+}
+
 /* Group the element's field columns into fields, recovering the writer's names: nx ny nz
- * -> normal (vertex only), NAME_0 .. NAME_k -> NAME (k + 1 dims), else NAME (1 dim). A
+ * -> normal and s t (u v, texture_u texture_v) -> uv (vertex only), NAME_0 .. NAME_k -> NAME (k + 1 dims), else NAME (1 dim). A
  * group whose name another property or group already has stays split into its columns. */
 static meshd_status make_groups(reader *R, pelem *e, bool vertex)
 {
@@ -433,6 +449,9 @@ static meshd_status make_groups(reader *R, pelem *e, bool vertex)
             strcmp(fp[c + 1]->name, "ny") == 0 && strcmp(fp[c + 2]->name, "nz") == 0) {
             snprintf(g->name, NAME_CAP, "normal");
             g->dims = 3;
+        } else if (vertex && c + 1 < e->ncols && is_uv_pair(n, fp[c + 1]->name)) {
+            snprintf(g->name, NAME_CAP, "uv");
+            g->dims = 2;
         } else if (bl > 2 && is_component(n, n, bl - 2, 0)) {
             bl -= 2;
             while (c + g->dims < e->ncols && is_component(fp[c + g->dims]->name, n, bl, g->dims))

@@ -489,6 +489,40 @@ static const char ascii_ply[] =
     "2 3 0 1 1\n"     /* repeats a vertex: dropped */
     "3\n3 0 1 5\n";   /* values may span lines */
 
+static void test_uv_is_written_as_s_t_and_read_back_from_every_spelling(void **state)
+{
+    /* Blender, assimp and three.js's PLYLoader take s t (or u v) as texture coordinates;
+     * uv_0 uv_1 they dropped (a parameterize result came without its uv) */
+    (void)state;
+    meshd_mesh *m = tetra();
+    double *uv = meshd_mesh_add_field(m, false, "uv", 2, NULL);
+    for (int i = 0; i < 8; i++) uv[i] = 0.125 * i;
+    size_t len;
+    char *buf = write_ply(m, &len);
+    assert_non_null(strstr(buf, "property double z\nproperty float s\nproperty float t\nelement face"));
+    meshd_mesh *r = read_ok(buf, len);
+    const meshd_field *f = meshd_mesh_field(r, false, "uv");
+    assert_true(f && f->dims == 2 && f->data[7] == 0.875);
+    meshd_mesh_free(r);
+    free(buf);
+    meshd_mesh_free(m);
+    const char *spellings[][2] = {{"u", "v"}, {"texture_u", "texture_v"}, {"uv_0", "uv_1"}};
+    for (int k = 0; k < 3; k++) {
+        char text[600];
+        snprintf(text, sizeof text,
+                 "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                 "property float z\nproperty float %s\nproperty float %s\nelement face 1\n"
+                 "property list uchar int vertex_indices\nend_header\n"
+                 "0 0 0 0 0\n1 0 0 1 0\n0 1 0 0 0.5\n3 0 1 2\n",
+                 spellings[k][0], spellings[k][1]);
+        r = read_ok(text, strlen(text));
+        f = meshd_mesh_field(r, false, "uv");
+        assert_true(f && f->dims == 2 && f->data[2] == 1 && f->data[5] == 0.5);
+        assert_int_equal(r->vertex_fields.count, 1);
+        meshd_mesh_free(r);
+    }
+}
+
 static void test_read_ascii_polygons_dropped_and_unreferenced(void **state)
 {
     (void)state;
@@ -847,6 +881,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_header_lists_positions_and_faces),
         cmocka_unit_test(test_fields_become_float_properties),
+        cmocka_unit_test(test_uv_is_written_as_s_t_and_read_back_from_every_spelling),
         cmocka_unit_test(test_texcoords_are_a_face_list),
         cmocka_unit_test(test_real_bunny_round_trips_through_ply),
         cmocka_unit_test(test_write_error_is_io),

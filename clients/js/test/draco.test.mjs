@@ -218,6 +218,49 @@ test('a draco_encoder file goes through curvature and comes back with its texcoo
   assert.equal(byName.texcoord.dims, 2);
 });
 
+test('a field with an outlier keeps its ordinary values at the default quantization', async (t) => {
+  // issue 19: a capped angle_distortion of 1e12 on one degenerate uv triangle put the other
+  // 25,901 values of face.drc's result on 4 quantization levels: such a field is exact now
+  if (!daemon) return t.skip(`no meshd binary at ${meshd}`);
+  const n = 40;
+  const verts = [];
+  for (let i = 0; i < n * n; i++) {
+    const q = i === 7 ? 1e12 : 1 + 0.001 * i;
+    verts.push(`${i % n} ${Math.floor(i / n)} 0 ${q}`);
+  }
+  const faces = [];
+  for (let y = 0; y + 1 < n; y++) {
+    for (let x = 0; x + 1 < n; x++) {
+      const a = y * n + x;
+      faces.push(`3 ${a} ${a + 1} ${a + n + 1}`, `3 ${a} ${a + n + 1} ${a + n}`);
+    }
+  }
+  const ply = ['ply', 'format ascii 1.0', `element vertex ${n * n}`, 'property float x', 'property float y',
+    'property float z', 'property float q', `element face ${faces.length}`,
+    'property list uchar int vertex_indices', 'end_header', ...verts, ...faces].join('\n') + '\n';
+  const up = await fetch(`${base}/v1/meshes`, { method: 'POST', body: ply, headers: { 'Content-Type': 'application/x-ply' } });
+  assert.equal(up.status, 201, await up.clone().text());
+  const { id } = await up.json();
+  const r = await fetch(`${base}/v1/meshes/${id}/data?format=drc`);
+  assert.equal(r.status, 200);
+  const bytes = new Int8Array(await r.arrayBuffer());
+  const decoder = new M.Decoder();
+  const mesh = new M.Mesh();
+  try {
+    assert.ok(decoder.DecodeArrayToMesh(bytes, bytes.byteLength, mesh).ok());
+    const q = floats(decoder, mesh, decoder.GetAttribute(mesh, decoder.GetAttributeIdByMetadataEntry(mesh, 'name', 'q')));
+    const vid = floats(decoder, mesh, decoder.GetAttribute(mesh, decoder.GetAttributeIdByMetadataEntry(mesh, 'name', 'vertex_id')));
+    for (let p = 0; p < mesh.num_points(); p++) {
+      const want = vid[p] === 7 ? 1e12 : 1 + 0.001 * vid[p];
+      assert.ok(Math.abs(q[p] - want) <= 1e-6 * want, `q of vertex ${vid[p]}: ${q[p]}, want ${want}`);
+    }
+    assert.equal(new Set(q).size, n * n, 'every value distinct');
+  } finally {
+    M.destroy(mesh);
+    M.destroy(decoder);
+  }
+});
+
 test('a corrupt Draco upload is a 400 problem naming Draco', async (t) => {
   if (!daemon) return t.skip(`no meshd binary at ${meshd}`);
   const { bytes } = await processAs(sphereObj(6), 'model/obj', 'drc');
