@@ -429,6 +429,12 @@ paths:
             application/x-draco:
               schema:
                 $ref: "#/components/schemas/DracoFile"
+            model/gltf+json:
+              schema:
+                $ref: "#/components/schemas/GltfFile"
+            model/gltf-binary:
+              schema:
+                $ref: "#/components/schemas/GlbFile"
             application/json:
               schema:
                 $ref: "#/components/schemas/JsonMesh"
@@ -728,6 +734,12 @@ paths:
             application/x-draco:
               schema:
                 $ref: "#/components/schemas/DracoFile"
+            model/gltf+json:
+              schema:
+                $ref: "#/components/schemas/GltfFile"
+            model/gltf-binary:
+              schema:
+                $ref: "#/components/schemas/GlbFile"
             application/json:
               schema:
                 $ref: "#/components/schemas/JsonMesh"
@@ -1178,7 +1190,7 @@ components:
       required: true
       schema:
         type: string
-        pattern: '^"[0-9a-f]{32}-(obj|ply|json|drc-q[0-9]+-c[0-9]+-v[01])"$'
+        pattern: '^"[0-9a-f]{32}-(obj|ply|json|gltf|glb|drc-q[0-9]+-c[0-9]+-v[01])"$'
 
   responses:
     Preflight:
@@ -1545,9 +1557,9 @@ components:
       type: string
       enum: [obj, ply, drc, json]
     OutputFormat:
-      description: the formats meshd writes
+      description: the formats meshd writes (gltf and glb are output only)
       type: string
-      enum: [obj, ply, drc, json]
+      enum: [obj, ply, drc, json, gltf, glb]
     ObjFile:
       description: a Wavefront OBJ file
       type: string
@@ -1563,6 +1575,21 @@ components:
         stored mesh) the last; `draco_attributes` of the mesh or job gives every id
       type: string
       contentMediaType: application/x-draco
+    GltfFile:
+      description: >-
+        glTF 2.0 (docs/gltf.md): one mesh, its buffer a base64 data: URI; NORMAL,
+        TEXCOORD_0 (v flipped) and every other per-vertex field as a custom attribute
+        `_NAME`, the fields listed with their ranges in the mesh's extras
+      type: object
+      required: [asset, scenes, meshes, accessors, bufferViews, buffers]
+      properties:
+        asset:
+          type: object
+          required: [version]
+    GlbFile:
+      description: the same glTF 2.0 mesh as one binary GLB file
+      type: string
+      contentMediaType: model/gltf-binary
     DracoAttributes:
       description: >-
         The Draco unique id of each attribute a format=drc answer carries, by name

@@ -86,14 +86,18 @@ if [ $rc -ne 0 ] && ! grep -q ' [1-9][0-9]* failed' "$log"; then
     failed=$((failed + 1))
 fi
 
-# the JS client's suite (node's test runner, npm draco3d): "# pass N" / "# fail N"
-echo "== clients/js: npm test"
-if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
-    echo "node/npm not installed (tools/deps.sh installs them)"
-    failed=$((failed + 1))
-else
-    case "$MESHD" in /*) abs_meshd=$MESHD ;; *) abs_meshd=$(pwd)/$MESHD ;; esac
-    (cd clients/js && MESHD=$abs_meshd npm test) >"$log" 2>&1
+# node:test suites (node's test runner): their "# pass N" / "# fail N" are counted
+case "$MESHD" in /*) abs_meshd=$MESHD ;; *) abs_meshd=$(pwd)/$MESHD ;; esac
+node_suite() { # LABEL DIR COMMAND...: run COMMAND in DIR with MESHD set
+    label=$1 dir=$2
+    shift 2
+    echo "== $label"
+    if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+        echo "node/npm not installed (tools/deps.sh installs them)"
+        failed=$((failed + 1))
+        return
+    fi
+    (cd "$dir" && MESHD=$abs_meshd "$@") >"$log" 2>&1
     rc=$?
     cat "$log"
     p=$(sed -n 's/^# pass \([0-9]*\)$/\1/p' "$log" | tail -1)
@@ -101,10 +105,14 @@ else
     passed=$((passed + ${p:-0}))
     failed=$((failed + ${f:-0}))
     if [ $rc -ne 0 ] && [ "${f:-0}" -eq 0 ]; then
-        echo "clients/js: npm test exited with status $rc"
+        echo "$label exited with status $rc"
         failed=$((failed + 1))
     fi
-fi
+}
+# glTF output through the Khronos validator and three.js's GLTFLoader
+node_suite "clients/web/test/gltf.test.mjs" clients/web node --test test/gltf.test.mjs
+# the JS client's suite (npm draco3d for its Draco interop test)
+node_suite "clients/js: npm test" clients/js npm test
 
 # the contract through a linter (Redocly's recommended rules, npm @redocly/cli from
 # proto/package-lock.json): zero errors; its warnings are printed, not counted

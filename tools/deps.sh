@@ -66,21 +66,18 @@ if [ -n "$missing" ]; then
     $SUDO apt-get install -y -qq --no-install-recommends $missing
 fi
 
-# the web viewer's npm packages (three, esbuild, playwright-core), from its lock file
-web="$(dirname "$0")/../clients/web"
-if [ "${1:-all}" = all ] && [ -f "$web/package-lock.json" ] && [ ! -d "$web/node_modules" ]; then
-    echo "deps: npm ci in clients/web" >&2
-    (cd "$web" && npm ci --no-audit --no-fund --loglevel=error)
-fi
-# the contract's linter (@redocly/cli, for make test), from its lock file
-proto="$(dirname "$0")/../proto"
-if [ "${1:-all}" = all ] && [ -f "$proto/package-lock.json" ] && [ ! -d "$proto/node_modules" ]; then
-    echo "deps: npm ci in proto" >&2
-    (cd "$proto" && npm ci --no-audit --no-fund --loglevel=error)
-fi
-# the JS client's npm packages (draco3d, for its Draco interop test), from its lock file
-js="$(dirname "$0")/../clients/js"
-if [ "${1:-all}" = all ] && [ -f "$js/package-lock.json" ] && [ ! -d "$js/node_modules" ]; then
-    echo "deps: npm ci in clients/js" >&2
-    (cd "$js" && npm ci --no-audit --no-fund --loglevel=error)
-fi
+# npm packages from their lock files, installed when node_modules is missing or older than
+# the lock (a pull that changed the lock): the web viewer's (three, esbuild, playwright-core,
+# gltf-validator), the contract's linter (@redocly/cli), the JS client's (draco3d)
+deps_set=${1:-all}
+npm_ci() { # DIR
+    [ "$deps_set" = all ] && [ -f "$1/package-lock.json" ] || return 0
+    if [ ! -f "$1/node_modules/.package-lock.json" ] || [ "$1/package-lock.json" -nt "$1/node_modules/.package-lock.json" ]; then
+        echo "deps: npm ci in $1" >&2
+        (cd "$1" && npm ci --no-audit --no-fund --loglevel=error)
+    fi
+}
+here="$(dirname "$0")/.."
+npm_ci "$here/clients/web"
+npm_ci "$here/proto"
+npm_ci "$here/clients/js"

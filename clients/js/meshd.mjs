@@ -8,7 +8,7 @@
 //   const facts = await c.upload(objBytes);      // or step by step
 //   let job = await c.submit(facts, 'smooth', { method: 'taubin', iterations: 10 });
 //   job = await c.wait(job, { timeout: 60 });    // throws MeshdError if failed or canceled
-//   const m = await c.result(job);               // format 'json' | 'drc' (decoded), 'obj' | 'ply' (bytes)
+//   const m = await c.result(job);               // format 'json' | 'drc' (decoded), 'obj' | 'ply' | 'gltf' | 'glb' (bytes)
 //
 // The same verbs as the Python client (clients/python): upload, submit, wait, result,
 // process, cancel, plus job, mesh, deleteMesh, health, ready, operations. Times are in
@@ -473,7 +473,7 @@ export class Client {
 
   /** Download a mesh: a succeeded job's result (the job object), a mesh id, or facts.
    *  format 'json' (a mesh of typed arrays, with the job's stats when given the job),
-   *  'drc' (decoded with draco3d into a mesh), 'obj', 'ply' (Uint8Array of the file).
+   *  'drc' (decoded with draco3d into a mesh), 'obj', 'ply', 'gltf', 'glb' (Uint8Array of the file).
    *  raw: true for the bytes of json/drc too. options: output options for the query, e.g.
    *  { draco_qp: 0 } (lossless Draco), draco_cl, draco_vertex_id. A job that did not
    *  succeed throws. */

@@ -1,5 +1,5 @@
 /* io: format names, extensions and sniffing, and the one read/write dispatch over the
- * OBJ, PLY, Draco and JSON modules (see io.h). */
+ * OBJ, PLY, Draco, glTF and JSON modules (see io.h). */
 #include "io/io.h"
 
 #include <stdlib.h>
@@ -7,6 +7,7 @@
 #include <strings.h>
 
 #include "alloc.h"
+#include "io/gltf.h"
 #include "io/json_io.h"
 #include "io/obj.h"
 #include "io/ply.h"
@@ -19,6 +20,8 @@ static const struct {
     {MESHD_FORMAT_PLY, "ply", ".ply", "application/x-ply"},
     {MESHD_FORMAT_DRC, "drc", ".drc", "application/x-draco"},
     {MESHD_FORMAT_JSON, "json", ".json", "application/json"},
+    {MESHD_FORMAT_GLTF, "gltf", ".gltf", "model/gltf+json"},
+    {MESHD_FORMAT_GLB, "glb", ".glb", "model/gltf-binary"},
 };
 #define NFORMATS (sizeof formats / sizeof formats[0])
 
@@ -75,7 +78,7 @@ int meshd_format_readable(meshd_format f)
 int meshd_format_writable(meshd_format f)
 {
     return f == MESHD_FORMAT_OBJ || f == MESHD_FORMAT_PLY || f == MESHD_FORMAT_DRC ||
-           f == MESHD_FORMAT_JSON;
+           f == MESHD_FORMAT_JSON || f == MESHD_FORMAT_GLTF || f == MESHD_FORMAT_GLB;
 }
 
 static meshd_status unreadable(meshd_format f, meshd_run *run)
@@ -183,6 +186,8 @@ meshd_status meshd_io_write_opts(FILE *f, meshd_format format, const meshd_mesh 
     case MESHD_FORMAT_OBJ: return meshd_obj_write(f, m, run);
     case MESHD_FORMAT_PLY: return meshd_ply_write(f, m, run);
     case MESHD_FORMAT_JSON: return meshd_json_write(f, m, stats, run);
+    case MESHD_FORMAT_GLTF: return meshd_gltf_write(f, m, false, run);
+    case MESHD_FORMAT_GLB: return meshd_gltf_write(f, m, true, run);
     default: return meshd_fail(run, MESHD_E_PARAM, "writing %s is not supported",
                                meshd_format_name(format));
     }

@@ -1,6 +1,6 @@
 /* io: mesh formats by name, extension and content, one entry point to read and one to
  * write, and the writers' output options. The CLI and the server both go through here, so
- * a format is added in one place; the formats themselves live in obj, ply, draco and
+ * a format is added in one place; the formats themselves live in obj, ply, draco, gltf and
  * json_io, the numbers and read limits they share in number, their buffered writer in
  * outbuf. */
 #ifndef MESHD_IO_H
@@ -20,17 +20,19 @@ typedef enum meshd_format {
     MESHD_FORMAT_OBJ,
     MESHD_FORMAT_PLY,
     MESHD_FORMAT_DRC,
-    MESHD_FORMAT_JSON
+    MESHD_FORMAT_JSON,
+    MESHD_FORMAT_GLTF, /* glTF 2.0, JSON with the buffer embedded (output only) */
+    MESHD_FORMAT_GLB   /* glTF 2.0, binary (output only) */
 } meshd_format;
 
-/* "obj", "ply", "drc", "json" (also "draco"); UNKNOWN otherwise. */
+/* "obj", "ply", "drc", "json", "gltf", "glb" (also "draco"); UNKNOWN otherwise. */
 meshd_format meshd_format_from_name(const char *name);
 /* The format of a path's extension (case-insensitive); UNKNOWN otherwise. */
 meshd_format meshd_format_from_path(const char *path);
 /* The format the bytes look like: Draco by its "DRACO" magic, PLY by "ply\n", OBJ when
  * the start is text; UNKNOWN otherwise. */
 meshd_format meshd_format_sniff(const void *data, size_t size);
-/* "obj", "ply", "drc", "json", or "unknown". */
+/* "obj", "ply", "drc", "json", "gltf", "glb", or "unknown". */
 const char *meshd_format_name(meshd_format f);
 /* The media type of a format ("model/obj", ...). */
 const char *meshd_format_media_type(meshd_format f);

@@ -598,24 +598,30 @@ def test_geodesic_source_errors_name_the_parameter(d):
 
 
 @case(BASIC)
-def test_mesh_data_in_obj_ply_json_with_content_types_and_cache_headers(d):
+def test_mesh_data_in_every_format_with_content_types_and_cache_headers(d):
     c = d.client
     mid = upload(c, M.OCTAHEDRON)["id"]
     for fmt, ctype in [(None, "model/obj"), ("obj", "model/obj"), ("ply", "application/x-ply"),
-                       ("json", "application/json")]:
+                       ("json", "application/json"), ("gltf", "model/gltf+json"),
+                       ("glb", "model/gltf-binary")]:
         path = f"/v1/meshes/{mid}/data" + (f"?format={fmt}" if fmt else "")
         r = c.get(path)
         expect(r.status == 200 and r.media_type == ctype, f"want {ctype}: {r.brief()}")
         expect(r.header("Cache-Control") == "private, max-age=31536000, immutable",
                f"{path}: Cache-Control {r.header('Cache-Control')!r}")
         expect(r.header("ETag") == f'"{mid}-{fmt or "obj"}"', f"{path}: ETag {r.header('ETag')!r}")
+        if fmt == "glb":
+            expect(r.body[:4] == b"glTF" and int.from_bytes(r.body[8:12], "little") == len(r.body),
+                   f"GLB header {r.body[:12]!r}, {len(r.body)} bytes")
+        if fmt == "gltf":
+            expect(json.loads(r.body)["accessors"][1]["count"] == 6, "glTF POSITION count")
         if ctype == "model/obj":
             expect(M.obj_counts(r.text) == (6, 8), f"OBJ counts {M.obj_counts(r.text)}")
         elif fmt == "ply":
             h = M.ply_header(r.body)
             expect(h and M.ply_element_count(h, "vertex") == 6 and
                    M.ply_element_count(h, "face") == 8, f"PLY header {h}")
-        else:
+        elif fmt == "json":
             j = r.json
             expect(j["vertex_count"] == 6 and j["face_count"] == 8 and len(j["vertices"]) == 18
                    and len(j["faces"]) == 24, f"JSON mesh {j}")

@@ -8,7 +8,7 @@
     facts = c.upload("spot.obj")             # or step by step
     job = c.submit(facts, "smooth", {"method": "taubin", "iterations": 10})
     job = c.wait(job, timeout=60)            # raises MeshdError if it failed or was canceled
-    mesh = c.result(job)                     # format="json" (parsed), "obj", "ply", "drc" (bytes)
+    mesh = c.result(job)                     # format="json" (parsed), "obj", "ply", "drc", "glb" (bytes)
 
 Every error is a MeshdError carrying the problem object (RFC 9457: type, title, status,
 detail, and param/line where they apply). The daemon's problems have types
@@ -518,7 +518,7 @@ class Client:
         """Download a mesh: a succeeded job's result (job dict), a mesh id, or mesh facts.
 
         format: "json" (parsed into a Mesh, with the job's stats when given the job),
-        "obj", "ply", "drc" (the file's bytes, a Download). raw=True: the bytes for json
+        "obj", "ply", "drc", "gltf", "glb" (the file's bytes, a Download). raw=True: the bytes for json
         too. out: a path or binary file to write the bytes to instead (any format; a path
         is written as PATH.part and renamed once complete; returns out). options: output
         options sent in the query, e.g. {"draco_qp": 0} (Draco quantization bits, 0 =
@@ -554,7 +554,7 @@ class Client:
 
         mesh: as for upload(). params: {name: value} (sent as text, typed by the daemon;
         the output options of result(), such as draco_qp, go here too).
-        format: "json" (a Mesh with its stats and .job), "obj", "ply", "drc" (bytes: a
+        format: "json" (a Mesh with its stats and .job), "obj", "ply", "drc", "gltf", "glb" (bytes: a
         Download with .job), or None (the upload's format, as bytes). raw=True: the bytes
         for json too. out: write the bytes there instead (returns out). timeout: seconds
         for this request (default: the client's). A failed job

@@ -60,7 +60,7 @@ def _format_of(path, given):
     if given:
         return given
     ext = os.path.splitext(path)[1].lower().lstrip(".")
-    return ext if ext in ("obj", "ply", "json", "drc") else None
+    return ext if ext in ("obj", "ply", "json", "drc", "gltf", "glb") else None
 
 
 def _print(obj):

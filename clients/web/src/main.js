@@ -8,7 +8,7 @@ import { scaleFor, colorize, drawBar, fmt, scalarAt } from './colormap.js';
 import { vertexNormals } from './ply.js';
 
 const $ = (id) => document.getElementById(id);
-const FORMATS = ['obj', 'ply', 'json', 'drc'];
+const FORMATS = ['obj', 'ply', 'json', 'drc', 'glb'];
 const UPLOAD_TYPES = { obj: 'model/obj', ply: 'application/x-ply', drc: 'application/x-draco' };
 // fields that are not worth a colour map (unit vectors), and the preferred first field
 const NOT_COLOURED = /^(normal|dir_min|dir_max)$/;

@@ -45,8 +45,9 @@ function parseHeader(bytes) {
   return { format, elements, body };
 }
 
-// Group the vertex properties into fields: nx ny nz is `normal`, name_0..name_k one field
-// of k+1 dims (a name the daemon lists as a field stays a scalar field).
+// Group the vertex properties into fields: nx ny nz is `normal`, s t the `uv` field (the
+// names the daemon writes it as), name_0..name_k one field of k+1 dims (a name the daemon
+// lists as a field stays a scalar field).
 function groupFields(names, known) {
   const fields = [];
   const byName = new Map();
@@ -55,6 +56,7 @@ function groupFields(names, known) {
     let base = n, comp = 0;
     const m = /^(.*)_(\d+)$/.exec(n);
     if (n === 'nx' || n === 'ny' || n === 'nz') { base = 'normal'; comp = 'xyz'.indexOf(n[1]); }
+    else if ((n === 's' || n === 't') && !known.has(n)) { base = 'uv'; comp = n === 's' ? 0 : 1; }
     else if (m && !known.has(n)) { base = m[1]; comp = Number(m[2]); }
     let f = byName.get(base);
     if (!f) { f = { name: base, props: [] }; byName.set(base, f); fields.push(f); }

@@ -11,7 +11,7 @@
 // Prints one line per check and closes with "viewer: N passed, N failed"; when Chromium
 // or the built viewer is missing it says so and counts one skip ("0 passed, 0 failed").
 import { spawn } from 'node:child_process';
-import { existsSync, mkdirSync, unlinkSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdirSync, readFileSync, unlinkSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { createServer } from 'node:net';
 import { dirname, join, resolve } from 'node:path';
@@ -246,10 +246,16 @@ async function main() {
   check('before: the positions are the input again', shapes.a !== shapes.b && Math.abs(shapes.b - shapes.input) < 1e-6,
     JSON.stringify(shapes));
   const dl = await page.$$eval('#downloads button', (b) => b.map((x) => x.dataset.format));
-  check('a download button per format', ['obj', 'ply', 'json'].every((f) => dl.includes(f)), JSON.stringify(dl));
+  check('a download button per format', ['obj', 'ply', 'json', 'drc', 'glb'].every((f) => dl.includes(f)), JSON.stringify(dl));
   const [download] = await Promise.all([page.waitForEvent('download', { timeout: 10000 }),
     page.click('#downloads button[data-format=ply]')]);
   check('download PLY', /\.ply$/.test(download.suggestedFilename()), download.suggestedFilename());
+  const [glb] = await Promise.all([page.waitForEvent('download', { timeout: 10000 }),
+    page.click('#downloads button[data-format=glb]')]);
+  const glbPath = await glb.path();
+  const glbHead = glbPath ? readFileSync(glbPath).subarray(0, 4).toString('latin1') : '';
+  check('download GLB (glTF 2.0 binary)', /\.glb$/.test(glb.suggestedFilename()) && glbHead === 'glTF',
+    `${glb.suggestedFilename()} ${JSON.stringify(glbHead)}`);
 
   // parameterize (when the daemon has it): the uv field gets the checkerboard and the layout
   if (table.operations.some((o) => o.name === 'parameterize')) {
