@@ -28,21 +28,24 @@
 
 enum { EXIT_DONE = 0, EXIT_USAGE = 2, EXIT_INPUT = 3, EXIT_FAILED = 4, EXIT_INTERNAL = 5 };
 
-static const char usage_text[] =
-    "usage:\n"
+/* The usage of each command (`meshd CMD --help` prints its own; `meshd --help` all). */
+static const char serve_usage[] =
     "  meshd serve   [--listen HOST:PORT] [--workers N] [--queue N] [--max-upload-mb N]\n"
     "                [--upload-budget-mb N] [--max-vertices N] [--job-timeout S]\n"
     "                [--drain-timeout S] [--result-ttl S] [--data-dir DIR]\n"
     "                [--token-file FILE] [--cors-origin ORIGIN]\n"
     "                [--allowed-hosts LIST] [--web-dir DIR] [--max-client-connections N]\n"
-    "                [--max-stored-mb N] [--factor-cache-mb N]   (each has a MESHD_* twin)\n"
+    "                [--max-stored-mb N] [--factor-cache-mb N]   (each has a MESHD_* twin)\n";
+static const char process_usage[] =
     "  meshd process OPERATION INPUT OUTPUT [--param NAME=VALUE]... [--stats FILE]\n"
     "                [--importance-png FILE]   (remesh: its importance map as a PNG)\n"
     "                [--format obj|ply|drc|json|gltf|glb] [--draco-qp N] [--draco-cl N]\n"
     "                [--draco-vertex-id true|false]\n"
-    "  meshd info    INPUT [--format obj|ply|drc]\n"
-    "  meshd ops     [--json]\n"
-    "  meshd version\n"
+    "                (meshd process OPERATION --help: that operation's parameters)\n";
+static const char info_usage[] = "  meshd info    INPUT [--format obj|ply|drc]\n";
+static const char ops_usage[] = "  meshd ops     [--json]\n";
+static const char version_usage[] = "  meshd version\n";
+static const char formats_text[] =
     "Formats follow the file extension (input .obj .ply .drc; output .obj .ply .drc .json\n"
     ".gltf .glb);\n"
     "'-' is stdin/stdout, with --format naming the format there (stdin is sniffed without\n"
@@ -51,6 +54,12 @@ static const char usage_text[] =
     "`process` prints its stats as one JSON object on stdout (to --stats FILE when\n"
     "OUTPUT is '-').\n";
 
+static void print_usage(FILE *f)
+{
+    fprintf(f, "usage:\n%s%s%s%s%s%s", serve_usage, process_usage, info_usage, ops_usage,
+            version_usage, formats_text);
+}
+
 static int usage(const char *fmt, const char *arg)
 {
     if (fmt) {
@@ -58,7 +67,7 @@ static int usage(const char *fmt, const char *arg)
         fprintf(stderr, fmt, arg);
         fprintf(stderr, "\n");
     }
-    fputs(usage_text, stderr);
+    print_usage(stderr);
     return EXIT_USAGE;
 }
 
@@ -303,6 +312,21 @@ static const char *type_label(const meshd_param_decl *d, char *buf, size_t n)
     return buf;
 }
 
+/* One operation as `meshd ops` lists it: its summary, its parameters, its fields. */
+static void print_op(const meshd_op *op)
+{
+    printf("%s — %s\n", op->name, op->summary);
+    char buf[256];
+    for (size_t k = 0; k < op->param_count; k++)
+        printf("  %-18s %s\n  %-18s   %s\n", op->params[k].name,
+               type_label(&op->params[k], buf, sizeof buf), "", op->params[k].description);
+    printf("  fields:");
+    for (size_t k = 0; k < op->field_count; k++)
+        if (op->fields[k].dims > 1) printf(" %s(%u)", op->fields[k].name, (unsigned)op->fields[k].dims);
+        else printf(" %s", op->fields[k].name);
+    printf("\n");
+}
+
 static int cmd_ops(int argc, char **argv)
 {
     bool json = argc > 1 && strcmp(argv[1], "--json") == 0;
@@ -310,18 +334,7 @@ static int cmd_ops(int argc, char **argv)
     meshd_run run;
     meshd_run_init(&run);
     if (json) return meshd_ops_write_json(stdout, &run) ? report("ops", &run) : EXIT_DONE;
-    for (size_t i = 0; i < meshd_ops_count(); i++) {
-        const meshd_op *op = meshd_ops_at(i);
-        printf("%s — %s\n", op->name, op->summary);
-        char buf[256];
-        for (size_t k = 0; k < op->param_count; k++)
-            printf("  %-18s %s\n  %-18s   %s\n", op->params[k].name,
-                   type_label(&op->params[k], buf, sizeof buf), "", op->params[k].description);
-        printf("  fields:");
-        for (size_t k = 0; k < op->field_count; k++)
-            printf(" %s%s", op->fields[k].name, op->fields[k].dims > 1 ? "(3)" : "");
-        printf("\n");
-    }
+    for (size_t i = 0; i < meshd_ops_count(); i++) print_op(meshd_ops_at(i));
     return EXIT_DONE;
 }
 
@@ -344,15 +357,48 @@ static const struct {
     {"version", cmd_version},
 };
 
+/* `meshd CMD ... --help`: that command's usage (serve: every flag with its environment
+ * twin and default; process OPERATION: the operation's parameters), exit 0. */
+static int command_help(int argc, char **argv)
+{
+    const char *cmd = argv[1];
+    if (strcmp(cmd, "serve") == 0) {
+        printf("usage:\n%s", serve_usage);
+        config_usage(stdout);
+    } else if (strcmp(cmd, "process") == 0) {
+        const meshd_op *op = argc > 2 ? meshd_ops_find(argv[2]) : NULL;
+        if (op) {
+            print_op(op);
+            printf("(--param NAME=VALUE for each; meshd process --help for the rest)\n");
+        } else {
+            printf("usage:\n%s%s", process_usage, formats_text);
+            printf("operations:");
+            for (size_t i = 0; i < meshd_ops_count(); i++) printf(" %s", meshd_ops_at(i)->name);
+            printf("\n");
+        }
+    } else if (strcmp(cmd, "info") == 0) {
+        printf("usage:\n%s", info_usage);
+    } else if (strcmp(cmd, "ops") == 0) {
+        printf("usage:\n%s", ops_usage);
+    } else if (strcmp(cmd, "version") == 0) {
+        printf("usage:\n%s", version_usage);
+    } else {
+        return usage("unknown command '%s'", cmd);
+    }
+    return EXIT_DONE;
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 2) return usage(NULL, NULL);
     if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
         strcmp(argv[1], "help") == 0) {
-        fputs(usage_text, stdout);
+        print_usage(stdout);
         return EXIT_DONE;
     }
     if (strcmp(argv[1], "--version") == 0) return cmd_version(1, argv + 1);
+    for (int i = 2; i < argc; i++)
+        if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) return command_help(argc, argv);
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         if (strcmp(argv[1], commands[i].name) == 0) return commands[i].run(argc - 1, argv + 1);
     return usage("unknown command '%s'", argv[1]);

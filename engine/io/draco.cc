@@ -396,9 +396,9 @@ bool quantizable(const double *x, size_t n, uint32_t dims)
 
 // Whether quantizing to bits keeps a field's typical values apart: Draco spreads its levels
 // evenly over [min, max], so one outlier (a capped distortion of 1e12 on a degenerate uv
-// triangle) made every ordinary value the same level (25,902 values decoded to 4). The step
-// must be at most 1/256 of the middle half of the values (their interquartile range);
-// otherwise the field is written unquantized, exact to float32.
+// triangle) made every ordinary value the same level (25,902 values decoded to 4). When one
+// step is wider than the middle half of the values (their interquartile range), the field
+// is written unquantized, exact to float32; a coarse draco_qp alone never does that.
 bool quantization_resolves(const double *x, size_t n, int bits)
 {
     if (n < 2) return true;
@@ -411,7 +411,7 @@ bool quantization_resolves(const double *x, size_t n, int bits)
     std::nth_element(v.begin(), v.begin() + 3 * n / 4, v.end());
     const double q3 = v[3 * n / 4];
     const double step = (hi - lo) / (double)((1u << bits) - 1);
-    return step <= (q3 - q1) / 256;
+    return step <= q3 - q1;
 }
 
 bool unit_vectors(const double *x, size_t n)

@@ -53,6 +53,9 @@ CANCEL_WITHIN_S = 2.0     # a running job must reach `canceled` this soon after 
 SLOW_CLIENT_BUDGET_S = 45  # how long a slow client keeps trickling
 SLOW_CLIENT_CUT_S = 30     # http.md: cut 20 s after the connection began waiting (+ margin)
 FILTERS = [a for i, a in enumerate(sys.argv) if i > 0 and sys.argv[i - 1] == "-k"]
+# a sanitizer build (make test SAN=1) allocates through ASan, not glibc's malloc
+with open(MESHD, "rb") as _f:
+    SANITIZED = b"__asan_init" in _f.read()
 
 FACT_KEYS = ["vertices", "faces", "edges", "components", "boundary_loops", "nonmanifold_edges",
              "nonmanifold_vertices", "euler_characteristic", "genus", "orientable",
@@ -2307,6 +2310,8 @@ def test_max_stored_mb_with_a_data_dir_reads_cold_meshes_back(d):
 def test_memory_goes_back_to_the_system_when_the_store_empties(d):
     # issue 18, item 4: after a soak that leaves nothing stored, the resident memory was
     # still at its peak (glibc kept the freed memory); now it returns near the start
+    if SANITIZED:
+        raise Skip("a sanitizer build allocates through ASan: malloc_trim does not apply")
     dm = spawn("rss", ["--workers", "2"])
     c = dm.client
     start = store_metrics(c)["process_resident_memory_bytes"]

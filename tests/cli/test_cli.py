@@ -57,6 +57,21 @@ def test_version_prints_name_and_version():
     expect(rc == 0 and out.startswith("meshd "), f"version: rc {rc}, {out!r}")
 
 
+def test_every_command_takes_help():
+    # issue 19: `meshd serve --help` and `meshd process --help` were "unknown flag"
+    rc, out, err = run("serve", "--help")
+    expect(rc == 0 and "--max-stored-mb" in out and "MESHD_LISTEN" in out, f"serve --help: {rc} {out[:200]!r} {err!r}")
+    rc, out, _ = run("process", "--help")
+    expect(rc == 0 and "--param NAME=VALUE" in out and "geodesic" in out, f"process --help: {rc} {out[:200]!r}")
+    rc, out, _ = run("process", "geodesic", "--help")
+    expect(rc == 0 and out.startswith("geodesic") and "time_factor" in out, f"process geodesic --help: {out[:200]!r}")
+    rc, out, _ = run("process", "curvature", "in.obj", "out.obj", "-h")
+    expect(rc == 0 and "fit_rings" in out, f"-h after the arguments: {rc} {out[:100]!r}")
+    for cmd in ("info", "ops", "version"):
+        rc, out, _ = run(cmd, "--help")
+        expect(rc == 0 and f"meshd {cmd}" in out, f"{cmd} --help: {rc} {out!r}")
+
+
 def test_ops_lists_curvature_with_its_parameters():
     rc, out, _ = run("ops")
     expect(rc == 0 and "curvature" in out and "fit_rings" in out, out)
