@@ -60,7 +60,7 @@ for suite in "tests/cli/test_cli.py $MESHD" "tests/cli/test_draco.py $MESHD" "te
              "tests/geodesic/test_geodesic_exact.py $MESHD" \
              "tests/api/schema.py" \
              "tests/api/openapi_check.py $MESHD" "tests/api/test_api.py $MESHD" \
-             "tests/api/test_static.py $MESHD" "clients/python/tests/test_client.py $MESHD"; do
+             "tests/api/test_static.py $MESHD"; do
     echo "== $suite"
     # shellcheck disable=SC2086
     python3 $suite >"$log" 2>&1
@@ -72,6 +72,28 @@ for suite in "tests/cli/test_cli.py $MESHD" "tests/cli/test_draco.py $MESHD" "te
         failed=$((failed + 1))
     fi
 done
+
+# the Python client as its users install it: pip install ./clients/python into a throwaway
+# venv (offline: the build backend is in the tree and needs nothing), then its suite against
+# that install and its meshd-client console script
+echo "== clients/python: pip install, tests/test_client.py"
+venv=$(mktemp -d "${TMPDIR:-/tmp}/meshd-venv.XXXXXX")
+if python3 -m venv "$venv" >"$log" 2>&1 &&
+   "$venv/bin/pip" install --no-index --disable-pip-version-check --quiet ./clients/python >>"$log" 2>&1; then
+    MESHD_CLIENT_INSTALLED=1 "$venv/bin/python" clients/python/tests/test_client.py "$MESHD" >"$log" 2>&1
+    rc=$?
+    cat "$log"
+    count
+    if [ $rc -ne 0 ] && ! grep -q ' [1-9][0-9]* failed' "$log"; then
+        echo "the Python client's suite exited with status $rc"
+        failed=$((failed + 1))
+    fi
+else
+    cat "$log"
+    echo "pip install ./clients/python failed (python3-venv: tools/deps.sh installs it)"
+    failed=$((failed + 1))
+fi
+rm -rf "$venv"
 
 # the web viewer in headless Chromium (skips, counted as such, without chromium or the
 # bundle); its screenshot goes beside the binary (`make screenshot` updates the README's)

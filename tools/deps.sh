@@ -17,7 +17,7 @@ set -eu
 
 BUILD="gcc g++ make pkg-config libsuitesparse-dev libopenblas-dev libcjson-dev
 libmicrohttpd-dev libdraco-dev"
-TEST="clang libclang-rt-14-dev python3 curl wrk libcmocka-dev chromium draco"
+TEST="clang libclang-rt-14-dev python3 python3-venv curl wrk libcmocka-dev chromium draco"
 CONTAINER="podman runc debootstrap"
 BENCH="libcgal-dev libeigen3-dev libgmp-dev libmpfr-dev"
 RUNTIME="libc6 libgcc-s1 libstdc++6 libcholmod3 libspqr2 libumfpack5 libsuitesparseconfig5

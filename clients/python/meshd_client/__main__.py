@@ -69,7 +69,9 @@ def _print(obj):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python3 -m meshd_client",
+    # the meshd-client console script (pip install), or python3 -m meshd_client
+    prog = os.path.basename(sys.argv[0]) if not sys.argv[0].endswith("__main__.py") else "python3 -m meshd_client"
+    ap = argparse.ArgumentParser(prog=prog,
                                  description="meshd HTTP client (docs/http.md)")
     ap.add_argument("--url", default=os.environ.get("MESHD_URL", "http://127.0.0.1:8080"))
     ap.add_argument("--token-file")

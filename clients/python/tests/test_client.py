@@ -24,7 +24,11 @@ import traceback
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", "..", ".."))
-sys.path.insert(0, os.path.dirname(HERE))
+# MESHD_CLIENT_INSTALLED=1 (tests/run.sh, after pip install ./clients/python into a venv):
+# the suite tests the installed package, not the checkout's copy
+INSTALLED = os.environ.get("MESHD_CLIENT_INSTALLED") == "1"
+if not INSTALLED:
+    sys.path.insert(0, os.path.dirname(HERE))
 import meshd_client  # noqa: E402
 from meshd_client import Client, MeshdError, Mesh  # noqa: E402
 
@@ -750,13 +754,31 @@ def test_non_problem_error_and_no_daemon_are_meshd_errors():
 # ---- the command line ----
 
 def cli(*args, url=None, stdin=None, token=None):
-    env = dict(os.environ, PYTHONPATH=os.path.dirname(HERE))
+    """The command line: installed, the meshd-client console script beside this Python;
+    else python3 -m meshd_client from the checkout."""
+    env = dict(os.environ)
     env.pop("MESHD_TOKEN", None)
     if token:
         env["MESHD_TOKEN"] = token
-    p = subprocess.run([sys.executable, "-m", "meshd_client", "--url", url or MAIN.url, *args],
+    if INSTALLED:
+        command = [os.path.join(os.path.dirname(sys.executable), "meshd-client")]
+    else:
+        env["PYTHONPATH"] = os.path.dirname(HERE)
+        command = [sys.executable, "-m", "meshd_client"]
+    p = subprocess.run([*command, "--url", url or MAIN.url, *args],
                        input=stdin, capture_output=True, timeout=120, env=env)
     return p.returncode, p.stdout.decode(errors="replace"), p.stderr.decode(errors="replace")
+
+
+@case
+def test_the_package_under_test_is_the_installed_one_when_asked():
+    where = os.path.dirname(meshd_client.__file__)
+    if not INSTALLED:
+        raise Skip("the checkout's copy (tests/run.sh tests the pip-installed package)")
+    expect("site-packages" in where and not where.startswith(os.path.dirname(HERE)),
+           f"meshd_client imported from {where}, not from the installed package")
+    code, out, _ = cli("--help")
+    expect(code == 0 and out.startswith("usage: meshd-client"), f"meshd-client --help: {code} {out[:80]!r}")
 
 
 @case
