@@ -1586,6 +1586,19 @@ components:
         asset:
           type: object
           required: [version]
+          properties:
+            version:
+              const: "2.0"
+        scenes:
+          type: array
+        meshes:
+          type: array
+        accessors:
+          type: array
+        bufferViews:
+          type: array
+        buffers:
+          type: array
     GlbFile:
       description: the same glTF 2.0 mesh as one binary GLB file
       type: string
