@@ -49,13 +49,17 @@ class ApiError extends Error {
   constructor(message, status, problem) { super(message); this.status = status; this.problem = problem; }
 }
 
+// API paths resolve against the page, so the viewer works behind a reverse proxy that
+// serves the daemon under a path prefix (https://host/meshd/ -> the daemon's /)
+const apiUrl = (path) => new URL(path.replace(/^\//, ''), document.baseURI).href;
+
 async function api(method, path, { body, type } = {}) {
   const headers = {};
   if (state.token) headers.Authorization = `Bearer ${state.token}`;
   if (type) headers['Content-Type'] = type;
   let r;
   try {
-    r = await fetch(path, { method, headers, body });
+    r = await fetch(apiUrl(path), { method, headers, body });
   } catch (e) {
     throw new ApiError(`cannot reach the daemon (${e.message})`, 0, null);
   }
@@ -94,7 +98,7 @@ function loadMesh(meshId, fields, label) {
       resolve, reject,
       progress: (p, stage) => busy(stage ? `${label}: ${stage}…` : `${label}: downloading ${Math.round(p * 100)} %`),
     });
-    worker.postMessage({ id, url: `${location.origin}/v1/meshes/${meshId}/data?format=ply`, token: state.token, fields });
+    worker.postMessage({ id, url: apiUrl(`/v1/meshes/${meshId}/data?format=ply`), token: state.token, fields });
   }).finally(() => busy(''));
 }
 

@@ -13,6 +13,7 @@
 import { spawn } from 'node:child_process';
 import { existsSync, mkdirSync, readFileSync, unlinkSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
+import http from 'node:http';
 import { createServer } from 'node:net';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -93,6 +94,23 @@ async function waitReady(url) {
     if (i > 100) throw new Error(`the daemon at ${url} did not start:\n${daemonLog}`);
     await new Promise((r) => setTimeout(r, 50));
   }
+}
+
+// A reverse proxy serving the daemon at 127.0.0.1:target under prefix (the prefix is
+// stripped; Host is passed through, as the daemon's origin check expects).
+async function prefixProxy(prefix, target) {
+  const server = http.createServer((req, res) => {
+    if (!req.url.startsWith(`${prefix}/`)) { res.writeHead(404); res.end(); return; }
+    const up = http.request({ host: '127.0.0.1', port: target, method: req.method,
+      path: req.url.slice(prefix.length), headers: req.headers }, (ur) => {
+      res.writeHead(ur.statusCode, ur.headers);
+      ur.pipe(res);
+    });
+    up.on('error', () => { res.writeHead(502); res.end(); });
+    req.pipe(up);
+  });
+  await new Promise((r) => server.listen(0, '127.0.0.1', r));
+  return { server, base: `http://127.0.0.1:${server.address().port}` };
 }
 
 async function main() {
@@ -376,6 +394,30 @@ async function main() {
   } finally {
     d2.kill('SIGTERM');
     unlinkSync(tokenFile);
+  }
+
+  // behind a reverse proxy under a path prefix (https://host/meshd/ -> the daemon's /):
+  // every request of the page goes through the prefix, and a mesh uploads and renders
+  const proxy = await prefixProxy('/meshd', port);
+  try {
+    const p3 = await browser.newPage({ viewport: { width: 800, height: 600 } });
+    const seen = [];
+    p3.on('request', (r) => seen.push(new URL(r.url()).pathname));
+    await p3.goto(`${proxy.base}/meshd/`);
+    await p3.waitForFunction(() => document.getElementById('operation').options.length > 0, null, { timeout: 10000 });
+    await p3.setInputFiles('#file', MESH);
+    await p3.waitForFunction(() => ['ready', 'error'].includes(document.body.dataset.state), null, { timeout: 20000 });
+    await p3.selectOption('#operation', 'curvature');
+    await p3.click('#run');
+    await p3.waitForFunction(() => ['rendered', 'error'].includes(document.body.dataset.state), null, { timeout: 30000 });
+    const st = await p3.evaluate(() => document.body.dataset.state);
+    const outside = seen.filter((p) => !p.startsWith('/meshd/'));
+    check('behind a path-prefix proxy: upload, curvature and render, every request under the prefix',
+      st === 'rendered' && outside.length === 0 && seen.some((p) => p.startsWith('/meshd/v1/jobs')),
+      `${st} ${await p3.textContent('#error')} outside: ${outside.join(' ')}`);
+    await p3.close();
+  } finally {
+    proxy.server.close();
   }
 
   check('no request left the daemon (no CDN)', external.length === 0, external.join(' '));
