@@ -683,6 +683,53 @@ paths:
         '404':
           $ref: "#/components/responses/NotFound"
 
+  "/v1/jobs/{id}/picture":
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      operationId: getJobPicture
+      tags: [jobs]
+      summary: A succeeded job's picture, as PNG (remesh makes its importance map)
+      description: >-
+        Present when the job's result lists a `picture` (an operation that makes one,
+        succeeded); kept with the job (with --data-dir, on disk beside its record) until the
+        job expires. Else 404.
+      responses:
+        '200':
+          description: the PNG
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlImmutable"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            image/png:
+              schema:
+                type: string
+                contentMediaType: image/png
+        '400':
+          $ref: "#/components/responses/UnexpectedBody"
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '404':
+          $ref: "#/components/responses/NotFound"
+        '500':
+          $ref: "#/components/responses/Internal"
+    options:
+      operationId: optionsJobPicture
+      tags: [jobs]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
+
   "/v1/process":
     post:
       operationId: process
@@ -2233,6 +2280,22 @@ components:
           $ref: "#/components/schemas/DracoAttributes"
         stats:
           $ref: "#/components/schemas/ResultStats"
+        picture:
+          description: >-
+            the operation's picture, when it makes one (remesh: its importance map), at
+            GET /v1/jobs/{id}/picture
+          type: object
+          additionalProperties: false
+          required: [href, name, type]
+          properties:
+            href:
+              type: string
+              pattern: '^/v1/jobs/[0-9a-f]{32}/picture$'
+            name:
+              type: string
+              minLength: 1
+            type:
+              const: image/png
 
     Stats:
       description: a flat object of numbers and short strings (a number that is not finite is null)

@@ -7,13 +7,13 @@
 #include <string.h>
 #include <unistd.h>
 
-char *files_read(const char *path)
+char *files_read_bytes(const char *path, size_t *size)
 {
     FILE *f = fopen(path, "rb");
     if (!f) return NULL;
-    char *text = NULL;
+    char *data = NULL;
     size_t len = 0;
-    FILE *mem = open_memstream(&text, &len);
+    FILE *mem = open_memstream(&data, &len);
     if (!mem) {
         fclose(f);
         return NULL;
@@ -24,10 +24,16 @@ char *files_read(const char *path)
     int bad = ferror(f);
     fclose(f);
     if (fclose(mem) || bad) {
-        free(text);
+        free(data);
         return NULL;
     }
-    return text;
+    if (size) *size = len;
+    return data;
+}
+
+char *files_read(const char *path)
+{
+    return files_read_bytes(path, NULL);
 }
 
 /* fsync the directory holding path, so a rename in it is durable */

@@ -9,6 +9,9 @@
 /* The file's bytes, NUL-terminated (malloc'ed), or NULL. */
 char *files_read(const char *path)
     __attribute__((warn_unused_result));
+/* The same, with their count in *size (the bytes may hold NULs). */
+char *files_read_bytes(const char *path, size_t *size)
+    __attribute__((warn_unused_result));
 
 /* Write path through a temporary file that write_body fills (0, or -1 on a failed
  * write), fsync'ed, renamed over path, and the directory fsync'ed: a reader or a restart

@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "alloc.h"
 #include "files.h"
 #include "log.h"
 #include "metrics.h"
@@ -78,6 +79,7 @@ static void job_free(struct jobs *js, struct job *j)
     cJSON_Delete(j->result_fields);
     cJSON_Delete(j->result_draco);
     cJSON_Delete(j->stats);
+    meshd_free(j->picture);
     free(j);
 }
 
@@ -162,6 +164,14 @@ static cJSON *describe(const struct job *j)
         if (j->result_draco)
             cJSON_AddItemToObject(r, "draco_attributes", cJSON_Duplicate(j->result_draco, 1));
         cJSON_AddItemToObject(r, "stats", cJSON_Duplicate(j->stats, 1));
+        if (j->has_picture) {
+            cJSON *pic = cJSON_AddObjectToObject(r, "picture");
+            char href[64];
+            snprintf(href, sizeof href, "/v1/jobs/%s/picture", j->id);
+            cJSON_AddStringToObject(pic, "href", href);
+            cJSON_AddStringToObject(pic, "name", j->op->picture_name ? j->op->picture_name : "picture");
+            cJSON_AddStringToObject(pic, "type", "image/png");
+        }
     } else {
         cJSON_AddNullToObject(o, "result");
     }
@@ -201,6 +211,48 @@ static void unpersist(struct jobs *js, const char *id)
     char path[1200];
     snprintf(path, sizeof path, "%s/%s.json", js->dir, id);
     unlink(path);
+    snprintf(path, sizeof path, "%s/%s.png", js->dir, id);
+    unlink(path);
+}
+
+struct bytes {
+    const unsigned char *data;
+    size_t size;
+};
+
+static int write_bytes(FILE *f, const void *arg)
+{
+    const struct bytes *b = arg;
+    return fwrite(b->data, 1, b->size, f) == b->size ? 0 : -1;
+}
+
+/* With a data dir, a job's picture is kept beside its record (DIR/jobs/ID.png). */
+static int write_picture(struct jobs *js, const struct job *j, const unsigned char *png, size_t size)
+{
+    if (!js->dir[0]) return 0;
+    char path[1200];
+    snprintf(path, sizeof path, "%s/%s.png", js->dir, j->id);
+    struct bytes b = {png, size};
+    return files_write_atomic(path, write_bytes, &b);
+}
+
+int jobs_picture(struct jobs *js, struct job *j, unsigned char **png, size_t *size)
+{
+    pthread_mutex_lock(&js->lock);
+    bool has = j->has_picture && j->status == JOB_SUCCEEDED;
+    unsigned char *copy = has && j->picture ? malloc(j->picture_size) : NULL;
+    if (copy) memcpy(copy, j->picture, j->picture_size), *size = j->picture_size;
+    pthread_mutex_unlock(&js->lock);
+    if (!has) return -1;
+    if (copy) {
+        *png = copy;
+        return 0;
+    }
+    if (!js->dir[0]) return -1;
+    char path[1200];
+    snprintf(path, sizeof path, "%s/%s.png", js->dir, j->id);
+    *png = (unsigned char *)files_read_bytes(path, size);
+    return *png ? 0 : -1;
 }
 
 static double num(const cJSON *o, const char *key)
@@ -310,6 +362,7 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
         j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res, "fields"), 1);
         j->result_draco = cJSON_Duplicate(cJSON_GetObjectItem(res, "draco_attributes"), 1);
         j->stats = cJSON_Duplicate(cJSON_GetObjectItem(res, "stats"), 1);
+        j->has_picture = cJSON_IsObject(cJSON_GetObjectItem(res, "picture"));
     }
     *interrupted = !is_final(j->status);
     if (*interrupted) {
@@ -400,8 +453,18 @@ static void run_job(struct jobs *js, struct job *j)
     double t0 = meshd_now();
     meshd_stats *stats = meshd_stats_create(&run);
     meshd_mesh *out = NULL;
-    meshd_status st = stats ? meshd_op_run(j->op, j->input->mesh, &j->params, &out, stats, &run)
-                            : MESHD_E_NOMEM;
+    unsigned char *png = NULL;
+    size_t png_size = 0;
+    meshd_status st = !stats ? MESHD_E_NOMEM
+                      : j->op->run_picture
+                          ? meshd_op_run_picture(j->op, j->input->mesh, &j->params, &out, stats, &png, &png_size, &run)
+                          : meshd_op_run(j->op, j->input->mesh, &j->params, &out, stats, &run);
+    if (st == MESHD_OK && png && write_picture(js, j, png, png_size)) {
+        st = meshd_fail(&run, MESHD_E_IO, "the data directory cannot store the %s: %s",
+                        j->op->picture_name, strerror(errno));
+        meshd_mesh_free(out);
+        out = NULL;
+    }
     struct stored *res = NULL;
     if (st == MESHD_OK) {
         res = store_put(srv->store, out, j->input->format, 0, j->id, &run);
@@ -419,6 +482,9 @@ static void run_job(struct jobs *js, struct job *j)
         j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "fields"), 1);
         j->result_draco = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "draco_attributes"), 1);
         j->stats = sj;
+        j->has_picture = png != NULL;
+        j->picture = png, j->picture_size = png_size;
+        png = NULL;
     } else {
         j->status = st == MESHD_E_CANCELED ? JOB_CANCELED : JOB_FAILED;
         /* inside a job, a mesh or parameter the operation refuses is "unprocessable" */
@@ -437,6 +503,7 @@ static void run_job(struct jobs *js, struct job *j)
 
     store_release(srv->store, input);
     store_release(srv->store, res);
+    meshd_free(png); /* a picture of a job that did not succeed */
     persist(js, j);
     metrics_job(srv->metrics, j->op->name, jobs_status_name(j->status), duration);
     log_event("info", "job", "id=%s op=%s status=%s dur_ms=%.2f%s%s", j->id, j->op->name,

@@ -56,6 +56,9 @@ struct job {
     /* success */
     char result_id[33];
     cJSON *result_fields, *result_draco, *stats; /* result_draco: {field: Draco attribute id} */
+    bool has_picture;              /* the operation's picture (remesh: its importance map) */
+    unsigned char *picture;        /* its PNG, NULL when only in the data dir (ID.png) */
+    size_t picture_size;
     struct job_waiter waiter;      /* ctx NULL: nobody waits */
     int refs;
     struct job *next;
@@ -92,6 +95,11 @@ void jobs_release(struct jobs *js, struct job *j);
 /* Cancel: 0 a queued job canceled now, 1 a running job asked to stop, -1 unknown,
  * -2 already finished. */
 int jobs_cancel(struct jobs *js, const char *id)
+    __attribute__((warn_unused_result));
+
+/* The PNG of a succeeded job's picture (a copy to free), read from the data dir for a
+ * job of an earlier run. 0, or -1 when the job has none (or its file is gone). */
+int jobs_picture(struct jobs *js, struct job *j, unsigned char **png, size_t *size)
     __attribute__((warn_unused_result));
 
 /* The job as JSON (the contract's job object). */

@@ -161,6 +161,23 @@ enum MHD_Result routes_job_get(struct request *rq)
     return reply_json(rq, MHD_HTTP_OK, o);
 }
 
+enum MHD_Result routes_job_picture(struct request *rq)
+{
+    struct job *j = jobs_get(rq->srv->jobs, rq->id);
+    if (!j) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no job %s (unknown or expired)", rq->id);
+    unsigned char *png = NULL;
+    size_t size = 0;
+    int r = jobs_picture(rq->srv->jobs, j, &png, &size);
+    const char *op = j->op->name;
+    jobs_release(rq->srv->jobs, j);
+    if (r)
+        return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0,
+                             "job %s has no picture (only a succeeded %s job that makes one has it)", rq->id,
+                             op);
+    reply_header(rq, MHD_HTTP_HEADER_CACHE_CONTROL, "private, max-age=31536000, immutable");
+    return reply_bytes(rq, MHD_HTTP_OK, "image/png", (char *)png, size);
+}
+
 enum MHD_Result routes_job_delete(struct request *rq)
 {
     int r = jobs_cancel(rq->srv->jobs, rq->id);

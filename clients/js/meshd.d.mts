@@ -120,6 +120,8 @@ export class Client {
   job(job: Job | string, opts?: RequestOptions): Promise<Job>;
   /** Cancel (a finished job throws MeshdError 409 conflict). */
   cancel(job: Job | string, opts?: RequestOptions): Promise<Job>;
+  /** A succeeded job's picture (remesh: its importance map) as PNG bytes. */
+  picture(job: Job | string, opts?: RequestOptions): Promise<MeshBytes>;
   /** Polls until the job ends; throws MeshdError when it failed or was canceled. */
   wait(job: Job | string, opts?: {
     timeout?: number | null; interval?: number; maxInterval?: number;

@@ -442,6 +442,18 @@ export class Client {
    *  Returns the job; a finished job throws MeshdError 409 conflict. */
   cancel(job, opts) { return this._json('DELETE', `/v1/jobs/${idOf(job, 'job')}`, undefined, opts); }
 
+  /** GET /v1/jobs/{id}/picture: a succeeded job's picture (remesh: its importance map),
+   *  the PNG's bytes (Uint8Array with .job and .contentType). A job without one throws
+   *  MeshdError 404. */
+  async picture(job, { signal } = {}) {
+    const id = idOf(job, 'job');
+    const ans = await this._request('GET', `/v1/jobs/${id}/picture`, { signal });
+    const bytes = ans.bytes;
+    bytes.job = id;
+    bytes.contentType = ans.headers.get('Content-Type');
+    return bytes;
+  }
+
   /** Poll until the job ends; resolve to it when it succeeded. A failed or canceled job
    *  throws MeshdError with the job's problem and .job. options: timeout (seconds; past it
    *  MeshdError "urn:meshd:client:timeout", the job goes on), interval (0.05 s, grows by

@@ -56,6 +56,7 @@ ROUTES = [
     ("POST", "/v1/jobs"),
     ("GET", "/v1/jobs/{id}"),
     ("DELETE", "/v1/jobs/{id}"),
+    ("GET", "/v1/jobs/{id}/picture"),
     ("POST", "/v1/process"),
 ]
 # Routes that need no token (and OPTIONS on every route).

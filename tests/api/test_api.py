@@ -729,6 +729,30 @@ def test_malformed_http_is_refused_by_the_library(d):
 
 
 @case(BASIC)
+def test_remesh_importance_map_is_a_picture_of_the_job(d):
+    # issue 19: the importance map of a remesh was a CLI-only PNG (--importance-png)
+    c = d.client
+    body = M.icosphere(3)
+    job = poll_job(c, submit(c, upload(c, body)["id"], {}, operation="remesh")["id"])
+    expect(job["status"] == "succeeded", job["status"])
+    pic = job["result"].get("picture")
+    expect(pic == {"href": f"/v1/jobs/{job['id']}/picture", "name": "importance map", "type": "image/png"}, pic)
+    r = c.get(pic["href"])
+    expect(r.status == 200 and r.media_type == "image/png" and r.body[:8] == b"\x89PNG\r\n\x1a\n", r.brief())
+    src = os.path.join(TMP, "pic-in.obj")
+    with open(src, "w") as f:
+        f.write(body)
+    png = os.path.join(TMP, "pic.png")
+    subprocess.run([MESHD, "process", "remesh", src, os.path.join(TMP, "pic-out.obj"), "--importance-png", png],
+                   check=True, capture_output=True)
+    with open(png, "rb") as f:
+        expect(f.read() == r.body, "the HTTP picture is the CLI's --importance-png")
+    other = run_job(c, upload(c, M.OCTAHEDRON)["id"], {"method": "cotan"})
+    expect("picture" not in other["result"], other["result"].keys())
+    expect_problem(c.get(f"/v1/jobs/{other['id']}/picture"), 404, "not-found", where="a curvature job's picture")
+
+
+@case(BASIC)
 def test_job_json_is_strict(d):
     c = d.client
     mesh = upload(c, M.OCTAHEDRON)["id"]
@@ -2543,6 +2567,22 @@ def test_meshes_and_jobs_survive_a_restart(d):
     again = run_job(c, facts["id"], {"method": "cotan"})
     expect(again["status"] == "succeeded", again)
     CTX["restart"] = (dm, ddir)
+
+
+@case(RESTART)
+def test_a_jobs_picture_survives_a_restart(d):
+    ddir = os.path.join(TMP, "data-picture")
+    os.makedirs(ddir, exist_ok=True)
+    dm = spawn("picture1", ["--workers", "1"], data_dir=ddir)
+    job = poll_job(dm.client, submit(dm.client, upload(dm.client, M.icosphere(2))["id"], {}, operation="remesh")["id"])
+    before = dm.client.get(job["result"]["picture"]["href"]).body
+    stop_clean(dm, "first daemon")
+    dm = spawn("picture2", ["--workers", "1"], data_dir=ddir)
+    again = dm.client.get(f"/v1/jobs/{job['id']}")
+    expect(again.json["result"].get("picture") == job["result"]["picture"], again.json["result"])
+    r = dm.client.get(job["result"]["picture"]["href"])
+    expect(r.status == 200 and r.body == before and len(before) > 1000, f"the picture after a restart: {r.brief()}")
+    stop_clean(dm, "restarted daemon")
 
 
 @case(RESTART)

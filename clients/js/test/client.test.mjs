@@ -355,6 +355,17 @@ describe('against meshd serve', () => {
     assert.equal(d[0], 0); assert.equal(d[1], 0); assert.equal(d[5], 0);
   });
 
+  test('picture: a remesh job\'s importance map as PNG; none for curvature', async () => {
+    const c = MAIN.client();
+    const job = await c.wait(await c.submit(await c.upload(OCTAHEDRON), 'remesh', { target_vertices: 200 }), { timeout: 60 });
+    assert.equal(job.result.picture.type, 'image/png');
+    const png = await c.picture(job);
+    assert.deepEqual([...png.subarray(0, 4)], [0x89, 0x50, 0x4e, 0x47]);
+    assert.equal(png.contentType, 'image/png');
+    const other = await c.wait(await c.submit(await c.upload(OCTAHEDRON), 'curvature'), { timeout: 30 });
+    await assert.rejects(c.picture(other), (e) => e instanceof MeshdError && e.status === 404);
+  });
+
   test('problems throw MeshdError with title, detail, status', async () => {
     const c = MAIN.client();
     const mesh = await c.upload(OCTAHEDRON);

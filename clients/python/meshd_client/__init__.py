@@ -548,6 +548,17 @@ class Client:
             m.stats = (job.get("result") or {}).get("stats") or {}
         return m
 
+    def picture(self, job, out=None):
+        """GET /v1/jobs/{id}/picture: a succeeded job's picture (remesh: its importance map)
+        as PNG bytes (a Download), or written to out (a path or binary file; returns out).
+        A job without one raises MeshdError (404 not-found)."""
+        job = _job_outcome(job) if isinstance(job, dict) and "status" in job else job
+        path = f"/v1/jobs/{_id_of(job, 'job')}/picture"
+        if out is not None:
+            return self._download_to(out, "GET", path)
+        ans = self._request("GET", path)
+        return Download(ans.body, _id_of(job, "job"), ans.header("Content-Type"))
+
     def process(self, mesh, operation, params=None, format="json", out=None, numpy=None,
                 timeout=None, raw=False):
         """POST /v1/process: upload, run and download in one round trip.

@@ -411,6 +411,22 @@ def test_draco_bytes_with_options_and_drc_uploads():
 
 
 @case
+def test_picture_of_a_remesh_job():
+    c = MAIN.client(numpy=False)
+    job = c.wait(c.submit(c.upload(OCTAHEDRON), "remesh", {"target_vertices": 200}), timeout=60)
+    png = c.picture(job)
+    expect(bytes(png)[:4] == b"\x89PNG" and png.content_type == "image/png", f"picture {bytes(png)[:8]!r}")
+    out = os.path.join(TMP, "importance.png")
+    expect(c.picture(job, out=out) == out and open(out, "rb").read() == bytes(png), "picture(out=)")
+    other = c.wait(c.submit(c.upload(OCTAHEDRON), "curvature"), timeout=30)
+    try:
+        c.picture(other)
+        raise AssertionError("a curvature job has no picture")
+    except MeshdError as e:
+        expect(e.status == 404, str(e))
+
+
+@case
 def test_process_one_round_trip():
     c = MAIN.client(numpy=False)
     m = c.process(OCTAHEDRON, "curvature", {"method": "cotan"})

@@ -224,6 +224,23 @@ function showStats(stats) {
   $('stats-panel').hidden = rows.length === 0;
 }
 
+// The job's picture (remesh: its importance map), when it has one.
+async function showPicture(job) {
+  const pic = job && job.result && job.result.picture;
+  const img = $('picture');
+  if (img.src) URL.revokeObjectURL(img.src);
+  img.removeAttribute('src');
+  $('picture-panel').hidden = !pic;
+  if (!pic) return;
+  $('picture-name').textContent = pic.name.charAt(0).toUpperCase() + pic.name.slice(1);
+  try {
+    img.src = URL.createObjectURL(await (await api('GET', pic.href)).blob());
+  } catch (e) {
+    $('picture-panel').hidden = true;
+    showError(problemTitle(e, `The ${pic.name} did not load`), e.message);
+  }
+}
+
 function showDownloads(meshId, base) {
   const buttons = FORMATS.map((f) => {
     const b = document.createElement('button');
@@ -279,6 +296,7 @@ async function upload(file) {
   $('facts').dataset.mesh = facts.id;
   $('run').disabled = state.operations.length === 0;
   $('stats-panel').hidden = true;
+  showPicture(null);
   showDownloads(facts.id, state.input.name);
   try {
     showMesh(await loadMesh(facts.id, facts.fields || [], file.name));
@@ -440,6 +458,7 @@ async function showResult(job) {
   state.job = job;
   window.meshd.job = job;
   showStats(job.result.stats);
+  showPicture(job);
   showDownloads(job.result.mesh, `${state.input.name}-${job.operation}`);
   try {
     const t0 = performance.now();

@@ -130,7 +130,8 @@ async function main() {
     if (m.type() === 'error' && !/status of 400/.test(m.text())) consoleErrors.push(m.text());
   });
   const external = [];
-  page.on('request', (r) => { if (!r.url().startsWith(base)) external.push(r.url()); });
+  // (blob: URLs are the page's own memory: the picture and the downloads)
+  page.on('request', (r) => { if (!r.url().startsWith(base) && !r.url().startsWith('blob:')) external.push(r.url()); });
 
   const resp = await page.goto(`${base}/`);
   check('GET / serves the viewer', resp.status() === 200 && /text\/html/.test(resp.headers()['content-type']),
@@ -274,6 +275,18 @@ async function main() {
   const glbHead = glbPath ? readFileSync(glbPath).subarray(0, 4).toString('latin1') : '';
   check('download GLB (glTF 2.0 binary)', /\.glb$/.test(glb.suggestedFilename()) && glbHead === 'glTF',
     `${glb.suggestedFilename()} ${JSON.stringify(glbHead)}`);
+
+  // remesh: its importance map is shown as the job's picture
+  await page.selectOption('#operation', 'remesh');
+  await page.fill('#param-target_vertices', '1000');
+  await page.click('#run');
+  await page.waitForFunction(() => ['rendered', 'error'].includes(document.body.dataset.state)
+    && window.meshd.job && window.meshd.job.operation === 'remesh', null, { timeout: 60000 }).catch(() => {});
+  await page.waitForFunction(() => { const i = document.getElementById('picture'); return i.complete && i.naturalWidth > 0; },
+    null, { timeout: 10000 }).catch(() => {});
+  const pic = await page.evaluate(() => ({ hidden: document.getElementById('picture-panel').hidden,
+    w: document.getElementById('picture').naturalWidth, name: document.getElementById('picture-name').textContent }));
+  check('remesh: the importance map is shown', !pic.hidden && pic.w > 0 && /importance/i.test(pic.name), JSON.stringify(pic));
 
   // parameterize (when the daemon has it): the uv field gets the checkerboard and the layout
   if (table.operations.some((o) => o.name === 'parameterize')) {
