@@ -38,7 +38,7 @@ BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB := $(BUILD)/libmeshd.a
 MESHD := $(BUILD)/meshd
 
-.PHONY: all deps test test-unit unit cli bench fuzz clean run web screenshot container-test
+.PHONY: all deps test test-unit unit cli bench fuzz clean run web docs screenshot container-test
 all: $(MESHD) $(LIB)
 
 deps:
@@ -104,6 +104,10 @@ web: $(BUILD)/web/index.html
 $(BUILD)/web/index.html: $(WEB_SRC) | deps
 	@cd clients/web && { [ -d node_modules ] || npm ci --no-audit --no-fund --loglevel=error; }
 	node clients/web/build.mjs $(BUILD)/web
+
+# docs/parameters.md from the operation table (make test checks it is current).
+docs: $(MESHD)
+	python3 tools/gen_params_doc.py $(MESHD) > docs/parameters.md
 
 # The README's screenshot (docs/img/viewer.png), made by the viewer's end-to-end test.
 screenshot: $(MESHD) web

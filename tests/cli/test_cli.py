@@ -72,6 +72,17 @@ def test_every_command_takes_help():
         expect(rc == 0 and f"meshd {cmd}" in out, f"{cmd} --help: {rc} {out!r}")
 
 
+def test_docs_parameters_md_is_generated_from_the_table():
+    # docs/parameters.md lists every parameter of every operation: it must be what the
+    # table says now (make docs regenerates it)
+    here = os.path.dirname(os.path.abspath(__file__))
+    root = os.path.dirname(os.path.dirname(here))
+    gen = subprocess.run([sys.executable, os.path.join(root, "tools", "gen_params_doc.py"), MESHD],
+                         capture_output=True, text=True, check=True).stdout
+    with open(os.path.join(root, "docs", "parameters.md"), encoding="utf-8") as f:
+        expect(f.read() == gen, "docs/parameters.md differs from the operation table: run make docs")
+
+
 def test_ops_lists_curvature_with_its_parameters():
     rc, out, _ = run("ops")
     expect(rc == 0 and "curvature" in out and "fit_rings" in out, out)
