@@ -390,6 +390,91 @@ meshd_status meshd_op_run_picture(const meshd_op *op, const meshd_mesh *in,
     return op_run(op, in, params, out, stats, png, png_size, run);
 }
 
+/* ---- steps ---- */
+
+struct step_progress {
+    meshd_run *outer;
+    size_t k, n;
+    const char *name; /* the step's operation: the stage until the operation names one */
+};
+
+static void step_progress(void *user, double fraction, const char *stage)
+{
+    const struct step_progress *s = user;
+    if (s->outer->progress)
+        s->outer->progress(s->outer->progress_user, ((double)s->k + fraction) / (double)s->n, stage && *stage ? stage : s->name);
+}
+
+/* in's fields that out lacks, onto out, when out is in's mesh unchanged. */
+static meshd_status carry_fields(const meshd_mesh *in, meshd_mesh *out, meshd_run *run)
+{
+    if (in->vertex_count != out->vertex_count || in->face_count != out->face_count ||
+        memcmp(in->positions, out->positions, 3 * in->vertex_count * sizeof *in->positions) != 0 ||
+        memcmp(in->faces, out->faces, 3 * in->face_count * sizeof *in->faces) != 0)
+        return MESHD_OK;
+    for (int per_face = 0; per_face < 2; per_face++) {
+        const meshd_fields *fs = per_face ? &in->face_fields : &in->vertex_fields;
+        size_t elems = per_face ? in->face_count : in->vertex_count;
+        for (size_t i = 0; i < fs->count; i++) {
+            const meshd_field *f = &fs->items[i];
+            if (meshd_mesh_field(out, per_face, f->name)) continue;
+            double *d = meshd_mesh_add_field(out, per_face, f->name, f->dims, run);
+            if (!d) return MESHD_E_NOMEM;
+            memcpy(d, f->data, elems * f->dims * sizeof *d);
+        }
+    }
+    return MESHD_OK;
+}
+
+meshd_status meshd_steps_run(const meshd_step *steps, size_t n, const meshd_mesh *in,
+                             meshd_mesh **out, meshd_stats *const *stats, unsigned char **png,
+                             size_t *png_size, meshd_run *run)
+{
+    if (n == 0 || n > MESHD_MAX_STEPS)
+        return meshd_fail(run, MESHD_E_PARAM, "%zu steps (1 to %d)", n, MESHD_MAX_STEPS);
+    if (png) *png = NULL, *png_size = 0;
+    const meshd_mesh *cur = in;
+    meshd_mesh *owned = NULL;
+    for (size_t k = 0; k < n; k++) {
+        const meshd_op *op = steps[k].op;
+        struct step_progress sp = {run, k, n, op->name};
+        meshd_run r;
+        meshd_run_init(&r);
+        r.progress = step_progress, r.progress_user = &sp;
+        r.cancel = run->cancel, r.deadline = run->deadline;
+        r.cache = run->cache;
+        r.cache_key = k == 0 ? run->cache_key : NULL; /* later inputs are no stored mesh */
+        meshd_mesh *o = NULL;
+        unsigned char *pic = NULL;
+        size_t pic_size = 0;
+        meshd_status st = png && op->run_picture
+                              ? meshd_op_run_picture(op, cur, steps[k].params, &o, stats[k], &pic, &pic_size, &r)
+                              : meshd_op_run(op, cur, steps[k].params, &o, stats[k], &r);
+        if (st == MESHD_OK) st = carry_fields(cur, o, &r);
+        if (st != MESHD_OK) {
+            meshd_mesh_free(o);
+            meshd_free(pic);
+            meshd_mesh_free(owned);
+            if (png) meshd_free(*png), *png = NULL, *png_size = 0;
+            run->status = r.status ? r.status : st;
+            snprintf(run->message, sizeof run->message, "%s", r.message);
+            snprintf(run->param, sizeof run->param, "%s", r.param);
+            run->line = r.line;
+            if (n > 1) meshd_run_prefix(run, "step %zu of %zu (%s)", k + 1, n, op->name);
+            return run->status;
+        }
+        if (pic) {
+            meshd_free(*png);
+            *png = pic, *png_size = pic_size;
+        }
+        meshd_mesh_free(owned);
+        owned = o;
+        cur = o;
+    }
+    *out = owned;
+    return MESHD_OK;
+}
+
 /* A parameter value as JSON: the number, true/false, or the choice's name. */
 void meshd_param_write_value(FILE *f, const meshd_param_decl *d, double v)
 {

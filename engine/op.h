@@ -188,6 +188,27 @@ meshd_status meshd_op_run_picture(const meshd_op *op, const meshd_mesh *in,
                                   meshd_stats *stats, unsigned char **png, size_t *png_size,
                                   meshd_run *run) __attribute__((warn_unused_result));
 
+/* ---- several operations in one call: a pipeline (smooth, then remesh, then curvature) ---- */
+
+#define MESHD_MAX_STEPS 8
+
+typedef struct meshd_step {
+    const meshd_op *op;
+    const meshd_params *params;   /* NULL: the defaults */
+} meshd_step;
+
+/* Run n steps (1..MESHD_MAX_STEPS), each on the previous one's output, the first on in.
+ * stats[k] (created by the caller) gets step k's stats. Progress: step k of n spans
+ * [k/n, (k+1)/n] of the run. A failure's message starts "step K of N (NAME): " (n > 1), and
+ * nothing is returned. The result has the last step's fields, and an earlier step's fields
+ * that a later step's output lacks when that step left the mesh as it was (same vertex
+ * positions and faces: curvature then geodesic keeps both; smooth moves the vertices, so
+ * curvature before it is not carried). png (may be NULL): the picture of the last step
+ * that makes one (remesh: its importance map), *png NULL when none does. */
+meshd_status meshd_steps_run(const meshd_step *steps, size_t n, const meshd_mesh *in,
+                             meshd_mesh **out, meshd_stats *const *stats, unsigned char **png,
+                             size_t *png_size, meshd_run *run) __attribute__((warn_unused_result));
+
 /* The JSON type name of a parameter type ("integer", "number", "boolean", "string"). */
 const char *meshd_param_type_name(meshd_param_type t);
 

@@ -2104,9 +2104,13 @@ components:
         bbox_max: [1, 1, 1]
 
     JobRequest:
+      description: >-
+        One operation (operation, params), or a pipeline (steps: 1 to 8 operations, each run
+        on the previous one's output; every step is checked before the job is queued, a
+        refusal names the step: "step 2 of 3 (remesh): ...")
       type: object
       additionalProperties: false
-      required: [mesh, operation]
+      required: [mesh]
       properties:
         mesh:
           description: the input mesh's id (an upload or an earlier job's result)
@@ -2116,6 +2120,22 @@ components:
           type: string
         params:
           $ref: "#/components/schemas/ParamValues"
+        steps:
+          type: array
+          minItems: 1
+          maxItems: 8
+          items:
+            type: object
+            additionalProperties: false
+            required: [operation]
+            properties:
+              operation:
+                type: string
+              params:
+                $ref: "#/components/schemas/ParamValues"
+      oneOf:
+        - required: [operation]
+        - required: [steps]
       example:
         mesh: "3f2a9c0d5e6b47a18c9d0e1f2a3b4c5d"
         operation: curvature
@@ -2138,12 +2158,25 @@ components:
           type: string
           enum: [queued, running, succeeded, failed, canceled]
         operation:
+          description: the operation's name; a pipeline's names joined by commas (smooth,remesh,curvature)
           type: string
         mesh:
           description: the input mesh
           $ref: "#/components/schemas/Id"
+        steps:
+          description: a pipeline's steps, each with its resolved parameters (absent for one operation)
+          type: array
+          items:
+            type: object
+            additionalProperties: false
+            required: [operation, params]
+            properties:
+              operation:
+                type: string
+              params:
+                type: object
         params:
-          description: "the resolved parameters: every parameter of the operation with its value (enums by name, lists flat)"
+          description: "the resolved parameters: every parameter of the operation with its value (enums by name, lists flat); {} for a pipeline (see steps)"
           type: object
           additionalProperties:
             oneOf:
@@ -2280,6 +2313,18 @@ components:
           $ref: "#/components/schemas/DracoAttributes"
         stats:
           $ref: "#/components/schemas/ResultStats"
+        steps:
+          description: a pipeline's stats per step (the last step's are `stats`)
+          type: array
+          items:
+            type: object
+            additionalProperties: false
+            required: [operation, stats]
+            properties:
+              operation:
+                type: string
+              stats:
+                $ref: "#/components/schemas/ResultStats"
         picture:
           description: >-
             the operation's picture, when it makes one (remesh: its importance map), at

@@ -79,7 +79,9 @@ static void job_free(struct jobs *js, struct job *j)
     cJSON_Delete(j->result_fields);
     cJSON_Delete(j->result_draco);
     cJSON_Delete(j->stats);
+    cJSON_Delete(j->step_stats);
     meshd_free(j->picture);
+    free(j->more);
     free(j);
 }
 
@@ -141,9 +143,18 @@ static cJSON *describe(const struct job *j)
     if (!o) return NULL;
     cJSON_AddStringToObject(o, "id", j->id);
     cJSON_AddStringToObject(o, "status", jobs_status_name(j->status));
-    cJSON_AddStringToObject(o, "operation", j->op->name);
+    cJSON_AddStringToObject(o, "operation", j->name);
     cJSON_AddStringToObject(o, "mesh", j->mesh_id);
-    cJSON_AddItemToObject(o, "params", params_json(&j->params));
+    cJSON_AddItemToObject(o, "params", j->nmore ? cJSON_CreateObject() : params_json(&j->params));
+    if (j->nmore) { /* a pipeline: each step with its resolved parameters */
+        cJSON *steps = cJSON_AddArrayToObject(o, "steps");
+        for (size_t k = 0; k <= j->nmore; k++) {
+            cJSON *st = cJSON_CreateObject();
+            cJSON_AddStringToObject(st, "operation", k ? j->more[k - 1].op->name : j->op->name);
+            cJSON_AddItemToObject(st, "params", params_json(k ? &j->more[k - 1].params : &j->params));
+            cJSON_AddItemToArray(steps, st);
+        }
+    }
     cJSON_AddNumberToObject(o, "progress", j->progress);
     cJSON_AddStringToObject(o, "stage", j->stage ? j->stage : "");
     add_time(o, "created_at", j->created);
@@ -164,18 +175,36 @@ static cJSON *describe(const struct job *j)
         if (j->result_draco)
             cJSON_AddItemToObject(r, "draco_attributes", cJSON_Duplicate(j->result_draco, 1));
         cJSON_AddItemToObject(r, "stats", cJSON_Duplicate(j->stats, 1));
+        if (j->step_stats) cJSON_AddItemToObject(r, "steps", cJSON_Duplicate(j->step_stats, 1));
         if (j->has_picture) {
             cJSON *pic = cJSON_AddObjectToObject(r, "picture");
             char href[64];
             snprintf(href, sizeof href, "/v1/jobs/%s/picture", j->id);
             cJSON_AddStringToObject(pic, "href", href);
-            cJSON_AddStringToObject(pic, "name", j->op->picture_name ? j->op->picture_name : "picture");
+            cJSON_AddStringToObject(pic, "name", j->picture_name ? j->picture_name : "picture");
             cJSON_AddStringToObject(pic, "type", "image/png");
         }
     } else {
         cJSON_AddNullToObject(o, "result");
     }
     return o;
+}
+
+/* Give j its steps (the first in op/params, the rest copied to more) and its name. 0, or
+ * -1 out of memory. */
+static int set_steps(struct job *j, const struct job_step *steps, size_t n)
+{
+    j->op = steps[0].op;
+    j->params = steps[0].params;
+    if (n > 1) {
+        if (!(j->more = malloc((n - 1) * sizeof *j->more))) return -1;
+        memcpy(j->more, steps + 1, (n - 1) * sizeof *j->more);
+    }
+    j->nmore = n - 1;
+    size_t len = 0;
+    for (size_t k = 0; k < n && len < sizeof j->name; k++)
+        len += (size_t)snprintf(j->name + len, sizeof j->name - len, "%s%s", k ? "," : "", steps[k].op->name);
+    return 0;
 }
 
 /* ---- persistence (data dir) ---- */
@@ -320,22 +349,41 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
     const char *opname = cJSON_GetStringValue(cJSON_GetObjectItem(o, "operation"));
     const char *mesh = cJSON_GetStringValue(cJSON_GetObjectItem(o, "mesh"));
     const char *status = cJSON_GetStringValue(cJSON_GetObjectItem(o, "status"));
-    const meshd_op *op = meshd_ops_find(opname);
-    if (!id || !store_is_id(id, strlen(id)) || !op || !mesh || !store_is_id(mesh, strlen(mesh)) || !status) return NULL;
+    /* one operation (operation, params), or a pipeline (steps: [{operation, params}]) */
+    const cJSON *list = cJSON_GetObjectItem(o, "steps");
+    size_t n = cJSON_IsArray(list) ? (size_t)cJSON_GetArraySize(list) : 1;
+    if (!id || !store_is_id(id, strlen(id)) || !mesh || !store_is_id(mesh, strlen(mesh)) || !status ||
+        n == 0 || n > MESHD_MAX_STEPS)
+        return NULL;
+    struct job_step *steps = calloc(n, sizeof *steps);
+    if (!steps) return NULL;
+    for (size_t k = 0; k < n; k++) {
+        const cJSON *st = cJSON_IsArray(list) ? cJSON_GetArrayItem(list, (int)k) : o;
+        const meshd_op *op = meshd_ops_find(cJSON_IsArray(list) ? cJSON_GetStringValue(cJSON_GetObjectItem(st, "operation"))
+                                                                  : opname);
+        if (!op) {
+            free(steps);
+            return NULL;
+        }
+        steps[k].op = op;
+        meshd_params_init(&steps[k].params, op);
+        const cJSON *params = cJSON_GetObjectItem(st, "params");
+        /* the record was written from checked values; one that no longer fits the table (a
+         * parameter renamed by an upgrade, a hand-edited file) keeps its default, and says so */
+        meshd_run prun;
+        meshd_run_init(&prun);
+        if (cJSON_IsObject(params) && jobs_params_from_json(&steps[k].params, params, &prun))
+            log_event("warn", "job record param ignored", "id=%s param=%s", id, prun.param);
+    }
     struct job *j = calloc(1, sizeof *j);
-    if (!j) return NULL;
+    if (!j || set_steps(j, steps, n)) {
+        free(j);
+        free(steps);
+        return NULL;
+    }
+    free(steps);
     snprintf(j->id, sizeof j->id, "%s", id);
     snprintf(j->mesh_id, sizeof j->mesh_id, "%s", mesh);
-    j->op = op;
-    meshd_params_init(&j->params, op);
-    const cJSON *params = cJSON_GetObjectItem(o, "params");
-    if (!cJSON_IsObject(params)) params = NULL;
-    /* the record was written from checked values; one that no longer fits the table (a
-     * parameter renamed by an upgrade, a hand-edited file) keeps its default, and says so */
-    meshd_run prun;
-    meshd_run_init(&prun);
-    if (params && jobs_params_from_json(&j->params, params, &prun))
-        log_event("warn", "job record param ignored", "id=%s param=%s", id, prun.param);
     j->created = num(o, "_created");
     j->started = num(o, "_started");
     j->finished = num(o, "_finished");
@@ -362,7 +410,15 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
         j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res, "fields"), 1);
         j->result_draco = cJSON_Duplicate(cJSON_GetObjectItem(res, "draco_attributes"), 1);
         j->stats = cJSON_Duplicate(cJSON_GetObjectItem(res, "stats"), 1);
-        j->has_picture = cJSON_IsObject(cJSON_GetObjectItem(res, "picture"));
+        const cJSON *pic = cJSON_GetObjectItem(res, "picture");
+        j->has_picture = cJSON_IsObject(pic);
+        /* the name of a picture is an operation's (static) picture_name */
+        for (size_t k = 0; j->has_picture && k <= j->nmore; k++) {
+            const meshd_op *op = k ? j->more[k - 1].op : j->op;
+            if (op->picture_name) j->picture_name = op->picture_name;
+        }
+        if (cJSON_IsArray(cJSON_GetObjectItem(res, "steps")))
+            j->step_stats = cJSON_Duplicate(cJSON_GetObjectItem(res, "steps"), 1);
     }
     *interrupted = !is_final(j->status);
     if (*interrupted) {
@@ -392,7 +448,7 @@ static void load_dir(struct jobs *js)
         struct job *j = o ? load_job(js, o, &was_running) : NULL;
         cJSON_Delete(o);
         if (!j || strncmp(j->id, de->d_name, 32) != 0 || find(js, j->id)) {
-            free(j);
+            if (j) job_free(js, j);
             continue;
         }
         insert(js, j);
@@ -400,7 +456,7 @@ static void load_dir(struct jobs *js)
         if (was_running) {
             interrupted++;
             persist(js, j);
-            log_event("info", "job", "id=%s op=%s status=failed reason=interrupted", j->id, j->op->name);
+            log_event("info", "job", "id=%s op=%s status=failed reason=interrupted", j->id, j->name);
         }
     }
     closedir(d);
@@ -451,27 +507,44 @@ static void run_job(struct jobs *js, struct job *j)
     run.cache = store_factor_cache(srv->store);
     run.cache_key = j->input->id;
     double t0 = meshd_now();
-    meshd_stats *stats = meshd_stats_create(&run);
+    size_t n = 1 + j->nmore;
+    meshd_step steps[MESHD_MAX_STEPS];
+    meshd_stats *stats[MESHD_MAX_STEPS] = {0};
+    bool have_stats = true;
+    const char *picture_name = NULL;
+    for (size_t k = 0; k < n; k++) {
+        steps[k].op = k ? j->more[k - 1].op : j->op;
+        steps[k].params = k ? &j->more[k - 1].params : &j->params;
+        if (steps[k].op->picture_name) picture_name = steps[k].op->picture_name;
+        have_stats &= (stats[k] = meshd_stats_create(&run)) != NULL;
+    }
     meshd_mesh *out = NULL;
     unsigned char *png = NULL;
     size_t png_size = 0;
-    meshd_status st = !stats ? MESHD_E_NOMEM
-                      : j->op->run_picture
-                          ? meshd_op_run_picture(j->op, j->input->mesh, &j->params, &out, stats, &png, &png_size, &run)
-                          : meshd_op_run(j->op, j->input->mesh, &j->params, &out, stats, &run);
+    meshd_status st = !have_stats ? MESHD_E_NOMEM
+                                  : meshd_steps_run(steps, n, j->input->mesh, &out, stats, &png, &png_size, &run);
     if (st == MESHD_OK && png && write_picture(js, j, png, png_size)) {
-        st = meshd_fail(&run, MESHD_E_IO, "the data directory cannot store the %s: %s",
-                        j->op->picture_name, strerror(errno));
+        st = meshd_fail(&run, MESHD_E_IO, "the data directory cannot store the %s: %s", picture_name,
+                        strerror(errno));
         meshd_mesh_free(out);
         out = NULL;
     }
     struct stored *res = NULL;
     if (st == MESHD_OK) {
+        run.progress = NULL; /* the result's facts are no stage of the operation */
         res = store_put(srv->store, out, j->input->format, 0, j->id, &run);
         if (!res) st = run.status ? run.status : MESHD_E_NOMEM;
     }
-    cJSON *sj = st == MESHD_OK ? stats_json(stats) : NULL;
-    meshd_stats_free(stats);
+    /* the last step's stats are the result's; a pipeline also lists every step's */
+    cJSON *sj = st == MESHD_OK ? stats_json(stats[n - 1]) : NULL;
+    cJSON *per_step = st == MESHD_OK && n > 1 ? cJSON_CreateArray() : NULL;
+    for (size_t k = 0; per_step && k < n; k++) {
+        cJSON *e = cJSON_CreateObject();
+        cJSON_AddStringToObject(e, "operation", steps[k].op->name);
+        cJSON_AddItemToObject(e, "stats", stats_json(stats[k]));
+        cJSON_AddItemToArray(per_step, e);
+    }
+    for (size_t k = 0; k < n; k++) meshd_stats_free(stats[k]);
     double duration = meshd_now() - t0;
 
     pthread_mutex_lock(&js->lock);
@@ -482,8 +555,10 @@ static void run_job(struct jobs *js, struct job *j)
         j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "fields"), 1);
         j->result_draco = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "draco_attributes"), 1);
         j->stats = sj;
+        j->step_stats = per_step;
         j->has_picture = png != NULL;
         j->picture = png, j->picture_size = png_size;
+        j->picture_name = picture_name;
         png = NULL;
     } else {
         j->status = st == MESHD_E_CANCELED ? JOB_CANCELED : JOB_FAILED;
@@ -505,8 +580,8 @@ static void run_job(struct jobs *js, struct job *j)
     store_release(srv->store, res);
     meshd_free(png); /* a picture of a job that did not succeed */
     persist(js, j);
-    metrics_job(srv->metrics, j->op->name, jobs_status_name(j->status), duration);
-    log_event("info", "job", "id=%s op=%s status=%s dur_ms=%.2f%s%s", j->id, j->op->name,
+    metrics_job(srv->metrics, j->name, jobs_status_name(j->status), duration);
+    log_event("info", "job", "id=%s op=%s status=%s dur_ms=%.2f%s%s", j->id, j->name,
               jobs_status_name(j->status), 1e3 * duration, j->failed ? " error=" : "",
               j->failed ? problems_get(j->error_type)->slug : "");
 }
@@ -527,7 +602,7 @@ static void *worker(void *arg)
             js->running++;
             pthread_mutex_unlock(&js->lock);
             persist(js, j);
-            log_event("info", "job", "id=%s op=%s status=running", j->id, j->op->name);
+            log_event("info", "job", "id=%s op=%s status=running", j->id, j->name);
             run_job(js, j);
             pthread_mutex_lock(&js->lock);
             js->running--;
@@ -599,8 +674,8 @@ void jobs_free(struct jobs *js)
     free(js);
 }
 
-enum submit_result jobs_submit(struct jobs *js, struct stored *input, const meshd_op *op,
-                               const meshd_params *params, struct job **out)
+enum submit_result jobs_submit(struct jobs *js, struct stored *input, const struct job_step *steps,
+                               size_t nsteps, struct job **out)
 {
     if (atomic_load(&js->srv->draining)) {
         store_release(js->srv->store, input);
@@ -611,13 +686,12 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const mesh
         return SUBMIT_STORE_FULL;
     }
     struct job *j = calloc(1, sizeof *j);
-    if (!j) {
+    if (!j || set_steps(j, steps, nsteps)) {
+        free(j);
         store_release(js->srv->store, input);
         return SUBMIT_QUEUE_FULL;
     }
     store_new_id(j->id);
-    j->op = op;
-    j->params = *params;
     snprintf(j->mesh_id, sizeof j->mesh_id, "%s", input->id);
     j->input = input;
     j->status = JOB_QUEUED;
@@ -641,7 +715,7 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const mesh
         pthread_mutex_unlock(&js->lock);
         j->input = NULL;
         store_release(js->srv->store, input);
-        free(j);
+        job_free(js, j);
         errno = err;
         return why;
     }
@@ -650,7 +724,7 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const mesh
     js->qlen++;
     pthread_cond_signal(&js->work);
     pthread_mutex_unlock(&js->lock);
-    log_event("info", "job", "id=%s op=%s mesh=%s status=queued", j->id, op->name, j->mesh_id);
+    log_event("info", "job", "id=%s op=%s mesh=%s status=queued", j->id, j->name, j->mesh_id);
     *out = j;
     return SUBMIT_OK;
 }
@@ -720,8 +794,8 @@ int jobs_cancel(struct jobs *js, const char *id)
     if (input) {
         store_release(js->srv->store, input);
         persist(js, j);
-        metrics_job(js->srv->metrics, j->op->name, "canceled", 0);
-        log_event("info", "job", "id=%s op=%s status=canceled", j->id, j->op->name);
+        metrics_job(js->srv->metrics, j->name, "canceled", 0);
+        log_event("info", "job", "id=%s op=%s status=canceled", j->id, j->name);
         jobs_release(js, j);
     }
     return r;
@@ -802,7 +876,7 @@ void jobs_drain(struct jobs *js, double grace)
         if (j->status != JOB_QUEUED) continue;
         cancel_queued(js, j, "the daemon is shutting down");
         canceled++;
-        op = j->op->name;
+        op = j->name;
         if (ninputs < 1024) inputs[ninputs++] = j->input, j->input = NULL;
         if (ngone < 1024) j->refs++, gone[ngone++] = j;
     }

@@ -36,10 +36,20 @@ struct job_waiter {
 
 enum job_status { JOB_QUEUED, JOB_RUNNING, JOB_SUCCEEDED, JOB_FAILED, JOB_CANCELED };
 
-struct job {
-    char id[33];
+/* One step of a job: an operation and its checked parameters. */
+struct job_step {
     const meshd_op *op;
     meshd_params params;
+};
+
+struct job {
+    char id[33];
+    const meshd_op *op;            /* the operation (a pipeline: its first step) */
+    meshd_params params;
+    struct job_step *more;         /* a pipeline's further steps (nmore), else NULL */
+    size_t nmore;
+    char name[160];                /* op->name, or a pipeline's names joined by ',' */
+    cJSON *step_stats;             /* a pipeline's [{operation, stats}], once succeeded */
     char mesh_id[33];
     struct stored *input;          /* held while queued or running */
     enum job_status status;
@@ -57,6 +67,7 @@ struct job {
     char result_id[33];
     cJSON *result_fields, *result_draco, *stats; /* result_draco: {field: Draco attribute id} */
     bool has_picture;              /* the operation's picture (remesh: its importance map) */
+    const char *picture_name;      /* the operation's picture_name ("importance map") */
     unsigned char *picture;        /* its PNG, NULL when only in the data dir (ID.png) */
     size_t picture_size;
     struct job_waiter waiter;      /* ctx NULL: nobody waits */
@@ -80,11 +91,11 @@ struct jobs *jobs_create(struct server *srv)
 /* Stop the workers (after jobs_drain) and free everything. */
 void jobs_free(struct jobs *js);
 
-/* Queue a job on input (the reference is taken over, also when refused). params are
- * copied. On SUBMIT_OK *out is a referenced job (release it, or jobs_detach it after
+/* Queue a job of nsteps steps (1: one operation; up to MESHD_MAX_STEPS: a pipeline) on
+ * input (the reference is taken over, also when refused). The steps are copied. On SUBMIT_OK *out is a referenced job (release it, or jobs_detach it after
  * jobs_wait). */
-enum submit_result jobs_submit(struct jobs *js, struct stored *input, const meshd_op *op,
-                               const meshd_params *params, struct job **out)
+enum submit_result jobs_submit(struct jobs *js, struct stored *input, const struct job_step *steps,
+                               size_t nsteps, struct job **out)
     __attribute__((warn_unused_result));
 
 /* The job of id, referenced; NULL when unknown or expired. */

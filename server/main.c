@@ -37,7 +37,8 @@ static const char serve_usage[] =
     "                [--allowed-hosts LIST] [--web-dir DIR] [--max-client-connections N]\n"
     "                [--max-stored-mb N] [--factor-cache-mb N]   (each has a MESHD_* twin)\n";
 static const char process_usage[] =
-    "  meshd process OPERATION INPUT OUTPUT [--param NAME=VALUE]... [--stats FILE]\n"
+    "  meshd process OPERATION[,OPERATION...] INPUT OUTPUT [--param [STEP.]NAME=VALUE]...\n"
+    "                [--stats FILE]   (a pipeline: each step on the previous one's output)\n"
     "                [--importance-png FILE]   (remesh: its importance map as a PNG)\n"
     "                [--format obj|ply|drc|json|gltf|glb] [--draco-qp N] [--draco-cl N]\n"
     "                [--draco-vertex-id true|false]\n"
@@ -130,15 +131,38 @@ static meshd_status read_input(const char *path, meshd_format format, meshd_mesh
     return st;
 }
 
+static bool op_has_param(const meshd_op *op, const char *name)
+{
+    for (size_t k = 0; k < op->param_count; k++)
+        if (strcmp(op->params[k].name, name) == 0) return true;
+    return false;
+}
+
 static int cmd_process(int argc, char **argv)
 {
     if (argc < 4) return usage("process needs OPERATION INPUT OUTPUT", NULL);
-    const meshd_op *op = meshd_ops_find(argv[1]);
-    if (!op) return usage("unknown operation '%s' (see meshd ops)", argv[1]);
+    /* OPERATION, or a pipeline OP1,OP2,...: each step runs on the previous one's output */
+    const meshd_op *ops[MESHD_MAX_STEPS];
+    size_t n = 0;
+    for (const char *p = argv[1]; *p;) {
+        char name[64];
+        size_t len = strcspn(p, ",");
+        if (n == MESHD_MAX_STEPS) return usage("more than 8 steps in '%s'", argv[1]);
+        if (len == 0 || len >= sizeof name) return usage("unknown operation '%s' (see meshd ops)", argv[1]);
+        memcpy(name, p, len);
+        name[len] = 0;
+        if (!(ops[n++] = meshd_ops_find(name))) return usage("unknown operation '%s' (see meshd ops)", name);
+        p += len + (p[len] == ',');
+    }
+    if (n == 0) return usage("process needs OPERATION INPUT OUTPUT", NULL);
+    const meshd_op *op = ops[n - 1];
+    bool makes_picture = false;
+    for (size_t k = 0; k < n; k++) makes_picture |= ops[k]->run_picture != NULL;
     const char *in_path = argv[2], *out_path = argv[3], *stats_path = NULL, *png_path = NULL;
     meshd_format format = MESHD_FORMAT_UNKNOWN;
-    meshd_params params;
-    meshd_params_init(&params, op);
+    static meshd_params params[MESHD_MAX_STEPS]; /* 25 KB each; one command per process */
+    meshd_stats *step_stats[MESHD_MAX_STEPS] = {0};
+    for (size_t k = 0; k < n; k++) meshd_params_init(&params[k], ops[k]);
     meshd_run run;
     meshd_run_init(&run);
     meshd_write_options wopts;
@@ -154,7 +178,7 @@ static int cmd_process(int argc, char **argv)
             stats_path = argv[++i];
             continue;
         } else if (strcmp(a, "--importance-png") == 0 && i + 1 < argc) {
-            if (!op->run_picture)
+            if (!makes_picture)
                 return usage("--importance-png: operation %s makes no importance map (remesh does)",
                              op->name);
             png_path = argv[++i];
@@ -180,10 +204,35 @@ static int cmd_process(int argc, char **argv)
             return usage("--param takes NAME=VALUE, got '%s'", val);
         memcpy(name, val, (size_t)(eq - val));
         name[eq - val] = 0;
-        if (meshd_params_set_text(&params, name, eq + 1, &run)) return report("parameter", &run);
+        /* a pipeline: STEP.NAME (an operation's name or a 1-based index) picks the steps;
+         * a plain NAME goes to every step that has that parameter */
+        const char *dot = n > 1 ? strchr(name, '.') : NULL;
+        const char *pname = dot ? dot + 1 : name;
+        size_t given = 0;
+        for (size_t k = 0; k < n; k++) {
+            char index[24];
+            snprintf(index, sizeof index, "%zu", k + 1);
+            bool picked = !dot ? n == 1 || op_has_param(ops[k], pname)
+                               : (strncmp(name, ops[k]->name, (size_t)(dot - name)) == 0 &&
+                                  ops[k]->name[dot - name] == 0) ||
+                                     (strncmp(name, index, (size_t)(dot - name)) == 0 && index[dot - name] == 0);
+            if (!picked) continue;
+            given++;
+            if (meshd_params_set_text(&params[k], pname, eq + 1, &run)) {
+                if (n > 1) meshd_run_prefix(&run, "step %zu (%s)", k + 1, ops[k]->name);
+                return report("parameter", &run);
+            }
+        }
+        if (!given)
+            return usage(dot ? "--param %s: no such step in the pipeline" : "--param %s: no step has that parameter",
+                         name);
     }
 
-    if (meshd_op_check(op, &params, &run)) return report("parameter", &run);
+    for (size_t k = 0; k < n; k++)
+        if (meshd_op_check(ops[k], &params[k], &run)) {
+            if (n > 1) meshd_run_prefix(&run, "step %zu (%s)", k + 1, ops[k]->name);
+            return report("parameter", &run);
+        }
     bool out_stdout = strcmp(out_path, "-") == 0;
     meshd_format out_format = out_stdout ? format : meshd_format_from_path(out_path);
     if (out_format == MESHD_FORMAT_UNKNOWN)
@@ -195,21 +244,23 @@ static int cmd_process(int argc, char **argv)
     meshd_format in_format = strcmp(in_path, "-") == 0 && !out_stdout ? format : MESHD_FORMAT_UNKNOWN;
 
     meshd_mesh *in = NULL, *result = NULL;
-    meshd_stats *stats = meshd_stats_create(&run);
     int rc = EXIT_DONE;
-    if (!stats) {
-        rc = report("process", &run);
-        goto done;
-    }
+    for (size_t k = 0; k < n; k++)
+        if (!(step_stats[k] = meshd_stats_create(&run))) {
+            rc = report("process", &run);
+            goto done;
+        }
+    meshd_stats *stats = step_stats[n - 1]; /* the result's: the last step's */
     if (read_input(in_path, in_format, &in, &run)) {
         rc = report(in_path, &run);
         goto done;
     }
     unsigned char *png = NULL;
     size_t png_size = 0;
-    if (png_path ? meshd_op_run_picture(op, in, &params, &result, stats, &png, &png_size, &run)
-                 : meshd_op_run(op, in, &params, &result, stats, &run)) {
-        rc = report(op->name, &run);
+    meshd_step steps[MESHD_MAX_STEPS];
+    for (size_t k = 0; k < n; k++) steps[k] = (meshd_step){ops[k], &params[k]};
+    if (meshd_steps_run(steps, n, in, &result, step_stats, png_path ? &png : NULL, &png_size, &run)) {
+        rc = report(n > 1 ? "pipeline" : op->name, &run);
         goto done;
     }
     if (png_path) {
@@ -243,8 +294,14 @@ static int cmd_process(int argc, char **argv)
         rc = EXIT_INTERNAL;
         goto done;
     }
-    if (sf) {
-        meshd_status written = meshd_json_write_stats(sf, stats, &run);
+    if (sf) { /* a pipeline: {"steps": [each step's stats]} */
+        meshd_status written = MESHD_OK;
+        if (n > 1) fputs("{\"steps\": [", sf);
+        for (size_t k = n > 1 ? 0 : n - 1; k < n && !written; k++) {
+            if (k && n > 1) fputs(", ", sf);
+            written = meshd_json_write_stats(sf, step_stats[k], &run);
+        }
+        if (n > 1) fputs("]}", sf);
         fputc('\n', sf);
         if ((sf != stdout ? fclose(sf) : fflush(sf)) || written) {
             fprintf(stderr, "meshd: writing the stats to %s failed: %s\n",
@@ -255,7 +312,7 @@ static int cmd_process(int argc, char **argv)
 done:
     meshd_mesh_free(in);
     meshd_mesh_free(result);
-    meshd_stats_free(stats);
+    for (size_t k = 0; k < n; k++) meshd_stats_free(step_stats[k]);
     return rc;
 }
 

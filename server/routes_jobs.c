@@ -1,6 +1,7 @@
 /* POST /v1/jobs, GET /v1/jobs/{id}, DELETE /v1/jobs/{id} */
 #include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 
@@ -99,38 +100,72 @@ enum MHD_Result routes_job_post(struct request *rq)
     }
     enum MHD_Result ret;
     const cJSON *v;
+    struct job_step *steps = NULL;
     if (!cJSON_IsObject(body)) {
         ret = reply_problem(rq, PROBLEM_BAD_REQUEST, NULL, 0, "the body must be a JSON object");
         goto done;
     }
     cJSON_ArrayForEach(v, body)
-        if (strcmp(v->string, "mesh") && strcmp(v->string, "operation") && strcmp(v->string, "params")) {
+        if (strcmp(v->string, "mesh") && strcmp(v->string, "operation") && strcmp(v->string, "params") &&
+            strcmp(v->string, "steps")) {
             ret = reply_problem(rq, PROBLEM_BAD_REQUEST, v->string, 0,
-                                "unknown member '%.64s' (expected mesh, operation, params)", v->string);
+                                "unknown member '%.64s' (expected mesh, operation, params, or mesh, steps)",
+                                v->string);
             goto done;
         }
     const cJSON *mesh = cJSON_GetObjectItemCaseSensitive(body, "mesh");
-    const cJSON *opname = cJSON_GetObjectItemCaseSensitive(body, "operation");
-    const cJSON *params = cJSON_GetObjectItemCaseSensitive(body, "params");
-    if (!cJSON_IsString(mesh) || !cJSON_IsString(opname) || (params && !cJSON_IsObject(params))) {
-        ret = reply_problem(rq, PROBLEM_BAD_REQUEST,
-                            !cJSON_IsString(mesh) ? "mesh" : !cJSON_IsString(opname) ? "operation" : "params", 0,
-                            "expected {\"mesh\": string, \"operation\": string, \"params\": object}");
+    const cJSON *list = cJSON_GetObjectItemCaseSensitive(body, "steps");
+    if (!cJSON_IsString(mesh)) {
+        ret = reply_problem(rq, PROBLEM_BAD_REQUEST, "mesh", 0,
+                            "expected {\"mesh\": string, \"operation\": string, \"params\": object} or "
+                            "{\"mesh\": string, \"steps\": [{\"operation\", \"params\"}, ...]}");
         goto done;
     }
-    const meshd_op *op = meshd_ops_find(opname->valuestring);
-    if (!op) {
-        ret = reply_problem(rq, PROBLEM_UNKNOWN_OPERATION, "operation", 0,
-                            "no operation '%.64s' (see GET /v1/operations)", opname->valuestring);
+    /* one operation, or a pipeline of steps: each checked before anything is queued */
+    if (list && (cJSON_GetObjectItemCaseSensitive(body, "operation") || cJSON_GetObjectItemCaseSensitive(body, "params") ||
+                 !cJSON_IsArray(list) || cJSON_GetArraySize(list) < 1 || cJSON_GetArraySize(list) > MESHD_MAX_STEPS)) {
+        ret = reply_problem(rq, PROBLEM_BAD_REQUEST, "steps", 0,
+                            "steps is an array of 1 to %d {\"operation\", \"params\"} objects, instead of "
+                            "operation and params", MESHD_MAX_STEPS);
         goto done;
     }
-    meshd_params p;
-    meshd_params_init(&p, op);
-    meshd_run run;
-    meshd_run_init(&run);
-    if ((params && jobs_params_from_json(&p, params, &run)) || meshd_op_check(op, &p, &run)) {
-        ret = reply_run_error(rq, &run);
+    size_t n = list ? (size_t)cJSON_GetArraySize(list) : 1;
+    steps = calloc(n, sizeof *steps);
+    if (!steps) {
+        ret = reply_problem(rq, PROBLEM_OUT_OF_MEMORY, NULL, 0, "no memory for the job");
         goto done;
+    }
+    for (size_t k = 0; k < n; k++) {
+        const cJSON *st = list ? cJSON_GetArrayItem(list, (int)k) : body;
+        const cJSON *opname = cJSON_IsObject(st) ? cJSON_GetObjectItemCaseSensitive(st, "operation") : NULL;
+        const cJSON *params = cJSON_IsObject(st) ? cJSON_GetObjectItemCaseSensitive(st, "params") : NULL;
+        const char *bad = NULL;
+        if (list && cJSON_IsObject(st))
+            cJSON_ArrayForEach(v, st) if (strcmp(v->string, "operation") && strcmp(v->string, "params")) bad = v->string;
+        char where[48] = "";
+        if (list) snprintf(where, sizeof where, "step %zu of %zu: ", k + 1, n);
+        if (!cJSON_IsString(opname) || (params && !cJSON_IsObject(params)) || bad) {
+            ret = reply_problem(rq, PROBLEM_BAD_REQUEST, list ? "steps" : !cJSON_IsString(opname) ? "operation" : "params", 0,
+                                "%sexpected {\"operation\": string, \"params\": object}%s%.64s%s", where,
+                                bad ? " (unknown member '" : "", bad ? bad : "", bad ? "')" : "");
+            goto done;
+        }
+        const meshd_op *op = meshd_ops_find(opname->valuestring);
+        if (!op) {
+            ret = reply_problem(rq, PROBLEM_UNKNOWN_OPERATION, list ? "steps" : "operation", 0,
+                                "%sno operation '%.64s' (see GET /v1/operations)", where, opname->valuestring);
+            goto done;
+        }
+        steps[k].op = op;
+        meshd_params_init(&steps[k].params, op);
+        meshd_run run;
+        meshd_run_init(&run);
+        if ((params && jobs_params_from_json(&steps[k].params, params, &run)) ||
+            meshd_op_check(op, &steps[k].params, &run)) {
+            if (list) meshd_run_prefix(&run, "step %zu of %zu (%s)", k + 1, n, op->name);
+            ret = reply_run_error(rq, &run);
+            goto done;
+        }
     }
     struct stored *input = store_get(rq->srv->store, mesh->valuestring, true);
     if (!input) {
@@ -139,7 +174,7 @@ enum MHD_Result routes_job_post(struct request *rq)
         goto done;
     }
     struct job *j = NULL;
-    enum submit_result r = jobs_submit(rq->srv->jobs, input, op, &p, &j);
+    enum submit_result r = jobs_submit(rq->srv->jobs, input, steps, n, &j);
     if (r != SUBMIT_OK) {
         ret = routes_queue_refusal(rq, r);
         goto done;
@@ -148,6 +183,7 @@ enum MHD_Result routes_job_post(struct request *rq)
     ret = reply_json(rq, MHD_HTTP_ACCEPTED, jobs_describe(rq->srv->jobs, j));
     jobs_release(rq->srv->jobs, j);
 done:
+    free(steps);
     cJSON_Delete(body);
     return ret;
 }
@@ -168,7 +204,7 @@ enum MHD_Result routes_job_picture(struct request *rq)
     unsigned char *png = NULL;
     size_t size = 0;
     int r = jobs_picture(rq->srv->jobs, j, &png, &size);
-    const char *op = j->op->name;
+    const char *op = j->name;
     jobs_release(rq->srv->jobs, j);
     if (r)
         return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0,

@@ -120,7 +120,8 @@ enum MHD_Result routes_process(struct request *rq)
     struct stored *input = NULL;
     if (routes_upload(rq, &input, &ret) != UPLOAD_DONE) return ret;
     struct job *j = NULL;
-    enum submit_result r = jobs_submit(rq->srv->jobs, input, op, &p, &j);
+    const struct job_step step = {op, p};
+    enum submit_result r = jobs_submit(rq->srv->jobs, input, &step, 1, &j);
     if (r != SUBMIT_OK) return routes_queue_refusal(rq, r);
     rq->job = j; /* our reference, given back (jobs_detach) when the request completes */
     struct job_waiter w = {suspend_request, resume_request, rq};

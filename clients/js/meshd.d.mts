@@ -79,6 +79,11 @@ export interface MeshFacts {
   [key: string]: unknown;
 }
 
+export interface Step {
+  operation: string;
+  params?: Record<string, ParamValue>;
+}
+
 export type MeshData = string | ArrayBuffer | ArrayBufferView | Blob;
 export type MeshRef = string | MeshFacts | Job;
 export type Format = 'json' | 'drc' | 'obj' | 'ply' | 'gltf' | 'glb' | null;
@@ -116,7 +121,8 @@ export class Client {
   upload(data: MeshData, opts?: { contentType?: string; signal?: AbortSignal }): Promise<MeshFacts>;
   mesh(mesh: MeshRef, opts?: RequestOptions): Promise<MeshFacts>;
   deleteMesh(mesh: MeshRef, opts?: RequestOptions): Promise<void>;
-  submit(mesh: MeshRef, operation: string, params?: Record<string, ParamValue>, opts?: RequestOptions): Promise<Job>;
+  /** One operation, or a pipeline: steps run in one job, each on the previous one's output. */
+  submit(mesh: MeshRef, operation: string | Array<string | Step>, params?: Record<string, ParamValue>, opts?: RequestOptions): Promise<Job>;
   job(job: Job | string, opts?: RequestOptions): Promise<Job>;
   /** Cancel (a finished job throws MeshdError 409 conflict). */
   cancel(job: Job | string, opts?: RequestOptions): Promise<Job>;

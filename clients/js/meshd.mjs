@@ -428,10 +428,17 @@ export class Client {
   async deleteMesh(mesh, opts) { await this._json('DELETE', `/v1/meshes/${meshIdOf(mesh)}`, undefined, opts); }
 
   /** POST /v1/jobs. mesh: an id, the facts from upload(), or a succeeded job (its result
-   *  is the input). params: JSON typed. Returns the job. A 429 is retried after Retry-After. */
+   *  is the input). operation: a name, or a pipeline: an array of names or { operation,
+   *  params } steps, run in one job. params: JSON typed. Returns the job. A 429 is retried
+   *  after Retry-After. */
   submit(mesh, operation, params, opts) {
-    const body = { mesh: meshIdOf(mesh), operation };
-    if (params && Object.keys(params).length) body.params = params;
+    const body = { mesh: meshIdOf(mesh) };
+    if (Array.isArray(operation)) { // a pipeline: [name | { operation, params }], one job
+      body.steps = operation.map((s) => (typeof s === 'string' ? { operation: s } : s));
+    } else {
+      body.operation = operation;
+      if (params && Object.keys(params).length) body.params = params;
+    }
     return this._json('POST', '/v1/jobs', body, opts);
   }
 

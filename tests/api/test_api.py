@@ -753,6 +753,61 @@ def test_remesh_importance_map_is_a_picture_of_the_job(d):
 
 
 @case(BASIC)
+def test_a_pipeline_of_steps_runs_as_one_job(d):
+    # issue 19: smooth -> remesh -> curvature -> geodesic in one job; progress and stats per
+    # step; fields of steps that left the mesh as it was are carried
+    c = d.client
+    mesh = upload(c, M.icosphere(3))["id"]
+    steps = [{"operation": "smooth", "params": {"iterations": 2}},
+             {"operation": "remesh", "params": {"target_vertices": 300}},
+             {"operation": "curvature", "params": {"method": "cotan"}},
+             {"operation": "geodesic", "params": {"sources": [0]}}]
+    r = c.post_json("/v1/jobs", {"mesh": mesh, "steps": steps})
+    expect(r.status == 202, r.brief())
+    job = r.json
+    expect(job["operation"] == "smooth,remesh,curvature,geodesic" and job["params"] == {}, job)
+    expect([s["operation"] for s in job["steps"]] == ["smooth", "remesh", "curvature", "geodesic"], job["steps"])
+    expect(job["steps"][0]["params"]["iterations"] == 2 and job["steps"][2]["params"]["method"] == "cotan",
+           "the steps' resolved parameters")
+    job = poll_job(c, job["id"])
+    expect(job["status"] == "succeeded", job)
+    res = job["result"]
+    expect([s["operation"] for s in res["steps"]] == ["smooth", "remesh", "curvature", "geodesic"], res["steps"])
+    expect(res["stats"]["operation"] == "geodesic" and res["steps"][1]["stats"]["operation"] == "remesh", res["stats"])
+    for f in ("mean_curvature", "normal", "distance"):
+        expect(f in res["fields"], f"field {f} in {res['fields']}")
+    expect("displacement" not in res["fields"], "smooth's field is not carried: remesh changed the mesh")
+    expect(res.get("picture", {}).get("name") == "importance map", res.get("picture"))
+    data = c.get(f"/v1/meshes/{res['mesh']}/data?format=json").json
+    expect(abs(data["vertex_count"] - 300) < 40 and data["fields"]["distance"]["data"][0] == 0, data["vertex_count"])
+
+
+@case(BASIC)
+def test_a_pipeline_is_checked_whole_and_a_failure_names_its_step(d):
+    c = d.client
+    mesh = upload(c, M.icosphere(2))["id"]
+    r = c.post_json("/v1/jobs", {"mesh": mesh, "steps": [{"operation": "smooth"},
+                                                         {"operation": "remesh", "params": {"target_vertices": 5}}]})
+    expect_problem(r, 400, "invalid-parameter", param="target_vertices", where="step 2's parameter")
+    expect(r.json["detail"].startswith("step 2 of 2 (remesh): "), r.json["detail"])
+    r = c.post_json("/v1/jobs", {"mesh": mesh, "steps": [{"operation": "smooth"}, {"operation": "melt"}]})
+    expect_problem(r, 400, "unknown-operation", where="an unknown step")
+    expect("step 2 of 2" in r.json["detail"], r.json["detail"])
+    for body in [{"mesh": mesh, "operation": "smooth", "steps": [{"operation": "smooth"}]},
+                 {"mesh": mesh, "steps": []}, {"mesh": mesh, "steps": [{"operation": "smooth"}] * 9},
+                 {"mesh": mesh, "steps": [{"operation": "smooth", "extra": 1}]}]:
+        expect_problem(c.post_json("/v1/jobs", body), 400, "bad-request", where=f"steps {str(body)[:60]}")
+    # refused while it runs: the second step's source is out of range
+    r = c.post_json("/v1/jobs", {"mesh": mesh, "steps": [{"operation": "curvature"},
+                                                         {"operation": "geodesic", "params": {"sources": [99999]}}]})
+    expect(r.status == 202, r.brief())
+    job = poll_job(c, r.json["id"])
+    expect(job["status"] == "failed", job["status"])
+    expect_problem_object(job["error"], "unprocessable-mesh", 422, "a step that fails")
+    expect(job["error"]["detail"].startswith("step 2 of 2 (geodesic): "), job["error"]["detail"])
+
+
+@case(BASIC)
 def test_job_json_is_strict(d):
     c = d.client
     mesh = upload(c, M.OCTAHEDRON)["id"]
@@ -1429,7 +1484,7 @@ def test_progress_stays_in_0_1_and_grows_while_running(d):
     running = [j for _, j in seen if j["status"] == "running"]
     expect(running, "never saw the job running")
     expect(all(isinstance(j["stage"], str) and j["stage"] for j in running),
-           f"running without a stage: {[j['stage'] for j in running][:3]}")
+           f"running without a stage: {[j['stage'] for j in running if not j['stage']][:3]} of {len(running)}")
     stuck, since, last = 0.0, None, None
     for t, j in seen:
         if j["status"] != "running":
@@ -2582,6 +2637,23 @@ def test_a_jobs_picture_survives_a_restart(d):
     expect(again.json["result"].get("picture") == job["result"]["picture"], again.json["result"])
     r = dm.client.get(job["result"]["picture"]["href"])
     expect(r.status == 200 and r.body == before and len(before) > 1000, f"the picture after a restart: {r.brief()}")
+    stop_clean(dm, "restarted daemon")
+
+
+@case(RESTART)
+def test_a_pipeline_job_survives_a_restart(d):
+    ddir = os.path.join(TMP, "data-steps")
+    os.makedirs(ddir, exist_ok=True)
+    dm = spawn("steps1", ["--workers", "1"], data_dir=ddir)
+    mesh = upload(dm.client, M.icosphere(2))["id"]
+    r = dm.client.post_json("/v1/jobs", {"mesh": mesh, "steps": [{"operation": "curvature"},
+                                                                 {"operation": "geodesic", "params": {"sources": [3]}}]})
+    job = poll_job(dm.client, r.json["id"])
+    expect(job["status"] == "succeeded", job["status"])
+    stop_clean(dm, "first daemon")
+    dm = spawn("steps2", ["--workers", "1"], data_dir=ddir)
+    again = dm.client.get(f"/v1/jobs/{job['id']}").json
+    expect(not dict_diff(again, job), f"the pipeline job after a restart: {dict_diff(again, job)}")
     stop_clean(dm, "restarted daemon")
 
 

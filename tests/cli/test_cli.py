@@ -62,7 +62,7 @@ def test_every_command_takes_help():
     rc, out, err = run("serve", "--help")
     expect(rc == 0 and "--max-stored-mb" in out and "MESHD_LISTEN" in out, f"serve --help: {rc} {out[:200]!r} {err!r}")
     rc, out, _ = run("process", "--help")
-    expect(rc == 0 and "--param NAME=VALUE" in out and "geodesic" in out, f"process --help: {rc} {out[:200]!r}")
+    expect(rc == 0 and "--param [STEP.]NAME=VALUE" in out and "geodesic" in out, f"process --help: {rc} {out[:200]!r}")
     rc, out, _ = run("process", "geodesic", "--help")
     expect(rc == 0 and out.startswith("geodesic") and "time_factor" in out, f"process geodesic --help: {out[:200]!r}")
     rc, out, _ = run("process", "curvature", "in.obj", "out.obj", "-h")
@@ -81,6 +81,30 @@ def test_docs_parameters_md_is_generated_from_the_table():
                          capture_output=True, text=True, check=True).stdout
     with open(os.path.join(root, "docs", "parameters.md"), encoding="utf-8") as f:
         expect(f.read() == gen, "docs/parameters.md differs from the operation table: run make docs")
+
+
+def test_a_pipeline_on_the_command_line():
+    # issue 19: OP1,OP2,... runs each step on the previous one's output; STEP.NAME or a
+    # step's index picks a step's parameter, a plain NAME goes to every step that has it
+    src = write("pipe-in.obj", open(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                                 "data", "octahedron.obj")).read())
+    out = os.path.join(TMP, "pipe.json")
+    stats = os.path.join(TMP, "pipe-stats.json")
+    rc, _, err = run("process", "curvature,geodesic", src, out, "--param", "method=cotan",
+                     "--param", "2.sources=0", "--stats", stats)
+    expect(rc == 0, f"pipeline: rc {rc} {err}")
+    with open(out) as f:
+        mesh = json.load(f)
+    expect("mean_curvature" in mesh["fields"] and "distance" in mesh["fields"], list(mesh["fields"]))
+    with open(stats) as f:
+        st = json.load(f)
+    expect([s["operation"] for s in st["steps"]] == ["curvature", "geodesic"] and st["steps"][0]["method"] == "cotan", st)
+    rc, _, err = run("process", "curvature,geodesic", src, out, "--param", "geodesic.sources=99")
+    expect(rc == 2 and "step 2 of 2 (geodesic)" in err, f"a step refusing its parameter: rc {rc} {err!r}")
+    rc, _, err = run("process", "curvature,geodesic", src, out, "--param", "nosuch=1")
+    expect(rc == 2 and "no step has that parameter" in err, f"unknown parameter: rc {rc} {err!r}")
+    rc, _, err = run("process", "curvature,melt", src, out)
+    expect(rc == 2 and "unknown operation 'melt'" in err, f"unknown step: rc {rc} {err!r}")
 
 
 def test_ops_lists_curvature_with_its_parameters():

@@ -243,9 +243,65 @@ static void test_list_parameters(void **state)
     assert_non_null(strstr(run.message, "must be an array"));
 }
 
+/* ---- pipelines: meshd_steps_run ---- */
+
+static void record_progress(void *user, double f, const char *stage)
+{
+    (void)stage;
+    double *last = user;
+    assert_true(f >= 0 && f <= 1 + 1e-12);
+    last[0] = f > last[0] ? f : last[0];
+    if (f < last[1]) last[2] = 1; /* went back */
+    last[1] = f;
+}
+
+static void test_steps_carry_fields_only_where_the_mesh_is_unchanged(void **state)
+{
+    (void)state;
+    meshd_mesh *in = meshd_shape_sphere(1, 2, NULL);
+    const meshd_op *curv = meshd_ops_find("curvature"), *geo = meshd_ops_find("geodesic"),
+                   *smooth = meshd_ops_find("smooth");
+    meshd_params gp;
+    meshd_params_init(&gp, geo);
+    meshd_run run;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_params_set_text(&gp, "sources", "0", &run), MESHD_OK);
+    meshd_stats *st[3] = {meshd_stats_create(NULL), meshd_stats_create(NULL), meshd_stats_create(NULL)};
+    double progress[3] = {0, 0, 0};
+    run.progress = record_progress, run.progress_user = progress;
+    /* curvature leaves the mesh as it was: its fields reach the end; smooth moves the
+     * vertices: the curvature before it does not */
+    meshd_step a[2] = {{curv, NULL}, {geo, &gp}};
+    meshd_mesh *out = NULL;
+    assert_int_equal(meshd_steps_run(a, 2, in, &out, st, NULL, NULL, &run), MESHD_OK);
+    assert_non_null(meshd_mesh_field(out, false, "mean_curvature"));
+    assert_non_null(meshd_mesh_field(out, false, "distance"));
+    assert_true(progress[0] > 0.9 && progress[2] == 0);
+    assert_string_equal(meshd_stats_get(st[0], "operation")->text, "curvature");
+    assert_string_equal(meshd_stats_get(st[1], "operation")->text, "geodesic");
+    meshd_mesh_free(out);
+    meshd_step b[3] = {{curv, NULL}, {smooth, NULL}, {geo, &gp}};
+    assert_int_equal(meshd_steps_run(b, 3, in, &out, st, NULL, NULL, &run), MESHD_OK);
+    assert_null(meshd_mesh_field(out, false, "mean_curvature"));
+    assert_non_null(meshd_mesh_field(out, false, "displacement")); /* geodesic kept smooth's mesh */
+    assert_non_null(meshd_mesh_field(out, false, "distance"));
+    meshd_mesh_free(out);
+    /* a failing step is named, and nothing comes out */
+    assert_int_equal(meshd_params_set_text(&gp, "sources", "99999", &run), MESHD_OK);
+    out = NULL;
+    meshd_run_init(&run);
+    assert_int_not_equal(meshd_steps_run(a, 2, in, &out, st, NULL, NULL, &run), MESHD_OK);
+    assert_null(out);
+    assert_non_null(strstr(run.message, "step 2 of 2 (geodesic): "));
+    assert_int_equal(meshd_steps_run(a, 0, in, &out, st, NULL, NULL, &run), MESHD_E_PARAM);
+    for (int k = 0; k < 3; k++) meshd_stats_free(st[k]);
+    meshd_mesh_free(in);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_steps_carry_fields_only_where_the_mesh_is_unchanged),
         cmocka_unit_test(test_find_knows_curvature_and_not_others),
         cmocka_unit_test(test_defaults_come_from_the_table),
         cmocka_unit_test(test_text_values_parse_by_type),

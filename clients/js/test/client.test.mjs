@@ -366,6 +366,16 @@ describe('against meshd serve', () => {
     await assert.rejects(c.picture(other), (e) => e instanceof MeshdError && e.status === 404);
   });
 
+  test('a pipeline in one job: steps as names or { operation, params }', async () => {
+    const c = MAIN.client();
+    const job = await c.wait(await c.submit(await c.upload(OCTAHEDRON), ['curvature', { operation: 'geodesic', params: { sources: [0] } }]),
+      { timeout: 60 });
+    assert.equal(job.operation, 'curvature,geodesic');
+    assert.deepEqual(job.result.steps.map((s) => s.operation), ['curvature', 'geodesic']);
+    const m = await c.result(job);
+    assert.ok(m.fields.mean_curvature && m.fields.distance);
+  });
+
   test('problems throw MeshdError with title, detail, status', async () => {
     const c = MAIN.client();
     const mesh = await c.upload(OCTAHEDRON);

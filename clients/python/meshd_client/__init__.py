@@ -462,11 +462,25 @@ class Client:
 
     def submit(self, mesh, operation, params=None):
         """POST /v1/jobs. mesh: an id, the facts from upload(), or a succeeded job (its
-        result is the input: jobs chain). params: {name: value}, JSON typed. Returns the
-        job (status "queued" or later). A full queue (429) is retried after Retry-After."""
-        body = {"mesh": _mesh_id(mesh), "operation": operation}
-        if params:
-            body["params"] = params
+        result is the input: jobs chain). operation: a name, or a pipeline: a list of
+        steps, each a name, an (operation, params) pair or {"operation", "params"}, run in
+        one job each on the previous step's output. params: {name: value}, JSON typed.
+        Returns the job (status "queued" or later). A full queue (429) is retried after
+        Retry-After."""
+        body = {"mesh": _mesh_id(mesh)}
+        if isinstance(operation, (list, tuple)):
+            steps = []
+            for st in operation:
+                if isinstance(st, str):
+                    st = {"operation": st}
+                elif isinstance(st, (list, tuple)):
+                    st = {"operation": st[0], "params": st[1]} if len(st) > 1 and st[1] else {"operation": st[0]}
+                steps.append(st)
+            body["steps"] = steps
+        else:
+            body["operation"] = operation
+            if params:
+                body["params"] = params
         return self._json("POST", "/v1/jobs", body).json()
 
     def job(self, job):

@@ -427,6 +427,15 @@ def test_picture_of_a_remesh_job():
 
 
 @case
+def test_a_pipeline_in_one_job():
+    c = MAIN.client(numpy=False)
+    job = c.wait(c.submit(c.upload(OCTAHEDRON), ["curvature", ("geodesic", {"sources": [0]})]), timeout=60)
+    expect(job["operation"] == "curvature,geodesic" and len(job["result"]["steps"]) == 2, job["operation"])
+    m = c.result(job)
+    expect("mean_curvature" in m.fields and "distance" in m.fields, list(m.fields))
+
+
+@case
 def test_process_one_round_trip():
     c = MAIN.client(numpy=False)
     m = c.process(OCTAHEDRON, "curvature", {"method": "cotan"})
