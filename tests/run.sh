@@ -16,9 +16,13 @@ failed=0
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 
-count() { # add the counts of the cmocka-style or plain summary in $log
+count() { # add the counts of the summary in $log: cmocka's, node:test's, or "N passed, N failed"
     p=$(sed -n 's/^\[  PASSED  \] \([0-9]*\) test.*/\1/p' "$log" | tail -1)
     f=$(sed -n 's/^\[  FAILED  \] \([0-9]*\) test.*/\1/p' "$log" | tail -1)
+    if [ -z "$p" ]; then
+        p=$(sed -n 's/^# pass \([0-9]*\)$/\1/p' "$log" | tail -1)
+        f=$(sed -n 's/^# fail \([0-9]*\)$/\1/p' "$log" | tail -1)
+    fi
     if [ -z "$p" ]; then
         p=$(sed -n 's/^.*[^0-9]\([0-9][0-9]*\) passed, \([0-9][0-9]*\) failed.*$/\1/p' "$log" | tail -1)
         f=$(sed -n 's/^.*[^0-9]\([0-9][0-9]*\) passed, \([0-9][0-9]*\) failed.*$/\2/p' "$log" | tail -1)
@@ -27,16 +31,23 @@ count() { # add the counts of the cmocka-style or plain summary in $log
     failed=$((failed + ${f:-0}))
 }
 
-for t in "$@"; do
-    echo "== $t"
-    "$t" >"$log" 2>&1
+suite() { # LABEL COMMAND...: run a suite into $log, print it and count its summary; a suite
+          # that exits non-zero without reporting a failure counts as one
+    label=$1
+    shift
+    echo "== $label"
+    "$@" >"$log" 2>&1
     rc=$?
     cat "$log"
     count
-    if [ $rc -ne 0 ] && ! grep -q 'FAILED' "$log"; then
-        echo "$t exited with status $rc"
+    if [ $rc -ne 0 ] && [ "${f:-0}" -eq 0 ]; then
+        echo "$label exited with status $rc"
         failed=$((failed + 1))
     fi
+}
+
+for t in "$@"; do
+    suite "$t" "$t"
 done
 
 # no include cycle between the modules of engine/ and server/ (the layers stay layers)
@@ -61,34 +72,20 @@ for suite in "tests/cli/test_cli.py $MESHD" "tests/cli/test_draco.py $MESHD" "te
              "tests/api/schema.py" \
              "tests/api/openapi_check.py $MESHD" "tests/api/test_api.py $MESHD" \
              "tests/api/test_static.py $MESHD"; do
-    echo "== $suite"
     # shellcheck disable=SC2086
-    python3 $suite >"$log" 2>&1
-    rc=$?
-    cat "$log"
-    count
-    if [ $rc -ne 0 ] && ! grep -q ' [1-9][0-9]* failed' "$log"; then
-        echo "$suite exited with status $rc"
-        failed=$((failed + 1))
-    fi
+    suite "$suite" python3 $suite
 done
 
 # the Python client as its users install it: pip install ./clients/python into a throwaway
 # venv (offline: the build backend is in the tree and needs nothing), then its suite against
 # that install and its meshd-client console script
-echo "== clients/python: pip install, tests/test_client.py"
 venv=$(mktemp -d "${TMPDIR:-/tmp}/meshd-venv.XXXXXX")
 if python3 -m venv "$venv" >"$log" 2>&1 &&
    "$venv/bin/pip" install --no-index --disable-pip-version-check --quiet ./clients/python >>"$log" 2>&1; then
-    MESHD_CLIENT_INSTALLED=1 "$venv/bin/python" clients/python/tests/test_client.py "$MESHD" >"$log" 2>&1
-    rc=$?
-    cat "$log"
-    count
-    if [ $rc -ne 0 ] && ! grep -q ' [1-9][0-9]* failed' "$log"; then
-        echo "the Python client's suite exited with status $rc"
-        failed=$((failed + 1))
-    fi
+    suite "clients/python: pip install, tests/test_client.py" \
+        env MESHD_CLIENT_INSTALLED=1 "$venv/bin/python" clients/python/tests/test_client.py "$MESHD"
 else
+    echo "== clients/python: pip install"
     cat "$log"
     echo "pip install ./clients/python failed (python3-venv: tools/deps.sh installs it)"
     failed=$((failed + 1))
@@ -97,44 +94,19 @@ rm -rf "$venv"
 
 # the web viewer in headless Chromium (skips, counted as such, without chromium or the
 # bundle); its screenshot goes beside the binary (`make screenshot` updates the README's)
-echo "== clients/web/test/viewer.test.mjs"
-MESHD="$MESHD" SCREENSHOT="${SCREENSHOT:-$(dirname "$MESHD")/viewer.png}" \
-    node clients/web/test/viewer.test.mjs >"$log" 2>&1
-rc=$?
-cat "$log"
-count
-if [ $rc -ne 0 ] && ! grep -q ' [1-9][0-9]* failed' "$log"; then
-    echo "viewer test exited with status $rc"
+suite clients/web/test/viewer.test.mjs env MESHD="$MESHD" \
+    SCREENSHOT="${SCREENSHOT:-$(dirname "$MESHD")/viewer.png}" node clients/web/test/viewer.test.mjs
+
+# node:test suites, run in their npm directory: the glTF output through the Khronos validator
+# and three.js's GLTFLoader; the JS client's suite (npm draco3d for its Draco interop test)
+case "$MESHD" in /*) abs_meshd=$MESHD ;; *) abs_meshd=$(pwd)/$MESHD ;; esac
+if command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1; then
+    suite clients/web/test/gltf.test.mjs env -C clients/web MESHD="$abs_meshd" node --test test/gltf.test.mjs
+    suite "clients/js: npm test" env -C clients/js MESHD="$abs_meshd" npm test
+else
+    echo "== node suites: node/npm not installed (tools/deps.sh installs them)"
     failed=$((failed + 1))
 fi
-
-# node:test suites (node's test runner): their "# pass N" / "# fail N" are counted
-case "$MESHD" in /*) abs_meshd=$MESHD ;; *) abs_meshd=$(pwd)/$MESHD ;; esac
-node_suite() { # LABEL DIR COMMAND...: run COMMAND in DIR with MESHD set
-    label=$1 dir=$2
-    shift 2
-    echo "== $label"
-    if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
-        echo "node/npm not installed (tools/deps.sh installs them)"
-        failed=$((failed + 1))
-        return
-    fi
-    (cd "$dir" && MESHD=$abs_meshd "$@") >"$log" 2>&1
-    rc=$?
-    cat "$log"
-    p=$(sed -n 's/^# pass \([0-9]*\)$/\1/p' "$log" | tail -1)
-    f=$(sed -n 's/^# fail \([0-9]*\)$/\1/p' "$log" | tail -1)
-    passed=$((passed + ${p:-0}))
-    failed=$((failed + ${f:-0}))
-    if [ $rc -ne 0 ] && [ "${f:-0}" -eq 0 ]; then
-        echo "$label exited with status $rc"
-        failed=$((failed + 1))
-    fi
-}
-# glTF output through the Khronos validator and three.js's GLTFLoader
-node_suite "clients/web/test/gltf.test.mjs" clients/web node --test test/gltf.test.mjs
-# the JS client's suite (npm draco3d for its Draco interop test)
-node_suite "clients/js: npm test" clients/js npm test
 
 # the contract through a linter (Redocly's recommended rules, npm @redocly/cli from
 # proto/package-lock.json): zero errors; its warnings are printed, not counted

@@ -228,6 +228,13 @@ def spawn(name, args=(), env=None, token=None, data_dir=None, start=True, listen
     return d.start() if start else d
 
 
+def fresh_data_dir(tag):
+    """A fresh directory under TMP for a daemon's --data-dir (kept across its restarts)."""
+    path = os.path.join(TMP, tag)
+    os.makedirs(path, exist_ok=True)
+    return path
+
+
 @atexit.register
 def _kill_leftovers():  # runs before api_harness removes TMP (atexit is last in, first out)
     for d in DAEMONS:
@@ -2368,8 +2375,7 @@ def test_max_stored_mb_refuses_with_507_in_memory(d):
 def test_max_stored_mb_with_a_data_dir_reads_cold_meshes_back(d):
     # with a data dir nothing is refused: the least recently used meshes leave memory and
     # are read back from the disk when used
-    ddir = os.path.join(TMP, "data-budget")
-    os.makedirs(ddir, exist_ok=True)
+    ddir = fresh_data_dir("data-budget")
     dm = spawn("stored-dir", ["--max-stored-mb", "1", "--workers", "1"], data_dir=ddir)
     c = dm.client
     bodies = [M.icosphere(3), M.obj_text(*M.icosphere_vf(2))]
@@ -2594,8 +2600,7 @@ RESTART = group("restart", own=True)
 
 @case(RESTART)
 def test_meshes_and_jobs_survive_a_restart(d):
-    ddir = os.path.join(TMP, "data")
-    os.makedirs(ddir, exist_ok=True)
+    ddir = fresh_data_dir("data")
     dm = spawn("data1", ["--workers", "1", "--max-upload-mb", "64"], data_dir=ddir)
     c = dm.client
     facts = upload(c, M.icosphere(2))
@@ -2626,8 +2631,7 @@ def test_meshes_and_jobs_survive_a_restart(d):
 
 @case(RESTART)
 def test_a_jobs_picture_survives_a_restart(d):
-    ddir = os.path.join(TMP, "data-picture")
-    os.makedirs(ddir, exist_ok=True)
+    ddir = fresh_data_dir("data-picture")
     dm = spawn("picture1", ["--workers", "1"], data_dir=ddir)
     job = poll_job(dm.client, submit(dm.client, upload(dm.client, M.icosphere(2))["id"], {}, operation="remesh")["id"])
     before = dm.client.get(job["result"]["picture"]["href"]).body
@@ -2642,8 +2646,7 @@ def test_a_jobs_picture_survives_a_restart(d):
 
 @case(RESTART)
 def test_a_pipeline_job_survives_a_restart(d):
-    ddir = os.path.join(TMP, "data-steps")
-    os.makedirs(ddir, exist_ok=True)
+    ddir = fresh_data_dir("data-steps")
     dm = spawn("steps1", ["--workers", "1"], data_dir=ddir)
     mesh = upload(dm.client, M.icosphere(2))["id"]
     r = dm.client.post_json("/v1/jobs", {"mesh": mesh, "steps": [{"operation": "curvature"},
@@ -2661,8 +2664,7 @@ def test_a_pipeline_job_survives_a_restart(d):
 def test_jobs_canceled_by_shutdown_stay_canceled_and_broken_records_do_not_count(d):
     # issue 18, item 3: a queued job canceled by SIGTERM is canceled after a restart, not
     # failed as interrupted; a record whose mesh file is gone is not a stored mesh
-    ddir = os.path.join(TMP, "data-drain")
-    os.makedirs(ddir, exist_ok=True)
+    ddir = fresh_data_dir("data-drain")
     dm = spawn("data-drain1", ["--workers", "1", "--max-upload-mb", "64"], data_dir=ddir)
     c = dm.client
     mesh = upload(c, fan())["id"]
@@ -2761,8 +2763,7 @@ def test_full_disk_refuses_with_507_and_loses_nothing_acknowledged(d):
 @case(RESTART)
 def test_job_killed_mid_run_is_failed_job_interrupted(d):
     if "restart" not in CTX:
-        ddir = os.path.join(TMP, "data-kill")
-        os.makedirs(ddir, exist_ok=True)
+        ddir = fresh_data_dir("data-kill")
         dm = spawn("data-kill", ["--workers", "1", "--max-upload-mb", "64"], data_dir=ddir)
     else:
         dm, ddir = CTX["restart"]
