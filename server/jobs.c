@@ -870,13 +870,13 @@ void jobs_drain(struct jobs *js, double grace)
     struct stored *inputs[1024];
     struct job *gone[1024]; /* held, to be written as canceled once the lock is let go */
     size_t ninputs = 0, canceled = 0, ngone = 0;
-    const char *op = NULL;
+    char op[160] = ""; /* the last canceled job's name, for those past the 1024 held */
     for (size_t i = 0; i < js->qlen; i++) {
         struct job *j = js->queue[(js->qhead + i) % js->qcap];
         if (j->status != JOB_QUEUED) continue;
         cancel_queued(js, j, "the daemon is shutting down");
         canceled++;
-        op = j->name;
+        snprintf(op, sizeof op, "%s", j->name);
         if (ninputs < 1024) inputs[ninputs++] = j->input, j->input = NULL;
         if (ngone < 1024) j->refs++, gone[ngone++] = j;
     }
@@ -895,10 +895,11 @@ void jobs_drain(struct jobs *js, double grace)
     /* a restart finds them canceled, as they were, not interrupted */
     for (size_t i = 0; i < ngone; i++) {
         persist(js, gone[i]);
+        metrics_job(js->srv->metrics, gone[i]->name, "canceled", 0);
         jobs_release(js, gone[i]);
     }
     for (size_t i = 0; i < ninputs; i++) store_release(js->srv->store, inputs[i]);
-    for (size_t i = 0; i < canceled; i++) metrics_job(js->srv->metrics, op, "canceled", 0);
+    for (size_t i = ngone; i < canceled; i++) metrics_job(js->srv->metrics, op, "canceled", 0);
 }
 
 void jobs_counts(struct jobs *js, size_t *queued, size_t *capacity, size_t *running,

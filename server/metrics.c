@@ -17,13 +17,15 @@ struct request_series {
     unsigned long count;
 };
 
+/* the operation label is copied: a pipeline's name lives in its job, which expires */
 struct job_series {
-    const char *operation, *outcome;
+    char operation[160];
+    const char *outcome;       /* a static status name */
     unsigned long count;
 };
 
 struct duration_series {
-    const char *operation;
+    char operation[160];
     unsigned long bucket[NBUCKETS + 1];
     double sum;
     unsigned long count;
@@ -87,11 +89,17 @@ void metrics_job(struct metrics *m, const char *operation, const char *outcome, 
     for (i = 0; i < m->njob; i++)
         if (strcmp(m->job[i].operation, operation) == 0 && strcmp(m->job[i].outcome, outcome) == 0)
             break;
-    if (i == m->njob && m->njob < MAX_SERIES) m->job[m->njob++] = (struct job_series){operation, outcome, 0};
+    if (i == m->njob && m->njob < MAX_SERIES) {
+        struct job_series *js = &m->job[m->njob++];
+        snprintf(js->operation, sizeof js->operation, "%s", operation);
+        js->outcome = outcome;
+        js->count = 0;
+    }
     if (i < m->njob) m->job[i].count++;
     for (i = 0; i < m->ndur; i++)
         if (strcmp(m->dur[i].operation, operation) == 0) break;
-    if (i == m->ndur && m->ndur < 64) m->dur[m->ndur++].operation = operation;
+    if (i == m->ndur && m->ndur < 64)
+        snprintf(m->dur[m->ndur++].operation, sizeof m->dur[0].operation, "%s", operation);
     if (i < m->ndur) {
         struct duration_series *d = &m->dur[i];
         size_t b = 0;

@@ -142,7 +142,7 @@ enum MHD_Result routes_job_post(struct request *rq)
         const char *bad = NULL;
         if (list && cJSON_IsObject(st))
             cJSON_ArrayForEach(v, st) if (strcmp(v->string, "operation") && strcmp(v->string, "params")) bad = v->string;
-        char where[48] = "";
+        char where[64] = "";
         if (list) snprintf(where, sizeof where, "step %zu of %zu: ", k + 1, n);
         if (!cJSON_IsString(opname) || (params && !cJSON_IsObject(params)) || bad) {
             ret = reply_problem(rq, PROBLEM_BAD_REQUEST, list ? "steps" : !cJSON_IsString(opname) ? "operation" : "params", 0,
@@ -204,7 +204,8 @@ enum MHD_Result routes_job_picture(struct request *rq)
     unsigned char *png = NULL;
     size_t size = 0;
     int r = jobs_picture(rq->srv->jobs, j, &png, &size);
-    const char *op = j->name;
+    char op[160]; /* the name lives in the job */
+    snprintf(op, sizeof op, "%s", j->name);
     jobs_release(rq->srv->jobs, j);
     if (r)
         return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0,

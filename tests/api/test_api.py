@@ -2141,7 +2141,7 @@ def test_load_every_202_succeeds_and_every_refusal_is_429(d):
             except Exception as e:
                 samples.append(repr(e))
             time.sleep(0.05)
-    mon = threading.Thread(target=monitor)
+    mon = threading.Thread(target=monitor, daemon=True)  # never holds the run's exit
     mon.start()
     t0 = time.monotonic()
     threads = [threading.Thread(target=submitter) for _ in range(16)]
