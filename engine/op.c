@@ -426,6 +426,11 @@ static meshd_status carry_fields(const meshd_mesh *in, meshd_mesh *out, meshd_ru
     return MESHD_OK;
 }
 
+void meshd_step_prefix(meshd_run *run, size_t k, size_t n, const char *name)
+{
+    if (n > 1) meshd_run_prefix(run, "step %zu of %zu (%s)", k + 1, n, name);
+}
+
 meshd_status meshd_steps_run(const meshd_step *steps, size_t n, const meshd_mesh *in,
                              meshd_mesh **out, meshd_stats *const *stats, unsigned char **png,
                              size_t *png_size, meshd_run *run)
@@ -460,7 +465,7 @@ meshd_status meshd_steps_run(const meshd_step *steps, size_t n, const meshd_mesh
             snprintf(run->message, sizeof run->message, "%s", r.message);
             snprintf(run->param, sizeof run->param, "%s", r.param);
             run->line = r.line;
-            if (n > 1) meshd_run_prefix(run, "step %zu of %zu (%s)", k + 1, n, op->name);
+            meshd_step_prefix(run, k, n, op->name);
             return run->status;
         }
         if (pic) {

@@ -205,6 +205,11 @@ typedef struct meshd_step {
  * positions and faces: curvature then geodesic keeps both; smooth moves the vertices, so
  * curvature before it is not carried). png (may be NULL): the picture of the last step
  * that makes one (remesh: its importance map), *png NULL when none does. */
+/* Name step k (0-based) of n in the recorded failure: "step K of N (NAME): ..." (n > 1;
+ * nothing for one operation). The one wording of a pipeline's errors, for the CLI and
+ * the daemon's checks too. */
+void meshd_step_prefix(meshd_run *run, size_t k, size_t n, const char *name);
+
 meshd_status meshd_steps_run(const meshd_step *steps, size_t n, const meshd_mesh *in,
                              meshd_mesh **out, meshd_stats *const *stats, unsigned char **png,
                              size_t *png_size, meshd_run *run) __attribute__((warn_unused_result));

@@ -4,6 +4,7 @@
 #include <netdb.h>
 #include <pthread.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -205,6 +206,13 @@ void http_body_free(struct request *rq)
     rq->body_reserved = 0;
 }
 
+/* From now on the body is read and dropped, for why (answered when it ends). */
+static void drop_body(struct request *rq, enum body_drop why)
+{
+    http_body_free(rq);
+    rq->body_drop = why;
+}
+
 static enum MHD_Result uploads_busy(struct request *rq)
 {
     reply_header(rq, MHD_HTTP_HEADER_RETRY_AFTER, "2");
@@ -340,23 +348,10 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
                           !(expect && strcasecmp(expect, "100-continue") == 0);
         enum MHD_Result ret = refuse_on_headers(rq, url, version, declared);
         rq->defer_reply = false;
+        if (rq->deferred) rq->body_drop = BODY_REFUSED;
         return ret;
     }
-    if (rq->deferred) {
-        if (*upload_size) { /* the refused request's body: dropped */
-            track_phase(srv, c, READ_BODY, *upload_size);
-            rq->body_len += *upload_size;
-            *upload_size = 0;
-            return rq->body_len > LINGER_MAX ? MHD_NO : MHD_YES;
-        }
-        struct MHD_Response *r = rq->deferred;
-        rq->deferred = NULL;
-        rq->done = true;
-        enum MHD_Result ret = MHD_queue_response(c, rq->deferred_status, r);
-        MHD_destroy_response(r);
-        return ret;
-    }
-    if (rq->done) { /* a response is queued (e.g. 413): drop what still arrives */
+    if (rq->done) { /* a response is queued (e.g. a refusal at once): drop what still arrives */
         *upload_size = 0;
         return MHD_YES;
     }
@@ -364,41 +359,32 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
         size_t n = *upload_size;
         *upload_size = 0;
         track_phase(srv, c, READ_BODY, n);
-        if (!rq->body_too_large && !rq->body_dropped_draining && atomic_load(&srv->draining)) {
-            /* the drain began while the body arrived: it is dropped and answered 503 */
-            http_body_free(rq);
-            rq->body_dropped_draining = true;
-        }
-        if (rq->body_dropped_draining || rq->body_over_budget) {
-            rq->body_len += n;
-            return MHD_YES;
-        }
-        if (rq->body_too_large || rq->body_len + n > upload_limit(srv)) {
-            /* MHD cannot answer in the middle of a body: drop the rest (nothing is kept)
-             * and answer 413 when it ends; a client that keeps sending far past the limit
-             * is cut off */
-            if (!rq->body_too_large) {
-                http_body_free(rq);
-                rq->body_too_large = true;
-            }
-            rq->body_len += n;
-            return rq->body_len > 4 * upload_limit(srv) + (64u << 20) ? MHD_NO : MHD_YES;
-        }
-        if (rq->body_len + n + 1 > rq->body_cap) {
+        /* MHD cannot answer in the middle of a body: what is not kept is dropped (nothing
+         * stored) and answered when the body ends. The drain overrides a budget refusal. */
+        if ((rq->body_drop == BODY_KEPT || rq->body_drop == BODY_OVER_BUDGET) && atomic_load(&srv->draining))
+            drop_body(rq, BODY_DRAINING);
+        if (rq->body_drop == BODY_KEPT && rq->body_len + n > upload_limit(srv)) drop_body(rq, BODY_TOO_LARGE);
+        if (rq->body_drop == BODY_KEPT && rq->body_len + n + 1 > rq->body_cap) {
             size_t cap = rq->body_cap ? rq->body_cap : 64 * 1024;
             while (cap < rq->body_len + n + 1) cap *= 2;
             if (rq->body_reserved >= rq->body_len + n + 1) cap = rq->body_reserved; /* Content-Length */
             if (cap > upload_limit(srv) + 1) cap = upload_limit(srv) + 1;
-            if (!body_reserve(rq, cap)) { /* a chunked body past the budget: dropped, then 503 */
-                http_body_free(rq);
-                rq->body_over_budget = true;
-                rq->body_len += n;
-                return MHD_YES;
+            if (!body_reserve(rq, cap)) {
+                drop_body(rq, BODY_OVER_BUDGET); /* a chunked body past the budget */
+            } else {
+                char *b = realloc(rq->body, cap);
+                if (!b) return reply_problem(rq, PROBLEM_OUT_OF_MEMORY, NULL, 0, "no memory for the body");
+                rq->body = b;
+                rq->body_cap = cap;
             }
-            char *b = realloc(rq->body, cap);
-            if (!b) return reply_problem(rq, PROBLEM_OUT_OF_MEMORY, NULL, 0, "no memory for the body");
-            rq->body = b;
-            rq->body_cap = cap;
+        }
+        if (rq->body_drop != BODY_KEPT) {
+            /* a client that keeps sending far past what is read for nothing is cut off */
+            rq->body_len += n;
+            size_t most = rq->body_drop == BODY_REFUSED    ? LINGER_MAX
+                          : rq->body_drop == BODY_TOO_LARGE ? 4 * upload_limit(srv) + (64u << 20)
+                                                            : SIZE_MAX;
+            return rq->body_len > most ? MHD_NO : MHD_YES;
         }
         memcpy(rq->body + rq->body_len, upload_data, n);
         rq->body_len += n;
@@ -406,11 +392,22 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
         return MHD_YES;
     }
     track_phase(srv, c, BUSY, 0);
-    if (rq->body_too_large) return too_large(rq);
-    if (rq->body_dropped_draining)
+    switch (rq->body_drop) {
+    case BODY_KEPT: break;
+    case BODY_REFUSED: {
+        struct MHD_Response *r = rq->deferred;
+        rq->deferred = NULL;
+        rq->done = true;
+        enum MHD_Result ret = MHD_queue_response(c, rq->deferred_status, r);
+        MHD_destroy_response(r);
+        return ret;
+    }
+    case BODY_TOO_LARGE: return too_large(rq);
+    case BODY_DRAINING:
         return reply_problem(rq, PROBLEM_SHUTTING_DOWN, NULL, 0,
                              "the daemon began shutting down while the body arrived; it was not kept");
-    if (rq->body_over_budget) return uploads_busy(rq);
+    case BODY_OVER_BUDGET: return uploads_busy(rq);
+    }
     return router_dispatch(rq);
 }
 

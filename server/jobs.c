@@ -136,6 +136,27 @@ static cJSON *params_json(const meshd_params *p)
     return o;
 }
 
+/* Step k of j (0: op/params; a pipeline's later ones in more). */
+static const meshd_op *step_op(const struct job *j, size_t k)
+{
+    return k ? j->more[k - 1].op : j->op;
+}
+
+static const meshd_params *step_params(const struct job *j, size_t k)
+{
+    return k ? &j->more[k - 1].params : &j->params;
+}
+
+/* What j's picture is: the picture_name of its last step that makes one (the picture a
+ * pipeline keeps is the last one made). */
+static const char *picture_name_of(const struct job *j)
+{
+    const char *name = NULL;
+    for (size_t k = 0; k <= j->nmore; k++)
+        if (step_op(j, k)->picture_name) name = step_op(j, k)->picture_name;
+    return name ? name : "picture";
+}
+
 /* The job object (lock held). */
 static cJSON *describe(const struct job *j)
 {
@@ -150,8 +171,8 @@ static cJSON *describe(const struct job *j)
         cJSON *steps = cJSON_AddArrayToObject(o, "steps");
         for (size_t k = 0; k <= j->nmore; k++) {
             cJSON *st = cJSON_CreateObject();
-            cJSON_AddStringToObject(st, "operation", k ? j->more[k - 1].op->name : j->op->name);
-            cJSON_AddItemToObject(st, "params", params_json(k ? &j->more[k - 1].params : &j->params));
+            cJSON_AddStringToObject(st, "operation", step_op(j, k)->name);
+            cJSON_AddItemToObject(st, "params", params_json(step_params(j, k)));
             cJSON_AddItemToArray(steps, st);
         }
     }
@@ -181,7 +202,7 @@ static cJSON *describe(const struct job *j)
             char href[64];
             snprintf(href, sizeof href, "/v1/jobs/%s/picture", j->id);
             cJSON_AddStringToObject(pic, "href", href);
-            cJSON_AddStringToObject(pic, "name", j->picture_name ? j->picture_name : "picture");
+            cJSON_AddStringToObject(pic, "name", picture_name_of(j));
             cJSON_AddStringToObject(pic, "type", "image/png");
         }
     } else {
@@ -209,6 +230,12 @@ static int set_steps(struct job *j, const struct job_step *steps, size_t n)
 
 /* ---- persistence (data dir) ---- */
 
+/* DIR/jobs/ID.EXT: a job's record (.json) and picture (.png). */
+static void job_file(const struct jobs *js, const char *id, const char *ext, char *path, size_t n)
+{
+    snprintf(path, n, "%s/%s.%s", js->dir, id, ext);
+}
+
 /* Write j's record: 0, or -1 with errno saying why (logged). */
 static int persist(struct jobs *js, struct job *j)
 {
@@ -224,7 +251,7 @@ static int persist(struct jobs *js, struct job *j)
     }
     pthread_mutex_unlock(&js->lock);
     char path[1200];
-    snprintf(path, sizeof path, "%s/%s.json", js->dir, j->id);
+    job_file(js, j->id, "json", path, sizeof path);
     int r = o ? files_write_json(path, o) : (errno = ENOMEM, -1);
     int err = errno;
     if (r) log_event("error", "job write", "id=%s path=%s detail=\"%s\"", j->id, path, strerror(err));
@@ -238,9 +265,9 @@ static void unpersist(struct jobs *js, const char *id)
 {
     if (!js->dir[0]) return;
     char path[1200];
-    snprintf(path, sizeof path, "%s/%s.json", js->dir, id);
+    job_file(js, id, "json", path, sizeof path);
     unlink(path);
-    snprintf(path, sizeof path, "%s/%s.png", js->dir, id);
+    job_file(js, id, "png", path, sizeof path);
     unlink(path);
 }
 
@@ -260,7 +287,7 @@ static int write_picture(struct jobs *js, const struct job *j, const unsigned ch
 {
     if (!js->dir[0]) return 0;
     char path[1200];
-    snprintf(path, sizeof path, "%s/%s.png", js->dir, j->id);
+    job_file(js, j->id, "png", path, sizeof path);
     struct bytes b = {png, size};
     return files_write_atomic(path, write_bytes, &b);
 }
@@ -279,7 +306,7 @@ int jobs_picture(struct jobs *js, struct job *j, unsigned char **png, size_t *si
     }
     if (!js->dir[0]) return -1;
     char path[1200];
-    snprintf(path, sizeof path, "%s/%s.png", js->dir, j->id);
+    job_file(js, j->id, "png", path, sizeof path);
     *png = (unsigned char *)files_read_bytes(path, size);
     return *png ? 0 : -1;
 }
@@ -410,13 +437,7 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
         j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res, "fields"), 1);
         j->result_draco = cJSON_Duplicate(cJSON_GetObjectItem(res, "draco_attributes"), 1);
         j->stats = cJSON_Duplicate(cJSON_GetObjectItem(res, "stats"), 1);
-        const cJSON *pic = cJSON_GetObjectItem(res, "picture");
-        j->has_picture = cJSON_IsObject(pic);
-        /* the name of a picture is an operation's (static) picture_name */
-        for (size_t k = 0; j->has_picture && k <= j->nmore; k++) {
-            const meshd_op *op = k ? j->more[k - 1].op : j->op;
-            if (op->picture_name) j->picture_name = op->picture_name;
-        }
+        j->has_picture = cJSON_IsObject(cJSON_GetObjectItem(res, "picture"));
         if (cJSON_IsArray(cJSON_GetObjectItem(res, "steps")))
             j->step_stats = cJSON_Duplicate(cJSON_GetObjectItem(res, "steps"), 1);
     }
@@ -511,11 +532,8 @@ static void run_job(struct jobs *js, struct job *j)
     meshd_step steps[MESHD_MAX_STEPS];
     meshd_stats *stats[MESHD_MAX_STEPS] = {0};
     bool have_stats = true;
-    const char *picture_name = NULL;
     for (size_t k = 0; k < n; k++) {
-        steps[k].op = k ? j->more[k - 1].op : j->op;
-        steps[k].params = k ? &j->more[k - 1].params : &j->params;
-        if (steps[k].op->picture_name) picture_name = steps[k].op->picture_name;
+        steps[k] = (meshd_step){step_op(j, k), step_params(j, k)};
         have_stats &= (stats[k] = meshd_stats_create(&run)) != NULL;
     }
     meshd_mesh *out = NULL;
@@ -524,7 +542,7 @@ static void run_job(struct jobs *js, struct job *j)
     meshd_status st = !have_stats ? MESHD_E_NOMEM
                                   : meshd_steps_run(steps, n, j->input->mesh, &out, stats, &png, &png_size, &run);
     if (st == MESHD_OK && png && write_picture(js, j, png, png_size)) {
-        st = meshd_fail(&run, MESHD_E_IO, "the data directory cannot store the %s: %s", picture_name,
+        st = meshd_fail(&run, MESHD_E_IO, "the data directory cannot store the %s: %s", picture_name_of(j),
                         strerror(errno));
         meshd_mesh_free(out);
         out = NULL;
@@ -558,7 +576,6 @@ static void run_job(struct jobs *js, struct job *j)
         j->step_stats = per_step;
         j->has_picture = png != NULL;
         j->picture = png, j->picture_size = png_size;
-        j->picture_name = picture_name;
         png = NULL;
     } else {
         j->status = st == MESHD_E_CANCELED ? JOB_CANCELED : JOB_FAILED;

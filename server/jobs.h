@@ -67,7 +67,6 @@ struct job {
     char result_id[33];
     cJSON *result_fields, *result_draco, *stats; /* result_draco: {field: Draco attribute id} */
     bool has_picture;              /* the operation's picture (remesh: its importance map) */
-    const char *picture_name;      /* the operation's picture_name ("importance map") */
     unsigned char *picture;        /* its PNG, NULL when only in the data dir (ID.png) */
     size_t picture_size;
     struct job_waiter waiter;      /* ctx NULL: nobody waits */

@@ -219,7 +219,7 @@ static int cmd_process(int argc, char **argv)
             if (!picked) continue;
             given++;
             if (meshd_params_set_text(&params[k], pname, eq + 1, &run)) {
-                if (n > 1) meshd_run_prefix(&run, "step %zu (%s)", k + 1, ops[k]->name);
+                meshd_step_prefix(&run, k, n, ops[k]->name);
                 return report("parameter", &run);
             }
         }
@@ -230,7 +230,7 @@ static int cmd_process(int argc, char **argv)
 
     for (size_t k = 0; k < n; k++)
         if (meshd_op_check(ops[k], &params[k], &run)) {
-            if (n > 1) meshd_run_prefix(&run, "step %zu (%s)", k + 1, ops[k]->name);
+            meshd_step_prefix(&run, k, n, ops[k]->name);
             return report("parameter", &run);
         }
     bool out_stdout = strcmp(out_path, "-") == 0;

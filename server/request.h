@@ -34,9 +34,10 @@ struct request {
     /* body */
     char *body;
     size_t body_len, body_cap;
-    bool body_too_large;          /* limit passed: the rest is read and dropped */
-    bool body_dropped_draining;   /* the drain began during the body: dropped, then 503 */
-    bool body_over_budget;        /* --upload-budget-mb reached during the body: dropped, 503 */
+    /* why the body is read and dropped instead of kept (answered when it ends): the
+     * refusal decided on the headers (deferred below), over --max-upload-mb (413), the
+     * drain began (503), over --upload-budget-mb (503) */
+    enum body_drop { BODY_KEPT, BODY_REFUSED, BODY_TOO_LARGE, BODY_DRAINING, BODY_OVER_BUDGET } body_drop;
     size_t body_reserved;         /* this body's share of srv->body_bytes */
 
     /* reply */

@@ -162,7 +162,7 @@ enum MHD_Result routes_job_post(struct request *rq)
         meshd_run_init(&run);
         if ((params && jobs_params_from_json(&steps[k].params, params, &run)) ||
             meshd_op_check(op, &steps[k].params, &run)) {
-            if (list) meshd_run_prefix(&run, "step %zu of %zu (%s)", k + 1, n, op->name);
+            meshd_step_prefix(&run, k, n, op->name);
             ret = reply_run_error(rq, &run);
             goto done;
         }

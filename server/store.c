@@ -366,10 +366,9 @@ static bool should_trim(struct store *s)
     return true;
 }
 
-static void free_evicted(meshd_mesh **m, size_t n, bool trim)
+static void free_evicted(meshd_mesh **m, size_t n)
 {
     for (size_t i = 0; i < n; i++) meshd_mesh_free(m[i]);
-    if (trim) malloc_trim(0);
 }
 
 struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format, size_t bytes,
@@ -433,7 +432,7 @@ struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format,
     insert(s, e);
     evict_cold(s, evicted, 8, &nevicted);
     pthread_mutex_unlock(&s->lock);
-    free_evicted(evicted, nevicted, false);
+    free_evicted(evicted, nevicted);
     return e;
 }
 
@@ -472,7 +471,7 @@ struct stored *store_get(struct store *s, const char *id, bool use)
     }
     pthread_mutex_unlock(&s->lock);
     meshd_mesh_free(m);
-    free_evicted(evicted, nevicted, false);
+    free_evicted(evicted, nevicted);
     if (!ok) {
         log_event("error", "store read", "id=%s path=%s (dropped from the store)", id, path);
         store_release(s, e);
@@ -491,7 +490,7 @@ void store_release(struct store *s, struct stored *e)
     if (!gone) evict_cold(s, evicted, 8, &nevicted);
     pthread_mutex_unlock(&s->lock);
     if (gone) entry_free(e);
-    free_evicted(evicted, nevicted, false);
+    free_evicted(evicted, nevicted);
 }
 
 /* Remove e (lock held): freed now when unused, else when its last user releases it. */
@@ -514,7 +513,7 @@ int store_delete(struct store *s, const char *id)
     bool trim = should_trim(s);
     pthread_mutex_unlock(&s->lock);
     if (free_now) entry_free(e);
-    free_evicted(NULL, 0, trim);
+    if (trim) malloc_trim(0);
     return e ? 0 : -1;
 }
 
@@ -537,7 +536,7 @@ void store_expire(struct store *s, double now)
         entry_free(dead);
         dead = next;
     }
-    free_evicted(NULL, 0, trim);
+    if (trim) malloc_trim(0);
 }
 
 meshd_cache *store_factor_cache(struct store *s)
