@@ -152,10 +152,13 @@ $(BUILD)/bench/openmesh_decimate: bench/anchors/openmesh_decimate.cc
 	$(CXX) -std=c++11 -O2 -DNDEBUG -D_USE_MATH_DEFINES -I$(OPENMESH)/src -I$(OPENMESH)/include $< -o $@ \
 	  -L$(OPENMESH)/lib -lOpenMeshTools -lOpenMeshCore -Wl,-rpath,$(OPENMESH)/lib
 
-# libFuzzer targets, clang only: `make fuzz FUZZ_TIME=60` runs each for that many seconds.
+# libFuzzer targets, clang only: `make fuzz FUZZ_TIME=60` runs each for that many seconds,
+# from a random seed unless FUZZ_SEED=N (CI fixes one, so its run is one a developer can
+# repeat; finding new inputs is the job of long random runs, docs/robustness.md).
 # -timeout=30: libdraco 1.5 decodes some crafted files of a few KB for ~8 s (a count read
 # from the file drives a loop, docs/draco.md); that is the library's bound, not a hang.
 FUZZ_TIME ?= 60
+FUZZ_SEED ?= 0
 FUZZ_SRC := $(wildcard tests/fuzz/fuzz_*.c)
 FUZZ_BIN := $(FUZZ_SRC:tests/fuzz/%.c=build-fuzz/%)
 FUZZ_FLAGS := -std=c11 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
@@ -172,7 +175,7 @@ fuzz: $(FUZZ_BIN)
 	@for f in $(FUZZ_BIN); do \
 	  name=$$(basename $$f); corpus=build-fuzz/corpus-$$name; mkdir -p $$corpus; \
 	  echo "fuzz: $$name for $(FUZZ_TIME)s"; \
-	  $$f -max_total_time=$(FUZZ_TIME) -max_len=65536 -timeout=30 -rss_limit_mb=2048 \
+	  $$f -max_total_time=$(FUZZ_TIME) -seed=$(FUZZ_SEED) -max_len=65536 -timeout=30 -rss_limit_mb=2048 \
 	      -print_final_stats=1 $$corpus tests/fuzz/seeds/$$name >build-fuzz/$$name.log 2>&1 \
 	    || { tail -40 build-fuzz/$$name.log; exit 1; }; \
 	  grep -E 'stat::number_of_executed_units' build-fuzz/$$name.log || true; \

@@ -126,6 +126,24 @@ uint32_t value_of(const draco::PointAttribute *a, uint32_t p)
     return a->mapped_index(draco::PointIndex(p)).value();
 }
 
+// Value avi of attribute a as dims doubles. A DT_BOOL attribute holds bytes straight from
+// the file and Draco's ConvertValue loads them as bool (undefined for any byte but 0 and 1,
+// the sanitizer build traps): its components are read as bytes, nonzero meaning 1.
+bool read_doubles(const draco::PointAttribute *a, draco::AttributeValueIndex avi, int dims, double *out)
+{
+    if (a->data_type() != draco::DT_BOOL) return a->ConvertValue<double>(avi, (int8_t)dims, out);
+    const uint8_t *b = a->GetAddress(avi);
+    for (int i = 0; i < dims; i++) {
+        if (i >= a->num_components()) {
+            out[i] = 0;
+            continue;
+        }
+        if (!a->IsAddressValid(b + i)) return false;
+        out[i] = b[i] != 0;
+    }
+    return true;
+}
+
 // The Draco header: "DRACO", major, minor, encoder type, method, flags (11 bytes).
 meshd_status check_header(const unsigned char *b, size_t size, meshd_run *run)
 {
@@ -284,7 +302,7 @@ meshd_status read_impl(const unsigned char *data, size_t size, const meshd_read_
     for (size_t v = 0; v < nv; v++) {
         double *x = m->positions + 3 * v;
         const draco::AttributeValueIndex avi(value_of(pos, first_point[v])); // checked above
-        if (!pos->ConvertValue<double>(avi, 3, x))
+        if (!read_doubles(pos, avi, 3, x))
             return meshd_fail(run, MESHD_E_INPUT, "Draco: position value %u cannot be read", avi.value());
         // a float64 attribute can hold more than meshd writes back (float32 positions)
         if (!(std::fabs(x[0]) <= FLT_MAX && std::fabs(x[1]) <= FLT_MAX && std::fabs(x[2]) <= FLT_MAX))
@@ -314,7 +332,7 @@ meshd_status read_impl(const unsigned char *data, size_t size, const meshd_read_
         m->texcoord_count = ntc;
         for (size_t i = 0; i < ntc; i++) {
             double uv[2];
-            if (!tc->ConvertValue<double>(draco::AttributeValueIndex((uint32_t)i), 2, uv) ||
+            if (!read_doubles(tc, draco::AttributeValueIndex((uint32_t)i), 2, uv) ||
                 !std::isfinite(uv[0]) || !std::isfinite(uv[1]))
                 return meshd_fail(run, MESHD_E_INPUT, "Draco: texture coordinate %zu is not finite", i);
             m->texcoords[2 * i] = uv[0];
@@ -357,7 +375,7 @@ meshd_status read_impl(const unsigned char *data, size_t size, const meshd_read_
         if (!d) return MESHD_E_NOMEM;
         for (size_t v = 0; v < nv; v++) {
             const draco::AttributeValueIndex avi(value_of(a, first_point[v]));
-            if (avi.value() >= a->size() || !a->ConvertValue<double>(avi, (int8_t)dims, d + (size_t)dims * v))
+            if (avi.value() >= a->size() || !read_doubles(a, avi, (int)dims, d + (size_t)dims * v))
                 return meshd_fail(run, MESHD_E_INPUT, "Draco: attribute %s: point %u has no value",
                                   name.c_str(), first_point[v]);
         }

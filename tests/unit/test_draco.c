@@ -314,6 +314,21 @@ static void test_float64_positions_beyond_float32_are_refused(void **state)
     free(data);
 }
 
+static void test_bool_attributes_read_as_zero_or_one(void **state)
+{
+    /* a DT_BOOL attribute holds the file's bytes; Draco's own conversion loads them as
+     * bool, undefined for any byte but 0 and 1 (a fuzzer find, this file has a 0x60) */
+    (void)state;
+    size_t size;
+    char *data = read_test_data("bool_attribute_bytes.drc", &size);
+    meshd_mesh *d = decode((unsigned char *)data, size);
+    assert_int_equal(d->vertex_count, 4);
+    for (size_t i = 0; i < 3 * d->vertex_count; i++)
+        assert_true(d->positions[i] == 0 || d->positions[i] == 1);
+    meshd_mesh_free(d);
+    free(data);
+}
+
 static void test_vertices_no_face_uses_are_not_written(void **state)
 {
     /* edgebreaker cannot carry them, and Draco's sequential decoder refuses more points
@@ -766,6 +781,7 @@ int main(void)
         cmocka_unit_test(test_qp_0_is_exact_to_float32),
         cmocka_unit_test(test_values_near_float_max_are_stored_unquantized),
         cmocka_unit_test(test_float64_positions_beyond_float32_are_refused),
+        cmocka_unit_test(test_bool_attributes_read_as_zero_or_one),
         cmocka_unit_test(test_vertices_no_face_uses_are_not_written),
         cmocka_unit_test(test_a_vertex_only_dropped_faces_use_is_no_vertex),
         cmocka_unit_test(test_without_vertex_id_there_is_no_such_field),
