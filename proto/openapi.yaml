@@ -404,6 +404,7 @@ paths:
         - $ref: "#/components/parameters/DracoQp"
         - $ref: "#/components/parameters/DracoCl"
         - $ref: "#/components/parameters/DracoVertexId"
+        - $ref: "#/components/parameters/DracoGltf"
         - $ref: "#/components/parameters/IfNoneMatch"
       responses:
         '200':
@@ -452,7 +453,7 @@ paths:
             Access-Control-Expose-Headers:
               $ref: "#/components/headers/AccessControlExposeHeaders"
         '400':
-          description: "unknown `format`, or a Draco option out of range (`invalid-parameter` with param `format`, `draco_qp`, `draco_cl` or `draco_vertex_id`), or a request body (`bad-request`)"
+          description: "unknown `format`, or a Draco option out of range (`invalid-parameter` with param `format`, `draco_qp`, `draco_cl`, `draco_vertex_id` or `draco_gltf`), or a request body (`bad-request`)"
           headers:
             Cache-Control:
               $ref: "#/components/headers/CacheControlNoStore"
@@ -473,7 +474,7 @@ paths:
                           type:
                             const: "urn:meshd:problem:invalid-parameter"
                           param:
-                            enum: [format, draco_qp, draco_cl, draco_vertex_id]
+                            enum: [format, draco_qp, draco_cl, draco_vertex_id, draco_gltf]
                       - properties:
                           type:
                             const: "urn:meshd:problem:bad-request"
@@ -739,7 +740,7 @@ paths:
         The body is a mesh file as for POST /v1/meshes. The query names the operation, the
         result format and the operation's parameters as NAME=VALUE text, parsed like the
         CLI's --param (typed by the operation table; `operation`, `format` and the Draco
-        output options `draco_qp`, `draco_cl`, `draco_vertex_id` are reserved and never
+        output options `draco_qp`, `draco_cl`, `draco_vertex_id`, `draco_gltf` are reserved and never
         parameter names; a parameter given twice is 400 invalid-parameter). The
         request waits, without holding a worker or an HTTP thread, until the job ends. The
         job id is in X-Meshd-Job (and Location) on the answer, also on the answer of a
@@ -750,6 +751,7 @@ paths:
         - $ref: "#/components/parameters/DracoQp"
         - $ref: "#/components/parameters/DracoCl"
         - $ref: "#/components/parameters/DracoVertexId"
+        - $ref: "#/components/parameters/DracoGltf"
         - $ref: "#/components/parameters/ProcessParams"
       requestBody:
         $ref: "#/components/requestBodies/MeshFile"
@@ -1036,7 +1038,7 @@ components:
       name: draco_qp
       in: query
       required: false
-      description: "format=drc: quantization bits of positions, normals and float fields (0: none, float32 values); texcoords, uv, integer fields and vertex_id are always exact. Out of range is 400 invalid-parameter (param `draco_qp`)"
+      description: "format=drc, and gltf/glb with draco_gltf: quantization bits of positions, normals and float fields (0: none, float32 values); texcoords, uv, integer fields and vertex_id are always exact. Out of range is 400 invalid-parameter (param `draco_qp`)"
       schema:
         type: integer
         minimum: 0
@@ -1046,7 +1048,7 @@ components:
       name: draco_cl
       in: query
       required: false
-      description: "format=drc: Draco compression level, 0 (sequential coder: fastest, keeps the vertex order) to 10 (smallest); out of range is 400 invalid-parameter (param `draco_cl`)"
+      description: "format=drc, and gltf/glb with draco_gltf: Draco compression level, 0 (sequential coder: fastest, keeps the vertex order) to 10 (smallest); out of range is 400 invalid-parameter (param `draco_cl`)"
       schema:
         type: integer
         minimum: 0
@@ -1061,6 +1063,15 @@ components:
         type: string
         enum: ["true", "false", "1", "0", "yes", "no", "on", "off"]
         default: "true"
+    DracoGltf:
+      name: draco_gltf
+      in: query
+      required: false
+      description: "format=gltf|glb: the primitive as KHR_draco_mesh_compression (a required extension: loaders need a Draco decoder, three.js's DRACOLoader), quantized and coded by draco_qp and draco_cl; true/false/1/0/yes/no/on/off"
+      schema:
+        type: string
+        enum: ["true", "false", "1", "0", "yes", "no", "on", "off"]
+        default: "false"
     IfNoneMatch:
       name: If-None-Match
       in: header
@@ -1233,7 +1244,7 @@ components:
         type: string
         pattern: '^Bearer( |$)'
     ETag:
-      description: '"<id>-<format>" (a strong ETag: the mesh id and the format of the body; for drc also the Draco options, "<id>-drc-q<draco_qp>-c<draco_cl>-v<0|1>")'
+      description: '"<id>-<format>" (a strong ETag: the mesh id and the format of the body; for drc also the Draco options, "<id>-drc-q<draco_qp>-c<draco_cl>-v<0|1>", for gltf/glb with draco_gltf "<id>-glb-draco-q<draco_qp>-c<draco_cl>")'
       required: true
       schema:
         type: string
@@ -1866,11 +1877,11 @@ components:
                   items:
                     type: number
     ParamName:
-      description: "a parameter name; `operation`, `format` and the Draco output options `draco_qp`, `draco_cl`, `draco_vertex_id` are reserved (query names of POST /v1/process)"
+      description: "a parameter name; `operation`, `format` and the Draco output options `draco_qp`, `draco_cl`, `draco_vertex_id`, `draco_gltf` are reserved (query names of POST /v1/process)"
       type: string
       pattern: '^[a-z][a-z0-9_]*$'
       not:
-        enum: [operation, format, draco_qp, draco_cl, draco_vertex_id]
+        enum: [operation, format, draco_qp, draco_cl, draco_vertex_id, draco_gltf]
     Param:
       description: >-
         One parameter of an operation: its JSON type, default, inclusive range (integer and

@@ -41,7 +41,7 @@ static const char process_usage[] =
     "                [--stats FILE]   (a pipeline: each step on the previous one's output)\n"
     "                [--importance-png FILE]   (remesh: its importance map as a PNG)\n"
     "                [--format obj|ply|drc|json|gltf|glb] [--draco-qp N] [--draco-cl N]\n"
-    "                [--draco-vertex-id true|false]\n"
+    "                [--draco-vertex-id true|false] [--draco-gltf true|false]\n"
     "                (meshd process OPERATION --help: that operation's parameters)\n";
 static const char info_usage[] = "  meshd info    INPUT [--format obj|ply|drc]\n";
 static const char ops_usage[] = "  meshd ops     [--json]\n";
@@ -51,7 +51,8 @@ static const char formats_text[] =
     ".gltf .glb);\n"
     "'-' is stdin/stdout, with --format naming the format there (stdin is sniffed without\n"
     "it). --draco-* set the Draco output: quantization bits (0: none, default 14), compression\n"
-    "level 0..10 (default 7), the vertex_id attribute (default true).\n"
+    "level 0..10 (default 7), the vertex_id attribute (default true); --draco-gltf true\n"
+    "compresses a .gltf/.glb with KHR_draco_mesh_compression at those settings.\n"
     "`process` prints its stats as one JSON object on stdout (to --stats FILE when\n"
     "OUTPUT is '-').\n";
 

@@ -99,7 +99,7 @@ enum MHD_Result routes_mesh_get(struct request *rq)
 struct write_query {
     meshd_write_options *o;
     meshd_run *run;
-    int seen[3];
+    int seen[4];
 };
 
 static enum MHD_Result each_write_option(void *cls, enum MHD_ValueKind kind, const char *key,
@@ -108,8 +108,8 @@ static enum MHD_Result each_write_option(void *cls, enum MHD_ValueKind kind, con
     (void)kind;
     struct write_query *q = cls;
     if (q->run->status || strncmp(key, "draco_", 6) != 0) return MHD_YES;
-    static const char *const names[] = {"draco_qp", "draco_cl", "draco_vertex_id"};
-    for (int i = 0; i < 3; i++)
+    static const char *const names[] = {"draco_qp", "draco_cl", "draco_vertex_id", "draco_gltf"};
+    for (int i = 0; i < 4; i++)
         if (strcmp(key, names[i]) == 0 && ++q->seen[i] > 1) {
             meshd_fail_param(q->run, MESHD_E_PARAM, key, "parameter %s is given twice", key);
             return MHD_YES;
@@ -117,14 +117,14 @@ static enum MHD_Result each_write_option(void *cls, enum MHD_ValueKind kind, con
     if (meshd_write_options_set_text(q->o, key, value ? value : "", q->run) < 0)
         meshd_fail_param(q->run, MESHD_E_PARAM, key,
                          "unknown parameter %.40s (the Draco options are draco_qp, draco_cl, "
-                         "draco_vertex_id)", key);
+                         "draco_vertex_id, draco_gltf)", key);
     return MHD_YES;
 }
 
 meshd_status routes_write_options(struct request *rq, meshd_write_options *o, meshd_run *run)
 {
     meshd_write_options_init(o);
-    struct write_query q = {o, run, {0, 0, 0}};
+    struct write_query q = {o, run, {0}};
     MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, each_write_option, &q);
     return run->status;
 }
@@ -140,7 +140,7 @@ meshd_format routes_output_format(struct request *rq, meshd_format fallback, enu
     if (!meshd_format_writable(f)) {
         if (!name) return MESHD_FORMAT_OBJ;
         *ret = reply_problem(rq, PROBLEM_INVALID_PARAMETER, "format", 0,
-                             "format '%.32s' is not one of obj, ply, drc, json", name);
+                             "format '%.32s' is not one of obj, ply, drc, json, gltf, glb", name);
         return MESHD_FORMAT_UNKNOWN;
     }
     return f;
@@ -189,9 +189,13 @@ enum MHD_Result routes_mesh_data(struct request *rq)
         return reply_run_error(rq, &run);
     }
     char etag[96];
+    const bool gltf = format == MESHD_FORMAT_GLTF || format == MESHD_FORMAT_GLB;
     if (format == MESHD_FORMAT_DRC) /* the bytes depend on the Draco options */
         snprintf(etag, sizeof etag, "\"%s-drc-q%d-c%d-v%d\"", e->id, wopts.draco.quantization_bits,
                  wopts.draco.compression_level, wopts.draco.vertex_id);
+    else if (gltf && wopts.draco_gltf)
+        snprintf(etag, sizeof etag, "\"%s-%s-draco-q%d-c%d\"", e->id, meshd_format_name(format),
+                 wopts.draco.quantization_bits, wopts.draco.compression_level);
     else
         snprintf(etag, sizeof etag, "\"%s-%s\"", e->id, meshd_format_name(format));
     reply_header(rq, MHD_HTTP_HEADER_ETAG, etag);

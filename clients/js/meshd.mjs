@@ -494,7 +494,8 @@ export class Client {
    *  format 'json' (a mesh of typed arrays, with the job's stats when given the job),
    *  'drc' (decoded with draco3d into a mesh), 'obj', 'ply', 'gltf', 'glb' (Uint8Array of the file).
    *  raw: true for the bytes of json/drc too. options: output options for the query, e.g.
-   *  { draco_qp: 0 } (lossless Draco), draco_cl, draco_vertex_id. A job that did not
+   *  { draco_qp: 0 } (lossless Draco), draco_cl, draco_vertex_id, draco_gltf (true: gltf/glb
+   *  with KHR_draco_mesh_compression). A job that did not
    *  succeed throws. */
   async result(source, { format = 'json', raw = false, options, signal } = {}) {
     let job = null;

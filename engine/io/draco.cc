@@ -27,6 +27,7 @@
 extern "C" {
 #include "alloc.h"
 #include "io/draco.h"
+#include "io/points.h"
 }
 
 namespace {
@@ -442,6 +443,95 @@ bool unit_vectors(const double *x, size_t n)
     return true;
 }
 
+// The quantization bits of an attribute, 0 for exact values: the rules both writers (.drc
+// and glTF's Draco primitives) share. Texture coordinates stay exact (a seam must meet
+// itself); normals are quantized when they are unit vectors.
+int quantization(Kind kind, Values how, const double *x, size_t n, uint32_t dims, int qp)
+{
+    if (qp == 0 || how != Values::finite || kind == Kind::texcoord || kind == Kind::uv) return 0;
+    if (kind == Kind::normal && !unit_vectors(x, n / 3)) return 0;
+    if (!quantizable(x, n, dims)) return 0;
+    if (kind == Kind::generic && !quantization_resolves(x, n, qp)) return 0;
+    return qp;
+}
+
+draco::GeometryAttribute::Type draco_type(Kind k)
+{
+    switch (k) {
+    case Kind::position: return draco::GeometryAttribute::POSITION;
+    case Kind::normal: return draco::GeometryAttribute::NORMAL;
+    case Kind::texcoord:
+    case Kind::uv: return draco::GeometryAttribute::TEX_COORD;
+    default: return draco::GeometryAttribute::GENERIC;
+    }
+}
+
+// Add an attribute of nvalues values of dims components (int32 when as_int, else float32)
+// to dm, point p taking value map[p] (value p when map is null), named by metadata.
+int add_attribute(draco::Mesh &dm, Kind kind, uint32_t dims, bool as_int, const double *x, size_t nvalues,
+                  const uint32_t *map, const char *name)
+{
+    const size_t n = nvalues * dims;
+    std::unique_ptr<draco::PointAttribute> pa(new draco::PointAttribute());
+    pa->Init(draco_type(kind), (int8_t)dims, as_int ? draco::DT_INT32 : draco::DT_FLOAT32, false, nvalues);
+    if (as_int) {
+        std::vector<int32_t> v(n);
+        for (size_t i = 0; i < n; i++) v[i] = x ? (int32_t)x[i] : (int32_t)i;  // no x: the index
+        pa->buffer()->Write(0, v.data(), n * sizeof(int32_t));
+    } else {
+        std::vector<float> v(x, x + n);
+        pa->buffer()->Write(0, v.data(), n * sizeof(float));
+    }
+    if (map) {
+        const uint32_t np = dm.num_points();
+        pa->SetExplicitMapping(np);
+        for (uint32_t p = 0; p < np; p++)
+            pa->SetPointMapEntry(draco::PointIndex(p), draco::AttributeValueIndex(map[p]));
+    }
+    const int id = dm.AddAttribute(std::move(pa));
+    if (id >= 0 && name) {
+        std::unique_ptr<draco::AttributeMetadata> md(new draco::AttributeMetadata());
+        md->AddEntryString("name", name);
+        dm.AddAttributeMetadata(id, std::move(md));
+    }
+    return id;
+}
+
+// The faces of dm from the points of each corner.
+meshd_status set_faces(draco::Mesh &dm, size_t np, size_t nf, const meshd_mesh *m, const meshd_points *pts,
+                       const uint32_t *corners, meshd_run *run)
+{
+    dm.set_num_points((uint32_t)np);
+    dm.SetNumFaces(nf);
+    meshd_status st;
+    for (size_t f = 0; f < nf; f++) {
+        if ((f & 0xffff) == 0 && (st = meshd_run_poll(run, f, nf))) return st;
+        draco::Mesh::Face face;
+        for (int k = 0; k < 3; k++)
+            face[k] = draco::PointIndex(corners ? corners[3 * f + k] : meshd_points_corner(pts, m, 3 * f + k));
+        dm.SetFace(draco::FaceIndex((uint32_t)f), face);
+    }
+    return MESHD_OK;
+}
+
+meshd_status encode(const draco::Mesh &dm, const std::vector<std::pair<int, int>> &quantize,
+                    const meshd_draco_options *o, draco::EncoderBuffer *out, meshd_run *run)
+{
+    draco::ExpertEncoder enc(dm);
+    const int speed = MESHD_DRACO_CL_MAX - o->compression_level;
+    enc.SetSpeedOptions(speed, speed);
+    for (const auto &q : quantize) enc.SetAttributeQuantization(q.first, q.second);
+    const draco::Status s = enc.EncodeToBuffer(out);
+    if (!s.ok()) return meshd_fail(run, MESHD_E_INTERNAL, "Draco: encoding failed: %s", s.error_msg());
+    return MESHD_OK;
+}
+
+// Owns the points of a mesh.
+struct PointsGuard {
+    meshd_points p{};
+    ~PointsGuard() { meshd_points_free(&p); }
+};
+
 meshd_status encode_impl(const meshd_mesh *m, const meshd_draco_options *o,
                          draco::EncoderBuffer *out, meshd_run *run)
 {
@@ -449,114 +539,105 @@ meshd_status encode_impl(const meshd_mesh *m, const meshd_draco_options *o,
     if (nf == 0) return meshd_fail(run, MESHD_E_INPUT, "Draco: the mesh has no faces");
     if (nv > INT32_MAX || nf > INT32_MAX / 3)
         return meshd_fail(run, MESHD_E_INPUT, "Draco: %zu vertices and %zu faces are too many", nv, nf);
-    const bool has_tc = m->texcoords && m->face_texcoords;
     meshd_status st;
-
-    // points: one per vertex, or one per distinct (vertex, texcoord) pair, in vertex order.
-    // Only vertices a face uses: edgebreaker cannot carry the others, and Draco's
-    // sequential decoder refuses a file with more points than 3 per face.
-    std::vector<char> used(nv, 0);
-    for (size_t c = 0; c < 3 * nf; c++) used[(uint32_t)m->faces[c]] = 1;
-    const bool all_used = std::find(used.begin(), used.end(), 0) == used.end();
-    const bool mapped = has_tc || !all_used;
-    size_t np = nv;
-    std::vector<uint32_t> corner_point, point_vertex, point_tc;
-    if (mapped) {
-        std::vector<uint64_t> key(3 * nf);
-        for (size_t c = 0; c < 3 * nf; c++) {
-            const int32_t t = has_tc ? m->face_texcoords[c] : 0;
-            if (has_tc && (t < 0 || (size_t)t >= m->texcoord_count))
-                return meshd_fail(run, MESHD_E_INPUT, "Draco: corner %zu: texcoord %d out of range", c, t);
-            key[c] = (uint64_t)(uint32_t)m->faces[c] << 32 | (uint32_t)t;
-        }
-        std::vector<uint64_t> sorted(key);
-        std::sort(sorted.begin(), sorted.end());
-        sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
-        np = sorted.size();
-        point_vertex.resize(np);
-        point_tc.resize(np);
-        for (size_t p = 0; p < np; p++) {
-            point_vertex[p] = (uint32_t)(sorted[p] >> 32);
-            point_tc[p] = (uint32_t)sorted[p];
-        }
-        corner_point.resize(3 * nf);
-        for (size_t c = 0; c < 3 * nf; c++)
-            corner_point[c] =
-                (uint32_t)(std::lower_bound(sorted.begin(), sorted.end(), key[c]) - sorted.begin());
-    }
+    PointsGuard pg;
+    if ((st = meshd_points_make(m, &pg.p, run))) return st;
+    const meshd_points *pts = &pg.p;
 
     draco::Mesh dm;
-    dm.set_num_points((uint32_t)np);
-    dm.SetNumFaces(nf);
-    for (size_t f = 0; f < nf; f++) {
-        if ((st = meshd_run_poll(run, f, nf))) return st;
-        draco::Mesh::Face face;
-        for (int k = 0; k < 3; k++)
-            face[k] = draco::PointIndex(mapped ? corner_point[3 * f + k] : (uint32_t)m->faces[3 * f + k]);
-        dm.SetFace(draco::FaceIndex((uint32_t)f), face);
-    }
+    if ((st = set_faces(dm, pts->count, nf, m, pts, nullptr, run))) return st;
 
-    const int qp = o->quantization_bits;
     std::vector<std::pair<int, int>> quantize;  // attribute id, bits
-    const std::vector<Slot> slots = layout(m, o->vertex_id);
-    std::vector<float> fbuf;
-    std::vector<int32_t> ibuf;
-    for (const Slot &s : slots) {
-        draco::GeometryAttribute::Type type = draco::GeometryAttribute::GENERIC;
-        if (s.kind == Kind::position) type = draco::GeometryAttribute::POSITION;
-        if (s.kind == Kind::normal) type = draco::GeometryAttribute::NORMAL;
-        if (s.kind == Kind::texcoord || s.kind == Kind::uv) type = draco::GeometryAttribute::TEX_COORD;
-        const double *src = nullptr;
+    for (const Slot &s : layout(m, o->vertex_id)) {
+        const double *src = nullptr;  // vertex_id: none, the values are the indices
         size_t nvalues = nv;
         if (s.kind == Kind::position) src = m->positions;
         if (s.kind == Kind::texcoord) src = m->texcoords, nvalues = m->texcoord_count;
         if (s.field >= 0) src = m->vertex_fields.items[s.field].data;
         const size_t n = nvalues * s.dims;
 
-        Values how = Values::integers;  // vertex_id
-        if (src) how = classify(src, n);
+        Values how = src ? classify(src, n) : Values::integers;
         if (s.kind == Kind::position && how == Values::other)
             return meshd_fail(run, MESHD_E_INPUT, "Draco: a vertex position is not finite in float32");
-        if (s.kind == Kind::texcoord || s.kind == Kind::uv || s.kind == Kind::position ||
-            s.kind == Kind::normal)
-            how = how == Values::other ? Values::other : Values::finite;  // stored as float
-        bool quantized = qp > 0 && how == Values::finite && s.kind != Kind::texcoord && s.kind != Kind::uv;
-        if (quantized && s.kind == Kind::normal && !unit_vectors(src, nvalues)) quantized = false;
-        if (quantized && !quantizable(src, n, s.dims)) quantized = false;
-        if (quantized && s.kind == Kind::generic && !quantization_resolves(src, n, qp)) quantized = false;
-
-        const bool as_int = how == Values::integers;
-        std::unique_ptr<draco::PointAttribute> pa(new draco::PointAttribute());
-        pa->Init(type, (int8_t)s.dims, as_int ? draco::DT_INT32 : draco::DT_FLOAT32, false, nvalues);
-        if (as_int) {
-            ibuf.resize(n);
-            for (size_t i = 0; i < n; i++) ibuf[i] = src ? (int32_t)src[i] : (int32_t)i;
-            pa->buffer()->Write(0, ibuf.data(), n * sizeof(int32_t));
-        } else {
-            fbuf.resize(n);
-            for (size_t i = 0; i < n; i++) fbuf[i] = (float)src[i];
-            pa->buffer()->Write(0, fbuf.data(), n * sizeof(float));
-        }
-        if (mapped) {
-            const std::vector<uint32_t> &map = s.kind == Kind::texcoord ? point_tc : point_vertex;
-            pa->SetExplicitMapping(np);
-            for (size_t p = 0; p < np; p++)
-                pa->SetPointMapEntry(draco::PointIndex((uint32_t)p), draco::AttributeValueIndex(map[p]));
-        }
-        const int id = dm.AddAttribute(std::move(pa));
+        if (s.kind != Kind::generic && s.kind != Kind::vertex_id && how == Values::integers)
+            how = Values::finite;  // positions, normals, texcoords are float
+        const uint32_t *map = s.kind == Kind::texcoord ? pts->texcoord : pts->vertex;
+        const int id = add_attribute(dm, s.kind, s.dims, how == Values::integers, src, nvalues, map, s.name);
         if (id < 0) return meshd_fail(run, MESHD_E_INTERNAL, "Draco: adding attribute %s failed", s.name);
-        std::unique_ptr<draco::AttributeMetadata> md(new draco::AttributeMetadata());
-        md->AddEntryString("name", s.name);
-        dm.AddAttributeMetadata(id, std::move(md));
-        if (quantized) quantize.push_back({id, qp});
+        const int bits = quantization(s.kind, how, src, n, s.dims, o->quantization_bits);
+        if (bits) quantize.push_back({id, bits});
     }
+    return encode(dm, quantize, o, out, run);
+}
 
-    draco::ExpertEncoder enc(dm);
-    const int speed = MESHD_DRACO_CL_MAX - o->compression_level;
-    enc.SetSpeedOptions(speed, speed);
-    for (const auto &q : quantize) enc.SetAttributeQuantization(q.first, q.second);
-    const draco::Status s = enc.EncodeToBuffer(out);
-    if (!s.ok()) return meshd_fail(run, MESHD_E_INTERNAL, "Draco: encoding failed: %s", s.error_msg());
+Kind kind_of_type(const char *type)
+{
+    if (std::strcmp(type, "POSITION") == 0) return Kind::position;
+    if (std::strcmp(type, "NORMAL") == 0) return Kind::normal;
+    if (std::strcmp(type, "TEX_COORD") == 0) return Kind::texcoord;
+    return Kind::generic;
+}
+
+meshd_status encode_points_impl(size_t np, const uint32_t *corners, size_t nf, meshd_draco_point_attribute *attrs,
+                                size_t nattrs, const meshd_draco_options *o, draco::EncoderBuffer *out,
+                                size_t *decoded_points, size_t *decoded_faces, meshd_run *run)
+{
+    if (nf == 0 || np == 0) return meshd_fail(run, MESHD_E_INPUT, "Draco: the mesh has no faces");
+    if (np > INT32_MAX || nf > INT32_MAX / 3)
+        return meshd_fail(run, MESHD_E_INPUT, "Draco: %zu points and %zu faces are too many", np, nf);
+    meshd_status st;
+    draco::Mesh dm;
+    if ((st = set_faces(dm, np, nf, nullptr, nullptr, corners, run))) return st;
+    std::vector<std::pair<int, int>> quantize;
+    std::vector<double> x;
+    for (size_t i = 0; i < nattrs; i++) {
+        const meshd_draco_point_attribute &a = attrs[i];
+        const Kind kind = kind_of_type(a.type);
+        x.assign(a.values, a.values + np * a.dims);
+        Values how = classify(x.data(), x.size());
+        if (how == Values::integers && kind != Kind::generic) how = Values::finite;
+        // float32 always (glTF's accessors here are float); integers stay exact
+        const int id = add_attribute(dm, kind, a.dims, false, x.data(), np, nullptr, nullptr);
+        if (id != (int)i) return meshd_fail(run, MESHD_E_INTERNAL, "Draco: adding attribute %zu failed", i);
+        const int bits = quantization(kind, how, x.data(), x.size(), a.dims, o->quantization_bits);
+        if (bits) quantize.push_back({id, bits});
+    }
+    if ((st = encode(dm, quantize, o, out, run))) return st;
+
+    // decode it again: what a loader will see (edgebreaker splits non-manifold vertices and
+    // moves quantized values; the accessors declare the decoded count and range)
+    draco::DecoderBuffer buf;
+    buf.Init(out->data(), out->size());
+    draco::Decoder decoder;
+    auto decoded = decoder.DecodeMeshFromBuffer(&buf);
+    if (!decoded.ok() || !decoded.value())
+        return meshd_fail(run, MESHD_E_INTERNAL, "Draco: the encoded primitive does not decode");
+    const std::unique_ptr<draco::Mesh> d = std::move(decoded).value();
+    *decoded_points = d->num_points();
+    *decoded_faces = d->num_faces();
+    for (size_t i = 0; i < nattrs; i++) {
+        meshd_draco_point_attribute &a = attrs[i];
+        const draco::PointAttribute *pa = d->GetAttributeByUniqueId((uint32_t)i);
+        if (!pa) return meshd_fail(run, MESHD_E_INTERNAL, "Draco: attribute %zu lost in the primitive", i);
+        for (uint32_t k = 0; k < a.dims; k++) a.min[k] = FLT_MAX, a.max[k] = -FLT_MAX;
+        for (uint32_t p = 0; p < d->num_points(); p++) {
+            float v[4];
+            if (!pa->ConvertValue<float>(pa->mapped_index(draco::PointIndex(p)), (int8_t)a.dims, v))
+                return meshd_fail(run, MESHD_E_INTERNAL, "Draco: attribute %zu unreadable in the primitive", i);
+            for (uint32_t k = 0; k < a.dims; k++) a.min[k] = std::min(a.min[k], v[k]), a.max[k] = std::max(a.max[k], v[k]);
+        }
+    }
+    return MESHD_OK;
+}
+
+// The encoded bytes as meshd memory.
+meshd_status copy_out(const draco::EncoderBuffer &buf, unsigned char **data, size_t *size, meshd_run *run)
+{
+    unsigned char *bytes = (unsigned char *)meshd_malloc(buf.size() ? buf.size() : 1);
+    if (!bytes) return meshd_fail(run, MESHD_E_NOMEM, "Draco: %zu bytes of output", buf.size());
+    std::memcpy(bytes, buf.data(), buf.size());
+    *data = bytes;
+    *size = buf.size();
     return MESHD_OK;
 }
 
@@ -637,16 +718,31 @@ meshd_status meshd_draco_encode(const meshd_mesh *m, const meshd_draco_options *
     try {
         draco::EncoderBuffer buf;
         if ((st = encode_impl(m, o, &buf, run))) return st;
-        unsigned char *bytes = (unsigned char *)meshd_malloc(buf.size() ? buf.size() : 1);
-        if (!bytes) return meshd_fail(run, MESHD_E_NOMEM, "Draco: %zu bytes of output", buf.size());
-        std::memcpy(bytes, buf.data(), buf.size());
-        *data = bytes;
-        *size = buf.size();
-        return MESHD_OK;
+        return copy_out(buf, data, size, run);
     } catch (const std::bad_alloc &) {
         return caught(run, "encoding the mesh", true);
     } catch (...) {
         return caught(run, "encoding the mesh", false);
+    }
+}
+
+meshd_status meshd_draco_encode_points(size_t npoints, const uint32_t *corners, size_t nfaces,
+                                       meshd_draco_point_attribute *attrs, size_t nattrs,
+                                       const meshd_draco_options *o, unsigned char **data, size_t *size,
+                                       size_t *decoded_points, size_t *decoded_faces, meshd_run *run)
+{
+    meshd_status st = meshd_draco_options_check(o, run);
+    if (st) return st;
+    try {
+        draco::EncoderBuffer buf;
+        if ((st = encode_points_impl(npoints, corners, nfaces, attrs, nattrs, o, &buf, decoded_points,
+                                     decoded_faces, run)))
+            return st;
+        return copy_out(buf, data, size, run);
+    } catch (const std::bad_alloc &) {
+        return caught(run, "encoding the primitive", true);
+    } catch (...) {
+        return caught(run, "encoding the primitive", false);
     }
 }
 

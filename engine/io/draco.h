@@ -112,6 +112,28 @@ meshd_status meshd_draco_encode(const meshd_mesh *m, const meshd_draco_options *
                                 unsigned char **data, size_t *size, meshd_run *run)
     __attribute__((warn_unused_result));
 
+/* One attribute of a glTF primitive for meshd_draco_encode_points. */
+typedef struct meshd_draco_point_attribute {
+    const char *type;     /* "POSITION", "NORMAL", "TEX_COORD" or "GENERIC" */
+    uint32_t dims;        /* 1..4 */
+    const float *values;  /* dims per point, finite */
+    float min[4], max[4]; /* out: the range of the decoded values */
+} meshd_draco_point_attribute;
+
+/* A glTF primitive for KHR_draco_mesh_compression: npoints points, nfaces triangles of
+ * point indices (corners, 3 per face) and the attributes, attribute i getting Draco unique
+ * id i. Quantized by the writer's rules above (draco_qp: positions, unit normals and float
+ * fields; texcoords and integer-valued fields exact), coded at draco_cl; vertex_id does not
+ * apply (glTF's vertices are the points). The bytes are decoded again: *decoded_points and
+ * *decoded_faces are the counts a loader sees (edgebreaker splits non-manifold vertices)
+ * and each attribute's min/max the decoded range, which the accessors declare. Returns as
+ * meshd_draco_encode. */
+meshd_status meshd_draco_encode_points(size_t npoints, const uint32_t *corners, size_t nfaces,
+                                       meshd_draco_point_attribute *attrs, size_t nattrs,
+                                       const meshd_draco_options *o, unsigned char **data, size_t *size,
+                                       size_t *decoded_points, size_t *decoded_faces, meshd_run *run)
+    __attribute__((warn_unused_result));
+
 /* meshd_draco_encode, then write the bytes to f (MESHD_E_IO when that fails). */
 meshd_status meshd_draco_write(FILE *f, const meshd_mesh *m, const meshd_draco_options *o,
                                meshd_run *run) __attribute__((warn_unused_result));

@@ -14,11 +14,14 @@
 #include <string.h>
 
 #include "alloc.h"
+#include "io/draco.h"
 #include "io/json_io.h"
 #include "io/outbuf.h"
+#include "io/points.h"
 #include "version.h"
 
 #define MAX_ATTRS 512
+#define DRACO_EXT "KHR_draco_mesh_compression"
 
 enum source { S_POSITION, S_NORMAL, S_TEXCOORD, S_UV_FIELD, S_FIELD };
 
@@ -34,70 +37,19 @@ typedef struct attr {
 
 typedef struct gltf {
     const meshd_mesh *m;
-    size_t npoints;
-    uint32_t *point_vertex, *point_tc; /* NULL: points are the vertices */
-    uint32_t *corner_point;           /* NULL: the faces' vertices */
+    meshd_points pts;       /* glTF's vertices */
+    size_t npoints;         /* pts.count */
     attr a[MAX_ATTRS];
     size_t nattrs;
+    /* KHR_draco_mesh_compression: the primitive's Draco bytes (NULL: plain accessors) and
+     * the counts a decoder sees */
+    unsigned char *drc;
+    size_t drc_size, drc_points, drc_faces;
 } gltf;
-
-/* ---- the points: vertices, split where a vertex has several texture coordinates ---- */
-
-static int cmp_u64(const void *x, const void *y)
-{
-    uint64_t a = *(const uint64_t *)x, b = *(const uint64_t *)y;
-    return a < b ? -1 : a > b;
-}
-
-static meshd_status make_points(gltf *g, meshd_run *run)
-{
-    const meshd_mesh *m = g->m;
-    g->npoints = m->vertex_count;
-    if (!m->texcoords || !m->face_texcoords) return MESHD_OK;
-    size_t nc = 3 * m->face_count;
-    uint64_t *key = meshd_malloc_array(nc, sizeof *key), *sorted = meshd_malloc_array(nc, sizeof *sorted);
-    g->corner_point = meshd_malloc_array(nc, sizeof *g->corner_point);
-    if (!key || !sorted || !g->corner_point) {
-        meshd_free(key);
-        meshd_free(sorted);
-        return meshd_fail(run, MESHD_E_NOMEM, "out of memory for the glTF vertices");
-    }
-    for (size_t c = 0; c < nc; c++)
-        key[c] = (uint64_t)(uint32_t)m->faces[c] << 32 | (uint32_t)m->face_texcoords[c];
-    memcpy(sorted, key, nc * sizeof *key);
-    qsort(sorted, nc, sizeof *sorted, cmp_u64);
-    size_t np = 0;
-    for (size_t c = 0; c < nc; c++)
-        if (c == 0 || sorted[c] != sorted[np - 1]) sorted[np++] = sorted[c];
-    g->point_vertex = meshd_malloc_array(np, sizeof *g->point_vertex);
-    g->point_tc = meshd_malloc_array(np, sizeof *g->point_tc);
-    if (!g->point_vertex || !g->point_tc) {
-        meshd_free(key);
-        meshd_free(sorted);
-        return meshd_fail(run, MESHD_E_NOMEM, "out of memory for the glTF vertices");
-    }
-    for (size_t p = 0; p < np; p++) {
-        g->point_vertex[p] = (uint32_t)(sorted[p] >> 32);
-        g->point_tc[p] = (uint32_t)sorted[p];
-    }
-    for (size_t c = 0; c < nc; c++) { /* binary search of the corner's key */
-        size_t lo = 0, hi = np;
-        while (hi - lo > 1) {
-            size_t mid = (lo + hi) / 2;
-            if (sorted[mid] <= key[c]) lo = mid;
-            else hi = mid;
-        }
-        g->corner_point[c] = (uint32_t)lo;
-    }
-    g->npoints = np;
-    meshd_free(key);
-    meshd_free(sorted);
-    return MESHD_OK;
-}
 
 static size_t vertex_of(const gltf *g, size_t p)
 {
-    return g->point_vertex ? g->point_vertex[p] : p;
+    return meshd_points_vertex(&g->pts, p);
 }
 
 /* ---- the attributes ---- */
@@ -124,7 +76,7 @@ static double value(const gltf *g, const attr *a, size_t p, uint32_t k)
         return n[k] / sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
     }
     case S_TEXCOORD: {
-        double t = m->texcoords[2 * (size_t)g->point_tc[p] + k];
+        double t = m->texcoords[2 * (size_t)g->pts.texcoord[p] + k];
         return k == 1 ? 1 - t : t;
     }
     case S_UV_FIELD: {
@@ -255,9 +207,16 @@ static char *json_text(const gltf *g, size_t total, bool binary, size_t *len)
     const meshd_mesh *m = g->m;
     fprintf(j, "{\"asset\":{\"version\":\"2.0\",\"generator\":\"meshd %s\"},", MESHD_VERSION);
     fprintf(j, "\"scene\":0,\"scenes\":[{\"nodes\":[0]}],\"nodes\":[{\"mesh\":0}],");
+    if (g->drc) fprintf(j, "\"extensionsUsed\":[\"%s\"],\"extensionsRequired\":[\"%s\"],", DRACO_EXT, DRACO_EXT);
     fprintf(j, "\"meshes\":[{\"primitives\":[{\"attributes\":{");
     for (size_t i = 0; i < g->nattrs; i++) fprintf(j, "%s\"%s\":%zu", i ? "," : "", g->a[i].semantic, i + 1);
-    fprintf(j, "},\"indices\":0,\"mode\":4}],\"extras\":{\"fields\":[");
+    fprintf(j, "},\"indices\":0,\"mode\":4");
+    if (g->drc) { /* the Draco attribute of each semantic: unique id i (meshd_draco_encode_points) */
+        fprintf(j, ",\"extensions\":{\"%s\":{\"bufferView\":0,\"attributes\":{", DRACO_EXT);
+        for (size_t i = 0; i < g->nattrs; i++) fprintf(j, "%s\"%s\":%zu", i ? "," : "", g->a[i].semantic, i);
+        fprintf(j, "}}}");
+    }
+    fprintf(j, "}],\"extras\":{\"fields\":[");
     /* one entry per field, with the attributes that carry it */
     bool first = true;
     for (size_t i = 0; i < m->vertex_fields.count; i++) {
@@ -284,22 +243,30 @@ static char *json_text(const gltf *g, size_t total, bool binary, size_t *len)
         fprintf(j, "],\"nonfinite\":%zu}", nonfinite);
     }
     fprintf(j, "],\"texcoord_origin\":\"top-left: v is 1 - v of the mesh's texture coordinates\"}}],");
-    fprintf(j, "\"accessors\":[{\"bufferView\":0,\"componentType\":5125,\"count\":%zu,\"type\":\"SCALAR\"}",
-            3 * m->face_count);
+    /* with Draco the accessors have no bufferView: their data is the decoded primitive's */
+    const char *view = g->drc ? "" : "\"bufferView\":0,";
+    fprintf(j, "\"accessors\":[{%s\"componentType\":5125,\"count\":%zu,\"type\":\"SCALAR\"}", view,
+            3 * (g->drc ? g->drc_faces : m->face_count));
     for (size_t i = 0; i < g->nattrs; i++) {
         const attr *a = &g->a[i];
-        fprintf(j, ",{\"bufferView\":%zu,\"componentType\":5126,\"count\":%zu,\"type\":\"%s\",\"min\":", i + 1,
-                g->npoints, type_of[a->ncomp]);
+        fputs(",{", j);
+        if (!g->drc) fprintf(j, "\"bufferView\":%zu,", i + 1);
+        fprintf(j, "\"componentType\":5126,\"count\":%zu,\"type\":\"%s\",\"min\":",
+                g->drc ? g->drc_points : g->npoints, type_of[a->ncomp]);
         floats(j, a->min, a->ncomp);
         fprintf(j, ",\"max\":");
         floats(j, a->max, a->ncomp);
         fputc('}', j);
     }
-    fprintf(j, "],\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":%zu,\"target\":34963}",
-            3 * m->face_count * sizeof(uint32_t));
-    for (size_t i = 0; i < g->nattrs; i++)
-        fprintf(j, ",{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34962}", g->a[i].offset,
-                g->npoints * g->a[i].ncomp * sizeof(float));
+    if (g->drc) {
+        fprintf(j, "],\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":%zu}", g->drc_size);
+    } else {
+        fprintf(j, "],\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":%zu,\"target\":34963}",
+                3 * m->face_count * sizeof(uint32_t));
+        for (size_t i = 0; i < g->nattrs; i++)
+            fprintf(j, ",{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34962}", g->a[i].offset,
+                    g->npoints * g->a[i].ncomp * sizeof(float));
+    }
     fprintf(j, "],\"buffers\":[{\"byteLength\":%zu", total);
     if (binary) fprintf(j, "}]}");
     else fprintf(j, ",\"uri\":\"data:application/octet-stream;base64,");
@@ -331,15 +298,20 @@ static void b64_group(meshd_outbuf *o, const unsigned char *b, int n)
     o->n += 4;
 }
 
-static void sink_u32(sink *s, uint32_t u)
+
+static void sink_end(sink *s)
 {
-    unsigned char b[4] = {(unsigned char)u, (unsigned char)(u >> 8), (unsigned char)(u >> 16),
-                          (unsigned char)(u >> 24)};
+    if (s->base64 && s->npend) b64_group(s->o, s->pend, s->npend);
+    s->npend = 0;
+}
+
+static void sink_bytes(sink *s, const unsigned char *b, size_t n)
+{
     if (!s->base64) {
-        meshd_outbuf_bytes(s->o, b, 4);
+        meshd_outbuf_bytes(s->o, b, n);
         return;
     }
-    for (int i = 0; i < 4; i++) {
+    for (size_t i = 0; i < n; i++) {
         s->pend[s->npend++] = b[i];
         if (s->npend == 3) {
             b64_group(s->o, s->pend, 3);
@@ -348,17 +320,22 @@ static void sink_u32(sink *s, uint32_t u)
     }
 }
 
-static void sink_end(sink *s)
+static void sink_u32(sink *s, uint32_t u)
 {
-    if (s->base64 && s->npend) b64_group(s->o, s->pend, s->npend);
-    s->npend = 0;
+    unsigned char b[4] = {(unsigned char)u, (unsigned char)(u >> 8), (unsigned char)(u >> 16),
+                          (unsigned char)(u >> 24)};
+    sink_bytes(s, b, 4);
 }
 
 static meshd_status stream(const gltf *g, sink *s, meshd_run *run)
 {
     const meshd_mesh *m = g->m;
-    for (size_t c = 0; c < 3 * m->face_count; c++)
-        sink_u32(s, g->corner_point ? g->corner_point[c] : (uint32_t)m->faces[c]);
+    if (g->drc) {
+        sink_bytes(s, g->drc, g->drc_size);
+        sink_end(s);
+        return MESHD_OK;
+    }
+    for (size_t c = 0; c < 3 * m->face_count; c++) sink_u32(s, meshd_points_corner(&g->pts, m, c));
     meshd_status st;
     for (size_t i = 0; i < g->nattrs; i++)
         for (size_t p = 0; p < g->npoints; p++) {
@@ -377,7 +354,46 @@ static meshd_status stream(const gltf *g, sink *s, meshd_run *run)
     return MESHD_OK;
 }
 
-meshd_status meshd_gltf_write(FILE *f, const meshd_mesh *m, bool binary, meshd_run *run)
+/* The primitive through Draco (KHR_draco_mesh_compression): the attributes as written,
+ * encoded; the accessors then declare the decoded counts and ranges. */
+static meshd_status compress(gltf *g, const meshd_draco_options *o, size_t *total, meshd_run *run)
+{
+    meshd_draco_point_attribute *da = meshd_calloc(g->nattrs, sizeof *da);
+    float **values = meshd_calloc(g->nattrs, sizeof *values);
+    meshd_status st = da && values ? MESHD_OK : meshd_fail(run, MESHD_E_NOMEM, "out of memory writing glTF");
+    static const char *const draco_type[] = {[S_POSITION] = "POSITION", [S_NORMAL] = "NORMAL",
+                                             [S_TEXCOORD] = "TEX_COORD", [S_UV_FIELD] = "TEX_COORD",
+                                             [S_FIELD] = "GENERIC"};
+    for (size_t i = 0; !st && i < g->nattrs; i++) {
+        const attr *a = &g->a[i];
+        if (!(values[i] = meshd_malloc_array(g->npoints, a->ncomp * sizeof(float)))) {
+            st = meshd_fail(run, MESHD_E_NOMEM, "out of memory writing glTF");
+            break;
+        }
+        for (size_t p = 0; p < g->npoints; p++)
+            for (uint32_t k = 0; k < a->ncomp; k++) {
+                bool bad;
+                values[i][p * a->ncomp + k] = stored(g, a, p, k, &bad);
+            }
+        da[i] = (meshd_draco_point_attribute){.type = draco_type[a->source], .dims = a->ncomp, .values = values[i]};
+    }
+    const uint32_t *corners = g->pts.corner ? g->pts.corner : (const uint32_t *)g->m->faces;
+    if (!st)
+        st = meshd_draco_encode_points(g->npoints, corners, g->m->face_count, da, g->nattrs, o, &g->drc,
+                                       &g->drc_size, &g->drc_points, &g->drc_faces, run);
+    for (size_t i = 0; !st && i < g->nattrs; i++) {
+        memcpy(g->a[i].min, da[i].min, sizeof da[i].min);
+        memcpy(g->a[i].max, da[i].max, sizeof da[i].max);
+    }
+    *total = g->drc_size;
+    for (size_t i = 0; values && i < g->nattrs; i++) meshd_free(values[i]);
+    meshd_free(values);
+    meshd_free(da);
+    return st;
+}
+
+meshd_status meshd_gltf_write(FILE *f, const meshd_mesh *m, bool binary, const meshd_draco_options *draco,
+                              meshd_run *run)
 {
     if (m->face_count == 0) return meshd_fail(run, MESHD_E_INPUT, "glTF: the mesh has no faces");
     gltf *g = meshd_calloc(1, sizeof *g);
@@ -386,9 +402,10 @@ meshd_status meshd_gltf_write(FILE *f, const meshd_mesh *m, bool binary, meshd_r
     meshd_status st = g && mem ? MESHD_OK : meshd_fail(run, MESHD_E_NOMEM, "out of memory writing glTF");
     if (g) g->m = m;
     size_t total = 0, jlen = 0;
-    if (!st) st = make_points(g, run);
+    if (!st && !(st = meshd_points_make(m, &g->pts, run))) g->npoints = g->pts.count;
     if (!st) st = plan(g, run);
     if (!st) st = measure(g, &total, run);
+    if (!st && draco) st = compress(g, draco, &total, run);
     if (!st && !(json = json_text(g, total, binary, &jlen)))
         st = meshd_fail(run, MESHD_E_NOMEM, "out of memory for the glTF JSON");
     size_t jpad = (4 - jlen % 4) % 4, bpad = (4 - total % 4) % 4;
@@ -422,9 +439,8 @@ meshd_status meshd_gltf_write(FILE *f, const meshd_mesh *m, bool binary, meshd_r
     }
     free(json);
     if (g) {
-        meshd_free(g->point_vertex);
-        meshd_free(g->point_tc);
-        meshd_free(g->corner_point);
+        meshd_points_free(&g->pts);
+        meshd_free(g->drc);
     }
     meshd_free(g);
     meshd_free(mem);

@@ -17,20 +17,29 @@
  * The mesh's extras list the fields: {"fields": [{"name", "attribute" (or "attributes"),
  * "dims", "min", "max", "nonfinite"}]}; a value that is not finite in float32 (NaN, inf,
  * beyond 3.4e38), which glTF accessors may not hold, is written as 0 and counted in
- * "nonfinite". Face fields are not carried (glTF attributes belong to vertices). */
+ * "nonfinite". Face fields are not carried (glTF attributes belong to vertices), nor the
+ * vertices no face uses.
+ *
+ * With Draco options, the primitive is KHR_draco_mesh_compression (required by the file):
+ * its attributes and indices coded by libdraco at draco_qp/draco_cl (meshd_draco_encode_points),
+ * the accessors without buffer views declaring the decoded counts and ranges. */
 #ifndef MESHD_IO_GLTF_H
 #define MESHD_IO_GLTF_H
 
 #include <stdbool.h>
 #include <stdio.h>
 
+#include "io/draco.h"
 #include "mesh.h"
 #include "run.h"
 
-/* Write m as glTF 2.0: binary (GLB) when binary, else JSON with an embedded buffer.
+/* Write m as glTF 2.0: binary (GLB) when binary, else JSON with an embedded buffer; the
+ * primitive Draco-compressed with those options when draco is not NULL.
  * Returns MESHD_OK; MESHD_E_IO when writing fails, MESHD_E_INPUT for a mesh glTF cannot
- * hold (no faces, a GLB over 4 GiB), MESHD_E_NOMEM, MESHD_E_CANCELED/TIMEOUT from run. */
-meshd_status meshd_gltf_write(FILE *f, const meshd_mesh *m, bool binary, meshd_run *run)
+ * hold (no faces, a GLB over 4 GiB), MESHD_E_PARAM for Draco options out of range,
+ * MESHD_E_NOMEM, MESHD_E_CANCELED/TIMEOUT from run. */
+meshd_status meshd_gltf_write(FILE *f, const meshd_mesh *m, bool binary, const meshd_draco_options *draco,
+                              meshd_run *run)
     __attribute__((warn_unused_result));
 
 #endif

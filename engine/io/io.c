@@ -145,16 +145,20 @@ meshd_status meshd_io_read_file(const char *path, meshd_format format,
 void meshd_write_options_init(meshd_write_options *o)
 {
     meshd_draco_options_init(&o->draco);
+    o->draco_gltf = false;
 }
 
 int meshd_write_options_set_text(meshd_write_options *o, const char *name, const char *text,
                                  meshd_run *run)
 {
-    if (strcmp(name, "draco_vertex_id") == 0) {
+    bool *flag = strcmp(name, "draco_vertex_id") == 0 ? &o->draco.vertex_id
+                 : strcmp(name, "draco_gltf") == 0    ? &o->draco_gltf
+                                                      : NULL;
+    if (flag) {
         static const char *const yes[] = {"true", "1", "yes", "on"}, *const no[] = {"false", "0", "no", "off"};
         for (int i = 0; i < 4; i++) {
-            if (strcasecmp(text, yes[i]) == 0) return o->draco.vertex_id = true, MESHD_OK;
-            if (strcasecmp(text, no[i]) == 0) return o->draco.vertex_id = false, MESHD_OK;
+            if (strcasecmp(text, yes[i]) == 0) return *flag = true, MESHD_OK;
+            if (strcasecmp(text, no[i]) == 0) return *flag = false, MESHD_OK;
         }
         return meshd_fail_param(run, MESHD_E_PARAM, name, "parameter %s: '%.32s' is not a boolean",
                                 name, text);
@@ -181,13 +185,14 @@ meshd_status meshd_io_write_opts(FILE *f, meshd_format format, const meshd_mesh 
                                  const meshd_stats *stats, const meshd_write_options *opts,
                                  meshd_run *run)
 {
+    const meshd_draco_options *gltf_draco = opts && opts->draco_gltf ? &opts->draco : NULL;
     switch (format) {
     case MESHD_FORMAT_DRC: return meshd_draco_write(f, m, opts ? &opts->draco : NULL, run);
     case MESHD_FORMAT_OBJ: return meshd_obj_write(f, m, run);
     case MESHD_FORMAT_PLY: return meshd_ply_write(f, m, run);
     case MESHD_FORMAT_JSON: return meshd_json_write(f, m, stats, run);
-    case MESHD_FORMAT_GLTF: return meshd_gltf_write(f, m, false, run);
-    case MESHD_FORMAT_GLB: return meshd_gltf_write(f, m, true, run);
+    case MESHD_FORMAT_GLTF: return meshd_gltf_write(f, m, false, gltf_draco, run);
+    case MESHD_FORMAT_GLB: return meshd_gltf_write(f, m, true, gltf_draco, run);
     default: return meshd_fail(run, MESHD_E_PARAM, "writing %s is not supported",
                                meshd_format_name(format));
     }

@@ -54,17 +54,18 @@ meshd_status meshd_io_write(FILE *f, meshd_format format, const meshd_mesh *m,
                             const meshd_stats *stats, meshd_run *run)
     __attribute__((warn_unused_result));
 
-/* Output options of the writers (only Draco has any: CLI --draco-qp/--draco-cl/
- * --draco-vertex-id, HTTP ?draco_qp=&draco_cl=&draco_vertex_id=). */
+/* Output options of the writers, all about Draco: CLI --draco-qp/--draco-cl/
+ * --draco-vertex-id/--draco-gltf, HTTP ?draco_qp=&draco_cl=&draco_vertex_id=&draco_gltf=. */
 typedef struct meshd_write_options {
     meshd_draco_options draco;
+    bool draco_gltf; /* gltf/glb: the primitive as KHR_draco_mesh_compression; default false */
 } meshd_write_options;
 
 /* Fill o with the defaults (meshd_draco_options_init). */
 void meshd_write_options_init(meshd_write_options *o);
 
-/* Set an output option from text: "draco_qp", "draco_cl" (integers) or "draco_vertex_id"
- * (true/false/1/0). Returns -1 when name is not an output option (nothing recorded),
+/* Set an output option from text: "draco_qp", "draco_cl" (integers), "draco_vertex_id" or
+ * "draco_gltf" (true/false/1/0). Returns -1 when name is not an output option (nothing recorded),
  * else MESHD_OK or MESHD_E_PARAM naming the option (not a number, out of range). */
 int meshd_write_options_set_text(meshd_write_options *o, const char *name, const char *text,
                                  meshd_run *run);

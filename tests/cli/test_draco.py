@@ -370,6 +370,48 @@ def test_http_process_answers_drc_with_its_attribute_ids():
     expect(st == 200 and again == body, "the same result and options give the same bytes")
 
 
+def glb_json(body):
+    """The JSON chunk of a GLB."""
+    expect(body[:4] == b"glTF" and int.from_bytes(body[8:12], "little") == len(body), f"GLB header {body[:12]!r}")
+    n = int.from_bytes(body[12:16], "little")
+    return json.loads(body[20:20 + n])
+
+
+def test_http_glb_with_draco_compression():
+    # draco_gltf=true: KHR_draco_mesh_compression at draco_qp/draco_cl, its own ETag; the
+    # Draco bytes decode (draco_decoder) to the mesh
+    d = daemon()
+    obj = sphere_obj(12).encode()
+    st, h, body = d.request("POST", "/v1/process?operation=curvature&format=glb&draco_gltf=true&draco_qp=12",
+                            obj, "model/obj")
+    expect(st == 200 and h["content-type"] == "model/gltf-binary", f"{st} {body[:200]}")
+    j = glb_json(body)
+    expect(j["extensionsRequired"] == ["KHR_draco_mesh_compression"], j.get("extensionsRequired"))
+    prim = j["meshes"][0]["primitives"][0]
+    ext = prim["extensions"]["KHR_draco_mesh_compression"]
+    expect(list(ext["attributes"]) == list(prim["attributes"]), f"{ext} vs {prim['attributes']}")
+    view = j["bufferViews"][ext["bufferView"]]
+    jlen = int.from_bytes(body[12:16], "little")
+    drc = body[20 + jlen + 8 + view["byteOffset"]:][:view["byteLength"]]
+    expect(drc[:5] == b"DRACO", drc[:8])
+    dec = tool("draco_decoder")
+    p = subprocess.run([dec, "-i", write("glb_prim.drc", drc), "-o", tmp("glb_prim.obj")], capture_output=True)
+    expect(p.returncode == 0, p.stdout + p.stderr)
+    st, _, ref = d.request("POST", "/v1/process?operation=curvature&format=obj", obj, "model/obj")
+    match_geometry(read_obj(write("glb_ref.obj", ref)), read_obj(tmp("glb_prim.obj")), 12)
+    plain = glb_json(d.request("POST", "/v1/process?operation=curvature&format=glb", obj, "model/obj")[2])
+    expect(len(body) < plain["buffers"][0]["byteLength"] / 2,
+           f"{len(body)} bytes against {plain['buffers'][0]['byteLength']} uncompressed")
+    mid = json.loads(d.request("GET", f"/v1/jobs/{h['x-meshd-job']}")[2])["result"]["mesh"]
+    st, h2, again = d.request("GET", f"/v1/meshes/{mid}/data?format=glb&draco_gltf=true&draco_qp=12")
+    expect(st == 200 and again == body, "the same result and options give the same bytes")
+    expect(h2["etag"] == f'"{mid}-glb-draco-q12-c7"', h2["etag"])
+    st, h3, _ = d.request("GET", f"/v1/meshes/{mid}/data?format=gltf&draco_gltf=1")
+    expect(st == 200 and h3["etag"] == f'"{mid}-gltf-draco-q14-c7"', f"{st} {h3.get('etag')}")
+    st, _, r = d.request("GET", f"/v1/meshes/{mid}/data?format=glb&draco_gltf=maybe")
+    problem(st, r, 400, param="draco_gltf")
+
+
 def test_http_draco_options_are_checked():
     d = daemon()
     obj = sphere_obj(4).encode()

@@ -11,6 +11,7 @@
 #include "testutil.h"
 
 #include "alloc.h"
+#include "io/draco.h"
 #include "io/gltf.h"
 #include "io/io.h"
 #include "mesh.h"
@@ -32,17 +33,22 @@ static meshd_mesh *sphere_with_fields(void)
     return m;
 }
 
-static char *write_gltf(const meshd_mesh *m, bool binary, size_t *len)
+static char *write_gltf_draco(const meshd_mesh *m, bool binary, const meshd_draco_options *draco, size_t *len)
 {
     char *buf = NULL;
     FILE *f = open_memstream(&buf, len);
     assert_non_null(f);
     meshd_run run;
     meshd_run_init(&run);
-    meshd_status st = meshd_gltf_write(f, m, binary, &run);
+    meshd_status st = meshd_gltf_write(f, m, binary, draco, &run);
     fclose(f);
     if (st) fail_msg("gltf write: %s", run.message);
     return buf;
+}
+
+static char *write_gltf(const meshd_mesh *m, bool binary, size_t *len)
+{
+    return write_gltf_draco(m, binary, NULL, len);
 }
 
 static uint32_t u32(const char *p)
@@ -105,6 +111,62 @@ static void test_gltf_embeds_the_buffer_as_base64(void **state)
     meshd_mesh_free(m);
 }
 
+/* The count of accessor i in the JSON. */
+static size_t accessor_count(const char *json, int i)
+{
+    const char *p = strstr(json, "\"accessors\":[");
+    for (int k = 0; p && k <= i; k++) p = strstr(p + 1, "\"count\":");
+    assert_non_null(p);
+    return (size_t)strtoul(p + 8, NULL, 10);
+}
+
+static void test_draco_primitive_decodes_to_the_mesh(void **state)
+{
+    /* KHR_draco_mesh_compression: the bufferView is a Draco mesh whose attribute i is the
+     * primitive's i-th; decoded, every point is a vertex of the input (its mean curvature
+     * here is its index, an integer field and so exact) within the quantization step */
+    (void)state;
+    meshd_mesh *m = sphere_with_fields();
+    meshd_draco_options o;
+    meshd_draco_options_init(&o);
+    size_t len;
+    char *glb = write_gltf_draco(m, true, &o, &len);
+    assert_int_equal(u32(glb + 8), len);
+    uint32_t jlen = u32(glb + 12);
+    char *json = strndup(glb + 20, jlen);
+    assert_non_null(strstr(json, "\"extensionsRequired\":[\"KHR_draco_mesh_compression\"]"));
+    assert_non_null(strstr(json, "\"KHR_draco_mesh_compression\":{\"bufferView\":0,\"attributes\":"
+                                 "{\"POSITION\":0,\"NORMAL\":1,\"TEXCOORD_0\":2,\"_MEAN_CURVATURE\":3}}"));
+    assert_null(strstr(json, "\"target\"")); /* one view, the Draco bytes */
+    const char *bin = glb + 20 + jlen;
+    const size_t size = u32(bin);
+    assert_true(size < 12 * m->face_count); /* smaller than the indices alone, uncompressed */
+
+    meshd_mesh *d = NULL;
+    meshd_run run;
+    meshd_run_init(&run);
+    if (meshd_draco_read_points(bin + 8, size, &d, &run)) fail_msg("decode: %s", run.message);
+    assert_int_equal(accessor_count(json, 0), 3 * d->face_count);
+    assert_int_equal(accessor_count(json, 1), d->vertex_count);
+    assert_int_equal(d->face_count, m->face_count);
+    const meshd_field *h = meshd_mesh_field(d, false, "generic_3"), *n = meshd_mesh_field(d, false, "normal");
+    assert_non_null(h);
+    assert_non_null(n);
+    const double step = 2.0 / ((1 << MESHD_DRACO_QP_DEFAULT) - 1); /* the sphere spans [-1, 1] */
+    for (size_t p = 0; p < d->vertex_count; p++) {
+        const size_t v = (size_t)h->data[p];
+        assert_true(v < m->vertex_count && h->data[p] == (double)v);
+        for (int k = 0; k < 3; k++) {
+            assert_true(fabs(d->positions[3 * p + k] - m->positions[3 * v + k]) <= step);
+            assert_true(fabs(n->data[3 * p + k] - m->positions[3 * v + k]) < 1e-2); /* unit sphere */
+        }
+    }
+    meshd_mesh_free(d);
+    free(json);
+    free(glb);
+    meshd_mesh_free(m);
+}
+
 static void test_failures_say_what(void **state)
 {
     (void)state;
@@ -112,7 +174,7 @@ static void test_failures_say_what(void **state)
     meshd_run run;
     meshd_run_init(&run);
     FILE *f = fopen("/dev/null", "wb");
-    assert_int_equal(meshd_gltf_write(f, m, true, &run), MESHD_E_INPUT);
+    assert_int_equal(meshd_gltf_write(f, m, true, NULL, &run), MESHD_E_INPUT);
     assert_non_null(strstr(run.message, "no faces"));
     fclose(f);
     meshd_mesh_free(m);
@@ -120,21 +182,30 @@ static void test_failures_say_what(void **state)
     f = fopen("/dev/full", "wb");
     if (f) {
         meshd_run_init(&run);
-        assert_int_equal(meshd_gltf_write(f, m, true, &run), MESHD_E_IO);
+        assert_int_equal(meshd_gltf_write(f, m, true, NULL, &run), MESHD_E_IO);
         assert_non_null(strstr(run.message, "writing glTF failed"));
         fclose(f);
     }
-    for (long n = 0;; n++) {
-        f = fopen("/dev/null", "wb");
-        meshd_run_init(&run);
-        meshd_alloc_fail_at(n);
-        meshd_status st = meshd_gltf_write(f, m, n % 2, &run);
-        meshd_alloc_fail_at(-1);
-        fclose(f);
-        if (st == MESHD_OK) break;
-        assert_int_equal(st, MESHD_E_NOMEM);
-        assert_true(n < 100);
-    }
+    meshd_draco_options o;
+    meshd_draco_options_init(&o);
+    for (int draco = 0; draco < 2; draco++)
+        for (long n = 0;; n++) {
+            f = fopen("/dev/null", "wb");
+            meshd_run_init(&run);
+            meshd_alloc_fail_at(n);
+            meshd_status st = meshd_gltf_write(f, m, n % 2, draco ? &o : NULL, &run);
+            meshd_alloc_fail_at(-1);
+            fclose(f);
+            if (st == MESHD_OK) break;
+            assert_int_equal(st, MESHD_E_NOMEM);
+            assert_true(n < 100);
+        }
+    o.quantization_bits = 31; /* out of range */
+    meshd_run_init(&run);
+    f = fopen("/dev/null", "wb");
+    assert_int_equal(meshd_gltf_write(f, m, true, &o, &run), MESHD_E_PARAM);
+    assert_string_equal(run.param, "draco_qp");
+    fclose(f);
     meshd_mesh_free(m);
 }
 
@@ -152,6 +223,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_glb_container_and_attributes),
         cmocka_unit_test(test_gltf_embeds_the_buffer_as_base64),
+        cmocka_unit_test(test_draco_primitive_decodes_to_the_mesh),
         cmocka_unit_test(test_failures_say_what),
         cmocka_unit_test(test_io_knows_gltf_and_glb),
     };

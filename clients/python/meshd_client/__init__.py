@@ -536,7 +536,8 @@ class Client:
         too. out: a path or binary file to write the bytes to instead (any format; a path
         is written as PATH.part and renamed once complete; returns out). options: output
         options sent in the query, e.g. {"draco_qp": 0} (Draco quantization bits, 0 =
-        lossless), "draco_cl" (compression level), "draco_vertex_id". A job that did not succeed raises
+        lossless), "draco_cl" (compression level), "draco_vertex_id", "draco_gltf" (True:
+        gltf/glb with KHR_draco_mesh_compression). A job that did not succeed raises
         MeshdError with its problem (it is never read as an empty result)."""
         job = None
         if isinstance(source, dict) and "status" in source and "operation" in source:

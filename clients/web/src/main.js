@@ -8,7 +8,16 @@ import { scaleFor, colorize, drawBar, fmt, scalarAt } from './colormap.js';
 import { vertexNormals } from './ply.js';
 
 const $ = (id) => document.getElementById(id);
-const FORMATS = ['obj', 'ply', 'json', 'drc', 'glb'];
+// the downloads: a button each, its query, the file's extension
+const DOWNLOADS = [
+  { id: 'obj', label: 'OBJ', query: 'format=obj', ext: 'obj' },
+  { id: 'ply', label: 'PLY', query: 'format=ply', ext: 'ply' },
+  { id: 'json', label: 'JSON', query: 'format=json', ext: 'json' },
+  { id: 'drc', label: 'DRC', query: 'format=drc', ext: 'drc' },
+  { id: 'glb', label: 'GLB', query: 'format=glb', ext: 'glb' },
+  { id: 'glb-draco', label: 'GLB · Draco', query: 'format=glb&draco_gltf=true', ext: 'glb',
+    title: 'glTF with KHR_draco_mesh_compression (loaders need a Draco decoder)' },
+];
 const UPLOAD_TYPES = { obj: 'model/obj', ply: 'application/x-ply', drc: 'application/x-draco' };
 // fields that are not worth a colour map (unit vectors), and the preferred first field
 const NOT_COLOURED = /^(normal|dir_min|dir_max)$/;
@@ -242,26 +251,27 @@ async function showPicture(job) {
 }
 
 function showDownloads(meshId, base) {
-  const buttons = FORMATS.map((f) => {
+  const buttons = DOWNLOADS.map((d) => {
     const b = document.createElement('button');
     b.type = 'button';
     b.className = 'secondary';
-    b.textContent = f.toUpperCase();
-    b.dataset.format = f;
+    b.textContent = d.label;
+    if (d.title) b.title = d.title;
+    b.dataset.format = d.id;
     b.onclick = async () => {
       b.disabled = true;
       try {
-        const r = await api('GET', `/v1/meshes/${meshId}/data?format=${f}`);
+        const r = await api('GET', `/v1/meshes/${meshId}/data?${d.query}`);
         const url = URL.createObjectURL(await r.blob());
         const a = document.createElement('a');
         a.href = url;
-        a.download = `${base}.${f}`;
+        a.download = `${base}${d.id === 'glb-draco' ? '-draco' : ''}.${d.ext}`;
         document.body.append(a);
         a.click();
         a.remove();
         setTimeout(() => URL.revokeObjectURL(url), 10000);
       } catch (e) {
-        showError(problemTitle(e, `Download as ${f.toUpperCase()} failed`), e.message);
+        showError(problemTitle(e, `Download as ${d.label} failed`), e.message);
       } finally {
         b.disabled = false;
       }

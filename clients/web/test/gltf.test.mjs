@@ -1,6 +1,10 @@
 // meshd's glTF output as the web reads it: every file through the Khronos glTF-Validator
 // (npm gltf-validator: zero errors, zero warnings) and through three.js's GLTFLoader, which
 // must find every field of the mesh as a custom attribute, named in the mesh's extras.
+// The Draco-compressed files (KHR_draco_mesh_compression, --draco-gltf) are loaded the way
+// a web page loads them: GLTFLoader with DRACOLoader in headless Chromium (Debian's
+// chromium through playwright-core; skipped without them), its WebAssembly decoder in a
+// worker, and compared with the uncompressed file.
 //
 // The meshes: a curvature result (normals, direction fields, integer fields), a mesh with
 // per-corner texture coordinates (vertices split at the seams), a parameterization (the uv
@@ -158,4 +162,153 @@ test('awkward fields: NaN and 1e300 written as 0 and counted, 5 dims split, clas
   assert.deepEqual(by.five.attributes, ['_FIVE_0', '_FIVE_1', '_FIVE_2', '_FIVE_3', '_FIVE_4']);
   const clash = [...by['a-b'].attributes, ...by.a_b.attributes];
   assert.equal(new Set(clash).size, 2, `a-b and a_b: ${clash}`);
+});
+
+// ---- KHR_draco_mesh_compression, in the browser ----
+
+const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
+
+/** The page's script: GLTFLoader + DRACOLoader (decoder files from /draco/), and
+ *  window.loadGltf(url) giving every attribute of the one mesh as plain arrays. */
+async function pageScript() {
+  const { build } = await import('esbuild');
+  const entry = `
+    import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
+    import { DRACOLoader } from 'three/examples/jsm/loaders/DRACOLoader.js';
+    const draco = new DRACOLoader().setDecoderPath('/draco/');
+    window.loadGltf = async (url) => {
+      const gltf = await new GLTFLoader().setDRACOLoader(draco).loadAsync(url);
+      let mesh;
+      gltf.scene.traverse((o) => { if (o.isMesh) mesh = o; });
+      const g = mesh.geometry, attributes = {};
+      for (const [name, a] of Object.entries(g.attributes))
+        attributes[name] = { itemSize: a.itemSize, count: a.count, values: Array.from(a.array) };
+      return { indices: g.index.count, attributes, extras: gltf.parser.json.meshes[0].extras };
+    };`;
+  const out = await build({ stdin: { contents: entry, resolveDir: path.join(here, '..') }, bundle: true,
+    write: false, format: 'esm', logLevel: 'silent' }); // esm: DRACOLoader uses import.meta.url
+  return out.outputFiles[0].text;
+}
+
+/** Load each file in Chromium; resolves to { name: loaded } (null when Chromium is missing). */
+async function loadInChromium(files) {
+  if (!existsSync(CHROMIUM)) return null;
+  let chromium;
+  try { ({ chromium } = await import('playwright-core')); } catch { return null; }
+  const script = await pageScript();
+  const dracoDir = path.join(here, '..', 'node_modules/three/examples/jsm/libs/draco');
+  const browser = await chromium.launch({ executablePath: CHROMIUM, headless: true,
+    args: ['--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking'] });
+  try {
+    const page = await browser.newPage();
+    const errors = [];
+    page.on('pageerror', (e) => errors.push(String(e)));
+    // one made-up origin, answered from here: the page, the decoder, the files
+    await page.route('http://meshd.test/**', (route) => {
+      const url = new URL(route.request().url());
+      if (url.pathname === '/') return route.fulfill({ contentType: 'text/html', body: '<script type="module" src="/app.js"></script>' });
+      if (url.pathname === '/app.js') return route.fulfill({ contentType: 'text/javascript', body: script });
+      if (url.pathname.startsWith('/draco/')) {
+        const f = path.join(dracoDir, path.basename(url.pathname));
+        return route.fulfill({ contentType: f.endsWith('.wasm') ? 'application/wasm' : 'text/javascript', body: readFileSync(f) });
+      }
+      return route.fulfill({ contentType: 'model/gltf-binary', body: readFileSync(path.join(tmp, path.basename(url.pathname))) });
+    });
+    await page.goto('http://meshd.test/');
+    await page.waitForFunction(() => typeof window.loadGltf === 'function');
+    assert.deepEqual(errors, [], 'the page script runs');
+    const loaded = {};
+    for (const f of files) loaded[f] = await page.evaluate((u) => window.loadGltf(u), `/${f}`);
+    assert.deepEqual(errors, [], 'no page errors');
+    return loaded;
+  } finally {
+    await browser.close();
+  }
+}
+
+/** Every value of every attribute component of a is within tol of one of b's, and the
+ *  other way round: the same values up to quantization, whatever order (and merging of
+ *  equal points) the Draco coder chose. */
+function sameValues(a, b, tol, what) {
+  assert.deepEqual(Object.keys(a.attributes).sort(), Object.keys(b.attributes).sort(), `${what}: attributes`);
+  const nearest = (sorted, v) => { // distance from v to the closest value of sorted
+    let lo = 0, hi = sorted.length - 1;
+    while (hi - lo > 1) { const mid = (lo + hi) >> 1; if (sorted[mid] <= v) lo = mid; else hi = mid; }
+    return Math.min(Math.abs(sorted[lo] - v), Math.abs(sorted[hi] - v));
+  };
+  for (const [name, x] of Object.entries(a.attributes)) {
+    const y = b.attributes[name];
+    // Draco quantizes all components over the largest component's range: the span of all
+    // the values bounds it
+    const t = tol(name, Math.max(...x.values) - Math.min(...x.values), Math.max(...x.values.map(Math.abs)));
+    for (let k = 0; k < x.itemSize; k++) {
+      const xs = x.values.filter((_, i) => i % x.itemSize === k).sort((p, q) => p - q);
+      const ys = y.values.filter((_, i) => i % y.itemSize === k).sort((p, q) => p - q);
+      const worst = Math.max(...xs.map((v) => nearest(ys, v)), ...ys.map((v) => nearest(xs, v)));
+      assert.ok(worst <= t, `${what}: ${name}[${k}] differs by ${worst} (tolerance ${t})`);
+    }
+  }
+}
+
+/** The extras' min/max of each field are those of the values loaded (for a Draco file,
+ *  the decoded ones). */
+function rangesInExtras(x, what) {
+  for (const f of x.extras.fields) {
+    const mins = [], maxs = [];
+    for (const a of f.attributes) {
+      const att = x.attributes[a === 'NORMAL' ? 'normal' : a === 'TEXCOORD_0' ? 'uv' : a.toLowerCase()];
+      for (let k = 0; k < att.itemSize; k++) {
+        const c = att.values.filter((_, i) => i % att.itemSize === k);
+        mins.push(Math.min(...c));
+        maxs.push(Math.max(...c));
+      }
+    }
+    const same = (a, b) => a.length === b.length && a.every((v, i) => Math.fround(v) === b[i]); // -0 === 0
+    assert.ok(same(f.min, mins) && same(f.max, maxs),
+      `${what}: ${f.name}'s range in extras ${f.min}..${f.max}, loaded ${mins}..${maxs}`);
+  }
+}
+
+test('KHR_draco_mesh_compression: GLTFLoader + DRACOLoader in Chromium load every field, within the quantization step', async (t) => {
+  if (!existsSync(meshd)) return t.skip(`no meshd binary at ${meshd}`);
+  const spot = path.join(root, '..', 'shared', 'meshes', 'spot.obj'); // texture seams; beside the checkout
+  const inputs = [['octahedron', path.join(root, 'tests/data/octahedron.obj')], ['pyramid', path.join(root, 'tests/data/pyramid_uv.obj')]];
+  if (existsSync(spot)) inputs.push(['spot', spot]);
+  const files = [];
+  for (const [name, input] of inputs) {
+    for (const [tag, flags] of [['plain', []], ['draco', ['--draco-gltf', 'true']]]) {
+      const out = path.join(tmp, `${name}-${tag}.glb`);
+      execFileSync(meshd, ['process', 'curvature', input, out, ...flags], { stdio: 'pipe' });
+      const report = await validate(out);
+      if (tag === 'draco')
+        assert.ok(report.issues.messages.some((m) => m.code === 'UNSUPPORTED_EXTENSION'), 'the validator sees the extension');
+      files.push(`${name}-${tag}.glb`);
+    }
+  }
+  const gltfFile = 'octahedron-draco.gltf'; // the .gltf container: the Draco bytes in its data: URI
+  execFileSync(meshd, ['process', 'curvature', inputs[0][1], path.join(tmp, gltfFile), '--draco-gltf', 'true'], { stdio: 'pipe' });
+  await validate(path.join(tmp, gltfFile));
+  files.push(gltfFile);
+
+  const loaded = await loadInChromium(files);
+  if (!loaded) return t.skip(`no Chromium at ${CHROMIUM} or no playwright-core`);
+  const step = 1 / ((1 << 14) - 1); // draco_qp 14, over each attribute's range
+  for (const [name] of inputs) {
+    const plain = loaded[`${name}-plain.glb`], draco = loaded[`${name}-draco.glb`];
+    assert.equal(draco.indices, plain.indices, `${name}: indices`);
+    // the same points, but where edgebreaker splits a vertex whose faces do not form one fan
+    // (spot's texture seams leave 4 such points)
+    const count = (x) => x.attributes.position.count;
+    if (name === 'spot') assert.ok(count(draco) >= count(plain) && count(draco) < 1.01 * count(plain), `${name}: points`);
+    else assert.equal(count(draco), count(plain), `${name}: points`);
+    const names = (x) => x.extras.fields.map((f) => [f.name, f.dims, f.attributes, f.nonfinite]);
+    assert.deepEqual(names(draco), names(plain), `${name}: the fields in extras`);
+    for (const x of [plain, draco]) rangesInExtras(x, name);
+    sameValues(plain, draco, (attr, span, largest) => {
+      if (attr === 'normal') return 2e-3; // octahedral, 14 bits
+      if (attr === 'uv' || attr === '_is_boundary') return 0; // texcoords and integers: exact
+      return 0.51 * step * span + 1e-7 * Math.max(1, largest); // half a step, and float32
+    }, name);
+  }
+  sameValues(loaded['octahedron-draco.glb'], loaded[gltfFile], () => 0, '.gltf against .glb');
 });

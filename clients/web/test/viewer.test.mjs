@@ -265,7 +265,7 @@ async function main() {
   check('before: the positions are the input again', shapes.a !== shapes.b && Math.abs(shapes.b - shapes.input) < 1e-6,
     JSON.stringify(shapes));
   const dl = await page.$$eval('#downloads button', (b) => b.map((x) => x.dataset.format));
-  check('a download button per format', ['obj', 'ply', 'json', 'drc', 'glb'].every((f) => dl.includes(f)), JSON.stringify(dl));
+  check('a download button per format', ['obj', 'ply', 'json', 'drc', 'glb', 'glb-draco'].every((f) => dl.includes(f)), JSON.stringify(dl));
   const [download] = await Promise.all([page.waitForEvent('download', { timeout: 10000 }),
     page.click('#downloads button[data-format=ply]')]);
   check('download PLY', /\.ply$/.test(download.suggestedFilename()), download.suggestedFilename());
@@ -275,6 +275,12 @@ async function main() {
   const glbHead = glbPath ? readFileSync(glbPath).subarray(0, 4).toString('latin1') : '';
   check('download GLB (glTF 2.0 binary)', /\.glb$/.test(glb.suggestedFilename()) && glbHead === 'glTF',
     `${glb.suggestedFilename()} ${JSON.stringify(glbHead)}`);
+  const [glbDraco] = await Promise.all([page.waitForEvent('download', { timeout: 10000 }),
+    page.click('#downloads button[data-format=glb-draco]')]);
+  const dracoPath = await glbDraco.path();
+  const dracoJson = dracoPath ? readFileSync(dracoPath).subarray(20, 2000).toString('latin1') : '';
+  check('download GLB with Draco (KHR_draco_mesh_compression)', /-draco\.glb$/.test(glbDraco.suggestedFilename())
+    && dracoJson.includes('"extensionsRequired":["KHR_draco_mesh_compression"]'), glbDraco.suggestedFilename());
 
   // remesh: its importance map is shown as the job's picture
   await page.selectOption('#operation', 'remesh');
