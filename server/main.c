@@ -286,7 +286,9 @@ static int cmd_process(int argc, char **argv)
         st = meshd_fail(&run, MESHD_E_IO, "writing %s failed: %s", out_path, strerror(errno));
     if (st) {
         rc = report(out_path, &run);
-        if (rc == EXIT_INPUT) rc = EXIT_INTERNAL; /* a failed write is not a bad input */
+        /* a failed write is not a bad input: a result the format cannot hold (MESHD_E_INPUT
+         * from a writer) is a failure on this mesh, a write error an internal one */
+        if (rc == EXIT_INPUT) rc = st == MESHD_E_IO ? EXIT_INTERNAL : EXIT_FAILED;
         goto done;
     }
     FILE *sf = stats_path ? fopen(stats_path, "w") : out_stdout ? NULL : stdout;

@@ -165,8 +165,11 @@ enum MHD_Result routes_reply_mesh(struct request *rq, const struct stored *e,
     if (fclose(f) && st == MESHD_OK) st = MESHD_E_NOMEM;
     if (st) {
         free(data);
-        return reply_problem(rq, st == MESHD_E_NOMEM ? PROBLEM_OUT_OF_MEMORY : PROBLEM_INTERNAL, NULL, 0,
-                             "writing the mesh failed: %s", run.message);
+        /* MESHD_E_INPUT: a mesh this format cannot hold (a Draco field of 300 components) */
+        enum problem_type type = st == MESHD_E_NOMEM   ? PROBLEM_OUT_OF_MEMORY
+                                 : st == MESHD_E_INPUT ? PROBLEM_UNPROCESSABLE_MESH
+                                                       : PROBLEM_INTERNAL;
+        return reply_problem(rq, type, NULL, 0, "writing the mesh failed: %s", run.message);
     }
     return reply_bytes(rq, MHD_HTTP_OK, meshd_format_media_type(format), data, len);
 }

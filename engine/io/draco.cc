@@ -514,11 +514,20 @@ meshd_status set_faces(draco::Mesh &dm, size_t np, size_t nf, const meshd_mesh *
     return MESHD_OK;
 }
 
+// libdraco 1.5's edgebreaker coder carries at most 129 attributes: with more its files do
+// not decode, and from about 255 its encoder crashes. The sequential coder has no such
+// limit (1,000 checked), so a mesh with more attributes is written with it whatever
+// draco_cl says.
+const int kEdgebreakerMaxAttributes = 128;
+// A Draco attribute's component count is an int8_t.
+const uint32_t kMaxComponents = 127;
+
 meshd_status encode(const draco::Mesh &dm, const std::vector<std::pair<int, int>> &quantize,
                     const meshd_draco_options *o, draco::EncoderBuffer *out, meshd_run *run)
 {
     draco::ExpertEncoder enc(dm);
-    const int speed = MESHD_DRACO_CL_MAX - o->compression_level;
+    const int speed = dm.num_attributes() > kEdgebreakerMaxAttributes ? MESHD_DRACO_CL_MAX
+                                                                       : MESHD_DRACO_CL_MAX - o->compression_level;
     enc.SetSpeedOptions(speed, speed);
     for (const auto &q : quantize) enc.SetAttributeQuantization(q.first, q.second);
     const draco::Status s = enc.EncodeToBuffer(out);
@@ -549,6 +558,10 @@ meshd_status encode_impl(const meshd_mesh *m, const meshd_draco_options *o,
 
     std::vector<std::pair<int, int>> quantize;  // attribute id, bits
     for (const Slot &s : layout(m, o->vertex_id)) {
+        if (s.dims > kMaxComponents)
+            return meshd_fail(run, MESHD_E_INPUT,
+                              "Draco: field %s has %u components, over the %u a Draco attribute holds "
+                              "(ply and json carry it)", s.name, s.dims, kMaxComponents);
         const double *src = nullptr;  // vertex_id: none, the values are the indices
         size_t nvalues = nv;
         if (s.kind == Kind::position) src = m->positions;

@@ -412,6 +412,29 @@ def test_http_glb_with_draco_compression():
     problem(st, r, 400, param="draco_gltf")
 
 
+def test_http_a_field_draco_cannot_hold_is_422():
+    # a PLY vertex field of 300 components (wide_0 .. wide_299): Draco attributes hold 127;
+    # the other formats still carry it
+    n = 300
+    head = ["ply", "format ascii 1.0", "element vertex 3", "property float x", "property float y",
+            "property float z"] + [f"property float wide_{k}" for k in range(n)] + [
+            "element face 1", "property list uchar int vertex_indices", "end_header"]
+    rows = [f"{x} {y} 0 " + " ".join(["1"] * n) for x, y in [(0, 0), (1, 0), (0, 1)]]
+    ply = "\n".join(head + rows + ["3 0 1 2", ""]).encode()
+    d = daemon()
+    st, _, r = d.request("POST", "/v1/meshes", ply, "application/x-ply")
+    expect(st == 201, f"{st} {r[:200]}")
+    mid = json.loads(r)["id"]
+    for q in ("format=drc", "format=glb&draco_gltf=true"):
+        st, _, r = d.request("GET", f"/v1/meshes/{mid}/data?{q}")
+        if q == "format=drc":
+            problem(st, r, 422, detail="field wide has 300 components, over the 127")
+        else:  # glTF: one attribute per component, 300 of them: the sequential coder
+            expect(st == 200, f"{q}: {st} {r[:200]}")
+    st, _, r = d.request("GET", f"/v1/meshes/{mid}/data?format=ply")
+    expect(st == 200 and b"wide_299" in r[:20000], f"ply: {st}")
+
+
 def test_http_draco_options_are_checked():
     d = daemon()
     obj = sphere_obj(4).encode()

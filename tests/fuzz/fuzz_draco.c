@@ -3,8 +3,10 @@
  * and require that reading that back gives the same vertex and face counts and the same
  * faces in the same order (vertex_id restores the order), then encode it with the
  * defaults (edgebreaker, quantized) and require that this decodes too, so the writer sees
- * every shape the reader can produce. A failure must say what went wrong and leave nothing
- * allocated. The limits keep one input from allocating more than a few hundred MB. */
+ * every shape the reader can produce (but a field wider than a Draco attribute the writer
+ * makes, which it refuses); and write it as a GLB with Draco
+ * (KHR_draco_mesh_compression), which must succeed. A failure must say what went wrong and
+ * leave nothing allocated. The limits keep one input from allocating more than a few hundred MB. */
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -14,10 +16,20 @@
 
 #include "alloc.h"
 #include "io/draco.h"
+#include "io/gltf.h"
 #include "mesh.h"
 #include "run.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+/* A field of more components than the writer puts in one Draco attribute (127; a file
+ * can declare up to 255): refused on writing, by name. */
+static bool has_wide_field(const meshd_mesh *m)
+{
+    for (size_t i = 0; i < m->vertex_fields.count; i++)
+        if (m->vertex_fields.items[i].dims > 127) return true;
+    return false;
+}
 
 static meshd_mesh *reencode_or_trap(const meshd_mesh *m, int qp, int cl)
 {
@@ -30,7 +42,7 @@ static meshd_mesh *reencode_or_trap(const meshd_mesh *m, int qp, int cl)
     meshd_run run;
     meshd_run_init(&run);
     meshd_status st = meshd_draco_encode(m, &o, &bytes, &len, &run);
-    if (st == MESHD_E_NOMEM) return NULL;
+    if (st == MESHD_E_NOMEM || (st == MESHD_E_INPUT && has_wide_field(m))) return NULL;
     if (st != MESHD_OK) __builtin_trap();
     meshd_mesh *r = NULL;
     if (meshd_draco_read(bytes, len, NULL, &r, &run) != MESHD_OK) __builtin_trap();
@@ -61,6 +73,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     r = reencode_or_trap(m, MESHD_DRACO_QP_DEFAULT, MESHD_DRACO_CL_DEFAULT);
     if (r && (r->vertex_count != m->vertex_count || r->face_count != m->face_count)) __builtin_trap();
     meshd_mesh_free(r);
+    static FILE *devnull;
+    if (!devnull && !(devnull = fopen("/dev/null", "wb"))) __builtin_trap();
+    meshd_draco_options o;
+    meshd_draco_options_init(&o);
+    meshd_status st = meshd_gltf_write(devnull, m, true, &o, &run);
+    if (st != MESHD_OK && st != MESHD_E_NOMEM) {
+        fprintf(stderr, "glTF with Draco: %s\n", run.message);
+        __builtin_trap();
+    }
     meshd_mesh_free(m);
     return 0;
 }

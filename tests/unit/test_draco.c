@@ -314,6 +314,41 @@ static void test_float64_positions_beyond_float32_are_refused(void **state)
     free(data);
 }
 
+static void test_many_attributes_and_wide_fields(void **state)
+{
+    /* libdraco's edgebreaker writes undecodable files past 129 attributes and crashes past
+     * ~255 (a fuzzer find, through glTF's one attribute per component): such meshes are
+     * written with the sequential coder. A field of more components than a Draco attribute
+     * holds (127, an int8_t) is refused by name; 256 crashed the encoder */
+    (void)state;
+    meshd_mesh *m = meshd_shape_sphere(1.0, 1, NULL);
+    assert_non_null(m);
+    char name[16];
+    for (int i = 0; i < 300; i++) {
+        snprintf(name, sizeof name, "f%d", i);
+        double *x = meshd_mesh_add_field(m, false, name, 1, NULL);
+        for (size_t v = 0; v < m->vertex_count; v++) x[v] = (double)(i + (int)v) + 0.5;
+    }
+    size_t size;
+    unsigned char *data = encode(m, MESHD_DRACO_QP_DEFAULT, MESHD_DRACO_CL_DEFAULT, true, &size);
+    meshd_mesh *d = decode(data, size);
+    assert_int_equal(d->vertex_fields.count, 300);
+    const double *x = meshd_mesh_field(d, false, "f299")->data;
+    for (size_t v = 0; v < m->vertex_count; v++) assert_true(fabs(x[v] - (299.5 + (double)v)) < 1e-2);
+    meshd_mesh_free(d);
+    meshd_free(data);
+    meshd_mesh_free(m);
+
+    m = meshd_shape_sphere(1.0, 1, NULL);
+    assert_non_null(m);
+    assert_non_null(meshd_mesh_add_field(m, false, "wide", 256, NULL));
+    meshd_run run;
+    meshd_run_init(&run);
+    assert_int_equal(meshd_draco_encode(m, NULL, &data, &size, &run), MESHD_E_INPUT);
+    assert_non_null(strstr(run.message, "field wide has 256 components, over the 127"));
+    meshd_mesh_free(m);
+}
+
 static void test_bool_attributes_read_as_zero_or_one(void **state)
 {
     /* a DT_BOOL attribute holds the file's bytes; Draco's own conversion loads them as
@@ -782,6 +817,7 @@ int main(void)
         cmocka_unit_test(test_values_near_float_max_are_stored_unquantized),
         cmocka_unit_test(test_float64_positions_beyond_float32_are_refused),
         cmocka_unit_test(test_bool_attributes_read_as_zero_or_one),
+        cmocka_unit_test(test_many_attributes_and_wide_fields),
         cmocka_unit_test(test_vertices_no_face_uses_are_not_written),
         cmocka_unit_test(test_a_vertex_only_dropped_faces_use_is_no_vertex),
         cmocka_unit_test(test_without_vertex_id_there_is_no_such_field),

@@ -167,6 +167,29 @@ static void test_draco_primitive_decodes_to_the_mesh(void **state)
     meshd_mesh_free(m);
 }
 
+static void test_draco_primitive_with_many_attributes(void **state)
+{
+    /* glTF splits a field of more than 4 components into one attribute each: 200 of them,
+     * past what Draco's edgebreaker carries, still decode (the sequential coder) */
+    (void)state;
+    meshd_mesh *m = sphere_with_fields();
+    double *w = meshd_mesh_add_field(m, false, "wide", 200, NULL);
+    for (size_t i = 0; i < 200 * m->vertex_count; i++) w[i] = (double)(i % 997);
+    meshd_draco_options o;
+    meshd_draco_options_init(&o);
+    size_t len;
+    char *glb = write_gltf_draco(m, true, &o, &len);
+    const char *bin = glb + 20 + u32(glb + 12);
+    meshd_mesh *d = NULL;
+    meshd_run run;
+    meshd_run_init(&run);
+    if (meshd_draco_read_points(bin + 8, u32(bin), &d, &run)) fail_msg("decode: %s", run.message);
+    assert_int_equal(d->vertex_fields.count, 1 + 1 + 200); /* normal, mean curvature, wide */
+    meshd_mesh_free(d);
+    free(glb);
+    meshd_mesh_free(m);
+}
+
 static void test_failures_say_what(void **state)
 {
     (void)state;
@@ -224,6 +247,7 @@ int main(void)
         cmocka_unit_test(test_glb_container_and_attributes),
         cmocka_unit_test(test_gltf_embeds_the_buffer_as_base64),
         cmocka_unit_test(test_draco_primitive_decodes_to_the_mesh),
+        cmocka_unit_test(test_draco_primitive_with_many_attributes),
         cmocka_unit_test(test_failures_say_what),
         cmocka_unit_test(test_io_knows_gltf_and_glb),
     };
