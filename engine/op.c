@@ -431,6 +431,40 @@ void meshd_step_prefix(meshd_run *run, size_t k, size_t n, const char *name)
     if (n > 1) meshd_run_prefix(run, "step %zu of %zu (%s)", k + 1, n, name);
 }
 
+/* Whether "STEP." (len bytes before the dot) names step k: its operation or its index. */
+static bool names_step(const char *step, size_t len, const meshd_op *op, size_t k)
+{
+    char index[24];
+    snprintf(index, sizeof index, "%zu", k + 1);
+    return (strncmp(step, op->name, len) == 0 && op->name[len] == 0) ||
+           (strncmp(step, index, len) == 0 && index[len] == 0);
+}
+
+meshd_status meshd_steps_set_text(const meshd_op *const *ops, meshd_params *params, size_t n,
+                                  const char *name, const char *text, bool once, meshd_run *run)
+{
+    const char *dot = n > 1 ? strchr(name, '.') : NULL;
+    const char *pname = dot ? dot + 1 : name;
+    size_t picked = 0;
+    for (size_t k = 0; k < n; k++) {
+        int i = find_param(ops[k], pname);
+        if (dot ? !names_step(name, (size_t)(dot - name), ops[k], k) : n > 1 && i < 0) continue;
+        picked++;
+        if (once && i >= 0 && params[k].given[i])
+            return meshd_fail_param(run, MESHD_E_PARAM, pname, "parameter %s is given twice", name);
+        meshd_status st = meshd_params_set_text(&params[k], pname, text, run);
+        if (st) {
+            meshd_step_prefix(run, k, n, ops[k]->name);
+            return st;
+        }
+    }
+    if (picked) return MESHD_OK;
+    return meshd_fail_param(run, MESHD_E_PARAM, name,
+                            dot ? "parameter %s: no such step in the pipeline"
+                                : "parameter %s: no step of the pipeline has it",
+                            name);
+}
+
 meshd_status meshd_steps_run(const meshd_step *steps, size_t n, const meshd_mesh *in,
                              meshd_mesh **out, meshd_stats *const *stats, unsigned char **png,
                              size_t *png_size, meshd_run *run)

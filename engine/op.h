@@ -210,6 +210,16 @@ typedef struct meshd_step {
  * the daemon's checks too. */
 void meshd_step_prefix(meshd_run *run, size_t k, size_t n, const char *name);
 
+/* Set a parameter of a pipeline's steps from text (the CLI's --param, HTTP's query):
+ * "STEP.NAME" sets NAME of the step STEP names (its operation or its 1-based index), a plain
+ * NAME every step that has it (with one step, that step, which says when it has no NAME).
+ * once: a parameter already given in a step it picks is MESHD_E_PARAM "given twice".
+ * MESHD_E_PARAM naming the parameter when no step is picked; a value a step refuses is its
+ * message with the step's prefix (meshd_step_prefix). */
+meshd_status meshd_steps_set_text(const meshd_op *const *ops, meshd_params *params, size_t n,
+                                  const char *name, const char *text, bool once, meshd_run *run)
+    __attribute__((warn_unused_result));
+
 meshd_status meshd_steps_run(const meshd_step *steps, size_t n, const meshd_mesh *in,
                              meshd_mesh **out, meshd_stats *const *stats, unsigned char **png,
                              size_t *png_size, meshd_run *run) __attribute__((warn_unused_result));

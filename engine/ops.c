@@ -117,3 +117,28 @@ meshd_status meshd_ops_write_json(FILE *f, meshd_run *run)
     if (ferror(f)) return meshd_fail(run, MESHD_E_IO, "writing the operation table failed");
     return MESHD_OK;
 }
+
+meshd_status meshd_steps_parse(const char *text, const meshd_op **ops, size_t *n, meshd_run *run)
+{
+    *n = 0;
+    for (const char *p = text;;) {
+        char name[64];
+        size_t len = strcspn(p, ",");
+        if (*n == MESHD_MAX_STEPS)
+            return meshd_fail_param(run, MESHD_E_PARAM, "operation", "more than %d steps in '%.200s'",
+                                    MESHD_MAX_STEPS, text);
+        if (len < sizeof name) memcpy(name, p, len);
+        name[len < sizeof name ? len : 0] = 0;
+        if (!(ops[*n] = len < sizeof name ? meshd_ops_find(name) : NULL)) {
+            char known[256] = "";
+            for (size_t i = 0; i < meshd_ops_count(); i++)
+                snprintf(known + strlen(known), sizeof known - strlen(known), "%s%s", i ? ", " : "",
+                         meshd_ops_at(i)->name);
+            return meshd_fail_param(run, MESHD_E_PARAM, "operation", "no operation '%.*s' (the operations: %s)",
+                                    (int)(len < 64 ? len : 64), p, known);
+        }
+        ++*n;
+        if (!p[len]) return MESHD_OK;
+        p += len + 1;
+    }
+}

@@ -1083,7 +1083,7 @@ components:
       name: operation
       in: query
       required: true
-      description: "the operation's name, one of x-meshd-operations / GET /v1/operations; missing is 400 invalid-parameter (param `operation`), unknown is 400 unknown-operation"
+      description: "the operation's name, one of x-meshd-operations / GET /v1/operations, or a pipeline of 1 to 8 names joined by commas (`smooth,remesh,curvature`: each step on the previous one's output, one job, as POST /v1/jobs with steps); missing is 400 invalid-parameter (param `operation`), an unknown name is 400 unknown-operation, more than 8 steps 400 invalid-parameter"
       schema:
         type: string
     ProcessFormat:
@@ -1101,8 +1101,12 @@ components:
         The operation's parameters, each as its own NAME=VALUE query parameter (for
         example `method=cotan&fit_rings=3`), parsed like `meshd process --param`: numbers
         in C locale, booleans true/false/1/0/yes/no/on/off, enums by choice name, lists as
-        numbers separated by commas (`sources=0,512`). Unknown
-        names, bad values and out-of-range values are 400 invalid-parameter with `param`.
+        numbers separated by commas (`sources=0,512`). In a pipeline, `STEP.NAME=VALUE`
+        sets NAME of one step (STEP: its operation's name or its 1-based index, as
+        `smooth.iterations=3` or `2.method=cotan`) and a plain NAME every step that has it;
+        a refusal's detail names the step ("step 2 of 3 (remesh): ..."). Unknown
+        names, bad values, out-of-range values and a parameter given twice are 400
+        invalid-parameter with `param`.
       style: form
       explode: true
       schema:

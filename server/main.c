@@ -132,30 +132,15 @@ static meshd_status read_input(const char *path, meshd_format format, meshd_mesh
     return st;
 }
 
-static bool op_has_param(const meshd_op *op, const char *name)
-{
-    for (size_t k = 0; k < op->param_count; k++)
-        if (strcmp(op->params[k].name, name) == 0) return true;
-    return false;
-}
-
 static int cmd_process(int argc, char **argv)
 {
     if (argc < 4) return usage("process needs OPERATION INPUT OUTPUT", NULL);
     /* OPERATION, or a pipeline OP1,OP2,...: each step runs on the previous one's output */
     const meshd_op *ops[MESHD_MAX_STEPS];
     size_t n = 0;
-    for (const char *p = argv[1]; *p;) {
-        char name[64];
-        size_t len = strcspn(p, ",");
-        if (n == MESHD_MAX_STEPS) return usage("more than 8 steps in '%s'", argv[1]);
-        if (len == 0 || len >= sizeof name) return usage("unknown operation '%s' (see meshd ops)", argv[1]);
-        memcpy(name, p, len);
-        name[len] = 0;
-        if (!(ops[n++] = meshd_ops_find(name))) return usage("unknown operation '%s' (see meshd ops)", name);
-        p += len + (p[len] == ',');
-    }
-    if (n == 0) return usage("process needs OPERATION INPUT OUTPUT", NULL);
+    meshd_run run;
+    meshd_run_init(&run);
+    if (meshd_steps_parse(argv[1], ops, &n, &run)) return usage("%s", run.message);
     const meshd_op *op = ops[n - 1];
     bool makes_picture = false;
     for (size_t k = 0; k < n; k++) makes_picture |= ops[k]->run_picture != NULL;
@@ -164,8 +149,6 @@ static int cmd_process(int argc, char **argv)
     static meshd_params params[MESHD_MAX_STEPS]; /* 25 KB each; one command per process */
     meshd_stats *step_stats[MESHD_MAX_STEPS] = {0};
     for (size_t k = 0; k < n; k++) meshd_params_init(&params[k], ops[k]);
-    meshd_run run;
-    meshd_run_init(&run);
     meshd_write_options wopts;
     meshd_write_options_init(&wopts);
 
@@ -206,27 +189,8 @@ static int cmd_process(int argc, char **argv)
         memcpy(name, val, (size_t)(eq - val));
         name[eq - val] = 0;
         /* a pipeline: STEP.NAME (an operation's name or a 1-based index) picks the steps;
-         * a plain NAME goes to every step that has that parameter */
-        const char *dot = n > 1 ? strchr(name, '.') : NULL;
-        const char *pname = dot ? dot + 1 : name;
-        size_t given = 0;
-        for (size_t k = 0; k < n; k++) {
-            char index[24];
-            snprintf(index, sizeof index, "%zu", k + 1);
-            bool picked = !dot ? n == 1 || op_has_param(ops[k], pname)
-                               : (strncmp(name, ops[k]->name, (size_t)(dot - name)) == 0 &&
-                                  ops[k]->name[dot - name] == 0) ||
-                                     (strncmp(name, index, (size_t)(dot - name)) == 0 && index[dot - name] == 0);
-            if (!picked) continue;
-            given++;
-            if (meshd_params_set_text(&params[k], pname, eq + 1, &run)) {
-                meshd_step_prefix(&run, k, n, ops[k]->name);
-                return report("parameter", &run);
-            }
-        }
-        if (!given)
-            return usage(dot ? "--param %s: no such step in the pipeline" : "--param %s: no step has that parameter",
-                         name);
+         * a plain NAME goes to every step that has that parameter; the last one given wins */
+        if (meshd_steps_set_text(ops, params, n, name, eq + 1, false, &run)) return report("parameter", &run);
     }
 
     for (size_t k = 0; k < n; k++)

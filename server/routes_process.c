@@ -1,7 +1,9 @@
-/* POST /v1/process?operation=NAME&format=FMT&PARAM=VALUE...: upload, run, wait, answer.
+/* POST /v1/process?operation=NAME&format=FMT&PARAM=VALUE...: upload, run, wait, answer
+ * (operation=OP1,OP2,... with STEP.PARAM=VALUE: a pipeline, as the CLI's).
  * The request is suspended while its job runs (no worker and no HTTP thread is held) and
  * resumed by the worker that ends the job; the handler then runs again and replies. */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "http.h"
@@ -12,7 +14,9 @@
 #include "store.h"
 
 struct query {
-    meshd_params *params;
+    const meshd_op **ops;
+    meshd_params *params; /* one per step */
+    size_t n;
     meshd_run *run;
     bool failed;
     int seen[2]; /* operation, format */
@@ -31,14 +35,8 @@ static enum MHD_Result each_arg(void *cls, enum MHD_ValueKind kind, const char *
         return MHD_YES;
     }
     if (strncmp(key, "draco_", 6) == 0) return MHD_YES; /* output options: routes_write_options */
-    const meshd_op *op = q->params->op;
-    for (size_t i = 0; i < op->param_count; i++)
-        if (strcmp(op->params[i].name, key) == 0 && q->params->given[i]) {
-            meshd_fail_param(q->run, MESHD_E_PARAM, key, "parameter %s is given twice", key);
-            q->failed = true;
-            return MHD_YES;
-        }
-    if (meshd_params_set_text(q->params, key, value ? value : "", q->run)) q->failed = true;
+    /* NAME, or STEP.NAME in a pipeline, as the CLI's --param; each parameter once */
+    if (meshd_steps_set_text(q->ops, q->params, q->n, key, value ? value : "", true, q->run)) q->failed = true;
     return MHD_YES;
 }
 
@@ -96,32 +94,53 @@ enum MHD_Result routes_process(struct request *rq)
 {
     if (rq->job) return answer(rq); /* resumed: the job has ended */
 
+    /* ?operation=NAME, or a pipeline OP1,OP2,... (each step on the previous one's output) */
     const char *opname = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "operation");
     if (!opname)
         return reply_problem(rq, PROBLEM_INVALID_PARAMETER, "operation", 0,
                              "missing ?operation= (see GET /v1/operations)");
-    const meshd_op *op = meshd_ops_find(opname);
-    if (!op)
-        return reply_problem(rq, PROBLEM_UNKNOWN_OPERATION, "operation", 0,
-                             "no operation '%.64s' (see GET /v1/operations)", opname);
-    enum MHD_Result fret = MHD_NO;
-    if (routes_output_format(rq, MESHD_FORMAT_OBJ, &fret) == MESHD_FORMAT_UNKNOWN) return fret;
-    meshd_params p;
-    meshd_params_init(&p, op);
     meshd_run run;
     meshd_run_init(&run);
-    struct query q = {&p, &run, false, {0, 0}};
+    const meshd_op *ops[MESHD_MAX_STEPS];
+    size_t n = 0;
+    if (meshd_steps_parse(opname, ops, &n, &run)) /* too many steps, or a name not in the table */
+        return reply_problem(rq, n == MESHD_MAX_STEPS ? PROBLEM_INVALID_PARAMETER : PROBLEM_UNKNOWN_OPERATION,
+                             "operation", 0, "%s", run.message);
+    enum MHD_Result fret = MHD_NO;
+    if (routes_output_format(rq, MESHD_FORMAT_OBJ, &fret) == MESHD_FORMAT_UNKNOWN) return fret;
+    struct job_step *steps = calloc(n, sizeof *steps); /* 25 KB of parameters each */
+    meshd_params *params = calloc(n, sizeof *params);
+    if (!steps || !params) {
+        free(steps);
+        free(params);
+        return reply_problem(rq, PROBLEM_OUT_OF_MEMORY, NULL, 0, "no memory for the job");
+    }
+    for (size_t k = 0; k < n; k++) meshd_params_init(&params[k], ops[k]);
+    struct query q = {ops, params, n, &run, false, {0, 0}};
     MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, each_arg, &q);
-    if (q.failed || meshd_op_check(op, &p, &run)) return reply_run_error(rq, &run);
+    for (size_t k = 0; !q.failed && k < n; k++)
+        if (meshd_op_check(ops[k], &params[k], &run)) {
+            meshd_step_prefix(&run, k, n, ops[k]->name);
+            q.failed = true;
+        }
     meshd_write_options wopts;
-    if (routes_write_options(rq, &wopts, &run)) return reply_run_error(rq, &run);
+    if (q.failed || routes_write_options(rq, &wopts, &run)) {
+        free(steps);
+        free(params);
+        return reply_run_error(rq, &run);
+    }
+    for (size_t k = 0; k < n; k++) steps[k] = (struct job_step){ops[k], params[k]};
+    free(params);
 
     enum MHD_Result ret = MHD_NO;
     struct stored *input = NULL;
-    if (routes_upload(rq, &input, &ret) != UPLOAD_DONE) return ret;
+    if (routes_upload(rq, &input, &ret) != UPLOAD_DONE) {
+        free(steps);
+        return ret;
+    }
     struct job *j = NULL;
-    const struct job_step step = {op, p};
-    enum submit_result r = jobs_submit(rq->srv->jobs, input, &step, 1, &j);
+    enum submit_result r = jobs_submit(rq->srv->jobs, input, steps, n, &j);
+    free(steps);
     if (r != SUBMIT_OK) return routes_queue_refusal(rq, r);
     rq->job = j; /* our reference, given back (jobs_detach) when the request completes */
     struct job_waiter w = {suspend_request, resume_request, rq};

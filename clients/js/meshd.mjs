@@ -516,7 +516,8 @@ export class Client {
   }
 
   /** POST /v1/process: upload, run, download in one round trip. data as for upload();
-   *  params sent as text (typed by the daemon; the output options of result(), such as
+   *  operation a name or a pipeline 'smooth,remesh,curvature' (params then name one
+   *  step's as 'STEP.NAME': 'smooth.iterations', '2.method'); params sent as text (typed by the daemon; the output options of result(), such as
    *  draco_qp, go here too); format as for result() (default json;
    *  null: the upload's format, as bytes). A failed job throws MeshdError with its problem
    *  (its id in .job.id). The answer's job id is in mesh.job (bytes: .job on the array). */

@@ -1186,6 +1186,39 @@ def test_process_format_json_has_fields_and_stats(d):
 
 
 @case(BASIC)
+def test_process_runs_a_pipeline(d):
+    # operation=OP1,OP2 with STEP.NAME parameters, as the CLI: one job of steps, the fields
+    # of both (curvature leaves the smoothed mesh as it is), each step's stats
+    c = d.client
+    r = c.post("/v1/process?operation=smooth,curvature&format=json&smooth.iterations=2&2.method=cotan",
+               M.icosphere(2), "model/obj")
+    expect(r.status == 200 and r.media_type == "application/json", r.brief()[:300])
+    expect({"displacement", "mean_curvature"} <= set(r.json["fields"]), sorted(r.json["fields"]))
+    expect(r.json["stats"]["method"] == "cotan", r.json["stats"])
+    job = c.get(f"/v1/jobs/{r.header('X-Meshd-Job')}").json
+    expect(job["operation"] == "smooth,curvature", job["operation"])
+    expect([s["params"].get("iterations") for s in job["steps"]][:1] == [2], job["steps"])
+    expect([s["operation"] for s in job["result"]["steps"]] == ["smooth", "curvature"], job["result"])
+    # a plain NAME goes to every step that has it; a step's refusal names the step
+    r = c.post("/v1/process?operation=smooth,smooth&iterations=3&format=json", M.OCTAHEDRON, "model/obj")
+    job = c.get(f"/v1/jobs/{r.header('X-Meshd-Job')}").json
+    expect(r.status == 200 and [s["params"]["iterations"] for s in job["steps"]] == [3, 3], job.get("steps"))
+    for query, slug, param, detail in [
+            ("operation=smooth,remesh&remesh.target_vertices=5", "invalid-parameter", "target_vertices",
+             "step 2 of 2 (remesh)"),
+            ("operation=smooth,curvature&3.method=fit", "invalid-parameter", "3.method", "no such step"),
+            ("operation=smooth,curvature&colour=red", "invalid-parameter", "colour", "no step of the pipeline"),
+            ("operation=smooth,curvature&iterations=2&smooth.iterations=3", "invalid-parameter", "iterations",
+             "given twice"),
+            ("operation=smooth,melt", "unknown-operation", "operation", "no operation 'melt'"),
+            ("operation=smooth,,curvature", "unknown-operation", "operation", "no operation ''"),
+            ("operation=" + ",".join(["smooth"] * 9), "invalid-parameter", "operation", "more than 8 steps")]:
+        r = c.post(f"/v1/process?{query}", M.OCTAHEDRON, "model/obj")
+        p = expect_problem(r, 400, slug, param=param, where=query)
+        expect(detail in (p or {}).get("detail", r.text), f"{query}: {r.text[:300]}")
+
+
+@case(BASIC)
 def test_process_errors(d):
     c = d.client
     oct_ = M.OCTAHEDRON

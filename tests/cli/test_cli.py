@@ -102,9 +102,9 @@ def test_a_pipeline_on_the_command_line():
     rc, _, err = run("process", "curvature,geodesic", src, out, "--param", "geodesic.sources=99")
     expect(rc == 2 and "step 2 of 2 (geodesic)" in err, f"a step refusing its parameter: rc {rc} {err!r}")
     rc, _, err = run("process", "curvature,geodesic", src, out, "--param", "nosuch=1")
-    expect(rc == 2 and "no step has that parameter" in err, f"unknown parameter: rc {rc} {err!r}")
+    expect(rc == 2 and "no step of the pipeline has it" in err, f"unknown parameter: rc {rc} {err!r}")
     rc, _, err = run("process", "curvature,melt", src, out)
-    expect(rc == 2 and "unknown operation 'melt'" in err, f"unknown step: rc {rc} {err!r}")
+    expect(rc == 2 and "no operation 'melt'" in err, f"unknown step: rc {rc} {err!r}")
 
 
 def test_ops_lists_curvature_with_its_parameters():

@@ -374,6 +374,12 @@ describe('against meshd serve', () => {
     assert.deepEqual(job.result.steps.map((s) => s.operation), ['curvature', 'geodesic']);
     const m = await c.result(job);
     assert.ok(m.fields.mean_curvature && m.fields.distance);
+    // and in one round trip: the operations joined by commas, STEP.NAME for one step's
+    const p = await c.process(OCTAHEDRON, 'curvature,geodesic', { 'geodesic.sources': [0], '1.method': 'cotan' });
+    const pj = await c.job(p.job);
+    assert.equal(pj.operation, 'curvature,geodesic');
+    assert.equal(pj.steps[0].params.method, 'cotan');
+    assert.ok(p.fields.mean_curvature && p.fields.distance);
   });
 
   test('problems throw MeshdError with title, detail, status', async () => {

@@ -578,7 +578,9 @@ class Client:
                 timeout=None, raw=False):
         """POST /v1/process: upload, run and download in one round trip.
 
-        mesh: as for upload(). params: {name: value} (sent as text, typed by the daemon;
+        mesh: as for upload(). operation: a name, or a pipeline "smooth,remesh,curvature"
+        (params then name a step's as "STEP.NAME": "smooth.iterations", "2.method").
+        params: {name: value} (sent as text, typed by the daemon;
         the output options of result(), such as draco_qp, go here too).
         format: "json" (a Mesh with its stats and .job), "obj", "ply", "drc", "gltf", "glb" (bytes: a
         Download with .job), or None (the upload's format, as bytes). raw=True: the bytes

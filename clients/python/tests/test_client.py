@@ -433,6 +433,11 @@ def test_a_pipeline_in_one_job():
     expect(job["operation"] == "curvature,geodesic" and len(job["result"]["steps"]) == 2, job["operation"])
     m = c.result(job)
     expect("mean_curvature" in m.fields and "distance" in m.fields, list(m.fields))
+    # and in one round trip: the operations joined by commas, STEP.NAME for one step's
+    m = c.process(OCTAHEDRON, "curvature,geodesic", {"geodesic.sources": [0], "1.method": "cotan"})
+    job = c.job(m.job)
+    expect(job["operation"] == "curvature,geodesic" and job["steps"][0]["params"]["method"] == "cotan", job)
+    expect("mean_curvature" in m.fields and "distance" in m.fields, list(m.fields))
 
 
 @case

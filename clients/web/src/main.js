@@ -33,6 +33,7 @@ const state = {
   job: null,        // the finished job shown
   mesh: null,       // the loaded mesh shown ({positions, index, normals, fields})
   fields: [],       // fields offered in the colour map select
+  steps: [],        // a pipeline's first steps, {operation, params}: the form's operation runs last
   polling: null,
 };
 
@@ -217,8 +218,29 @@ $('uvlayout').onchange = () => {
 };
 
 // -- stats and downloads --------------------------------------------------------------
-function showStats(stats) {
-  const rows = Object.entries(stats || {}).map(([k, v]) => {
+// The stats of the job: one table, and for a pipeline each step's under its name.
+function showStats(stats, steps) {
+  const heading = (text) => {
+    const tr = document.createElement('tr');
+    const th = document.createElement('th');
+    th.colSpan = 2;
+    th.textContent = text;
+    tr.append(th);
+    return tr;
+  };
+  if (steps && steps.length > 1) {
+    const rows = steps.flatMap((st, i) => [heading(`${i + 1} · ${st.operation}`), ...statRows(st.stats)]);
+    $('stats').replaceChildren(...rows);
+    $('stats-panel').hidden = false;
+    return;
+  }
+  const rows = statRows(stats);
+  $('stats').replaceChildren(...rows);
+  $('stats-panel').hidden = rows.length === 0;
+}
+
+function statRows(stats) {
+  return Object.entries(stats || {}).map(([k, v]) => {
     const tr = document.createElement('tr');
     const a = document.createElement('td');
     const b = document.createElement('td');
@@ -229,8 +251,6 @@ function showStats(stats) {
     tr.append(a, b);
     return tr;
   });
-  $('stats').replaceChildren(...rows);
-  $('stats-panel').hidden = rows.length === 0;
 }
 
 // The job's picture (remesh: its importance map), when it has one.
@@ -398,6 +418,42 @@ $('canvas').ondblclick = (e) => {
   el.value = el.value.trim() ? `${el.value.trim()}, ${v}` : String(v);
 };
 
+// -- a pipeline: steps added with "+ Step" run before the form's operation, in one job ------
+const MAX_STEPS = 8; // the daemon's limit
+
+function describeParams(params) {
+  return Object.entries(params).map(([k, v]) => `${k}=${Array.isArray(v) ? v.join(',') : v}`).join(' ');
+}
+
+function showSteps() {
+  const items = state.steps.map((st, i) => {
+    const li = document.createElement('li');
+    li.textContent = `${st.operation}${Object.keys(st.params).length ? ` (${describeParams(st.params)})` : ''}`;
+    const x = document.createElement('button');
+    x.type = 'button';
+    x.textContent = '×';
+    x.title = 'remove this step';
+    x.setAttribute('aria-label', `remove step ${i + 1}`);
+    x.onclick = () => { state.steps.splice(i, 1); showSteps(); };
+    li.append(x);
+    return li;
+  });
+  $('steps').replaceChildren(...items);
+  $('pipeline').hidden = items.length === 0;
+  $('add-step').disabled = state.operations.length === 0 || state.steps.length >= MAX_STEPS - 1;
+}
+
+$('add-step').onclick = () => {
+  const op = state.operations.find((o) => o.name === $('operation').value);
+  if (!op || state.steps.length >= MAX_STEPS - 1) return;
+  // the parameters set away from their defaults (the daemon fills in the rest)
+  const all = formParams(op), params = {};
+  for (const p of op.params)
+    if (p.name in all && JSON.stringify(all[p.name]) !== JSON.stringify(p.default)) params[p.name] = all[p.name];
+  state.steps.push({ operation: op.name, params });
+  showSteps();
+};
+
 // -- jobs -----------------------------------------------------------------------------------
 function showProgress(job) {
   $('job').hidden = false;
@@ -419,17 +475,18 @@ async function runJob() {
   $('run').disabled = true;
   setState('running');
   let job;
+  const steps = [...state.steps, { operation: op.name, params: formParams(op) }];
+  const what = steps.map((st) => st.operation).join(' → ');
+  const body = steps.length > 1 ? { mesh: state.input.id, steps }
+    : { mesh: state.input.id, operation: op.name, params: steps[0].params };
   try {
-    const r = await api('POST', '/v1/jobs', {
-      body: JSON.stringify({ mesh: state.input.id, operation: op.name, params: formParams(op) }),
-      type: 'application/json',
-    });
+    const r = await api('POST', '/v1/jobs', { body: JSON.stringify(body), type: 'application/json' });
     job = await r.json();
   } catch (e) {
     endJob();
     const param = e.problem && e.problem.param;
     if (param && $(`param-${param}`)) $(`param-${param}`).focus();
-    showError(problemTitle(e, `${op.name} refused`), e.message);
+    showError(problemTitle(e, `${what} refused`), e.message);
     return;
   }
   $('cancel').hidden = false;
@@ -454,7 +511,7 @@ async function runJob() {
     if (job.status !== 'succeeded') {
       const p = job.error || {};
       const slug = p.type ? p.type.split(':').pop() : job.status;
-      showError(`${op.name} ${job.status} (${slug})`, p.detail || p.title || '');
+      showError(`${what} ${job.status} (${slug})`, p.detail || p.title || '');
       return;
     }
     await showResult(job);
@@ -467,22 +524,23 @@ async function showResult(job) {
   setState('loading');
   state.job = job;
   window.meshd.job = job;
-  showStats(job.result.stats);
+  showStats(job.result.stats, job.result.steps);
   showPicture(job);
-  showDownloads(job.result.mesh, `${state.input.name}-${job.operation}`);
+  const ops = job.operation.split(','); // a pipeline's operation: its steps' names
+  showDownloads(job.result.mesh, `${state.input.name}-${ops.join('-')}`);
   try {
     const t0 = performance.now();
-    const mesh = await loadMesh(job.result.mesh, job.result.fields || [], `${job.operation} result`);
+    const mesh = await loadMesh(job.result.mesh, job.result.fields || [], `${ops.join(' → ')} result`);
     const loadMs = performance.now() - t0;
     showMesh(mesh, { job });
     window.meshd.timings.load_ms = loadMs;
-    if (job.operation === 'simplify') {
+    if (ops[ops.length - 1] === 'simplify') {
       $('beside-toggle').hidden = false;
       $('beside').checked = true;
       await showInputBeside(true);
     }
   } catch (e) {
-    showError(`Cannot show the ${job.operation} result`, e.message);
+    showError(`Cannot show the ${ops.join(' → ')} result`, e.message);
   }
 }
 
@@ -518,6 +576,7 @@ async function start() {
     sel.replaceChildren(...state.operations.map((o) => new Option(o.name, o.name)));
     sel.disabled = false;
     buildForm();
+    showSteps();
     $('run').disabled = !state.input;
     clearError();
   } catch (e) {

@@ -3,8 +3,8 @@
 // uploads spot.obj, runs curvature, waits for the render, checks the legend's range
 // against the job's stats, looks at the pixels, tries the other views, an error from the
 // daemon, smoothing with its before/after toggle, geodesic distance from a double-clicked
-// vertex with its iso-lines, a simplified mesh beside its input, and saves the README's
-// screenshot.
+// vertex with its iso-lines, a simplified mesh beside its input, a pipeline of two steps
+// (and a refused one), and saves the README's screenshot.
 //
 //   node test/viewer.test.mjs            (env: MESHD, WEB_DIR, MESH, SCREENSHOT, CHROMIUM)
 //
@@ -361,6 +361,44 @@ async function main() {
     const gone = await page.evaluate(() => window.meshd.viewer.companion === null);
     check('unchecking "input beside" removes it', gone);
   }
+
+  // a pipeline: "+ Step" queues smooth, Run adds curvature: one job smooth,curvature, each
+  // step's stats, smooth's displacement kept (curvature leaves the mesh as it is)
+  await page.selectOption('#operation', 'smooth');
+  await page.click('#add-step');
+  const listed = await page.$$eval('#steps li', (li) => li.map((x) => x.textContent));
+  await page.selectOption('#operation', 'curvature');
+  await page.click('#run');
+  await page.waitForFunction(() => ['rendered', 'error'].includes(document.body.dataset.state)
+    && window.meshd.job && window.meshd.job.operation === 'smooth,curvature', null, { timeout: 30000 }).catch(() => {});
+  const pl = await page.evaluate(() => ({
+    op: window.meshd.job && window.meshd.job.operation,
+    headings: [...document.querySelectorAll('#stats th')].map((th) => th.textContent),
+    fields: [...document.getElementById('field').options].map((o) => o.textContent),
+    before: !document.getElementById('before-toggle').hidden,
+  }));
+  check('pipeline: smooth then curvature in one job, each step\'s stats, both steps\' fields',
+    listed.length === 1 && /^smooth×$/.test(listed[0]) && pl.op === 'smooth,curvature'
+    && pl.headings.join('|') === '1 · smooth|2 · curvature' && pl.fields.includes('mean_curvature')
+    && pl.fields.includes('displacement |v|') && pl.before, `${JSON.stringify(listed)} ${JSON.stringify(pl)} ${await page.textContent('#error')}`);
+  // a refused step is named; removing the step makes Run one operation again
+  await page.selectOption('#operation', 'remesh');
+  await page.fill('#param-target_vertices', '5');
+  await page.click('#add-step');
+  await page.click('#steps li:last-child button');
+  const left = await page.$$eval('#steps li', (li) => li.length);
+  await page.selectOption('#operation', 'remesh');
+  await page.fill('#param-target_vertices', '5');
+  await page.click('#add-step');
+  await page.selectOption('#operation', 'curvature');
+  await page.click('#run');
+  await page.waitForFunction(() => !document.getElementById('error').hidden, null, { timeout: 10000 }).catch(() => {});
+  const refusal = await page.textContent('#error');
+  check('pipeline: a refused step is named (step 2 of 3)', left === 1 && /step 2 of 3 \(remesh\)/.test(refusal),
+    `${left} ${refusal}`);
+  await page.click('#error-close');
+  while (await page.$('#steps li')) await page.click('#steps li:first-child button');
+  check('pipeline: removing every step hides the list', await page.isHidden('#pipeline'));
 
   // a mesh with a field uv (dims 2), as parameterize makes: checkerboard and the flat layout
   const uvPly = join(tmpdir(), `meshd-viewer-uv-${process.pid}.ply`);
