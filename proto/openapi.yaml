@@ -2580,13 +2580,13 @@ x-meshd-operations:
         dims: 3
         description: "new position minus old position"
   - name: parameterize
-    summary: "flatten a surface to the plane: Tutte, Floater shape-preserving and mean-value, harmonic, LSCM; seams cut automatically"
+    summary: "flatten a surface to the plane: Tutte, Floater shape-preserving and mean-value, harmonic, LSCM, ABF++; seams cut automatically"
     params:
       - name: method
         type: string
         default: "lscm"
-        enum: [tutte, shape_preserving, mean_value, harmonic, lscm]
-        description: "tutte (uniform weights), shape_preserving (Floater 1997), mean_value (Floater 2003), harmonic (cotan): boundary fixed on a circle or square; lscm: free boundary, conformal (Levy et al. 2002)"
+        enum: [tutte, shape_preserving, mean_value, harmonic, lscm, abf]
+        description: "tutte (uniform weights), shape_preserving (Floater 1997), mean_value (Floater 2003), harmonic (cotan): boundary fixed on a circle or square; lscm: free boundary, conformal (Levy et al. 2002); abf: free boundary, the angles of ABF++ (Sheffer et al. 2005) laid out by LSCM: less angle distortion on strongly curved surfaces"
       - name: boundary
         type: string
         default: "circle"
@@ -2601,23 +2601,29 @@ x-meshd-operations:
         type: string
         default: "farthest"
         enum: [farthest, free]
-        description: "lscm: farthest = the two boundary vertices farthest apart pinned (classic LSCM); free = no pins, the energy normalized over the boundary (Mullen et al. 2008; on a planar or developable disk any conformal map has zero energy, so it need not be a similarity)"
+        description: "lscm, abf: farthest = the two boundary vertices farthest apart pinned (classic LSCM); free = no pins, the energy normalized over the boundary (Mullen et al. 2008; on a planar or developable disk any conformal map has zero energy, so it need not be a similarity)"
       - name: pin_a
         type: integer
         default: -1
         minimum: -1
         maximum: 2147483647
-        description: "lscm: first pinned vertex (input index), overriding pinning; -1 = none"
+        description: "lscm, abf: first pinned vertex (input index), overriding pinning; -1 = none"
       - name: pin_b
         type: integer
         default: -1
         minimum: -1
         maximum: 2147483647
-        description: "lscm: second pinned vertex (input index), given with pin_a"
+        description: "lscm, abf: second pinned vertex (input index), given with pin_a"
       - name: repair_flips
         type: boolean
         default: true
-        description: "lscm: re-embed the neighbourhood of any folded triangle with convex weights"
+        description: "lscm, abf: re-embed the neighbourhood of any folded triangle with convex weights"
+      - name: abf_max_steps
+        type: integer
+        default: 20
+        minimum: 1
+        maximum: 200
+        description: "abf: Newton steps at most (each a sparse factorization); a chart not converged to 1e-9 rad by then is laid out from its 3D angles, as lscm (stats: abf_fallbacks)"
       - name: split_charts
         type: boolean
         default: true

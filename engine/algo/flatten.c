@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "algo/abf.h"
 #include "alloc.h"
 #include "halfedge.h"
 #include "solve/laplacian.h"
@@ -30,6 +31,10 @@ typedef struct disk {
     int32_t pins[2];          /* lscm: the pinned vertices (-1: none) */
     double *bw;               /* lscm free: lumped boundary lengths, per loop vertex */
     size_t repaired;          /* lscm: folded triangles repaired */
+    size_t abf_steps, abf_factorizations;
+    double abf_residual, t_abf;
+    bool abf_fallback;        /* abf: laid out from the 3D angles */
+    bool abf_layout;          /* abf: LSCM runs second, after the angles */
     meshd_run_scope scope;    /* the caller's stage, split into assemble, factorize, solve */
 } disk;
 
@@ -465,7 +470,32 @@ static meshd_status spectral_iterate(disk *d, meshd_cholesky *ch, double *z, dou
  * antisymmetric on the boundary edges. Unknowns interleaved (u_i, v_i) in vertex order,
  * assembled straight into compressed columns from the adjacency: w[s] = -K_ij and
  * mq[s] = Q[u_i, v_j] on slot s = (row i, neighbour j). */
-static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *run)
+/* LSCM's stages within the disk's share of progress: after ABF++'s angles (the first half)
+ * when it lays those out. */
+static void lscm_stage(const disk *d, const char *name, double a, double b)
+{
+    double from = d->abf_layout ? 0.5 : 0;
+    meshd_run_substage(&d->scope, name, from + (1 - from) * a, from + (1 - from) * b);
+}
+
+/* The cotan weights of the triangles' angles (3 per face): w(i, j) = 1/2 sum of the
+ * cotangents of the angles opposite edge ij, as meshd_laplacian_edge_weights gives them
+ * for the 3D angles. */
+static void angle_weights(const disk *d, const double *angles, double *w)
+{
+    const meshd_mesh *m = d->m;
+    for (size_t f = 0; f < m->face_count; f++)
+        for (int k = 0; k < 3; k++) {
+            int32_t i = m->faces[3 * f + (k + 1) % 3], j = m->faces[3 * f + (k + 2) % 3];
+            double c = 0.5 / tan(angles[3 * f + k]);
+            w[meshd_adjacency_slot(d->adj, i, j)] += c;
+            w[meshd_adjacency_slot(d->adj, j, i)] += c;
+        }
+}
+
+/* LSCM; with angles (ABF++'s, 3 per face) the energy is that of the triangles with those
+ * angles rather than the 3D ones (the paper's reconstruction). */
+static meshd_status solve_lscm(disk *d, const meshd_param_params *p, const double *angles, meshd_run *run)
 {
     const meshd_mesh *m = d->m;
     const meshd_adjacency *adj = d->adj;
@@ -502,10 +532,11 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
         st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for the linear system");
         goto done;
     }
-    meshd_run_substage(&d->scope, "assemble", 0, 0.25);
+    lscm_stage(d, "assemble", 0, 0.25);
     /* mollified: needles (as quantization makes) keep the system definite */
     meshd_laplacian_options cotan = {.weights = MESHD_WEIGHTS_COTAN, .mollify = true};
-    if ((st = meshd_laplacian_edge_weights(m, adj, &cotan, w, run))) goto done;
+    if (angles) angle_weights(d, angles, w);
+    else if ((st = meshd_laplacian_edge_weights(m, adj, &cotan, w, run))) goto done;
     for (size_t k = 0; k < d->nb; k++) {
         /* -A has -1/2 (u_i v_j - u_j v_i) per boundary half-edge i -> j */
         int32_t i = d->loop[k], j = d->loop[(k + 1) % d->nb];
@@ -583,13 +614,13 @@ static meshd_status solve_lscm(disk *d, const meshd_param_params *p, meshd_run *
     A.colptr[2 * n] = e;
     double t1 = meshd_now();
     d->t_assemble += t1 - t0;
-    meshd_run_substage(&d->scope, "factorize", 0.25, 0.85);
+    lscm_stage(d, "factorize", 0.25, 0.85);
     if ((st = meshd_cholesky_analyze(a, &ch, run)) || (st = meshd_cholesky_factorize(ch, a, run)))
         goto done;
     d->factor_nnz = meshd_cholesky_factor_nnz(ch);
     double t2 = meshd_now();
     d->t_factorize += t2 - t1;
-    meshd_run_substage(&d->scope, "solve", 0.85, 1);
+    lscm_stage(d, "solve", 0.85, 1);
     if (spectral) {
         st = spectral_iterate(d, ch, rhs, x, run);
         d->t_solve += meshd_now() - t2;
@@ -784,6 +815,42 @@ static meshd_status align_layout(disk *d, meshd_run *run)
 }
 
 
+/* ABF++'s angles of the disk into *angles (3 per face), or NULL where they are not usable
+ * (not converged, or an angle outside (0, pi)): the layout then takes the 3D angles, as
+ * LSCM, and the disk is counted as a fallback. */
+static meshd_status abf_angles(disk *d, const meshd_param_params *p, double **angles, meshd_run *run)
+{
+    const meshd_mesh *m = d->m;
+    double t0 = meshd_now();
+    double *a = meshd_malloc_array(3 * m->face_count, sizeof(double));
+    bool *boundary = meshd_calloc(m->vertex_count, sizeof(bool));
+    meshd_status st = a && boundary ? MESHD_OK
+                                    : meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for the angles");
+    for (size_t k = 0; !st && k < d->nb; k++) boundary[d->loop[k]] = true;
+    meshd_abf_report r = {0};
+    if (!st) {
+        meshd_run_substage(&d->scope, "angles", 0, 0.5);
+        st = meshd_abf_angles(m, d->adj, d->cstart, d->corner, boundary, (size_t)p->abf_max_steps, a, &r, run);
+        if (st == MESHD_E_SOLVER) { /* a degenerate disk: its 3D angles */
+            meshd_run_clear(run);
+            st = MESHD_OK;
+            r.converged = false;
+        }
+    }
+    bool usable = !st && r.converged;
+    for (size_t c = 0; usable && c < 3 * m->face_count; c++) usable = a[c] > 0 && a[c] < M_PI;
+    d->abf_steps += r.iterations;
+    d->abf_factorizations += r.factorizations;
+    d->abf_residual = fmax(d->abf_residual, r.residual);
+    d->abf_fallback = !st && !usable;
+    d->t_factorize += r.t_factorize;
+    d->t_abf += meshd_now() - t0;
+    meshd_free(boundary);
+    if (usable) *angles = a;
+    else meshd_free(a);
+    return st;
+}
+
 meshd_status meshd_flatten_disk(const meshd_mesh *m, const int32_t *loop, size_t nb,
                                 const meshd_param_params *p, double *uv,
                                 meshd_flatten_report *rep, meshd_run *run)
@@ -801,8 +868,16 @@ meshd_status meshd_flatten_disk(const meshd_mesh *m, const int32_t *loop, size_t
         st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for %zu vertices", nv);
         goto done;
     }
-    if (p->method == MESHD_PARAM_LSCM) {
-        st = solve_lscm(&d, p, run);
+    if (p->method == MESHD_PARAM_ABF) {
+        double *angles = NULL;
+        d.abf_layout = true;
+        st = abf_angles(&d, p, &angles, run);
+        if (!st) st = solve_lscm(&d, p, angles, run);
+        meshd_free(angles);
+        if (!st && p->repair_flips) st = repair_flips(&d, run);
+        if (!st) st = align_layout(&d, run);
+    } else if (p->method == MESHD_PARAM_LSCM) {
+        st = solve_lscm(&d, p, NULL, run);
         if (!st && p->repair_flips) st = repair_flips(&d, run);
         if (!st) st = align_layout(&d, run);
     } else {
@@ -828,6 +903,11 @@ meshd_status meshd_flatten_disk(const meshd_mesh *m, const int32_t *loop, size_t
     rep->factor_nnz += d.factor_nnz;
     rep->iterations += d.iterations;
     rep->repaired += d.repaired;
+    rep->abf_steps += d.abf_steps;
+    rep->abf_factorizations += d.abf_factorizations;
+    rep->abf_residual = fmax(rep->abf_residual, d.abf_residual);
+    rep->abf_fallbacks += d.abf_fallback;
+    rep->t_abf += d.t_abf;
     rep->pins[0] = d.pins[0];
     rep->pins[1] = d.pins[1];
 done:

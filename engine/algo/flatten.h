@@ -18,6 +18,11 @@ typedef struct meshd_flatten_report {
     size_t iterations;      /* lscm pinning=free: inverse iterations */
     size_t repaired;        /* lscm: folded triangles repaired */
     int32_t pins[2];        /* lscm: the pinned vertices of the last disk (-1: none) */
+    size_t abf_steps;       /* abf: Newton steps */
+    size_t abf_factorizations; /* abf: of the reduced system (the other steps reuse one) */
+    double abf_residual;    /* abf: the largest final KKT residual (radians) */
+    size_t abf_fallbacks;   /* abf: disks laid out from their 3D angles (ABF++ did not converge) */
+    double t_abf;           /* abf: seconds computing the angles */
 } meshd_flatten_report;
 
 /* Flatten the disk m into uv (2 per vertex, in the method's own scale; lscm turned so that

@@ -25,7 +25,13 @@ static double area3(const meshd_mesh *m, size_t f)
 }
 
 static const char *const method_names[] = {"tutte", "shape_preserving", "mean_value", "harmonic",
-                                           "lscm", NULL};
+                                           "lscm", "abf", NULL};
+
+/* LSCM and ABF++ leave the boundary free (ABF++'s layout is LSCM's, on its angles). */
+static bool free_boundary(meshd_param_method m)
+{
+    return m == MESHD_PARAM_LSCM || m == MESHD_PARAM_ABF;
+}
 static const char *const boundary_names[] = {"circle", "square", NULL};
 static const char *const cut_names[] = {"auto", "none", NULL};
 static const char *const pinning_names[] = {"farthest", "free", NULL};
@@ -35,7 +41,8 @@ static const meshd_param_decl param_params[] = {
      MESHD_PARAM_LSCM, 0, 0, method_names,
      "tutte (uniform weights), shape_preserving (Floater 1997), mean_value (Floater 2003), "
      "harmonic (cotan): boundary fixed on a circle or square; lscm: free boundary, conformal "
-     "(Levy et al. 2002)"},
+     "(Levy et al. 2002); abf: free boundary, the angles of ABF++ (Sheffer et al. 2005) laid "
+     "out by LSCM: less angle distortion on strongly curved surfaces"},
     {MESHD_PARAM_FIELD(meshd_param_params, boundary), MESHD_PARAM_ENUM,
      MESHD_BOUNDARY_CIRCLE, 0, 0, boundary_names,
      "fixed-boundary methods: the boundary loop on the unit circle or square, by arc length"},
@@ -45,18 +52,22 @@ static const meshd_param_decl param_params[] = {
      "none: refuse anything that is not a disk"},
     {MESHD_PARAM_FIELD(meshd_param_params, pinning), MESHD_PARAM_ENUM,
      MESHD_PINNING_FARTHEST, 0, 0, pinning_names,
-     "lscm: farthest = the two boundary vertices farthest apart pinned (classic LSCM); free = "
+     "lscm, abf: farthest = the two boundary vertices farthest apart pinned (classic LSCM); free = "
      "no pins, the energy normalized over the boundary (Mullen et al. 2008; on a planar or "
      "developable disk any conformal map has zero energy, so it need not be a similarity)"},
     {MESHD_PARAM_FIELD(meshd_param_params, pin_a), MESHD_PARAM_INT,
      -1, -1, INT32_MAX, NULL,
-     "lscm: first pinned vertex (input index), overriding pinning; -1 = none"},
+     "lscm, abf: first pinned vertex (input index), overriding pinning; -1 = none"},
     {MESHD_PARAM_FIELD(meshd_param_params, pin_b), MESHD_PARAM_INT,
      -1, -1, INT32_MAX, NULL,
-     "lscm: second pinned vertex (input index), given with pin_a"},
+     "lscm, abf: second pinned vertex (input index), given with pin_a"},
     {MESHD_PARAM_FIELD(meshd_param_params, repair_flips), MESHD_PARAM_BOOL,
      1, 0, 0, NULL,
-     "lscm: re-embed the neighbourhood of any folded triangle with convex weights"},
+     "lscm, abf: re-embed the neighbourhood of any folded triangle with convex weights"},
+    {MESHD_PARAM_FIELD(meshd_param_params, abf_max_steps), MESHD_PARAM_INT,
+     20, 1, 200, NULL,
+     "abf: Newton steps at most (each a sparse factorization); a chart not converged to "
+     "1e-9 rad by then is laid out from its 3D angles, as lscm (stats: abf_fallbacks)"},
     {MESHD_PARAM_FIELD(meshd_param_params, split_charts), MESHD_PARAM_BOOL,
      1, 0, 0, NULL,
      "split a chart whose map folds or overlaps itself into smaller charts until each is "
@@ -102,7 +113,7 @@ static meshd_status run_op(const meshd_mesh *in, const void *params, meshd_mesh 
 const meshd_op meshd_op_parameterize = {
     .name = "parameterize",
     .summary = "flatten a surface to the plane: Tutte, Floater shape-preserving and mean-value, "
-               "harmonic, LSCM; seams cut automatically",
+               "harmonic, LSCM, ABF++; seams cut automatically",
     .params = param_params,
     .param_count = sizeof param_params / sizeof param_params[0],
     .params_size = sizeof(meshd_param_params),
@@ -513,7 +524,7 @@ static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsign
         A->floor = hi;
         meshd_param_params pp = *p;
         pp.pin_a = pa, pp.pin_b = pb;
-        if (pp.method != MESHD_PARAM_LSCM && pp.boundary == MESHD_BOUNDARY_SQUARE && c.nb < 4)
+        if (!free_boundary(pp.method) && pp.boundary == MESHD_BOUNDARY_SQUARE && c.nb < 4)
             pp.boundary = MESHD_BOUNDARY_CIRCLE; /* a 3-vertex boundary cannot take 4 corners */
         st = meshd_flatten_disk(m, c.loop, c.nb, &pp, c.uv, &A->rep, run);
         if (st == MESHD_E_SOLVER && p->split_charts && depth < MAX_SPLIT_DEPTH) {
@@ -526,7 +537,7 @@ static meshd_status chart_piece(atlas *A, meshd_mesh *m, int32_t *source, unsign
             return split_chart(A, m, source, depth, run);
         }
         if (st) goto fail;
-        if (pp.method == MESHD_PARAM_LSCM)
+        if (free_boundary(pp.method))
             for (int k = 0; k < 2; k++) pins[k] = A->rep.pins[k] >= 0 ? source[A->rep.pins[k]] : -1;
     }
     double signed_area = 0;
@@ -782,7 +793,7 @@ static void write_stats(const atlas *A, const meshd_mesh *out, const meshd_uv_qu
     const meshd_pieces *ps = A->pieces;
     bool opened = A->seam_edges || A->splits || ps->count > 1 || ps->nonmanifold_edges ||
                   ps->misoriented_edges || ps->vertices_added;
-    bool fixed = p->method != MESHD_PARAM_LSCM;
+    bool fixed = !free_boundary(p->method);
     meshd_stats_set_str(stats, "method", method_names[p->method]);
     meshd_stats_set_str(stats, "boundary", fixed ? boundary_names[p->boundary] : "free");
     meshd_stats_set_str(stats, "cut", opened ? "seam" : "none needed");
@@ -813,6 +824,13 @@ static void write_stats(const atlas *A, const meshd_mesh *out, const meshd_uv_qu
         }
         meshd_stats_set_num(stats, "inverse_iterations", (double)A->rep.iterations);
         meshd_stats_set_num(stats, "folds_repaired", (double)A->rep.repaired);
+    }
+    if (p->method == MESHD_PARAM_ABF) {
+        meshd_stats_set_num(stats, "abf_newton_steps", (double)A->rep.abf_steps);
+        meshd_stats_set_num(stats, "abf_factorizations", (double)A->rep.abf_factorizations);
+        meshd_stats_set_num(stats, "abf_residual", A->rep.abf_residual);
+        meshd_stats_set_num(stats, "abf_fallbacks", (double)A->rep.abf_fallbacks);
+        meshd_stats_set_num(stats, "time_angles_s", A->rep.t_abf);
     }
     meshd_stats_set_num(stats, "factor_nnz", (double)A->rep.factor_nnz);
     meshd_stats_set_num(stats, "time_topology_s", A->t_topology);

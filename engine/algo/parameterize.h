@@ -20,6 +20,11 @@
  *   The pins are the caller's (pin_a, pin_b) or, by default, the two boundary vertices
  *   farthest apart in 3D, which spreads the pinning over the longest extent of the surface
  *   (pins close together are what folds LSCM maps).
+ * - abf: ABF++ (Sheffer, Levy, Mogilnitsky, Bogomyakov 2005; abf.h): the corner angles that
+ *   minimize the relative angle error under the planarity constraints, laid out by LSCM on
+ *   those angles (the paper's reconstruction); the same pins, repair and alignment. A
+ *   chart that does not converge within abf_max_steps is laid out from its 3D angles, as
+ *   lscm (counted: abf_fallbacks).
  *
  * Topology: a connected, manifold, consistently oriented surface. A disk is parameterized
  * as it is; anything else with cut = auto is first cut into a disk (cut.h) and the output

@@ -11,7 +11,8 @@ typedef enum {
     MESHD_PARAM_SHAPE_PRESERVING,
     MESHD_PARAM_MEAN_VALUE,
     MESHD_PARAM_HARMONIC,
-    MESHD_PARAM_LSCM
+    MESHD_PARAM_LSCM,
+    MESHD_PARAM_ABF
 } meshd_param_method;
 typedef enum { MESHD_BOUNDARY_CIRCLE, MESHD_BOUNDARY_SQUARE } meshd_param_boundary;
 typedef enum { MESHD_CUT_AUTO, MESHD_CUT_NONE } meshd_param_cut;
@@ -21,9 +22,10 @@ typedef struct meshd_param_params {
     meshd_param_method method;
     meshd_param_boundary boundary;  /* fixed-boundary methods */
     meshd_param_cut cut;
-    meshd_param_pinning pinning;    /* lscm */
-    long pin_a, pin_b;              /* lscm: input vertex indices, -1 = from pinning */
-    bool repair_flips;              /* lscm */
+    meshd_param_pinning pinning;    /* lscm, abf (its layout is LSCM's) */
+    long pin_a, pin_b;              /* lscm, abf: input vertex indices, -1 = from pinning */
+    bool repair_flips;              /* lscm, abf */
+    long abf_max_steps;             /* abf: Newton steps at most */
     bool split_charts;              /* split a chart whose map folds or overlaps itself */
     double max_area_shrink;         /* split a chart shrinking a triangle more; 0 = no limit */
     double padding;                 /* between packed charts, a share of the atlas side */

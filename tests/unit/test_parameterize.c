@@ -117,18 +117,18 @@ static meshd_mesh *bumpy_disk(unsigned n, double jitter)
     return m;
 }
 
-/* harmonic and lscm reproduce a planar mesh up to a similarity: every triangle conformal
- * and every edge scaled by one factor. */
+/* harmonic, lscm and abf reproduce a planar mesh up to a similarity: every triangle
+ * conformal and every edge scaled by one factor. */
 static void test_planar_similarity(void **state)
 {
     (void)state;
     meshd_mesh *in = planar_disk(24, 0.6, 1);
-    meshd_param_method methods[] = {MESHD_PARAM_LSCM, MESHD_PARAM_HARMONIC};
-    for (size_t i = 0; i < 2; i++) {
+    meshd_param_method methods[] = {MESHD_PARAM_LSCM, MESHD_PARAM_ABF, MESHD_PARAM_HARMONIC};
+    for (size_t i = 0; i < 3; i++) {
         meshd_param_params p = params(methods[i]);
         meshd_stats *s;
         meshd_mesh *out = flatten(in, &p, &s);
-        if (methods[i] == MESHD_PARAM_LSCM) {
+        if (methods[i] != MESHD_PARAM_HARMONIC) {
             assert_near(stat_number(s, "angle_distortion_mean"), 1.0, 1e-9);
             assert_near(stat_number(s, "angle_distortion_max"), 1.0, 1e-7);
             assert_near(stat_number(s, "area_distortion_max"), 0.0, 1e-7);
@@ -221,11 +221,11 @@ static void test_shared_disks_no_flips(void **state)
     const char *names[] = {"camelhead.obj", "face.obj", "camel_b.obj", "alligator.obj", "woody.obj",
                            "face.drc"};
     meshd_param_method methods[] = {MESHD_PARAM_TUTTE, MESHD_PARAM_SHAPE_PRESERVING,
-                                    MESHD_PARAM_MEAN_VALUE, MESHD_PARAM_LSCM};
+                                    MESHD_PARAM_MEAN_VALUE, MESHD_PARAM_LSCM, MESHD_PARAM_ABF};
     for (size_t n = 0; n < 6; n++) {
         meshd_mesh *in = read_shared_mesh(names[n]);
         if (!in) continue;
-        for (size_t i = 0; i < 4; i++) {
+        for (size_t i = 0; i < 5; i++) {
             meshd_param_params p = params(methods[i]);
             meshd_stats *s;
             meshd_mesh *out = flatten(in, &p, &s);
@@ -234,7 +234,8 @@ static void test_shared_disks_no_flips(void **state)
             /* one-to-one: a convex boundary cannot overlap itself, and an LSCM chart that
              * overlaps (camel_b's legs) is split until none does */
             assert_int_equal(stat_number(s, "boundary_overlaps"), 0);
-            if (methods[i] == MESHD_PARAM_LSCM && stat_number(s, "charts") > 1) {
+            bool free_boundary = methods[i] == MESHD_PARAM_LSCM || methods[i] == MESHD_PARAM_ABF;
+            if (free_boundary && stat_number(s, "charts") > 1) {
                 /* cut=none splits a chart that overlaps too: the halves are cut already */
                 meshd_param_params q = p;
                 q.cut = MESHD_CUT_NONE;
@@ -250,7 +251,7 @@ static void test_shared_disks_no_flips(void **state)
                 assert_int_equal(out->vertex_count, in->vertex_count);
             } else {
                 print_message("%s, method %zu: %.0f charts\n", names[n], i, stat_number(s, "charts"));
-                assert_true(methods[i] == MESHD_PARAM_LSCM);
+                assert_true(free_boundary);
             }
             assert_uv_normalized(out);
             meshd_stats_free(s);
@@ -286,6 +287,45 @@ static void test_distortion_anchors(void **state)
         assert_true(got[0] <= cases[c].lscm);
         assert_true(got[1] <= cases[c].harmonic);
         assert_true(got[0] < got[2]);
+        meshd_mesh_free(in);
+    }
+}
+
+/* ABF++ against LSCM, the same measures (area-weighted sigma1/sigma2, stretch L2), on the
+ * shared disks: level on the mean where LSCM is already near conformal (face, camelhead:
+ * within 0.1 %), clearly better on camel_b, whose LSCM map folds and overlaps into 17
+ * charts with a triangle at sigma ratio 30; every ABF++ chart converged. */
+static void test_abf_against_lscm(void **state)
+{
+    (void)state;
+    const char *names[] = {"camelhead.obj", "face.obj", "camel_b.obj", "alligator.obj", "woody.obj"};
+    for (size_t n = 0; n < 5; n++) {
+        meshd_mesh *in = read_shared_mesh(names[n]);
+        if (!in) continue;
+        double mean[2], max[2], stretch[2], charts[2];
+        for (int i = 0; i < 2; i++) {
+            meshd_param_params p = params(i ? MESHD_PARAM_ABF : MESHD_PARAM_LSCM);
+            meshd_stats *s;
+            meshd_mesh *out = flatten(in, &p, &s);
+            mean[i] = stat_number(s, "angle_distortion_mean");
+            max[i] = stat_number(s, "angle_distortion_max");
+            stretch[i] = stat_number(s, "stretch_l2");
+            charts[i] = stat_number(s, "charts");
+            if (i) {
+                assert_int_equal(stat_number(s, "abf_fallbacks"), 0);
+                assert_true(stat_number(s, "abf_residual") < 1e-9);
+            }
+            meshd_stats_free(s);
+            meshd_mesh_free(out);
+        }
+        print_message("%s: lscm %.5f (max %.3f, stretch %.3f, %.0f charts), abf %.5f (max %.3f, stretch %.3f, "
+                      "%.0f charts)\n", names[n], mean[0], max[0], stretch[0], charts[0], mean[1], max[1],
+                      stretch[1], charts[1]);
+        assert_true(mean[1] <= 1.001 * mean[0]);
+        assert_true(stretch[1] <= 1.01 * stretch[0]);
+        if (strcmp(names[n], "camel_b.obj") == 0)
+            assert_true(mean[1] < mean[0] && max[1] < 0.2 * max[0] && stretch[1] < 0.7 * stretch[0] &&
+                        charts[1] < charts[0]);
         meshd_mesh_free(in);
     }
 }
@@ -645,8 +685,9 @@ static void test_allocation_failures(void **state)
     meshd_mesh *disk = bumpy_disk(6, 0.3);
     meshd_mesh *sphere = meshd_shape_sphere(1, 1, NULL);
     meshd_param_method methods[] = {MESHD_PARAM_TUTTE, MESHD_PARAM_SHAPE_PRESERVING,
-                                    MESHD_PARAM_MEAN_VALUE, MESHD_PARAM_LSCM, MESHD_PARAM_LSCM};
-    for (size_t i = 0; i < 5; i++) {
+                                    MESHD_PARAM_MEAN_VALUE, MESHD_PARAM_LSCM, MESHD_PARAM_LSCM,
+                                    MESHD_PARAM_ABF};
+    for (size_t i = 0; i < 6; i++) {
         meshd_param_params p = params(methods[i]);
         if (i == 4) p.pinning = MESHD_PINNING_FREE;
         const meshd_mesh *in = i == 3 ? sphere : disk;
@@ -688,6 +729,7 @@ int main(void)
         cmocka_unit_test(test_boundary_shapes),
         cmocka_unit_test(test_shared_disks_no_flips),
         cmocka_unit_test(test_distortion_anchors),
+        cmocka_unit_test(test_abf_against_lscm),
         cmocka_unit_test(test_harmonic_flips_reported),
         cmocka_unit_test(test_fields),
         cmocka_unit_test(test_given_pins),
