@@ -13,6 +13,9 @@
 #define MIN_ANGLE (M_PI / 180)       /* targets clamped to [1, 179] degrees */
 #define TOLERANCE 1e-9               /* on the KKT residual's max norm, radians */
 #define REUSE_GAIN 4
+#define MAX_GROWTH 4                 /* of the residual in one step, else the step is halved */
+#define MAX_HALVINGS 12
+#define ACCEPTABLE 1e-6              /* a residual still usable when the steps run out */
 
 typedef struct abf {
     const meshd_mesh *m;
@@ -24,7 +27,9 @@ typedef struct abf {
     double *lam1, *lam2;     /* multipliers: per face; per interior vertex (plan, wheel) */
     double *g, *c2;          /* the angle gradient of the Lagrangian; vertex constraints */
     double *blk, *dblk;      /* the reduced matrix: 2 x 2 blocks per adjacency slot, per vertex */
-    double *rhs, *x;         /* 2 ni */
+    double *rhs, *x;         /* 2 ni; x: the step of lam2 */
+    double *da, *dl1;        /* the step of alpha, of lam1 */
+    double *alpha0, *lam10, *lam20; /* the point the step starts from */
     uint32_t *slot;          /* per face pair (t, t+1): the slot of the higher vertex's column */
     meshd_sparse *a;
     meshd_csc csc;
@@ -177,8 +182,9 @@ static void face_jacobian(const abf *s, size_t f, double J2[6][3])
     }
 }
 
-/* One Newton step: assemble the reduced system, solve it, update alpha and the
- * multipliers. c1: the triangle constraints at alpha. */
+/* One Newton step's direction: assemble the reduced system, solve it, and give the changes
+ * of alpha (da), of the triangle multipliers (dl1) and of the vertex ones (x). c1: the
+ * triangle constraints at alpha. */
 static meshd_status step(abf *s, const double *c1, bool refactor, double *t_factorize, meshd_run *run)
 {
     const meshd_mesh *m = s->m;
@@ -255,11 +261,25 @@ static meshd_status step(abf *s, const double *c1, bool refactor, double *t_fact
         }
         for (int k = 0; k < 3; k++) t -= li[k] * jx[k];
         double dl1 = t / ls;
-        s->lam1[f] += dl1;
-        for (int k = 0; k < 3; k++) s->alpha[3 * f + k] += li[k] * (b1[k] - dl1 - jx[k]);
+        s->dl1[f] = dl1;
+        for (int k = 0; k < 3; k++) s->da[3 * f + k] = li[k] * (b1[k] - dl1 - jx[k]);
     }
-    for (size_t i = 0; i < 2 * s->ni; i++) s->lam2[i] += s->x[i];
     return MESHD_OK;
+}
+
+/* Move along the step (da, dl1, x) from the saved point by t. */
+static void move(abf *s, double t)
+{
+    for (size_t c = 0; c < 3 * s->nf; c++) s->alpha[c] = s->alpha0[c] + t * s->da[c];
+    for (size_t f = 0; f < s->nf; f++) s->lam1[f] = s->lam10[f] + t * s->dl1[f];
+    for (size_t i = 0; i < 2 * s->ni; i++) s->lam2[i] = s->lam20[i] + t * s->x[i];
+}
+
+static bool angles_valid(const abf *s)
+{
+    for (size_t c = 0; c < 3 * s->nf; c++)
+        if (!(s->alpha[c] > 0 && s->alpha[c] < M_PI)) return false;
+    return true;
 }
 
 meshd_status meshd_abf_angles(const meshd_mesh *m, const meshd_adjacency *adj, const uint32_t *cstart,
@@ -289,7 +309,12 @@ meshd_status meshd_abf_angles(const meshd_mesh *m, const meshd_adjacency *adj, c
     s.dblk = meshd_malloc_array(4 * s.ni + 1, sizeof(double));
     s.rhs = meshd_malloc_array(2 * s.ni + 1, sizeof(double));
     s.x = meshd_malloc_array(2 * s.ni + 1, sizeof(double));
-    if (!s.lam2 || !s.c2 || !s.dblk || !s.rhs || !s.x) {
+    s.lam20 = meshd_malloc_array(2 * s.ni + 1, sizeof(double));
+    s.da = meshd_malloc_array(nc, sizeof(double));
+    s.alpha0 = meshd_malloc_array(nc, sizeof(double));
+    s.dl1 = meshd_malloc_array(s.nf, sizeof(double));
+    s.lam10 = meshd_malloc_array(s.nf, sizeof(double));
+    if (!s.lam2 || !s.c2 || !s.dblk || !s.rhs || !s.x || !s.lam20 || !s.da || !s.alpha0 || !s.dl1 || !s.lam10) {
         st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for the ABF++ system");
         goto done;
     }
@@ -309,7 +334,10 @@ meshd_status meshd_abf_angles(const meshd_mesh *m, const meshd_adjacency *adj, c
             rep->converged = true;
             break;
         }
-        if (rep->iterations == max_steps) break;
+        if (rep->iterations == max_steps) {
+            rep->converged = rep->residual < ACCEPTABLE;
+            break;
+        }
         if ((st = meshd_run_poll(run, rep->iterations, max_steps))) goto done;
         if (s.ni == 0) { /* triangle constraints only: the diagonal system solves exactly */
             for (size_t f = 0; f < s.nf; f++) {
@@ -323,6 +351,21 @@ meshd_status meshd_abf_angles(const meshd_mesh *m, const meshd_adjacency *adj, c
             bool refactor = !s.ch || rep->residual > last / REUSE_GAIN;
             if ((st = step(&s, c1, refactor, &rep->t_factorize, run))) goto done;
             rep->factorizations += refactor;
+            /* damped: a step is halved while it leaves (0, pi), or the residual grows more
+             * than Newton's first steps do on the meshes here (x 2.3 on face) */
+            memcpy(s.alpha0, s.alpha, nc * sizeof(double));
+            memcpy(s.lam10, s.lam1, s.nf * sizeof(double));
+            memcpy(s.lam20, s.lam2, 2 * s.ni * sizeof(double));
+            double t = 1;
+            for (int half = 0;; half++, t /= 2) {
+                move(&s, t);
+                if (half == MAX_HALVINGS) break;
+                if (angles_valid(&s)) {
+                    double r = residuals(&s, c1);
+                    if (r <= MAX_GROWTH * rep->residual) break;
+                }
+            }
+            rep->damped += t < 1;
         }
         last = rep->residual;
         rep->iterations++;
@@ -342,6 +385,11 @@ done:
     meshd_free(s.dblk);
     meshd_free(s.rhs);
     meshd_free(s.x);
+    meshd_free(s.lam20);
+    meshd_free(s.da);
+    meshd_free(s.alpha0);
+    meshd_free(s.dl1);
+    meshd_free(s.lam10);
     meshd_free(c1);
     meshd_sparse_free(s.a);
     meshd_cholesky_free(s.ch);

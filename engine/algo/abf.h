@@ -13,7 +13,10 @@
  * approximation), each solved through the paper's reduction: the triangle block is
  * diagonal and eliminated, then the vertex and wheel multipliers solve one sparse SPD
  * system of 2 x interior vertices (the mesh's adjacency in 2 x 2 blocks, CHOLMOD: the
- * pattern analyzed once, refactorized per step).
+ * pattern analyzed once; the factor reused while a step divides the residual by 4). A step
+ * is halved while it takes an angle out of (0, pi) or grows the residual more than 4 times
+ * (slivers made the full steps diverge on beast). Converged: the KKT residual under 1e-9
+ * rad, or under 1e-6 when the steps run out.
  *
  * The angles are what LSCM then lays out (flatten.c: the cotan weights of these angles
  * instead of the 3D ones, the paper's reconstruction). */
@@ -33,7 +36,9 @@ typedef struct meshd_abf_report {
     size_t factorizations; /* of the reduced matrix: the other steps reuse the last factor */
     double residual;      /* the KKT residual's max norm at the end (angles in radians) */
     double energy;        /* E at the end */
-    bool converged;       /* residual under the tolerance within the step limit */
+    bool converged;       /* residual under 1e-9 within the step limit, or under 1e-6 at it */
+    size_t damped;        /* steps shortened (halved until the angles stay in (0, pi) and the
+                             residual grows at most 4 times) */
     double t_factorize;   /* seconds in CHOLMOD (analysis and factorizations) */
 } meshd_abf_report;
 

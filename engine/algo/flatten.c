@@ -31,7 +31,7 @@ typedef struct disk {
     int32_t pins[2];          /* lscm: the pinned vertices (-1: none) */
     double *bw;               /* lscm free: lumped boundary lengths, per loop vertex */
     size_t repaired;          /* lscm: folded triangles repaired */
-    size_t abf_steps, abf_factorizations;
+    size_t abf_steps, abf_factorizations, abf_damped;
     double abf_residual, t_abf;
     bool abf_fallback;        /* abf: laid out from the 3D angles */
     bool abf_layout;          /* abf: LSCM runs second, after the angles */
@@ -841,6 +841,7 @@ static meshd_status abf_angles(disk *d, const meshd_param_params *p, double **an
     for (size_t c = 0; usable && c < 3 * m->face_count; c++) usable = a[c] > 0 && a[c] < M_PI;
     d->abf_steps += r.iterations;
     d->abf_factorizations += r.factorizations;
+    d->abf_damped += r.damped;
     d->abf_residual = fmax(d->abf_residual, r.residual);
     d->abf_fallback = !st && !usable;
     d->t_factorize += r.t_factorize;
@@ -905,6 +906,7 @@ meshd_status meshd_flatten_disk(const meshd_mesh *m, const int32_t *loop, size_t
     rep->repaired += d.repaired;
     rep->abf_steps += d.abf_steps;
     rep->abf_factorizations += d.abf_factorizations;
+    rep->abf_damped += d.abf_damped;
     rep->abf_residual = fmax(rep->abf_residual, d.abf_residual);
     rep->abf_fallbacks += d.abf_fallback;
     rep->t_abf += d.t_abf;

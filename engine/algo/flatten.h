@@ -20,6 +20,7 @@ typedef struct meshd_flatten_report {
     int32_t pins[2];        /* lscm: the pinned vertices of the last disk (-1: none) */
     size_t abf_steps;       /* abf: Newton steps */
     size_t abf_factorizations; /* abf: of the reduced system (the other steps reuse one) */
+    size_t abf_damped;      /* abf: steps shortened to keep the angles valid */
     double abf_residual;    /* abf: the largest final KKT residual (radians) */
     size_t abf_fallbacks;   /* abf: disks laid out from their 3D angles (ABF++ did not converge) */
     double t_abf;           /* abf: seconds computing the angles */

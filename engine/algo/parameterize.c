@@ -828,6 +828,7 @@ static void write_stats(const atlas *A, const meshd_mesh *out, const meshd_uv_qu
     if (p->method == MESHD_PARAM_ABF) {
         meshd_stats_set_num(stats, "abf_newton_steps", (double)A->rep.abf_steps);
         meshd_stats_set_num(stats, "abf_factorizations", (double)A->rep.abf_factorizations);
+        meshd_stats_set_num(stats, "abf_damped_steps", (double)A->rep.abf_damped);
         meshd_stats_set_num(stats, "abf_residual", A->rep.abf_residual);
         meshd_stats_set_num(stats, "abf_fallbacks", (double)A->rep.abf_fallbacks);
         meshd_stats_set_num(stats, "time_angles_s", A->rep.t_abf);

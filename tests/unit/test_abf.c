@@ -176,6 +176,22 @@ static void test_curved_disk_constraints_and_optimality(void **state)
     }
 }
 
+static void test_slivers_damped_steps(void **state)
+{
+    /* heavy jitter: obtuse slivers, where full Newton steps take angles out of (0, pi) */
+    (void)state;
+    meshd_mesh *m = disk(16, 1.2, 1.2);
+    solved s;
+    solve(m, 60, &s);
+    print_message("slivers: %zu steps, %zu damped, residual %.1e\n", s.rep.iterations, s.rep.damped, s.rep.residual);
+    assert_true(s.rep.converged);
+    assert_true(s.rep.damped > 0);
+    assert_true(violation(m, &s) < 1e-6);
+    for (size_t c = 0; c < 3 * m->face_count; c++) assert_true(s.alpha[c] > 0 && s.alpha[c] < M_PI);
+    solved_free(&s);
+    meshd_mesh_free(m);
+}
+
 static void test_step_limit_is_reported_not_an_error(void **state)
 {
     (void)state;
@@ -208,6 +224,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_planar_disk_is_its_own_answer),
         cmocka_unit_test(test_curved_disk_constraints_and_optimality),
+        cmocka_unit_test(test_slivers_damped_steps),
         cmocka_unit_test(test_step_limit_is_reported_not_an_error),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
