@@ -2657,14 +2657,55 @@ x-meshd-operations:
         dims: 1
         description: "the chart of each vertex, 0, 1, ... (one per part, more where a chart was split)"
   - name: remesh
-    summary: "importance-map remeshing (Alliez et al. 2002): LSCM, importance map of area stretch and curvature, error-diffusion sampling, Lloyd, constrained Delaunay, lift"
+    summary: "remeshing: importance-map (Alliez et al. 2002: LSCM, importance map, sampling, Lloyd, Delaunay, lift), isotropic and curvature-adaptive edge remeshing (Botsch and Kobbelt 2004) keeping sharp edges"
     params:
+      - name: method
+        type: string
+        default: "importance"
+        enum: [importance, isotropic, adaptive]
+        description: "importance: importance-map sampling of a parameterization (Alliez et al. 2002), the vertex count to a few percent; isotropic: edge splits, collapses, flips and tangential relaxation to one edge length (Botsch and Kobbelt 2004), sharp edges and boundaries kept; adaptive: the same with the edge length following the curvature (a chordal error tolerance, as the PMP library)"
       - name: target_vertices
         type: integer
         default: 5000
         minimum: 100
         maximum: 5000000
-        description: "vertices of the result (the count lands within a few percent)"
+        description: "vertices of the result (importance: within a few percent; isotropic: through the edge length that gives it, unless target_edge_length is set)"
+      - name: target_edge_length
+        type: number
+        default: 0
+        minimum: 0
+        maximum: 1.0e+30
+        description: "isotropic, adaptive: the edge length L in model units; 0 = the length of an equilateral mesh of target_vertices over the surface's area"
+      - name: iterations
+        type: integer
+        default: 10
+        minimum: 1
+        maximum: 100
+        description: "isotropic, adaptive: rounds of split, collapse, flip, relax and project"
+      - name: feature_angle
+        type: number
+        default: 60
+        minimum: 0
+        maximum: 180
+        description: "isotropic, adaptive: edges whose faces meet at a dihedral angle over this (degrees) are sharp and kept, with the boundary (not beside a sliver, whose normal is noise); 180 = none"
+      - name: tolerance
+        type: number
+        default: 0
+        minimum: 0
+        maximum: 1.0e+30
+        description: "adaptive: the chordal error e an edge may have, L = sqrt(6 e / k - 3 e^2) at curvature k (model units); 0 = L / 50"
+      - name: min_edge_length
+        type: number
+        default: 0
+        minimum: 0
+        maximum: 1.0e+30
+        description: "adaptive: the shortest target edge length; 0 = L / 5"
+      - name: max_edge_length
+        type: number
+        default: 0
+        minimum: 0
+        maximum: 1.0e+30
+        description: "adaptive: the longest target edge length (where the surface is flat); 0 = L"
       - name: curvature_weight
         type: number
         default: 0
@@ -2717,10 +2758,13 @@ x-meshd-operations:
     fields:
       - name: importance
         dims: 1
-        description: "requested relative vertex density on the surface (area-weighted mean 1)"
+        description: "importance: requested relative vertex density on the surface (area-weighted mean 1)"
       - name: uv
         dims: 2
-        description: "position in the parameterization the samples were placed in"
+        description: "importance: position in the parameterization the samples were placed in"
+      - name: feature
+        dims: 1
+        description: "isotropic, adaptive: 1 on vertices of the boundary and of sharp edges"
   - name: simplify
     summary: "quadric error simplification (Garland and Heckbert 1997): edge collapses to target_faces or target_ratio, keeping boundaries, topology and orientation; fields carried"
     params:

@@ -228,6 +228,12 @@ static int cmd_process(int argc, char **argv)
         rc = report(n > 1 ? "pipeline" : op->name, &run);
         goto done;
     }
+    if (png_path && !png) { /* remesh draws its importance map with method=importance only */
+        fprintf(stderr, "meshd: --importance-png: this run made no importance map (remesh makes one "
+                        "with method=importance)\n");
+        rc = EXIT_USAGE;
+        goto done;
+    }
     if (png_path) {
         FILE *pf = fopen(png_path, "wb");
         bool written = pf && fwrite(png, 1, png_size, pf) == png_size;

@@ -8,6 +8,7 @@
 #include "alloc.h"
 #include "algo/curvature.h"
 #include "algo/delaunay.h"
+#include "algo/isotropic.h"
 #include "halfedge.h"
 #include "algo/parameterize.h"
 #include "algo/pieces.h"
@@ -19,11 +20,42 @@
 /* ---- the operation table entry ---- */
 
 static const char *const curvature_names[] = {"total", "mean", NULL};
+static const char *const method_names[] = {"importance", "isotropic", "adaptive", NULL};
 
 static const meshd_param_decl remesh_params[] = {
+    {MESHD_PARAM_FIELD(meshd_remesh_params, method), MESHD_PARAM_ENUM,
+     MESHD_REMESH_IMPORTANCE, 0, 0, method_names,
+     "importance: importance-map sampling of a parameterization (Alliez et al. 2002), the "
+     "vertex count to a few percent; isotropic: edge splits, collapses, flips and tangential "
+     "relaxation to one edge length (Botsch and Kobbelt 2004), sharp edges and boundaries "
+     "kept; adaptive: the same with the edge length following the curvature (a chordal "
+     "error tolerance, as the PMP library)"},
     {MESHD_PARAM_FIELD(meshd_remesh_params, target_vertices), MESHD_PARAM_INT,
      5000, 100, 5000000, NULL,
-     "vertices of the result (the count lands within a few percent)"},
+     "vertices of the result (importance: within a few percent; isotropic: through the edge "
+     "length that gives it, unless target_edge_length is set)"},
+    {MESHD_PARAM_FIELD(meshd_remesh_params, target_edge_length), MESHD_PARAM_NUMBER,
+     0, 0, 1e30, NULL,
+     "isotropic, adaptive: the edge length L in model units; 0 = the length of an equilateral "
+     "mesh of target_vertices over the surface's area"},
+    {MESHD_PARAM_FIELD(meshd_remesh_params, iterations), MESHD_PARAM_INT,
+     10, 1, 100, NULL,
+     "isotropic, adaptive: rounds of split, collapse, flip, relax and project"},
+    {MESHD_PARAM_FIELD(meshd_remesh_params, feature_angle), MESHD_PARAM_NUMBER,
+     60, 0, 180, NULL,
+     "isotropic, adaptive: edges whose faces meet at a dihedral angle over this (degrees) "
+     "are sharp and kept, with the boundary (not beside a sliver, whose normal is noise); "
+     "180 = none"},
+    {MESHD_PARAM_FIELD(meshd_remesh_params, tolerance), MESHD_PARAM_NUMBER,
+     0, 0, 1e30, NULL,
+     "adaptive: the chordal error e an edge may have, L = sqrt(6 e / k - 3 e^2) at curvature k "
+     "(model units); 0 = L / 50"},
+    {MESHD_PARAM_FIELD(meshd_remesh_params, min_edge_length), MESHD_PARAM_NUMBER,
+     0, 0, 1e30, NULL,
+     "adaptive: the shortest target edge length; 0 = L / 5"},
+    {MESHD_PARAM_FIELD(meshd_remesh_params, max_edge_length), MESHD_PARAM_NUMBER,
+     0, 0, 1e30, NULL,
+     "adaptive: the longest target edge length (where the surface is flat); 0 = L"},
     {MESHD_PARAM_FIELD(meshd_remesh_params, curvature_weight), MESHD_PARAM_NUMBER,
      0, 0, 100, NULL,
      "density on the surface proportional to 1 + w * min(c / c_mean, curvature_clamp); "
@@ -57,8 +89,9 @@ static const meshd_param_decl remesh_params[] = {
 };
 
 static const meshd_field_decl remesh_fields[] = {
-    {"importance", 1, "requested relative vertex density on the surface (area-weighted mean 1)"},
-    {"uv", 2, "position in the parameterization the samples were placed in"},
+    {"importance", 1, "importance: requested relative vertex density on the surface (area-weighted mean 1)"},
+    {"uv", 2, "importance: position in the parameterization the samples were placed in"},
+    {"feature", 1, "isotropic, adaptive: 1 on vertices of the boundary and of sharp edges"},
 };
 
 static meshd_status run_op(const meshd_mesh *in, const void *params, meshd_mesh **out,
@@ -75,6 +108,10 @@ static meshd_status run_picture(const meshd_mesh *in, const void *params, meshd_
     const meshd_remesh_params *p = params;
     double *map = NULL;
     meshd_mesh *m = NULL;
+    if (p->method != MESHD_REMESH_IMPORTANCE) { /* no map, no picture */
+        *png = NULL, *png_size = 0;
+        return meshd_remesh(in, p, out, NULL, stats, run);
+    }
     meshd_status st = meshd_remesh(in, p, &m, &map, stats, run);
     if (st) return st;
     st = meshd_png_map(map, p->resolution, p->resolution, png, png_size, run);
@@ -88,8 +125,9 @@ static meshd_status run_picture(const meshd_mesh *in, const void *params, meshd_
 
 const meshd_op meshd_op_remesh = {
     .name = "remesh",
-    .summary = "importance-map remeshing (Alliez et al. 2002): LSCM, importance map of area "
-               "stretch and curvature, error-diffusion sampling, Lloyd, constrained Delaunay, lift",
+    .summary = "remeshing: importance-map (Alliez et al. 2002: LSCM, importance map, sampling, "
+               "Lloyd, Delaunay, lift), isotropic and curvature-adaptive edge remeshing (Botsch "
+               "and Kobbelt 2004) keeping sharp edges",
     .params = remesh_params,
     .param_count = sizeof remesh_params / sizeof remesh_params[0],
     .params_size = sizeof(meshd_remesh_params),
@@ -2032,27 +2070,47 @@ static meshd_status stage_check(rm *r, const meshd_mesh *in, meshd_run *run)
 }
 
 /* The stats: counts, triangle quality of both meshes, the Hausdorff distances, times. */
-static meshd_status stage_stats(rm *r, const meshd_mesh *in, meshd_stats *stats, meshd_run *run)
+/* The result's triangle quality against the input's, and (measure) the distances between
+ * them relative to the input's bbox diagonal: the stats every method gives. */
+static meshd_status quality_stats(const meshd_mesh *res, const meshd_mesh *in, bool measure, meshd_stats *stats,
+                                  double *t_dist, meshd_run *run)
 {
-    const meshd_remesh_params *p = r->p;
-    const meshd_mesh *res = r->res;
     meshd_tri_quality q, qin;
     meshd_quality_triangles(res, &q);
     meshd_quality_triangles(in, &qin);
     double diag = meshd_mesh_bbox_diagonal(in), dn = diag > 0 ? diag : 1;
     double hin = NAN, hout = NAN, min_ = NAN, mout = NAN;
     double t0 = meshd_now();
-    if (p->measure_distance) {
-        meshd_run_substage(&r->scope, "distance", 0.9, 1.0);
+    if (measure) {
         meshd_status st;
         if ((st = meshd_quality_distance(res, in, &hout, &mout, run)) ||
             (st = meshd_quality_distance(in, res, &hin, &min_, run)))
             return st;
     }
-    r->t_dist = meshd_now() - t0;
-    meshd_stats_set_str(stats, "method", "importance");
+    *t_dist = meshd_now() - t0;
     meshd_stats_set_num(stats, "vertices", (double)res->vertex_count);
     meshd_stats_set_num(stats, "faces", (double)res->face_count);
+    meshd_stats_set_num(stats, "min_angle_deg", q.min_angle_deg);
+    meshd_stats_set_num(stats, "triangles_below_30_share", q.tris_below_30);
+    meshd_stats_set_num(stats, "angles_below_30_share", q.angles_below_30);
+    meshd_stats_set_num(stats, "degenerate_faces", (double)q.degenerate);
+    meshd_stats_set_num(stats, "input_min_angle_deg", qin.min_angle_deg);
+    meshd_stats_set_num(stats, "input_triangles_below_30_share", qin.tris_below_30);
+    meshd_stats_set_num(stats, "hausdorff_to_input", hout / dn);
+    meshd_stats_set_num(stats, "hausdorff_from_input", hin / dn);
+    meshd_stats_set_num(stats, "hausdorff", fmax(hin, hout) / dn);
+    meshd_stats_set_num(stats, "mean_distance_to_input", mout / dn);
+    return MESHD_OK;
+}
+
+static meshd_status stage_stats(rm *r, const meshd_mesh *in, meshd_stats *stats, meshd_run *run)
+{
+    const meshd_remesh_params *p = r->p;
+    const meshd_mesh *res = r->res;
+    meshd_run_substage(&r->scope, "distance", 0.9, 1.0);
+    meshd_status st = quality_stats(res, in, p->measure_distance, stats, &r->t_dist, run);
+    if (st) return st;
+    meshd_stats_set_str(stats, "method", "importance");
     meshd_stats_set_num(stats, "target_vertices", (double)p->target_vertices);
     meshd_stats_set_num(stats, "vertex_count_error",
                         ((double)res->vertex_count - (double)p->target_vertices) / (double)p->target_vertices);
@@ -2069,16 +2127,6 @@ static meshd_status stage_stats(rm *r, const meshd_mesh *in, meshd_stats *stats,
     meshd_stats_set_num(stats, "relax_moves", (double)r->moves);
     meshd_stats_set_num(stats, "needles_collapsed", (double)r->collapses);
     meshd_stats_set_num(stats, "charts", (double)r->charts);
-    meshd_stats_set_num(stats, "min_angle_deg", q.min_angle_deg);
-    meshd_stats_set_num(stats, "triangles_below_30_share", q.tris_below_30);
-    meshd_stats_set_num(stats, "angles_below_30_share", q.angles_below_30);
-    meshd_stats_set_num(stats, "degenerate_faces", (double)q.degenerate);
-    meshd_stats_set_num(stats, "input_min_angle_deg", qin.min_angle_deg);
-    meshd_stats_set_num(stats, "input_triangles_below_30_share", qin.tris_below_30);
-    meshd_stats_set_num(stats, "hausdorff_to_input", hout / dn);
-    meshd_stats_set_num(stats, "hausdorff_from_input", hin / dn);
-    meshd_stats_set_num(stats, "hausdorff", fmax(hin, hout) / dn);
-    meshd_stats_set_num(stats, "mean_distance_to_input", mout / dn);
     meshd_stats_set_num(stats, "time_parameterize_s", r->t_param);
     meshd_stats_set_num(stats, "time_importance_s", r->t_map);
     meshd_stats_set_num(stats, "time_sampling_s", r->t_sample);
@@ -2312,6 +2360,139 @@ static meshd_status importance_at_resolution(remeshed *rs, unsigned R, double **
     return MESHD_OK;
 }
 
+/* ---- methods isotropic and adaptive: edge remeshing of each piece (isotropic.h) ---- */
+
+/* The pieces' results, one after the other, with the feature field. */
+static meshd_status join_pieces(meshd_mesh *const *res, size_t n, meshd_mesh **out, meshd_run *run)
+{
+    if (n == 1) {
+        *out = res[0];
+        return MESHD_OK;
+    }
+    size_t nv = 0, nf = 0;
+    for (size_t i = 0; i < n; i++) nv += res[i]->vertex_count, nf += res[i]->face_count;
+    meshd_mesh *r = meshd_mesh_create(nv, nf, run);
+    double *feat = r ? meshd_mesh_add_field(r, false, "feature", 1, run) : NULL;
+    if (!feat) {
+        meshd_mesh_free(r);
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: output mesh");
+    }
+    size_t v0 = 0, f0 = 0;
+    for (size_t i = 0; i < n; i++) {
+        const meshd_mesh *m = res[i];
+        memcpy(r->positions + 3 * v0, m->positions, 3 * m->vertex_count * sizeof(double));
+        memcpy(feat + v0, meshd_mesh_field(m, false, "feature")->data, m->vertex_count * sizeof(double));
+        for (size_t k = 0; k < 3 * m->face_count; k++) r->faces[3 * f0 + k] = m->faces[k] + (int32_t)v0;
+        v0 += m->vertex_count, f0 += m->face_count;
+    }
+    *out = r;
+    return MESHD_OK;
+}
+
+static meshd_status remesh_edges(const meshd_mesh *in, const meshd_remesh_params *p, meshd_mesh **out,
+                                 meshd_stats *stats, meshd_run *run)
+{
+    double t0 = meshd_now();
+    meshd_run_scope scope = meshd_run_enter(run);
+    meshd_pieces *ps = NULL;
+    meshd_mesh **res = NULL, *joined = NULL;
+    meshd_isotropic_report sum = {0};
+    meshd_status st;
+    meshd_run_substage(&scope, "topology", 0, 0.02);
+    if ((st = meshd_pieces_split(in, NULL, &ps, run))) goto done;
+    if (ps->count == 0) {
+        st = meshd_fail(run, MESHD_E_TOPOLOGY, "the mesh has no faces");
+        goto done;
+    }
+    double area = 0;
+    for (size_t i = 0; i < ps->count; i++) area += ps->items[i].area;
+    /* an equilateral mesh of N vertices has 2N triangles of area sqrt(3)/4 L^2 */
+    double L = p->target_edge_length > 0 ? p->target_edge_length
+                                          : sqrt(2 * area / (sqrt(3.0) * (double)p->target_vertices));
+    if (!(L > 0) || !isfinite(L)) {
+        st = meshd_fail(run, MESHD_E_TOPOLOGY, "the mesh has no area to remesh");
+        goto done;
+    }
+    meshd_isotropic_options o = {.adaptive = p->method == MESHD_REMESH_ADAPTIVE, .edge_length = L,
+                                 .feature_angle_deg = p->feature_angle, .iterations = p->iterations};
+    o.tolerance = p->tolerance > 0 ? p->tolerance : L / 50;
+    o.min_edge_length = p->min_edge_length > 0 ? p->min_edge_length : L / 5;
+    o.max_edge_length = p->max_edge_length > 0 ? p->max_edge_length : L;
+    if (o.adaptive && o.min_edge_length > o.max_edge_length) {
+        st = meshd_fail_param(run, MESHD_E_PARAM, "min_edge_length",
+                              "min_edge_length = %g is over max_edge_length = %g", o.min_edge_length,
+                              o.max_edge_length);
+        goto done;
+    }
+    double shortest = o.adaptive ? o.min_edge_length : L;
+    double worst = 2 * area / (sqrt(3.0) * shortest * shortest); /* vertices if all were that short */
+    if (!o.adaptive && worst > 5e6) {
+        st = meshd_fail_param(run, MESHD_E_PARAM, "target_edge_length",
+                              "target_edge_length = %g would make about %.3g vertices on this surface, over "
+                              "the limit of 5e6", L, worst);
+        goto done;
+    }
+    if (!(res = meshd_calloc(ps->count, sizeof *res))) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory for %zu pieces", ps->count);
+        goto done;
+    }
+    double done_area = 0;
+    size_t kept = 0;
+    for (size_t i = 0; i < ps->count; i++) {
+        double share = area > 0 ? ps->items[i].area / area : 1.0 / (double)ps->count;
+        meshd_run_substage(&scope, "remesh piece", 0.02 + 0.88 * done_area, 0.02 + 0.88 * (done_area + share));
+        done_area += share;
+        meshd_isotropic_report r;
+        const meshd_mesh *pm = ps->items[i].mesh;
+        if (pm->face_count < 4) { /* two faces back to back (a closed surface without volume): as it is */
+            if (!(res[i] = meshd_mesh_copy(pm, run)) || !meshd_mesh_add_field(res[i], false, "feature", 1, run)) {
+                st = meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory for a piece");
+                goto done;
+            }
+            kept++;
+            continue;
+        }
+        if ((st = meshd_isotropic_remesh(pm, &o, &res[i], &r, run))) goto done;
+        sum.splits += r.splits, sum.collapses += r.collapses, sum.flips += r.flips;
+        sum.feature_edges += r.feature_edges, sum.corners += r.corners;
+    }
+    if ((st = join_pieces(res, ps->count, &joined, run))) goto done;
+    if (ps->count == 1) res[0] = NULL; /* joined is it */
+    if (stats) {
+        double t_dist = 0;
+        meshd_run_substage(&scope, "distance", 0.9, 1.0);
+        if ((st = quality_stats(joined, in, p->measure_distance, stats, &t_dist, run))) goto done;
+        meshd_stats_set_str(stats, "method", p->method == MESHD_REMESH_ADAPTIVE ? "adaptive" : "isotropic");
+        meshd_stats_set_num(stats, "target_edge_length", L);
+        if (o.adaptive) {
+            meshd_stats_set_num(stats, "tolerance", o.tolerance);
+            meshd_stats_set_num(stats, "min_edge_length", o.min_edge_length);
+            meshd_stats_set_num(stats, "max_edge_length", o.max_edge_length);
+        }
+        meshd_stats_set_num(stats, "iterations", (double)p->iterations);
+        meshd_stats_set_num(stats, "splits", (double)sum.splits);
+        meshd_stats_set_num(stats, "collapses", (double)sum.collapses);
+        meshd_stats_set_num(stats, "edge_flips", (double)sum.flips);
+        meshd_stats_set_num(stats, "feature_edges", (double)sum.feature_edges);
+        meshd_stats_set_num(stats, "corners", (double)sum.corners);
+        meshd_stats_set_num(stats, "pieces", (double)ps->count);
+        meshd_stats_set_num(stats, "pieces_kept", (double)kept);
+        meshd_pieces_stats(ps, stats);
+        meshd_stats_set_num(stats, "time_distance_s", t_dist);
+        meshd_stats_set_num(stats, "time_remesh_s", meshd_now() - t0 - t_dist);
+    }
+    *out = joined;
+    joined = NULL;
+done:
+    meshd_run_leave(&scope);
+    if (res)
+        for (size_t i = 0; i < ps->count; i++) meshd_mesh_free(res[i]);
+    meshd_free(res);
+    meshd_mesh_free(joined);
+    meshd_pieces_free(ps);
+    return st;
+}
+
 meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, meshd_mesh **out,
                           double **importance_map, meshd_stats *stats, meshd_run *run)
 {
@@ -2322,6 +2503,10 @@ meshd_status meshd_remesh(const meshd_mesh *in, const meshd_remesh_params *p, me
     }
     meshd_status st = meshd_op_validate(&meshd_op_remesh, p, run);
     if (st) return st;
+    if (p->method != MESHD_REMESH_IMPORTANCE) {
+        if (importance_map) *importance_map = NULL;
+        return remesh_edges(in, p, out, stats, run);
+    }
     rm sum = {.p = p, .R = p->resolution, .nv_in = in->vertex_count, .scope = meshd_run_enter(run)};
     remeshed rs = {0};
     meshd_run_substage(&sum.scope, "topology", 0, 0.02);

@@ -1,4 +1,7 @@
-/* remesh: importance-map remeshing, the operation "remesh" (method "importance").
+/* remesh: the operation "remesh": importance-map remeshing (method "importance", below)
+ * and edge-based isotropic and curvature-adaptive remeshing (methods "isotropic" and
+ * "adaptive", isotropic.h: on each manifold piece, boundaries and sharp edges kept; fields
+ * feature; the same quality and distance stats).
  *
  * Alliez, Meyer and Desbrun, "Interactive geometry remeshing" (SIGGRAPH 2002), with the
  * density-weighted Lloyd relaxation of Alliez, Colin de Verdière, Devillers and Isenburg,
@@ -73,9 +76,16 @@
 #include "stats.h"
 
 typedef enum { MESHD_REMESH_CURV_TOTAL, MESHD_REMESH_CURV_MEAN } meshd_remesh_curvature;
+typedef enum { MESHD_REMESH_IMPORTANCE, MESHD_REMESH_ISOTROPIC, MESHD_REMESH_ADAPTIVE } meshd_remesh_method;
 
 typedef struct meshd_remesh_params {
+    meshd_remesh_method method;      /* importance (above), isotropic or adaptive (isotropic.h) */
     size_t target_vertices;          /* vertices of the result, about */
+    double target_edge_length;       /* isotropic, adaptive: L; 0 = from target_vertices */
+    unsigned iterations;             /* isotropic, adaptive */
+    double feature_angle;            /* isotropic, adaptive: degrees; 180 = no sharp edges */
+    double tolerance;                /* adaptive: chordal error; 0 = L / 50 */
+    double min_edge_length, max_edge_length; /* adaptive; 0 = L / 5 and L */
     double curvature_weight;         /* 0 = uniform density on the surface */
     meshd_remesh_curvature curvature;
     double curvature_clamp;          /* c / c_mean capped at this */
