@@ -78,6 +78,7 @@ typedef struct meshd_field_decl {
     const char *name;
     unsigned dims;
     const char *description;
+    const char *methods; /* NULL: every method makes it; else those that do, "a,b" */
 } meshd_field_decl;
 
 struct meshd_params;

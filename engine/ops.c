@@ -109,6 +109,18 @@ meshd_status meshd_ops_write_json(FILE *f, meshd_run *run)
             meshd_json_write_string(f, fd->name);
             fprintf(f, ", \"dims\": %u, \"description\": ", fd->dims);
             meshd_json_write_string(f, fd->description);
+            if (fd->methods) { /* ["a", "b"] from "a,b" */
+                fputs(", \"methods\": [", f);
+                for (const char *m = fd->methods; *m;) {
+                    size_t len = strcspn(m, ",");
+                    char name[64];
+                    snprintf(name, sizeof name, "%.*s", (int)len, m);
+                    if (m != fd->methods) fputs(", ", f);
+                    meshd_json_write_string(f, name);
+                    m += len + (m[len] == ',');
+                }
+                fputs("]", f);
+            }
             fputs("}", f);
         }
         fputs("]}", f);

@@ -1998,6 +1998,12 @@ components:
         description:
           type: string
           minLength: 1
+        methods:
+          description: the methods that make the field, when not every one of the operation's does
+          type: array
+          minItems: 1
+          items:
+            type: string
 
     MeshFacts:
       description: >-
@@ -2674,7 +2680,7 @@ x-meshd-operations:
         type: number
         default: 0
         minimum: 0
-        maximum: 1.0e+30
+        maximum: 1000000000000000
         description: "isotropic, adaptive: the edge length L in model units; 0 = the length of an equilateral mesh of target_vertices over the surface's area"
       - name: iterations
         type: integer
@@ -2692,19 +2698,19 @@ x-meshd-operations:
         type: number
         default: 0
         minimum: 0
-        maximum: 1.0e+30
+        maximum: 1000000000000000
         description: "adaptive: the chordal error e an edge may have, L = sqrt(6 e / k - 3 e^2) at curvature k (model units); 0 = L / 50"
       - name: min_edge_length
         type: number
         default: 0
         minimum: 0
-        maximum: 1.0e+30
+        maximum: 1000000000000000
         description: "adaptive: the shortest target edge length; 0 = L / 5"
       - name: max_edge_length
         type: number
         default: 0
         minimum: 0
-        maximum: 1.0e+30
+        maximum: 1000000000000000
         description: "adaptive: the longest target edge length (where the surface is flat); 0 = L"
       - name: curvature_weight
         type: number
@@ -2758,13 +2764,16 @@ x-meshd-operations:
     fields:
       - name: importance
         dims: 1
-        description: "importance: requested relative vertex density on the surface (area-weighted mean 1)"
+        description: "requested relative vertex density on the surface (area-weighted mean 1)"
+        methods: ["importance"]
       - name: uv
         dims: 2
-        description: "importance: position in the parameterization the samples were placed in"
+        description: "position in the parameterization the samples were placed in"
+        methods: ["importance"]
       - name: feature
         dims: 1
-        description: "isotropic, adaptive: 1 on vertices of the boundary and of sharp edges"
+        description: "1 on vertices of the boundary and of sharp edges"
+        methods: ["isotropic", "adaptive"]
   - name: simplify
     summary: "quadric error simplification (Garland and Heckbert 1997): edge collapses to target_faces or target_ratio, keeping boundaries, topology and orientation; fields carried"
     params:

@@ -73,7 +73,8 @@ def main():
         out += ["", "Fields of the result:", ""]
         for f in op["fields"]:
             dims = f" ({f['dims']} values)" if f["dims"] > 1 else ""
-            out.append(f"- `{f['name']}`{dims}: {f['description']}")
+            only = f" (method {', '.join(f['methods'])})" if f.get("methods") else ""
+            out.append(f"- `{f['name']}`{dims}{only}: {f['description']}")
     sys.stdout.write("\n".join(out) + "\n")
 
 

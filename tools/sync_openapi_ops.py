@@ -55,6 +55,8 @@ def block(table):
             out.append(f"      - name: {f['name']}")
             out.append(f"        dims: {f['dims']}")
             out.append(f"        description: {scalar(f['description'])}")
+            if "methods" in f:
+                out.append("        methods: " + json.dumps(f["methods"]))
     return "\n".join(out) + "\n"
 
 

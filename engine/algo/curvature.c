@@ -31,15 +31,15 @@ static const meshd_param_decl curvature_params[] = {
 };
 
 static const meshd_field_decl curvature_fields[] = {
-    {"normal", 3, "angle-weighted unit vertex normal, outward on oriented closed meshes"},
-    {"vertex_area", 1, "mixed Voronoi area (Meyer et al. 2002); the areas sum to the surface area"},
-    {"mean_curvature", 1, "H = (k_min + k_max)/2, positive on a sphere (1/r)"},
-    {"gaussian_curvature", 1, "K = k_min k_max; angle defect / area for method cotan"},
-    {"k_min", 1, "smaller principal curvature"},
-    {"k_max", 1, "larger principal curvature"},
-    {"dir_min", 3, "unit principal direction of k_min (sign arbitrary)"},
-    {"dir_max", 3, "unit principal direction of k_max, normal x dir_min"},
-    {"is_boundary", 1, "1 on a boundary vertex (an edge with one face), else 0"},
+    {"normal", 3, "angle-weighted unit vertex normal, outward on oriented closed meshes", NULL},
+    {"vertex_area", 1, "mixed Voronoi area (Meyer et al. 2002); the areas sum to the surface area", NULL},
+    {"mean_curvature", 1, "H = (k_min + k_max)/2, positive on a sphere (1/r)", NULL},
+    {"gaussian_curvature", 1, "K = k_min k_max; angle defect / area for method cotan", NULL},
+    {"k_min", 1, "smaller principal curvature", NULL},
+    {"k_max", 1, "larger principal curvature", NULL},
+    {"dir_min", 3, "unit principal direction of k_min (sign arbitrary)", NULL},
+    {"dir_max", 3, "unit principal direction of k_max, normal x dir_min", NULL},
+    {"is_boundary", 1, "1 on a boundary vertex (an edge with one face), else 0", NULL},
 };
 
 static meshd_status run_op(const meshd_mesh *in, const void *params, meshd_mesh **out,

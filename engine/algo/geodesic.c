@@ -37,7 +37,7 @@ static const meshd_param_decl geodesic_params[] = {
 };
 
 static const meshd_field_decl geodesic_fields[] = {
-    {"distance", 1, "geodesic distance to the nearest source (0 at sources, -1 where none is reachable)"},
+    {"distance", 1, "geodesic distance to the nearest source (0 at sources, -1 where none is reachable)", NULL},
 };
 
 static meshd_status check_params(const void *params, meshd_run *run)

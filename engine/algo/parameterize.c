@@ -84,11 +84,11 @@ static const meshd_param_decl param_params[] = {
 };
 
 static const meshd_field_decl param_fields[] = {
-    {"uv", 2, "texture coordinates in [0,1]^2 (aspect ratio kept)"},
-    {"angle_distortion", 1, "sigma1/sigma2 of the triangles' Jacobians, area-weighted per vertex (1 = conformal)"},
-    {"area_distortion", 1, "log of the normalized uv/3D area ratio, area-weighted per vertex (0 = kept)"},
-    {"source_vertex", 1, "input vertex of each output vertex (vertices on a seam are duplicated)"},
-    {"chart", 1, "the chart of each vertex, 0, 1, ... (one per part, more where a chart was split)"},
+    {"uv", 2, "texture coordinates in [0,1]^2 (aspect ratio kept)", NULL},
+    {"angle_distortion", 1, "sigma1/sigma2 of the triangles' Jacobians, area-weighted per vertex (1 = conformal)", NULL},
+    {"area_distortion", 1, "log of the normalized uv/3D area ratio, area-weighted per vertex (0 = kept)", NULL},
+    {"source_vertex", 1, "input vertex of each output vertex (vertices on a seam are duplicated)", NULL},
+    {"chart", 1, "the chart of each vertex, 0, 1, ... (one per part, more where a chart was split)", NULL},
 };
 
 static meshd_status check_pins(const void *params, meshd_run *run)

@@ -35,7 +35,7 @@ static const meshd_param_decl remesh_params[] = {
      "vertices of the result (importance: within a few percent; isotropic: through the edge "
      "length that gives it, unless target_edge_length is set)"},
     {MESHD_PARAM_FIELD(meshd_remesh_params, target_edge_length), MESHD_PARAM_NUMBER,
-     0, 0, 1e30, NULL,
+     0, 0, 1e15, NULL,
      "isotropic, adaptive: the edge length L in model units; 0 = the length of an equilateral "
      "mesh of target_vertices over the surface's area"},
     {MESHD_PARAM_FIELD(meshd_remesh_params, iterations), MESHD_PARAM_INT,
@@ -47,14 +47,14 @@ static const meshd_param_decl remesh_params[] = {
      "are sharp and kept, with the boundary (not beside a sliver, whose normal is noise); "
      "180 = none"},
     {MESHD_PARAM_FIELD(meshd_remesh_params, tolerance), MESHD_PARAM_NUMBER,
-     0, 0, 1e30, NULL,
+     0, 0, 1e15, NULL,
      "adaptive: the chordal error e an edge may have, L = sqrt(6 e / k - 3 e^2) at curvature k "
      "(model units); 0 = L / 50"},
     {MESHD_PARAM_FIELD(meshd_remesh_params, min_edge_length), MESHD_PARAM_NUMBER,
-     0, 0, 1e30, NULL,
+     0, 0, 1e15, NULL,
      "adaptive: the shortest target edge length; 0 = L / 5"},
     {MESHD_PARAM_FIELD(meshd_remesh_params, max_edge_length), MESHD_PARAM_NUMBER,
-     0, 0, 1e30, NULL,
+     0, 0, 1e15, NULL,
      "adaptive: the longest target edge length (where the surface is flat); 0 = L"},
     {MESHD_PARAM_FIELD(meshd_remesh_params, curvature_weight), MESHD_PARAM_NUMBER,
      0, 0, 100, NULL,
@@ -89,9 +89,9 @@ static const meshd_param_decl remesh_params[] = {
 };
 
 static const meshd_field_decl remesh_fields[] = {
-    {"importance", 1, "importance: requested relative vertex density on the surface (area-weighted mean 1)"},
-    {"uv", 2, "importance: position in the parameterization the samples were placed in"},
-    {"feature", 1, "isotropic, adaptive: 1 on vertices of the boundary and of sharp edges"},
+    {"importance", 1, "requested relative vertex density on the surface (area-weighted mean 1)", "importance"},
+    {"uv", 2, "position in the parameterization the samples were placed in", "importance"},
+    {"feature", 1, "1 on vertices of the boundary and of sharp edges", "isotropic,adaptive"},
 };
 
 static meshd_status run_op(const meshd_mesh *in, const void *params, meshd_mesh **out,

@@ -60,7 +60,7 @@ static const meshd_param_decl smooth_params[] = {
 };
 
 static const meshd_field_decl smooth_fields[] = {
-    {"displacement", 3, "new position minus old position"},
+    {"displacement", 3, "new position minus old position", NULL},
 };
 
 static meshd_status check_params(const void *params, meshd_run *run);

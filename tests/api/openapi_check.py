@@ -916,7 +916,10 @@ def check_engine_outputs(c, spec, meshd):
         errs += ["stats: " + e for e in
                  S.validate({"$ref": "#/components/schemas/ResultStats"}, mesh.get("stats"), spec)]
         have = set((mesh.get("fields") or {}).keys())
+        method = next((p["default"] for p in op["params"] if p["name"] == "method"), None)
         for fd in op["fields"]:
+            if "methods" in fd and method not in fd["methods"]:
+                continue  # made by other methods than the default
             if fd["name"] not in have:
                 errs.append(f"field {fd['name']} of the table is not in the output")
             elif mesh["fields"][fd["name"]].get("dims") != fd["dims"]:
