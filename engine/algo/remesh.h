@@ -108,7 +108,8 @@ static inline void meshd_remesh_params_init(meshd_remesh_params *p)
 
 /* Remesh `in` into a new mesh *out (fields importance, uv); stats may be NULL.
  * importance: NULL, or receives a new array (meshd_malloc) of resolution^2 doubles, row 0
- *             at v = 0: the map in vertices per pixel (0 outside the domain), for pictures.
+ *             at v = 0: the map in vertices per pixel (0 outside the domain), for pictures;
+ *             NULL with methods isotropic and adaptive, which make no map.
  * Returns MESHD_OK; MESHD_E_TOPOLOGY (what parameterize refuses), MESHD_E_PARAM,
  * MESHD_E_SOLVER, MESHD_E_INTERNAL (the triangulation failed: a bug), MESHD_E_NOMEM,
  * MESHD_E_CANCELED, MESHD_E_TIMEOUT; on failure *out and *importance are untouched. */
