@@ -760,6 +760,26 @@ def test_remesh_importance_map_is_a_picture_of_the_job(d):
 
 
 @case(BASIC)
+def test_remesh_isotropic_over_http(d):
+    # issue 16: the edge methods through a job and /v1/process: the feature field, the
+    # method's stats, no importance map (so no picture)
+    c = d.client
+    mesh = upload(c, M.icosphere(3))["id"]
+    job = poll_job(c, submit(c, mesh, {"method": "isotropic", "target_edge_length": 0.2}, operation="remesh")["id"])
+    expect(job["status"] == "succeeded", f"{job['status']} {job.get('error')}")
+    res = job["result"]
+    expect("feature" in res["fields"] and "importance" not in res["fields"], res["fields"])
+    st = res["stats"]
+    expect(st["method"] == "isotropic" and st["target_edge_length"] == 0.2 and st["min_angle_deg"] >= 30, st)
+    expect("picture" not in res, res.keys())
+    expect_problem(c.get(f"/v1/jobs/{job['id']}/picture"), 404, "not-found", where="an isotropic remesh's picture")
+    r = c.post("/v1/process?operation=remesh&method=adaptive&tolerance=0.001&format=json", M.icosphere(3), "model/obj")
+    expect(r.status == 200 and r.json["stats"]["method"] == "adaptive", r.brief()[:300])
+    r = c.post("/v1/process?operation=remesh&method=isotropic&target_edge_length=0.00001", M.icosphere(3), "model/obj")
+    expect_problem(r, 422, "unprocessable-mesh", param="target_edge_length", where="an edge length making 1e10 vertices")
+
+
+@case(BASIC)
 def test_a_pipeline_of_steps_runs_as_one_job(d):
     # issue 19: smooth -> remesh -> curvature -> geodesic in one job; progress and stats per
     # step; fields of steps that left the mesh as it was are carried
