@@ -53,6 +53,7 @@ static bool grow(void **a, size_t *cap, size_t need, size_t size)
     void *n = meshd_realloc(*a, c * size);
     if (!n) return false;
     *a = n;
+    *cap = c;
     return true;
 }
 
