@@ -104,6 +104,7 @@ static int32_t new_face(hm *m)
         return -1;
     }
     m->cf = c;
+    m->fh[m->nf] = -1; /* dead until used */
     return (int32_t)m->nf++;
 }
 
@@ -579,9 +580,11 @@ static bool split(hm *m, int32_t h)
     double mid[3];
     for (int k = 0; k < 3; k++) mid[k] = 0.5 * (m->p[3 * a + k] + m->p[3 * b + k]);
     uint8_t feat = m->feat[h];
+    /* everything it may need first: a failed allocation leaves the mesh as it was (the
+     * unused new elements dead) */
     int32_t v = new_vertex(m, mid, 0.5 * (m->len[a] + m->len[b]), feat ? V_FEATURE : 0);
-    int32_t n0 = new_halfedges(m, 6);
-    if (v < 0 || n0 < 0) return false;
+    int32_t n0 = new_halfedges(m, 6), f1 = new_face(m), g1 = new_face(m);
+    if (v < 0 || n0 < 0 || f1 < 0 || g1 < 0) return false;
     int32_t h2 = n0, o2 = n0 + 1; /* v -> b, b -> v */
     m->twin[h2] = o2, m->twin[o2] = h2;
     m->to[h2] = b, m->to[o2] = v;
@@ -590,9 +593,8 @@ static bool split(hm *m, int32_t h)
     int32_t hn = m->next[h], hp = m->prev[h], on = m->next[o], op = m->prev[o];
     /* h's side */
     if (!boundary_h(m, h)) {
-        int32_t f0 = m->hf[h], c = m->to[hn], f1 = new_face(m);
+        int32_t f0 = m->hf[h], c = m->to[hn];
         int32_t h3 = n0 + 2, o3 = n0 + 3; /* v -> c, c -> v */
-        if (f1 < 0) return false;
         m->twin[h3] = o3, m->twin[o3] = h3;
         m->to[h3] = c, m->to[o3] = v;
         /* f0 = (a -> v, v -> c, c -> a) */
@@ -609,9 +611,8 @@ static bool split(hm *m, int32_t h)
     }
     /* o's side: o was b -> a; now o2: b -> v, o: v -> a */
     if (!boundary_h(m, o)) {
-        int32_t g = m->hf[o], d = m->to[on], g1 = new_face(m);
+        int32_t g = m->hf[o], d = m->to[on];
         int32_t h4 = n0 + 4, o4 = n0 + 5; /* v -> d, d -> v */
-        if (g1 < 0) return false;
         m->twin[h4] = o4, m->twin[o4] = h4;
         m->to[h4] = d, m->to[o4] = v;
         /* g = (v -> a, a -> d, d -> v) */
@@ -1016,6 +1017,7 @@ meshd_status meshd_isotropic_remesh(const meshd_mesh *in, const meshd_isotropic_
     for (unsigned it = 0; it < o->iterations; it++) {
         if ((st = meshd_run_poll(run, it, o->iterations))) goto done;
         rep->splits += split_long(&m, MAX_VERTICES);
+        if (m.failed) break;
         rep->collapses += collapse_short(&m);
         rep->flips += flip_all(&m, flip_if_better);
         if (m.failed) break;
