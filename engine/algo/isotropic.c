@@ -573,6 +573,32 @@ static meshd_status smooth_per_vertex(const meshd_mesh *in, double *x, int passe
 
 /* ---- the operations ---- */
 
+/* One side of a split: the half-edge x -> y, now first (x -> v) then second (v -> y), with
+ * n and p its old next and previous. In a triangle (x, y, z) the side becomes (first, v -> z,
+ * p) in face f_first and (second, n, z -> v) in face f_second, vz/zv the new diagonal; on the
+ * boundary (face -1) first and second just follow each other in the loop. */
+static void split_side(hm *m, int32_t first, int32_t second, int32_t n, int32_t p, int32_t face,
+                       int32_t f_first, int32_t f_second, int32_t vz, int32_t zv)
+{
+    if (face < 0) {
+        m->next[p] = first, m->prev[first] = p, m->next[first] = second, m->prev[second] = first;
+        m->next[second] = n, m->prev[n] = second;
+        m->hf[first] = m->hf[second] = -1;
+        return;
+    }
+    int32_t v = m->to[first], z = m->to[n];
+    m->twin[vz] = zv, m->twin[zv] = vz;
+    m->to[vz] = z, m->to[zv] = v;
+    m->next[first] = vz, m->next[vz] = p, m->next[p] = first;
+    m->prev[vz] = first, m->prev[p] = vz, m->prev[first] = p;
+    m->hf[first] = m->hf[vz] = m->hf[p] = f_first;
+    m->fh[f_first] = first;
+    m->next[second] = n, m->next[n] = zv, m->next[zv] = second;
+    m->prev[n] = second, m->prev[zv] = n, m->prev[second] = zv;
+    m->hf[second] = m->hf[n] = m->hf[zv] = f_second;
+    m->fh[f_second] = second;
+}
+
 /* Split h's edge at its midpoint. */
 static bool split(hm *m, int32_t h)
 {
@@ -591,42 +617,9 @@ static bool split(hm *m, int32_t h)
     m->feat[h2] = m->feat[o2] = feat;
     m->to[h] = v; /* h: a -> v, o: v -> a (its target a unchanged) */
     int32_t hn = m->next[h], hp = m->prev[h], on = m->next[o], op = m->prev[o];
-    /* h's side */
-    if (!boundary_h(m, h)) {
-        int32_t f0 = m->hf[h], c = m->to[hn];
-        int32_t h3 = n0 + 2, o3 = n0 + 3; /* v -> c, c -> v */
-        m->twin[h3] = o3, m->twin[o3] = h3;
-        m->to[h3] = c, m->to[o3] = v;
-        /* f0 = (a -> v, v -> c, c -> a) */
-        m->next[h] = h3, m->prev[h3] = h, m->next[h3] = hp, m->prev[hp] = h3;
-        m->hf[h3] = f0;
-        m->fh[f0] = h;
-        /* f1 = (v -> b, b -> c, c -> v) */
-        m->next[h2] = hn, m->prev[hn] = h2, m->next[hn] = o3, m->prev[o3] = hn, m->next[o3] = h2, m->prev[h2] = o3;
-        m->hf[h2] = m->hf[hn] = m->hf[o3] = f1;
-        m->fh[f1] = h2;
-    } else {
-        m->next[h] = h2, m->prev[h2] = h, m->next[h2] = hn, m->prev[hn] = h2;
-        m->hf[h2] = -1;
-    }
-    /* o's side: o was b -> a; now o2: b -> v, o: v -> a */
-    if (!boundary_h(m, o)) {
-        int32_t g = m->hf[o], d = m->to[on];
-        int32_t h4 = n0 + 4, o4 = n0 + 5; /* v -> d, d -> v */
-        m->twin[h4] = o4, m->twin[o4] = h4;
-        m->to[h4] = d, m->to[o4] = v;
-        /* g = (v -> a, a -> d, d -> v) */
-        m->next[o] = on, m->next[on] = o4, m->prev[o4] = on, m->next[o4] = o, m->prev[o] = o4;
-        m->hf[o4] = g;
-        m->fh[g] = o;
-        /* g1 = (b -> v, v -> d, d -> b) */
-        m->next[o2] = h4, m->prev[h4] = o2, m->next[h4] = op, m->prev[op] = h4, m->next[op] = o2, m->prev[o2] = op;
-        m->hf[o2] = m->hf[h4] = m->hf[op] = g1;
-        m->fh[g1] = o2;
-    } else {
-        m->next[op] = o2, m->prev[o2] = op, m->next[o2] = o, m->prev[o] = o2;
-        m->hf[o2] = -1;
-    }
+    /* h (a -> b) is now h then h2; o (b -> a) is now o2 then o */
+    split_side(m, h, h2, hn, hp, m->hf[h], m->hf[h], f1, n0 + 2, n0 + 3);
+    split_side(m, o2, o, on, op, m->hf[o], g1, m->hf[o], n0 + 4, n0 + 5);
     if (m->vh[b] == o) m->vh[b] = o2;
     m->vh[v] = boundary_h(m, h2) ? h2 : boundary_h(m, o) ? o : h2;
     return true;
