@@ -45,29 +45,33 @@ typedef struct hm {
 
 /* ---- growing arrays ---- */
 
-static bool grow(void **a, size_t *cap, size_t need, size_t size)
+/* The capacity for need elements: cap, or doubled from it (64 at first) until need fits. */
+static size_t capacity(size_t cap, size_t need)
 {
-    if (need <= *cap) return true;
-    size_t c = *cap ? *cap : 64;
+    size_t c = cap ? cap : 64;
     while (c < need) c *= 2;
-    void *n = meshd_realloc(*a, c * size);
+    return c;
+}
+
+static bool resize(void *a, size_t count, size_t size)
+{
+    void *n = meshd_realloc(*(void **)a, count * size);
     if (!n) return false;
-    *a = n;
-    *cap = c;
+    *(void **)a = n;
     return true;
 }
 
 static int32_t new_vertex(hm *m, const double *p, double len, uint8_t flag)
 {
-    size_t c = m->cv;
-    if (!grow((void **)&m->p, &c, m->nv + 1, 3 * sizeof(double)) ||
-        !grow((void **)&m->len, &(size_t){m->cv}, m->nv + 1, sizeof(double)) ||
-        !grow((void **)&m->vh, &(size_t){m->cv}, m->nv + 1, sizeof(int32_t)) ||
-        !grow((void **)&m->vflag, &(size_t){m->cv}, m->nv + 1, 1)) {
-        m->failed = true;
-        return -1;
+    if (m->nv == m->cv) { /* every vertex array to one new capacity */
+        size_t c = capacity(m->cv, m->nv + 1);
+        if (!resize(&m->p, c, 3 * sizeof(double)) || !resize(&m->len, c, sizeof(double)) ||
+            !resize(&m->vh, c, sizeof(int32_t)) || !resize(&m->vflag, c, 1)) {
+            m->failed = true;
+            return -1;
+        }
+        m->cv = c;
     }
-    m->cv = c;
     int32_t v = (int32_t)m->nv++;
     memcpy(m->p + 3 * v, p, 3 * sizeof(double));
     m->len[v] = len;
@@ -78,17 +82,17 @@ static int32_t new_vertex(hm *m, const double *p, double len, uint8_t flag)
 
 static int32_t new_halfedges(hm *m, size_t n)
 {
-    size_t c = m->ch, need = m->nh + n;
-    if (!grow((void **)&m->to, &c, need, sizeof(int32_t)) ||
-        !grow((void **)&m->next, &(size_t){m->ch}, need, sizeof(int32_t)) ||
-        !grow((void **)&m->prev, &(size_t){m->ch}, need, sizeof(int32_t)) ||
-        !grow((void **)&m->twin, &(size_t){m->ch}, need, sizeof(int32_t)) ||
-        !grow((void **)&m->hf, &(size_t){m->ch}, need, sizeof(int32_t)) ||
-        !grow((void **)&m->feat, &(size_t){m->ch}, need, 1)) {
-        m->failed = true;
-        return -1;
+    size_t need = m->nh + n;
+    if (need > m->ch) {
+        size_t c = capacity(m->ch, need);
+        if (!resize(&m->to, c, sizeof(int32_t)) || !resize(&m->next, c, sizeof(int32_t)) ||
+            !resize(&m->prev, c, sizeof(int32_t)) || !resize(&m->twin, c, sizeof(int32_t)) ||
+            !resize(&m->hf, c, sizeof(int32_t)) || !resize(&m->feat, c, 1)) {
+            m->failed = true;
+            return -1;
+        }
+        m->ch = c;
     }
-    m->ch = c;
     int32_t h = (int32_t)m->nh;
     m->nh = need;
     /* dead until used (a split on the boundary uses 4 of its 6) */
@@ -98,12 +102,14 @@ static int32_t new_halfedges(hm *m, size_t n)
 
 static int32_t new_face(hm *m)
 {
-    size_t c = m->cf;
-    if (!grow((void **)&m->fh, &c, m->nf + 1, sizeof(int32_t))) {
-        m->failed = true;
-        return -1;
+    if (m->nf == m->cf) {
+        size_t c = capacity(m->cf, m->nf + 1);
+        if (!resize(&m->fh, c, sizeof(int32_t))) {
+            m->failed = true;
+            return -1;
+        }
+        m->cf = c;
     }
-    m->cf = c;
     m->fh[m->nf] = -1; /* dead until used */
     return (int32_t)m->nf++;
 }
@@ -394,11 +400,7 @@ static meshd_status surface_build(surface *s, const meshd_mesh *in, const hm *m,
     double ext[3], vol = 1;
     for (int k = 0; k < 3; k++) ext[k] = fmax(hi[k] - s->lo[k], 1e-12), vol *= ext[k];
     /* cells of two mean edge lengths: a few triangles in each cell the surface crosses */
-    double sum = 0;
-    for (size_t c = 0; c < 3 * in->face_count; c++)
-        sum += meshd_dist3(in->positions + 3 * (size_t)in->faces[c],
-                           in->positions + 3 * (size_t)in->faces[c % 3 == 2 ? c - 2 : c + 1]);
-    s->cell = fmax(2 * sum / (3.0 * (double)in->face_count), cbrt(vol) / 256);
+    s->cell = fmax(2 * meshd_mesh_mean_edge_length(in), cbrt(vol) / 256);
     for (int k = 0; k < 3; k++) s->cell = fmax(s->cell, ext[k] / 256);
     for (;;) { /* at most 2 M cells */
         for (int k = 0; k < 3; k++) s->n[k] = (int32_t)fmin(256, fmax(1, ceil(ext[k] / s->cell)));
@@ -652,10 +654,10 @@ static double min_sine(const double *p, const double *q, const double *r)
 static bool collapse_ok(const hm *m, int32_t h, double max_len)
 {
     int32_t o = m->twin[h], a = from(m, h), b = m->to[h];
-    uint8_t fa = m->vflag[a], fb = m->vflag[b];
+    uint8_t fa = m->vflag[a];
     if (fa & V_CORNER) return false;
-    if ((fa & V_FEATURE) && !m->feat[h]) return false;   /* a feature vertex moves along its line */
-    (void)fb; /* a free vertex may go into a feature one; a feature one only along its line */
+    /* a feature vertex goes only along its line; a free one into any neighbour */
+    if ((fa & V_FEATURE) && !m->feat[h]) return false;
     /* the link condition: a's and b's common neighbours are the edge's opposite vertices */
     int32_t ha[MAX_RING], hb[MAX_RING];
     int na = ring(m, a, ha), nb = ring(m, b, hb);

@@ -35,15 +35,6 @@ static meshd_mesh *remesh(const meshd_mesh *in, const meshd_remesh_params *p, me
     return out;
 }
 
-static double mean_edge(const meshd_mesh *m)
-{
-    double sum = 0;
-    for (size_t c = 0; c < 3 * m->face_count; c++)
-        sum += meshd_dist3(m->positions + 3 * (size_t)m->faces[c],
-                           m->positions + 3 * (size_t)m->faces[c % 3 == 2 ? c - 2 : c + 1]);
-    return sum / (3.0 * (double)m->face_count);
-}
-
 typedef struct facts_t {
     size_t components, boundary_loops;
     long euler_characteristic;
@@ -82,7 +73,7 @@ static void test_sphere_edge_length_topology_quality(void **state)
     p.target_edge_length = 0.1;
     meshd_stats *s;
     meshd_mesh *out = remesh(in, &p, &s);
-    double l = mean_edge(out);
+    double l = meshd_mesh_mean_edge_length(out);
     print_message("sphere: %zu vertices, mean edge %.4f (L 0.1), min angle %.1f\n", out->vertex_count, l,
                   stat_number(s, "min_angle_deg"));
     assert_true(fabs(l - 0.1) < 0.1 * 0.1); /* within 10 % of L */
@@ -177,14 +168,14 @@ static void test_adaptive_follows_curvature(void **state)
     p.min_edge_length = 0.01;
     p.max_edge_length = 1;
     meshd_mesh *out = remesh(in, &p, NULL);
-    double want = sqrt(6 * 0.002 * 2 - 3 * 0.002 * 0.002), l = mean_edge(out);
+    double want = sqrt(6 * 0.002 * 2 - 3 * 0.002 * 0.002), l = meshd_mesh_mean_edge_length(out);
     print_message("adaptive sphere: mean edge %.4f, want %.4f\n", l, want);
     assert_true(fabs(l - want) < 0.15 * want);
     meshd_mesh_free(out);
     /* and a tighter tolerance gives shorter edges */
     p.tolerance = 0.0005;
     out = remesh(in, &p, NULL);
-    assert_true(mean_edge(out) < 0.6 * l);
+    assert_true(meshd_mesh_mean_edge_length(out) < 0.6 * l);
     meshd_mesh_free(out);
     meshd_mesh_free(in);
 }
