@@ -182,6 +182,27 @@ static void face_jacobian(const abf *s, size_t f, double J2[6][3])
     }
 }
 
+/* What the assembly and the back-substitution both need of face f: its J2 block, Linv and
+ * b1 per corner, their sum ls = J1 Linv J1^T, t = J1 Linv b1 - b2 (b2 = -c1), and the
+ * interior numbers of its vertices. */
+typedef struct face_terms {
+    double J2[6][3], li[3], b1[3], ls, t;
+    int32_t J[3];
+} face_terms;
+
+static void face_terms_of(const abf *s, size_t f, const double *c1, face_terms *ft)
+{
+    face_jacobian(s, f, ft->J2);
+    ft->ls = 0, ft->t = c1[f];
+    for (int k = 0; k < 3; k++) {
+        ft->li[k] = s->linv[3 * f + k];
+        ft->b1[k] = -s->g[3 * f + k];
+        ft->ls += ft->li[k];
+        ft->t += ft->li[k] * ft->b1[k];
+        ft->J[k] = s->index[s->m->faces[3 * f + k]];
+    }
+}
+
 /* One Newton step's direction: assemble the reduced system, solve it, and give the changes
  * of alpha (da), of the triangle multipliers (dl1) and of the vertex ones (x). c1: the
  * triangle constraints at alpha. */
@@ -194,19 +215,13 @@ static meshd_status step(abf *s, const double *c1, bool refactor, double *t_fact
     }
     for (size_t i = 0; i < 2 * s->ni; i++) s->rhs[i] = s->c2[i]; /* -b3 */
     for (size_t f = 0; f < s->nf; f++) {
-        double J2[6][3], js[6] = {0}, li[3], b1[3];
-        face_jacobian(s, f, J2);
-        double ls = 0, t = c1[f]; /* t = J1 Linv b1 - b2, b2 = -c1 */
-        for (int k = 0; k < 3; k++) {
-            li[k] = s->linv[3 * f + k];
-            b1[k] = -s->g[3 * f + k];
-            ls += li[k];
-            t += li[k] * b1[k];
-        }
+        face_terms ft;
+        face_terms_of(s, f, c1, &ft);
+        const double(*J2)[3] = ft.J2, *li = ft.li, *b1 = ft.b1, ls = ft.ls, t = ft.t;
+        const int32_t *J = ft.J;
+        double js[6] = {0};
         for (int r = 0; r < 6; r++)
             for (int k = 0; k < 3; k++) js[r] += J2[r][k] * li[k];
-        int32_t J[3];
-        for (int q = 0; q < 3; q++) J[q] = s->index[m->faces[3 * f + q]];
         for (int r = 0; r < 6; r++) {
             if (J[r / 2] < 0) continue;
             double gr = -js[r] * t / ls;
@@ -243,16 +258,11 @@ static meshd_status step(abf *s, const double *c1, bool refactor, double *t_fact
     if (st) return st;
     /* back: the triangle multipliers, then the angles */
     for (size_t f = 0; f < s->nf; f++) {
-        double J2[6][3], li[3], b1[3], ls = 0, t = c1[f];
-        face_jacobian(s, f, J2);
-        int32_t J[3];
-        for (int q = 0; q < 3; q++) J[q] = s->index[m->faces[3 * f + q]];
-        for (int k = 0; k < 3; k++) {
-            li[k] = s->linv[3 * f + k];
-            b1[k] = -s->g[3 * f + k];
-            ls += li[k];
-            t += li[k] * b1[k];
-        }
+        face_terms ft;
+        face_terms_of(s, f, c1, &ft);
+        const double(*J2)[3] = ft.J2, *li = ft.li, *b1 = ft.b1, ls = ft.ls;
+        const int32_t *J = ft.J;
+        double t = ft.t;
         double jx[3] = {0, 0, 0}; /* (J2^T dlam2) per corner */
         for (int r = 0; r < 6; r++) {
             if (J[r / 2] < 0) continue;
