@@ -24,15 +24,7 @@ static meshd_remesh_params params(meshd_remesh_method method)
 
 static meshd_mesh *remesh(const meshd_mesh *in, const meshd_remesh_params *p, meshd_stats **stats)
 {
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_stats *s = meshd_stats_create(NULL);
-    meshd_mesh *out = NULL;
-    if (meshd_remesh(in, p, &out, NULL, s, &run)) fail_msg("remesh: %s", run.message);
-    assert_int_equal(meshd_mesh_validate(out, &run), MESHD_OK);
-    if (stats) *stats = s;
-    else meshd_stats_free(s);
-    return out;
+    return run_op_or_fail(&meshd_op_remesh, in, p, stats);
 }
 
 typedef struct facts_t {

@@ -20,16 +20,7 @@ static meshd_param_params params(meshd_param_method method)
 /* Parameterize or fail the test; stats kept in *stats when given. */
 static meshd_mesh *flatten(const meshd_mesh *in, const meshd_param_params *p, meshd_stats **stats)
 {
-    meshd_run run;
-    meshd_run_init(&run);
-    meshd_stats *s = meshd_stats_create(NULL);
-    meshd_mesh *out = NULL;
-    if (meshd_parameterize(in, p, &out, s, &run) != MESHD_OK) fail_msg("parameterize: %s", run.message);
-    if (stats)
-        *stats = s;
-    else
-        meshd_stats_free(s);
-    return out;
+    return run_op_or_fail(&meshd_op_parameterize, in, p, stats);
 }
 
 static const double *uv_of(const meshd_mesh *m)

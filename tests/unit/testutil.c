@@ -241,6 +241,21 @@ void progress_record(void *user, double fraction, const char *stage)
     if (++p->calls == p->cancel_at) atomic_store(&p->flag, 1);
 }
 
+meshd_mesh *run_op_or_fail(const meshd_op *op, const meshd_mesh *in, const void *params, meshd_stats **stats)
+{
+    meshd_run run;
+    meshd_run_init(&run);
+    meshd_stats *s = meshd_stats_create(NULL);
+    meshd_mesh *out = NULL;
+    if (op->run(in, params, &out, s, &run) != MESHD_OK) fail_msg("%s: %s", op->name, run.message);
+    if (meshd_mesh_validate(out, &run) != MESHD_OK) fail_msg("%s: an invalid output: %s", op->name, run.message);
+    if (stats)
+        *stats = s;
+    else
+        meshd_stats_free(s);
+    return out;
+}
+
 long assert_op_survives_allocation_failures(const meshd_op *op, const meshd_mesh *in,
                                             const void *params, long limit)
 {

@@ -88,6 +88,11 @@ int cmp_double(const void *a, const void *b);
 /* Fails unless a and b are the same double, bit for bit (so -0 != 0 and NaNs compare). */
 void assert_same_double(double a, double b);
 
+/* Run op on in with its params struct (op->run), or fail the test with the run's message;
+ * the output must pass meshd_mesh_validate. stats: NULL, or receives the run's stats (the
+ * caller frees them). */
+meshd_mesh *run_op_or_fail(const meshd_op *op, const meshd_mesh *in, const void *params, meshd_stats **stats);
+
 /* Run op on in with its params struct (op->run), failing allocation n for n = 0, 1, ...
  * until a run succeeds (before limit): every failed run must answer MESHD_E_NOMEM and
  * leave its output untouched (and free what it took: the sanitizer build checks).
