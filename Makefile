@@ -153,8 +153,10 @@ $(BUILD)/bench/openmesh_decimate: bench/anchors/openmesh_decimate.cc
 	  -L$(OPENMESH)/lib -lOpenMeshTools -lOpenMeshCore -Wl,-rpath,$(OPENMESH)/lib
 
 # libFuzzer targets, clang only: `make fuzz FUZZ_TIME=60` runs each for that many seconds,
-# from a random seed unless FUZZ_SEED=N (CI fixes one, so its run is one a developer can
-# repeat; finding new inputs is the job of long random runs, docs/robustness.md).
+# from a random seed unless FUZZ_SEED=N (CI fixes one; the path still follows the machine's
+# speed, so a CI run need not repeat a developer's: CI found the Draco writer's 4 GB
+# integer table from seed 1 that two local runs did not; finding new inputs is the job of
+# long random runs, docs/draco.md).
 # -timeout=30: libdraco 1.5 decodes some crafted files of a few KB for ~8 s (a count read
 # from the file drives a loop, docs/draco.md); that is the library's bound, not a hang.
 FUZZ_TIME ?= 60

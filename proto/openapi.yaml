@@ -1042,7 +1042,7 @@ components:
       schema:
         type: integer
         minimum: 0
-        maximum: 30
+        maximum: 24
         default: 14
     DracoCl:
       name: draco_cl

@@ -387,17 +387,39 @@ meshd_status read_impl(const unsigned char *data, size_t size, const meshd_read_
 
 // ---- writing ----
 
-// How a field's values can be stored.
-enum class Values { integers, finite, other };
+// How a field's values can be stored: integers as int32 (entropy-coded), wide integers as
+// float64 (exact), finite values as float32 (quantizable), other values (inf, nan, beyond
+// float32) as float32 unquantized.
+enum class Values { integers, wide_integers, finite, other };
+
+// libdraco 1.5's integer coder sizes a frequency table by its largest symbol (a residual of
+// the prediction, a few times the largest magnitude): a 900-vertex mesh whose id field went
+// up to 1e9 took 3.9 GB and 12 s to write, and values near 2^31 threw. Integers beyond 2^20
+// (a table of at most tens of MB), up to 2^53, are stored as float64 instead, as exact
+// (larger doubles are integers too, but as numbers, float32 like the rest). vertex_id stays
+// int32 (the reader requires it): its values are below the vertex count, so its table is
+// in proportion to the mesh.
+const double kMaxCodedInteger = 1 << 20;
 
 Values classify(const double *x, size_t n)
 {
-    bool ints = true;
+    bool ints = true, wide = false;
     for (size_t i = 0; i < n; i++) {
         if (!std::isfinite(x[i]) || std::fabs(x[i]) > FLT_MAX) return Values::other;
-        if (ints && (x[i] != std::floor(x[i]) || x[i] < INT32_MIN || x[i] > INT32_MAX)) ints = false;
+        if (ints && (x[i] != std::floor(x[i]) || std::fabs(x[i]) > 0x1p53)) ints = false;
+        if (std::fabs(x[i]) > kMaxCodedInteger) wide = true;
     }
-    return ints ? Values::integers : Values::finite;
+    if (!ints) return Values::finite;
+    return wide ? Values::wide_integers : Values::integers;
+}
+
+draco::DataType data_type(Values how)
+{
+    switch (how) {
+    case Values::integers: return draco::DT_INT32;
+    case Values::wide_integers: return draco::DT_FLOAT64;
+    default: return draco::DT_FLOAT32;
+    }
 }
 
 // Whether Draco can quantize these values: its quantizer works in float on the largest
@@ -466,18 +488,21 @@ draco::GeometryAttribute::Type draco_type(Kind k)
     }
 }
 
-// Add an attribute of nvalues values of dims components (int32 when as_int, else float32)
-// to dm, point p taking value map[p] (value p when map is null), named by metadata.
-int add_attribute(draco::Mesh &dm, Kind kind, uint32_t dims, bool as_int, const double *x, size_t nvalues,
-                  const uint32_t *map, const char *name)
+// Add an attribute of nvalues values of dims components (of type DT_INT32, DT_FLOAT64 or
+// DT_FLOAT32) to dm, point p taking value map[p] (value p when map is null), named by
+// metadata.
+int add_attribute(draco::Mesh &dm, Kind kind, uint32_t dims, draco::DataType type, const double *x,
+                  size_t nvalues, const uint32_t *map, const char *name)
 {
     const size_t n = nvalues * dims;
     std::unique_ptr<draco::PointAttribute> pa(new draco::PointAttribute());
-    pa->Init(draco_type(kind), (int8_t)dims, as_int ? draco::DT_INT32 : draco::DT_FLOAT32, false, nvalues);
-    if (as_int) {
+    pa->Init(draco_type(kind), (int8_t)dims, type, false, nvalues);
+    if (type == draco::DT_INT32) {
         std::vector<int32_t> v(n);
         for (size_t i = 0; i < n; i++) v[i] = x ? (int32_t)x[i] : (int32_t)i;  // no x: the index
         pa->buffer()->Write(0, v.data(), n * sizeof(int32_t));
+    } else if (type == draco::DT_FLOAT64) {
+        pa->buffer()->Write(0, x, n * sizeof(double));
     } else {
         std::vector<float> v(x, x + n);
         pa->buffer()->Write(0, v.data(), n * sizeof(float));
@@ -572,10 +597,11 @@ meshd_status encode_impl(const meshd_mesh *m, const meshd_draco_options *o,
         Values how = src ? classify(src, n) : Values::integers;
         if (s.kind == Kind::position && how == Values::other)
             return meshd_fail(run, MESHD_E_INPUT, "Draco: a vertex position is not finite in float32");
-        if (s.kind != Kind::generic && s.kind != Kind::vertex_id && how == Values::integers)
+        if (s.kind != Kind::generic && s.kind != Kind::vertex_id &&
+            (how == Values::integers || how == Values::wide_integers))
             how = Values::finite;  // positions, normals, texcoords are float
         const uint32_t *map = s.kind == Kind::texcoord ? pts->texcoord : pts->vertex;
-        const int id = add_attribute(dm, s.kind, s.dims, how == Values::integers, src, nvalues, map, s.name);
+        const int id = add_attribute(dm, s.kind, s.dims, data_type(how), src, nvalues, map, s.name);
         if (id < 0) return meshd_fail(run, MESHD_E_INTERNAL, "Draco: adding attribute %s failed", s.name);
         const int bits = quantization(s.kind, how, src, n, s.dims, o->quantization_bits);
         if (bits) quantize.push_back({id, bits});
@@ -608,9 +634,9 @@ meshd_status encode_points_impl(size_t np, const uint32_t *corners, size_t nf, m
         const Kind kind = kind_of_type(a.type);
         x.assign(a.values, a.values + np * a.dims);
         Values how = classify(x.data(), x.size());
-        if (how == Values::integers && kind != Kind::generic) how = Values::finite;
+        if (how != Values::other && kind != Kind::generic) how = Values::finite;
         // float32 always (glTF's accessors here are float); integers stay exact
-        const int id = add_attribute(dm, kind, a.dims, false, x.data(), np, nullptr, nullptr);
+        const int id = add_attribute(dm, kind, a.dims, draco::DT_FLOAT32, x.data(), np, nullptr, nullptr);
         if (id != (int)i) return meshd_fail(run, MESHD_E_INTERNAL, "Draco: adding attribute %zu failed", i);
         const int bits = quantization(kind, how, x.data(), x.size(), a.dims, o->quantization_bits);
         if (bits) quantize.push_back({id, bits});
@@ -675,7 +701,9 @@ meshd_status meshd_draco_options_check(const meshd_draco_options *o, meshd_run *
 {
     if (o->quantization_bits < 0 || o->quantization_bits > MESHD_DRACO_QP_MAX)
         return meshd_fail_param(run, MESHD_E_PARAM, "draco_qp",
-                                "parameter draco_qp: %d is out of range 0..%d (0: no quantization)",
+                                "parameter draco_qp: %d is out of range 0..%d (0: no quantization, exact "
+                                "float32; more bits resolve nothing finer than float32 and cost "
+                                "libdraco tables of 2^bits)",
                                 o->quantization_bits, MESHD_DRACO_QP_MAX);
     if (o->compression_level < 0 || o->compression_level > MESHD_DRACO_CL_MAX)
         return meshd_fail_param(run, MESHD_E_PARAM, "draco_cl", "parameter draco_cl: %d is out of range 0..%d",

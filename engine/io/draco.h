@@ -53,12 +53,15 @@
 #include "run.h"
 
 #define MESHD_DRACO_QP_DEFAULT 14
-#define MESHD_DRACO_QP_MAX 30
+/* libdraco 1.5's encoder sizes a table by 2^bits (bunny: 24 bits 1.9 s and 112 MB, 30 bits
+ * 116 s and 4.2 GB); past 24 bits a step is finer than float32 over the bounding box, so
+ * more bits buy nothing that draco_qp 0 (exact float32) does not give */
+#define MESHD_DRACO_QP_MAX 24
 #define MESHD_DRACO_CL_DEFAULT 7
 #define MESHD_DRACO_CL_MAX 10
 
 typedef struct meshd_draco_options {
-    int quantization_bits;  /* draco_qp: 0 (no quantization) or 1..30; default 14 */
+    int quantization_bits;  /* draco_qp: 0 (no quantization) or 1..24; default 14 */
     int compression_level;  /* draco_cl: 0 (sequential, fastest) .. 10 (smallest); default 7 */
     bool vertex_id;         /* write the vertex_id attribute; default true */
 } meshd_draco_options;

@@ -304,6 +304,44 @@ static void test_values_near_float_max_are_stored_unquantized(void **state)
     meshd_mesh_free(m);
 }
 
+static void test_wide_integer_fields_are_exact_and_cheap(void **state)
+{
+    /* libdraco's integer coder sizes a table by the largest residual: an id field up to 1e9
+     * took 3.9 GB to write (a fuzzer find), values near 2^31 threw. Integers beyond 2^20 are
+     * stored as float64: exact, in both coders, and a mesh of small ones stays int32 */
+    (void)state;
+    meshd_mesh *m = sphere_with_fields(2);
+    double *id = meshd_mesh_add_field(m, false, "scan_id", 1, NULL);
+    double *pair = meshd_mesh_add_field(m, false, "pair", 2, NULL);
+    uint64_t x = 88172645463325252ull;
+    for (size_t i = 0; i < m->vertex_count; i++) {
+        x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+        id[i] = (double)(x % 1000000000u);
+        pair[2 * i] = i % 2 ? 2147483647.0 : -2147483648.0;
+        pair[2 * i + 1] = (double)(1ull << 40) + (double)i;
+    }
+    for (int cl = 0; cl <= MESHD_DRACO_CL_MAX; cl += MESHD_DRACO_CL_DEFAULT) {
+        size_t size;
+        unsigned char *data = encode(m, MESHD_DRACO_QP_DEFAULT, cl, true, &size);
+        /* well under the 8 bytes a value takes raw, times the values, plus the rest */
+        assert_true(size < 64 * m->vertex_count);
+        meshd_mesh *d = decode(data, size);
+        assert_int_equal(d->vertex_count, m->vertex_count);
+        const double *id1 = meshd_mesh_field(d, false, "scan_id")->data;
+        const double *pair1 = meshd_mesh_field(d, false, "pair")->data;
+        const double *sv = meshd_mesh_field(m, false, "source_vertex")->data;
+        const double *sv1 = meshd_mesh_field(d, false, "source_vertex")->data;
+        for (size_t i = 0; i < m->vertex_count; i++) {
+            assert_true(id1[i] == id[i]);
+            assert_true(pair1[2 * i] == pair[2 * i] && pair1[2 * i + 1] == pair[2 * i + 1]);
+            assert_true(sv1[i] == sv[i]);
+        }
+        meshd_mesh_free(d);
+        meshd_free(data);
+    }
+    meshd_mesh_free(m);
+}
+
 static void test_float64_positions_beyond_float32_are_refused(void **state)
 {
     /* meshd writes float32 positions: a float64 1e300 read would be a mesh it cannot write */
@@ -720,9 +758,10 @@ static void test_options_are_checked_naming_them(void **state)
     size_t size = 0;
     meshd_run run;
     meshd_run_init(&run);
-    o.quantization_bits = 31;
+    o.quantization_bits = 25; /* libdraco's tables of 2^bits: 30 took 4 GB and 2 minutes */
     assert_int_equal(meshd_draco_encode(m, &o, &data, &size, &run), MESHD_E_PARAM);
     assert_string_equal(run.param, "draco_qp");
+    assert_non_null(strstr(run.message, "0..24"));
     meshd_run_init(&run);
     o.quantization_bits = 14;
     o.compression_level = 11;
@@ -815,6 +854,7 @@ int main(void)
         cmocka_unit_test(test_level_0_is_sequential_and_keeps_the_order),
         cmocka_unit_test(test_qp_0_is_exact_to_float32),
         cmocka_unit_test(test_values_near_float_max_are_stored_unquantized),
+        cmocka_unit_test(test_wide_integer_fields_are_exact_and_cheap),
         cmocka_unit_test(test_float64_positions_beyond_float32_are_refused),
         cmocka_unit_test(test_bool_attributes_read_as_zero_or_one),
         cmocka_unit_test(test_many_attributes_and_wide_fields),
