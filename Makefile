@@ -136,7 +136,7 @@ run: $(MESHD) web
 # OPENMESH=PREFIX (an OpenMesh built outside the project: PREFIX/src and PREFIX/lib, or
 # include/ and lib/) adds OpenMesh's decimater beside meshd's simplify
 OPENMESH ?=
-bench: $(BENCH_BIN) $(MESHD) $(BUILD)/bench/cgal_heat $(if $(OPENMESH),$(BUILD)/bench/openmesh_decimate)
+bench: $(BENCH_BIN) $(MESHD) $(BUILD)/bench/cgal_heat $(BUILD)/bench/cgal_remesh $(if $(OPENMESH),$(BUILD)/bench/openmesh_decimate)
 	@MESHD=$(MESHD) ./bench/run.sh $(BUILD)
 	@MESHD=$(MESHD) ./bench/http.sh $(BUILD)
 
@@ -146,6 +146,12 @@ $(BUILD)/bench/cgal_heat: bench/anchors/cgal_heat.cc
 	@MESHD_DEPS=bench ./tools/deps.sh
 	@mkdir -p $(dir $@)
 	$(CXX) -std=c++17 -O2 -DNDEBUG -DCGAL_EIGEN3_ENABLED -I/usr/include/eigen3 $< -o $@ -lgmp -lmpfr
+
+# CGAL's isotropic remeshing (bench_isotropic's anchor), the same way
+$(BUILD)/bench/cgal_remesh: bench/anchors/cgal_remesh.cc
+	@MESHD_DEPS=bench ./tools/deps.sh
+	@mkdir -p $(dir $@)
+	$(CXX) -std=c++17 -O2 -DNDEBUG $< -o $@ -lgmp -lmpfr
 
 $(BUILD)/bench/openmesh_decimate: bench/anchors/openmesh_decimate.cc
 	@mkdir -p $(dir $@)

@@ -16,17 +16,6 @@
 
 #define RUNS 3
 
-/* The symmetric sampled Hausdorff distance of a and b, relative to b's bbox diagonal. */
-static double hausdorff(const meshd_mesh *a, const meshd_mesh *b)
-{
-    double d1, d2, mean;
-    if (meshd_quality_distance(a, b, &d1, &mean, NULL) || meshd_quality_distance(b, a, &d2, &mean, NULL)) {
-        fprintf(stderr, "bench_simplify: out of memory\n");
-        exit(1);
-    }
-    return (d1 > d2 ? d1 : d2) / meshd_mesh_bbox_diagonal(b);
-}
-
 static void row(const char *label, const meshd_mesh *in, size_t target, const char *other)
 {
     meshd_simplify_params p;
@@ -52,12 +41,12 @@ static void row(const char *label, const meshd_mesh *in, size_t target, const ch
     meshd_tri_quality q;
     meshd_quality_triangles(out, &q);
     printf("%-20s %-10s %8zu %8zu %9.2f %%  %6.1f %9.1f\n", label, "meshd", in->face_count, out->face_count,
-           100 * hausdorff(out, in), q.min_angle_deg, median(ms, RUNS));
+           100 * bench_hausdorff(out, in), q.min_angle_deg, median(ms, RUNS));
     if (other) {
         meshd_mesh *o = read_or_die(other);
         meshd_quality_triangles(o, &q);
         printf("%-20s %-10s %8zu %8zu %9.2f %%  %6.1f %9s\n", label, "compared", in->face_count, o->face_count,
-               100 * hausdorff(o, in), q.min_angle_deg, "-");
+               100 * bench_hausdorff(o, in), q.min_angle_deg, "-");
         meshd_mesh_free(o);
     }
     meshd_stats_free(s);

@@ -1,5 +1,6 @@
-/* Helpers shared by the benchmarks: medians, reading a mesh or exiting, a stat by key,
- * and 1-to-4 subdivision to make meshes of a million vertices and more. */
+/* Helpers shared by the benchmarks: medians, reading a mesh or exiting, a stat by key, the
+ * sampled Hausdorff distance, and 1-to-4 subdivision to make meshes of a million vertices
+ * and more. */
 #ifndef MESHD_BENCH_UTIL_H
 #define MESHD_BENCH_UTIL_H
 
@@ -8,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "algo/quality.h"
 #include "mesh.h"
 #include "io/obj.h"
 #include "stats.h"
@@ -35,6 +37,17 @@ static inline meshd_mesh *read_or_die(const char *path)
         exit(1);
     }
     return m;
+}
+
+/* The symmetric sampled Hausdorff distance of a and b, relative to b's bbox diagonal. */
+static inline double bench_hausdorff(const meshd_mesh *a, const meshd_mesh *b)
+{
+    double d1, d2, mean;
+    if (meshd_quality_distance(a, b, &d1, &mean, NULL) || meshd_quality_distance(b, a, &d2, &mean, NULL)) {
+        fprintf(stderr, "bench: out of memory measuring a distance\n");
+        exit(1);
+    }
+    return (d1 > d2 ? d1 : d2) / meshd_mesh_bbox_diagonal(b);
 }
 
 /* A numeric stat, -1 when absent. */

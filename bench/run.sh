@@ -16,6 +16,9 @@ echo
 echo
 "$BUILD/bench/bench_remesh" "$MESHES"
 echo
+# isotropic remeshing beside CGAL's, same settings (the anchor writes its results there)
+"$BUILD/bench/bench_isotropic" "$MESHES" "$BUILD/bench/cgal_remesh" "$BUILD/bench"
+echo
 # simplify, beside OpenMesh's decimater at the same face counts when it was built (OPENMESH=)
 compare=""
 if [ -x "$BUILD/bench/openmesh_decimate" ]; then

@@ -15,6 +15,7 @@
 #include "alloc.h"
 #include "algo/curvature.h"
 #include "halfedge.h"
+#include "unionfind.h"
 #include "vec3.h"
 
 #define V_FEATURE 1   /* on a boundary or sharp edge */
@@ -25,6 +26,8 @@
 #define SLIVER_SINE 0.0872    /* sin 5 degrees */
 #define SMALL_SINE 0.2588     /* sin 15 degrees */
 #define SIZING_SMOOTHING 5    /* passes over the input's curvature */
+#define CHORD_ERROR 0.2       /* target lengths a collapse may move the surface at its vertex */
+#define MIN_CREASE 3          /* target lengths: a shorter crease is scan noise, not a feature */
 
 typedef struct hm {
     /* vertices */
@@ -301,17 +304,45 @@ static double dihedral_cos(const hm *m, int32_t h)
     return meshd_dot3(n1, n2);
 }
 
-/* Mark sharp edges and the feature and corner vertices; returns the feature edges. */
-static size_t mark_features(hm *m, double feature_angle_deg, size_t *corners)
+/* Unmark the sharp edges of creases shorter than min_length in all (a crease: sharp edges
+ * joined at their vertices). A scan's noise makes sharp edges one or a few at a time, and
+ * each pinned the remesher into slivers (the bunny's smallest angle was 1.3 degrees, beast's
+ * 0.4); a CAD part's creases run for many target lengths. Returns MESHD_E_NOMEM or OK. */
+static meshd_status drop_short_creases(hm *m, double min_length)
+{
+    int32_t *root = meshd_malloc_array(m->nv, sizeof *root);
+    double *length = meshd_calloc(m->nv, sizeof *length);
+    meshd_status st = root && length ? MESHD_OK : MESHD_E_NOMEM;
+    if (!st) {
+        for (int32_t v = 0; v < (int32_t)m->nv; v++) root[v] = v;
+        for (int32_t h = 0; h < (int32_t)m->nh; h++)
+            if (h < m->twin[h] && m->feat[h] && !boundary_edge(m, h)) meshd_uf_union(root, from(m, h), m->to[h]);
+        for (int32_t h = 0; h < (int32_t)m->nh; h++)
+            if (h < m->twin[h] && m->feat[h] && !boundary_edge(m, h))
+                length[meshd_uf_find(root, from(m, h))] += meshd_dist3(m->p + 3 * from(m, h), m->p + 3 * m->to[h]);
+        for (int32_t h = 0; h < (int32_t)m->nh; h++)
+            if (m->feat[h] && !boundary_edge(m, h) && length[meshd_uf_find(root, from(m, h))] < min_length)
+                m->feat[h] = 0;
+    }
+    meshd_free(root);
+    meshd_free(length);
+    return st;
+}
+
+/* Mark sharp edges (but those of creases shorter than min_crease) and the feature and
+ * corner vertices; the feature edges in *n. MESHD_E_NOMEM or OK. */
+static meshd_status mark_features(hm *m, double feature_angle_deg, double min_crease, size_t *n,
+                                  size_t *corners)
 {
     double c = cos(feature_angle_deg * M_PI / 180);
-    size_t n = 0;
     for (int32_t h = 0; h < (int32_t)m->nh; h++) {
         int32_t t = m->twin[h];
-        if (h > t) continue;
-        if (!boundary_edge(m, h) && feature_angle_deg < 180 && dihedral_cos(m, h) < c) m->feat[h] = m->feat[t] = 1;
-        n += m->feat[h];
+        if (h < t && !boundary_edge(m, h) && feature_angle_deg < 180 && dihedral_cos(m, h) < c)
+            m->feat[h] = m->feat[t] = 1;
     }
+    if (drop_short_creases(m, min_crease)) return MESHD_E_NOMEM;
+    *n = 0;
+    for (int32_t h = 0; h < (int32_t)m->nh; h++) *n += h < m->twin[h] && m->feat[h];
     *corners = 0;
     for (int32_t v = 0; v < (int32_t)m->nv; v++) {
         int32_t hs[MAX_RING];
@@ -320,7 +351,7 @@ static size_t mark_features(hm *m, double feature_angle_deg, size_t *corners)
         if (nfeat) m->vflag[v] |= V_FEATURE;
         if (k < 0 || (nfeat && nfeat != 2)) m->vflag[v] |= V_CORNER, ++*corners;
     }
-    return n;
+    return MESHD_OK;
 }
 
 /* ---- the input surface: nearest points through a uniform grid ---- */
@@ -674,8 +705,12 @@ static bool collapse_ok(const hm *m, int32_t h, double max_len)
     if (c >= 0 && valence(m, c) <= 3) return false;
     if (d >= 0 && valence(m, d) <= 3) return false;
     if (c < 0 && d < 0) return false;
-    /* b's new edges, and a's faces once a is at b: not turned over, not slivers */
-    const double *pb = m->p + 3 * b;
+    /* b's new edges, and a's faces once a is at b: not turned over, not slivers, and a
+     * itself within CHORD_ERROR of a target length from them (a thin tip, an ear's edge,
+     * is a vertex the new faces pass far from: collapsing it cut camelhead's and
+     * armadillo's tips, 2.2 % of the diagonal from the input against CGAL's 1.0 %) */
+    const double *pb = m->p + 3 * b, *pa = m->p + 3 * a;
+    double chord = DBL_MAX;
     for (int i = 0; i < na; i++) {
         int32_t x = m->to[ha[i]];
         if (x != b && meshd_dist3(pb, m->p + 3 * x) > max_len) return false;
@@ -694,8 +729,11 @@ static bool collapse_ok(const hm *m, int32_t h, double max_len)
          * degrees) */
         if (!(meshd_dot3(n0, n1) > 0)) return false;
         if (min_sine(pb, m->p + 3 * x, m->p + 3 * y) < 0.0175) return false; /* 1 degree */
+        double q[3], w[3];
+        closest_on_triangle(pa, pb, m->p + 3 * x, m->p + 3 * y, q, w);
+        chord = fmin(chord, meshd_dist3(pa, q));
     }
-    return true;
+    return (fa & V_FEATURE) || chord <= CHORD_ERROR * m->len[a];
 }
 
 static void delete_face_halfedges(hm *m, int32_t h)
@@ -988,7 +1026,11 @@ meshd_status meshd_isotropic_remesh(const meshd_mesh *in, const meshd_isotropic_
     meshd_mesh *curv = NULL;
     meshd_status st = build(&m, in, run);
     if (st) goto done;
-    rep->feature_edges = mark_features(&m, o->feature_angle_deg, &rep->corners);
+    if (mark_features(&m, o->feature_angle_deg, MIN_CREASE * (o->adaptive ? o->min_edge_length : o->edge_length),
+                      &rep->feature_edges, &rep->corners)) {
+        st = meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory for the features");
+        goto done;
+    }
     if (o->adaptive) { /* the input's largest absolute principal curvature per vertex */
         meshd_curvature_params cp;
         meshd_curvature_params_init(&cp);

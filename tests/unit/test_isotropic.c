@@ -195,13 +195,14 @@ static void test_refusals(void **state)
 static void test_shared_scans_and_cad(void **state)
 {
     /* min angle 30 degrees on the smooth scans (CGAL's isotropic remeshing gets about 20);
-     * fandisk keeps its creases: close to the input, the feature edges found */
+     * fandisk keeps its creases: close to the input, the feature edges found; the bunny's
+     * scan noise is no crease (its short sharp runs pinned slivers of 1.3 degrees; 17 now) */
     (void)state;
     struct { const char *name; double min_angle, hausdorff; } cases[] = {
         {"face.obj", 30, 0.01}, {"bumpy-cube.obj", 30, 0.005}, {"fertility.obj", 30, 0.01},
-        {"fandisk.obj", 15, 0.005},
+        {"fandisk.obj", 15, 0.005}, {"stanford-bunny.obj", 15, 0.01},
     };
-    for (size_t i = 0; i < 4; i++) {
+    for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
         meshd_mesh *in = read_shared_mesh(cases[i].name);
         if (!in) continue;
         meshd_remesh_params p = params(MESHD_REMESH_ISOTROPIC);
