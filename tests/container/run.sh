@@ -26,7 +26,10 @@ CACHE=${MESHD_CONTAINER_CACHE:-/var/cache/meshd-container}
 IMAGE=meshd:test
 NAME=meshd-test-$$
 VOLUME=meshd-test-data-$$
+# a real mesh where ../shared is beside the checkout, else the project's own octahedron (a
+# user's machine has no ../shared: the workflow must still run there)
 MESH=${MESH:-$ROOT/../shared/meshes/spot.obj}
+[ -f "$MESH" ] || MESH=$ROOT/tests/data/octahedron.obj
 export CONTAINERS_CONF="$ROOT/docker/containers.conf"
 passed=0
 failed=0
