@@ -363,6 +363,7 @@ typedef struct surface {
     int32_t n[3];
     uint32_t *start;          /* per cell: triangles tri[start[c] .. start[c+1]) */
     int32_t *tri;
+    double *sphere;           /* per input triangle: a bounding sphere (centre, radius) */
     uint32_t *sstart;         /* per cell: feature segments seg[sstart[c] .. ) */
     int32_t *seg;             /* 2 input vertices per segment, indices into segs */
     int32_t *segs;
@@ -440,6 +441,18 @@ static meshd_status surface_build(surface *s, const meshd_mesh *in, const hm *m,
     }
     meshd_status st = bucket(s, in->faces, in->face_count, 3, &s->start, &s->tri, run);
     if (st) return st;
+    /* a triangle whose sphere is farther than the best point so far cannot be nearer:
+     * most candidates of a query end at that test, not in closest_on_triangle */
+    if (!(s->sphere = meshd_malloc_array(in->face_count, 4 * sizeof *s->sphere)))
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory for the input's triangles");
+    for (size_t f = 0; f < in->face_count; f++) {
+        double *c = s->sphere + 4 * f;
+        const int32_t *t = in->faces + 3 * f;
+        for (int k = 0; k < 3; k++)
+            c[k] = (in->positions[3 * t[0] + k] + in->positions[3 * t[1] + k] + in->positions[3 * t[2] + k]) / 3;
+        c[3] = 0;
+        for (int j = 0; j < 3; j++) c[3] = fmax(c[3], meshd_dist3(c, in->positions + 3 * (size_t)t[j]));
+    }
     /* the input's feature edges (the half-edge mesh was built from it: the first 3F
      * half-edges are its corners) */
     s->segs = meshd_malloc_array(2 * (m->nh / 2 + 1), sizeof *s->segs);
@@ -457,6 +470,7 @@ static void surface_free(surface *s)
 {
     meshd_free(s->start);
     meshd_free(s->tri);
+    meshd_free(s->sphere);
     meshd_free(s->sstart);
     meshd_free(s->seg);
     meshd_free(s->segs);
@@ -535,6 +549,8 @@ static bool nearest(const surface *s, const double *p, bool features, double *q,
                             for (int k = 0; k < 3; k++) cand[k] = a[k] + u * ab[k];
                             w[0] = 1 - u, w[1] = u;
                         } else {
+                            const double *sp = s->sphere + 4 * (size_t)list[i];
+                            if (meshd_dist3(p, sp) - sp[3] >= best) continue;
                             closest_on_triangle(p, a, b, s->m->positions + 3 * (size_t)t[2], cand, w);
                         }
                         double d = meshd_dist3(p, cand);
@@ -794,21 +810,38 @@ static void collapse(hm *m, int32_t h)
 
 static bool flip_edge(hm *m, int32_t h);
 
-/* Flip h's edge if that brings the valences nearer their ideal and folds nothing. */
-static bool flip_if_better(hm *m, int32_t h)
+/* Flip h's edge if that brings the valences nearer their ideal and folds nothing; val
+ * holds every vertex's valence and follows the flip. */
+static bool flip_if_better(hm *m, int32_t h, int32_t *val)
 {
     int32_t o = m->twin[h];
     if (m->feat[h] || boundary_edge(m, h)) return false;
     int32_t a = from(m, h), b = m->to[h], c = m->to[m->next[h]], d = m->to[m->next[o]];
-    if (c == d || adjacent(m, c, d)) return false;
-    int va = valence(m, a), vb = valence(m, b), vc = valence(m, c), vd = valence(m, d);
-    if (va < 0 || vb < 0 || vc < 0 || vd < 0 || va <= 3 || vb <= 3) return false;
+    if (c == d) return false;
+    int va = val[a], vb = val[b], vc = val[c], vd = val[d];
+    if (va > MAX_RING || vb > MAX_RING || vc > MAX_RING || vd > MAX_RING || va <= 3 || vb <= 3) return false;
     int ta = on_boundary(m, a) ? 4 : 6, tb = on_boundary(m, b) ? 4 : 6, tc = on_boundary(m, c) ? 4 : 6,
         td = on_boundary(m, d) ? 4 : 6;
     int before = abs(va - ta) + abs(vb - tb) + abs(vc - tc) + abs(vd - td);
     int after = abs(va - 1 - ta) + abs(vb - 1 - tb) + abs(vc + 1 - tc) + abs(vd + 1 - td);
-    if (after >= before) return false;
-    return flip_edge(m, h);
+    if (after >= before || adjacent(m, c, d) || !flip_edge(m, h)) return false;
+    val[a]--, val[b]--, val[c]++, val[d]++;
+    return true;
+}
+
+/* The valence flips of one iteration, over every edge in order; false when out of memory
+ * (the valences are counted once, then kept by the flips: a ring walk per end of every
+ * edge was a fifth of the remesher's time). */
+static bool flip_for_valences(hm *m, size_t *flips)
+{
+    int32_t *val = meshd_calloc(m->nv, sizeof *val);
+    if (!val) return false;
+    for (int32_t h = 0; h < (int32_t)m->nh; h++)
+        if (m->to[h] >= 0) val[from(m, h)]++;
+    for (int32_t h = 0; h < (int32_t)m->nh; h++)
+        if (m->to[h] >= 0 && h < m->twin[h]) *flips += flip_if_better(m, h, val);
+    meshd_free(val);
+    return true;
 }
 
 /* Flip h's edge (not a feature, not on the boundary, its new diagonal not an edge yet)
@@ -1056,7 +1089,7 @@ meshd_status meshd_isotropic_remesh(const meshd_mesh *in, const meshd_isotropic_
         rep->splits += split_long(&m, MAX_VERTICES);
         if (m.failed) break;
         rep->collapses += collapse_short(&m);
-        rep->flips += flip_all(&m, flip_if_better);
+        if (!flip_for_valences(&m, &rep->flips)) m.failed = true;
         if (m.failed) break;
         if ((st = relax_and_project(&m, &s, o, run))) goto done;
     }
