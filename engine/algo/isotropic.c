@@ -34,6 +34,7 @@ typedef struct hm {
     double *p;
     double *len;        /* target edge length at the vertex */
     int32_t *vh;        /* an outgoing half-edge (the boundary one on a boundary) */
+    int32_t *hint;      /* the input triangle (feature segment) it was last projected on, or -1 */
     uint8_t *vflag;
     size_t nv, cv;
     /* half-edges */
@@ -69,7 +70,8 @@ static int32_t new_vertex(hm *m, const double *p, double len, uint8_t flag)
     if (m->nv == m->cv) { /* every vertex array to one new capacity */
         size_t c = capacity(m->cv, m->nv + 1);
         if (!resize(&m->p, c, 3 * sizeof(double)) || !resize(&m->len, c, sizeof(double)) ||
-            !resize(&m->vh, c, sizeof(int32_t)) || !resize(&m->vflag, c, 1)) {
+            !resize(&m->vh, c, sizeof(int32_t)) || !resize(&m->hint, c, sizeof(int32_t)) ||
+            !resize(&m->vflag, c, 1)) {
             m->failed = true;
             return -1;
         }
@@ -79,6 +81,7 @@ static int32_t new_vertex(hm *m, const double *p, double len, uint8_t flag)
     memcpy(m->p + 3 * v, p, 3 * sizeof(double));
     m->len[v] = len;
     m->vh[v] = -1;
+    m->hint[v] = -1;
     m->vflag[v] = flag;
     return v;
 }
@@ -123,6 +126,7 @@ static void hm_free(hm *m)
     meshd_free(m->len);
     meshd_free(m->vh);
     meshd_free(m->vflag);
+    meshd_free(m->hint);
     meshd_free(m->to);
     meshd_free(m->next);
     meshd_free(m->prev);
@@ -510,16 +514,48 @@ out:
     for (int k = 0; k < 3; k++) q[k] = w[0] * a[k] + w[1] * b[k] + w[2] * c[k];
 }
 
+/* The point of input element e (a feature segment when features, else a triangle) nearest
+ * p, into cand, with its barycentric weights w over the element's vertices t. */
+static void candidate(const surface *s, bool features, int32_t e, const double *p, double *cand, double *w,
+                      const int32_t **t)
+{
+    *t = features ? s->segs + 2 * (size_t)e : s->m->faces + 3 * (size_t)e;
+    const double *a = s->m->positions + 3 * (size_t)(*t)[0], *b = s->m->positions + 3 * (size_t)(*t)[1];
+    if (features) {
+        double ab[3], ap[3];
+        meshd_sub3(ab, b, a);
+        meshd_sub3(ap, p, a);
+        double l = meshd_dot3(ab, ab), u = l > 0 ? meshd_dot3(ab, ap) / l : 0;
+        u = u < 0 ? 0 : u > 1 ? 1 : u;
+        for (int k = 0; k < 3; k++) cand[k] = a[k] + u * ab[k];
+        w[0] = 1 - u, w[1] = u, w[2] = 0;
+    } else {
+        closest_on_triangle(p, a, b, s->m->positions + 3 * (size_t)(*t)[2], cand, w);
+    }
+}
+
 /* The nearest point of the input to p (on its feature lines when features), into q, with
- * the sizing there; false when there is nothing to project on. */
-static bool nearest(const surface *s, const double *p, bool features, double *q, double *kappa)
+ * the sizing there; false when there is nothing to project on. *hint: the element p was
+ * nearest last time (or -1), tried first, and the element found: a vertex moves little
+ * between projections, so its old element makes the bound that prunes nearly every other
+ * candidate (and ends the search in p's own cell). */
+static bool nearest(const surface *s, const double *p, bool features, double *q, double *kappa, int32_t *hint)
 {
     const uint32_t *start = features ? s->sstart : s->start;
     const int32_t *list = features ? s->seg : s->tri;
+    size_t count = features ? s->nsegs : s->m->face_count;
     if (features && s->nsegs == 0) return false;
     int32_t c[3];
     cell_of(s, p, c);
     double best = DBL_MAX, margin = s->cell; /* p's distance to its cell's sides */
+    int32_t found = -1;
+    double bw[3] = {0, 0, 0};
+    const int32_t *bt = NULL;
+    if (*hint >= 0 && (size_t)*hint < count) {
+        candidate(s, features, *hint, p, q, bw, &bt);
+        best = meshd_dist3(p, q);
+        found = *hint;
+    }
     for (int k = 0; k < 3; k++) {
         double lo = s->lo[k] + c[k] * s->cell;
         margin = fmin(margin, fmax(0, fmin(p[k] - lo, lo + s->cell - p[k])));
@@ -537,30 +573,19 @@ static bool nearest(const surface *s, const double *p, bool features, double *q,
                     if (abs(x - c[0]) != r && abs(y - c[1]) != r && abs(z - c[2]) != r) continue;
                     size_t ci = cell_index(s, x, y, z);
                     for (uint32_t i = start[ci]; i < start[ci + 1]; i++) {
-                        double cand[3], w[3] = {0, 0, 0};
-                        const int32_t *t = features ? s->segs + 2 * (size_t)list[i] : s->m->faces + 3 * (size_t)list[i];
-                        const double *a = s->m->positions + 3 * (size_t)t[0], *b = s->m->positions + 3 * (size_t)t[1];
-                        if (features) {
-                            double ab[3], ap[3];
-                            meshd_sub3(ab, b, a);
-                            meshd_sub3(ap, p, a);
-                            double l = meshd_dot3(ab, ab), u = l > 0 ? meshd_dot3(ab, ap) / l : 0;
-                            u = u < 0 ? 0 : u > 1 ? 1 : u;
-                            for (int k = 0; k < 3; k++) cand[k] = a[k] + u * ab[k];
-                            w[0] = 1 - u, w[1] = u;
-                        } else {
+                        if (list[i] == found) continue;
+                        if (!features) {
                             const double *sp = s->sphere + 4 * (size_t)list[i];
                             if (meshd_dist3(p, sp) - sp[3] >= best) continue;
-                            closest_on_triangle(p, a, b, s->m->positions + 3 * (size_t)t[2], cand, w);
                         }
+                        double cand[3], w[3];
+                        const int32_t *t;
+                        candidate(s, features, list[i], p, cand, w, &t);
                         double d = meshd_dist3(p, cand);
                         if (d < best) {
-                            best = d;
+                            best = d, found = list[i], bt = t;
                             memcpy(q, cand, sizeof cand);
-                            if (s->kappa) {
-                                *kappa = 0;
-                                for (int k = 0; k < (features ? 2 : 3); k++) *kappa += w[k] * s->kappa[t[k]];
-                            }
+                            memcpy(bw, w, sizeof w);
                         }
                     }
                 }
@@ -569,7 +594,13 @@ static bool nearest(const surface *s, const double *p, bool features, double *q,
         /* every cell within r of p's cell is searched: nothing nearer is farther out */
         if (best <= (double)r * s->cell + margin) break;
     }
-    return best < DBL_MAX;
+    if (found < 0) return false;
+    *hint = found;
+    if (s->kappa) {
+        *kappa = 0;
+        for (int k = 0; k < (features ? 2 : 3); k++) *kappa += bw[k] * s->kappa[bt[k]];
+    }
+    return true;
 }
 
 /* ---- sizing ---- */
@@ -660,6 +691,7 @@ static bool split(hm *m, int32_t h)
     int32_t v = new_vertex(m, mid, 0.5 * (m->len[a] + m->len[b]), feat ? V_FEATURE : 0);
     int32_t n0 = new_halfedges(m, 6), f1 = new_face(m), g1 = new_face(m);
     if (v < 0 || n0 < 0 || f1 < 0 || g1 < 0) return false;
+    m->hint[v] = m->hint[a];
     int32_t h2 = n0, o2 = n0 + 1; /* v -> b, b -> v */
     m->twin[h2] = o2, m->twin[o2] = h2;
     m->to[h2] = b, m->to[o2] = v;
@@ -1008,7 +1040,7 @@ static meshd_status relax_and_project(hm *m, const surface *s, const meshd_isotr
         if (m->vflag[v] & (V_DEAD | V_CORNER)) continue;
         double kappa = 0, q[3];
         bool feature = (m->vflag[v] & V_FEATURE) != 0;
-        if (!nearest(s, np + 3 * v, feature, q, &kappa)) memcpy(q, np + 3 * v, sizeof q);
+        if (!nearest(s, np + 3 * v, feature, q, &kappa, &m->hint[v])) memcpy(q, np + 3 * v, sizeof q);
         memcpy(m->p + 3 * v, q, sizeof q);
         if (o->adaptive) m->len[v] = length_at(o, kappa);
     }
