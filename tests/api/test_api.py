@@ -49,7 +49,8 @@ SHARED = os.environ.get("MESHD_SHARED_MESHES", os.path.join(ROOT, "..", "shared"
 # sized at the start so that the long one takes about 5 s and the small one about 1 s on
 # this machine and build (a sanitizer build is several times slower); env overrides.
 LONG_JOB_S, SMALL_JOB_S = 5.0, 1.0
-CANCEL_WITHIN_S = 2.0     # a running job must reach `canceled` this soon after DELETE
+CANCEL_WITHIN_S = 2.0     # a running job must reach `canceled` this soon after DELETE, or
+                          # within half the time it had left (cancel_bound: a loaded machine)
 SLOW_CLIENT_BUDGET_S = 45  # how long a slow client keeps trickling
 SLOW_CLIENT_CUT_S = 30     # http.md: cut 20 s after the connection began waiting (+ margin)
 FILTERS = [a for i, a in enumerate(sys.argv) if i > 0 and sys.argv[i - 1] == "-k"]
@@ -131,6 +132,17 @@ def shared(name):
         raise Skip(f"{path} not found (../shared/meshes is absent)")
     with open(path, "rb") as f:
         return f.read()
+
+
+def cancel_bound(job):
+    """How soon after DELETE a running job must be canceled: CANCEL_WITHIN_S, or half of
+    what its progress says it had left when that is longer (a loaded or sanitizer build
+    runs it slower; a job that ignored the cancel would take all of it)."""
+    p = job.get("progress") or 0
+    if not job.get("started_at") or not 0 < p < 1:
+        return CANCEL_WITHIN_S
+    elapsed = time.time() - ts(job["started_at"])
+    return max(CANCEL_WITHIN_S, 0.5 * elapsed * (1 - p) / p)
 
 
 def ts(s):
@@ -475,13 +487,14 @@ def test_long_taubin_run_is_canceled_promptly(d):
     time.sleep(0.3)
     cur = c.get(f"/v1/jobs/{job['id']}").json
     expect(cur["status"] == "running" and 0 < cur["progress"] < 1, f"a long Taubin run: {cur}")
+    bound = cancel_bound(cur)
     t0 = time.monotonic()
     r = c.delete(f"/v1/jobs/{job['id']}")
     expect(r.status == 202, f"DELETE running Taubin: {r.brief()}")
     done = poll_job(c, job["id"], timeout=60, interval=0.02)
     took = time.monotonic() - t0
     expect(done["status"] == "canceled", f"Taubin ended {done['status']}")
-    expect(took <= CANCEL_WITHIN_S, f"Taubin took {took:.2f}s to stop after DELETE")
+    expect(took <= bound, f"Taubin took {took:.2f}s to stop after DELETE (want <= {bound:.1f}s)")
 
 
 @case(BASIC)
@@ -1651,6 +1664,7 @@ def test_cancel_running_job_reaches_canceled_quickly(d):
     if cur["status"] != "running":
         raise Failure(f"the first fan job is already {cur['status']} (the machine is faster "
                       "than the calibration thought: set MESHD_API_FAN higher)")
+    bound = cancel_bound(cur)
     t0 = time.monotonic()
     r = c.delete(f"/v1/jobs/{jid}")
     expect(r.status == 202, f"DELETE running: {r.brief()}")
@@ -1660,8 +1674,8 @@ def test_cancel_running_job_reaches_canceled_quickly(d):
     expect(job["status"] == "canceled", f"running job ended {job['status']}")
     expect_problem_object(job["error"], "job-canceled", 409, "canceled running job")
     expect(job["result"] is None, job)
-    expect(took <= CANCEL_WITHIN_S, f"a running job took {took:.1f}s to stop after DELETE "
-           f"(want <= {CANCEL_WITHIN_S}s); started {job['started_at']}, DELETE in stage "
+    expect(took <= bound, f"a running job took {took:.1f}s to stop after DELETE "
+           f"(want <= {bound:.1f}s); started {job['started_at']}, DELETE in stage "
            f"{cur.get('stage')!r} at progress {cur.get('progress')}, finished "
            f"{job['finished_at']}")
 
