@@ -731,6 +731,58 @@ paths:
         '404':
           $ref: "#/components/responses/NotFound"
 
+  "/v1/jobs/{id}/events":
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      operationId: getJobEvents
+      tags: [jobs]
+      summary: The job's progress as a stream of Server-Sent Events, ending with the job
+      description: >-
+        A `text/event-stream` (chunked; EventSource reads it). First the job's state now,
+        then an event on every change of status or stage and every hundredth of progress
+        (coalesced: a slow reader gets the latest state, not a backlog), and once the job
+        has ended an `end` event whose data is the job object; then the stream closes. Each
+        event has an increasing `id:`; the first carries `retry: 2000`. A quiet stream (a
+        job waiting in the queue) gets a `: keepalive` comment every 15 s. A reconnecting
+        client is sent the current state again. Polling GET /v1/jobs/{id} keeps working.
+        Events of the stream, `event: NAME` then `data: JSON`:
+        `progress` — {"id", "status", "stage", "progress"}; `end` — the job (the Job schema).
+      responses:
+        '200':
+          description: the stream of events
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
+          content:
+            text/event-stream:
+              schema:
+                type: string
+        '400':
+          $ref: "#/components/responses/UnexpectedBody"
+        '401':
+          $ref: "#/components/responses/Unauthorized"
+        '404':
+          $ref: "#/components/responses/NotFound"
+        '500':
+          $ref: "#/components/responses/Internal"
+    options:
+      operationId: optionsJobEvents
+      tags: [jobs]
+      summary: CORS preflight
+      security: []
+      responses:
+        '204':
+          $ref: "#/components/responses/Preflight"
+        '404':
+          $ref: "#/components/responses/NotFound"
+
   "/v1/process":
     post:
       operationId: process

@@ -101,12 +101,20 @@ static void set_error(struct job *j, enum problem_type type, const char *detail,
     j->error_line = line;
 }
 
-/* j has reached a final state (lock held): wake whoever waits for it, once. */
+/* Something a follower shows changed (lock held): wake j's followers. */
+static void notify_followers(struct job *j)
+{
+    for (struct job_watch *w = j->watchers; w; w = w->next) w->resume(w->ctx);
+}
+
+/* j has reached a final state (lock held): wake whoever waits for it, once, and its
+ * followers. */
 static void wake_waiter(struct job *j)
 {
     struct job_waiter w = j->waiter;
     j->waiter = (struct job_waiter){0};
     if (w.ctx) w.resume(w.ctx);
+    notify_followers(j);
 }
 
 static void add_time(cJSON *o, const char *key, double t)
@@ -494,9 +502,13 @@ struct progress_ctx {
 static void on_progress(void *user, double fraction, const char *stage)
 {
     struct progress_ctx *c = user;
+    struct job *j = c->job;
     pthread_mutex_lock(&c->js->lock);
-    if (fraction > c->job->progress) c->job->progress = fraction;
-    c->job->stage = stage;
+    int before = (int)(100 * j->progress);
+    bool moved = j->stage != stage && (!j->stage || !stage || strcmp(j->stage, stage) != 0);
+    if (fraction > j->progress) j->progress = fraction;
+    j->stage = stage;
+    if (j->watchers && (moved || (int)(100 * j->progress) != before)) notify_followers(j);
     pthread_mutex_unlock(&c->js->lock);
 }
 
@@ -617,6 +629,7 @@ static void *worker(void *arg)
             j->status = JOB_RUNNING;
             j->started = log_wall_now();
             js->running++;
+            notify_followers(j);
             pthread_mutex_unlock(&js->lock);
             persist(js, j);
             log_event("info", "job", "id=%s op=%s status=running", j->id, j->name);
@@ -853,6 +866,47 @@ void jobs_detach(struct jobs *js, struct job *j, const void *waiter_ctx)
     bool gone = unref(j);
     pthread_mutex_unlock(&js->lock);
     if (gone) job_free(js, j);
+}
+
+bool jobs_follow(struct jobs *js, struct job *j, struct job_watch *w, struct job_seen *seen, bool *final)
+{
+    pthread_mutex_lock(&js->lock);
+    struct job_seen now = {(int)j->status, j->stage ? j->stage : "", (int)(100 * j->progress)};
+    bool changed = now.status != seen->status || now.percent != seen->percent ||
+                   strcmp(now.stage, seen->stage ? seen->stage : "") != 0;
+    *final = is_final(j->status);
+    if (changed) {
+        *seen = now;
+    } else {
+        if (!w->linked) {
+            w->next = j->watchers;
+            j->watchers = w;
+            w->linked = true;
+        }
+        w->suspend(w->ctx);
+    }
+    pthread_mutex_unlock(&js->lock);
+    return changed;
+}
+
+void jobs_unfollow(struct jobs *js, struct job *j, struct job_watch *w)
+{
+    pthread_mutex_lock(&js->lock);
+    for (struct job_watch **p = &j->watchers; w->linked && *p; p = &(*p)->next)
+        if (*p == w) {
+            *p = w->next;
+            w->linked = false;
+            break;
+        }
+    pthread_mutex_unlock(&js->lock);
+}
+
+void jobs_heartbeat(struct jobs *js)
+{
+    pthread_mutex_lock(&js->lock);
+    for (size_t b = 0; b < BUCKETS; b++)
+        for (struct job *j = js->bucket[b]; j; j = j->next) notify_followers(j);
+    pthread_mutex_unlock(&js->lock);
 }
 
 void jobs_expire(struct jobs *js, double now)

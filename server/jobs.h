@@ -34,6 +34,28 @@ struct job_waiter {
     void *ctx;
 };
 
+/* Someone following a job (GET /v1/jobs/{id}/events): jobs_follow calls suspend(ctx)
+ * when there is nothing new for it, and resume(ctx) comes when there is — the job's
+ * status or stage changed, its progress moved by a hundredth, it ended — or when
+ * JOBS_HEARTBEAT_S have passed (a follower sends keep-alives). Both under the job table's
+ * lock; neither may call back into jobs; resume may come when ctx is not suspended. */
+struct job_watch {
+    void (*suspend)(void *ctx);
+    void (*resume)(void *ctx);
+    void *ctx;
+    struct job_watch *next;       /* jobs' list of j's followers */
+    bool linked;
+};
+
+#define JOBS_HEARTBEAT_S 15
+
+/* What a follower has seen of a job: its status, stage and progress in hundredths. */
+struct job_seen {
+    int status;                   /* enum job_status, -1 before the first event */
+    const char *stage;
+    int percent;
+};
+
 enum job_status { JOB_QUEUED, JOB_RUNNING, JOB_SUCCEEDED, JOB_FAILED, JOB_CANCELED };
 
 /* One step of a job: an operation and its checked parameters. */
@@ -70,6 +92,7 @@ struct job {
     unsigned char *picture;        /* its PNG, NULL when only in the data dir (ID.png) */
     size_t picture_size;
     struct job_waiter waiter;      /* ctx NULL: nobody waits */
+    struct job_watch *watchers;    /* its followers, each holding a reference */
     int refs;
     struct job *next;
 };
@@ -127,6 +150,18 @@ bool jobs_wait(struct jobs *js, struct job *j, const struct job_waiter *w)
 /* The waiter whose ctx is waiter_ctx is going away: forget it (when it is j's) and
  * release the caller's reference to j. */
 void jobs_detach(struct jobs *js, struct job *j, const void *waiter_ctx);
+
+/* For a follower w of j (the caller holds a reference to j): true with *seen updated
+ * (and *final set when the job has ended) when the job has changed since *seen; false
+ * when not, after linking w to j's followers and calling w->suspend. */
+bool jobs_follow(struct jobs *js, struct job *j, struct job_watch *w, struct job_seen *seen, bool *final)
+    __attribute__((warn_unused_result));
+
+/* w follows j no more (unlinked when linked); the caller's reference stays its own. */
+void jobs_unfollow(struct jobs *js, struct job *j, struct job_watch *w);
+
+/* Resume every follower of every job: the heartbeat (serve.c's tick). */
+void jobs_heartbeat(struct jobs *js);
 
 /* Forget finished jobs past their expiry. */
 void jobs_expire(struct jobs *js, double now);

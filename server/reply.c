@@ -49,6 +49,12 @@ static enum MHD_Result queue(struct request *rq, unsigned status, const char *co
     return ret;
 }
 
+enum MHD_Result reply_stream(struct request *rq, unsigned status, const char *content_type,
+                             struct MHD_Response *r)
+{
+    return queue(rq, status, content_type, r, 0);
+}
+
 enum MHD_Result reply_bytes(struct request *rq, unsigned status, const char *content_type,
                             char *data, size_t len)
 {

@@ -26,6 +26,10 @@ enum MHD_Result reply_bytes(struct request *rq, unsigned status, const char *con
     __attribute__((warn_unused_result));
 
 /* Reply with an empty body. */
+/* Reply with a response MHD pulls from a callback (a stream), with the usual headers. */
+enum MHD_Result reply_stream(struct request *rq, unsigned status, const char *content_type,
+                             struct MHD_Response *r) __attribute__((warn_unused_result));
+
 enum MHD_Result reply_empty(struct request *rq, unsigned status)
     __attribute__((warn_unused_result));
 

@@ -18,6 +18,7 @@ static const struct route routes[] = {
     {"/v1/jobs", false, NULL, routes_job_post, NULL},
     {"/v1/jobs/{id}", false, routes_job_get, NULL, routes_job_delete},
     {"/v1/jobs/{id}/picture", false, routes_job_picture, NULL, NULL},
+    {"/v1/jobs/{id}/events", false, routes_job_events, NULL, NULL},
     {"/v1/process", false, NULL, routes_process, NULL},
     /* last: any other path outside /v1/ is a file of the web viewer (routes_static.c) */
     {"/{file}", true, routes_static, NULL, NULL},

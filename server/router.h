@@ -44,6 +44,7 @@ enum MHD_Result routes_mesh_delete(struct request *rq);
 enum MHD_Result routes_job_post(struct request *rq);
 enum MHD_Result routes_job_get(struct request *rq);
 enum MHD_Result routes_job_picture(struct request *rq);
+enum MHD_Result routes_job_events(struct request *rq);
 enum MHD_Result routes_job_delete(struct request *rq);
 enum MHD_Result routes_process(struct request *rq);
 enum MHD_Result routes_static(struct request *rq);

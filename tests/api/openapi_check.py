@@ -57,6 +57,7 @@ ROUTES = [
     ("GET", "/v1/jobs/{id}"),
     ("DELETE", "/v1/jobs/{id}"),
     ("GET", "/v1/jobs/{id}/picture"),
+    ("GET", "/v1/jobs/{id}/events"),
     ("POST", "/v1/process"),
 ]
 # Routes that need no token (and OPTIONS on every route).

@@ -477,6 +477,84 @@ def test_default_smooth_copes_where_the_cotan_system_fails(d):
     expect(r.json.get("param") == "weights", f"lmo robust: {r.json}")
 
 
+def parse_events(text):
+    """The events of a text/event-stream: [(name, data as JSON, id)], comments skipped."""
+    events = []
+    for block in text.split("\n\n"):
+        ev = {}
+        for line in block.split("\n"):
+            if not line or line.startswith(":"):
+                continue
+            k, _, v = line.partition(":")
+            ev[k] = v[1:] if v.startswith(" ") else v
+        if "event" in ev:
+            events.append((ev["event"], json.loads(ev["data"]), int(ev.get("id", 0))))
+    return events
+
+
+def open_events(c, job_id, timeout=120):
+    """GET /v1/jobs/{id}/events as a live response (the caller reads and closes it)."""
+    import http.client
+    conn = http.client.HTTPConnection(c.host, c.port, timeout=timeout)
+    conn.request("GET", f"/v1/jobs/{job_id}/events",
+                 headers={"Authorization": f"Bearer {c.token}"} if c.token else {})
+    return conn, conn.getresponse()
+
+
+@case(BASIC)
+def test_job_events_stream_progress_then_the_job(d):
+    c = d.client
+    mesh = upload(c, M.icosphere(5))["id"]
+    job = submit(c, mesh, {"method": "taubin", "iterations": 1500}, operation="smooth")
+    conn, r = open_events(c, job["id"])
+    try:
+        expect(r.status == 200, f"events: {r.status}")
+        expect(r.getheader("Content-Type") == "text/event-stream", r.getheader("Content-Type"))
+        expect(r.getheader("Cache-Control") == "no-store", r.getheader("Cache-Control"))
+        first = b""
+        while not first.endswith(b"\n\n"):
+            line = r.readline()
+            expect(line, "the stream ended before its first event")
+            first += line
+        # the first event comes while the job is still going, not all at its end
+        now = c.get(f"/v1/jobs/{job['id']}").json
+        expect(now["status"] in ("queued", "running"), f"the job had {now['status']} by the first event")
+        rest = r.read()  # the stream closes after the end event
+    finally:
+        conn.close()
+    text = (first + rest).decode()
+    expect(text.startswith("retry: 2000\n"), text[:80])
+    events = parse_events(text)
+    names = [e[0] for e in events]
+    expect(names[-1] == "end" and set(names[:-1]) == {"progress"}, f"events: {names}")
+    expect([e[2] for e in events] == list(range(1, len(events) + 1)), "ids 1, 2, ...")
+    progress = [e[1] for e in events[:-1]]
+    order = {"queued": 0, "running": 1, "succeeded": 2}
+    expect(all(p["id"] == job["id"] for p in progress), "every event names the job")
+    expect(all(order[a["status"]] <= order[b["status"]] and
+               (a["status"] != b["status"] or a["progress"] <= b["progress"])
+               for a, b in zip(progress, progress[1:])), f"in order: {progress}")
+    running = [p for p in progress if p["status"] == "running"]
+    expect(len(running) >= 5, f"{len(running)} progress events while running (one per hundredth)")
+    expect(progress[-1]["status"] == "succeeded" and progress[-1]["progress"] == 1, progress[-1])
+    final = events[-1][1]
+    got = c.get(f"/v1/jobs/{job['id']}").json
+    expect(final == got, f"the end event is the job: {final} against {got}")
+
+
+@case(BASIC)
+def test_job_events_of_an_ended_job_and_unknown_ones(d):
+    c = d.client
+    mesh = upload(c, M.icosphere(2))["id"]
+    job = run_job(c, mesh)
+    r = c.get(f"/v1/jobs/{job['id']}/events", timeout=30)
+    expect(r.status == 200, r.brief())
+    events = parse_events(r.body.decode())
+    expect([e[0] for e in events] == ["progress", "end"], f"events: {events}")
+    expect(events[0][1]["status"] == "succeeded" and events[1][1] == job, events)
+    expect_problem(c.get(f"/v1/jobs/{random_id()}/events"), 404, "not-found")
+
+
 @case(BASIC)
 def test_long_taubin_run_is_canceled_promptly(d):
     op_spec("smooth")
