@@ -73,6 +73,19 @@ export interface Job {
   [key: string]: unknown;
 }
 
+/** A job's state in a 'progress' event. */
+export interface JobProgress {
+  id: string;
+  status: Job['status'];
+  stage: string;
+  progress: number;
+}
+
+/** One event of GET /v1/jobs/{id}/events. */
+export type JobEvent =
+  | { event: 'progress'; data: JobProgress; id: string | null }
+  | { event: 'end'; data: Job; id: string | null };
+
 /** The facts of a stored mesh (POST /v1/meshes, GET /v1/meshes/{id}). */
 export interface MeshFacts {
   id: string;
@@ -128,10 +141,14 @@ export class Client {
   cancel(job: Job | string, opts?: RequestOptions): Promise<Job>;
   /** A succeeded job's picture (remesh: its importance map) as PNG bytes. */
   picture(job: Job | string, opts?: RequestOptions): Promise<MeshBytes>;
-  /** Polls until the job ends; throws MeshdError when it failed or was canceled. */
+  /** GET /v1/jobs/{id}/events: 'progress' events, then one 'end' event with the job; null
+   *  when the daemon has no event stream. */
+  events(job: Job | string, opts?: { signal?: AbortSignal }): Promise<AsyncIterableIterator<JobEvent> | null>;
+  /** Follows the job's events (polls where there are none, or with stream: false) until
+   *  it ends; throws MeshdError when it failed or was canceled. */
   wait(job: Job | string, opts?: {
-    timeout?: number | null; interval?: number; maxInterval?: number;
-    onProgress?: (job: Job) => void; signal?: AbortSignal;
+    timeout?: number | null; interval?: number; maxInterval?: number; stream?: boolean;
+    onProgress?: (state: JobProgress | Job) => void; signal?: AbortSignal;
   }): Promise<Job>;
   result(source: MeshRef, opts?: { format?: Format; raw?: boolean; options?: Record<string, ParamValue>; signal?: AbortSignal }): Promise<Mesh | MeshBytes>;
   /** POST /v1/process: upload, run and download in one round trip. */

@@ -23,7 +23,8 @@
 //
 // Retries: an answer 429 or 503 with Retry-After (a full job queue) is retried after that
 // many seconds, up to `retries` times. wait() polls with a growing interval and honours a
-// Retry-After on the job's answer too. Downloads are checked against Content-Length.
+// Retry-After on the job's answer too (where the daemon has no event stream: wait()
+// follows GET /v1/jobs/{id}/events first). Downloads are checked against Content-Length.
 //
 // Meshes: { vertexCount, faceCount, vertices (3 per vertex), faces (Uint32Array, 3 per
 // face, 0-based), fields: { name: { dims, data } } (data: a typed array of dims values per
@@ -461,12 +462,108 @@ export class Client {
     return bytes;
   }
 
-  /** Poll until the job ends; resolve to it when it succeeded. A failed or canceled job
-   *  throws MeshdError with the job's problem and .job. options: timeout (seconds; past it
-   *  MeshdError "urn:meshd:client:timeout", the job goes on), interval (0.05 s, grows by
-   *  half each poll) up to maxInterval (1 s), onProgress(job), signal. */
-  async wait(job, { timeout = null, interval = 0.05, maxInterval = 1, onProgress, signal } = {}) {
+  /** GET /v1/jobs/{id}/events: the job's progress as it happens, an async iterator of
+   *  { event, data, id }: 'progress' events ({ id, status, stage, progress }) and, last,
+   *  one 'end' event whose data is the job object. Breaking out of the loop closes the
+   *  stream. null when the daemon answers other than with an event stream (one without
+   *  the route: poll with job() instead). options: signal. */
+  async events(job, { signal } = {}) {
     const id = idOf(job, 'job');
+    const url = `${this.baseUrl}/v1/jobs/${id}/events`;
+    const headers = { Accept: 'text/event-stream' };
+    if (this.token) headers.Authorization = `Bearer ${this.token}`;
+    const ctl = new AbortController();
+    const onAbort = () => ctl.abort(signal.reason);
+    if (signal) {
+      if (signal.aborted) throw abortError(signal);
+      signal.addEventListener('abort', onAbort, { once: true });
+    }
+    let res;
+    try {
+      res = await this.fetch(url, { headers, signal: ctl.signal });
+    } catch (e) {
+      signal?.removeEventListener('abort', onAbort);
+      if (signal?.aborted) throw abortError(signal);
+      throw clientError('connection', 'No answer from meshd', `GET ${url}: ${e.cause?.message ?? e.message}`, { cause: e });
+    }
+    const ctype = (res.headers.get('Content-Type') || '').split(';')[0].trim();
+    if (!res.ok || ctype !== 'text/event-stream' || !res.body) {
+      ctl.abort();
+      signal?.removeEventListener('abort', onAbort);
+      return null;
+    }
+    return (async function* stream() {
+      const reader = res.body.getReader();
+      const text = new TextDecoder();
+      let buf = '';
+      try {
+        for (;;) {
+          let chunk;
+          try {
+            chunk = await reader.read();
+          } catch (e) {
+            if (signal?.aborted) throw abortError(signal);
+            throw clientError('incomplete', 'Event stream interrupted', `GET ${url}: ${e.cause?.message ?? e.message}`, { cause: e });
+          }
+          if (chunk.done) break;
+          buf += text.decode(chunk.value, { stream: true });
+          for (let k; (k = buf.indexOf('\n\n')) >= 0; buf = buf.slice(k + 2)) {
+            const ev = parseEvent(buf.slice(0, k));
+            if (!ev) continue;
+            yield ev;
+            if (ev.event === 'end') return;
+          }
+        }
+        throw clientError('incomplete', 'Event stream interrupted', `GET ${url}: the stream ended before the job did`);
+      } finally {
+        ctl.abort();
+        signal?.removeEventListener('abort', onAbort);
+      }
+    })();
+  }
+
+  /** Wait until the job ends; resolve to it when it succeeded. A failed or canceled job
+   *  throws MeshdError with the job's problem and .job. It follows the job's event stream
+   *  (events()), and polls GET /v1/jobs/{id} where the daemon has none or with
+   *  stream: false. options: timeout (seconds; past it MeshdError
+   *  "urn:meshd:client:timeout", the job goes on), onProgress(state) (the job object when
+   *  polling; { id, status, stage, progress } from the stream), signal; polling: interval
+   *  (0.05 s, grows by half each poll) up to maxInterval (1 s). */
+  async wait(job, options = {}) {
+    const { timeout = null, onProgress, signal, stream = true } = options;
+    const id = idOf(job, 'job');
+    const t0 = Date.now();
+    const ctl = new AbortController();
+    const onAbort = () => ctl.abort(signal.reason);
+    if (signal) {
+      if (signal.aborted) throw abortError(signal);
+      signal.addEventListener('abort', onAbort, { once: true });
+    }
+    let last = null;
+    const timer = timeout != null ? setTimeout(() => ctl.abort(new Error('timeout')), timeout * 1000) : null;
+    try {
+      const events = stream ? await this.events(id, { signal: ctl.signal }) : null;
+      if (events) {
+        for await (const ev of events) {
+          last = ev.data;
+          if (ev.event === 'end') return jobOutcome(ev.data);
+          if (onProgress) onProgress(ev.data);
+        }
+      }
+    } catch (e) {
+      if (!(ctl.signal.aborted && !signal?.aborted && e instanceof MeshdError && e.slug === 'aborted')) throw e;
+      throw clientError('timeout', 'Timed out waiting for the job',
+        `job ${id} is still ${last?.status ?? 'unseen'} (progress ${last?.progress}, stage ${JSON.stringify(last?.stage)}) after ${timeout} s`,
+        { job: last ?? { id } });
+    } finally {
+      if (timer) clearTimeout(timer);
+      signal?.removeEventListener('abort', onAbort);
+    }
+    const left = timeout == null ? null : Math.max(0, timeout - (Date.now() - t0) / 1000);
+    return this._poll(id, { ...options, timeout: left });
+  }
+
+  async _poll(id, { timeout = null, interval = 0.05, maxInterval = 1, onProgress, signal } = {}) {
     const t0 = Date.now();
     let delay = interval;
     for (;;) {
@@ -537,6 +634,29 @@ export class Client {
     bytes.contentType = ans.headers.get('Content-Type');
     return bytes;
   }
+}
+
+/** One event of a text/event-stream block: { event, data (JSON), id }, or null for a
+ *  comment (a keep-alive) or a block without data. */
+function parseEvent(block) {
+  const ev = { event: 'message', data: '', id: null };
+  let seen = false;
+  for (const line of block.split('\n')) {
+    if (!line || line.startsWith(':')) continue;
+    const at = line.indexOf(':');
+    const key = at < 0 ? line : line.slice(0, at);
+    const value = at < 0 ? '' : line.slice(at + 1).replace(/^ /, '');
+    if (key === 'event') ev.event = value;
+    else if (key === 'data') { ev.data += (seen ? '\n' : '') + value; seen = true; }
+    else if (key === 'id') ev.id = value;
+  }
+  if (!seen) return null;
+  try {
+    ev.data = JSON.parse(ev.data);
+  } catch (e) {
+    throw clientError('bad-response', 'Event is not JSON', `${ev.event}: ${e.message}`, { cause: e });
+  }
+  return ev;
 }
 
 function textParams(params) {

@@ -425,13 +425,56 @@ describe('against meshd serve', () => {
     }
   });
 
+  test('events(): progress as it happens, then the job; wait() follows the stream', async () => {
+    const c = MAIN.client();
+    const job = await c.submit(await c.upload(BIG_TORUS), 'smooth', { method: 'taubin', iterations: 1500 });
+    const seen = [];
+    for await (const ev of await c.events(job)) seen.push(ev);
+    const last = seen.pop();
+    assert.equal(last.event, 'end'); assert.equal(last.data.id, job.id); assert.equal(last.data.status, 'succeeded');
+    assert.deepEqual(last.data, await c.job(job), 'the end event is the job');
+    assert.ok(seen.every((e) => e.event === 'progress' && e.data.id === job.id), 'progress events before it');
+    const running = seen.filter((e) => e.data.status === 'running');
+    assert.ok(running.length >= 5, `${running.length} progress events while running`);
+    for (let i = 1; i < running.length; i++) assert.ok(running[i].data.progress >= running[i - 1].data.progress, 'in order');
+    assert.deepEqual(seen.map((e) => Number(e.id)), seen.map((_, i) => i + 1), 'ids 1, 2, ...');
+
+    const again = await c.submit(last.data, 'smooth', { method: 'taubin', iterations: 1500 });
+    const states = [];
+    const done = await c.wait(again, { timeout: 60, onProgress: (p) => states.push(p) });
+    assert.equal(done.status, 'succeeded'); assert.equal(done.id, again.id);
+    assert.ok(states.length >= 5 && states.every((p) => 'progress' in p && 'stage' in p), `${states.length} states`);
+  });
+
+  test('a daemon without the event stream: events() is null, wait() polls', async () => {
+    let polls = 0;
+    const s = await fakeServer((req, res) => {
+      if (req.url.endsWith('/events')) {
+        res.writeHead(404, { 'Content-Type': 'application/problem+json' });
+        res.end(JSON.stringify({ type: 'urn:meshd:problem:not-found', status: 404, title: 'Not found', detail: 'no route' }));
+        return;
+      }
+      polls++;
+      res.writeHead(200, { 'Content-Type': 'application/json' });
+      res.end(fakeJob(polls < 3 ? 'running' : 'succeeded', polls < 3 ? {} : { progress: 1 }));
+    });
+    try {
+      const c = new Client(s.url, { timeout: 5, sleep: async () => {} });
+      assert.equal(await c.events('ab'.repeat(16)), null);
+      const j = await c.wait('ab'.repeat(16));
+      assert.equal(j.status, 'succeeded'); assert.equal(polls, 3);
+    } finally {
+      await s.close();
+    }
+  });
+
   test('wait timeout throws and leaves the job running', async () => {
     const c = MAIN.client();
     const job = await c.submit(await c.upload(BIG_TORUS), ...SLOW);
     try {
       const polls = [];
       const t0 = Date.now();
-      const e = await rejects(() => c.wait(job, { timeout: 0.6, onProgress: (j) => polls.push(j) }), 'wait 0.6 s');
+      const e = await rejects(() => c.wait(job, { timeout: 0.6, stream: false, onProgress: (j) => polls.push(j) }), 'wait 0.6 s');
       const took = (Date.now() - t0) / 1000;
       assert.equal(e.type, 'urn:meshd:client:timeout'); assert.equal(e.status, null);
       assert.match(e.detail, /0\.6 s/);
@@ -704,7 +747,7 @@ describe('against misbehaving HTTP servers', () => {
     try {
       const sleeps = [];
       const c = new Client(s.url, { timeout: 5, sleep: async (x) => { sleeps.push(x); } });
-      const e = await rejects(() => c.wait('ab'.repeat(16)), 'failed job');
+      const e = await rejects(() => c.wait('ab'.repeat(16), { stream: false }), 'failed job');
       assert.deepEqual(sleeps, [0.5, 0.5]);
       expectProblem(e, 422, 'unprocessable-mesh', 'wait on a failed job');
       assert.equal(e.job.status, 'failed');
