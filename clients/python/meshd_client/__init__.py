@@ -493,17 +493,70 @@ class Client:
         job raises MeshdError (409 conflict)."""
         return self._json("DELETE", f"/v1/jobs/{_id_of(job, 'job')}").json()
 
-    def wait(self, job, timeout=None, interval=0.05, max_interval=1.0, on_progress=None):
-        """Poll the job until it ends; return it when it succeeded.
+    def events(self, job, timeout=None):
+        """GET /v1/jobs/{id}/events: the job's progress as it happens, an iterator of
+        {"event", "data", "id"}: "progress" events (data: {"id", "status", "stage",
+        "progress"}) and, last, one "end" event whose data is the job. None when the daemon
+        answers other than with an event stream (one without the route: poll job()).
+        timeout: seconds a read may wait (default: the client's; the daemon sends a
+        keep-alive every 15 s); a read past it raises socket.timeout (TimeoutError)."""
+        url = f"{self.base_url}/v1/jobs/{_id_of(job, 'job')}/events"
+        hdrs = {"Accept": "text/event-stream", "User-Agent": f"meshd-client-python/{__version__}"}
+        if self.token:
+            hdrs["Authorization"] = f"Bearer {self.token}"
+        req = urllib.request.Request(url, headers=hdrs)
+        try:
+            resp = urllib.request.urlopen(req, timeout=self.timeout if timeout is None else timeout)
+        except urllib.error.HTTPError as e:
+            e.close()
+            return None
+        except (urllib.error.URLError, OSError, http.client.HTTPException) as e:
+            raise _client_error("connection", "No answer from meshd",
+                                f"GET {url}: {getattr(e, 'reason', e)}") from None
+        if resp.headers.get_content_type() != "text/event-stream":
+            resp.close()
+            return None
+        return _event_stream(resp, url)
+
+    def wait(self, job, timeout=None, interval=0.05, max_interval=1.0, on_progress=None,
+             stream=True):
+        """Wait until the job ends; return it when it succeeded.
 
         A failed or canceled job raises MeshdError with the job's problem (job-canceled,
         job-timeout, unprocessable-mesh, ...) and the job in .job. timeout: seconds
         (None: no limit); past it, MeshdError "urn:meshd:client:timeout" (the job goes
-        on: cancel() it if it is not wanted). The interval grows from `interval` by half
-        each poll up to `max_interval`; a Retry-After on an answer lengthens it.
+        on: cancel() it if it is not wanted). It follows the job's event stream (events():
+        on_progress gets {"id", "status", "stage", "progress"} per event) and polls where
+        the daemon has none or with stream=False: the interval grows from `interval` by
+        half each poll up to `max_interval`, a Retry-After on an answer lengthens it, and
         on_progress(job) is called after every poll."""
         job_id = _id_of(job, "job")
         deadline = None if timeout is None else time.monotonic() + timeout
+        if stream:
+            last = None
+            it = self.events(job_id, timeout=None if timeout is None else min(timeout, 30.0))
+            try:
+                for ev in it or ():
+                    if ev["event"] == "end":
+                        return _job_outcome(ev["data"])
+                    last = ev["data"]
+                    if on_progress is not None:
+                        on_progress(last)
+                    if deadline is not None and time.monotonic() >= deadline:
+                        raise TimeoutError
+            except TimeoutError:
+                if deadline is None or time.monotonic() < deadline:
+                    raise _client_error("connection", "Event stream went quiet",
+                                        f"job {job_id}: no event nor keep-alive for 30 s") from None
+                last = last or {}
+                raise _client_error(
+                    "timeout", "Timed out waiting for the job",
+                    f"job {job_id} is still {last.get('status')} (progress "
+                    f"{last.get('progress')}, stage {last.get('stage')!r}) after {timeout} s",
+                    job=last or {"id": job_id}) from None
+            finally:
+                if it is not None:
+                    it.close()
         delay = interval
         while True:
             ans = self._json("GET", f"/v1/jobs/{job_id}")
@@ -601,6 +654,40 @@ class Client:
             return Download(ans.body, job_id, ans.header("Content-Type"))
         return Mesh.from_json(ans.json(), numpy=self.numpy if numpy is None else numpy,
                               job=job_id)
+
+
+def _event_stream(resp, url):
+    """The events of an open text/event-stream response, until its "end" event."""
+    with resp:
+        ev, data = {}, []
+        while True:
+            try:
+                raw = resp.readline()
+            except (http.client.IncompleteRead, ConnectionError) as e:
+                raise _client_error("incomplete", "Event stream interrupted", f"GET {url}: {e!r}") from None
+            if not raw:
+                raise _client_error("incomplete", "Event stream interrupted",
+                                    f"GET {url}: the stream ended before the job did")
+            line = raw.decode("utf-8").rstrip("\r\n")
+            if line:
+                if not line.startswith(":"):
+                    key, _, value = line.partition(":")
+                    value = value[1:] if value.startswith(" ") else value
+                    if key == "data":
+                        data.append(value)
+                    else:
+                        ev[key] = value
+                continue
+            if data:  # a blank line ends an event
+                try:
+                    payload = json.loads("\n".join(data))
+                except ValueError as e:
+                    raise _client_error("bad-response", "Event is not JSON", f"GET {url}: {e}") from None
+                out = {"event": ev.get("event", "message"), "data": payload, "id": ev.get("id")}
+                yield out
+                if out["event"] == "end":
+                    return
+            ev, data = {}, []
 
 
 def _text_params(params):

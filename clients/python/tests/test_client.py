@@ -533,7 +533,7 @@ def test_wait_timeout_raises_and_leaves_the_job_running():
     try:
         polls = []
         t0 = time.monotonic()
-        e = raises(lambda: c.wait(job, timeout=0.6, on_progress=polls.append), "wait 0.6 s")
+        e = raises(lambda: c.wait(job, timeout=0.6, on_progress=polls.append, stream=False), "wait 0.6 s")
         took = time.monotonic() - t0
         expect(e.type == "urn:meshd:client:timeout" and e.slug == "timeout", e.problem)
         expect(e.status is None and e.title and "0.6" in e.detail, e.problem)
@@ -546,13 +546,67 @@ def test_wait_timeout_raises_and_leaves_the_job_running():
 
 
 @case
+def test_events_as_they_happen_then_the_job_and_wait_follows_them():
+    c = MAIN.client()
+    job = c.submit(c.upload(torus(96, 48)), "smooth", {"method": "taubin", "iterations": 1500})
+    seen = list(c.events(job))
+    last = seen.pop()
+    expect(last["event"] == "end" and last["data"]["status"] == "succeeded", last)
+    expect(last["data"] == c.job(job), "the end event is the job")
+    expect(all(e["event"] == "progress" and e["data"]["id"] == job["id"] for e in seen), seen[:3])
+    running = [e["data"] for e in seen if e["data"]["status"] == "running"]
+    expect(len(running) >= 5, f"{len(running)} progress events while running")
+    expect(all(a["progress"] <= b["progress"] for a, b in zip(running, running[1:])), "in order")
+    expect([e["id"] for e in seen] == [str(i + 1) for i in range(len(seen))], "ids 1, 2, ...")
+    states = []
+    again = c.submit(last["data"], "smooth", {"method": "taubin", "iterations": 1500})
+    done = c.wait(again, timeout=60, on_progress=states.append)
+    expect(done["status"] == "succeeded" and done["id"] == again["id"], done)
+    expect(len(states) >= 5 and all("progress" in p and "stage" in p for p in states), states[:3])
+    # a timeout ends a stream that is still going, and names where the job was
+    slow = c.submit(last["data"], *SLOW)
+    try:
+        t0 = time.monotonic()
+        e = raises(lambda: c.wait(slow, timeout=0.6), "wait 0.6 s on the stream")
+        took = time.monotonic() - t0
+        expect(e.slug == "timeout" and e.job["status"] in ("queued", "running"), e.problem)
+        expect(0.55 <= took < 3, f"wait(timeout=0.6) on the stream returned after {took:.2f} s")
+    finally:
+        cancel_quietly(c, slow)
+
+
+@case
+def test_a_daemon_without_the_event_stream_is_polled():
+    state = {"polls": 0}
+
+    def handler(h):
+        if h.path.endswith("/events"):
+            answer(h, 404, json.dumps({"type": "urn:meshd:problem:not-found", "status": 404,
+                                       "title": "Not found", "detail": "no route"}),
+                   ctype="application/problem+json")
+            return
+        state["polls"] += 1
+        answer(h, 200, fake_job("running" if state["polls"] < 3 else "succeeded"))
+
+    s = FakeServer(handler)
+    try:
+        c = Client(s.url, timeout=5)
+        c.sleep = lambda x: None
+        expect(c.events("ab" * 16) is None, "events() of a daemon without the route")
+        j = c.wait("ab" * 16)
+        expect(j["status"] == "succeeded" and state["polls"] == 3, (j, state))
+    finally:
+        s.close()
+
+
+@case
 def test_wait_backoff_grows_and_is_capped():
     sleeps = []
     c = MAIN.client()
     c.sleep = lambda s: (sleeps.append(s), time.sleep(s))
     job = c.submit(c.upload(torus(96, 48)), *SLOW)
     try:
-        raises(lambda: c.wait(job, timeout=2.5, interval=0.05, max_interval=0.4), "wait")
+        raises(lambda: c.wait(job, timeout=2.5, interval=0.05, max_interval=0.4, stream=False), "wait")
     finally:
         cancel_quietly(c, job)
     expect(sleeps and abs(sleeps[0] - 0.05) < 1e-9, f"first sleep {sleeps[:1]}")
@@ -759,7 +813,7 @@ def test_wait_honours_retry_after_on_job_polls():
         c = Client(s.url, timeout=5)
         sleeps = []
         c.sleep = sleeps.append
-        e = raises(lambda: c.wait("ab" * 16), "failed job")
+        e = raises(lambda: c.wait("ab" * 16, stream=False), "failed job")
         expect(sleeps == [0.5, 0.5], f"Retry-After 0.5 on polls -> slept {sleeps}")
         expect_problem(e, 422, "unprocessable-mesh", "wait on a failed job")
         expect(e.job["status"] == "failed", e.job)
