@@ -35,6 +35,7 @@ const state = {
   fields: [],       // fields offered in the colour map select
   steps: [],        // a pipeline's first steps, {operation, params}: the form's operation runs last
   polling: null,
+  stream: null, // the AbortController of the job's event stream
 };
 
 function setState(s) { document.body.dataset.state = s; }
@@ -464,6 +465,8 @@ function showProgress(job) {
 function endJob() {
   clearTimeout(state.polling);
   state.polling = null;
+  if (state.stream) state.stream.abort();
+  state.stream = null;
   $('cancel').hidden = true;
   $('run').disabled = !state.input;
 }
@@ -492,6 +495,20 @@ async function runJob() {
   $('cancel').hidden = false;
   $('cancel').onclick = () => api('DELETE', `/v1/jobs/${job.id}`).catch((e) => showError('Cancel failed', e.message));
   showProgress(job);
+  const finish = async (ended) => {
+    endJob();
+    if (ended.status !== 'succeeded') {
+      const p = ended.error || {};
+      const slug = p.type ? p.type.split(':').pop() : ended.status;
+      showError(`${what} ${ended.status} (${slug})`, p.detail || p.title || '');
+      return;
+    }
+    await showResult(ended);
+  };
+  // the job's event stream; polling where the daemon has none (or the stream breaks)
+  const ended = await followJob(job, showProgress);
+  if (ended === false) return; // given up (endJob)
+  if (ended) return finish(ended);
   let delay = 100;
   const poll = async () => {
     try {
@@ -507,16 +524,44 @@ async function runJob() {
       state.polling = setTimeout(poll, delay);
       return;
     }
-    endJob();
-    if (job.status !== 'succeeded') {
-      const p = job.error || {};
-      const slug = p.type ? p.type.split(':').pop() : job.status;
-      showError(`${what} ${job.status} (${slug})`, p.detail || p.title || '');
-      return;
-    }
-    await showResult(job);
+    await finish(job);
   };
   state.polling = setTimeout(poll, delay);
+}
+
+/* Follow GET /v1/jobs/{id}/events (fetch, not EventSource, which cannot send the token):
+ * onState per progress event; the ended job, null when there is no stream to follow, false
+ * when endJob gave it up. */
+async function followJob(job, onState) {
+  const headers = { Accept: 'text/event-stream' };
+  if (state.token) headers.Authorization = `Bearer ${state.token}`;
+  state.stream = new AbortController();
+  const { signal } = state.stream;
+  try {
+    const r = await fetch(apiUrl(`/v1/jobs/${job.id}/events`), { headers, signal });
+    if (!r.ok || !r.body || !(r.headers.get('Content-Type') || '').startsWith('text/event-stream')) return null;
+    const reader = r.body.getReader();
+    const text = new TextDecoder();
+    let buf = '';
+    for (;;) {
+      const { value, done } = await reader.read();
+      if (done) return null;
+      buf += text.decode(value, { stream: true });
+      for (let k; (k = buf.indexOf('\n\n')) >= 0; buf = buf.slice(k + 2)) {
+        const lines = buf.slice(0, k).split('\n');
+        const name = (lines.find((l) => l.startsWith('event:')) || '').slice(6).trim();
+        const data = lines.filter((l) => l.startsWith('data:')).map((l) => l.slice(5).trim()).join('\n');
+        if (!data) continue; // a keep-alive
+        const ev = JSON.parse(data);
+        if (name === 'end') return ev;
+        onState(ev);
+      }
+    }
+  } catch {
+    return signal.aborted ? false : null;
+  } finally {
+    if (state.stream && state.stream.signal === signal) state.stream = null;
+  }
 }
 $('run').onclick = runJob;
 

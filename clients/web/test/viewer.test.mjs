@@ -130,8 +130,12 @@ async function main() {
     if (m.type() === 'error' && !/status of 400/.test(m.text())) consoleErrors.push(m.text());
   });
   const external = [];
+  const paths = [];
   // (blob: URLs are the page's own memory: the picture and the downloads)
-  page.on('request', (r) => { if (!r.url().startsWith(base) && !r.url().startsWith('blob:')) external.push(r.url()); });
+  page.on('request', (r) => {
+    if (!r.url().startsWith(base) && !r.url().startsWith('blob:')) external.push(r.url());
+    if (r.url().startsWith(base)) paths.push(new URL(r.url()).pathname);
+  });
 
   const resp = await page.goto(`${base}/`);
   check('GET / serves the viewer', resp.status() === 200 && /text\/html/.test(resp.headers()['content-type']),
@@ -166,6 +170,9 @@ async function main() {
   check('curvature runs and renders', state === 'rendered', `${state}: ${await page.textContent('#error')}`);
   const job = await page.evaluate(() => window.meshd.job);
   console.log(`     upload + curvature + render: ${Date.now() - t0} ms`);
+  check('the job is followed through its event stream, not polled',
+    paths.includes(`/v1/jobs/${job.id}/events`) && !paths.includes(`/v1/jobs/${job.id}`),
+    JSON.stringify(paths.filter((x) => x.startsWith('/v1/jobs'))));
   const stats = job.result.stats;
   const legend = await page.evaluate(() => ({
     field: document.getElementById('legend').dataset.field,
