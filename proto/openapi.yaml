@@ -255,6 +255,8 @@ paths:
         Content-Length before reading and again while streaming; the vertex limit
         (--max-vertices) while reading. A request without Content-Type is sniffed like
         application/octet-stream; a media type meshd cannot read is 415.
+      parameters:
+        - $ref: "#/components/parameters/IdempotencyKey"
       requestBody:
         $ref: "#/components/requestBodies/MeshFile"
       responses:
@@ -263,6 +265,8 @@ paths:
         '201':
           description: stored; the body is the mesh's facts
           headers:
+            Idempotent-Replayed:
+              $ref: "#/components/headers/IdempotentReplayed"
             Location:
               $ref: "#/components/headers/LocationMesh"
             Cache-Control:
@@ -298,10 +302,14 @@ paths:
                         enum: ["urn:meshd:problem:invalid-mesh", "urn:meshd:problem:bad-request"]
         '401':
           $ref: "#/components/responses/Unauthorized"
+        '409':
+          $ref: "#/components/responses/IdempotencyPending"
         '413':
           $ref: "#/components/responses/UploadTooLarge"
         '415':
           $ref: "#/components/responses/UnsupportedMediaType"
+        '422':
+          $ref: "#/components/responses/IdempotencyKeyReused"
         '500':
           $ref: "#/components/responses/Internal"
         '503':
@@ -507,6 +515,8 @@ paths:
         string for enums) and checked against the operation table before the job is queued;
         the job's `params` are the resolved values (every parameter, defaults filled in).
         A malformed mesh id counts as unknown (404). A body over --max-upload-mb is 413.
+      parameters:
+        - $ref: "#/components/parameters/IdempotencyKey"
       requestBody:
         required: true
         content:
@@ -519,6 +529,8 @@ paths:
         '202':
           description: queued; the body is the job
           headers:
+            Idempotent-Replayed:
+              $ref: "#/components/headers/IdempotentReplayed"
             Location:
               $ref: "#/components/headers/LocationJob"
             Cache-Control:
@@ -564,10 +576,14 @@ paths:
           $ref: "#/components/responses/Unauthorized"
         '404':
           $ref: "#/components/responses/NotFound"
+        '409':
+          $ref: "#/components/responses/IdempotencyPending"
         '413':
           $ref: "#/components/responses/BodyTooLarge"
         '415':
           $ref: "#/components/responses/UnsupportedMediaType"
+        '422':
+          $ref: "#/components/responses/IdempotencyKeyReused"
         '429':
           $ref: "#/components/responses/QueueFull"
         '500':
@@ -798,6 +814,7 @@ paths:
         job id is in X-Meshd-Job (and Location) on the answer, also on the answer of a
         failed job. A job canceled by a shutdown answers 503 shutting-down.
       parameters:
+        - $ref: "#/components/parameters/IdempotencyKey"
         - $ref: "#/components/parameters/ProcessOperation"
         - $ref: "#/components/parameters/ProcessFormat"
         - $ref: "#/components/parameters/DracoQp"
@@ -813,6 +830,8 @@ paths:
         '200':
           description: the job succeeded; the body is the result mesh in `format`
           headers:
+            Idempotent-Replayed:
+              $ref: "#/components/headers/IdempotentReplayed"
             X-Meshd-Job:
               $ref: "#/components/headers/XMeshdJob"
             Location:
@@ -895,17 +914,19 @@ paths:
                   - properties:
                       type:
                         enum: ["urn:meshd:problem:not-found"]
+        '409':
+          $ref: "#/components/responses/IdempotencyPending"
         '413':
           $ref: "#/components/responses/UploadTooLarge"
         '415':
           $ref: "#/components/responses/UnsupportedMediaType"
         '422':
-          description: the job failed because the operation refused the mesh
+          description: "the job failed because the operation refused the mesh (`unprocessable-mesh`, with X-Meshd-Job and Location), or the Idempotency-Key belongs to another request (`idempotency-key-reused`, no job)"
           headers:
             X-Meshd-Job:
-              $ref: "#/components/headers/XMeshdJob"
+              $ref: "#/components/headers/XMeshdJobIfAny"
             Location:
-              $ref: "#/components/headers/LocationJob"
+              $ref: "#/components/headers/LocationJobIfAny"
             Cache-Control:
               $ref: "#/components/headers/CacheControlNoStore"
             Access-Control-Allow-Origin:
@@ -921,7 +942,7 @@ paths:
                   - $ref: "#/components/schemas/Problem"
                   - properties:
                       type:
-                        enum: ["urn:meshd:problem:unprocessable-mesh"]
+                        enum: ["urn:meshd:problem:unprocessable-mesh", "urn:meshd:problem:idempotency-key-reused"]
         '429':
           $ref: "#/components/responses/QueueFull"
         '500':
@@ -1072,6 +1093,23 @@ components:
       description: a mesh id; anything that is not 32 lowercase hex characters is 404 not-found
       schema:
         $ref: "#/components/schemas/Id"
+    IdempotencyKey:
+      name: Idempotency-Key
+      in: header
+      required: false
+      description: >-
+        1 to 255 visible ASCII characters naming this request: a retry with the same key
+        and the same request (method, path, query, Content-Type, body) is answered with the
+        first one's success again (`Idempotent-Replayed: true`) instead of making a second
+        mesh or job; the same key with another request is 422 idempotency-key-reused; a
+        retry while the first is still being answered is 409 conflict. An answer that is no
+        success frees the key. Keys are held --result-ttl seconds after their answer, in
+        the daemon's memory (a restart forgets them).
+      schema:
+        type: string
+        minLength: 1
+        maxLength: 255
+        pattern: '^[!-~]+$'
     JobId:
       name: id
       in: path
@@ -1224,7 +1262,7 @@ components:
         type: string
         pattern: '(^|,) *Origin *(,|$)'
     AccessControlExposeHeaders:
-      description: "with --cors-origin: Location, Retry-After, ETag, X-Meshd-Job"
+      description: "with --cors-origin: Location, Retry-After, ETag, X-Meshd-Job, Idempotent-Replayed"
       required: false
       schema:
         type: string
@@ -1271,6 +1309,12 @@ components:
       schema:
         type: string
         pattern: '^/v1/jobs/[0-9a-f]{32}$'
+    IdempotentReplayed:
+      description: the answer is the stored one of an earlier request with this Idempotency-Key
+      required: false
+      schema:
+        type: string
+        enum: ["true"]
     XMeshdJob:
       description: the job's id
       required: true
@@ -1389,6 +1433,44 @@ components:
               - properties:
                   type:
                     enum: ["urn:meshd:problem:method-not-allowed"]
+    IdempotencyPending:
+      description: the first request with this Idempotency-Key is still being answered (`conflict`)
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:conflict"]
+    IdempotencyKeyReused:
+      description: the Idempotency-Key was used for another request (`idempotency-key-reused`)
+      headers:
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    enum: ["urn:meshd:problem:idempotency-key-reused"]
     Conflict:
       description: the job has already finished (succeeded, failed or canceled)
       headers:

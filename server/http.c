@@ -12,6 +12,7 @@
 #include <sys/socket.h>
 #include <time.h>
 
+#include "idempotency.h"
 #include "jobs.h"
 #include "log.h"
 #include "metrics.h"
@@ -436,6 +437,7 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
                                                             : " end=error");
     if (rq->deferred) MHD_destroy_response(rq->deferred); /* the client went away first */
     if (rq->job) jobs_detach(srv->jobs, rq->job, rq);
+    if (rq->idem_pending) idem_abandon(srv->idem, rq->idem_key); /* answered without a success */
     if (rq->upload) store_release(srv->store, rq->upload);
     track_phase(srv, c, WAIT_HEADERS, 0); /* keep-alive: the next request's headers */
     http_body_free(rq);

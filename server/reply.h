@@ -15,7 +15,7 @@ void reply_header(struct request *rq, const char *name, const char *value);
 
 /* Reply with a JSON body (takes ownership of body, which may be NULL for no body). */
 /* The headers a browser may read with --cors-origin (every answer carries the list). */
-#define REPLY_EXPOSED_HEADERS "Location, Retry-After, ETag, X-Meshd-Job"
+#define REPLY_EXPOSED_HEADERS "Location, Retry-After, ETag, X-Meshd-Job, Idempotent-Replayed"
 
 enum MHD_Result reply_json(struct request *rq, unsigned status, cJSON *body)
     __attribute__((warn_unused_result));

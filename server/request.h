@@ -52,6 +52,10 @@ struct request {
     struct stored *upload;
     meshd_run upload_error;
 
+    /* Idempotency-Key (routes_idempotency.c): checked; the key pending for this request */
+    bool idem_checked, idem_pending;
+    char idem_key[256];
+
     /* /v1/process: the job it waits for (a reference), and whether it is suspended */
     struct job *job;
     bool suspended;

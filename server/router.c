@@ -204,7 +204,7 @@ enum MHD_Result router_dispatch(struct request *rq)
         if (rq->srv->cfg.cors_origin[0]) {
             reply_header(rq, "Access-Control-Allow-Methods", allow);
             /* If-None-Match: the conditional GET of mesh data the contract documents */
-            reply_header(rq, "Access-Control-Allow-Headers", "Authorization, Content-Type, If-None-Match");
+            reply_header(rq, "Access-Control-Allow-Headers", "Authorization, Content-Type, If-None-Match, Idempotency-Key");
             reply_header(rq, "Access-Control-Max-Age", "600");
         }
         return reply_empty(rq, MHD_HTTP_NO_CONTENT);

@@ -2,7 +2,9 @@
 #ifndef MESHD_SERVER_ROUTES_H
 #define MESHD_SERVER_ROUTES_H
 
+#include <cjson/cJSON.h>
 #include <microhttpd.h>
+#include <stdbool.h>
 
 #include "io/io.h"
 #include "jobs.h"
@@ -41,5 +43,21 @@ enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r)
 
 /* Add Location: /v1/jobs/{id} to the reply. */
 void routes_job_location(struct request *rq, const struct job *j);
+
+/* The Idempotency-Key of a POST (routes_idempotency.c), checked on the request's first
+ * call with its body in: true when the request has been answered here (*ret): a replay
+ * of the key's answer, or a refusal (400 a bad key, 422 the key of another request, 409
+ * its first request still being answered). false to go on: with the key pending for this
+ * request, or, for a replay of /v1/process, replay_job naming the job whose result to
+ * answer with (the route does). */
+bool routes_idempotent(struct request *rq, enum MHD_Result *ret, char replay_job[33])
+    __attribute__((warn_unused_result));
+
+/* Reply with a JSON body (freed), held as the pending key's answer when a success. */
+enum MHD_Result routes_reply_recorded(struct request *rq, unsigned status, cJSON *body)
+    __attribute__((warn_unused_result));
+
+/* /v1/process succeeded with job_id: the pending key's answer is that job's result. */
+void routes_idempotency_job(struct request *rq, const char *job_id);
 
 #endif

@@ -58,6 +58,9 @@ static const char *duplicate_key(const cJSON *o)
 
 enum MHD_Result routes_job_post(struct request *rq)
 {
+    enum MHD_Result idem_ret;
+    char replay[33];
+    if (routes_idempotent(rq, &idem_ret, replay)) return idem_ret;
     const char *ct = MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
     /* the media type exactly (application/jsonx is another one), parameters allowed */
     if (ct && (strncasecmp(ct, "application/json", 16) != 0 || (ct[16] && !strchr("; \t", ct[16]))))
@@ -180,7 +183,7 @@ enum MHD_Result routes_job_post(struct request *rq)
         goto done;
     }
     routes_job_location(rq, j);
-    ret = reply_json(rq, MHD_HTTP_ACCEPTED, jobs_describe(rq->srv->jobs, j));
+    ret = routes_reply_recorded(rq, MHD_HTTP_ACCEPTED, jobs_describe(rq->srv->jobs, j));
     jobs_release(rq->srv->jobs, j);
 done:
     free(steps);

@@ -73,13 +73,15 @@ enum MHD_Result routes_mesh_post(struct request *rq)
 {
     enum MHD_Result ret = MHD_NO;
     struct stored *e = NULL;
+    char replay[33];
+    if (routes_idempotent(rq, &ret, replay)) return ret;
     if (routes_upload(rq, &e, &ret) != UPLOAD_DONE) return ret;
     char location[64];
     snprintf(location, sizeof location, "/v1/meshes/%s", e->id);
     reply_header(rq, MHD_HTTP_HEADER_LOCATION, location);
     cJSON *o = store_describe(e);
     store_release(rq->srv->store, e);
-    return reply_json(rq, MHD_HTTP_CREATED, o);
+    return routes_reply_recorded(rq, MHD_HTTP_CREATED, o);
 }
 
 static enum MHD_Result not_found(struct request *rq)

@@ -79,6 +79,7 @@ static enum MHD_Result answer(struct request *rq)
     }
     struct stored *e = store_get(rq->srv->store, j->result_id, false);
     if (!e) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "the result mesh has expired");
+    routes_idempotency_job(rq, j->id); /* a retry with the key gets this result again */
     enum MHD_Result ret = MHD_NO;
     meshd_format format = routes_output_format(rq, e->format, &ret);
     if (format != MESHD_FORMAT_UNKNOWN) {
@@ -133,6 +134,18 @@ enum MHD_Result routes_process(struct request *rq)
     free(params);
 
     enum MHD_Result ret = MHD_NO;
+    char replay[33];
+    if (routes_idempotent(rq, &ret, replay)) {
+        free(steps);
+        return ret;
+    }
+    if (replay[0]) { /* the key's first request succeeded: its job's result again */
+        free(steps);
+        if (!(rq->job = jobs_get(rq->srv->jobs, replay)))
+            return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "the job %s of this Idempotency-Key has expired",
+                                 replay);
+        return answer(rq);
+    }
     struct stored *input = NULL;
     if (routes_upload(rq, &input, &ret) != UPLOAD_DONE) {
         free(steps);

@@ -14,6 +14,7 @@
 #include <time.h>
 
 #include "http.h"
+#include "idempotency.h"
 #include "jobs.h"
 #include "log.h"
 #include "metrics.h"
@@ -87,7 +88,8 @@ int serve_main(int argc, char **argv)
     srv.started = meshd_now();
     int rc = 5;
     srv.metrics = metrics_create();
-    srv.store = srv.metrics ? store_create(&srv.cfg) : NULL;
+    srv.idem = srv.metrics ? idem_create() : NULL;
+    srv.store = srv.idem ? store_create(&srv.cfg) : NULL;
     srv.jobs = srv.store ? jobs_create(&srv) : NULL;
     srv.parsers = srv.jobs ? parsers_create(&srv, PARSE_THREADS) : NULL;
     if (!srv.parsers || http_start(&srv)) goto done;
@@ -106,6 +108,7 @@ int serve_main(int argc, char **argv)
         double now = log_wall_now();
         jobs_expire(srv.jobs, now);
         store_expire(srv.store, now);
+        idem_expire(srv.idem, now);
         if (now - last_heartbeat >= JOBS_HEARTBEAT_S) { /* the event streams' keep-alives */
             jobs_heartbeat(srv.jobs);
             last_heartbeat = now;
@@ -128,6 +131,7 @@ done:
     jobs_free(srv.jobs);
     store_free(srv.store);
     metrics_free(srv.metrics);
+    idem_free(srv.idem);
     problems_free();
     close(wake_pipe[0]);
     close(wake_pipe[1]);

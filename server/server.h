@@ -12,6 +12,7 @@ struct jobs;
 struct metrics;
 struct http_watch;
 struct parsers;
+struct idem;
 
 struct server {
     struct config cfg;
@@ -20,6 +21,7 @@ struct server {
     struct jobs *jobs;
     struct parsers *parsers;   /* upload parsing threads */
     struct metrics *metrics;
+    struct idem *idem;         /* the Idempotency-Keys (idempotency.c) */
     struct http_watch *watch;  /* the slow-client watchdog (http.c) */
     atomic_int draining;      /* SIGTERM received: not ready, no new jobs */
     atomic_int in_flight;     /* requests begun and not completed (http.c) */

@@ -556,6 +556,63 @@ def test_job_events_of_an_ended_job_and_unknown_ones(d):
 
 
 @case(BASIC)
+def test_idempotency_key_replays_the_first_success(d):
+    c = d.client
+    key = {"Idempotency-Key": f"upload-{random_id()}"}
+    body = M.icosphere(2)
+    r1 = c.post("/v1/meshes", body, "model/obj", headers=key)
+    r2 = c.post("/v1/meshes", body, "model/obj", headers=key)
+    expect(r1.status == 201 and r2.status == 201, f"{r1.brief()} / {r2.brief()}")
+    expect(r1.header("Idempotent-Replayed") is None and r2.header("Idempotent-Replayed") == "true",
+           "the retry says it is a replay")
+    expect(r2.body == r1.body and r2.header("Location") == r1.header("Location"), "the same mesh, the same answer")
+    meshes_before = health(c)["meshes_stored"]
+    r3 = c.post("/v1/meshes", M.icosphere(3), "model/obj", headers=key)
+    expect_problem(r3, 422, "idempotency-key-reused", where="another body under the key")
+    expect(health(c)["meshes_stored"] == meshes_before, "the refused request stored nothing")
+    mesh = r1.json["id"]
+
+    # a job: the same job id twice; the same key on another route is another request
+    jkey = {"Idempotency-Key": f"job-{random_id()}"}
+    j1 = c.post_json("/v1/jobs", {"mesh": mesh, "operation": "curvature"}, headers=jkey)
+    j2 = c.post_json("/v1/jobs", {"mesh": mesh, "operation": "curvature"}, headers=jkey)
+    expect(j1.status == 202 and j2.status == 202 and j1.json["id"] == j2.json["id"],
+           f"one job: {j1.brief()} / {j2.brief()}")
+    expect(j2.header("Location") == f"/v1/jobs/{j1.json['id']}", j2.header("Location"))
+    expect_problem(c.post_json("/v1/jobs", {"mesh": mesh, "operation": "smooth"}, headers=jkey), 422,
+                   "idempotency-key-reused", where="another job under the key")
+    expect_problem(c.post("/v1/meshes", body, "model/obj", headers=jkey), 422, "idempotency-key-reused",
+                   where="the key on another route")
+    poll_job(c, j1.json["id"])
+
+    # /v1/process: the retry gets the first job's result, in the asked format
+    pkey = {"Idempotency-Key": f"process-{random_id()}"}
+    p1 = c.post("/v1/process?operation=curvature&format=ply", body, "model/obj", headers=pkey)
+    p2 = c.post("/v1/process?operation=curvature&format=ply", body, "model/obj", headers=pkey)
+    expect(p1.status == 200 and p2.status == 200, f"{p1.brief()} / {p2.brief()}")
+    expect(p2.header("X-Meshd-Job") == p1.header("X-Meshd-Job") and p2.body == p1.body,
+           "the same job and the same result")
+    expect(p2.header("Idempotent-Replayed") == "true", "the retry says it is a replay")
+    expect_problem(c.post("/v1/process?operation=curvature&format=obj", body, "model/obj", headers=pkey), 422,
+                   "idempotency-key-reused", where="another query under the key")
+
+
+@case(BASIC)
+def test_idempotency_key_is_freed_by_a_failure_and_checked(d):
+    c = d.client
+    key = {"Idempotency-Key": f"bad-{random_id()}"}
+    expect_problem(c.post("/v1/meshes", b"v 0 0 0\nf 1 2 3\n", "model/obj", headers=key), 400, "invalid-mesh",
+                   where="a refused upload")
+    r = c.post("/v1/meshes", M.icosphere(1), "model/obj", headers=key)
+    expect(r.status == 201 and r.header("Idempotent-Replayed") is None,
+           f"after a failure the key takes a new request: {r.brief()}")
+    for bad in ("", "x" * 256, "with space", "caf\u00e9"):
+        expect_problem(c.post("/v1/meshes", M.icosphere(1), "model/obj",
+                              headers={"Idempotency-Key": bad.encode("utf-8").decode("latin-1")}),
+                       400, "bad-request", where=f"Idempotency-Key {bad[:12]!r}")
+
+
+@case(BASIC)
 def test_long_taubin_run_is_canceled_promptly(d):
     op_spec("smooth")
     c = d.client
