@@ -106,6 +106,12 @@ export interface RequestOptions {
   signal?: AbortSignal;
 }
 
+/** The options of the POSTs: idempotencyKey is sent as Idempotency-Key (a retry with it
+ *  gets the first answer again instead of a second mesh or job). */
+export interface PostOptions extends RequestOptions {
+  idempotencyKey?: string;
+}
+
 export interface ClientOptions {
   /** The bearer token of a daemon run with --token-file. */
   token?: string | null;
@@ -131,11 +137,11 @@ export class Client {
   /** true when GET /v1/ready is 200, false on 503 (draining or a full queue). */
   ready(opts?: RequestOptions): Promise<boolean>;
   operations(opts?: RequestOptions): Promise<Array<Record<string, unknown>>>;
-  upload(data: MeshData, opts?: { contentType?: string; signal?: AbortSignal }): Promise<MeshFacts>;
+  upload(data: MeshData, opts?: PostOptions & { contentType?: string }): Promise<MeshFacts>;
   mesh(mesh: MeshRef, opts?: RequestOptions): Promise<MeshFacts>;
   deleteMesh(mesh: MeshRef, opts?: RequestOptions): Promise<void>;
   /** One operation, or a pipeline: steps run in one job, each on the previous one's output. */
-  submit(mesh: MeshRef, operation: string | Array<string | Step>, params?: Record<string, ParamValue>, opts?: RequestOptions): Promise<Job>;
+  submit(mesh: MeshRef, operation: string | Array<string | Step>, params?: Record<string, ParamValue>, opts?: PostOptions): Promise<Job>;
   job(job: Job | string, opts?: RequestOptions): Promise<Job>;
   /** Cancel (a finished job throws MeshdError 409 conflict). */
   cancel(job: Job | string, opts?: RequestOptions): Promise<Job>;
@@ -153,7 +159,7 @@ export class Client {
   result(source: MeshRef, opts?: { format?: Format; raw?: boolean; options?: Record<string, ParamValue>; signal?: AbortSignal }): Promise<Mesh | MeshBytes>;
   /** POST /v1/process: upload, run and download in one round trip. */
   process(data: MeshData, operation: string, params?: Record<string, ParamValue>,
-    opts?: { format?: Format; raw?: boolean; signal?: AbortSignal; timeout?: number }): Promise<Mesh | MeshBytes>;
+    opts?: PostOptions & { format?: Format; raw?: boolean; timeout?: number }): Promise<Mesh | MeshBytes>;
 }
 
 /** Seconds of a Retry-After header value (seconds or an HTTP date), or null. */

@@ -21,6 +21,10 @@
 // "urn:meshd:client:<slug>" with status null. A failed or canceled job is always thrown,
 // never returned as a result.
 //
+// Idempotency: upload, submit and process take { idempotencyKey }, sent as the
+// Idempotency-Key header: a retry of the same call with the same key (after a lost
+// answer) gets the first answer again instead of a second mesh or job.
+//
 // Retries: an answer 429 or 503 with Retry-After (a full job queue) is retried after that
 // many seconds, up to `retries` times. wait() polls with a growing interval and honours a
 // Retry-After on the job's answer too (where the daemon has no event stream: wait()
@@ -331,12 +335,12 @@ export class Client {
 
   // ---- transport ----
 
-  async _request(method, path, { body, contentType, query, signal, timeout, retries } = {}) {
+  async _request(method, path, { body, contentType, query, signal, timeout, retries, idempotencyKey } = {}) {
     let url = this.baseUrl + path;
     if (query) url += '?' + new URLSearchParams(query).toString();
     retries ??= this.retries;
     for (let attempt = 0; ; attempt++) {
-      const ans = await this._once(method, url, body, contentType, signal, timeout ?? this.timeout);
+      const ans = await this._once(method, url, body, contentType, signal, timeout ?? this.timeout, idempotencyKey);
       if (ans.ok) return ans;
       const err = problemOf(ans);
       if ((ans.status === 429 || ans.status === 503) && err.retryAfter != null && attempt < retries) {
@@ -347,9 +351,10 @@ export class Client {
     }
   }
 
-  async _once(method, url, body, contentType, signal, timeout) {
+  async _once(method, url, body, contentType, signal, timeout, idempotencyKey) {
     const headers = { Accept: 'application/json, application/problem+json;q=0.9, */*;q=0.5' };
     if (contentType) headers['Content-Type'] = contentType;
+    if (idempotencyKey) headers['Idempotency-Key'] = idempotencyKey;
     if (this.token) headers.Authorization = `Bearer ${this.token}`;
     if (typeof process !== 'undefined' && process.versions?.node) headers['User-Agent'] = `meshd-client-js/${VERSION}`;
     const ctl = new AbortController();
@@ -417,9 +422,9 @@ export class Client {
 
   /** POST /v1/meshes. data: the file as a string, ArrayBuffer, typed array or Blob/File.
    *  Returns the mesh facts (with id). */
-  async upload(data, { contentType, signal } = {}) {
+  async upload(data, { contentType, signal, idempotencyKey } = {}) {
     const [body, ctype] = meshBody(data, contentType);
-    return parseJson(await this._request('POST', '/v1/meshes', { body, contentType: ctype, signal }));
+    return parseJson(await this._request('POST', '/v1/meshes', { body, contentType: ctype, signal, idempotencyKey }));
   }
 
   /** GET /v1/meshes/{id}: the facts of a stored mesh. */
@@ -618,11 +623,11 @@ export class Client {
    *  draco_qp, go here too); format as for result() (default json;
    *  null: the upload's format, as bytes). A failed job throws MeshdError with its problem
    *  (its id in .job.id). The answer's job id is in mesh.job (bytes: .job on the array). */
-  async process(data, operation, params = {}, { format = 'json', raw = false, signal, timeout } = {}) {
+  async process(data, operation, params = {}, { format = 'json', raw = false, signal, timeout, idempotencyKey } = {}) {
     const [body, ctype] = meshBody(data);
     const query = { operation, ...textParams(params) };
     if (format) query.format = format;
-    const ans = await this._request('POST', '/v1/process', { body, contentType: ctype, query, signal, timeout });
+    const ans = await this._request('POST', '/v1/process', { body, contentType: ctype, query, signal, timeout, idempotencyKey });
     return this._decode(ans, format, raw, ans.headers.get('X-Meshd-Job'));
   }
 

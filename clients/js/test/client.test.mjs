@@ -446,6 +446,23 @@ describe('against meshd serve', () => {
     assert.ok(states.length >= 5 && states.every((p) => 'progress' in p && 'stage' in p), `${states.length} states`);
   });
 
+  test('idempotencyKey: a retried upload, submit and process get the first answer', async () => {
+    const c = MAIN.client();
+    const key = `js-${Date.now()}-${Math.random()}`;
+    const a = await c.upload(OCTAHEDRON, { idempotencyKey: `${key}-u` });
+    const b = await c.upload(OCTAHEDRON, { idempotencyKey: `${key}-u` });
+    assert.equal(b.id, a.id, 'the same mesh');
+    const j1 = await c.submit(a, 'curvature', {}, { idempotencyKey: `${key}-j` });
+    const j2 = await c.submit(a, 'curvature', {}, { idempotencyKey: `${key}-j` });
+    assert.equal(j2.id, j1.id, 'the same job');
+    const e = await rejects(() => c.submit(a, 'smooth', {}, { idempotencyKey: `${key}-j` }), 'another job under the key');
+    expectProblem(e, 422, 'idempotency-key-reused', 'the key of another request');
+    const p1 = await c.process(OCTAHEDRON, 'curvature', {}, { idempotencyKey: `${key}-p` });
+    const p2 = await c.process(OCTAHEDRON, 'curvature', {}, { idempotencyKey: `${key}-p` });
+    assert.equal(p2.job, p1.job, 'the same job behind both answers');
+    await c.wait(j1, { timeout: 30 });
+  });
+
   test('a daemon without the event stream: events() is null, wait() polls', async () => {
     let polls = 0;
     const s = await fakeServer((req, res) => {
