@@ -381,9 +381,9 @@ class Client:
                            "detail": f"{ans.url}: {ctype or 'no content type'}: {text}"},
                           retry_after=retry)
 
-    def _json(self, method, path, obj=None, **kw):
+    def _json(self, method, path, obj=None, key=None, **kw):
         body = None
-        headers = {}
+        headers = _with_key({}, key)
         if obj is not None:
             body = json.dumps(obj).encode()
             headers["Content-Type"] = "application/json"
@@ -445,12 +445,14 @@ class Client:
         """GET /v1/operations: the list of operations with their params and fields."""
         return self._json("GET", "/v1/operations").json()["operations"]
 
-    def upload(self, mesh, content_type=None):
+    def upload(self, mesh, content_type=None, idempotency_key=None):
         """POST /v1/meshes. mesh: a path (OBJ, PLY, DRC by extension), bytes, the file's
-        text, or a binary file object. Returns the mesh facts (with "id")."""
+        text, or a binary file object. Returns the mesh facts (with "id").
+        idempotency_key (upload, submit, process): sent as Idempotency-Key; a retry with
+        the same key gets the first answer again instead of a second mesh or job."""
         body, ctype = self._mesh_body(mesh, content_type)
         return self._request("POST", "/v1/meshes", body=body,
-                             headers={"Content-Type": ctype}).json()
+                             headers=_with_key({"Content-Type": ctype}, idempotency_key)).json()
 
     def mesh(self, mesh):
         """GET /v1/meshes/{id}: the facts of a stored mesh (id or facts dict)."""
@@ -460,7 +462,7 @@ class Client:
         """DELETE /v1/meshes/{id}."""
         self._json("DELETE", f"/v1/meshes/{_mesh_id(mesh)}")
 
-    def submit(self, mesh, operation, params=None):
+    def submit(self, mesh, operation, params=None, idempotency_key=None):
         """POST /v1/jobs. mesh: an id, the facts from upload(), or a succeeded job (its
         result is the input: jobs chain). operation: a name, or a pipeline: a list of
         steps, each a name, an (operation, params) pair or {"operation", "params"}, run in
@@ -481,7 +483,7 @@ class Client:
             body["operation"] = operation
             if params:
                 body["params"] = params
-        return self._json("POST", "/v1/jobs", body).json()
+        return self._json("POST", "/v1/jobs", body, key=idempotency_key).json()
 
     def job(self, job):
         """GET /v1/jobs/{id}: the job now."""
@@ -628,7 +630,7 @@ class Client:
         return Download(ans.body, _id_of(job, "job"), ans.header("Content-Type"))
 
     def process(self, mesh, operation, params=None, format="json", out=None, numpy=None,
-                timeout=None, raw=False):
+                timeout=None, raw=False, idempotency_key=None):
         """POST /v1/process: upload, run and download in one round trip.
 
         mesh: as for upload(). operation: a name, or a pipeline "smooth,remesh,curvature"
@@ -645,7 +647,8 @@ class Client:
             query["format"] = format
         query.update(_text_params(params))
         body, ctype = self._mesh_body(mesh, None)
-        kw = dict(body=body, headers={"Content-Type": ctype}, query=query, timeout=timeout)
+        kw = dict(body=body, headers=_with_key({"Content-Type": ctype}, idempotency_key), query=query,
+                  timeout=timeout)
         if out is not None:
             return self._download_to(out, "POST", "/v1/process", **kw)
         ans = self._request("POST", "/v1/process", **kw)
@@ -654,6 +657,13 @@ class Client:
             return Download(ans.body, job_id, ans.header("Content-Type"))
         return Mesh.from_json(ans.json(), numpy=self.numpy if numpy is None else numpy,
                               job=job_id)
+
+
+def _with_key(headers, key):
+    """headers with Idempotency-Key: key when there is one."""
+    if key:
+        headers["Idempotency-Key"] = key
+    return headers
 
 
 def _event_stream(resp, url):

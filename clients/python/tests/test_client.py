@@ -576,6 +576,24 @@ def test_events_as_they_happen_then_the_job_and_wait_follows_them():
 
 
 @case
+def test_idempotency_key_makes_a_retry_get_the_first_answer():
+    c = MAIN.client()
+    key = f"py-{time.time()}"
+    a = c.upload(OCTAHEDRON, idempotency_key=key + "-u")
+    b = c.upload(OCTAHEDRON, idempotency_key=key + "-u")
+    expect(a["id"] == b["id"], "the same mesh")
+    j1 = c.submit(a, "curvature", idempotency_key=key + "-j")
+    j2 = c.submit(a, "curvature", idempotency_key=key + "-j")
+    expect(j1["id"] == j2["id"], "the same job")
+    e = raises(lambda: c.submit(a, "smooth", idempotency_key=key + "-j"), "another job under the key")
+    expect_problem(e, 422, "idempotency-key-reused", "the key of another request")
+    p1 = c.process(OCTAHEDRON, "curvature", format="ply", idempotency_key=key + "-p")
+    p2 = c.process(OCTAHEDRON, "curvature", format="ply", idempotency_key=key + "-p")
+    expect(p1.job == p2.job and bytes(p1) == bytes(p2), "the same job and result")
+    c.wait(j1, timeout=30)
+
+
+@case
 def test_a_daemon_without_the_event_stream_is_polled():
     state = {"polls": 0}
 
