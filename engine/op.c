@@ -426,6 +426,19 @@ static meshd_status carry_fields(const meshd_mesh *in, meshd_mesh *out, meshd_ru
     return MESHD_OK;
 }
 
+meshd_status meshd_steps_check(const meshd_op *const *ops, const meshd_params *params, size_t n,
+                               meshd_run *run)
+{
+    for (size_t k = 0; k < n; k++) {
+        meshd_status st = meshd_op_check(ops[k], &params[k], run);
+        if (st) {
+            meshd_step_prefix(run, k, n, ops[k]->name);
+            return st;
+        }
+    }
+    return MESHD_OK;
+}
+
 void meshd_step_prefix(meshd_run *run, size_t k, size_t n, const char *name)
 {
     if (n > 1) meshd_run_prefix(run, "step %zu of %zu (%s)", k + 1, n, name);

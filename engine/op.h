@@ -221,6 +221,10 @@ meshd_status meshd_steps_set_text(const meshd_op *const *ops, meshd_params *para
                                   const char *name, const char *text, bool once, meshd_run *run)
     __attribute__((warn_unused_result));
 
+/* meshd_op_check of each step of a pipeline; the first refusal with its step's prefix. */
+meshd_status meshd_steps_check(const meshd_op *const *ops, const meshd_params *params, size_t n,
+                               meshd_run *run) __attribute__((warn_unused_result));
+
 meshd_status meshd_steps_run(const meshd_step *steps, size_t n, const meshd_mesh *in,
                              meshd_mesh **out, meshd_stats *const *stats, unsigned char **png,
                              size_t *png_size, meshd_run *run) __attribute__((warn_unused_result));

@@ -193,11 +193,7 @@ static int cmd_process(int argc, char **argv)
         if (meshd_steps_set_text(ops, params, n, name, eq + 1, false, &run)) return report("parameter", &run);
     }
 
-    for (size_t k = 0; k < n; k++)
-        if (meshd_op_check(ops[k], &params[k], &run)) {
-            meshd_step_prefix(&run, k, n, ops[k]->name);
-            return report("parameter", &run);
-        }
+    if (meshd_steps_check(ops, params, n, &run)) return report("parameter", &run);
     bool out_stdout = strcmp(out_path, "-") == 0;
     meshd_format out_format = out_stdout ? format : meshd_format_from_path(out_path);
     if (out_format == MESHD_FORMAT_UNKNOWN)

@@ -119,11 +119,7 @@ enum MHD_Result routes_process(struct request *rq)
     for (size_t k = 0; k < n; k++) meshd_params_init(&params[k], ops[k]);
     struct query q = {ops, params, n, &run, false, {0, 0}};
     MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, each_arg, &q);
-    for (size_t k = 0; !q.failed && k < n; k++)
-        if (meshd_op_check(ops[k], &params[k], &run)) {
-            meshd_step_prefix(&run, k, n, ops[k]->name);
-            q.failed = true;
-        }
+    if (!q.failed && meshd_steps_check(ops, params, n, &run)) q.failed = true;
     meshd_write_options wopts;
     if (q.failed || routes_write_options(rq, &wopts, &run)) {
         free(steps);
