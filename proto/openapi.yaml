@@ -760,8 +760,10 @@ paths:
         (coalesced: a slow reader gets the latest state, not a backlog), and once the job
         has ended an `end` event whose data is the job object; then the stream closes. Each
         event has an increasing `id:`; the first carries `retry: 2000`. A quiet stream (a
-        job waiting in the queue) gets a `: keepalive` comment every 15 s. A reconnecting
-        client is sent the current state again. Polling GET /v1/jobs/{id} keeps working.
+        job waiting in the queue) gets a `: keepalive` comment after 10 s of silence. A
+        reconnecting client is sent the current state again, but one that comes back with
+        Last-Event-ID to a job that has ended gets 204 (an EventSource then stops).
+        Polling GET /v1/jobs/{id} keeps working.
         Events of the stream, `event: NAME` then `data: JSON`:
         `progress` — {"id", "status", "stage", "progress"}; `end` — the job (the Job schema).
       responses:
@@ -780,6 +782,17 @@ paths:
             text/event-stream:
               schema:
                 type: string
+        '204':
+          description: a client reconnecting (Last-Event-ID) to a job that has ended
+          headers:
+            Cache-Control:
+              $ref: "#/components/headers/CacheControlNoStore"
+            Access-Control-Allow-Origin:
+              $ref: "#/components/headers/AccessControlAllowOrigin"
+            Vary:
+              $ref: "#/components/headers/Vary"
+            Access-Control-Expose-Headers:
+              $ref: "#/components/headers/AccessControlExposeHeaders"
         '400':
           $ref: "#/components/responses/UnexpectedBody"
         '401':

@@ -47,7 +47,9 @@ struct job_watch {
     bool linked;
 };
 
-#define JOBS_HEARTBEAT_S 15
+/* The heartbeat's period (serve.c's tick); a follower silent for twice that sends a
+ * keep-alive, so a stream is never quiet for much more than three periods. */
+#define JOBS_HEARTBEAT_S 5
 
 /* What a follower has seen of a job: its status, stage and progress in hundredths. */
 struct job_seen {

@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "idempotency.h"
+
 void reply_header(struct request *rq, const char *name, const char *value)
 {
     if (rq->header_count == MAX_REPLY_HEADERS) return;
@@ -34,6 +36,12 @@ static enum MHD_Result queue(struct request *rq, unsigned status, const char *co
     }
     /* draining: no connection stays open for another request */
     if (atomic_load(&rq->srv->draining)) MHD_add_response_header(r, MHD_HTTP_HEADER_CONNECTION, "close");
+    /* an answer that is no success frees the request's Idempotency-Key at once, so the
+     * client's corrected retry can take it */
+    if (rq->idem_pending && status / 100 != 2) {
+        idem_abandon(rq->srv->idem, rq->idem_key);
+        rq->idem_pending = false;
+    }
     if (rq->defer_reply) { /* http.c queues it once the body is in */
         rq->deferred = r;
         rq->deferred_status = status;

@@ -9,7 +9,9 @@
  *                    gets the latest, not a backlog)
  *   event: end       data: the job object (as GET /v1/jobs/{id}), once it has ended; then
  *                    the stream closes
- * and ": keepalive" comments every JOBS_HEARTBEAT_S of silence. */
+ * and ": keepalive" comments after 10 s of silence (2 JOBS_HEARTBEAT_S). An EventSource
+ * reconnects when a stream closes: one that comes back (Last-Event-ID) to a job that has
+ * ended gets 204, which tells it to stop. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -77,7 +79,7 @@ static ssize_t events_read(void *cls, uint64_t pos, char *out, size_t max)
         e->off = e->len = 0;
         if (e->ended) return MHD_CONTENT_READER_END_OF_STREAM;
         bool final = false;
-        if (meshd_now() - e->last_write >= JOBS_HEARTBEAT_S - 0.5) {
+        if (meshd_now() - e->last_write >= 2 * JOBS_HEARTBEAT_S) {
             static const char keepalive[] = ": keepalive\n\n";
             char *b = realloc(e->buf, sizeof keepalive);
             if (!b) return MHD_CONTENT_READER_END_WITH_ERROR;
@@ -116,6 +118,10 @@ enum MHD_Result routes_job_events(struct request *rq)
 {
     struct job *j = jobs_get(rq->srv->jobs, rq->id);
     if (!j) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no job %s (unknown or expired)", rq->id);
+    if (MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, "Last-Event-ID") && jobs_finished(rq->srv->jobs, j)) {
+        jobs_release(rq->srv->jobs, j);
+        return reply_empty(rq, MHD_HTTP_NO_CONTENT);
+    }
     struct events *e = calloc(1, sizeof *e);
     struct MHD_Response *r = NULL;
     if (e) {

@@ -79,13 +79,15 @@ static enum MHD_Result answer(struct request *rq)
     }
     struct stored *e = store_get(rq->srv->store, j->result_id, false);
     if (!e) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "the result mesh has expired");
-    routes_idempotency_job(rq, j->id); /* a retry with the key gets this result again */
     enum MHD_Result ret = MHD_NO;
     meshd_format format = routes_output_format(rq, e->format, &ret);
     if (format != MESHD_FORMAT_UNKNOWN) {
         meshd_stats *stats = format == MESHD_FORMAT_JSON ? stats_from_json(j->stats) : NULL;
         ret = routes_reply_mesh(rq, e, format, stats);
         meshd_stats_free(stats);
+        /* a retry with the key gets this result again (a result the format could not
+         * hold was a failure, which freed the key) */
+        if (ret == MHD_YES && rq->status / 100 == 2) routes_idempotency_job(rq, j->id);
     }
     store_release(rq->srv->store, e);
     return ret;

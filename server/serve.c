@@ -100,7 +100,7 @@ int serve_main(int argc, char **argv)
               srv.cfg.max_vertices, srv.cfg.job_timeout, srv.cfg.result_ttl, srv.cfg.data_dir,
               srv.cfg.token[0] ? "bearer" : "none", srv.cfg.cors_origin, meshd_sparse_blas_name());
 
-    double last_heartbeat = log_wall_now();
+    double last_heartbeat = meshd_now(); /* monotonic: a clock step must not stop it */
     while (!stop_signal) {
         struct pollfd pfd = {.fd = wake_pipe[0], .events = POLLIN};
         poll(&pfd, 1, 1000);
@@ -109,9 +109,9 @@ int serve_main(int argc, char **argv)
         jobs_expire(srv.jobs, now);
         store_expire(srv.store, now);
         idem_expire(srv.idem, now);
-        if (now - last_heartbeat >= JOBS_HEARTBEAT_S) { /* the event streams' keep-alives */
+        if (meshd_now() - last_heartbeat >= JOBS_HEARTBEAT_S) { /* the event streams' keep-alives */
             jobs_heartbeat(srv.jobs);
-            last_heartbeat = now;
+            last_heartbeat = meshd_now();
         }
     }
     int sig = stop_signal;

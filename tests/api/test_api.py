@@ -552,6 +552,9 @@ def test_job_events_of_an_ended_job_and_unknown_ones(d):
     events = parse_events(r.body.decode())
     expect([e[0] for e in events] == ["progress", "end"], f"events: {events}")
     expect(events[0][1]["status"] == "succeeded" and events[1][1] == job, events)
+    # an EventSource comes back after the stream closed: 204 tells it to stop
+    r = c.get(f"/v1/jobs/{job['id']}/events", headers={"Last-Event-ID": "2"})
+    expect(r.status == 204 and not r.body, f"a reconnect to an ended job: {r.brief()}")
     expect_problem(c.get(f"/v1/jobs/{random_id()}/events"), 404, "not-found")
 
 

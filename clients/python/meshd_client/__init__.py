@@ -501,7 +501,7 @@ class Client:
         "progress"}) and, last, one "end" event whose data is the job. None when the daemon
         answers other than with an event stream (one without the route: poll job()).
         timeout: seconds a read may wait (default: the client's; the daemon sends a
-        keep-alive every 15 s); a read past it raises socket.timeout (TimeoutError)."""
+        keep-alive after 10 s of silence); a read past it raises socket.timeout (TimeoutError)."""
         url = f"{self.base_url}/v1/jobs/{_id_of(job, 'job')}/events"
         hdrs = {"Accept": "text/event-stream", "User-Agent": f"meshd-client-python/{__version__}"}
         if self.token:
