@@ -113,6 +113,23 @@ function abortError(signal) {
   return clientError('aborted', 'Request aborted', String(signal?.reason?.message ?? signal?.reason ?? 'aborted'));
 }
 
+/** An AbortController that follows the caller's signal (throws at once when it has
+ *  aborted already); release() stops following it. */
+function follow(signal) {
+  if (signal?.aborted) throw abortError(signal);
+  const ctl = new AbortController();
+  const onAbort = () => ctl.abort(signal.reason);
+  signal?.addEventListener('abort', onAbort, { once: true });
+  return { ctl, release: () => signal?.removeEventListener('abort', onAbort) };
+}
+
+/** The error of a wait() past its timeout, j the job's state last seen. */
+function waitTimeout(id, j, timeout) {
+  return clientError('timeout', 'Timed out waiting for the job',
+    `job ${id} is still ${j?.status ?? 'unseen'} (progress ${j?.progress}, stage ${JSON.stringify(j?.stage)}) after ${timeout} s`,
+    { job: j ?? { id } });
+}
+
 function idOf(x, what) {
   if (typeof x === 'string') return x;
   if (x && typeof x === 'object' && typeof x.id === 'string') return x.id;
@@ -357,12 +374,7 @@ export class Client {
     if (idempotencyKey) headers['Idempotency-Key'] = idempotencyKey;
     if (this.token) headers.Authorization = `Bearer ${this.token}`;
     if (typeof process !== 'undefined' && process.versions?.node) headers['User-Agent'] = `meshd-client-js/${VERSION}`;
-    const ctl = new AbortController();
-    const onAbort = () => ctl.abort(signal.reason);
-    if (signal) {
-      if (signal.aborted) throw abortError(signal);
-      signal.addEventListener('abort', onAbort, { once: true });
-    }
+    const { ctl, release } = follow(signal);
     const timer = timeout ? setTimeout(() => ctl.abort(new Error(`no complete answer within ${timeout} s`)), timeout * 1000) : null;
     try {
       let res;
@@ -391,7 +403,7 @@ export class Client {
       return { ok: res.ok, status: res.status, headers: res.headers, bytes, url };
     } finally {
       if (timer) clearTimeout(timer);
-      signal?.removeEventListener('abort', onAbort);
+      release();
     }
   }
 
@@ -477,24 +489,19 @@ export class Client {
     const url = `${this.baseUrl}/v1/jobs/${id}/events`;
     const headers = { Accept: 'text/event-stream' };
     if (this.token) headers.Authorization = `Bearer ${this.token}`;
-    const ctl = new AbortController();
-    const onAbort = () => ctl.abort(signal.reason);
-    if (signal) {
-      if (signal.aborted) throw abortError(signal);
-      signal.addEventListener('abort', onAbort, { once: true });
-    }
+    const { ctl, release } = follow(signal);
     let res;
     try {
       res = await this.fetch(url, { headers, signal: ctl.signal });
     } catch (e) {
-      signal?.removeEventListener('abort', onAbort);
+      release();
       if (signal?.aborted) throw abortError(signal);
       throw clientError('connection', 'No answer from meshd', `GET ${url}: ${e.cause?.message ?? e.message}`, { cause: e });
     }
     const ctype = (res.headers.get('Content-Type') || '').split(';')[0].trim();
     if (!res.ok || ctype !== 'text/event-stream' || !res.body) {
       ctl.abort();
-      signal?.removeEventListener('abort', onAbort);
+      release();
       return null;
     }
     return (async function* stream() {
@@ -522,7 +529,7 @@ export class Client {
         throw clientError('incomplete', 'Event stream interrupted', `GET ${url}: the stream ended before the job did`);
       } finally {
         ctl.abort();
-        signal?.removeEventListener('abort', onAbort);
+        release();
       }
     })();
   }
@@ -538,12 +545,7 @@ export class Client {
     const { timeout = null, onProgress, signal, stream = true } = options;
     const id = idOf(job, 'job');
     const t0 = Date.now();
-    const ctl = new AbortController();
-    const onAbort = () => ctl.abort(signal.reason);
-    if (signal) {
-      if (signal.aborted) throw abortError(signal);
-      signal.addEventListener('abort', onAbort, { once: true });
-    }
+    const { ctl, release } = follow(signal);
     let last = null;
     const timer = timeout != null ? setTimeout(() => ctl.abort(new Error('timeout')), timeout * 1000) : null;
     try {
@@ -557,12 +559,10 @@ export class Client {
       }
     } catch (e) {
       if (!(ctl.signal.aborted && !signal?.aborted && e instanceof MeshdError && e.slug === 'aborted')) throw e;
-      throw clientError('timeout', 'Timed out waiting for the job',
-        `job ${id} is still ${last?.status ?? 'unseen'} (progress ${last?.progress}, stage ${JSON.stringify(last?.stage)}) after ${timeout} s`,
-        { job: last ?? { id } });
+      throw waitTimeout(id, last, timeout);
     } finally {
       if (timer) clearTimeout(timer);
-      signal?.removeEventListener('abort', onAbort);
+      release();
     }
     const left = timeout == null ? null : Math.max(0, timeout - (Date.now() - t0) / 1000);
     return this._poll(id, { ...options, timeout: left });
@@ -581,10 +581,7 @@ export class Client {
       if (ra != null) pause = Math.max(pause, Math.min(ra, this.maxRetryWait));
       if (timeout != null) {
         const left = timeout - (Date.now() - t0) / 1000;
-        if (left <= 0) {
-          throw clientError('timeout', 'Timed out waiting for the job',
-            `job ${id} is still ${j.status} (progress ${j.progress}, stage ${JSON.stringify(j.stage)}) after ${timeout} s`, { job: j });
-        }
+        if (left <= 0) throw waitTimeout(id, j, timeout);
         pause = Math.min(pause, left);
       }
       await this.sleep(pause, signal);

@@ -550,12 +550,7 @@ class Client:
                 if deadline is None or time.monotonic() < deadline:
                     raise _client_error("connection", "Event stream went quiet",
                                         f"job {job_id}: no event nor keep-alive for 30 s") from None
-                last = last or {}
-                raise _client_error(
-                    "timeout", "Timed out waiting for the job",
-                    f"job {job_id} is still {last.get('status')} (progress "
-                    f"{last.get('progress')}, stage {last.get('stage')!r}) after {timeout} s",
-                    job=last or {"id": job_id}) from None
+                raise _wait_timeout(job_id, last, timeout) from None
             finally:
                 if it is not None:
                     it.close()
@@ -574,11 +569,7 @@ class Client:
             if deadline is not None:
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    raise _client_error(
-                        "timeout", "Timed out waiting for the job",
-                        f"job {job_id} is still {j.get('status')} (progress "
-                        f"{j.get('progress')}, stage {j.get('stage')!r}) after {timeout} s",
-                        job=j)
+                    raise _wait_timeout(job_id, j, timeout)
                 pause = min(pause, left)
             self.sleep(pause)
             delay = min(delay * 1.5, max_interval)
@@ -657,6 +648,14 @@ class Client:
             return Download(ans.body, job_id, ans.header("Content-Type"))
         return Mesh.from_json(ans.json(), numpy=self.numpy if numpy is None else numpy,
                               job=job_id)
+
+
+def _wait_timeout(job_id, j, timeout):
+    """The error of a wait() past its timeout, j the job's state last seen (or None)."""
+    j = j or {}
+    return _client_error("timeout", "Timed out waiting for the job",
+                         f"job {job_id} is still {j.get('status')} (progress {j.get('progress')}, "
+                         f"stage {j.get('stage')!r}) after {timeout} s", job=j or {"id": job_id})
 
 
 def _with_key(headers, key):
