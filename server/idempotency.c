@@ -29,27 +29,25 @@ static uint64_t hash_key(const char *s)
     return h;
 }
 
-/* Two independent 64-bit hashes (FNV-1a, and a multiply-rotate one): a fingerprint
- * collision between two requests of one client's key is not a concern at 128 bits. */
+/* One byte into both halves of a fingerprint: FNV-1a, and an independent multiply-rotate
+ * hash (a collision between two requests of one client's key is not a concern at 128
+ * bits). */
+static void mix(uint64_t fp[2], unsigned char c)
+{
+    fp[0] = (fp[0] ^ c) * 1099511628211ull;
+    fp[1] = (fp[1] ^ c) * 0xff51afd7ed558ccdull;
+    fp[1] = (fp[1] << 29) | (fp[1] >> 35);
+}
+
 void idem_fingerprint(const void *const *parts, const size_t *lens, size_t n, uint64_t fp[2])
 {
-    uint64_t a = 1469598103934665603ull, b = 0x9e3779b97f4a7c15ull;
+    fp[0] = 1469598103934665603ull, fp[1] = 0x9e3779b97f4a7c15ull;
     for (size_t i = 0; i < n; i++) {
         const unsigned char *p = parts[i];
-        for (size_t k = 0; k < lens[i]; k++) {
-            a = (a ^ p[k]) * 1099511628211ull;
-            b = (b ^ p[k]) * 0xff51afd7ed558ccdull;
-            b = (b << 29) | (b >> 35);
-        }
+        for (size_t k = 0; k < lens[i]; k++) mix(fp, p[k]);
         /* the length ends each part: ("ab", "c") is not ("a", "bc") */
-        for (int k = 0; k < 8; k++) {
-            unsigned char c = (unsigned char)(lens[i] >> (8 * k));
-            a = (a ^ c) * 1099511628211ull;
-            b = ((b ^ c) * 0xff51afd7ed558ccdull);
-            b = (b << 29) | (b >> 35);
-        }
+        for (int k = 0; k < 8; k++) mix(fp, (unsigned char)(lens[i] >> (8 * k)));
     }
-    fp[0] = a, fp[1] = b;
 }
 
 struct idem *idem_create(void)
