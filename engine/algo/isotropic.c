@@ -199,10 +199,9 @@ static void face_normal(const hm *m, int32_t h, double *n)
     meshd_cross3(n, e1, e2);
 }
 
-static void vertex_normal(const hm *m, int32_t v, double *n)
+/* The normal of a vertex from its ring's k outgoing half-edges hs. */
+static void vertex_normal(const hm *m, const int32_t *hs, int k, double *n)
 {
-    int32_t hs[MAX_RING];
-    int k = ring(m, v, hs);
     n[0] = n[1] = n[2] = 0;
     for (int i = 0; i < k; i++) {
         if (boundary_h(m, hs[i])) continue;
@@ -1013,13 +1012,12 @@ static meshd_status relax_and_project(hm *m, const surface *s, const meshd_isotr
     for (int32_t v = 0; v < (int32_t)m->nv; v++) {
         double *q = np + 3 * v;
         memcpy(q, m->p + 3 * v, 3 * sizeof(double));
-        if (m->vflag[v] & (V_DEAD | V_CORNER)) continue;
+        /* feature vertices stay: moved along their lines, they made fandisk's worst
+         * triangles (4.5 degrees against 18.4) */
+        if (m->vflag[v] & (V_DEAD | V_CORNER | V_FEATURE)) continue;
         int32_t hs[MAX_RING];
         int k = ring(m, v, hs);
         if (k <= 0) continue;
-        /* feature vertices stay: moved along their lines, they made fandisk's worst
-         * triangles (4.5 degrees against 18.4) */
-        if (m->vflag[v] & V_FEATURE) continue;
         double c[3] = {0, 0, 0}, wsum = 0;
         for (int i = 0; i < k; i++) {
             int32_t w = m->to[hs[i]];
@@ -1028,7 +1026,7 @@ static meshd_status relax_and_project(hm *m, const surface *s, const meshd_isotr
             wsum += wt;
         }
         double n[3], d[3];
-        vertex_normal(m, v, n);
+        vertex_normal(m, hs, k, n);
         for (int a = 0; a < 3; a++) d[a] = c[a] / wsum - q[a];
         double dn = meshd_dot3(d, n);
         for (int a = 0; a < 3; a++) q[a] += d[a] - dn * n[a];
