@@ -20,7 +20,7 @@ CFLAGS += -std=c11 $(OPT) -g -Wall -Wextra -Wshadow -Wvla -MMD -MP $(SANFLAGS)
 CXXFLAGS += -std=c++2b $(OPT) -g -Wall -Wextra -MMD -MP $(SANFLAGS)
 LDFLAGS += $(SANFLAGS)
 ENGINE_LIBS := -ldraco -lcholmod -lspqr -lumfpack -lsuitesparseconfig -lopenblas -lm
-SERVER_LIBS := -lmicrohttpd -lcjson -lpthread
+SERVER_LIBS := -lmicrohttpd -lcjson -lpq -lpthread
 
 # the engine's layers: core (engine/), io/ and solve/ over it, algo/ over those
 ENGINE_DIRS := engine engine/io engine/solve engine/algo
@@ -84,7 +84,7 @@ $(BUILD)/gen/problems_enum.h: proto/problems.json
 	    for (i = 1; i <= n; i++) print "    " q slug[i] q ", \\"; \
 	    print "}"; print ""; print "#endif" }' $< > $@.tmp && mv $@.tmp $@
 $(SERVER_OBJ): $(BUILD)/gen/problems_enum.h
-$(BUILD)/server/%.o: CPPFLAGS += -I$(BUILD)/gen
+$(BUILD)/server/%.o: CPPFLAGS += -I$(BUILD)/gen -I/usr/include/postgresql
 
 $(MESHD): $(SERVER_OBJ) $(LIB)
 	$(CXX) $(LDFLAGS) -o $@ $(SERVER_OBJ) $(LIB) $(ENGINE_LIBS) $(SERVER_LIBS)

@@ -100,7 +100,7 @@ paths:
       operationId: getReady
       tags: [service]
       summary: Readiness
-      description: 200 when accepting work; 503 while draining (shutting-down) or while the job queue is full (queue-full, with Retry-After). No token needed.
+      description: 200 when accepting work; 503 while draining (shutting-down), while the job queue is full (queue-full, with Retry-After), or in the cluster while this replica cannot reach the database (database-unavailable). No token needed.
       security: []
       responses:
         '200':
@@ -123,8 +123,9 @@ paths:
         '503':
           description: >-
             Not accepting work: `shutting-down` while draining, `queue-full` while the queue
-            is full (then with Retry-After). The queue-full problem here has status 503 (the
-            HTTP status of this answer), not the 429 POST /v1/jobs gives it.
+            is full (then with Retry-After), `database-unavailable` in the cluster while this
+            replica cannot reach the database. The queue-full problem here has status 503
+            (the HTTP status of this answer), not the 429 POST /v1/jobs gives it.
           x-meshd-problem-status-exceptions: [queue-full]
           headers:
             Cache-Control:
@@ -148,7 +149,8 @@ paths:
                   - $ref: "#/components/schemas/Problem"
                   - properties:
                       type:
-                        enum: ["urn:meshd:problem:shutting-down", "urn:meshd:problem:queue-full"]
+                        enum: ["urn:meshd:problem:shutting-down", "urn:meshd:problem:queue-full",
+                               "urn:meshd:problem:database-unavailable"]
         '500':
           $ref: "#/components/responses/Internal"
     options:
@@ -356,6 +358,8 @@ paths:
           $ref: "#/components/responses/Unauthorized"
         '404':
           $ref: "#/components/responses/NotFound"
+        '503':
+          $ref: "#/components/responses/DatabaseUnavailable"
         '500':
           $ref: "#/components/responses/Internal"
     delete:
@@ -383,6 +387,8 @@ paths:
           $ref: "#/components/responses/Unauthorized"
         '404':
           $ref: "#/components/responses/NotFound"
+        '503':
+          $ref: "#/components/responses/DatabaseUnavailable"
         '500':
           $ref: "#/components/responses/Internal"
     options:
@@ -632,6 +638,8 @@ paths:
           $ref: "#/components/responses/Unauthorized"
         '404':
           $ref: "#/components/responses/NotFound"
+        '503':
+          $ref: "#/components/responses/DatabaseUnavailable"
         '500':
           $ref: "#/components/responses/Internal"
     delete:
@@ -685,6 +693,8 @@ paths:
           $ref: "#/components/responses/Unauthorized"
         '404':
           $ref: "#/components/responses/NotFound"
+        '503':
+          $ref: "#/components/responses/DatabaseUnavailable"
         '409':
           $ref: "#/components/responses/Conflict"
         '500':
@@ -734,6 +744,8 @@ paths:
           $ref: "#/components/responses/Unauthorized"
         '404':
           $ref: "#/components/responses/NotFound"
+        '503':
+          $ref: "#/components/responses/DatabaseUnavailable"
         '500':
           $ref: "#/components/responses/Internal"
     options:
@@ -799,6 +811,8 @@ paths:
           $ref: "#/components/responses/Unauthorized"
         '404':
           $ref: "#/components/responses/NotFound"
+        '503':
+          $ref: "#/components/responses/DatabaseUnavailable"
         '500':
           $ref: "#/components/responses/Internal"
     options:
@@ -1605,8 +1619,10 @@ components:
                     enum: ["urn:meshd:problem:queue-full"]
     Unavailable:
       description: >-
-        draining (`shutting-down`), not enough memory for the request (`out-of-memory`), or
-        the request bodies in flight at --upload-budget-mb (`uploads-busy`, with Retry-After)
+        draining (`shutting-down`), not enough memory for the request (`out-of-memory`),
+        the request bodies in flight at --upload-budget-mb (`uploads-busy`, with Retry-After),
+        or in the cluster the database unreachable (`database-unavailable`, with Retry-After:
+        nothing was accepted)
       headers:
         Retry-After:
           $ref: "#/components/headers/RetryAfterIfAny"
@@ -1626,7 +1642,31 @@ components:
               - properties:
                   type:
                     enum: ["urn:meshd:problem:shutting-down", "urn:meshd:problem:out-of-memory",
-                           "urn:meshd:problem:uploads-busy"]
+                           "urn:meshd:problem:uploads-busy", "urn:meshd:problem:database-unavailable"]
+    DatabaseUnavailable:
+      description: >-
+        the cluster (--database) only: this replica cannot reach the database, so it cannot
+        say whether the job or mesh exists (`database-unavailable`, with Retry-After); the
+        replicas reconnect with a backoff, retry shortly
+      headers:
+        Retry-After:
+          $ref: "#/components/headers/RetryAfterIfAny"
+        Cache-Control:
+          $ref: "#/components/headers/CacheControlNoStore"
+        Access-Control-Allow-Origin:
+          $ref: "#/components/headers/AccessControlAllowOrigin"
+        Vary:
+          $ref: "#/components/headers/Vary"
+        Access-Control-Expose-Headers:
+          $ref: "#/components/headers/AccessControlExposeHeaders"
+      content:
+        application/problem+json:
+          schema:
+            allOf:
+              - $ref: "#/components/schemas/Problem"
+              - properties:
+                  type:
+                    const: "urn:meshd:problem:database-unavailable"
     UnexpectedBody:
       description: a request body on a method that takes none (`bad-request`)
       headers:
@@ -1907,6 +1947,14 @@ components:
                   const: "urn:meshd:problem:job-interrupted"
                 status:
                   const: 500
+            - description: >-
+                the cluster: the replica running the job stopped renewing its lease on each of
+                its --max-attempts attempts (killed, its host lost, cut off from the database)
+              properties:
+                type:
+                  const: "urn:meshd:problem:job-lost"
+                status:
+                  const: 500
             - description: the job was canceled (DELETE /v1/jobs/{id}, or a shutdown)
               properties:
                 type:
@@ -1917,7 +1965,7 @@ components:
     Health:
       type: object
       additionalProperties: false
-      required: [status, version, workers, queue_depth, queue_capacity, jobs_running, jobs_held, meshes_stored, bytes_stored, uptime_s, draining]
+      required: [status, version, workers, queue_depth, queue_capacity, jobs_running, jobs_held, meshes_stored, bytes_stored, uptime_s, draining, database]
       properties:
         status:
           description: always "ok" while the daemon answers (liveness); `draining` tells readiness apart
@@ -1954,6 +2002,11 @@ components:
           minimum: 0
         draining:
           type: boolean
+        database:
+          description: >-
+            the cluster (--database): whether this replica reaches the database (then
+            queue_depth and jobs_running are the cluster's); null for a daemon alone
+          enum: [up, unreachable, null]
       example:
         status: ok
         version: "0.1.0"
@@ -1966,6 +2019,7 @@ components:
         bytes_stored: 0
         uptime_s: 12.5
         draining: false
+        database: null
 
     Ready:
       type: object

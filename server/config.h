@@ -20,6 +20,9 @@ struct config {
     double drain_timeout;    /* seconds transfers in flight may take after SIGTERM */
     double result_ttl;       /* seconds */
     char data_dir[1024];     /* "" = memory store */
+    char database[1024];     /* the cluster's PostgreSQL URL, "" = single mode */
+    double lease;            /* seconds a replica's claim on a running job lasts unrenewed */
+    long max_attempts;       /* claims of a job before a lost lease fails it */
     char token_file[1024];   /* "" = no auth */
     char cors_origin[256];   /* "" = no CORS */
     char allowed_hosts[1024]; /* Host names served besides localhost and IP literals; "*" any */

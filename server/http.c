@@ -24,7 +24,6 @@
 
 #define CONNECTION_TIMEOUT_S 30
 #define CONNECTION_MEMORY (64 * 1024)
-#define HTTP_THREADS 4
 #define LINGER_MAX (64u << 20) /* a refused body up to this is read before the answer */
 #define MAX_QUERY_ARGS 100 /* an operation has ~20 parameters; MHD's pool holds ~900 */
 

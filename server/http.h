@@ -13,6 +13,9 @@
 
 struct request;
 
+/* The HTTP threads (libmicrohttpd's thread pool). */
+#define HTTP_THREADS 4
+
 /* Start the daemon on cfg->listen. 0, or -1 after logging why. */
 int http_start(struct server *srv)
     __attribute__((warn_unused_result));

@@ -2,8 +2,11 @@
 #include "idempotency.h"
 
 #include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "db.h"
 
 #define BUCKETS 4096
 
@@ -17,6 +20,7 @@ struct entry {
 };
 
 struct idem {
+    struct db *db;              /* the cluster: the keys are rows of meshd_idempotency */
     pthread_mutex_t lock;
     struct entry *bucket[BUCKETS];
     size_t count;
@@ -50,11 +54,79 @@ void idem_fingerprint(const void *const *parts, const size_t *lens, size_t n, ui
     }
 }
 
-struct idem *idem_create(void)
+struct idem *idem_create(struct db *db)
 {
     struct idem *t = calloc(1, sizeof *t);
     if (t) pthread_mutex_init(&t->lock, NULL);
+    if (t) t->db = db;
     return t;
+}
+
+/* ---- the cluster's keys: rows of meshd_idempotency ---- */
+
+static PGresult *exec(struct idem *t, const char *what, const char *sql, int n, const char *const *v,
+                      const int *lens)
+{
+    PGconn *c = db_acquire(t->db);
+    PGresult *r = c ? db_exec(t->db, c, what, sql, n, v, lens, false) : NULL;
+    db_release(t->db, c);
+    return r;
+}
+
+static enum idem_state begin_db(struct idem *t, const char *key, const uint64_t fp[2], double now,
+                                struct idem_answer *answer)
+{
+    char fps[40], t_now[40], t_pending[40];
+    snprintf(fps, sizeof fps, "%016llx%016llx", (unsigned long long)fp[0], (unsigned long long)fp[1]);
+    snprintf(t_now, sizeof t_now, "%.6f", now);
+    snprintf(t_pending, sizeof t_pending, "%.6f", now + IDEM_PENDING_S);
+    const char *v[] = {key, fps, t_pending, t_now};
+    /* the key is this request's when its row is new; else the row says whose it is (a row
+     * past its expiry is taken over) */
+    PGresult *r = exec(t, "claim idempotency key",
+                       "INSERT INTO meshd_idempotency AS k (key, fingerprint, expires) VALUES ($1, $2, $3::float8) "
+                       "ON CONFLICT (key) DO UPDATE SET fingerprint = $2, answered = false, expires = $3::float8, "
+                       "status = NULL, content_type = NULL, location = NULL, job = NULL, body = NULL "
+                       "WHERE k.expires < $4::float8",
+                       4, v, NULL);
+    if (!r) return IDEM_UNREACHABLE;
+    long fresh = db_changed(r);
+    PQclear(r);
+    if (fresh) return IDEM_NEW;
+    r = exec(t, "read idempotency key",
+             "SELECT fingerprint, answered, status, content_type, location, job, body "
+             "FROM meshd_idempotency WHERE key = $1", 1, v, NULL);
+    if (!r) return IDEM_UNREACHABLE;
+    enum idem_state st = IDEM_PENDING; /* gone meanwhile (abandoned): as good as pending */
+    if (PQntuples(r) == 1 && strcmp(PQgetvalue(r, 0, 0), fps) != 0) {
+        st = IDEM_REUSED;
+    } else if (PQntuples(r) == 1 && PQgetvalue(r, 0, 1)[0] == 't') {
+        memset(answer, 0, sizeof *answer);
+        answer->status = (unsigned)atoi(PQgetvalue(r, 0, 2));
+        snprintf(answer->content_type, sizeof answer->content_type, "%s", PQgetvalue(r, 0, 3));
+        snprintf(answer->location, sizeof answer->location, "%s", PQgetvalue(r, 0, 4));
+        snprintf(answer->job, sizeof answer->job, "%s", PQgetvalue(r, 0, 5));
+        size_t len = 0;
+        unsigned char *body = PQgetisnull(r, 0, 6) ? NULL : PQunescapeBytea((const unsigned char *)PQgetvalue(r, 0, 6), &len);
+        if (body && len && (answer->body = malloc(len))) memcpy(answer->body, body, len), answer->len = len;
+        st = body && len && !answer->body ? IDEM_NOMEM : IDEM_REPLAY;
+        PQfreemem(body);
+    }
+    PQclear(r);
+    return st;
+}
+
+static void finish_db(struct idem *t, const char *key, const struct idem_answer *a, double expires)
+{
+    char status[16], t_exp[40];
+    snprintf(status, sizeof status, "%u", a->status);
+    snprintf(t_exp, sizeof t_exp, "%.6f", expires);
+    const char *v[] = {key, status, a->content_type, a->location, a->job, a->len ? a->body : NULL, t_exp};
+    const int lens[] = {0, 0, 0, 0, 0, (int)a->len, 0};
+    PQclear(exec(t, "answer idempotency key",
+                 "UPDATE meshd_idempotency SET answered = true, status = $2::int, content_type = $3, "
+                 "location = $4, job = $5, body = $6, expires = $7::float8 WHERE key = $1 AND NOT answered",
+                 7, v, lens));
 }
 
 static void entry_free(struct entry *e)
@@ -82,8 +154,10 @@ static struct entry **find(struct idem *t, const char *key)
     return p;
 }
 
-enum idem_state idem_begin(struct idem *t, const char *key, const uint64_t fp[2], struct idem_answer *answer)
+enum idem_state idem_begin(struct idem *t, const char *key, const uint64_t fp[2], double now,
+                           struct idem_answer *answer)
 {
+    if (t->db) return begin_db(t, key, fp, now, answer);
     enum idem_state st;
     pthread_mutex_lock(&t->lock);
     struct entry **p = find(t, key), *e = *p;
@@ -120,6 +194,10 @@ enum idem_state idem_begin(struct idem *t, const char *key, const uint64_t fp[2]
 
 void idem_finish(struct idem *t, const char *key, const struct idem_answer *a, double expires)
 {
+    if (t->db) {
+        finish_db(t, key, a, expires);
+        return;
+    }
     char *body = a->len ? malloc(a->len) : NULL;
     if (a->len && !body) { /* not held: a retry runs again, as without the key */
         idem_abandon(t, key);
@@ -141,6 +219,12 @@ void idem_finish(struct idem *t, const char *key, const struct idem_answer *a, d
 
 void idem_abandon(struct idem *t, const char *key)
 {
+    if (t->db) {
+        const char *v[] = {key};
+        PQclear(exec(t, "free idempotency key", "DELETE FROM meshd_idempotency WHERE key = $1 AND NOT answered",
+                     1, v, NULL));
+        return;
+    }
     pthread_mutex_lock(&t->lock);
     struct entry **p = find(t, key), *e = *p;
     if (e && e->pending) {
@@ -155,6 +239,14 @@ void idem_abandon(struct idem *t, const char *key)
 
 void idem_expire(struct idem *t, double now)
 {
+    if (t->db) {
+        char t_now[40];
+        snprintf(t_now, sizeof t_now, "%.6f", now);
+        const char *v[] = {t_now};
+        PQclear(exec(t, "expire idempotency keys", "DELETE FROM meshd_idempotency WHERE expires < $1::float8",
+                     1, v, NULL));
+        return;
+    }
     struct entry *dead = NULL;
     pthread_mutex_lock(&t->lock);
     for (size_t b = 0; b < BUCKETS; b++)

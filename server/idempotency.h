@@ -8,7 +8,9 @@
  * the body or the job of /v1/process, the Location); an answer that is no success frees
  * the key, so a corrected request may use it again. Keys are held --result-ttl seconds
  * after their answer (as long as the results they name), in memory: a restart forgets
- * them. idempotency knows nothing of HTTP. */
+ * them. In the cluster (--database) they are rows of the database instead, so that a retry
+ * answered by another replica finds the key; a key pending on a replica that died is free
+ * again IDEM_PENDING_S after its request began. idempotency knows nothing of HTTP. */
 #ifndef MESHD_SERVER_IDEMPOTENCY_H
 #define MESHD_SERVER_IDEMPOTENCY_H
 
@@ -17,9 +19,11 @@
 #include <stdint.h>
 
 #define IDEM_KEY_MAX 255        /* characters of a key */
-#define IDEM_MAX_KEYS 100000    /* keys held at once */
+#define IDEM_MAX_KEYS 100000    /* keys held at once (in memory) */
+#define IDEM_PENDING_S 600.0    /* the cluster: a pending key's lifetime */
 
 struct idem;
+struct db;
 
 /* A success as the key holds it. */
 struct idem_answer {
@@ -37,17 +41,21 @@ enum idem_state {
     IDEM_REUSED,                /* the key belongs to another request */
     IDEM_PENDING,               /* the same request is still being answered */
     IDEM_FULL,                  /* IDEM_MAX_KEYS are held */
-    IDEM_NOMEM
+    IDEM_NOMEM,
+    IDEM_UNREACHABLE            /* the cluster's database is unreachable */
 };
 
-struct idem *idem_create(void) __attribute__((warn_unused_result));
+/* db: the cluster's database (the keys are its rows), or NULL (in memory). */
+struct idem *idem_create(struct db *db) __attribute__((warn_unused_result));
 void idem_free(struct idem *t);
 
 /* The fingerprint of a request: parts[0..n) hashed with their lengths. */
 void idem_fingerprint(const void *const *parts, const size_t *lens, size_t n, uint64_t fp[2]);
 
-/* Look key up for a request of fingerprint fp; on IDEM_REPLAY *answer is a copy. */
-enum idem_state idem_begin(struct idem *t, const char *key, const uint64_t fp[2], struct idem_answer *answer)
+/* Look key up for a request of fingerprint fp (at now, wall clock); on IDEM_REPLAY *answer
+ * is a copy. */
+enum idem_state idem_begin(struct idem *t, const char *key, const uint64_t fp[2], double now,
+                           struct idem_answer *answer)
     __attribute__((warn_unused_result));
 
 /* The pending key's request was answered with success a (copied); held until expires. */

@@ -12,7 +12,9 @@
 #include <unistd.h>
 
 #include "alloc.h"
+#include "db.h"
 #include "files.h"
+#include "jobs_db.h"
 #include "log.h"
 #include "metrics.h"
 #include "problems.h"
@@ -21,6 +23,16 @@
 #include "store.h"
 
 #define BUCKETS 4096
+/* the cluster: the pulse's period, the finish's retries while the database is away */
+#define PULSE_S 0.25
+#define RECOVER_EVERY_S 1.0
+
+/* Why a job's cancel flag is set (the engine stops on any nonzero value) */
+enum {
+    CANCEL_REQUESTED = 1,     /* a DELETE, or (single mode) the daemon shutting down */
+    CANCEL_DRAIN = 2,         /* the cluster: this replica shuts down, the job goes back to the queue */
+    CANCEL_LEASE_LOST = 3     /* the cluster: another replica may run it now */
+};
 
 struct jobs {
     struct server *srv;
@@ -38,6 +50,13 @@ struct jobs {
     bool draining;                /* set under the lock by jobs_drain: no new job after it */
     pthread_mutex_t persist_lock; /* records are written in the order of their snapshots */
     char dir[1100];               /* DIR/jobs, "" without a data dir */
+    /* the cluster (--database) */
+    struct db *db;
+    char owner[64];               /* this replica in the leases: host name and a random id */
+    struct job **slots;           /* the job each worker runs (nthreads), NULL when idle */
+    size_t slots_taken;
+    pthread_t pulse;
+    bool pulsing;
 };
 
 const char *jobs_status_name(enum job_status s)
@@ -244,12 +263,9 @@ static void job_file(const struct jobs *js, const char *id, const char *ext, cha
     snprintf(path, n, "%s/%s.%s", js->dir, id, ext);
 }
 
-/* Write j's record: 0, or -1 with errno saying why (logged). */
-static int persist(struct jobs *js, struct job *j)
+/* j's record (lock held): the job object and its times as numbers (load_job reads it). */
+static cJSON *record(const struct job *j)
 {
-    if (!js->dir[0]) return 0;
-    pthread_mutex_lock(&js->persist_lock);
-    pthread_mutex_lock(&js->lock);
     cJSON *o = describe(j);
     if (o) {
         cJSON_AddNumberToObject(o, "_created", j->created);
@@ -257,6 +273,17 @@ static int persist(struct jobs *js, struct job *j)
         cJSON_AddNumberToObject(o, "_finished", j->finished);
         cJSON_AddNumberToObject(o, "_expires", j->expires);
     }
+    return o;
+}
+
+/* Write j's record to the data dir (in the cluster its row is written by jobs_db): 0, or
+ * -1 with errno saying why (logged). */
+static int persist(struct jobs *js, struct job *j)
+{
+    if (!js->dir[0] || js->db) return 0;
+    pthread_mutex_lock(&js->persist_lock);
+    pthread_mutex_lock(&js->lock);
+    cJSON *o = record(j);
     pthread_mutex_unlock(&js->lock);
     char path[1200];
     job_file(js, j->id, "json", path, sizeof path);
@@ -293,7 +320,7 @@ static int write_bytes(FILE *f, const void *arg)
 /* With a data dir, a job's picture is kept beside its record (DIR/jobs/ID.png). */
 static int write_picture(struct jobs *js, const struct job *j, const unsigned char *png, size_t size)
 {
-    if (!js->dir[0]) return 0;
+    if (!js->dir[0] || js->db) return 0; /* in the cluster it goes with the job's row */
     char path[1200];
     job_file(js, j->id, "png", path, sizeof path);
     struct bytes b = {png, size};
@@ -312,6 +339,7 @@ int jobs_picture(struct jobs *js, struct job *j, unsigned char **png, size_t *si
         *png = copy;
         return 0;
     }
+    if (js->db) return jobs_db_picture(js->db, j->id, png, size) == 1 ? 0 : -1;
     if (!js->dir[0]) return -1;
     char path[1200];
     job_file(js, j->id, "png", path, sizeof path);
@@ -325,7 +353,6 @@ static double num(const cJSON *o, const char *key)
     return cJSON_IsNumber(v) ? v->valuedouble : 0;
 }
 
-/* A job record from disk; a job that was queued or running is failed as interrupted. */
 /* Numbers of a JSON array into v (at most cap), nested arrays flattened ([[x, y, z], ...]):
  * the count, or -1 when an element is not a number or there are more than cap. */
 static long json_numbers(const cJSON *a, double *v, size_t cap, size_t n)
@@ -378,7 +405,18 @@ int jobs_params_from_json(meshd_params *p, const cJSON *obj, meshd_run *run)
     return 0;
 }
 
-static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
+/* The error of a record or a row (a problem object) into j. */
+static void parse_error(struct job *j, const cJSON *err)
+{
+    const char *type = cJSON_GetStringValue(cJSON_GetObjectItem(err, "type"));
+    const char *slug = type && strrchr(type, ':') ? strrchr(type, ':') + 1 : NULL;
+    const char *detail = cJSON_GetStringValue(cJSON_GetObjectItem(err, "detail"));
+    set_error(j, problems_find(slug), detail ? detail : "", cJSON_GetStringValue(cJSON_GetObjectItem(err, "param")),
+              (long)num(err, "line"));
+}
+
+/* The job of a record (record()'s object), as it was written. */
+static struct job *parse_record(const cJSON *o)
 {
     const char *id = cJSON_GetStringValue(cJSON_GetObjectItem(o, "id"));
     const char *opname = cJSON_GetStringValue(cJSON_GetObjectItem(o, "operation"));
@@ -431,13 +469,7 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
     for (int s = JOB_QUEUED; s <= JOB_CANCELED; s++)
         if (strcmp(status, jobs_status_name(s)) == 0) j->status = s;
     const cJSON *err = cJSON_GetObjectItem(o, "error");
-    if (cJSON_IsObject(err)) {
-        const char *type = cJSON_GetStringValue(cJSON_GetObjectItem(err, "type"));
-        const char *slug = type && strrchr(type, ':') ? strrchr(type, ':') + 1 : NULL;
-        const char *detail = cJSON_GetStringValue(cJSON_GetObjectItem(err, "detail"));
-        set_error(j, problems_find(slug), detail ? detail : "", cJSON_GetStringValue(cJSON_GetObjectItem(err, "param")),
-                  (long)num(err, "line"));
-    }
+    if (cJSON_IsObject(err)) parse_error(j, err);
     const cJSON *res = cJSON_GetObjectItem(o, "result");
     if (j->status == JOB_SUCCEEDED && cJSON_IsObject(res)) {
         const char *rid = cJSON_GetStringValue(cJSON_GetObjectItem(res, "mesh"));
@@ -449,6 +481,14 @@ static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
         if (cJSON_IsArray(cJSON_GetObjectItem(res, "steps")))
             j->step_stats = cJSON_Duplicate(cJSON_GetObjectItem(res, "steps"), 1);
     }
+    return j;
+}
+
+/* A job record from disk; a job that was queued or running is failed as interrupted. */
+static struct job *load_job(struct jobs *js, const cJSON *o, bool *interrupted)
+{
+    struct job *j = parse_record(o);
+    if (!j) return NULL;
     *interrupted = !is_final(j->status);
     if (*interrupted) {
         j->status = JOB_FAILED;
@@ -527,6 +567,50 @@ static cJSON *stats_json(const meshd_stats *s)
     return o;
 }
 
+/* The end of j's run into j (lock held): its result (res; sj, per_step and *png taken
+ * over) or its problem (from run), and its times. */
+static void set_outcome(struct jobs *js, struct job *j, meshd_status st, const meshd_run *run,
+                        const struct stored *res, cJSON *sj, cJSON *per_step, unsigned char **png,
+                        size_t png_size)
+{
+    if (st == MESHD_OK) {
+        j->status = JOB_SUCCEEDED;
+        j->progress = 1;
+        snprintf(j->result_id, sizeof j->result_id, "%s", res->id);
+        j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "fields"), 1);
+        j->result_draco = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "draco_attributes"), 1);
+        j->stats = sj;
+        j->step_stats = per_step;
+        j->has_picture = *png != NULL;
+        j->picture = *png, j->picture_size = png_size;
+        *png = NULL;
+    } else {
+        j->status = st == MESHD_E_CANCELED ? JOB_CANCELED : JOB_FAILED;
+        /* inside a job, a mesh or parameter the operation refuses is "unprocessable" */
+        enum problem_type type = problems_for_status(st);
+        if (st == MESHD_E_INPUT || st == MESHD_E_PARAM || st == MESHD_E_LIMIT)
+            type = PROBLEM_UNPROCESSABLE_MESH;
+        set_error(j, type, run->message, run->param, run->line);
+        cJSON_Delete(sj);
+        cJSON_Delete(per_step);
+    }
+    j->finished = log_wall_now();
+    j->expires = j->finished + js->srv->cfg.result_ttl;
+}
+
+/* A job has ended: count and log it. */
+static void ended(struct jobs *js, struct job *j, double duration)
+{
+    metrics_job(js->srv->metrics, j->name, jobs_status_name(j->status), duration);
+    log_event("info", "job", "id=%s op=%s status=%s dur_ms=%.2f%s%s", j->id, j->name,
+              jobs_status_name(j->status), 1e3 * duration, j->failed ? " error=" : "",
+              j->failed ? problems_get(j->error_type)->slug : "");
+}
+
+static void conclude_db(struct jobs *js, struct job *j, meshd_status st, const meshd_run *run,
+                        struct stored *res, cJSON *sj, cJSON *per_step, unsigned char *png,
+                        size_t png_size, double duration);
+
 static void run_job(struct jobs *js, struct job *j)
 {
     struct server *srv = js->srv;
@@ -538,7 +622,7 @@ static void run_job(struct jobs *js, struct job *j)
     run.cancel = &j->cancel;
     run.deadline = meshd_now() + srv->cfg.job_timeout;
     run.cache = store_factor_cache(srv->store);
-    run.cache_key = j->input->id;
+    run.cache_key = j->mesh_id;
     double t0 = meshd_now();
     size_t n = 1 + j->nmore;
     meshd_step steps[MESHD_MAX_STEPS];
@@ -552,7 +636,10 @@ static void run_job(struct jobs *js, struct job *j)
     unsigned char *png = NULL;
     size_t png_size = 0;
     meshd_status st = !have_stats ? MESHD_E_NOMEM
-                                  : meshd_steps_run(steps, n, j->input->mesh, &out, stats, &png, &png_size, &run);
+                      /* the cluster: deleted or expired through another replica before it started */
+                      : !j->input ? meshd_fail(&run, MESHD_E_INPUT, "the input mesh %s is gone (deleted or "
+                                               "expired before the job started)", j->mesh_id)
+                      : meshd_steps_run(steps, n, j->input->mesh, &out, stats, &png, &png_size, &run);
     if (st == MESHD_OK && png && write_picture(js, j, png, png_size)) {
         st = meshd_fail(&run, MESHD_E_IO, "the data directory cannot store the %s: %s", picture_name_of(j),
                         strerror(errno));
@@ -577,28 +664,12 @@ static void run_job(struct jobs *js, struct job *j)
     for (size_t k = 0; k < n; k++) meshd_stats_free(stats[k]);
     double duration = meshd_now() - t0;
 
-    pthread_mutex_lock(&js->lock);
-    if (st == MESHD_OK) {
-        j->status = JOB_SUCCEEDED;
-        j->progress = 1;
-        snprintf(j->result_id, sizeof j->result_id, "%s", res->id);
-        j->result_fields = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "fields"), 1);
-        j->result_draco = cJSON_Duplicate(cJSON_GetObjectItem(res->facts, "draco_attributes"), 1);
-        j->stats = sj;
-        j->step_stats = per_step;
-        j->has_picture = png != NULL;
-        j->picture = png, j->picture_size = png_size;
-        png = NULL;
-    } else {
-        j->status = st == MESHD_E_CANCELED ? JOB_CANCELED : JOB_FAILED;
-        /* inside a job, a mesh or parameter the operation refuses is "unprocessable" */
-        enum problem_type type = problems_for_status(st);
-        if (st == MESHD_E_INPUT || st == MESHD_E_PARAM || st == MESHD_E_LIMIT)
-            type = PROBLEM_UNPROCESSABLE_MESH;
-        set_error(j, type, run.message, run.param, run.line);
+    if (js->db) {
+        conclude_db(js, j, st, &run, res, sj, per_step, png, png_size, duration);
+        return;
     }
-    j->finished = log_wall_now();
-    j->expires = j->finished + srv->cfg.result_ttl;
+    pthread_mutex_lock(&js->lock);
+    set_outcome(js, j, st, &run, res, sj, per_step, &png, png_size);
     struct stored *input = j->input;
     j->input = NULL;
     js->mean_duration = js->mean_duration > 0 ? 0.8 * js->mean_duration + 0.2 * duration : duration;
@@ -609,15 +680,395 @@ static void run_job(struct jobs *js, struct job *j)
     store_release(srv->store, res);
     meshd_free(png); /* a picture of a job that did not succeed */
     persist(js, j);
-    metrics_job(srv->metrics, j->name, jobs_status_name(j->status), duration);
-    log_event("info", "job", "id=%s op=%s status=%s dur_ms=%.2f%s%s", j->id, j->name,
-              jobs_status_name(j->status), 1e3 * duration, j->failed ? " error=" : "",
-              j->failed ? problems_get(j->error_type)->slug : "");
+    ended(js, j, duration);
+}
+
+
+/* ---- the cluster (--database) ---- */
+
+/* The job of a row: its record, with the row's state machine over it. */
+static struct job *from_row(const struct jobs_db_row *row)
+{
+    cJSON *o = cJSON_Parse(row->doc);
+    struct job *j = o ? parse_record(o) : NULL;
+    cJSON_Delete(o);
+    if (!j || strcmp(j->id, row->id) != 0) {
+        if (j) job_free(NULL, j); /* holds no input */
+        return NULL;
+    }
+    for (int st = JOB_QUEUED; st <= JOB_CANCELED; st++)
+        if (strcmp(row->status, jobs_status_name(st)) == 0) j->status = st;
+    j->progress = row->progress;
+    snprintf(j->stage_buf, sizeof j->stage_buf, "%s", row->stage);
+    j->stage = j->stage_buf;
+    if (row->started > 0) j->started = row->started;
+    if (row->finished > 0) j->finished = row->finished;
+    if (row->expires > 0) j->expires = row->expires;
+    cJSON *err = row->error ? cJSON_Parse(row->error) : NULL;
+    if (cJSON_IsObject(err)) parse_error(j, err);
+    cJSON_Delete(err);
+    j->attempt = row->attempts;
+    j->refs = 1;
+    return j;
+}
+
+/* The state of src, a fresh copy of dst's row, into dst (lock held): a final state is
+ * final, the rest follows the row; whoever waits or follows is woken. */
+static void adopt(struct job *dst, struct job *src)
+{
+    if (is_final(dst->status) || dst->here) return;
+    bool changed = dst->status != src->status || dst->progress != src->progress ||
+                   strcmp(dst->stage ? dst->stage : "", src->stage_buf) != 0;
+    dst->status = src->status;
+    dst->progress = src->progress;
+    memcpy(dst->stage_buf, src->stage_buf, sizeof dst->stage_buf);
+    dst->stage = dst->stage_buf;
+    dst->started = src->started, dst->finished = src->finished, dst->expires = src->expires;
+    dst->failed = src->failed;
+    dst->error_type = src->error_type;
+    memcpy(dst->error_detail, src->error_detail, sizeof dst->error_detail);
+    memcpy(dst->error_param, src->error_param, sizeof dst->error_param);
+    dst->error_line = src->error_line;
+    memcpy(dst->result_id, src->result_id, sizeof dst->result_id);
+#define SWAP(f) do { cJSON *t = dst->f; dst->f = src->f; src->f = t; } while (0)
+    SWAP(result_fields);
+    SWAP(result_draco);
+    SWAP(stats);
+    SWAP(step_stats);
+#undef SWAP
+    dst->has_picture = src->has_picture;
+    dst->attempt = src->attempt;
+    if (is_final(dst->status))
+        wake_waiter(dst);
+    else if (changed)
+        notify_followers(dst);
+}
+
+/* Read j's row again into j (j referenced by the caller). */
+static void refresh(struct jobs *js, struct job *j)
+{
+    struct jobs_db_row row;
+    if (jobs_db_fetch(js->db, j->id, &row) != 1) return;
+    struct job *fresh = from_row(&row);
+    jobs_db_row_free(&row);
+    if (!fresh) return;
+    pthread_mutex_lock(&js->lock);
+    adopt(j, fresh);
+    pthread_mutex_unlock(&js->lock);
+    job_free(js, fresh);
+}
+
+/* The job of a row this replica has just claimed, as the table's entry, referenced for
+ * the worker (lock held); NULL when its record does not read. */
+static struct job *claimed(struct jobs *js, const struct jobs_db_row *row)
+{
+    struct job *j = find(js, row->id);
+    if (!j) {
+        if (!(j = from_row(row))) return NULL;
+        insert(js, j);
+    }
+    j->refs++;
+    j->status = JOB_RUNNING;
+    j->started = row->started;
+    j->progress = 0;
+    j->stage = "starting";
+    j->attempt = row->attempts;
+    j->here = true;
+    j->renewed_at = meshd_now();
+    j->renewed_progress = 0;
+    j->renewed_stage = j->stage;
+    atomic_store(&j->cancel, row->cancel ? CANCEL_REQUESTED : 0);
+    notify_followers(j);
+    return j;
+}
+
+/* The end of a job run here, committed only while its lease is still ours (fenced). A
+ * job canceled by the shutdown goes back to the queue; one whose lease was lost is the
+ * other replica's; one whose result could not be stored with the database away stays
+ * running in the table until its lease expires and it is run again (at least once). While
+ * the database is unreachable the commit is retried for up to FINISH_RETRY_S. */
+#define FINISH_RETRY_S 60.0
+static void conclude_db(struct jobs *js, struct job *j, meshd_status st, const meshd_run *run,
+                        struct stored *res, cJSON *sj, cJSON *per_step, unsigned char *png,
+                        size_t png_size, double duration)
+{
+    struct server *srv = js->srv;
+    int why = atomic_load(&j->cancel);
+    store_release(srv->store, j->input);
+    j->input = NULL;
+    bool give_back = (st == MESHD_E_CANCELED && why == CANCEL_DRAIN) ||
+                     (st == MESHD_E_IO && store_unreachable(srv->store)); /* the result not stored */
+    bool lost = st == MESHD_E_CANCELED && why == CANCEL_LEASE_LOST;
+    int committed = 0;
+    if (!give_back && !lost) {
+        pthread_mutex_lock(&js->lock);
+        set_outcome(js, j, st, run, res, sj, per_step, &png, png_size);
+        sj = per_step = NULL;
+        enum job_status final = j->status;
+        bool failed = j->failed;
+        cJSON *doc = record(j);
+        cJSON *err = failed ? problems_object(j->error_type, j->error_detail, j->error_param, j->error_line, NULL) : NULL;
+        j->status = JOB_RUNNING; /* not the job's state until committed */
+        j->failed = false;
+        pthread_mutex_unlock(&js->lock);
+        char *doc_text = doc ? cJSON_PrintUnformatted(doc) : NULL;
+        char *err_text = err ? cJSON_PrintUnformatted(err) : NULL;
+        cJSON_Delete(doc);
+        cJSON_Delete(err);
+        double backoff = 0.1, give_up = meshd_now() + FINISH_RETRY_S;
+        committed = -1;
+        while (doc_text && (!failed || err_text)) {
+            committed = jobs_db_finish(js->db, j->id, js->owner, j->attempt, jobs_status_name(final), doc_text,
+                                       j->finished, j->expires, err_text, j->picture, j->picture_size);
+            if (committed >= 0 || meshd_now() + backoff > give_up || js->stopping) break;
+            usleep((useconds_t)(backoff * 1e6));
+            backoff = backoff * 2 > 2 ? 2 : backoff * 2;
+        }
+        free(doc_text);
+        free(err_text);
+        pthread_mutex_lock(&js->lock);
+        if (committed == 1) {
+            j->status = final;
+            j->failed = failed;
+            js->mean_duration = js->mean_duration > 0 ? 0.8 * js->mean_duration + 0.2 * duration : duration;
+            wake_waiter(j);
+        }
+        pthread_mutex_unlock(&js->lock);
+    }
+    cJSON_Delete(sj);
+    cJSON_Delete(per_step);
+    meshd_free(png);
+    if (committed != 1 && res && store_delete(srv->store, res->id)) { /* a result nobody will name */ }
+    store_release(srv->store, res);
+    if (give_back && why == CANCEL_DRAIN) jobs_db_release(js->db, j->id, js->owner, j->attempt);
+    if (committed == 1) {
+        ended(js, j, duration);
+        return;
+    }
+    const char *reason = give_back ? (why == CANCEL_DRAIN ? "returned to the queue (shutting down)"
+                                                          : "not committed (the database is unreachable)")
+                         : lost ? "stopped (its lease was lost: another replica runs it)"
+                         : committed == 0 ? "not committed (its lease was lost: another replica runs it)"
+                                          : "not committed (the database stayed unreachable)";
+    log_event("warn", "job", "id=%s op=%s attempt=%d %s", j->id, j->name, j->attempt, reason);
+}
+
+static void *worker_db(struct jobs *js)
+{
+    pthread_mutex_lock(&js->lock);
+    size_t me = js->slots_taken++;
+    while (!js->stopping && !js->draining) {
+        pthread_mutex_unlock(&js->lock);
+        struct jobs_db_row row;
+        int got = jobs_db_claim(js->db, js->owner, js->srv->cfg.lease, log_wall_now(), &row);
+        pthread_mutex_lock(&js->lock);
+        struct job *j = got == 1 ? claimed(js, &row) : NULL;
+        if (got == 1) jobs_db_row_free(&row);
+        if (!j) {
+            /* nothing queued (or the database is away): sleep until a NOTIFY or a submit
+             * here wakes us, or a second has passed (the fallback poll) */
+            struct timespec until;
+            clock_gettime(CLOCK_REALTIME, &until);
+            until.tv_sec += 1;
+            if (!js->stopping && !js->draining) pthread_cond_timedwait(&js->work, &js->lock, &until);
+            continue;
+        }
+        js->slots[me] = j;
+        js->running++;
+        pthread_mutex_unlock(&js->lock);
+        log_event("info", "job", "id=%s op=%s status=running attempt=%d", j->id, j->name, j->attempt);
+        j->input = store_get(js->srv->store, j->mesh_id, true);
+        if (j->input || errno != EAGAIN) {
+            run_job(js, j);
+        } else { /* the mesh may be there: not this job's failure; back to the queue (or, the
+                  * database away, its lease expires and it is requeued) */
+            int back = jobs_db_release(js->db, j->id, js->owner, j->attempt);
+            log_event("warn", "job", "id=%s op=%s attempt=%d %s", j->id, j->name, j->attempt,
+                      back == 1 ? "returned to the queue (its mesh could not be read: the database is unreachable)"
+                                : "left to its lease (its mesh could not be read: the database is unreachable)");
+        }
+        pthread_mutex_lock(&js->lock);
+        js->slots[me] = NULL;
+        js->running--;
+        j->here = false;
+        bool final = is_final(j->status);
+        pthread_mutex_unlock(&js->lock);
+        if (!final) refresh(js, j); /* what the table says now (requeued, another replica's) */
+        pthread_mutex_lock(&js->lock);
+        bool gone = unref(j); /* the worker's reference */
+        if (gone) {
+            pthread_mutex_unlock(&js->lock);
+            job_free(js, j);
+            pthread_mutex_lock(&js->lock);
+        }
+    }
+    if (js->running == 0) pthread_cond_broadcast(&js->idle);
+    pthread_mutex_unlock(&js->lock);
+    return NULL;
+}
+
+/* Renew the leases of the jobs running here that are due (lock held, let go around the
+ * statements): at least every third of the lease, and whenever the progress moved by a
+ * hundredth or the stage changed (announced, for the followers on other replicas). */
+static void renew_leases(struct jobs *js)
+{
+    double lease = js->srv->cfg.lease;
+    for (size_t k = 0; k < js->nthreads; k++) {
+        struct job *j = js->slots[k];
+        if (!j || !j->here) continue;
+        double now = meshd_now();
+        const char *stage = j->stage ? j->stage : "";
+        bool moved = j->progress - j->renewed_progress >= 0.01 ||
+                     strcmp(stage, j->renewed_stage ? j->renewed_stage : "") != 0;
+        if (!moved && now - j->renewed_at < lease / 3) continue;
+        char id[33], stage_copy[32];
+        snprintf(id, sizeof id, "%s", j->id);
+        snprintf(stage_copy, sizeof stage_copy, "%s", stage);
+        int attempt = j->attempt;
+        double progress = j->progress;
+        j->refs++;
+        pthread_mutex_unlock(&js->lock);
+        bool cancel = false;
+        int r = jobs_db_renew(js->db, id, js->owner, attempt, lease, progress, stage_copy, moved, &cancel);
+        pthread_mutex_lock(&js->lock);
+        if (r == 1 && j->here) {
+            j->renewed_at = now;
+            j->renewed_progress = progress;
+            j->renewed_stage = stage;
+            if (cancel) atomic_store(&j->cancel, CANCEL_REQUESTED);
+        } else if (j->here && (r == 0 || now - j->renewed_at > lease) && atomic_load(&j->cancel) != CANCEL_LEASE_LOST) {
+            /* the row is no longer ours, or cannot have been renewed within the lease:
+             * another replica may run it now, so this one stops */
+            atomic_store(&j->cancel, CANCEL_LEASE_LOST);
+            log_event("warn", "lease lost", "id=%s attempt=%d detail=\"%s\"", id, attempt,
+                      r == 0 ? "the job's row is no longer ours" : "the database was unreachable for a whole lease");
+        }
+        if (unref(j)) {
+            pthread_mutex_unlock(&js->lock);
+            job_free(js, j);
+            pthread_mutex_lock(&js->lock);
+        }
+    }
+}
+
+/* The jobs followed or waited for here that run elsewhere: their rows, read again (the
+ * fallback of the NOTIFYs, which a lost connection misses). */
+static void poll_followed(struct jobs *js)
+{
+    struct job *list[64];
+    size_t n = 0;
+    pthread_mutex_lock(&js->lock);
+    for (size_t b = 0; b < BUCKETS && n < 64; b++)
+        for (struct job *j = js->bucket[b]; j && n < 64; j = j->next)
+            if (!j->here && !is_final(j->status) && (j->waiter.ctx || j->watchers)) {
+                j->refs++;
+                list[n++] = j;
+            }
+    pthread_mutex_unlock(&js->lock);
+    for (size_t i = 0; i < n; i++) {
+        refresh(js, list[i]);
+        jobs_release(js, list[i]);
+    }
+}
+
+/* The pulse: leases and progress every PULSE_S; recovery of expired leases anywhere, the
+ * expiry of old rows and the poll of followed jobs every RECOVER_EVERY_S. */
+static void *pulse(void *arg)
+{
+    struct jobs *js = arg;
+    double last = 0;
+    cJSON *problem = problems_object(PROBLEM_JOB_LOST, NULL, NULL, 0, NULL);
+    char detail[200];
+    snprintf(detail, sizeof detail, "the replica running it stopped renewing its lease on each of its %ld "
+             "attempts (killed, its host lost, or cut off from the database)", js->srv->cfg.max_attempts);
+    cJSON_ReplaceItemInObject(problem, "detail", cJSON_CreateString(detail));
+    char *lost_error = cJSON_PrintUnformatted(problem);
+    cJSON_Delete(problem);
+    pthread_mutex_lock(&js->lock);
+    while (!js->stopping) {
+        pthread_mutex_unlock(&js->lock);
+        usleep((useconds_t)(PULSE_S * 1e6));
+        pthread_mutex_lock(&js->lock);
+        renew_leases(js);
+        if (meshd_now() - last < RECOVER_EVERY_S || js->stopping) continue;
+        last = meshd_now();
+        pthread_mutex_unlock(&js->lock);
+        double now = log_wall_now();
+        long requeued = lost_error ? jobs_db_recover(js->db, now, now + js->srv->cfg.result_ttl, lost_error) : 0;
+        if (requeued > 0) log_event("warn", "jobs recovered", "jobs=%ld (their leases expired)", requeued);
+        if (jobs_db_expire(js->db, now)) { /* unreachable: logged, tried again in a second */ }
+        poll_followed(js);
+        pthread_mutex_lock(&js->lock);
+    }
+    pthread_mutex_unlock(&js->lock);
+    free(lost_error);
+    return NULL;
+}
+
+/* A NOTIFY (db.c's listener thread): a job was queued (wake the workers) or a job changed
+ * (read it again when it is followed here and runs elsewhere). */
+static void on_notify(void *user, const char *channel, const char *payload)
+{
+    struct jobs *js = user;
+    if (!channel || strcmp(channel, JOBS_DB_QUEUE_CHANNEL) == 0) {
+        pthread_mutex_lock(&js->lock);
+        pthread_cond_broadcast(&js->work);
+        pthread_mutex_unlock(&js->lock);
+        return;
+    }
+    if (strcmp(channel, JOBS_DB_JOB_CHANNEL) != 0 || !store_is_id(payload, strlen(payload))) return;
+    pthread_mutex_lock(&js->lock);
+    struct job *j = find(js, payload);
+    bool wanted = j && !j->here && !is_final(j->status) && (j->waiter.ctx || j->watchers);
+    if (wanted) j->refs++;
+    pthread_mutex_unlock(&js->lock);
+    if (wanted) {
+        refresh(js, j);
+        jobs_release(js, j);
+    }
+}
+
+/* jobs_get in the cluster: the row, into the table's entry (made when there is none). A
+ * job running here, or finished, is as this table has it. */
+static struct job *get_db(struct jobs *js, const char *id)
+{
+    pthread_mutex_lock(&js->lock);
+    struct job *j = find(js, id);
+    if (j && (j->here || is_final(j->status))) {
+        if (is_final(j->status) && j->expires < log_wall_now()) j = NULL;
+        if (j) j->refs++;
+        pthread_mutex_unlock(&js->lock);
+        return j;
+    }
+    pthread_mutex_unlock(&js->lock);
+    struct jobs_db_row row;
+    int got = jobs_db_fetch(js->db, id, &row);
+    struct job *fresh = got == 1 ? from_row(&row) : NULL;
+    if (got == 1) jobs_db_row_free(&row);
+    if (!fresh) return NULL; /* unknown, or unreachable (jobs_unreachable says which) */
+    pthread_mutex_lock(&js->lock);
+    if ((j = find(js, id))) {
+        adopt(j, fresh);
+    } else {
+        insert(js, fresh);
+        j = fresh;
+        fresh = NULL;
+    }
+    j->refs++;
+    pthread_mutex_unlock(&js->lock);
+    if (fresh) job_free(js, fresh);
+    return j;
+}
+
+bool jobs_unreachable(struct jobs *js)
+{
+    return js->db && !db_up(js->db);
 }
 
 static void *worker(void *arg)
 {
     struct jobs *js = arg;
+    if (js->db) return worker_db(js);
     pthread_mutex_lock(&js->lock);
     for (;;) {
         while (!js->stopping && js->qlen == 0) pthread_cond_wait(&js->work, &js->lock);
@@ -658,8 +1109,15 @@ struct jobs *jobs_create(struct server *srv)
     js->queue = calloc(js->qcap, sizeof *js->queue);
     js->nthreads = (size_t)srv->cfg.workers;
     js->threads = calloc(js->nthreads, sizeof *js->threads);
-    if (!js->queue || !js->threads) goto fail;
-    if (srv->cfg.data_dir[0]) {
+    js->slots = calloc(js->nthreads, sizeof *js->slots);
+    if (!js->queue || !js->threads || !js->slots) goto fail;
+    js->db = srv->db;
+    if (js->db) { /* the jobs are the database's; a shared data dir holds meshes only */
+        char host[40] = "", rnd[33];
+        gethostname(host, sizeof host - 1);
+        store_new_id(rnd);
+        snprintf(js->owner, sizeof js->owner, "%.39s-%.8s", host[0] ? host : "meshd", rnd);
+    } else if (srv->cfg.data_dir[0]) {
         snprintf(js->dir, sizeof js->dir, "%s/jobs", srv->cfg.data_dir);
         mkdir(srv->cfg.data_dir, 0700);
         if (mkdir(js->dir, 0700) && errno != EEXIST) {
@@ -674,10 +1132,17 @@ struct jobs *jobs_create(struct server *srv)
             jobs_free(js);
             return NULL;
         }
+    static const char *const channels[] = {JOBS_DB_QUEUE_CHANNEL, JOBS_DB_JOB_CHANNEL, NULL};
+    if (js->db && (!(js->pulsing = pthread_create(&js->pulse, NULL, pulse, js) == 0) ||
+                   db_listen(js->db, channels, on_notify, js))) {
+        jobs_free(js);
+        return NULL;
+    }
     return js;
 fail:
     free(js->queue);
     free(js->threads);
+    free(js->slots);
     free(js);
     return NULL;
 }
@@ -690,6 +1155,8 @@ void jobs_free(struct jobs *js)
     pthread_cond_broadcast(&js->work);
     pthread_mutex_unlock(&js->lock);
     for (size_t i = 0; i < js->nthreads; i++) pthread_join(js->threads[i], NULL);
+    if (js->pulsing) pthread_join(js->pulse, NULL);
+    if (js->db) db_unlisten(js->db); /* no NOTIFY reaches the table once it is gone */
     for (size_t b = 0; b < BUCKETS; b++)
         for (struct job *j = js->bucket[b], *next; j; j = next) {
             next = j->next;
@@ -697,11 +1164,38 @@ void jobs_free(struct jobs *js)
         }
     free(js->queue);
     free(js->threads);
+    free(js->slots);
     pthread_cond_destroy(&js->work);
     pthread_cond_destroy(&js->idle);
     pthread_mutex_destroy(&js->lock);
     pthread_mutex_destroy(&js->persist_lock);
     free(js);
+}
+
+/* jobs_submit in the cluster: accepted means the row is committed. The input is read
+ * from the store by whichever replica claims the job. */
+static enum submit_result submit_db(struct jobs *js, struct job *j, struct job **out)
+{
+    store_release(js->srv->store, j->input);
+    j->input = NULL;
+    j->refs = 2; /* the table, the caller */
+    cJSON *o = record(j);
+    char *doc = o ? cJSON_PrintUnformatted(o) : NULL;
+    cJSON_Delete(o);
+    int r = doc ? jobs_db_insert(js->db, j->id, doc, j->mesh_id, j->created, js->srv->cfg.max_attempts,
+                                 js->srv->cfg.queue) : -1;
+    free(doc);
+    if (r != 0) {
+        job_free(js, j);
+        return r == 1 ? SUBMIT_QUEUE_FULL : SUBMIT_NO_DATABASE;
+    }
+    pthread_mutex_lock(&js->lock);
+    insert(js, j);
+    pthread_cond_signal(&js->work); /* a worker here may take it at once */
+    pthread_mutex_unlock(&js->lock);
+    log_event("info", "job", "id=%s op=%s mesh=%s status=queued", j->id, j->name, j->mesh_id);
+    *out = j;
+    return SUBMIT_OK;
 }
 
 enum submit_result jobs_submit(struct jobs *js, struct stored *input, const struct job_step *steps,
@@ -727,6 +1221,7 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const stru
     j->status = JOB_QUEUED;
     j->stage = "queued";
     j->created = log_wall_now();
+    if (js->db) return submit_db(js, j, out);
     j->refs = 3; /* the table, the queue, the caller */
     /* accepted means written: the record goes to the data dir before the job is in the
      * queue (where a worker could take it); the queue is checked before and after */
@@ -761,6 +1256,7 @@ enum submit_result jobs_submit(struct jobs *js, struct stored *input, const stru
 
 struct job *jobs_get(struct jobs *js, const char *id)
 {
+    if (js->db) return get_db(js, id);
     pthread_mutex_lock(&js->lock);
     struct job *j = find(js, id);
     if (j && is_final(j->status) && j->expires < log_wall_now()) j = NULL;
@@ -801,8 +1297,33 @@ static void cancel_queued(struct jobs *js, struct job *j, const char *why)
     wake_waiter(j);
 }
 
+/* jobs_cancel in the cluster: on the row (a running job's replica sees the request at
+ * its next renewal, a quarter second later; this one's own jobs stop at once). */
+static int cancel_db(struct jobs *js, const char *id)
+{
+    double now = log_wall_now();
+    cJSON *p = problems_object(PROBLEM_JOB_CANCELED, "canceled by a DELETE before it started", NULL, 0, NULL);
+    char *err = p ? cJSON_PrintUnformatted(p) : NULL;
+    cJSON_Delete(p);
+    int r = err ? jobs_db_cancel(js->db, id, now, now + js->srv->cfg.result_ttl, err) : -1;
+    free(err);
+    pthread_mutex_lock(&js->lock);
+    struct job *j = find(js, id);
+    if (j && r == 1 && j->here) atomic_store(&j->cancel, CANCEL_REQUESTED);
+    if (j) j->refs++;
+    pthread_mutex_unlock(&js->lock);
+    if (j && r == 0) refresh(js, j);
+    jobs_release(js, j);
+    if (r == 0) {
+        metrics_job(js->srv->metrics, j ? j->name : "unknown", "canceled", 0);
+        log_event("info", "job", "id=%s status=canceled", id);
+    }
+    return r < 0 ? -3 : r == 0 ? 0 : r == 1 ? 1 : r == 2 ? -1 : -2;
+}
+
 int jobs_cancel(struct jobs *js, const char *id)
 {
+    if (js->db) return cancel_db(js, id);
     pthread_mutex_lock(&js->lock);
     struct job *j = find(js, id);
     int r = -1;
@@ -814,7 +1335,7 @@ int jobs_cancel(struct jobs *js, const char *id)
         j->input = NULL;
         r = 0;
     } else if (j && j->status == JOB_RUNNING) {
-        atomic_store(&j->cancel, 1);
+        atomic_store(&j->cancel, CANCEL_REQUESTED);
         r = 1;
     } else if (j) {
         r = -2;
@@ -916,7 +1437,10 @@ void jobs_expire(struct jobs *js, double now)
     for (size_t b = 0; b < BUCKETS; b++)
         for (struct job **p = &js->bucket[b]; *p;) {
             struct job *j = *p;
-            if (is_final(j->status) && j->expires < now && j->refs == 1) {
+            /* in the cluster a copy of a job running elsewhere that nobody holds goes too
+             * (jobs_get reads it again) */
+            bool stale = js->db && !is_final(j->status) && !j->here;
+            if ((stale || (is_final(j->status) && j->expires < now)) && j->refs == 1) {
                 *p = j->next;
                 js->count--;
                 j->next = dead;
@@ -928,7 +1452,7 @@ void jobs_expire(struct jobs *js, double now)
     pthread_mutex_unlock(&js->lock);
     while (dead) {
         struct job *next = dead->next;
-        unpersist(js, dead->id);
+        if (!js->db) unpersist(js, dead->id);
         job_free(js, dead);
         dead = next;
     }
@@ -938,6 +1462,7 @@ void jobs_drain(struct jobs *js, double grace)
 {
     pthread_mutex_lock(&js->lock);
     js->draining = true;
+    pthread_cond_broadcast(&js->work); /* the cluster's idle workers stop claiming */
     struct stored *inputs[1024];
     struct job *gone[1024]; /* held, to be written as canceled once the lock is let go */
     size_t ninputs = 0, canceled = 0, ngone = 0;
@@ -959,7 +1484,9 @@ void jobs_drain(struct jobs *js, double grace)
     if (js->running > 0) {
         for (size_t b = 0; b < BUCKETS; b++)
             for (struct job *j = js->bucket[b]; j; j = j->next)
-                if (j->status == JOB_RUNNING) atomic_store(&j->cancel, 1);
+                /* in the cluster the job is not canceled: it goes back to the queue */
+                if (j->status == JOB_RUNNING && (!js->db || j->here))
+                    atomic_store(&j->cancel, js->db ? CANCEL_DRAIN : CANCEL_REQUESTED);
         while (js->running > 0) pthread_cond_wait(&js->idle, &js->lock);
     }
     pthread_mutex_unlock(&js->lock);
@@ -976,6 +1503,13 @@ void jobs_drain(struct jobs *js, double grace)
 void jobs_counts(struct jobs *js, size_t *queued, size_t *capacity, size_t *running,
                  size_t *held)
 {
+    if (js->db && jobs_db_counts(js->db, queued, running) == 0) {
+        pthread_mutex_lock(&js->lock);
+        *capacity = js->qcap;
+        *held = js->count;
+        pthread_mutex_unlock(&js->lock);
+        return;
+    }
     pthread_mutex_lock(&js->lock);
     size_t q = 0;
     for (size_t i = 0; i < js->qlen; i++)

@@ -8,7 +8,14 @@
  * job calls its resume. jobs knows nothing of HTTP. Finished jobs are
  * forgotten result_ttl seconds after they finished. With a data directory every state
  * change is written to DIR/jobs/ID.json, and a job found queued or running there at start
- * is failed as interrupted. */
+ * is failed as interrupted.
+ *
+ * In the cluster (--database) the jobs are rows of the database (jobs_db.h), shared by
+ * every replica: a submit is a committed row, the workers claim rows (waking on NOTIFY,
+ * polling each second otherwise), a pulse thread renews the leases of the jobs running
+ * here and writes their progress, requeues jobs whose lease expired anywhere, and
+ * refreshes the jobs followed here that run elsewhere. What this table holds of a job
+ * that does not run here is a copy of its row, read again on each jobs_get. */
 #ifndef MESHD_SERVER_JOBS_H
 #define MESHD_SERVER_JOBS_H
 
@@ -95,14 +102,21 @@ struct job {
     size_t picture_size;
     struct job_waiter waiter;      /* ctx NULL: nobody waits */
     struct job_watch *watchers;    /* its followers, each holding a reference */
+    /* the cluster (--database) */
+    int attempt;                   /* the claim this replica runs it under (the fence) */
+    bool here;                     /* running on this replica (its row's lease is ours) */
+    double renewed_at;             /* meshd_now() of the last renewal of the lease */
+    double renewed_progress;       /* and what it wrote */
+    const char *renewed_stage;
     int refs;
     struct job *next;
 };
 
 /* SUBMIT_NO_STORAGE: the job's record could not be written to the data dir (errno says
- * why); SUBMIT_STORE_FULL: its result could not be held (store_full); the job was not
- * accepted. */
-enum submit_result { SUBMIT_OK, SUBMIT_QUEUE_FULL, SUBMIT_DRAINING, SUBMIT_NO_STORAGE, SUBMIT_STORE_FULL };
+ * why); SUBMIT_STORE_FULL: its result could not be held (store_full); SUBMIT_NO_DATABASE:
+ * the cluster's database is unreachable; the job was not accepted. */
+enum submit_result { SUBMIT_OK, SUBMIT_QUEUE_FULL, SUBMIT_DRAINING, SUBMIT_NO_STORAGE, SUBMIT_STORE_FULL,
+                     SUBMIT_NO_DATABASE };
 
 /* Set params from a JSON object (a request's "params", a job record's), each value by its
  * JSON type; an array is a LIST parameter's numbers, nested arrays ([[x, y, z], ...])
@@ -128,7 +142,7 @@ struct job *jobs_get(struct jobs *js, const char *id)
 void jobs_release(struct jobs *js, struct job *j);
 
 /* Cancel: 0 a queued job canceled now, 1 a running job asked to stop, -1 unknown,
- * -2 already finished. */
+ * -2 already finished, -3 the database is unreachable. */
 int jobs_cancel(struct jobs *js, const char *id)
     __attribute__((warn_unused_result));
 
@@ -172,7 +186,10 @@ void jobs_expire(struct jobs *js, double now);
  * and wait for the workers to become idle. */
 void jobs_drain(struct jobs *js, double grace);
 
-/* Queue depth, capacity, running jobs, jobs held. */
+/* Whether the cluster's database is unreachable (a job not found may exist). */
+bool jobs_unreachable(struct jobs *js);
+
+/* Queue depth, capacity, running jobs (in the cluster: the cluster's), jobs held. */
 void jobs_counts(struct jobs *js, size_t *queued, size_t *capacity, size_t *running,
                  size_t *held);
 

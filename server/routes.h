@@ -44,6 +44,15 @@ enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r)
 /* Add Location: /v1/jobs/{id} to the reply. */
 void routes_job_location(struct request *rq, const struct job *j);
 
+/* The answer for a job or mesh (param names where its id came from, NULL: the path) that
+ * was not found: 404, or in the cluster 503 database-unavailable while the database is
+ * unreachable (it may exist). */
+enum MHD_Result routes_job_missing(struct request *rq, const char *id);
+enum MHD_Result routes_mesh_missing(struct request *rq, const char *id, const char *param);
+
+/* 503 database-unavailable with a Retry-After. */
+enum MHD_Result routes_unreachable(struct request *rq);
+
 /* The Idempotency-Key of a POST (routes_idempotency.c), checked on the request's first
  * call with its body in: true when the request has been answered here (*ret): a replay
  * of the key's answer, or a refusal (400 a bad key, 422 the key of another request, 409

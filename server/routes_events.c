@@ -18,6 +18,7 @@
 
 #include "jobs.h"
 #include "reply.h"
+#include "routes.h"
 #include "router.h"
 
 struct events {
@@ -117,7 +118,7 @@ static void events_free(void *cls)
 enum MHD_Result routes_job_events(struct request *rq)
 {
     struct job *j = jobs_get(rq->srv->jobs, rq->id);
-    if (!j) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no job %s (unknown or expired)", rq->id);
+    if (!j) return routes_job_missing(rq, rq->id);
     if (MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, "Last-Event-ID") && jobs_finished(rq->srv->jobs, j)) {
         jobs_release(rq->srv->jobs, j);
         return reply_empty(rq, MHD_HTTP_NO_CONTENT);

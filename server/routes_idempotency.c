@@ -67,7 +67,7 @@ bool routes_idempotent(struct request *rq, enum MHD_Result *ret, char replay_job
     idem_fingerprint(parts, lens, 5, fp);
     free(q.s);
     struct idem_answer a;
-    enum idem_state st = q.failed ? IDEM_NOMEM : idem_begin(rq->srv->idem, key, fp, &a);
+    enum idem_state st = q.failed ? IDEM_NOMEM : idem_begin(rq->srv->idem, key, fp, log_wall_now(), &a);
     switch (st) {
     case IDEM_NEW:
         snprintf(rq->idem_key, sizeof rq->idem_key, "%s", key);
@@ -97,6 +97,9 @@ bool routes_idempotent(struct request *rq, enum MHD_Result *ret, char replay_job
         *ret = reply_problem(rq, PROBLEM_INSUFFICIENT_STORAGE, NULL, 0,
                              "%d idempotency keys are held (until --result-ttl after their answers); "
                              "retry later or without " IDEM_HEADER, IDEM_MAX_KEYS);
+        return true;
+    case IDEM_UNREACHABLE:
+        *ret = routes_unreachable(rq);
         return true;
     case IDEM_NOMEM:
     default:

@@ -23,6 +23,7 @@ enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r)
                              "delete meshes or let them expire", meshes, bytes / 1048576.0,
                              store_budget(rq->srv->store) >> 20);
     }
+    if (r == SUBMIT_NO_DATABASE) return routes_unreachable(rq);
     if (r == SUBMIT_NO_STORAGE)
         return reply_problem(rq, PROBLEM_INSUFFICIENT_STORAGE, NULL, 0,
                              "the data directory cannot store the job: %s", strerror(errno));
@@ -32,6 +33,26 @@ enum MHD_Result routes_queue_refusal(struct request *rq, enum submit_result r)
     return reply_problem(rq, PROBLEM_QUEUE_FULL, NULL, 0,
                          "the job queue is full (%ld waiting); retry after %s s",
                          rq->srv->cfg.queue, retry);
+}
+
+enum MHD_Result routes_unreachable(struct request *rq)
+{
+    reply_header(rq, MHD_HTTP_HEADER_RETRY_AFTER, "2");
+    return reply_problem(rq, PROBLEM_DATABASE_UNAVAILABLE, NULL, 0,
+                         "the cluster's database is unreachable; the replicas reconnect, retry shortly");
+}
+
+enum MHD_Result routes_job_missing(struct request *rq, const char *id)
+{
+    if (jobs_unreachable(rq->srv->jobs)) return routes_unreachable(rq);
+    return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no job %.64s (unknown or expired)", id);
+}
+
+enum MHD_Result routes_mesh_missing(struct request *rq, const char *id, const char *param)
+{
+    if (store_unreachable(rq->srv->store)) return routes_unreachable(rq);
+    return reply_problem(rq, PROBLEM_NOT_FOUND, param, 0, "no mesh %s%.64s%s (unknown, deleted or expired)",
+                         param ? "'" : "", id, param ? "'" : "");
 }
 
 void routes_job_location(struct request *rq, const struct job *j)
@@ -172,8 +193,7 @@ enum MHD_Result routes_job_post(struct request *rq)
     }
     struct stored *input = store_get(rq->srv->store, mesh->valuestring, true);
     if (!input) {
-        ret = reply_problem(rq, PROBLEM_NOT_FOUND, "mesh", 0, "no mesh '%.64s' (unknown, deleted or expired)",
-                            mesh->valuestring);
+        ret = routes_mesh_missing(rq, mesh->valuestring, "mesh");
         goto done;
     }
     struct job *j = NULL;
@@ -194,7 +214,7 @@ done:
 enum MHD_Result routes_job_get(struct request *rq)
 {
     struct job *j = jobs_get(rq->srv->jobs, rq->id);
-    if (!j) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no job %s (unknown or expired)", rq->id);
+    if (!j) return routes_job_missing(rq, rq->id);
     cJSON *o = jobs_describe(rq->srv->jobs, j);
     jobs_release(rq->srv->jobs, j);
     return reply_json(rq, MHD_HTTP_OK, o);
@@ -203,7 +223,7 @@ enum MHD_Result routes_job_get(struct request *rq)
 enum MHD_Result routes_job_picture(struct request *rq)
 {
     struct job *j = jobs_get(rq->srv->jobs, rq->id);
-    if (!j) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no job %s (unknown or expired)", rq->id);
+    if (!j) return routes_job_missing(rq, rq->id);
     unsigned char *png = NULL;
     size_t size = 0;
     int r = jobs_picture(rq->srv->jobs, j, &png, &size);
@@ -221,7 +241,8 @@ enum MHD_Result routes_job_picture(struct request *rq)
 enum MHD_Result routes_job_delete(struct request *rq)
 {
     int r = jobs_cancel(rq->srv->jobs, rq->id);
-    if (r == -1) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no job %s (unknown or expired)", rq->id);
+    if (r == -1) return routes_job_missing(rq, rq->id);
+    if (r == -3) return routes_unreachable(rq);
     if (r == -2) return reply_problem(rq, PROBLEM_CONFLICT, NULL, 0, "job %s has already finished", rq->id);
     struct job *j = jobs_get(rq->srv->jobs, rq->id);
     if (!j) return reply_empty(rq, MHD_HTTP_NO_CONTENT);

@@ -33,7 +33,9 @@ enum upload_state routes_upload(struct request *rq, struct stored **out, enum MH
         *ret = MHD_YES;
         if (!rq->parsed) return UPLOAD_PENDING;
         if (!rq->upload) {
-            *ret = reply_run_error(rq, &rq->upload_error);
+            *ret = rq->upload_error.status == MESHD_E_IO && store_unreachable(rq->srv->store)
+                       ? routes_unreachable(rq)
+                       : reply_run_error(rq, &rq->upload_error);
             return UPLOAD_FAILED;
         }
         *out = rq->upload;
@@ -86,7 +88,7 @@ enum MHD_Result routes_mesh_post(struct request *rq)
 
 static enum MHD_Result not_found(struct request *rq)
 {
-    return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "no mesh %s (unknown, deleted or expired)", rq->id);
+    return routes_mesh_missing(rq, rq->id, NULL);
 }
 
 enum MHD_Result routes_mesh_get(struct request *rq)
@@ -217,6 +219,8 @@ enum MHD_Result routes_mesh_data(struct request *rq)
 
 enum MHD_Result routes_mesh_delete(struct request *rq)
 {
-    if (store_delete(rq->srv->store, rq->id)) return not_found(rq);
+    int r = store_delete(rq->srv->store, rq->id);
+    if (r == -2) return routes_unreachable(rq);
+    if (r) return not_found(rq);
     return reply_empty(rq, MHD_HTTP_NO_CONTENT);
 }

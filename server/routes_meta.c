@@ -3,6 +3,7 @@
 #include <stdlib.h>
 
 #include "cache.h"
+#include "db.h"
 #include "jobs.h"
 #include "metrics.h"
 #include "ops.h"
@@ -29,6 +30,9 @@ enum MHD_Result routes_health(struct request *rq)
     cJSON_AddNumberToObject(o, "bytes_stored", (double)bytes);
     cJSON_AddNumberToObject(o, "uptime_s", meshd_now() - srv->started);
     cJSON_AddBoolToObject(o, "draining", atomic_load(&srv->draining));
+    /* the cluster: whether this replica reaches the database; queue_depth is the cluster's */
+    if (srv->db) cJSON_AddStringToObject(o, "database", db_up(srv->db) ? "up" : "unreachable");
+    else cJSON_AddNullToObject(o, "database");
     return reply_json(rq, MHD_HTTP_OK, o);
 }
 
@@ -37,6 +41,9 @@ enum MHD_Result routes_ready(struct request *rq)
     struct server *srv = rq->srv;
     if (atomic_load(&srv->draining))
         return reply_problem(rq, PROBLEM_SHUTTING_DOWN, NULL, 0, "the daemon is draining");
+    if (srv->db && !db_up(srv->db))
+        return reply_problem(rq, PROBLEM_DATABASE_UNAVAILABLE, NULL, 0,
+                             "not ready: the cluster's database is unreachable (reconnecting)");
     size_t queued, capacity, running, held;
     jobs_counts(srv->jobs, &queued, &capacity, &running, &held);
     if (queued >= capacity) {

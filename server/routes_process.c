@@ -78,6 +78,7 @@ static enum MHD_Result answer(struct request *rq)
         return reply_problem(rq, type, j->error_param, j->error_line, "%s", j->error_detail);
     }
     struct stored *e = store_get(rq->srv->store, j->result_id, false);
+    if (!e && store_unreachable(rq->srv->store)) return routes_unreachable(rq);
     if (!e) return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "the result mesh has expired");
     enum MHD_Result ret = MHD_NO;
     meshd_format format = routes_output_format(rq, e->format, &ret);

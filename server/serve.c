@@ -13,6 +13,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "db.h"
 #include "http.h"
 #include "idempotency.h"
 #include "jobs.h"
@@ -88,16 +89,26 @@ int serve_main(int argc, char **argv)
     srv.started = meshd_now();
     int rc = 5;
     srv.metrics = metrics_create();
-    srv.idem = srv.metrics ? idem_create() : NULL;
-    srv.store = srv.idem ? store_create(&srv.cfg) : NULL;
+    if (srv.metrics && srv.cfg.database[0]) {
+        char err[512];
+        /* a connection for each thread that may use one at a time */
+        size_t pool = (size_t)srv.cfg.workers + PARSE_THREADS + HTTP_THREADS + 2;
+        if (!(srv.db = db_open(srv.cfg.database, pool, err, sizeof err))) {
+            log_event("error", "startup", "detail=\"--database: %s\"", err);
+            goto done;
+        }
+    }
+    srv.idem = srv.metrics && (srv.db || !srv.cfg.database[0]) ? idem_create(srv.db) : NULL;
+    srv.store = srv.idem ? store_create(&srv.cfg, srv.db) : NULL;
     srv.jobs = srv.store ? jobs_create(&srv) : NULL;
     srv.parsers = srv.jobs ? parsers_create(&srv, PARSE_THREADS) : NULL;
     if (!srv.parsers || http_start(&srv)) goto done;
     log_event("info", "started",
               "version=%s workers=%ld queue=%ld max_upload_mb=%ld max_vertices=%ld job_timeout_s=%g "
-              "result_ttl_s=%g data_dir=\"%s\" auth=%s cors=\"%s\" blas=\"%s\"",
+              "result_ttl_s=%g data_dir=\"%s\" cluster=%s auth=%s cors=\"%s\" blas=\"%s\"",
               MESHD_VERSION, srv.cfg.workers, srv.cfg.queue, srv.cfg.max_upload_mb,
               srv.cfg.max_vertices, srv.cfg.job_timeout, srv.cfg.result_ttl, srv.cfg.data_dir,
+              srv.db ? "postgresql" : "none",
               srv.cfg.token[0] ? "bearer" : "none", srv.cfg.cors_origin, meshd_sparse_blas_name());
 
     double last_heartbeat = meshd_now(); /* monotonic: a clock step must not stop it */
@@ -130,6 +141,7 @@ done:
     parsers_free(srv.parsers);
     jobs_free(srv.jobs);
     store_free(srv.store);
+    db_close(srv.db);
     metrics_free(srv.metrics);
     idem_free(srv.idem);
     problems_free();

@@ -13,6 +13,7 @@ struct metrics;
 struct http_watch;
 struct parsers;
 struct idem;
+struct db;
 
 struct server {
     struct config cfg;
@@ -22,6 +23,7 @@ struct server {
     struct parsers *parsers;   /* upload parsing threads */
     struct metrics *metrics;
     struct idem *idem;         /* the Idempotency-Keys (idempotency.c) */
+    struct db *db;             /* the cluster's database (--database), NULL alone */
     struct http_watch *watch;  /* the slow-client watchdog (http.c) */
     atomic_int draining;      /* SIGTERM received: not ready, no new jobs */
     atomic_int in_flight;     /* requests begun and not completed (http.c) */

@@ -15,6 +15,7 @@
 #include "cache.h"
 #include "alloc.h"
 #include "config.h"
+#include "db.h"
 #include "io/draco.h"
 #include "facts.h"
 #include "files.h"
@@ -31,6 +32,7 @@ struct store {
     size_t trimmed_at;         /* memory at the last malloc_trim (or its peak since) */
     double ttl;
     char dir[1100];            /* DIR/meshes, "" for memory only */
+    struct db *db;             /* the cluster's meshes table (NULL: single mode) */
     meshd_cache *factors;      /* work kept per mesh, keys "ID|..." */
 };
 
@@ -119,20 +121,16 @@ static int read_fields(FILE *f, meshd_mesh *m, bool per_face, uint64_t count)
     return 0;
 }
 
-static meshd_mesh *read_mesh_file(const char *path)
+/* The mesh of the size bytes at f (closed here). */
+static meshd_mesh *read_mesh(FILE *f, uint64_t size)
 {
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    struct stat sb;
     char mg[8];
     uint64_t h[8];
     meshd_mesh *m = NULL;
-    if (fstat(fileno(f), &sb) || fread(mg, 8, 1, f) != 1 || memcmp(mg, magic, 8) ||
-        fread(h, 8, 8, f) != 1 * 8)
+    if (fread(mg, 8, 1, f) != 1 || memcmp(mg, magic, 8) || fread(h, 8, 8, f) != 1 * 8)
         goto bad;
     /* sizes must fit the file before anything is allocated */
-    if (h[0] > (uint64_t)sb.st_size / 24 || h[1] > (uint64_t)sb.st_size / 12 ||
-        h[2] > (uint64_t)sb.st_size / 16 || h[3] > 1024 || h[4] > 1024)
+    if (h[0] > size / 24 || h[1] > size / 12 || h[2] > size / 16 || h[3] > 1024 || h[4] > 1024)
         goto bad;
     if (!(m = meshd_mesh_create(h[0], h[1], NULL))) goto bad;
     m->unreferenced_vertices = h[5], m->polygons_triangulated = h[6], m->dropped_faces = h[7];
@@ -156,6 +154,17 @@ bad:
     fclose(f);
     meshd_mesh_free(m);
     return NULL;
+}
+
+static meshd_mesh *read_mesh_file(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    struct stat sb;
+    if (!f || fstat(fileno(f), &sb)) {
+        if (f) fclose(f);
+        return NULL;
+    }
+    return read_mesh(f, (uint64_t)sb.st_size);
 }
 
 static void path_of(const struct store *s, const char *id, const char *ext, char *buf, size_t n)
@@ -234,6 +243,32 @@ static void unlink_entry(struct store *s, struct stored *e)
     s->memory -= e->mesh ? e->memory : 0;
 }
 
+/* An entry (no mesh yet) from its record, meta_json's object (taken over: deleted);
+ * NULL when it is not one, or not the record of id. */
+static struct stored *entry_from_meta(cJSON *o, const char *id)
+{
+    const cJSON *oid = cJSON_GetObjectItemCaseSensitive(o, "id");
+    const cJSON *facts = cJSON_GetObjectItemCaseSensitive(o, "facts");
+    struct stored *e = calloc(1, sizeof *e);
+    if (!e || !cJSON_IsString(oid) || !store_is_id(oid->valuestring, strlen(oid->valuestring)) ||
+        strncmp(oid->valuestring, id, 32) != 0 || !cJSON_IsObject(facts)) {
+        free(e);
+        cJSON_Delete(o);
+        return NULL;
+    }
+    snprintf(e->id, sizeof e->id, "%s", oid->valuestring);
+    e->format = meshd_format_from_name(cJSON_GetStringValue(cJSON_GetObjectItem(o, "format")));
+    e->bytes = (size_t)cJSON_GetNumberValue(cJSON_GetObjectItem(o, "bytes"));
+    e->memory = (size_t)cJSON_GetNumberValue(cJSON_GetObjectItem(o, "memory"));
+    e->created = cJSON_GetNumberValue(cJSON_GetObjectItem(o, "created"));
+    e->expires = cJSON_GetNumberValue(cJSON_GetObjectItem(o, "expires"));
+    const char *src = cJSON_GetStringValue(cJSON_GetObjectItem(o, "source_job"));
+    snprintf(e->source_job, sizeof e->source_job, "%s", src ? src : "");
+    e->facts = cJSON_DetachItemFromObject(o, "facts");
+    cJSON_Delete(o);
+    return e;
+}
+
 static void load_dir(struct store *s)
 {
     DIR *d = opendir(s->dir);
@@ -248,35 +283,17 @@ static void load_dir(struct store *s)
         char *text = files_read(path);
         cJSON *o = text ? cJSON_Parse(text) : NULL;
         free(text);
-        const cJSON *id = cJSON_GetObjectItemCaseSensitive(o, "id");
-        const cJSON *facts = cJSON_GetObjectItemCaseSensitive(o, "facts");
-        struct stored *e = calloc(1, sizeof *e);
-        if (!e || !cJSON_IsString(id) || !store_is_id(id->valuestring, strlen(id->valuestring)) ||
-            strncmp(id->valuestring, de->d_name, 32) != 0 || !cJSON_IsObject(facts)) {
-            free(e);
-            cJSON_Delete(o);
-            continue;
-        }
+        struct stored *e = o ? entry_from_meta(o, de->d_name) : NULL;
+        if (!e) continue;
         /* a record without its mesh file is not a mesh: not loaded, not counted */
         char mesh_path[1200];
         struct stat sb;
-        path_of(s, id->valuestring, ".mesh", mesh_path, sizeof mesh_path);
+        path_of(s, e->id, ".mesh", mesh_path, sizeof mesh_path);
         if (stat(mesh_path, &sb) || !S_ISREG(sb.st_mode) || sb.st_size == 0) {
-            log_event("warn", "store record without its mesh", "id=%s path=%s", id->valuestring, mesh_path);
-            free(e);
-            cJSON_Delete(o);
+            log_event("warn", "store record without its mesh", "id=%s path=%s", e->id, mesh_path);
+            entry_free(e);
             continue;
         }
-        snprintf(e->id, sizeof e->id, "%s", id->valuestring);
-        e->format = meshd_format_from_name(cJSON_GetStringValue(cJSON_GetObjectItem(o, "format")));
-        e->bytes = (size_t)cJSON_GetNumberValue(cJSON_GetObjectItem(o, "bytes"));
-        e->memory = (size_t)cJSON_GetNumberValue(cJSON_GetObjectItem(o, "memory"));
-        e->created = cJSON_GetNumberValue(cJSON_GetObjectItem(o, "created"));
-        e->expires = cJSON_GetNumberValue(cJSON_GetObjectItem(o, "expires"));
-        const char *src = cJSON_GetStringValue(cJSON_GetObjectItem(o, "source_job"));
-        snprintf(e->source_job, sizeof e->source_job, "%s", src ? src : "");
-        e->facts = cJSON_DetachItemFromObject(o, "facts");
-        cJSON_Delete(o);
         insert(s, e);
         loaded++;
     }
@@ -284,7 +301,7 @@ static void load_dir(struct store *s)
     if (loaded) log_event("info", "store loaded", "meshes=%zu dir=%s", loaded, s->dir);
 }
 
-struct store *store_create(const struct config *cfg)
+struct store *store_create(const struct config *cfg, struct db *db)
 {
     struct store *s = calloc(1, sizeof *s);
     if (!s) return NULL;
@@ -295,6 +312,7 @@ struct store *store_create(const struct config *cfg)
         free(s);
         return NULL;
     }
+    s->db = db;
     if (cfg->data_dir[0]) {
         snprintf(s->dir, sizeof s->dir, "%s/meshes", cfg->data_dir);
         mkdir(cfg->data_dir, 0700);
@@ -304,7 +322,8 @@ struct store *store_create(const struct config *cfg)
             free(s);
             return NULL;
         }
-        load_dir(s);
+        /* in the cluster the database is the index of the shared directory */
+        if (!db) load_dir(s);
     }
     return s;
 }
@@ -334,14 +353,209 @@ static void add_draco_attributes(cJSON *facts, const meshd_mesh *mesh)
     free(a);
 }
 
+/* ---- the cluster's meshes table (--database) ----
+ * Every replica's uploads and results are rows of meshd_meshes: the record (meta_json)
+ * and the mesh's lossless form (body), or, with a shared --data-dir, the record alone
+ * beside the files. The table is the truth; what a replica holds in memory is a cache of
+ * it, checked against the row on each use (a mesh deleted or expired through another
+ * replica is gone here too). */
+
+static void evict_cold(struct store *s, meshd_mesh **out, size_t cap, size_t *n);
+static void free_evicted(meshd_mesh **m, size_t n);
+static bool drop(struct store *s, struct stored *e, bool files);
+
+/* PostgreSQL's bytea values end at 1 GB */
+#define DB_BODY_MAX ((size_t)1 << 30)
+
+static int db_put(struct store *s, const struct stored *e, meshd_run *run)
+{
+    cJSON *o = meta_json(e);
+    char *meta = o ? cJSON_PrintUnformatted(o) : NULL;
+    cJSON_Delete(o);
+    char *body = NULL;
+    size_t len = 0;
+    int bad = !meta;
+    if (!bad && !s->dir[0]) {
+        FILE *f = open_memstream(&body, &len);
+        bad = !f || write_mesh_body(f, e->mesh);
+        if (f && fclose(f)) bad = 1;
+    }
+    if (bad) {
+        free(meta);
+        free(body);
+        return meshd_fail(run, MESHD_E_NOMEM, "out of memory for the mesh's database record"), -1;
+    }
+    if (len > DB_BODY_MAX) {
+        free(meta);
+        free(body);
+        return meshd_fail(run, MESHD_E_LIMIT, "the mesh takes %.0f MiB, over the database's 1 GiB "
+                          "limit on one value: keep meshes in a shared --data-dir instead",
+                          len / 1048576.0), -1;
+    }
+    char expires[32];
+    snprintf(expires, sizeof expires, "%.6f", e->expires);
+    const char *v[] = {e->id, meta, body, expires};
+    const int lens[] = {0, 0, body ? (int)len : 0, 0};
+    PGconn *c = db_acquire(s->db);
+    PGresult *r = c ? db_exec(s->db, c, "store mesh",
+                              "INSERT INTO meshd_meshes (id, meta, body, expires) VALUES ($1, $2, $3, $4)",
+                              4, v, lens, false) : NULL;
+    db_release(s->db, c);
+    PQclear(r);
+    free(meta);
+    free(body);
+    if (!r) return meshd_fail(run, MESHD_E_IO, "the database cannot store the mesh (%s)",
+                              db_up(s->db) ? "the statement failed" : "it is unreachable"), -1;
+    return 0;
+}
+
+/* Whether id's row is live (1), gone (0), or the database unreachable (-1); use pushes its
+ * expiry back as a job's use does. */
+static int db_live(struct store *s, const char *id, bool use, double now)
+{
+    char t_now[32], t_until[32];
+    snprintf(t_now, sizeof t_now, "%.6f", now);
+    snprintf(t_until, sizeof t_until, "%.6f", now + s->ttl);
+    const char *v[] = {id, t_now, t_until};
+    PGconn *c = db_acquire(s->db);
+    PGresult *r = !c ? NULL
+                  : use ? db_exec(s->db, c, "use mesh",
+                                  "UPDATE meshd_meshes SET expires = greatest(expires, $3::float8) "
+                                  "WHERE id = $1 AND expires >= $2::float8", 3, v, NULL, false)
+                        : db_exec(s->db, c, "find mesh",
+                                  "SELECT 1 FROM meshd_meshes WHERE id = $1 AND expires >= $2::float8",
+                                  2, v, NULL, false);
+    db_release(s->db, c);
+    int live = !r ? -1 : use ? db_changed(r) > 0 : PQntuples(r) > 0;
+    PQclear(r);
+    return live;
+}
+
+/* The entry of id read from its row, its mesh loaded (refs 0); NULL when gone or unreadable. */
+static struct stored *db_fetch(struct store *s, const char *id, double now)
+{
+    char t_now[32];
+    snprintf(t_now, sizeof t_now, "%.6f", now);
+    const char *v[] = {id, t_now};
+    PGconn *c = db_acquire(s->db);
+    PGresult *r = c ? db_exec(s->db, c, "read mesh",
+                              "SELECT meta, body FROM meshd_meshes WHERE id = $1 AND expires >= $2::float8",
+                              2, v, NULL, true) : NULL;
+    db_release(s->db, c);
+    if (!r || PQntuples(r) != 1) {
+        PQclear(r);
+        return NULL;
+    }
+    cJSON *o = cJSON_ParseWithLength(PQgetvalue(r, 0, 0), (size_t)PQgetlength(r, 0, 0));
+    struct stored *e = o ? entry_from_meta(o, id) : NULL;
+    if (e && PQgetisnull(r, 0, 1)) { /* in the shared directory */
+        char path[1200];
+        path_of(s, id, ".mesh", path, sizeof path);
+        e->mesh = read_mesh_file(path);
+    } else if (e) {
+        FILE *f = fmemopen(PQgetvalue(r, 0, 1), (size_t)PQgetlength(r, 0, 1), "rb");
+        e->mesh = f ? read_mesh(f, (uint64_t)PQgetlength(r, 0, 1)) : NULL;
+    }
+    PQclear(r);
+    if (e && !e->mesh) {
+        log_event("error", "store read", "id=%s (its database row does not read as a mesh)", id);
+        entry_free(e);
+        return NULL;
+    }
+    return e;
+}
+
+static struct stored *db_get(struct store *s, const char *id, bool use)
+{
+    double now = log_wall_now();
+    int live = db_live(s, id, use, now);
+    struct stored *dead = NULL;
+    pthread_mutex_lock(&s->lock);
+    struct stored *e = find(s, id);
+    if (e && live == 0 && drop(s, e, true)) dead = e; /* deleted or expired elsewhere */
+    if (live == 0) e = NULL;
+    if (e && e->mesh) {
+        e->refs++;
+        e->used = meshd_now();
+        if (use && e->expires < now + s->ttl) e->expires = now + s->ttl;
+    }
+    pthread_mutex_unlock(&s->lock);
+    if (dead) entry_free(dead);
+    errno = live < 0 ? EAGAIN : ENOENT;
+    if (live == 0 || (e && e->mesh)) return e;
+    if (live < 0) return NULL; /* unreachable, and not in memory here */
+    struct stored *fresh = db_fetch(s, id, now);
+    if (!fresh) {
+        errno = db_up(s->db) ? ENOENT : EAGAIN;
+        return NULL;
+    }
+    meshd_mesh *evicted[8];
+    size_t nevicted = 0;
+    pthread_mutex_lock(&s->lock);
+    if ((e = find(s, id))) { /* held meanwhile (or only its record, evicted) */
+        if (!e->mesh) {
+            e->mesh = fresh->mesh;
+            fresh->mesh = NULL;
+            s->memory += e->memory;
+        }
+    } else {
+        e = fresh;
+        fresh = NULL;
+        insert(s, e);
+    }
+    e->refs++;
+    e->used = meshd_now();
+    evict_cold(s, evicted, 8, &nevicted);
+    pthread_mutex_unlock(&s->lock);
+    if (fresh) entry_free(fresh);
+    free_evicted(evicted, nevicted);
+    return e;
+}
+
+/* Delete id's row (and, with a shared directory, its files): the rows deleted, or -1. */
+static long db_delete(struct store *s, const char *id)
+{
+    const char *v[] = {id};
+    PGconn *c = db_acquire(s->db);
+    PGresult *r = c ? db_exec(s->db, c, "delete mesh", "DELETE FROM meshd_meshes WHERE id = $1", 1, v,
+                              NULL, false) : NULL;
+    db_release(s->db, c);
+    long n = r ? db_changed(r) : -1;
+    PQclear(r);
+    if (n > 0 && s->dir[0]) remove_files(s, id);
+    return n;
+}
+
+/* Delete the rows past their expiry (any replica may; the first one does). */
+static void db_expire(struct store *s, double now)
+{
+    char t_now[32];
+    snprintf(t_now, sizeof t_now, "%.6f", now);
+    const char *v[] = {t_now};
+    PGconn *c = db_acquire(s->db);
+    PGresult *r = c ? db_exec(s->db, c, "expire meshes",
+                              "DELETE FROM meshd_meshes WHERE expires < $1::float8 RETURNING id", 1, v,
+                              NULL, false) : NULL;
+    db_release(s->db, c);
+    for (int i = 0; r && s->dir[0] && i < PQntuples(r); i++)
+        if (store_is_id(PQgetvalue(r, i, 0), (size_t)PQgetlength(r, i, 0))) remove_files(s, PQgetvalue(r, i, 0));
+    PQclear(r);
+}
+
 /* ---- memory: the budget, eviction to the data dir, giving memory back ---- */
+
+/* Whether a mesh that leaves memory can be read back: from the data dir or the database. */
+static bool backed(const struct store *s)
+{
+    return s->dir[0] || s->db;
+}
 
 /* With a data dir, meshes nobody uses leave memory, least recently used first, until the
  * store is within its budget (they are read back on use). Lock held; the meshes to free
  * are returned through *out (freed outside the lock). */
 static void evict_cold(struct store *s, meshd_mesh **out, size_t cap, size_t *n)
 {
-    while (s->dir[0] && s->memory > s->budget && *n < cap) {
+    while (backed(s) && s->memory > s->budget && *n < cap) {
         struct stored *coldest = NULL;
         for (size_t b = 0; b < BUCKETS; b++)
             for (struct stored *e = s->bucket[b]; e; e = e->next)
@@ -415,10 +629,15 @@ struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format,
             return NULL;
         }
     }
+    if (s->db && db_put(s, e, run)) {
+        if (s->dir[0]) remove_files(s, e->id);
+        entry_free(e);
+        return NULL;
+    }
     meshd_mesh *evicted[8];
     size_t nevicted = 0;
     pthread_mutex_lock(&s->lock);
-    if (!s->dir[0] && s->memory + e->memory > s->budget) {
+    if (!backed(s) && s->memory + e->memory > s->budget) {
         size_t held = s->memory;
         pthread_mutex_unlock(&s->lock);
         meshd_fail(run, MESHD_E_IO,
@@ -438,6 +657,7 @@ struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format,
 
 struct stored *store_get(struct store *s, const char *id, bool use)
 {
+    if (s->db) return db_get(s, id, use);
     pthread_mutex_lock(&s->lock);
     struct stored *e = find(s, id);
     double now = log_wall_now();
@@ -493,11 +713,12 @@ void store_release(struct store *s, struct stored *e)
     free_evicted(evicted, nevicted);
 }
 
-/* Remove e (lock held): freed now when unused, else when its last user releases it. */
-static bool drop(struct store *s, struct stored *e)
+/* Remove e (lock held), and its files when files: freed now when unused, else when its last
+ * user releases it. */
+static bool drop(struct store *s, struct stored *e, bool files)
 {
     unlink_entry(s, e);
-    if (s->dir[0]) remove_files(s, e->id);
+    if (s->dir[0] && files) remove_files(s, e->id);
     char prefix[40];
     snprintf(prefix, sizeof prefix, "%s|", e->id);
     meshd_cache_drop_prefix(s->factors, prefix);
@@ -507,24 +728,29 @@ static bool drop(struct store *s, struct stored *e)
 
 int store_delete(struct store *s, const char *id)
 {
+    long gone = s->db ? db_delete(s, id) : 0;
+    if (gone < 0) return -2;
     pthread_mutex_lock(&s->lock);
     struct stored *e = find(s, id);
-    bool free_now = e && drop(s, e);
+    bool free_now = e && drop(s, e, true);
     bool trim = should_trim(s);
     pthread_mutex_unlock(&s->lock);
     if (free_now) entry_free(e);
     if (trim) malloc_trim(0);
-    return e ? 0 : -1;
+    return e || gone > 0 ? 0 : -1;
 }
 
 void store_expire(struct store *s, double now)
 {
+    if (s->db) db_expire(s, now);
     struct stored *dead = NULL;
     pthread_mutex_lock(&s->lock);
     for (size_t b = 0; b < BUCKETS; b++)
         for (struct stored *e = s->bucket[b], *next; e; e = next) {
             next = e->next;
-            if (e->expires < now && e->refs == 0 && drop(s, e)) {
+            /* in the cluster a local copy's expiry may be behind the table's: the copy
+             * goes, the files stay until the table's row expires */
+            if (e->expires < now && e->refs == 0 && drop(s, e, !s->db)) {
                 e->next = dead;
                 dead = e;
             }
@@ -571,6 +797,11 @@ cJSON *store_describe(const struct stored *e)
     return o;
 }
 
+bool store_unreachable(struct store *s)
+{
+    return s->db && !db_up(s->db);
+}
+
 size_t store_budget(const struct store *s)
 {
     return s->budget;
@@ -579,7 +810,7 @@ size_t store_budget(const struct store *s)
 bool store_full(struct store *s)
 {
     pthread_mutex_lock(&s->lock);
-    bool full = !s->dir[0] && s->memory >= s->budget;
+    bool full = !backed(s) && s->memory >= s->budget;
     pthread_mutex_unlock(&s->lock);
     return full;
 }

@@ -9,7 +9,13 @@
  * The meshes held in memory stay within --max-stored-mb: without a data dir, a mesh that
  * would pass it is refused (MESHD_E_IO: 507 insufficient-storage); with one, the least
  * recently used meshes nobody holds leave memory and are read back when asked for. When
- * what it holds drops by half, the store gives the freed memory back (malloc_trim). */
+ * what it holds drops by half, the store gives the freed memory back (malloc_trim).
+ *
+ * In the cluster (--database) every mesh is also a row of the database's meshes table,
+ * written before store_put returns: its body there, or with a --data-dir (a directory
+ * every replica shares) in the files as above. Any replica serves any mesh; what one
+ * holds in memory is a cache checked against the table on each use, so DELETE and expiry
+ * hold across replicas. */
 #ifndef MESHD_SERVER_STORE_H
 #define MESHD_SERVER_STORE_H
 
@@ -23,6 +29,7 @@
 #include "run.h"
 
 struct config;
+struct db;
 
 struct stored {
     char id[33];
@@ -39,7 +46,8 @@ struct stored {
     struct stored *next;
 };
 
-struct store *store_create(const struct config *cfg)
+/* db: the cluster's database, or NULL (single mode). */
+struct store *store_create(const struct config *cfg, struct db *db)
     __attribute__((warn_unused_result));
 void store_free(struct store *s);
 
@@ -50,13 +58,14 @@ struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format,
     __attribute__((warn_unused_result));
 
 /* The entry of id with its mesh loaded and referenced; NULL when unknown, expired,
- * deleted, or (data dir) unreadable. use: a job takes it, which pushes its expiry back
+ * deleted, or (data dir) unreadable, and in the cluster with errno EAGAIN when the
+ * database could not be asked. use: a job takes it, which pushes its expiry back
  * (reading it over HTTP does not). */
 struct stored *store_get(struct store *s, const char *id, bool use)
     __attribute__((warn_unused_result));
 void store_release(struct store *s, struct stored *e);
 
-/* Delete id: 0, or -1 when unknown. */
+/* Delete id: 0, -1 when unknown, -2 when the database is unreachable. */
 int store_delete(struct store *s, const char *id)
     __attribute__((warn_unused_result));
 
@@ -79,6 +88,9 @@ void store_counts(struct store *s, size_t *meshes, size_t *bytes);
  * could not be held (no data dir, the store at its budget). */
 size_t store_budget(const struct store *s);
 bool store_full(struct store *s);
+
+/* Whether the store's database is unreachable (a mesh not found may exist). */
+bool store_unreachable(struct store *s);
 
 /* 32 random hex characters. */
 void store_new_id(char id[33]);

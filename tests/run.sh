@@ -66,11 +66,12 @@ if [ "$unit_only" -eq 1 ]; then
 fi
 
 # the suites that talk to build/meshd: CLI, the generated messy meshes, the openapi document,
-# the API against a daemon
+# the API against a daemon, the cluster (replicas on a throwaway PostgreSQL)
 for suite in "tests/cli/test_cli.py $MESHD" "tests/cli/test_draco.py $MESHD" "tests/messy/test_messy.py $MESHD" \
              "tests/geodesic/test_geodesic_exact.py $MESHD" \
              "tests/api/schema.py" \
              "tests/api/openapi_check.py $MESHD" "tests/api/test_api.py $MESHD" \
+             "tests/cluster/test_cluster.py $MESHD" \
              "tests/api/test_static.py $MESHD"; do
     # shellcheck disable=SC2086
     suite "$suite" python3 $suite

@@ -1,0 +1,64 @@
+/* db: the PostgreSQL database of the cluster mode (`serve --database URL`), through libpq.
+ *
+ * Every replica started with the same URL shares its tables (the schema is created or
+ * migrated at start, under an advisory lock so that replicas starting together do not
+ * race). A libpq connection serves one thread at a time, so the daemon's threads take one
+ * from a pool for each statement or short transaction: no transaction stays open while a
+ * job runs. A broken connection is reset on its next use, with a backoff (0.1 s doubling
+ * to 5 s) during which db_acquire fails fast; db_up says whether the last attempt reached
+ * the database (GET /v1/ready). A listener thread keeps its own connection for LISTEN and
+ * hands each NOTIFY (and each reconnection, after which notifications may have been
+ * missed) to a callback. db knows nothing of jobs or meshes: jobs_db.c holds the job
+ * queue's SQL, store.c the meshes'. */
+#ifndef MESHD_SERVER_DB_H
+#define MESHD_SERVER_DB_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include <libpq-fe.h>
+
+struct db;
+
+/* What the listener hands on: channel and payload of a NOTIFY, or channel NULL after the
+ * listener's connection was (re)established (everything may have been missed). */
+typedef void db_notify_fn(void *user, const char *channel, const char *payload);
+
+/* Connect (pool of at most pool connections), create or migrate the schema. NULL with a
+ * message in err when the database cannot be reached or migrated. */
+struct db *db_open(const char *url, size_t pool, char *err, size_t errlen)
+    __attribute__((warn_unused_result));
+/* Stop the listener, close every connection. */
+void db_close(struct db *d);
+
+/* Start the listener on channels (NULL-terminated), calling fn(user, ...) on its thread;
+ * db_unlisten stops it (when it returns, fn is not running and will not be called). */
+int db_listen(struct db *d, const char *const *channels, db_notify_fn *fn, void *user)
+    __attribute__((warn_unused_result));
+void db_unlisten(struct db *d);
+
+/* A connection for this thread's next statements; NULL when the database is unreachable
+ * (waits for a free one when all are in use). Give it back with db_release. */
+PGconn *db_acquire(struct db *d) __attribute__((warn_unused_result));
+void db_release(struct db *d, PGconn *c);
+
+/* Run one statement with text parameters (binary ones where lens[i] > 0: a bytea) and
+ * results in text (binary_result false) or binary. The result when it succeeded (tuples or
+ * command), else NULL after logging what failed (what names the statement). */
+PGresult *db_exec(struct db *d, PGconn *c, const char *what, const char *sql, int n,
+                  const char *const *values, const int *lens, bool binary_result)
+    __attribute__((warn_unused_result));
+
+/* db_exec for a statement whose result is not needed: 0, or -1. */
+int db_run(struct db *d, PGconn *c, const char *what, const char *sql, int n, const char *const *values);
+
+/* The rows a command changed (UPDATE, DELETE, INSERT), from its result. */
+long db_changed(const PGresult *r);
+
+/* Whether the last use of a connection reached the database. */
+bool db_up(struct db *d);
+
+/* Connection failures (resets that did not connect) and successful reconnections so far. */
+void db_counts(struct db *d, unsigned long *failures, unsigned long *reconnects);
+
+#endif
