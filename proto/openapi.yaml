@@ -174,8 +174,10 @@ paths:
         meshd_jobs_total{operation,outcome} (outcome succeeded, failed or canceled),
         meshd_job_duration_seconds{operation} (histogram: _bucket{le}, _sum, _count),
         meshd_queue_depth, meshd_queue_capacity, meshd_jobs_running, meshd_meshes_stored,
-        meshd_stored_bytes. The route label is the route pattern (/v1/jobs/{id}), never a
-        raw path. No token needed.
+        meshd_stored_bytes; in the cluster (--database) also meshd_database_up,
+        meshd_database_failures_total and meshd_database_reconnects_total, and the queue
+        gauges are the cluster's. The route label is the route pattern (/v1/jobs/{id}),
+        never a raw path. No token needed.
       security: []
       responses:
         '200':

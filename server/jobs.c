@@ -607,9 +607,9 @@ static void ended(struct jobs *js, struct job *j, double duration)
               j->failed ? problems_get(j->error_type)->slug : "");
 }
 
-static void conclude_db(struct jobs *js, struct job *j, meshd_status st, const meshd_run *run,
-                        struct stored *res, cJSON *sj, cJSON *per_step, unsigned char *png,
-                        size_t png_size, double duration);
+static void conclude_db(struct jobs *js, struct job *j, meshd_status st, bool unstored,
+                        const meshd_run *run, struct stored *res, cJSON *sj, cJSON *per_step,
+                        unsigned char *png, size_t png_size, double duration);
 
 static void run_job(struct jobs *js, struct job *j)
 {
@@ -647,10 +647,12 @@ static void run_job(struct jobs *js, struct job *j)
         out = NULL;
     }
     struct stored *res = NULL;
+    bool unstored = false;
     if (st == MESHD_OK) {
         run.progress = NULL; /* the result's facts are no stage of the operation */
         res = store_put(srv->store, out, j->input->format, 0, j->id, &run);
         if (!res) st = run.status ? run.status : MESHD_E_NOMEM;
+        if (!res && errno == EAGAIN) st = MESHD_E_IO, unstored = true; /* the database's fault */
     }
     /* the last step's stats are the result's; a pipeline also lists every step's */
     cJSON *sj = st == MESHD_OK ? stats_json(stats[n - 1]) : NULL;
@@ -665,7 +667,7 @@ static void run_job(struct jobs *js, struct job *j)
     double duration = meshd_now() - t0;
 
     if (js->db) {
-        conclude_db(js, j, st, &run, res, sj, per_step, png, png_size, duration);
+        conclude_db(js, j, st, unstored, &run, res, sj, per_step, png, png_size, duration);
         return;
     }
     pthread_mutex_lock(&js->lock);
@@ -784,20 +786,20 @@ static struct job *claimed(struct jobs *js, const struct jobs_db_row *row)
 
 /* The end of a job run here, committed only while its lease is still ours (fenced). A
  * job canceled by the shutdown goes back to the queue; one whose lease was lost is the
- * other replica's; one whose result could not be stored with the database away stays
- * running in the table until its lease expires and it is run again (at least once). While
+ * other replica's; one whose result the database could not store goes back to the queue
+ * (or, the database away, stays running in its row until its lease expires and it is run
+ * again: at least once). While
  * the database is unreachable the commit is retried for up to FINISH_RETRY_S. */
 #define FINISH_RETRY_S 60.0
-static void conclude_db(struct jobs *js, struct job *j, meshd_status st, const meshd_run *run,
-                        struct stored *res, cJSON *sj, cJSON *per_step, unsigned char *png,
-                        size_t png_size, double duration)
+static void conclude_db(struct jobs *js, struct job *j, meshd_status st, bool unstored,
+                        const meshd_run *run, struct stored *res, cJSON *sj, cJSON *per_step,
+                        unsigned char *png, size_t png_size, double duration)
 {
     struct server *srv = js->srv;
     int why = atomic_load(&j->cancel);
     store_release(srv->store, j->input);
     j->input = NULL;
-    bool give_back = (st == MESHD_E_CANCELED && why == CANCEL_DRAIN) ||
-                     (st == MESHD_E_IO && store_unreachable(srv->store)); /* the result not stored */
+    bool give_back = (st == MESHD_E_CANCELED && why == CANCEL_DRAIN) || unstored;
     bool lost = st == MESHD_E_CANCELED && why == CANCEL_LEASE_LOST;
     int committed = 0;
     if (!give_back && !lost) {

@@ -35,7 +35,8 @@ static const char serve_usage[] =
     "                [--drain-timeout S] [--result-ttl S] [--data-dir DIR]\n"
     "                [--token-file FILE] [--cors-origin ORIGIN]\n"
     "                [--allowed-hosts LIST] [--web-dir DIR] [--max-client-connections N]\n"
-    "                [--max-stored-mb N] [--factor-cache-mb N]   (each has a MESHD_* twin)\n";
+    "                [--max-stored-mb N] [--factor-cache-mb N]\n"
+    "                [--database URL] [--lease S] [--max-attempts N]   (each has a MESHD_* twin)\n";
 static const char process_usage[] =
     "  meshd process OPERATION[,OPERATION...] INPUT OUTPUT [--param [STEP.]NAME=VALUE]...\n"
     "                [--stats FILE]   (a pipeline: each step on the previous one's output)\n"

@@ -180,6 +180,14 @@ char *metrics_render(struct metrics *m, const struct metrics_gauges *g, size_t *
     fprintf(f, "# HELP meshd_factor_cache_evictions_total Entries evicted to stay within the budget.\n"
                "# TYPE meshd_factor_cache_evictions_total counter\nmeshd_factor_cache_evictions_total %llu\n",
             g->factor_evictions);
+    if (g->cluster)
+        fprintf(f, "# HELP meshd_database_up Whether this replica reaches the cluster's database.\n"
+                   "# TYPE meshd_database_up gauge\nmeshd_database_up %d\n"
+                   "# HELP meshd_database_failures_total Connections to the database that failed.\n"
+                   "# TYPE meshd_database_failures_total counter\nmeshd_database_failures_total %lu\n"
+                   "# HELP meshd_database_reconnects_total Times the database was reached again after a failure.\n"
+                   "# TYPE meshd_database_reconnects_total counter\nmeshd_database_reconnects_total %lu\n",
+                g->database_up, g->database_failures, g->database_reconnects);
     fclose(f);
     return text;
 }

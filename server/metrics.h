@@ -3,6 +3,7 @@
 #ifndef MESHD_SERVER_METRICS_H
 #define MESHD_SERVER_METRICS_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 struct metrics;
@@ -18,6 +19,9 @@ struct metrics_gauges {
     /* the factor cache (cache.h) */
     size_t factor_entries, factor_bytes, factor_budget;
     unsigned long long factor_hits, factor_misses, factor_evictions;
+    /* the cluster (--database): whether it is one, the database reached, its counters */
+    bool cluster, database_up;
+    unsigned long database_failures, database_reconnects;
 };
 
 struct metrics *metrics_create(void)

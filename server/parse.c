@@ -1,5 +1,6 @@
 #include "parse.h"
 
+#include <errno.h>
 #include <pthread.h>
 #include <stdbool.h>
 #include <stdlib.h>
@@ -39,6 +40,7 @@ static void parse_one(struct parsers *p, struct request *rq, meshd_format format
         http_body_free(rq);
         e = store_put(p->srv->store, m, format == MESHD_FORMAT_UNKNOWN ? MESHD_FORMAT_OBJ : format,
                       bytes, NULL, run);
+        rq->upload_unreachable = !e && errno == EAGAIN;
     }
     pthread_mutex_lock(&p->lock);
     rq->upload = e;

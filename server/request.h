@@ -51,6 +51,7 @@ struct request {
     bool parsing, parsed;
     struct stored *upload;
     meshd_run upload_error;
+    bool upload_unreachable;      /* the cluster: the database could not store the upload */
 
     /* Idempotency-Key (routes_idempotency.c): checked; the key pending for this request */
     bool idem_checked, idem_pending;

@@ -33,7 +33,7 @@ enum upload_state routes_upload(struct request *rq, struct stored **out, enum MH
         *ret = MHD_YES;
         if (!rq->parsed) return UPLOAD_PENDING;
         if (!rq->upload) {
-            *ret = rq->upload_error.status == MESHD_E_IO && store_unreachable(rq->srv->store)
+            *ret = rq->upload_unreachable
                        ? routes_unreachable(rq)
                        : reply_run_error(rq, &rq->upload_error);
             return UPLOAD_FAILED;

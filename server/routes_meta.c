@@ -69,6 +69,10 @@ enum MHD_Result routes_metrics(struct request *rq)
     meshd_cache_stats cs = meshd_cache_get_stats(store_factor_cache(srv->store));
     g.factor_entries = cs.entries, g.factor_bytes = cs.bytes, g.factor_budget = cs.budget;
     g.factor_hits = cs.hits, g.factor_misses = cs.misses, g.factor_evictions = cs.evictions;
+    g.cluster = srv->db != NULL;
+    g.database_up = srv->db && db_up(srv->db);
+    g.database_failures = g.database_reconnects = 0;
+    if (srv->db) db_counts(srv->db, &g.database_failures, &g.database_reconnects);
     size_t len = 0;
     char *text = metrics_render(srv->metrics, &g, &len);
     if (!text) return reply_problem(rq, PROBLEM_INTERNAL, NULL, 0, "cannot render the metrics");

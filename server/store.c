@@ -404,8 +404,12 @@ static int db_put(struct store *s, const struct stored *e, meshd_run *run)
     PQclear(r);
     free(meta);
     free(body);
-    if (!r) return meshd_fail(run, MESHD_E_IO, "the database cannot store the mesh (%s)",
-                              db_up(s->db) ? "the statement failed" : "it is unreachable"), -1;
+    if (!r) {
+        meshd_fail(run, MESHD_E_IO, "the database cannot store the mesh (%s)",
+                   db_up(s->db) ? "the statement failed" : "it is unreachable");
+        errno = EAGAIN; /* the database's failure, not the mesh's */
+        return -1;
+    }
     return 0;
 }
 
@@ -630,8 +634,10 @@ struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format,
         }
     }
     if (s->db && db_put(s, e, run)) {
+        int err = errno;
         if (s->dir[0]) remove_files(s, e->id);
         entry_free(e);
+        errno = err;
         return NULL;
     }
     meshd_mesh *evicted[8];

@@ -52,7 +52,8 @@ struct store *store_create(const struct config *cfg, struct db *db)
 void store_free(struct store *s);
 
 /* Add a mesh (ownership taken, also on failure): computes its facts, gives it an id.
- * Returns a referenced entry (release it), or NULL with the reason in run. */
+ * Returns a referenced entry (release it), or NULL with the reason in run (and in the
+ * cluster errno EAGAIN when the database could not store it). */
 struct stored *store_put(struct store *s, meshd_mesh *mesh, meshd_format format, size_t bytes,
                          const char *source_job, meshd_run *run)
     __attribute__((warn_unused_result));

@@ -558,8 +558,13 @@ export class Client {
         }
       }
     } catch (e) {
-      if (!(ctl.signal.aborted && !signal?.aborted && e instanceof MeshdError && e.slug === 'aborted')) throw e;
-      throw waitTimeout(id, last, timeout);
+      // a stream cut (the replica serving it died, a proxy's timeout) is not the job's end:
+      // polling, through any replica, takes over
+      const cut = e instanceof MeshdError && e.slug === 'incomplete' && !ctl.signal.aborted;
+      if (!cut) {
+        if (!(ctl.signal.aborted && !signal?.aborted && e instanceof MeshdError && e.slug === 'aborted')) throw e;
+        throw waitTimeout(id, last, timeout);
+      }
     } finally {
       if (timer) clearTimeout(timer);
       release();

@@ -529,7 +529,8 @@ class Client:
         (None: no limit); past it, MeshdError "urn:meshd:client:timeout" (the job goes
         on: cancel() it if it is not wanted). It follows the job's event stream (events():
         on_progress gets {"id", "status", "stage", "progress"} per event) and polls where
-        the daemon has none or with stream=False: the interval grows from `interval` by
+        the daemon has none, where the stream is cut before the job's end (a cluster's
+        replica died) or with stream=False: the interval grows from `interval` by
         half each poll up to `max_interval`, a Retry-After on an answer lengthens it, and
         on_progress(job) is called after every poll."""
         job_id = _id_of(job, "job")
@@ -551,6 +552,11 @@ class Client:
                     raise _client_error("connection", "Event stream went quiet",
                                         f"job {job_id}: no event nor keep-alive for 30 s") from None
                 raise _wait_timeout(job_id, last, timeout) from None
+            except MeshdError as e:
+                # a stream cut (the replica serving it died, a proxy's timeout) is not the
+                # job's end: polling, through any replica, takes over
+                if e.slug != "incomplete":
+                    raise
             finally:
                 if it is not None:
                     it.close()
