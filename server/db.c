@@ -1,5 +1,6 @@
 #include "db.h"
 
+#include <errno.h>
 #include <poll.h>
 #include <pthread.h>
 #include <stdatomic.h>
@@ -14,7 +15,7 @@
 
 #define BACKOFF_MIN_S 0.1
 #define BACKOFF_MAX_S 5.0
-#define MAX_POOL 64
+#define MAX_POOL 300
 /* pg_advisory_xact_lock's key for the schema migration: any constant, the same in every
  * replica ("meshd" in ASCII) */
 #define MIGRATION_LOCK 0x6d65736864
@@ -28,6 +29,9 @@ static const char *const migrations[] = {
      * are its state machine, which override the record's), Idempotency-Keys */
     "CREATE TABLE meshd_meshes ("
     "  id text PRIMARY KEY, meta text NOT NULL, body bytea, expires double precision NOT NULL);"
+    /* EXTERNAL: out of line, not compressed (pglz takes longer than the transfer, and a
+     * mesh's doubles hardly compress) */
+    "ALTER TABLE meshd_meshes ALTER COLUMN body SET STORAGE EXTERNAL;"
     "CREATE INDEX meshd_meshes_expiry ON meshd_meshes (expires);"
     "CREATE TABLE meshd_jobs ("
     "  id text PRIMARY KEY, doc text NOT NULL, mesh text NOT NULL,"
@@ -50,6 +54,7 @@ static const char *const migrations[] = {
 struct slot {
     PGconn *c;
     bool busy;
+    unsigned long epoch;          /* d->epoch when it connected */
 };
 
 struct db {
@@ -59,6 +64,9 @@ struct db {
     struct slot slots[MAX_POOL];
     size_t pool;
     double retry_at, backoff;     /* meshd_now() before which a broken connection is not retried */
+    unsigned long epoch;          /* counts connection failures: a connection older than the
+                                   * last failure is reset before use (a server restart ends
+                                   * them all, and libpq finds out only on their next use) */
     atomic_bool up;
     atomic_ulong failures, reconnects;
     /* the listener */
@@ -202,6 +210,7 @@ static void failed(struct db *d, PGconn *c)
     one_line(msg);
     if (atomic_exchange(&d->up, false)) log_event("error", "database unreachable", "detail=\"%s\"", msg);
     atomic_fetch_add(&d->failures, 1);
+    d->epoch++;
     d->retry_at = meshd_now() + d->backoff;
     d->backoff = d->backoff * 2 > BACKOFF_MAX_S ? BACKOFF_MAX_S : d->backoff * 2;
 }
@@ -219,17 +228,23 @@ PGconn *db_acquire(struct db *d)
     pthread_mutex_lock(&d->lock);
     struct slot *s = NULL;
     for (;;) {
+        /* a free connection that works, else a free one to (re)connect */
+        for (size_t i = 0; i < d->pool && !s; i++)
+            if (!d->slots[i].busy && d->slots[i].c && PQstatus(d->slots[i].c) == CONNECTION_OK &&
+                d->slots[i].epoch == d->epoch)
+                s = &d->slots[i];
         for (size_t i = 0; i < d->pool && !s; i++)
             if (!d->slots[i].busy) s = &d->slots[i];
         if (s) break;
         pthread_cond_wait(&d->freed, &d->lock);
     }
     s->busy = true;
-    bool broken = !s->c || PQstatus(s->c) != CONNECTION_OK;
+    bool broken = !s->c || PQstatus(s->c) != CONNECTION_OK || s->epoch != d->epoch;
     if (broken && meshd_now() < d->retry_at) {
         s->busy = false;
         pthread_cond_signal(&d->freed);
         pthread_mutex_unlock(&d->lock);
+        errno = EAGAIN;
         return NULL;
     }
     pthread_mutex_unlock(&d->lock);
@@ -244,9 +259,11 @@ PGconn *db_acquire(struct db *d)
             s->busy = false;
             pthread_cond_signal(&d->freed);
             pthread_mutex_unlock(&d->lock);
+            errno = EAGAIN;
             return NULL;
         }
         d->backoff = BACKOFF_MIN_S;
+        s->epoch = d->epoch;
         reached(d);
         pthread_mutex_unlock(&d->lock);
     }
@@ -282,8 +299,10 @@ PGresult *db_exec(struct db *d, PGconn *c, const char *what, const char *sql, in
         pthread_mutex_lock(&d->lock);
         failed(d, c);
         pthread_mutex_unlock(&d->lock);
+        errno = EAGAIN;
     } else {
         log_event("error", "database statement", "what=\"%s\" detail=\"%s\"", what, msg);
+        errno = EIO;
     }
     return NULL;
 }

@@ -37,14 +37,15 @@ int db_listen(struct db *d, const char *const *channels, db_notify_fn *fn, void 
     __attribute__((warn_unused_result));
 void db_unlisten(struct db *d);
 
-/* A connection for this thread's next statements; NULL when the database is unreachable
- * (waits for a free one when all are in use). Give it back with db_release. */
+/* A connection for this thread's next statements; NULL with errno EAGAIN when the database
+ * is unreachable (waits for a free one when all are in use). Give it back with db_release. */
 PGconn *db_acquire(struct db *d) __attribute__((warn_unused_result));
 void db_release(struct db *d, PGconn *c);
 
 /* Run one statement with text parameters (binary ones where lens[i] > 0: a bytea) and
  * results in text (binary_result false) or binary. The result when it succeeded (tuples or
- * command), else NULL after logging what failed (what names the statement). */
+ * command), else NULL after logging what failed (what names the statement), with errno
+ * EAGAIN when the connection was lost, EIO when the statement failed. */
 PGresult *db_exec(struct db *d, PGconn *c, const char *what, const char *sql, int n,
                   const char *const *values, const int *lens, bool binary_result)
     __attribute__((warn_unused_result));

@@ -21,6 +21,7 @@ struct entry {
 
 struct idem {
     struct db *db;              /* the cluster: the keys are rows of meshd_idempotency */
+    double pending_s;           /* and a pending one's lifetime */
     pthread_mutex_t lock;
     struct entry *bucket[BUCKETS];
     size_t count;
@@ -54,11 +55,11 @@ void idem_fingerprint(const void *const *parts, const size_t *lens, size_t n, ui
     }
 }
 
-struct idem *idem_create(struct db *db)
+struct idem *idem_create(struct db *db, double pending_s)
 {
     struct idem *t = calloc(1, sizeof *t);
     if (t) pthread_mutex_init(&t->lock, NULL);
-    if (t) t->db = db;
+    if (t) t->db = db, t->pending_s = pending_s;
     return t;
 }
 
@@ -79,7 +80,7 @@ static enum idem_state begin_db(struct idem *t, const char *key, const uint64_t 
     char fps[40], t_now[40], t_pending[40];
     snprintf(fps, sizeof fps, "%016llx%016llx", (unsigned long long)fp[0], (unsigned long long)fp[1]);
     snprintf(t_now, sizeof t_now, "%.6f", now);
-    snprintf(t_pending, sizeof t_pending, "%.6f", now + IDEM_PENDING_S);
+    snprintf(t_pending, sizeof t_pending, "%.6f", now + t->pending_s);
     const char *v[] = {key, fps, t_pending, t_now};
     /* the key is this request's when its row is new; else the row says whose it is (a row
      * past its expiry is taken over) */
@@ -123,10 +124,12 @@ static void finish_db(struct idem *t, const char *key, const struct idem_answer 
     snprintf(t_exp, sizeof t_exp, "%.6f", expires);
     const char *v[] = {key, status, a->content_type, a->location, a->job, a->len ? a->body : NULL, t_exp};
     const int lens[] = {0, 0, 0, 0, 0, (int)a->len, 0};
-    PQclear(exec(t, "answer idempotency key",
-                 "UPDATE meshd_idempotency SET answered = true, status = $2::int, content_type = $3, "
-                 "location = $4, job = $5, body = $6, expires = $7::float8 WHERE key = $1 AND NOT answered",
-                 7, v, lens));
+    PGresult *r = exec(t, "answer idempotency key",
+                       "UPDATE meshd_idempotency SET answered = true, status = $2::int, content_type = $3, "
+                       "location = $4, job = $5, body = $6, expires = $7::float8 WHERE key = $1 AND NOT answered",
+                       7, v, lens);
+    if (!r) idem_abandon(t, key); /* not held: a retry runs again, as without the key */
+    PQclear(r);
 }
 
 static void entry_free(struct entry *e)

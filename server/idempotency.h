@@ -10,7 +10,7 @@
  * after their answer (as long as the results they name), in memory: a restart forgets
  * them. In the cluster (--database) they are rows of the database instead, so that a retry
  * answered by another replica finds the key; a key pending on a replica that died is free
- * again IDEM_PENDING_S after its request began. idempotency knows nothing of HTTP. */
+ * again --job-timeout + IDEM_PENDING_S after its request began. idempotency knows nothing of HTTP. */
 #ifndef MESHD_SERVER_IDEMPOTENCY_H
 #define MESHD_SERVER_IDEMPOTENCY_H
 
@@ -20,7 +20,7 @@
 
 #define IDEM_KEY_MAX 255        /* characters of a key */
 #define IDEM_MAX_KEYS 100000    /* keys held at once (in memory) */
-#define IDEM_PENDING_S 600.0    /* the cluster: a pending key's lifetime */
+#define IDEM_PENDING_S 600.0    /* the cluster: a pending key's lifetime beyond a job's */
 
 struct idem;
 struct db;
@@ -45,8 +45,9 @@ enum idem_state {
     IDEM_UNREACHABLE            /* the cluster's database is unreachable */
 };
 
-/* db: the cluster's database (the keys are its rows), or NULL (in memory). */
-struct idem *idem_create(struct db *db) __attribute__((warn_unused_result));
+/* db: the cluster's database (the keys are its rows; a pending one is free again after
+ * pending_s), or NULL (in memory). */
+struct idem *idem_create(struct db *db, double pending_s) __attribute__((warn_unused_result));
 void idem_free(struct idem *t);
 
 /* The fingerprint of a request: parts[0..n) hashed with their lengths. */

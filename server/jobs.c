@@ -55,6 +55,7 @@ struct jobs {
     char owner[64];               /* this replica in the leases: host name and a random id */
     struct job **slots;           /* the job each worker runs (nthreads), NULL when idle */
     size_t slots_taken;
+    size_t poll_cursor;           /* poll_followed's next bucket */
     pthread_t pulse;
     bool pulsing;
 };
@@ -90,6 +91,19 @@ static void insert(struct jobs *js, struct job *j)
     j->next = js->bucket[b];
     js->bucket[b] = j;
     js->count++;
+    j->in_table = true;
+}
+
+/* Take j out of the table (lock held); the table's reference becomes the caller's. */
+static void unlink_job(struct jobs *js, struct job *j)
+{
+    for (struct job **p = &js->bucket[hash(j->id)]; *p; p = &(*p)->next)
+        if (*p == j) {
+            *p = j->next;
+            js->count--;
+            j->in_table = false;
+            return;
+        }
 }
 
 static void job_free(struct jobs *js, struct job *j)
@@ -567,12 +581,26 @@ static cJSON *stats_json(const meshd_stats *s)
     return o;
 }
 
+/* A run's outcome off j (lock held): before the next, or when it was not committed. */
+static void clear_outcome(struct job *j)
+{
+    cJSON_Delete(j->result_fields), j->result_fields = NULL;
+    cJSON_Delete(j->result_draco), j->result_draco = NULL;
+    cJSON_Delete(j->stats), j->stats = NULL;
+    cJSON_Delete(j->step_stats), j->step_stats = NULL;
+    meshd_free(j->picture), j->picture = NULL, j->picture_size = 0;
+    j->has_picture = false;
+    j->failed = false;
+    j->result_id[0] = 0;
+}
+
 /* The end of j's run into j (lock held): its result (res; sj, per_step and *png taken
  * over) or its problem (from run), and its times. */
 static void set_outcome(struct jobs *js, struct job *j, meshd_status st, const meshd_run *run,
                         const struct stored *res, cJSON *sj, cJSON *per_step, unsigned char **png,
                         size_t png_size)
 {
+    clear_outcome(j);
     if (st == MESHD_OK) {
         j->status = JOB_SUCCEEDED;
         j->progress = 1;
@@ -650,9 +678,10 @@ static void run_job(struct jobs *js, struct job *j)
     bool unstored = false;
     if (st == MESHD_OK) {
         run.progress = NULL; /* the result's facts are no stage of the operation */
+        errno = 0;
         res = store_put(srv->store, out, j->input->format, 0, j->id, &run);
         if (!res) st = run.status ? run.status : MESHD_E_NOMEM;
-        if (!res && errno == EAGAIN) st = MESHD_E_IO, unstored = true; /* the database's fault */
+        if (!res && errno == EAGAIN) st = MESHD_E_IO, unstored = true; /* the database was away */
     }
     /* the last step's stats are the result's; a pipeline also lists every step's */
     cJSON *sj = st == MESHD_OK ? stats_json(stats[n - 1]) : NULL;
@@ -765,6 +794,13 @@ static void refresh(struct jobs *js, struct job *j)
 static struct job *claimed(struct jobs *js, const struct jobs_db_row *row)
 {
     struct job *j = find(js, row->id);
+    if (j && j->here) {
+        /* a worker here still runs an earlier claim whose lease expired (a stall): that
+         * run keeps its own struct (fenced out at its end); this claim gets a new one */
+        unlink_job(js, j);
+        if (unref(j)) job_free(js, j); /* cannot be: its worker holds it */
+        j = NULL;
+    }
     if (!j) {
         if (!(j = from_row(row))) return NULL;
         insert(js, j);
@@ -791,6 +827,20 @@ static struct job *claimed(struct jobs *js, const struct jobs_db_row *row)
  * again: at least once). While
  * the database is unreachable the commit is retried for up to FINISH_RETRY_S. */
 #define FINISH_RETRY_S 60.0
+
+/* Whether a finish that the fence refused after a retry had in fact been committed by the
+ * attempt whose answer was lost: the row has this run's end (its result mesh, or its
+ * final status without one). */
+static bool committed_before(struct jobs *js, const struct job *j, enum job_status final,
+                             const struct stored *res)
+{
+    struct jobs_db_row row;
+    if (jobs_db_fetch(js->db, j->id, &row) != 1) return false;
+    bool ours = strcmp(row.status, jobs_status_name(final)) == 0 &&
+                (res ? strstr(row.doc, res->id) != NULL : row.attempts == j->attempt);
+    jobs_db_row_free(&row);
+    return ours;
+}
 static void conclude_db(struct jobs *js, struct job *j, meshd_status st, bool unstored,
                         const meshd_run *run, struct stored *res, cJSON *sj, cJSON *per_step,
                         unsigned char *png, size_t png_size, double duration)
@@ -819,13 +869,16 @@ static void conclude_db(struct jobs *js, struct job *j, meshd_status st, bool un
         cJSON_Delete(err);
         double backoff = 0.1, give_up = meshd_now() + FINISH_RETRY_S;
         committed = -1;
+        bool retried = false;
         while (doc_text && (!failed || err_text)) {
             committed = jobs_db_finish(js->db, j->id, js->owner, j->attempt, jobs_status_name(final), doc_text,
                                        j->finished, j->expires, err_text, j->picture, j->picture_size);
-            if (committed >= 0 || meshd_now() + backoff > give_up || js->stopping) break;
+            if (committed >= 0 || meshd_now() + backoff > give_up) break;
+            retried = true;
             usleep((useconds_t)(backoff * 1e6));
             backoff = backoff * 2 > 2 ? 2 : backoff * 2;
         }
+        if (committed == 0 && retried && committed_before(js, j, final, res)) committed = 1;
         free(doc_text);
         free(err_text);
         pthread_mutex_lock(&js->lock);
@@ -834,6 +887,8 @@ static void conclude_db(struct jobs *js, struct job *j, meshd_status st, bool un
             j->failed = failed;
             js->mean_duration = js->mean_duration > 0 ? 0.8 * js->mean_duration + 0.2 * duration : duration;
             wake_waiter(j);
+        } else {
+            clear_outcome(j); /* what the row says comes with the refresh after the run */
         }
         pthread_mutex_unlock(&js->lock);
     }
@@ -842,7 +897,7 @@ static void conclude_db(struct jobs *js, struct job *j, meshd_status st, bool un
     meshd_free(png);
     if (committed != 1 && res && store_delete(srv->store, res->id)) { /* a result nobody will name */ }
     store_release(srv->store, res);
-    if (give_back && why == CANCEL_DRAIN) jobs_db_release(js->db, j->id, js->owner, j->attempt);
+    if (give_back) jobs_db_release(js->db, j->id, js->owner, j->attempt);
     if (committed == 1) {
         ended(js, j, duration);
         return;
@@ -860,13 +915,21 @@ static void *worker_db(struct jobs *js)
     pthread_mutex_lock(&js->lock);
     size_t me = js->slots_taken++;
     while (!js->stopping && !js->draining) {
+        js->running++; /* a claim in flight: jobs_drain waits for it */
         pthread_mutex_unlock(&js->lock);
         struct jobs_db_row row;
         int got = jobs_db_claim(js->db, js->owner, js->srv->cfg.lease, log_wall_now(), &row);
+        if (got == 1 && (js->draining || js->stopping)) { /* claimed as the drain began: not ours to run */
+            jobs_db_release(js->db, row.id, js->owner, row.attempts);
+            jobs_db_row_free(&row);
+            got = 0;
+        }
         pthread_mutex_lock(&js->lock);
+        js->running--;
         struct job *j = got == 1 ? claimed(js, &row) : NULL;
         if (got == 1) jobs_db_row_free(&row);
         if (!j) {
+            if (js->running == 0 && js->draining) pthread_cond_broadcast(&js->idle);
             /* nothing queued (or the database is away): sleep until a NOTIFY or a submit
              * here wakes us, or a second has passed (the fallback poll) */
             struct timespec until;
@@ -960,12 +1023,15 @@ static void poll_followed(struct jobs *js)
     struct job *list[64];
     size_t n = 0;
     pthread_mutex_lock(&js->lock);
-    for (size_t b = 0; b < BUCKETS && n < 64; b++)
-        for (struct job *j = js->bucket[b]; j && n < 64; j = j->next)
-            if (!j->here && !is_final(j->status) && (j->waiter.ctx || j->watchers)) {
+    /* 64 at a time, from where the last poll stopped: each is read every few seconds */
+    size_t b = js->poll_cursor, seen = 0;
+    for (; seen < BUCKETS && n < 64; seen++, b = (b + 1) % BUCKETS)
+        for (struct job *j = js->bucket[b]; j; j = j->next)
+            if (!j->here && !is_final(j->status) && (j->waiter.ctx || j->watchers) && n < 64) {
                 j->refs++;
                 list[n++] = j;
             }
+    js->poll_cursor = b;
     pthread_mutex_unlock(&js->lock);
     for (size_t i = 0; i < n; i++) {
         refresh(js, list[i]);
@@ -1184,17 +1250,22 @@ static enum submit_result submit_db(struct jobs *js, struct job *j, struct job *
     cJSON *o = record(j);
     char *doc = o ? cJSON_PrintUnformatted(o) : NULL;
     cJSON_Delete(o);
+    /* in the table first: a worker here that claims the row finds this entry (and its
+     * waiter) rather than making another */
+    pthread_mutex_lock(&js->lock);
+    insert(js, j);
+    pthread_mutex_unlock(&js->lock);
     int r = doc ? jobs_db_insert(js->db, j->id, doc, j->mesh_id, j->created, js->srv->cfg.max_attempts,
                                  js->srv->cfg.queue) : -1;
     free(doc);
+    pthread_mutex_lock(&js->lock);
+    if (r != 0) unlink_job(js, j); /* nobody knows its id: nobody else holds it */
+    else pthread_cond_signal(&js->work); /* a worker here may take it at once */
+    pthread_mutex_unlock(&js->lock);
     if (r != 0) {
         job_free(js, j);
         return r == 1 ? SUBMIT_QUEUE_FULL : SUBMIT_NO_DATABASE;
     }
-    pthread_mutex_lock(&js->lock);
-    insert(js, j);
-    pthread_cond_signal(&js->work); /* a worker here may take it at once */
-    pthread_mutex_unlock(&js->lock);
     log_event("info", "job", "id=%s op=%s mesh=%s status=queued", j->id, j->name, j->mesh_id);
     *out = j;
     return SUBMIT_OK;
@@ -1315,10 +1386,12 @@ static int cancel_db(struct jobs *js, const char *id)
     if (j) j->refs++;
     pthread_mutex_unlock(&js->lock);
     if (j && r == 0) refresh(js, j);
+    char name[160] = "unknown";
+    if (j) snprintf(name, sizeof name, "%s", j->name);
     jobs_release(js, j);
     if (r == 0) {
-        metrics_job(js->srv->metrics, j ? j->name : "unknown", "canceled", 0);
-        log_event("info", "job", "id=%s status=canceled", id);
+        metrics_job(js->srv->metrics, name, "canceled", 0);
+        log_event("info", "job", "id=%s op=%s status=canceled", id, name);
     }
     return r < 0 ? -3 : r == 0 ? 0 : r == 1 ? 1 : r == 2 ? -1 : -2;
 }
@@ -1394,9 +1467,10 @@ void jobs_detach(struct jobs *js, struct job *j, const void *waiter_ctx)
 bool jobs_follow(struct jobs *js, struct job *j, struct job_watch *w, struct job_seen *seen, bool *final)
 {
     pthread_mutex_lock(&js->lock);
-    struct job_seen now = {(int)j->status, j->stage ? j->stage : "", (int)(100 * j->progress)};
+    struct job_seen now = {(int)j->status, "", (int)(100 * j->progress)};
+    snprintf(now.stage, sizeof now.stage, "%s", j->stage ? j->stage : "");
     bool changed = now.status != seen->status || now.percent != seen->percent ||
-                   strcmp(now.stage, seen->stage ? seen->stage : "") != 0;
+                   strcmp(now.stage, seen->stage) != 0;
     *final = is_final(j->status);
     if (changed) {
         *seen = now;
@@ -1491,6 +1565,15 @@ void jobs_drain(struct jobs *js, double grace)
                     atomic_store(&j->cancel, js->db ? CANCEL_DRAIN : CANCEL_REQUESTED);
         while (js->running > 0) pthread_cond_wait(&js->idle, &js->lock);
     }
+    /* the cluster: jobs that go on elsewhere end nothing here; whoever waits for or
+     * follows one is answered now (a 503 with the job's Location, the stream's end) */
+    for (size_t b = 0; js->db && b < BUCKETS; b++)
+        for (struct job *j = js->bucket[b]; j; j = j->next) {
+            struct job_waiter w = j->waiter;
+            j->waiter = (struct job_waiter){0};
+            if (w.ctx) w.resume(w.ctx);
+            notify_followers(j);
+        }
     pthread_mutex_unlock(&js->lock);
     /* a restart finds them canceled, as they were, not interrupted */
     for (size_t i = 0; i < ngone; i++) {

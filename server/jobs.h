@@ -61,7 +61,7 @@ struct job_watch {
 /* What a follower has seen of a job: its status, stage and progress in hundredths. */
 struct job_seen {
     int status;                   /* enum job_status, -1 before the first event */
-    const char *stage;
+    char stage[32];               /* a copy: a job's stage buffer changes under it */
     int percent;
 };
 
@@ -105,6 +105,7 @@ struct job {
     /* the cluster (--database) */
     int attempt;                   /* the claim this replica runs it under (the fence) */
     bool here;                     /* running on this replica (its row's lease is ours) */
+    bool in_table;                 /* the table's entry of its id (else a run's leftover) */
     double renewed_at;             /* meshd_now() of the last renewal of the lease */
     double renewed_progress;       /* and what it wrote */
     const char *renewed_stage;

@@ -38,6 +38,7 @@ static void parse_one(struct parsers *p, struct request *rq, meshd_format format
         size_t bytes = rq->body_len;
         /* the body is parsed: give its memory back before the mesh is stored */
         http_body_free(rq);
+        errno = 0;
         e = store_put(p->srv->store, m, format == MESHD_FORMAT_UNKNOWN ? MESHD_FORMAT_OBJ : format,
                       bytes, NULL, run);
         rq->upload_unreachable = !e && errno == EAGAIN;

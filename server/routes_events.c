@@ -80,6 +80,9 @@ static ssize_t events_read(void *cls, uint64_t pos, char *out, size_t max)
         e->off = e->len = 0;
         if (e->ended) return MHD_CONTENT_READER_END_OF_STREAM;
         bool final = false;
+        /* the daemon shuts down: a job that goes on (in the cluster, elsewhere) ends its
+         * stream here; the client opens it again through another replica */
+        if (atomic_load(&e->srv->draining) && !jobs_finished(js, e->job)) return MHD_CONTENT_READER_END_OF_STREAM;
         if (meshd_now() - e->last_write >= 2 * JOBS_HEARTBEAT_S) {
             static const char keepalive[] = ": keepalive\n\n";
             char *b = realloc(e->buf, sizeof keepalive);

@@ -72,6 +72,10 @@ static enum MHD_Result answer(struct request *rq)
     snprintf(format_name, sizeof format_name, "%s", fmt ? fmt : "");
     reply_header(rq, "X-Meshd-Job", j->id);
     routes_job_location(rq, j);
+    if (!jobs_finished(rq->srv->jobs, j)) /* the cluster: this replica shuts down, the job goes on */
+        return reply_problem(rq, PROBLEM_SHUTTING_DOWN, NULL, 0,
+                             "this replica is shutting down; the job goes on in the cluster: "
+                             "follow its Location (or retry with the same Idempotency-Key)");
     if (j->status != JOB_SUCCEEDED) {
         enum problem_type type = j->failed ? j->error_type : PROBLEM_INTERNAL;
         if (j->status == JOB_CANCELED && atomic_load(&rq->srv->draining)) type = PROBLEM_SHUTTING_DOWN;
@@ -140,9 +144,15 @@ enum MHD_Result routes_process(struct request *rq)
     }
     if (replay[0]) { /* the key's first request succeeded: its job's result again */
         free(steps);
-        if (!(rq->job = jobs_get(rq->srv->jobs, replay)))
+        if (!(rq->job = jobs_get(rq->srv->jobs, replay))) {
+            if (jobs_unreachable(rq->srv->jobs)) return routes_unreachable(rq);
             return reply_problem(rq, PROBLEM_NOT_FOUND, NULL, 0, "the job %s of this Idempotency-Key has expired",
                                  replay);
+        }
+        /* still running (the first request's connection was lost; in the cluster, its
+         * replica): wait for it as the first request did */
+        struct job_waiter w = {suspend_request, resume_request, rq};
+        if (jobs_wait(rq->srv->jobs, rq->job, &w)) return MHD_YES;
         return answer(rq);
     }
     struct stored *input = NULL;

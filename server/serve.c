@@ -92,13 +92,16 @@ int serve_main(int argc, char **argv)
     if (srv.metrics && srv.cfg.database[0]) {
         char err[512];
         /* a connection for each thread that may use one at a time */
-        size_t pool = (size_t)srv.cfg.workers + PARSE_THREADS + HTTP_THREADS + 2;
+        size_t pool = (size_t)srv.cfg.workers + PARSE_THREADS + HTTP_THREADS + 4; /* + pulse,
+                                                               listener's reads, main loop, spare */
         if (!(srv.db = db_open(srv.cfg.database, pool, err, sizeof err))) {
             log_event("error", "startup", "detail=\"--database: %s\"", err);
             goto done;
         }
     }
-    srv.idem = srv.metrics && (srv.db || !srv.cfg.database[0]) ? idem_create(srv.db) : NULL;
+    /* a pending key outlives the longest request it can belong to (a job's run and a wait) */
+    srv.idem = srv.metrics && (srv.db || !srv.cfg.database[0])
+                   ? idem_create(srv.db, srv.cfg.job_timeout + IDEM_PENDING_S) : NULL;
     srv.store = srv.idem ? store_create(&srv.cfg, srv.db) : NULL;
     srv.jobs = srv.store ? jobs_create(&srv) : NULL;
     srv.parsers = srv.jobs ? parsers_create(&srv, PARSE_THREADS) : NULL;

@@ -400,14 +400,15 @@ static int db_put(struct store *s, const struct stored *e, meshd_run *run)
     PGresult *r = c ? db_exec(s->db, c, "store mesh",
                               "INSERT INTO meshd_meshes (id, meta, body, expires) VALUES ($1, $2, $3, $4)",
                               4, v, lens, false) : NULL;
+    int err = errno; /* EAGAIN: the database was away, not the mesh's failure */
     db_release(s->db, c);
     PQclear(r);
     free(meta);
     free(body);
     if (!r) {
         meshd_fail(run, MESHD_E_IO, "the database cannot store the mesh (%s)",
-                   db_up(s->db) ? "the statement failed" : "it is unreachable");
-        errno = EAGAIN; /* the database's failure, not the mesh's */
+                   err == EAGAIN ? "it is unreachable" : "the statement failed");
+        errno = err;
         return -1;
     }
     return 0;
@@ -452,7 +453,10 @@ static struct stored *db_fetch(struct store *s, const char *id, double now)
     }
     cJSON *o = cJSON_ParseWithLength(PQgetvalue(r, 0, 0), (size_t)PQgetlength(r, 0, 0));
     struct stored *e = o ? entry_from_meta(o, id) : NULL;
-    if (e && PQgetisnull(r, 0, 1)) { /* in the shared directory */
+    if (e && PQgetisnull(r, 0, 1) && !s->dir[0]) { /* a replica started without the shared dir */
+        log_event("error", "store read", "id=%s (its body is in the cluster's shared directory, and this "
+                  "replica has no --data-dir: start every replica with the same one)", id);
+    } else if (e && PQgetisnull(r, 0, 1)) { /* in the shared directory */
         char path[1200];
         path_of(s, id, ".mesh", path, sizeof path);
         e->mesh = read_mesh_file(path);
@@ -476,7 +480,8 @@ static struct stored *db_get(struct store *s, const char *id, bool use)
     struct stored *dead = NULL;
     pthread_mutex_lock(&s->lock);
     struct stored *e = find(s, id);
-    if (e && live == 0 && drop(s, e, true)) dead = e; /* deleted or expired elsewhere */
+    /* deleted or expired through the table: the files go with whoever deleted the row */
+    if (e && live == 0 && drop(s, e, false)) dead = e;
     if (live == 0) e = NULL;
     if (e && e->mesh) {
         e->refs++;

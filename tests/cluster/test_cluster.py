@@ -13,6 +13,7 @@ running on another.
 Usage: test_cluster.py MESHD. Prints "cluster: N passed, N failed, N skipped"; skips (and
 passes) when PostgreSQL's server programs are not installed. Stdlib only.
 """
+import http.client
 import json
 import math
 import os
@@ -69,9 +70,15 @@ def replica_of(replicas, job_id):
     return found
 
 
-def started_count(replicas, job_id):
-    return sum(line.count(f"id={job_id} ") for d in replicas
-               for line in d.stderr_text().splitlines() if "status=running" in line)
+def wait_runner(replicas, job_id, timeout=20):
+    """The replica that has started job_id, waiting for one to."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        runner = replica_of(replicas, job_id)
+        if runner is not None:
+            return runner
+        time.sleep(0.02)
+    raise AssertionError(f"no replica started job {job_id} within {timeout} s")
 
 
 # ---- the tests ----
@@ -233,9 +240,11 @@ def test_postgres_restart_mid_load(pg, reps):
             break
         time.sleep(0.3)
     expect(rows == f"succeeded|{len(accepted)}", f"of {len(accepted)} accepted jobs: {rows}")
-    for d in reps:
-        r = d.client.get("/v1/ready")
-        expect(r.status == 200, f"{d.name} not ready after the restart: {r.brief()}")
+    for d in reps:  # reconnected within the backoff's longest step (5 s)
+        deadline = time.monotonic() + 10
+        while (r := d.client.get("/v1/ready")).status != 200 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        expect(r.status == 200, f"{d.name} not ready 10 s after the restart: {r.brief()}")
 
 
 def test_idempotency_key_across_replicas(pg, reps):
@@ -252,14 +261,8 @@ def test_idempotency_key_across_replicas(pg, reps):
 def test_events_follow_a_job_on_another_replica(pg, reps):
     mesh = upload(reps[0].client, grid_obj(160))
     jid = submit(reps[0].client, mesh, LONG_JOB).json["id"]
-    deadline = time.monotonic() + 20
-    runner = None
-    while time.monotonic() < deadline and runner is None:
-        runner = replica_of(reps, jid)
-        time.sleep(0.02)
-    expect(runner is not None, "nobody runs the job")
+    runner = wait_runner(reps, jid)
     watcher = next(d for d in reps if d is not runner)
-    import http.client
     conn = http.client.HTTPConnection("127.0.0.1", watcher.port, timeout=60)
     conn.request("GET", f"/v1/jobs/{jid}/events", headers={"Accept": "text/event-stream"})
     resp = conn.getresponse()
@@ -284,9 +287,46 @@ def test_events_follow_a_job_on_another_replica(pg, reps):
     expect(progress == sorted(progress), f"progress went back: {progress}")
 
 
+def test_sigterm_answers_waiters_of_jobs_running_elsewhere(pg, reps):
+    """A replica shutting down answers its /v1/process waiter of a job that runs on another
+    replica with 503 and the job's Location; the job goes on and succeeds there."""
+    mesh = upload(reps[0].client, grid_obj(200))
+    busy = wait_runner(reps, submit(reps[0].client, mesh, LONG_JOB).json["id"])
+    body = grid_obj(200)
+    answer = {}
+
+    def process():  # its one worker is busy: another replica claims this job
+        q = "operation=smooth&method=implicit&iterations=150&format=json"  # outlasts the first
+        answer["r"] = busy.client.post(f"/v1/process?{q}", body, content_type="text/plain", timeout=120)
+
+    th = threading.Thread(target=process)
+    th.start()
+    jid, deadline = None, time.monotonic() + 20
+    while jid is None and time.monotonic() < deadline:
+        rows = pg.sql("SELECT id FROM meshd_jobs WHERE status = 'running' AND mesh <> "
+                      f"'{mesh}' ORDER BY created DESC LIMIT 1")
+        jid = rows or None
+        time.sleep(0.05)
+    expect(jid is not None, "the /v1/process job never ran")
+    expect(replica_of(reps, jid) not in (None, busy), "the /v1/process job runs on the busy replica")
+    busy.proc.send_signal(15)
+    th.join(60)
+    r = answer.get("r")
+    expect(r is not None, "no answer to /v1/process from the replica shutting down")
+    expect_problem(r, 503, "shutting-down")
+    expect(r.header("Location") == f"/v1/jobs/{jid}", f"Location {r.header('Location')}, job {jid}")
+    other = next(d for d in reps if d is not busy)
+    job = poll_job(other.client, jid, timeout=60)
+    expect(job["status"] == "succeeded", f"the job after its waiter's replica stopped: {job}")
+    problems = busy.stop(expect_running=False)
+    expect(not problems, f"the replica shutting down: {problems}")
+    busy.restarts += 1
+    busy.start()
+
+
 TESTS = [test_any_replica_answers, test_load_300_jobs_16_clients, test_idempotency_key_across_replicas,
          test_events_follow_a_job_on_another_replica, test_kill9_mid_job_finished_elsewhere,
-         test_postgres_restart_mid_load]
+         test_sigterm_answers_waiters_of_jobs_running_elsewhere, test_postgres_restart_mid_load]
 
 
 def main():
