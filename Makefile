@@ -139,6 +139,7 @@ OPENMESH ?=
 bench: $(BENCH_BIN) $(MESHD) $(BUILD)/bench/cgal_heat $(BUILD)/bench/cgal_remesh $(if $(OPENMESH),$(BUILD)/bench/openmesh_decimate)
 	@MESHD=$(MESHD) ./bench/run.sh $(BUILD)
 	@MESHD=$(MESHD) ./bench/http.sh $(BUILD)
+	@python3 bench/cluster.py $(MESHD) $${MESHD_SHARED_MESHES:-../shared/meshes}
 
 # The anchors: other libraries on the same meshes, in the benchmarks only (never in meshd);
 # CGAL's heat method, header-only over Eigen (the bench set of tools/deps.sh)

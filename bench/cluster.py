@@ -40,8 +40,8 @@ def t(s):
     return datetime.strptime(s, "%Y-%m-%dT%H:%M:%S.%fZ").timestamp()
 
 
-def start(n, db_url, workers=1):
-    args = ["--workers", str(workers), "--queue", "10000"] + (["--database", db_url] if db_url else [])
+def start(n, db_url, workers=1, extra=()):
+    args = ["--workers", str(workers), "--queue", "10000", *extra] + (["--database", db_url] if db_url else [])
     reps = [Daemon(MESHD, f"bench{i}", args) for i in range(n)]
     for d in reps:
         d.start()
@@ -123,21 +123,30 @@ def main():
     base = throughput(alone, spot)
     stop(alone)
     print(f"  throughput, curvature on spot, 8 clients, one daemon alone (1 worker): {base:.0f} jobs/s")
+    pg.sql("CREATE DATABASE shared_dir")
+    shared_url = pg.url.rsplit("/", 1)[0] + "/shared_dir"
+    shared = os.path.join(pg.dir, "..", "bench-shared-dir")
     for n in (1, 2, 3):
-        reps = start(n, pg.url)
-        rate = throughput(reps, spot)
+        for where, url, extra in (("bodies in the database", pg.url, ()),
+                                  ("bodies in a shared directory", shared_url, ("--data-dir", shared))):
+            reps = start(n, url, extra=extra)
+            rate = throughput(reps, spot)
+            stop(reps)
+            print(f"  throughput, {n} replica{'s' if n > 1 else ''}, {where}: {rate:.0f} jobs/s "
+                  f"({rate / base:.2f}x alone)")
+    # the bodies in the database, or in a shared directory (a database of its own: every
+    # replica of one database must keep them in the same place)
+    setups = {"alone": start(1, None), "one replica": start(1, pg.url),
+              "one replica, bodies in a shared directory": start(1, shared_url, extra=("--data-dir", shared))}
+    times = {name: [] for name in setups}
+    for _ in range(5):  # alternated, so that the machine's noise falls on all
+        for name, reps in setups.items():
+            times[name] += process_ms(reps[0].client, bunny, 3)
+    base = statistics.median(times["alone"])
+    for name, reps in setups.items():
         stop(reps)
-        print(f"  throughput, {n} replica{'s' if n > 1 else ''}: {rate:.0f} jobs/s ({rate / base:.2f}x alone)")
-    alone, rep = start(1, None), start(1, pg.url)
-    a, d = [], []
-    for _ in range(5):  # alternated, so that the machine's noise falls on both
-        a += process_ms(alone[0].client, bunny, 3)
-        d += process_ms(rep[0].client, bunny, 3)
-    stop(alone)
-    stop(rep)
-    ma, md = statistics.median(a), statistics.median(d)
-    print(f"  bunny curvature through /v1/process: alone {ma:.1f} ms, one replica {md:.1f} ms "
-          f"({md / ma:.2f}x)")
+        m = statistics.median(times[name])
+        print(f"  bunny curvature through /v1/process, {name}: {m:.1f} ms ({m / base:.2f}x alone)")
     pg.stop()
     return 0
 

@@ -812,6 +812,7 @@ static struct job *claimed(struct jobs *js, const struct jobs_db_row *row)
     j->stage = "starting";
     j->attempt = row->attempts;
     j->here = true;
+    j->ending = false;
     j->renewed_at = meshd_now();
     j->renewed_progress = 0;
     j->renewed_stage = j->stage;
@@ -846,6 +847,9 @@ static void conclude_db(struct jobs *js, struct job *j, meshd_status st, bool un
                         unsigned char *png, size_t png_size, double duration)
 {
     struct server *srv = js->srv;
+    pthread_mutex_lock(&js->lock);
+    j->ending = true; /* the pulse lets it be: a renewal now would race with the end's commit */
+    pthread_mutex_unlock(&js->lock);
     int why = atomic_load(&j->cancel);
     store_release(srv->store, j->input);
     j->input = NULL;
@@ -980,7 +984,7 @@ static void renew_leases(struct jobs *js)
     double lease = js->srv->cfg.lease;
     for (size_t k = 0; k < js->nthreads; k++) {
         struct job *j = js->slots[k];
-        if (!j || !j->here) continue;
+        if (!j || !j->here || j->ending) continue;
         double now = meshd_now();
         const char *stage = j->stage ? j->stage : "";
         bool moved = j->progress - j->renewed_progress >= 0.01 ||

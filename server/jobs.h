@@ -106,6 +106,7 @@ struct job {
     int attempt;                   /* the claim this replica runs it under (the fence) */
     bool here;                     /* running on this replica (its row's lease is ours) */
     bool in_table;                 /* the table's entry of its id (else a run's leftover) */
+    bool ending;                   /* its run has ended: the lease needs no more renewals */
     double renewed_at;             /* meshd_now() of the last renewal of the lease */
     double renewed_progress;       /* and what it wrote */
     const char *renewed_stage;
