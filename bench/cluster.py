@@ -8,7 +8,9 @@ tests/cluster, replicas of one worker each, everything on 127.0.0.1.
   - throughput of small jobs (curvature on spot) from 8 clients with 1, 2 and 3 replicas, and
     one daemon alone (no database) for comparison;
   - the database path's cost on one request: bunny curvature through /v1/process, alone
-    against one replica, medians of alternated runs, as a ratio.
+    (in memory, and with --data-dir: the same durable writes as a shared directory) against
+    one replica (bodies in the database, or in a shared directory), medians of alternated
+    runs, as ratios.
 
 Usage: cluster.py MESHD [MESHES_DIR]. Skips when PostgreSQL's server is not installed.
 """
@@ -136,17 +138,22 @@ def main():
                   f"({rate / base:.2f}x alone)")
     # the bodies in the database, or in a shared directory (a database of its own: every
     # replica of one database must keep them in the same place)
-    setups = {"alone": start(1, None), "one replica": start(1, pg.url),
+    # alone with a data dir pays the same durable writes as the shared directory: the
+    # difference between those two is what the database path itself costs
+    setups = {"alone": start(1, None),
+              "alone with --data-dir": start(1, None, extra=("--data-dir", os.path.join(pg.dir, "..", "bench-dir"))),
+              "one replica": start(1, pg.url),
               "one replica, bodies in a shared directory": start(1, shared_url, extra=("--data-dir", shared))}
     times = {name: [] for name in setups}
     for _ in range(5):  # alternated, so that the machine's noise falls on all
         for name, reps in setups.items():
             times[name] += process_ms(reps[0].client, bunny, 3)
-    base = statistics.median(times["alone"])
+    base, durable = statistics.median(times["alone"]), statistics.median(times["alone with --data-dir"])
     for name, reps in setups.items():
         stop(reps)
         m = statistics.median(times[name])
-        print(f"  bunny curvature through /v1/process, {name}: {m:.1f} ms ({m / base:.2f}x alone)")
+        print(f"  bunny curvature through /v1/process, {name}: {m:.1f} ms ({m / base:.2f}x alone, "
+              f"{m / durable:.2f}x alone with --data-dir)")
     pg.stop()
     return 0
 
