@@ -16,6 +16,7 @@
 #define BACKOFF_MIN_S 0.1
 #define BACKOFF_MAX_S 5.0
 #define MAX_POOL 300
+#define START_WAIT_S 30.0
 /* pg_advisory_xact_lock's key for the schema migration: any constant, the same in every
  * replica ("meshd" in ASCII) */
 #define MIGRATION_LOCK 0x6d65736864
@@ -163,9 +164,22 @@ struct db *db_open(const char *url, size_t pool, char *err, size_t errlen)
     d->backoff = BACKOFF_MIN_S;
     pthread_mutex_init(&d->lock, NULL);
     pthread_cond_init(&d->freed, NULL);
+    /* a replica may start before its database (a host booting, a compose project): wait
+     * for it, with the backoff, up to START_WAIT_S */
     PGconn *c = connect_to(d->url);
+    double give_up = meshd_now() + START_WAIT_S, backoff = BACKOFF_MIN_S;
+    while (PQstatus(c) != CONNECTION_OK && meshd_now() + backoff < give_up) {
+        char msg[300];
+        snprintf(msg, sizeof msg, "%s", PQerrorMessage(c));
+        one_line(msg);
+        log_event("warn", "database not reachable yet", "retry_in_s=%g detail=\"%s\"", backoff, msg);
+        PQfinish(c);
+        usleep((useconds_t)(backoff * 1e6));
+        backoff = backoff * 2 > BACKOFF_MAX_S ? BACKOFF_MAX_S : backoff * 2;
+        c = connect_to(d->url);
+    }
     if (PQstatus(c) != CONNECTION_OK) {
-        snprintf(err, errlen, "cannot connect: %s", PQerrorMessage(c));
+        snprintf(err, errlen, "cannot connect (for %.0f s): %s", START_WAIT_S, PQerrorMessage(c));
         one_line(err);
         PQfinish(c);
         db_close(d);

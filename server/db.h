@@ -24,8 +24,9 @@ struct db;
  * listener's connection was (re)established (everything may have been missed). */
 typedef void db_notify_fn(void *user, const char *channel, const char *payload);
 
-/* Connect (pool of at most pool connections), create or migrate the schema. NULL with a
- * message in err when the database cannot be reached or migrated. */
+/* Connect (pool of at most pool connections; the first connection is waited for up to
+ * 30 s, with the backoff), create or migrate the schema. NULL with a message in err when
+ * the database cannot be reached or migrated. */
 struct db *db_open(const char *url, size_t pool, char *err, size_t errlen)
     __attribute__((warn_unused_result));
 /* Stop the listener, close every connection. */
