@@ -105,6 +105,23 @@ def test_any_replica_answers(pg, reps):
         expect(h["database"] == "up", f"{d.name} health: {h}")
 
 
+def test_expiry_holds_across_replicas(pg, reps):
+    """A mesh uploaded through a replica with a short --result-ttl expires on every replica,
+    also on one that holds it in memory."""
+    short = Daemon(MESHD, "short-ttl", ["--database", pg.url, "--workers", "1", "--result-ttl", "1"])
+    short.start()
+    try:
+        mesh = upload(short.client, OCTAHEDRON)
+        r = reps[0].client.get(f"/v1/meshes/{mesh}/data?format=obj")
+        expect(r.status == 200, f"fresh mesh on a: {r.brief()}")  # a holds it in memory now
+        time.sleep(2.5)
+        for d in reps:
+            r = d.client.get(f"/v1/meshes/{mesh}")
+            expect(r.status == 404, f"expired mesh still on {d.name}: {r.brief()}")
+    finally:
+        short.stop()
+
+
 def test_load_300_jobs_16_clients(pg, reps):
     mesh = upload(reps[0].client, OCTAHEDRON)
     accepted, errors = [], []
@@ -324,7 +341,7 @@ def test_sigterm_answers_waiters_of_jobs_running_elsewhere(pg, reps):
     busy.start()
 
 
-TESTS = [test_any_replica_answers, test_load_300_jobs_16_clients, test_idempotency_key_across_replicas,
+TESTS = [test_any_replica_answers, test_expiry_holds_across_replicas, test_load_300_jobs_16_clients, test_idempotency_key_across_replicas,
          test_events_follow_a_job_on_another_replica, test_kill9_mid_job_finished_elsewhere,
          test_sigterm_answers_waiters_of_jobs_running_elsewhere, test_postgres_restart_mid_load]
 
