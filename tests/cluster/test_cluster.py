@@ -341,8 +341,8 @@ def test_sigterm_answers_waiters_of_jobs_running_elsewhere(pg, reps):
     busy.start()
 
 
-TESTS = [test_any_replica_answers, test_expiry_holds_across_replicas, test_load_300_jobs_16_clients, test_idempotency_key_across_replicas,
-         test_events_follow_a_job_on_another_replica, test_kill9_mid_job_finished_elsewhere,
+TESTS = [test_any_replica_answers, test_expiry_holds_across_replicas, test_load_300_jobs_16_clients,
+         test_idempotency_key_across_replicas, test_events_follow_a_job_on_another_replica, test_kill9_mid_job_finished_elsewhere,
          test_sigterm_answers_waiters_of_jobs_running_elsewhere, test_postgres_restart_mid_load]
 
 
