@@ -237,7 +237,9 @@ static void reached(struct db *d)
     }
 }
 
-PGconn *db_acquire(struct db *d)
+/* A connection for this thread's next statement; NULL with errno EAGAIN when the database
+ * is unreachable (waits for a free one when all are in use). Give it back with release. */
+static PGconn *acquire(struct db *d)
 {
     pthread_mutex_lock(&d->lock);
     struct slot *s = NULL;
@@ -284,7 +286,7 @@ PGconn *db_acquire(struct db *d)
     return s->c;
 }
 
-void db_release(struct db *d, PGconn *c)
+static void release(struct db *d, PGconn *c)
 {
     if (!c) return;
     pthread_mutex_lock(&d->lock);
@@ -294,8 +296,9 @@ void db_release(struct db *d, PGconn *c)
     pthread_mutex_unlock(&d->lock);
 }
 
-PGresult *db_exec(struct db *d, PGconn *c, const char *what, const char *sql, int n,
-                  const char *const *values, const int *lens, bool binary_result)
+/* db_exec on the connection c. */
+static PGresult *exec_on(struct db *d, PGconn *c, const char *what, const char *sql, int n,
+                         const char *const *values, const int *lens, bool binary_result)
 {
     int formats[16] = {0};
     for (int i = 0; lens && i < n && i < 16; i++) formats[i] = lens[i] > 0;
@@ -321,16 +324,26 @@ PGresult *db_exec(struct db *d, PGconn *c, const char *what, const char *sql, in
     return NULL;
 }
 
-int db_run(struct db *d, PGconn *c, const char *what, const char *sql, int n, const char *const *values)
+PGresult *db_exec(struct db *d, const char *what, const char *sql, int n, const char *const *values,
+                  const int *lens, bool binary_result)
 {
-    PGresult *r = db_exec(d, c, what, sql, n, values, NULL, false);
-    PQclear(r);
-    return r ? 0 : -1;
+    PGconn *c = acquire(d);
+    PGresult *r = c ? exec_on(d, c, what, sql, n, values, lens, binary_result) : NULL;
+    int err = errno;
+    release(d, c);
+    errno = err;
+    return r;
 }
 
-long db_changed(const PGresult *r)
+long db_command(struct db *d, const char *what, const char *sql, int n, const char *const *values,
+                const int *lens)
 {
-    return atol(PQcmdTuples((PGresult *)r));
+    PGresult *r = db_exec(d, what, sql, n, values, lens, false);
+    long k = r ? atol(PQcmdTuples(r)) : -1;
+    int err = errno;
+    PQclear(r);
+    errno = err;
+    return k;
 }
 
 bool db_up(struct db *d)

@@ -3,9 +3,9 @@
  * Every replica started with the same URL shares its tables (the schema is created or
  * migrated at start, under an advisory lock so that replicas starting together do not
  * race). A libpq connection serves one thread at a time, so the daemon's threads take one
- * from a pool for each statement or short transaction: no transaction stays open while a
+ * from a pool for each statement: no transaction stays open while a
  * job runs. A broken connection is reset on its next use, with a backoff (0.1 s doubling
- * to 5 s) during which db_acquire fails fast; db_up says whether the last attempt reached
+ * to 5 s) during which db_exec fails fast; db_up says whether the last attempt reached
  * the database (GET /v1/ready). A listener thread keeps its own connection for LISTEN and
  * hands each NOTIFY (and each reconnection, after which notifications may have been
  * missed) to a callback. db knows nothing of jobs or meshes: jobs_db.c holds the job
@@ -38,24 +38,19 @@ int db_listen(struct db *d, const char *const *channels, db_notify_fn *fn, void 
     __attribute__((warn_unused_result));
 void db_unlisten(struct db *d);
 
-/* A connection for this thread's next statements; NULL with errno EAGAIN when the database
- * is unreachable (waits for a free one when all are in use). Give it back with db_release. */
-PGconn *db_acquire(struct db *d) __attribute__((warn_unused_result));
-void db_release(struct db *d, PGconn *c);
-
-/* Run one statement with text parameters (binary ones where lens[i] > 0: a bytea) and
- * results in text (binary_result false) or binary. The result when it succeeded (tuples or
- * command), else NULL after logging what failed (what names the statement), with errno
- * EAGAIN when the connection was lost, EIO when the statement failed. */
-PGresult *db_exec(struct db *d, PGconn *c, const char *what, const char *sql, int n,
-                  const char *const *values, const int *lens, bool binary_result)
+/* Run one statement on a connection of the pool (waiting for a free one when all are in
+ * use), with text parameters (binary ones where lens[i] > 0: a bytea) and results in text
+ * (binary_result false) or binary. The result when it succeeded (tuples or command), else
+ * NULL after logging what failed (what names the statement), with errno EAGAIN when the
+ * database is unreachable, EIO when the statement failed. */
+PGresult *db_exec(struct db *d, const char *what, const char *sql, int n, const char *const *values,
+                  const int *lens, bool binary_result)
     __attribute__((warn_unused_result));
 
-/* db_exec for a statement whose result is not needed: 0, or -1. */
-int db_run(struct db *d, PGconn *c, const char *what, const char *sql, int n, const char *const *values);
-
-/* The rows a command changed (UPDATE, DELETE, INSERT), from its result. */
-long db_changed(const PGresult *r);
+/* db_exec for a statement whose rows are not read: how many it changed (UPDATE, DELETE,
+ * INSERT, RETURNING or not) or found (SELECT), or -1 with errno as db_exec's. */
+long db_command(struct db *d, const char *what, const char *sql, int n, const char *const *values,
+                const int *lens);
 
 /* Whether the last use of a connection reached the database. */
 bool db_up(struct db *d);

@@ -65,15 +65,6 @@ struct idem *idem_create(struct db *db, double pending_s)
 
 /* ---- the cluster's keys: rows of meshd_idempotency ---- */
 
-static PGresult *exec(struct idem *t, const char *what, const char *sql, int n, const char *const *v,
-                      const int *lens)
-{
-    PGconn *c = db_acquire(t->db);
-    PGresult *r = c ? db_exec(t->db, c, what, sql, n, v, lens, false) : NULL;
-    db_release(t->db, c);
-    return r;
-}
-
 static enum idem_state begin_db(struct idem *t, const char *key, const uint64_t fp[2], double now,
                                 struct idem_answer *answer)
 {
@@ -84,19 +75,17 @@ static enum idem_state begin_db(struct idem *t, const char *key, const uint64_t 
     const char *v[] = {key, fps, t_pending, t_now};
     /* the key is this request's when its row is new; else the row says whose it is (a row
      * past its expiry is taken over) */
-    PGresult *r = exec(t, "claim idempotency key",
-                       "INSERT INTO meshd_idempotency AS k (key, fingerprint, expires) VALUES ($1, $2, $3::float8) "
-                       "ON CONFLICT (key) DO UPDATE SET fingerprint = $2, answered = false, expires = $3::float8, "
-                       "status = NULL, content_type = NULL, location = NULL, job = NULL, body = NULL "
-                       "WHERE k.expires < $4::float8",
-                       4, v, NULL);
-    if (!r) return IDEM_UNREACHABLE;
-    long fresh = db_changed(r);
-    PQclear(r);
+    long fresh = db_command(t->db, "claim idempotency key",
+                            "INSERT INTO meshd_idempotency AS k (key, fingerprint, expires) VALUES ($1, $2, $3::float8) "
+                            "ON CONFLICT (key) DO UPDATE SET fingerprint = $2, answered = false, expires = $3::float8, "
+                            "status = NULL, content_type = NULL, location = NULL, job = NULL, body = NULL "
+                            "WHERE k.expires < $4::float8",
+                            4, v, NULL);
+    if (fresh < 0) return IDEM_UNREACHABLE;
     if (fresh) return IDEM_NEW;
-    r = exec(t, "read idempotency key",
-             "SELECT fingerprint, answered, status, content_type, location, job, body "
-             "FROM meshd_idempotency WHERE key = $1", 1, v, NULL);
+    PGresult *r = db_exec(t->db, "read idempotency key",
+                          "SELECT fingerprint, answered, status, content_type, location, job, body "
+                          "FROM meshd_idempotency WHERE key = $1", 1, v, NULL, false);
     if (!r) return IDEM_UNREACHABLE;
     enum idem_state st = IDEM_PENDING; /* gone meanwhile (abandoned): as good as pending */
     if (PQntuples(r) == 1 && strcmp(PQgetvalue(r, 0, 0), fps) != 0) {
@@ -124,12 +113,11 @@ static void finish_db(struct idem *t, const char *key, const struct idem_answer 
     snprintf(t_exp, sizeof t_exp, "%.6f", expires);
     const char *v[] = {key, status, a->content_type, a->location, a->job, a->len ? a->body : NULL, t_exp};
     const int lens[] = {0, 0, 0, 0, 0, (int)a->len, 0};
-    PGresult *r = exec(t, "answer idempotency key",
-                       "UPDATE meshd_idempotency SET answered = true, status = $2::int, content_type = $3, "
-                       "location = $4, job = $5, body = $6, expires = $7::float8 WHERE key = $1 AND NOT answered",
-                       7, v, lens);
-    if (!r) idem_abandon(t, key); /* not held: a retry runs again, as without the key */
-    PQclear(r);
+    if (db_command(t->db, "answer idempotency key",
+                   "UPDATE meshd_idempotency SET answered = true, status = $2::int, content_type = $3, "
+                   "location = $4, job = $5, body = $6, expires = $7::float8 WHERE key = $1 AND NOT answered",
+                   7, v, lens) < 0)
+        idem_abandon(t, key); /* not held: a retry runs again, as without the key */
 }
 
 static void entry_free(struct entry *e)
@@ -224,8 +212,9 @@ void idem_abandon(struct idem *t, const char *key)
 {
     if (t->db) {
         const char *v[] = {key};
-        PQclear(exec(t, "free idempotency key", "DELETE FROM meshd_idempotency WHERE key = $1 AND NOT answered",
-                     1, v, NULL));
+        /* unreachable: the key frees itself when its pending lifetime ends */
+        db_command(t->db, "free idempotency key", "DELETE FROM meshd_idempotency WHERE key = $1 AND NOT answered",
+                   1, v, NULL);
         return;
     }
     pthread_mutex_lock(&t->lock);
@@ -246,8 +235,9 @@ void idem_expire(struct idem *t, double now)
         char t_now[40];
         snprintf(t_now, sizeof t_now, "%.6f", now);
         const char *v[] = {t_now};
-        PQclear(exec(t, "expire idempotency keys", "DELETE FROM meshd_idempotency WHERE expires < $1::float8",
-                     1, v, NULL));
+        /* unreachable: expired at the next tick */
+        db_command(t->db, "expire idempotency keys", "DELETE FROM meshd_idempotency WHERE expires < $1::float8",
+                   1, v, NULL);
         return;
     }
     struct entry *dead = NULL;

@@ -17,24 +17,9 @@ void jobs_db_row_free(struct jobs_db_row *row)
 #define NUM(name, x) char name[40]; snprintf(name, sizeof name, "%.6f", (double)(x))
 #define INT(name, x) char name[24]; snprintf(name, sizeof name, "%ld", (long)(x))
 
-/* Run one statement on a connection of the pool: its result, or NULL. */
-static PGresult *exec(struct db *d, const char *what, const char *sql, int n, const char *const *v,
-                      const int *lens, bool binary)
-{
-    PGconn *c = db_acquire(d);
-    PGresult *r = c ? db_exec(d, c, what, sql, n, v, lens, binary) : NULL;
-    db_release(d, c);
-    return r;
-}
-
-/* The rows a command changed, or -1. */
-static long changed(struct db *d, const char *what, const char *sql, int n, const char *const *v)
-{
-    PGresult *r = exec(d, what, sql, n, v, NULL, false);
-    long k = r ? db_changed(r) : -1;
-    PQclear(r);
-    return k;
-}
+/* Only while this replica still holds the lease of that claim (the fence): $1 id, $2
+ * owner, $3 attempt */
+#define FENCED "WHERE id = $1 AND owner = $2 AND attempts = $3::int AND status = 'running' "
 
 int jobs_db_insert(struct db *d, const char *id, const char *doc, const char *mesh, double created,
                    long max_attempts, long queue_cap)
@@ -43,12 +28,12 @@ int jobs_db_insert(struct db *d, const char *id, const char *doc, const char *me
     INT(attempts, max_attempts);
     INT(cap, queue_cap);
     const char *v[] = {id, doc, mesh, t, attempts, cap};
-    long k = changed(d, "queue job",
+    long k = db_command(d, "queue job",
                      "INSERT INTO meshd_jobs (id, doc, mesh, status, created, max_attempts) "
                      "SELECT $1, $2, $3, 'queued', $4::float8, $5::int "
                      "WHERE (SELECT count(*) FROM meshd_jobs WHERE status = 'queued') < $6::int "
                      "RETURNING pg_notify('" JOBS_DB_QUEUE_CHANNEL "', '')",
-                     6, v);
+                     6, v, NULL);
     return k < 0 ? -1 : k == 0;
 }
 
@@ -91,7 +76,7 @@ int jobs_db_claim(struct db *d, const char *owner, double lease_s, double now, s
     NUM(lease, lease_s);
     NUM(t, now);
     const char *v[] = {owner, lease, t};
-    PGresult *r = exec(d, "claim job",
+    PGresult *r = db_exec(d, "claim job",
                        "UPDATE meshd_jobs SET status = 'running', owner = $1, attempts = attempts + 1, "
                        "lease_until = now() + make_interval(secs => $2::float8), "
                        "started = coalesce(started, $3::float8), progress = 0, stage = 'starting' "
@@ -111,10 +96,9 @@ int jobs_db_renew(struct db *d, const char *id, const char *owner, int attempt, 
     NUM(lease, lease_s);
     NUM(p, progress);
     const char *v[] = {id, owner, a, lease, p, stage, announce ? "t" : "f"};
-    PGresult *r = exec(d, "renew lease",
+    PGresult *r = db_exec(d, "renew lease",
                        "UPDATE meshd_jobs SET lease_until = now() + make_interval(secs => $4::float8), "
-                       "progress = $5::float8, stage = $6 "
-                       "WHERE id = $1 AND owner = $2 AND attempts = $3::int AND status = 'running' "
+                       "progress = $5::float8, stage = $6 " FENCED
                        "RETURNING cancel, CASE WHEN $7::bool THEN pg_notify('" JOBS_DB_JOB_CHANNEL "', id) END",
                        7, v, NULL, false);
     int ours = !r ? -1 : PQntuples(r) == 1;
@@ -132,31 +116,25 @@ int jobs_db_finish(struct db *d, const char *id, const char *owner, int attempt,
     NUM(e, expires);
     const char *v[] = {id, owner, a, status, doc, f, e, error, (const char *)png};
     const int lens[] = {0, 0, 0, 0, 0, 0, 0, 0, png ? (int)png_size : 0};
-    PGresult *r = exec(d, "finish job",
-                       "UPDATE meshd_jobs SET status = $4, doc = $5, finished = $6::float8, "
-                       "expires = $7::float8, error = $8, picture = $9, owner = NULL, lease_until = NULL, "
-                       "progress = CASE WHEN $4 = 'succeeded' THEN 1 ELSE progress END "
-                       "WHERE id = $1 AND owner = $2 AND attempts = $3::int AND status = 'running' "
-                       "RETURNING pg_notify('" JOBS_DB_JOB_CHANNEL "', id)",
-                       9, v, lens, false);
-    int done = !r ? -1 : PQntuples(r) == 1;
-    PQclear(r);
-    return done;
+    long k = db_command(d, "finish job",
+                        "UPDATE meshd_jobs SET status = $4, doc = $5, finished = $6::float8, "
+                        "expires = $7::float8, error = $8, picture = $9, owner = NULL, lease_until = NULL, "
+                        "progress = CASE WHEN $4 = 'succeeded' THEN 1 ELSE progress END " FENCED
+                        "RETURNING pg_notify('" JOBS_DB_JOB_CHANNEL "', id)",
+                        9, v, lens);
+    return k < 0 ? -1 : k == 1;
 }
 
 int jobs_db_release(struct db *d, const char *id, const char *owner, int attempt)
 {
     INT(a, attempt);
     const char *v[] = {id, owner, a};
-    PGresult *r = exec(d, "release job",
-                       "UPDATE meshd_jobs SET status = 'queued', owner = NULL, lease_until = NULL, "
-                       "attempts = attempts - 1, progress = 0, stage = 'queued' "
-                       "WHERE id = $1 AND owner = $2 AND attempts = $3::int AND status = 'running' "
-                       "RETURNING pg_notify('" JOBS_DB_QUEUE_CHANNEL "', ''), pg_notify('" JOBS_DB_JOB_CHANNEL "', id)",
-                       3, v, NULL, false);
-    int done = !r ? -1 : PQntuples(r) == 1;
-    PQclear(r);
-    return done;
+    long k = db_command(d, "release job",
+                        "UPDATE meshd_jobs SET status = 'queued', owner = NULL, lease_until = NULL, "
+                        "attempts = attempts - 1, progress = 0, stage = 'queued' " FENCED
+                        "RETURNING pg_notify('" JOBS_DB_QUEUE_CHANNEL "', ''), pg_notify('" JOBS_DB_JOB_CHANNEL "', id)",
+                        3, v, NULL);
+    return k < 0 ? -1 : k == 1;
 }
 
 int jobs_db_cancel(struct db *d, const char *id, double now, double expires, const char *error)
@@ -164,16 +142,16 @@ int jobs_db_cancel(struct db *d, const char *id, double now, double expires, con
     NUM(t, now);
     NUM(e, expires);
     const char *v[] = {id, t, e, error};
-    long k = changed(d, "cancel queued job",
+    long k = db_command(d, "cancel queued job",
                      "UPDATE meshd_jobs SET status = 'canceled', finished = $2::float8, "
                      "expires = $3::float8, error = $4 WHERE id = $1 AND status = 'queued' "
                      "RETURNING pg_notify('" JOBS_DB_JOB_CHANNEL "', id)",
-                     4, v);
+                     4, v, NULL);
     if (k != 0) return k < 0 ? -1 : 0;
-    k = changed(d, "cancel running job",
-                "UPDATE meshd_jobs SET cancel = true WHERE id = $1 AND status = 'running'", 1, v);
+    k = db_command(d, "cancel running job",
+                "UPDATE meshd_jobs SET cancel = true WHERE id = $1 AND status = 'running'", 1, v, NULL);
     if (k != 0) return k < 0 ? -1 : 1;
-    PGresult *r = exec(d, "find job", "SELECT 1 FROM meshd_jobs WHERE id = $1", 1, v, NULL, false);
+    PGresult *r = db_exec(d, "find job", "SELECT 1 FROM meshd_jobs WHERE id = $1", 1, v, NULL, false);
     int found = !r ? -1 : PQntuples(r) ? 3 : 2;
     PQclear(r);
     return found;
@@ -182,7 +160,7 @@ int jobs_db_cancel(struct db *d, const char *id, double now, double expires, con
 int jobs_db_fetch(struct db *d, const char *id, struct jobs_db_row *row)
 {
     const char *v[] = {id};
-    PGresult *r = exec(d, "read job", "SELECT " ROW_COLUMNS " FROM meshd_jobs WHERE id = $1", 1, v, NULL, false);
+    PGresult *r = db_exec(d, "read job", "SELECT " ROW_COLUMNS " FROM meshd_jobs WHERE id = $1", 1, v, NULL, false);
     int got = !r ? -1 : PQntuples(r) == 1 ? fill_row(r, row) : 0;
     PQclear(r);
     return got;
@@ -191,7 +169,7 @@ int jobs_db_fetch(struct db *d, const char *id, struct jobs_db_row *row)
 int jobs_db_picture(struct db *d, const char *id, unsigned char **png, size_t *size)
 {
     const char *v[] = {id};
-    PGresult *r = exec(d, "read picture", "SELECT picture FROM meshd_jobs WHERE id = $1 AND picture IS NOT NULL",
+    PGresult *r = db_exec(d, "read picture", "SELECT picture FROM meshd_jobs WHERE id = $1 AND picture IS NOT NULL",
                        1, v, NULL, true);
     int got = !r ? -1 : PQntuples(r) == 1;
     if (got == 1) {
@@ -211,7 +189,7 @@ long jobs_db_recover(struct db *d, double now, double expires, const char *error
     NUM(e, expires);
     const char *v[] = {t, e, error};
     /* SKIP LOCKED: two replicas recovering at once take different rows */
-    return changed(d, "recover jobs",
+    return db_command(d, "recover jobs",
                    "WITH lost AS (SELECT id FROM meshd_jobs WHERE status = 'running' "
                    "AND lease_until < now() FOR UPDATE SKIP LOCKED) "
                    "UPDATE meshd_jobs j SET owner = NULL, lease_until = NULL, progress = 0, "
@@ -222,19 +200,19 @@ long jobs_db_recover(struct db *d, double now, double expires, const char *error
                    "error = CASE WHEN attempts >= max_attempts THEN $3 END "
                    "FROM lost WHERE j.id = lost.id "
                    "RETURNING pg_notify('" JOBS_DB_QUEUE_CHANNEL "', ''), pg_notify('" JOBS_DB_JOB_CHANNEL "', j.id)",
-                   3, v);
+                   3, v, NULL);
 }
 
 int jobs_db_expire(struct db *d, double now)
 {
     NUM(t, now);
     const char *v[] = {t};
-    return changed(d, "expire jobs", "DELETE FROM meshd_jobs WHERE expires < $1::float8", 1, v) < 0 ? -1 : 0;
+    return db_command(d, "expire jobs", "DELETE FROM meshd_jobs WHERE expires < $1::float8", 1, v, NULL) < 0 ? -1 : 0;
 }
 
 int jobs_db_counts(struct db *d, size_t *queued, size_t *running)
 {
-    PGresult *r = exec(d, "count jobs",
+    PGresult *r = db_exec(d, "count jobs",
                        "SELECT count(*) FILTER (WHERE status = 'queued'), "
                        "count(*) FILTER (WHERE status = 'running') FROM meshd_jobs "
                        "WHERE status IN ('queued', 'running')",

@@ -396,16 +396,12 @@ static int db_put(struct store *s, const struct stored *e, meshd_run *run)
     snprintf(expires, sizeof expires, "%.6f", e->expires);
     const char *v[] = {e->id, meta, body, expires};
     const int lens[] = {0, 0, body ? (int)len : 0, 0};
-    PGconn *c = db_acquire(s->db);
-    PGresult *r = c ? db_exec(s->db, c, "store mesh",
-                              "INSERT INTO meshd_meshes (id, meta, body, expires) VALUES ($1, $2, $3, $4)",
-                              4, v, lens, false) : NULL;
+    long k = db_command(s->db, "store mesh",
+                        "INSERT INTO meshd_meshes (id, meta, body, expires) VALUES ($1, $2, $3, $4)", 4, v, lens);
     int err = errno; /* EAGAIN: the database was away, not the mesh's failure */
-    db_release(s->db, c);
-    PQclear(r);
     free(meta);
     free(body);
-    if (!r) {
+    if (k < 0) {
         meshd_fail(run, MESHD_E_IO, "the database cannot store the mesh (%s)",
                    err == EAGAIN ? "it is unreachable" : "the statement failed");
         errno = err;
@@ -422,18 +418,12 @@ static int db_live(struct store *s, const char *id, bool use, double now)
     snprintf(t_now, sizeof t_now, "%.6f", now);
     snprintf(t_until, sizeof t_until, "%.6f", now + s->ttl);
     const char *v[] = {id, t_now, t_until};
-    PGconn *c = db_acquire(s->db);
-    PGresult *r = !c ? NULL
-                  : use ? db_exec(s->db, c, "use mesh",
-                                  "UPDATE meshd_meshes SET expires = greatest(expires, $3::float8) "
-                                  "WHERE id = $1 AND expires >= $2::float8", 3, v, NULL, false)
-                        : db_exec(s->db, c, "find mesh",
-                                  "SELECT 1 FROM meshd_meshes WHERE id = $1 AND expires >= $2::float8",
-                                  2, v, NULL, false);
-    db_release(s->db, c);
-    int live = !r ? -1 : use ? db_changed(r) > 0 : PQntuples(r) > 0;
-    PQclear(r);
-    return live;
+    long k = use ? db_command(s->db, "use mesh",
+                              "UPDATE meshd_meshes SET expires = greatest(expires, $3::float8) "
+                              "WHERE id = $1 AND expires >= $2::float8", 3, v, NULL)
+                 : db_command(s->db, "find mesh",
+                              "SELECT 1 FROM meshd_meshes WHERE id = $1 AND expires >= $2::float8", 2, v, NULL);
+    return k < 0 ? -1 : k > 0;
 }
 
 /* The entry of id read from its row, its mesh loaded (refs 0); NULL when gone or unreadable. */
@@ -442,11 +432,9 @@ static struct stored *db_fetch(struct store *s, const char *id, double now)
     char t_now[32];
     snprintf(t_now, sizeof t_now, "%.6f", now);
     const char *v[] = {id, t_now};
-    PGconn *c = db_acquire(s->db);
-    PGresult *r = c ? db_exec(s->db, c, "read mesh",
-                              "SELECT meta, body FROM meshd_meshes WHERE id = $1 AND expires >= $2::float8",
-                              2, v, NULL, true) : NULL;
-    db_release(s->db, c);
+    PGresult *r = db_exec(s->db, "read mesh",
+                          "SELECT meta, body FROM meshd_meshes WHERE id = $1 AND expires >= $2::float8",
+                          2, v, NULL, true);
     if (!r || PQntuples(r) != 1) {
         PQclear(r);
         return NULL;
@@ -525,12 +513,7 @@ static struct stored *db_get(struct store *s, const char *id, bool use)
 static long db_delete(struct store *s, const char *id)
 {
     const char *v[] = {id};
-    PGconn *c = db_acquire(s->db);
-    PGresult *r = c ? db_exec(s->db, c, "delete mesh", "DELETE FROM meshd_meshes WHERE id = $1", 1, v,
-                              NULL, false) : NULL;
-    db_release(s->db, c);
-    long n = r ? db_changed(r) : -1;
-    PQclear(r);
+    long n = db_command(s->db, "delete mesh", "DELETE FROM meshd_meshes WHERE id = $1", 1, v, NULL);
     if (n > 0 && s->dir[0]) remove_files(s, id);
     return n;
 }
@@ -541,11 +524,8 @@ static void db_expire(struct store *s, double now)
     char t_now[32];
     snprintf(t_now, sizeof t_now, "%.6f", now);
     const char *v[] = {t_now};
-    PGconn *c = db_acquire(s->db);
-    PGresult *r = c ? db_exec(s->db, c, "expire meshes",
-                              "DELETE FROM meshd_meshes WHERE expires < $1::float8 RETURNING id", 1, v,
-                              NULL, false) : NULL;
-    db_release(s->db, c);
+    PGresult *r = db_exec(s->db, "expire meshes", "DELETE FROM meshd_meshes WHERE expires < $1::float8 RETURNING id",
+                          1, v, NULL, false);
     for (int i = 0; r && s->dir[0] && i < PQntuples(r); i++)
         if (store_is_id(PQgetvalue(r, i, 0), (size_t)PQgetlength(r, i, 0))) remove_files(s, PQgetvalue(r, i, 0));
     PQclear(r);
