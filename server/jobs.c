@@ -419,6 +419,13 @@ int jobs_params_from_json(meshd_params *p, const cJSON *obj, meshd_run *run)
     return 0;
 }
 
+/* The status a record or a row names (jobs_status_name's), into j; unchanged when none. */
+static void set_status_named(struct job *j, const char *name)
+{
+    for (int s = JOB_QUEUED; s <= JOB_CANCELED; s++)
+        if (strcmp(name, jobs_status_name(s)) == 0) j->status = s;
+}
+
 /* The error of a record or a row (a problem object) into j. */
 static void parse_error(struct job *j, const cJSON *err)
 {
@@ -480,8 +487,7 @@ static struct job *parse_record(const cJSON *o)
              cJSON_GetStringValue(cJSON_GetObjectItem(o, "stage")) ? cJSON_GetStringValue(cJSON_GetObjectItem(o, "stage")) : "");
     j->stage = j->stage_buf;
     j->refs = 1;
-    for (int s = JOB_QUEUED; s <= JOB_CANCELED; s++)
-        if (strcmp(status, jobs_status_name(s)) == 0) j->status = s;
+    set_status_named(j, status);
     const cJSON *err = cJSON_GetObjectItem(o, "error");
     if (cJSON_IsObject(err)) parse_error(j, err);
     const cJSON *res = cJSON_GetObjectItem(o, "result");
@@ -727,8 +733,7 @@ static struct job *from_row(const struct jobs_db_row *row)
         if (j) job_free(NULL, j); /* holds no input */
         return NULL;
     }
-    for (int st = JOB_QUEUED; st <= JOB_CANCELED; st++)
-        if (strcmp(row->status, jobs_status_name(st)) == 0) j->status = st;
+    set_status_named(j, row->status);
     j->progress = row->progress;
     snprintf(j->stage_buf, sizeof j->stage_buf, "%s", row->stage);
     j->stage = j->stage_buf;
