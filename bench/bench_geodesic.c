@@ -7,7 +7,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #include "algo/geodesic.h"
 #include "bench_util.h"
@@ -36,11 +35,7 @@ static void bench_mesh(const char *dir, const char *name)
 {
     char path[1024];
     snprintf(path, sizeof path, "%s/%s", dir, name);
-    struct stat sb;
-    if (stat(path, &sb)) {
-        printf("%-20s (missing, skipped)\n", name);
-        return;
-    }
+    if (!bench_present(path, name, 20)) return;
     meshd_mesh *m = read_or_die(path);
     double src[] = {0};
     meshd_geodesic_params p;

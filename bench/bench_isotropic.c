@@ -10,7 +10,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include "algo/quality.h"
@@ -70,11 +69,7 @@ int main(int argc, char **argv)
     for (size_t i = 0; i < sizeof names / sizeof *names; i++) {
         char path[1024];
         snprintf(path, sizeof path, "%s/%s.obj", argv[1], names[i]);
-        struct stat sb;
-        if (stat(path, &sb)) {
-            printf("%-16s (missing, skipped)\n", names[i]);
-            continue;
-        }
+        if (!bench_present(path, names[i], 16)) continue;
         meshd_mesh *in = read_or_die(path);
         meshd_remesh_params p;
         meshd_remesh_params_init(&p);

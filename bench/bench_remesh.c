@@ -51,11 +51,7 @@ static void bench(const char *dir, const char *name, const char *out_dir)
 {
     char path[1024];
     snprintf(path, sizeof path, "%s/%s.obj", dir, name);
-    struct stat sb;
-    if (stat(path, &sb)) {
-        printf("%-16s (missing, skipped)\n", name);
-        return;
-    }
+    if (!bench_present(path, name, 16)) return;
     meshd_mesh *in = read_or_die(path);
     size_t targets[3] = {5000, 20000, 100000};
     for (int k = 0; k < 3; k++) {

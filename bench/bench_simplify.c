@@ -65,11 +65,7 @@ int main(int argc, char **argv)
     for (size_t i = 0; i < sizeof meshes / sizeof meshes[0]; i++) {
         char path[1024];
         snprintf(path, sizeof path, "%s/%s", argv[1], meshes[i]);
-        struct stat sb;
-        if (stat(path, &sb)) {
-            printf("%-20s (missing, skipped)\n", meshes[i]);
-            continue;
-        }
+        if (!bench_present(path, meshes[i], 20)) continue;
         meshd_mesh *in = read_or_die(path);
         const char *other = NULL;
         for (int a = 2; a + 2 < argc; a += 3)

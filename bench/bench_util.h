@@ -4,10 +4,12 @@
 #ifndef MESHD_BENCH_UTIL_H
 #define MESHD_BENCH_UTIL_H
 
+#include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "algo/quality.h"
 #include "mesh.h"
@@ -25,6 +27,15 @@ static inline double median(double *v, int n)
 {
     qsort(v, (size_t)n, sizeof *v, bench_cmp_double);
     return v[n / 2];
+}
+
+/* Whether path exists; when not, the row "LABEL (missing, skipped)", LABEL padded to width. */
+static inline bool bench_present(const char *path, const char *label, int width)
+{
+    struct stat sb;
+    if (stat(path, &sb) == 0) return true;
+    printf("%-*s (missing, skipped)\n", width, label);
+    return false;
 }
 
 static inline meshd_mesh *read_or_die(const char *path)
