@@ -44,8 +44,6 @@ extern char *openblas_get_corename(void);
 
 static pthread_once_t setup_once = PTHREAD_ONCE_INIT;
 static char blas_name[128] = "unknown BLAS";
-static void (*set_max_active_levels)(int);
-static _Thread_local bool omp_serial;
 
 /* Name the library that a call to dgemm_ from CHOLMOD resolves to (the global symbol
  * scope, the same lookup CHOLMOD's PLT does). */
@@ -84,23 +82,34 @@ static void setup(void)
     SuiteSparse_config.printf_func = NULL;
     /* Worker threads each run their own solves: BLAS threads would multiply. */
     openblas_set_num_threads(1);
-    /* libgomp is loaded by libcholmod; looked up by name so the build needs no -lgomp */
-    *(void **)&set_max_active_levels = dlsym(RTLD_DEFAULT, "omp_set_max_active_levels");
     describe_blas();
 }
 
 void meshd_sparse_init(void)
 {
     pthread_once(&setup_once, setup);
-    /* CHOLMOD 3.0's supernodal factorization opens OpenMP regions of 4 threads (the
-     * compiled-in CHOLMOD_OMP_NUM_THREADS, which overrides omp_set_num_threads) from
-     * every calling thread: 3 more spinning threads per worker. max-active-levels 0 runs
-     * every region on the calling thread alone. In GCC 12's libgomp that setting is per
-     * thread, hence once per thread here. */
-    if (!omp_serial) {
-        omp_serial = true;
-        if (set_max_active_levels) set_max_active_levels(0);
-    }
+}
+
+/* CHOLMOD 3.0 (SuiteSparse 5.12 as Debian builds it) opens an OpenMP region of 4 threads
+ * (its compiled-in CHOLMOD_OMP_NUM_THREADS, which omp_set_num_threads does not override)
+ * several times per supernode of a supernodal factorization. meshd wants none of those
+ * threads: each worker runs its own solves. Limiting libgomp (max-active-levels 0) keeps
+ * the regions on the calling thread but still costs a futex system call per region —
+ * 160,000 of them for ABF++ on face, half of every supernodal factorization's time.
+ * So meshd defines GOMP_parallel, the entry point GCC compiles `#pragma omp parallel` to:
+ * the dynamic linker binds libcholmod's call to the executable's definition before
+ * libgomp's, and the region's body runs here, on the calling thread, outside any team.
+ * CHOLMOD's regions are all `parallel for` with static schedules (it imports only
+ * GOMP_parallel, omp_get_num_threads and omp_get_thread_num), whose bodies ask the team
+ * size and, with no team, get 1 thread number 0: the whole loop, in order, as a serial
+ * build of CHOLMOD runs it. Outputs are byte-identical; tests/unit/test_sparse.c checks
+ * that the binding holds and that no thread is started. */
+void GOMP_parallel(void (*body)(void *), void *data, unsigned num_threads, unsigned flags);
+void GOMP_parallel(void (*body)(void *), void *data, unsigned num_threads, unsigned flags)
+{
+    (void)num_threads;
+    (void)flags;
+    body(data);
 }
 
 const char *meshd_sparse_blas_name(void)

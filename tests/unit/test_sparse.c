@@ -6,6 +6,7 @@
  * (for a human; no timing is asserted). */
 #include "testutil.h"
 
+#include <dlfcn.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <string.h>
@@ -1020,6 +1021,22 @@ static void test_blas_is_openblas_single_threaded(void **state)
     assert_non_null(strstr(name, "(1 thread)"));
 }
 
+/* CHOLMOD's OpenMP regions bind to engine/solve/sparse.c's GOMP_parallel, which runs them
+ * on the calling thread without libgomp's per-region system call (half the time of a
+ * supernodal factorization when they went to libgomp). */
+void GOMP_parallel(void (*body)(void *), void *data, unsigned num_threads, unsigned flags);
+
+static void test_openmp_regions_bind_to_the_engine(void **state)
+{
+    (void)state;
+    void *bound = dlsym(RTLD_DEFAULT, "GOMP_parallel");
+    Dl_info info;
+    assert_non_null(bound);
+    assert_true(dladdr(bound, &info) && info.dli_fname);
+    print_message("GOMP_parallel from %s\n", info.dli_fname);
+    assert_ptr_equal(bound, (void *)GOMP_parallel);
+}
+
 static int thread_count(void)
 {
     FILE *f = fopen("/proc/self/status", "r");
@@ -1150,6 +1167,7 @@ int main(void)
         cmocka_unit_test(test_threads_solve_independently_with_their_own_errors),
         cmocka_unit_test(test_blas_is_openblas_single_threaded),
         cmocka_unit_test(test_factorization_stays_on_the_calling_thread),
+        cmocka_unit_test(test_openmp_regions_bind_to_the_engine),
         cmocka_unit_test(test_grid_laplacian_100k_unknowns_residual),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
