@@ -24,6 +24,7 @@ typedef struct abf {
     int32_t *index;          /* per vertex: its interior number, -1 on the boundary */
     double *beta, *linv;     /* per corner: target, 1 / Lambda = beta^2 / 2 */
     double *alpha, *cot;     /* per corner */
+    double *logsin;          /* per corner: log sin alpha, for the wheel constraints */
     double *lam1, *lam2;     /* multipliers: per face; per interior vertex (plan, wheel) */
     double *g, *c2;          /* the angle gradient of the Lagrangian; vertex constraints */
     double *blk, *dblk;      /* the reduced matrix: 2 x 2 blocks per adjacency slot, per vertex */
@@ -139,7 +140,10 @@ static double residuals(abf *s, double *c1)
 {
     const meshd_mesh *m = s->m;
     double r = 0;
-    for (size_t c = 0; c < 3 * s->nf; c++) s->cot[c] = 1 / tan(s->alpha[c]);
+    for (size_t c = 0; c < 3 * s->nf; c++) {
+        s->cot[c] = 1 / tan(s->alpha[c]);
+        s->logsin[c] = log(sin(s->alpha[c]));
+    }
     memset(s->c2, 0, 2 * s->ni * sizeof(double));
     for (size_t J = 0; J < s->ni; J++) s->c2[2 * J] = -2 * M_PI;
     for (size_t f = 0; f < s->nf; f++) {
@@ -150,7 +154,7 @@ static double residuals(abf *s, double *c1)
             int32_t J = s->index[m->faces[3 * f + t]];
             if (J < 0) continue;
             s->c2[2 * J] += a[t];
-            s->c2[2 * J + 1] += log(sin(a[(t + 1) % 3])) - log(sin(a[(t + 2) % 3]));
+            s->c2[2 * J + 1] += s->logsin[3 * f + (t + 1) % 3] - s->logsin[3 * f + (t + 2) % 3];
         }
     }
     for (size_t i = 0; i < 2 * s->ni; i++) r = fmax(r, fabs(s->c2[i]));
@@ -303,13 +307,14 @@ meshd_status meshd_abf_angles(const meshd_mesh *m, const meshd_adjacency *adj, c
     s.beta = meshd_malloc_array(nc, sizeof(double));
     s.linv = meshd_malloc_array(nc, sizeof(double));
     s.cot = meshd_malloc_array(nc, sizeof(double));
+    s.logsin = meshd_malloc_array(nc, sizeof(double));
     s.g = meshd_malloc_array(nc, sizeof(double));
     s.lam1 = meshd_calloc(s.nf, sizeof(double));
     s.slot = meshd_malloc_array(nc, sizeof *s.slot);
     s.blk = meshd_malloc_array(slots ? 4 * (size_t)slots : 1, sizeof(double));
     double *c1 = meshd_malloc_array(s.nf, sizeof(double));
     meshd_status st = MESHD_OK;
-    if (!s.index || !s.beta || !s.linv || !s.cot || !s.g || !s.lam1 || !s.slot || !s.blk || !c1) {
+    if (!s.index || !s.beta || !s.linv || !s.cot || !s.logsin || !s.g || !s.lam1 || !s.slot || !s.blk || !c1) {
         st = meshd_fail(run, MESHD_E_NOMEM, "parameterize: out of memory for the ABF++ angles");
         goto done;
     }
@@ -333,8 +338,8 @@ meshd_status meshd_abf_angles(const meshd_mesh *m, const meshd_adjacency *adj, c
     memcpy(alpha, s.beta, nc * sizeof(double));
     if (s.ni > 0 && (st = make_pattern(&s, run))) goto done;
     double last = HUGE_VAL;
+    rep->residual = residuals(&s, c1);
     for (;;) {
-        rep->residual = residuals(&s, c1);
         if (!isfinite(rep->residual)) {
             st = meshd_fail(run, MESHD_E_SOLVER, "parameterize: the ABF++ angles are not finite after %zu steps",
                             rep->iterations);
@@ -349,11 +354,13 @@ meshd_status meshd_abf_angles(const meshd_mesh *m, const meshd_adjacency *adj, c
             break;
         }
         if ((st = meshd_run_poll(run, rep->iterations, max_steps))) goto done;
+        double r; /* the residual after this step, where the next one starts */
         if (s.ni == 0) { /* triangle constraints only: the diagonal system solves exactly */
             for (size_t f = 0; f < s.nf; f++) {
                 double ls = s.linv[3 * f] + s.linv[3 * f + 1] + s.linv[3 * f + 2];
                 for (int k = 0; k < 3; k++) s.alpha[3 * f + k] -= s.linv[3 * f + k] * c1[f] / ls;
             }
+            r = residuals(&s, c1);
         } else {
             /* the reduced matrix changes little once the angles settle: its factor is kept
              * while a step still divides the residual by REUSE_GAIN (a chord step costs a
@@ -362,22 +369,24 @@ meshd_status meshd_abf_angles(const meshd_mesh *m, const meshd_adjacency *adj, c
             if ((st = step(&s, c1, refactor, &rep->t_factorize, run))) goto done;
             rep->factorizations += refactor;
             /* damped: a step is halved while it leaves (0, pi), or the residual grows more
-             * than Newton's first steps do on the meshes here (x 2.3 on face) */
+             * than Newton's first steps do on the meshes here (x 2.3 on face); the check
+             * that accepts a point leaves its residuals (cot, c1, g, c2) computed */
             memcpy(s.alpha0, s.alpha, nc * sizeof(double));
             memcpy(s.lam10, s.lam1, s.nf * sizeof(double));
             memcpy(s.lam20, s.lam2, 2 * s.ni * sizeof(double));
             double t = 1;
             for (int half = 0;; half++, t /= 2) {
                 move(&s, t);
-                if (half == MAX_HALVINGS) break;
-                if (angles_valid(&s)) {
-                    double r = residuals(&s, c1);
-                    if (r <= MAX_GROWTH * rep->residual) break;
+                if (half == MAX_HALVINGS) {
+                    r = residuals(&s, c1);
+                    break;
                 }
+                if (angles_valid(&s) && (r = residuals(&s, c1)) <= MAX_GROWTH * rep->residual) break;
             }
             rep->damped += t < 1;
         }
         last = rep->residual;
+        rep->residual = r;
         rep->iterations++;
     }
     for (size_t c = 0; c < nc; c++) rep->energy += (alpha[c] - s.beta[c]) * (alpha[c] - s.beta[c]) / (s.beta[c] * s.beta[c]);
@@ -386,6 +395,7 @@ done:
     meshd_free(s.beta);
     meshd_free(s.linv);
     meshd_free(s.cot);
+    meshd_free(s.logsin);
     meshd_free(s.g);
     meshd_free(s.lam1);
     meshd_free(s.lam2);
