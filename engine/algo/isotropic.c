@@ -1046,6 +1046,116 @@ static meshd_status relax_and_project(hm *m, const surface *s, const meshd_isotr
     return MESHD_OK;
 }
 
+/* The smallest sine of an angle of v's triangles (its ring's k half-edges hs). */
+static double ring_min_sine(const hm *m, const int32_t *hs, int k)
+{
+    double sine = 1;
+    for (int i = 0; i < k; i++)
+        if (!boundary_h(m, hs[i])) sine = fmin(sine, face_min_sine(m, hs[i]));
+    return sine;
+}
+
+/* Feature vertices slide along their lines, one at a time: each towards the middle of its
+ * two neighbours there, projected back onto the input's features, where that raises the
+ * smallest angle of its triangles. Moved with the others and unguarded, they made fandisk's
+ * worst triangles (4.5 degrees against 18.4); never moved, the boundary's triangles were
+ * face's worst (15 of its 18 under 32 degrees touched the boundary). A projection landing
+ * farther from the middle than a quarter of the span went to another line: not taken. */
+static void slide_features(hm *m, const surface *s, const meshd_isotropic_options *o)
+{
+    for (int32_t v = 0; v < (int32_t)m->nv; v++) {
+        if ((m->vflag[v] & (V_DEAD | V_CORNER)) || !(m->vflag[v] & V_FEATURE)) continue;
+        int32_t hs[MAX_RING], ends[2];
+        int k = ring(m, v, hs), ne = 0;
+        for (int i = 0; i < k && ne < 3; i++)
+            if (m->feat[hs[i]]) ends[ne < 2 ? ne : 1] = m->to[hs[i]], ne++;
+        if (ne != 2) continue;
+        const double *pa = m->p + 3 * ends[0], *pb = m->p + 3 * ends[1];
+        double mid[3], q[3], old[3], kappa = 0;
+        for (int c = 0; c < 3; c++) mid[c] = 0.5 * (pa[c] + pb[c]);
+        int32_t hint = m->hint[v];
+        if (!nearest(s, mid, true, q, &kappa, &hint) || meshd_dist3(q, mid) > 0.25 * meshd_dist3(pa, pb)) continue;
+        double before = ring_min_sine(m, hs, k);
+        double *p = m->p + 3 * v;
+        memcpy(old, p, sizeof old);
+        memcpy(p, q, sizeof q);
+        if (ring_min_sine(m, hs, k) <= before) {
+            memcpy(p, old, sizeof old);
+            continue;
+        }
+        m->hint[v] = hint;
+        if (o->adaptive) m->len[v] = length_at(o, kappa);
+    }
+}
+
+/* Move free vertex v where its triangles are rounder: to the mean of the apexes that would
+ * make each of its triangles equilateral on its far edge (in the tangent plane, projected
+ * back onto the input), where that raises the smallest angle of its triangles. The last
+ * word's flips cannot reach a triangle whose short edge is its only flippable one (face's
+ * worst, 28 degrees, sat on its boundary beside such edges). */
+static void round_vertex(hm *m, const surface *s, const meshd_isotropic_options *o, int32_t v)
+{
+    if (m->vflag[v] & (V_DEAD | V_CORNER | V_FEATURE)) return;
+    int32_t hs[MAX_RING];
+    int k = ring(m, v, hs);
+    if (k < 3) return;
+    double n[3], c[3] = {0, 0, 0};
+    vertex_normal(m, hs, k, n);
+    const double *p = m->p + 3 * v;
+    for (int i = 0; i < k; i++) {
+        /* the face (v, x, y): apex over the edge x -> y, on v's side of it */
+        const double *x = m->p + 3 * m->to[hs[i]], *y = m->p + 3 * m->to[m->next[hs[i]]];
+        double e[3], side[3], apex[3];
+        meshd_sub3(e, y, x);
+        meshd_cross3(side, n, e); /* in the tangent plane, across the edge */
+        double toward[3];
+        meshd_sub3(toward, p, x);
+        if (meshd_dot3(side, toward) < 0)
+            for (int a = 0; a < 3; a++) side[a] = -side[a];
+        if (meshd_normalize3(side)) return;
+        double h = 0.5 * sqrt(3.0) * sqrt(meshd_dot3(e, e));
+        for (int a = 0; a < 3; a++) apex[a] = 0.5 * (x[a] + y[a]) + h * side[a], c[a] += apex[a] / k;
+    }
+    double d[3], old[3];
+    meshd_sub3(d, c, p);
+    double dn = meshd_dot3(d, n);
+    for (int a = 0; a < 3; a++) d[a] -= dn * n[a];
+    double before = ring_min_sine(m, hs, k);
+    memcpy(old, p, sizeof old);
+    /* the whole way, else half, else a quarter */
+    for (double t = 1; t > 0.2; t /= 2) {
+        double target[3], q[3], kappa = 0;
+        for (int a = 0; a < 3; a++) target[a] = old[a] + t * d[a];
+        int32_t hint = m->hint[v];
+        if (!nearest(s, target, false, q, &kappa, &hint)) return;
+        memcpy(m->p + 3 * v, q, sizeof q);
+        if (ring_min_sine(m, hs, k) > before) {
+            m->hint[v] = hint;
+            if (o->adaptive) m->len[v] = length_at(o, kappa);
+            return;
+        }
+    }
+    memcpy(m->p + 3 * v, old, sizeof old);
+}
+
+/* round_vertex on the free vertices of every triangle under 30 degrees; the moves made. */
+static size_t round_small_angles(hm *m, const surface *s, const meshd_isotropic_options *o)
+{
+    size_t moved = 0;
+    for (size_t f = 0; f < m->nf; f++) {
+        int32_t h = m->fh[f];
+        if (h < 0 || face_min_sine(m, h) >= 0.5) continue;
+        for (int i = 0; i < 3; i++, h = m->next[h]) {
+            double before[3];
+            int32_t v = m->to[h];
+            memcpy(before, m->p + 3 * v, sizeof before);
+            round_vertex(m, s, o, v);
+            moved += memcmp(before, m->p + 3 * v, sizeof before) != 0;
+        }
+    }
+    return moved;
+}
+
 /* ---- the result ---- */
 
 static meshd_status write_result(const hm *m, meshd_mesh **out, meshd_run *run)
@@ -1122,6 +1232,7 @@ meshd_status meshd_isotropic_remesh(const meshd_mesh *in, const meshd_isotropic_
         if (!flip_for_valences(&m, &rep->flips)) m.failed = true;
         if (m.failed) break;
         if ((st = relax_and_project(&m, &s, o, run))) goto done;
+        slide_features(&m, &s, o);
     }
     /* the last word: flips that round the triangles, and the slivers left removed */
     for (int sweep = 0; sweep < 3 && !m.failed; sweep++) {
@@ -1129,7 +1240,8 @@ meshd_status meshd_isotropic_remesh(const meshd_mesh *in, const meshd_isotropic_
         rep->flips += n;
         size_t c = remove_slivers(&m);
         rep->collapses += c;
-        if (!n && !c) break;
+        size_t r = round_small_angles(&m, &s, o);
+        if (!n && !c && !r) break;
     }
     if (m.failed) {
         st = meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory at %zu vertices", m.nv);
