@@ -133,10 +133,10 @@ test-unit: $(UNIT_BIN)
 run: $(MESHD) web
 	$(MESHD) serve $(ARGS)
 
-# OPENMESH=PREFIX (an OpenMesh built outside the project: PREFIX/src and PREFIX/lib, or
-# include/ and lib/) adds OpenMesh's decimater beside meshd's simplify
-OPENMESH ?=
-bench: $(BENCH_BIN) $(MESHD) $(BUILD)/bench/cgal_heat $(BUILD)/bench/cgal_remesh $(if $(OPENMESH),$(BUILD)/bench/openmesh_decimate)
+# The anchors (bench/anchors: CGAL and OpenMesh from Debian, the bench set of tools/deps.sh)
+# are built with the benchmarks and run beside them.
+ANCHORS := $(addprefix $(BUILD)/bench/,cgal_heat cgal_remesh cgal_ops openmesh_smooth openmesh_decimate)
+bench: $(BENCH_BIN) $(MESHD) $(ANCHORS)
 	@MESHD=$(MESHD) ./bench/run.sh $(BUILD)
 	@MESHD=$(MESHD) ./bench/http.sh $(BUILD)
 	@python3 bench/cluster.py $(MESHD) $${MESHD_SHARED_MESHES:-../shared/meshes}
@@ -154,10 +154,17 @@ $(BUILD)/bench/cgal_remesh: bench/anchors/cgal_remesh.cc
 	@mkdir -p $(dir $@)
 	$(CXX) -std=c++17 -O2 -DNDEBUG $< -o $@ -lgmp -lmpfr
 
-$(BUILD)/bench/openmesh_decimate: bench/anchors/openmesh_decimate.cc
+# CGAL's implicit smoothing and parameterizers (bench_speed's anchors), the same way
+$(BUILD)/bench/cgal_ops: bench/anchors/cgal_ops.cc
+	@MESHD_DEPS=bench ./tools/deps.sh
 	@mkdir -p $(dir $@)
-	$(CXX) -std=c++11 -O2 -DNDEBUG -D_USE_MATH_DEFINES -I$(OPENMESH)/src -I$(OPENMESH)/include $< -o $@ \
-	  -L$(OPENMESH)/lib -lOpenMeshTools -lOpenMeshCore -Wl,-rpath,$(OPENMESH)/lib
+	$(CXX) -std=c++17 -O2 -DNDEBUG -DCGAL_EIGEN3_ENABLED -I/usr/include/eigen3 $< -o $@ -lgmp -lmpfr
+
+# OpenMesh's smoother and decimater (Debian's libopenmesh-dev: shared libraries)
+$(BUILD)/bench/openmesh_%: bench/anchors/openmesh_%.cc
+	@MESHD_DEPS=bench ./tools/deps.sh
+	@mkdir -p $(dir $@)
+	$(CXX) -std=c++11 -O2 -DNDEBUG -D_USE_MATH_DEFINES $< -o $@ -lOpenMeshTools -lOpenMeshCore
 
 # libFuzzer targets, clang only: `make fuzz FUZZ_TIME=60` runs each for that many seconds,
 # from a random seed unless FUZZ_SEED=N (CI fixes one; the path still follows the machine's

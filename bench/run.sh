@@ -8,6 +8,9 @@ if [ ! -d "$MESHES" ]; then
     echo "bench: $MESHES not found (../shared/meshes is absent); nothing to measure"
     exit 0
 fi
+# the speed table: meshd beside CGAL and OpenMesh, operation by operation
+"$BUILD/bench/bench_speed" "$MESHES" "$BUILD/bench"
+echo
 "$BUILD/bench/bench_engine" "$MESHES" "$BUILD"
 echo
 "$BUILD/bench/bench_param" "$MESHES"
@@ -19,7 +22,7 @@ echo
 # isotropic remeshing beside CGAL's, same settings (the anchor writes its results there)
 "$BUILD/bench/bench_isotropic" "$MESHES" "$BUILD/bench/cgal_remesh" "$BUILD/bench"
 echo
-# simplify, beside OpenMesh's decimater at the same face counts when it was built (OPENMESH=)
+# simplify, beside OpenMesh's decimater at the same face counts
 compare=""
 if [ -x "$BUILD/bench/openmesh_decimate" ]; then
     for m in stanford-bunny face fertility armadillo; do

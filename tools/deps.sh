@@ -19,7 +19,7 @@ BUILD="gcc g++ make pkg-config libsuitesparse-dev libopenblas-dev libcjson-dev
 libmicrohttpd-dev libdraco-dev libpq-dev"
 TEST="clang libclang-rt-14-dev python3 python3-venv curl wrk libcmocka-dev chromium draco postgresql-15"
 CONTAINER="podman runc debootstrap"
-BENCH="libcgal-dev libeigen3-dev libgmp-dev libmpfr-dev"
+BENCH="libcgal-dev libeigen3-dev libgmp-dev libmpfr-dev libopenmesh-dev"
 RUNTIME="libc6 libgcc-s1 libstdc++6 libcholmod3 libspqr2 libumfpack5 libsuitesparseconfig5
 libopenblas0-pthread libmicrohttpd12 libcjson1 libdraco7 libpq5"
 
