@@ -1,8 +1,8 @@
 // Anchor for bench_simplify: OpenMesh's quadric decimater (DecimaterT with ModQuadricT, the
 // library's standard setup) bringing a mesh to a face count, timed (initialize +
 // decimate), its result written as OBJ for bench_simplify --compare to measure with meshd's
-// sampled distance. OpenMesh is not a Debian package here: build it outside the project
-// and point OPENMESH at its prefix; only the benchmarks may link it, never meshd.
+// sampled distance. Built against Debian's libopenmesh-dev (OpenMesh 9); only the
+// benchmarks link it, never meshd.
 //
 // usage: openmesh_decimate IN.obj FACES OUT.obj
 #include <OpenMesh/Core/IO/MeshIO.hh>
