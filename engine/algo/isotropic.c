@@ -1046,12 +1046,18 @@ static meshd_status relax_and_project(hm *m, const surface *s, const meshd_isotr
     return MESHD_OK;
 }
 
-/* The smallest sine of an angle of v's triangles (its ring's k half-edges hs). */
-static double ring_min_sine(const hm *m, const int32_t *hs, int k)
+/* The smallest sine of an angle of v's triangles (its ring's k half-edges hs), their
+ * normals into n (3 per half-edge). With before (the normals before a move), -1 when a
+ * triangle turned over against its normal there: a folded triangle can have good angles. */
+static double ring_quality(const hm *m, const int32_t *hs, int k, const double *before, double *n)
 {
     double sine = 1;
-    for (int i = 0; i < k; i++)
-        if (!boundary_h(m, hs[i])) sine = fmin(sine, face_min_sine(m, hs[i]));
+    for (int i = 0; i < k; i++) {
+        if (boundary_h(m, hs[i])) continue;
+        face_normal(m, hs[i], n + 3 * i);
+        if (before && !(meshd_dot3(n + 3 * i, before + 3 * i) > 0)) return -1;
+        sine = fmin(sine, face_min_sine(m, hs[i]));
+    }
     return sine;
 }
 
@@ -1075,11 +1081,12 @@ static void slide_features(hm *m, const surface *s, const meshd_isotropic_option
         for (int c = 0; c < 3; c++) mid[c] = 0.5 * (pa[c] + pb[c]);
         int32_t hint = m->hint[v];
         if (!nearest(s, mid, true, q, &kappa, &hint) || meshd_dist3(q, mid) > 0.25 * meshd_dist3(pa, pb)) continue;
-        double before = ring_min_sine(m, hs, k);
+        double n0[3 * MAX_RING], n1[3 * MAX_RING];
+        double before = ring_quality(m, hs, k, NULL, n0);
         double *p = m->p + 3 * v;
         memcpy(old, p, sizeof old);
         memcpy(p, q, sizeof q);
-        if (ring_min_sine(m, hs, k) <= before) {
+        if (ring_quality(m, hs, k, n0, n1) <= before) {
             memcpy(p, old, sizeof old);
             continue;
         }
@@ -1120,7 +1127,8 @@ static void round_vertex(hm *m, const surface *s, const meshd_isotropic_options 
     meshd_sub3(d, c, p);
     double dn = meshd_dot3(d, n);
     for (int a = 0; a < 3; a++) d[a] -= dn * n[a];
-    double before = ring_min_sine(m, hs, k);
+    double n0[3 * MAX_RING], n1[3 * MAX_RING];
+    double before = ring_quality(m, hs, k, NULL, n0);
     memcpy(old, p, sizeof old);
     /* the whole way, else half, else a quarter */
     for (double t = 1; t > 0.2; t /= 2) {
@@ -1129,7 +1137,7 @@ static void round_vertex(hm *m, const surface *s, const meshd_isotropic_options 
         int32_t hint = m->hint[v];
         if (!nearest(s, target, false, q, &kappa, &hint)) return;
         memcpy(m->p + 3 * v, q, sizeof q);
-        if (ring_min_sine(m, hs, k) > before) {
+        if (ring_quality(m, hs, k, n0, n1) > before) {
             m->hint[v] = hint;
             if (o->adaptive) m->len[v] = length_at(o, kappa);
             return;
