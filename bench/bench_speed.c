@@ -50,6 +50,10 @@ static const row rows[] = {
 static double meshd_ms(const meshd_mesh *m, const row *r)
 {
     const meshd_op *op = meshd_ops_find(r->op);
+    if (!op) {
+        fprintf(stderr, "bench_speed: no operation %s\n", r->op);
+        exit(1);
+    }
     meshd_params p;
     meshd_run run;
     meshd_run_init(&run);

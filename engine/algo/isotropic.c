@@ -370,6 +370,7 @@ typedef struct surface {
     uint32_t *sstart;         /* per cell: feature segments seg[sstart[c] .. ) */
     int32_t *seg;             /* 2 input vertices per segment, indices into segs */
     int32_t *segs;
+    int32_t *line;            /* per segment: its line (segments joined at vertices of two) */
     size_t nsegs;
 } surface;
 
@@ -466,6 +467,25 @@ static meshd_status surface_build(surface *s, const meshd_mesh *in, const hm *m,
             s->segs[2 * s->nsegs + 1] = m->to[h];
             s->nsegs++;
         }
+    /* the lines: segments joined where a vertex has exactly two of them (not at corners) */
+    int32_t *count = meshd_calloc(in->vertex_count + 1, sizeof *count);
+    int32_t *first = meshd_malloc_array(in->vertex_count + 1, sizeof *first);
+    s->line = meshd_malloc_array(s->nsegs + 1, sizeof *s->line);
+    if (!count || !first || !s->line) {
+        meshd_free(count), meshd_free(first);
+        return meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory for the feature lines");
+    }
+    for (size_t e = 0; e < 2 * s->nsegs; e++) count[s->segs[e]]++;
+    for (size_t v = 0; v < in->vertex_count; v++) first[v] = -1;
+    for (size_t e = 0; e < s->nsegs; e++) s->line[e] = (int32_t)e;
+    for (size_t e = 0; e < 2 * s->nsegs; e++) {
+        int32_t v = s->segs[e];
+        if (count[v] != 2) continue;
+        if (first[v] < 0) first[v] = (int32_t)(e / 2);
+        else meshd_uf_union(s->line, first[v], (int32_t)(e / 2));
+    }
+    for (size_t e = 0; e < s->nsegs; e++) s->line[e] = meshd_uf_find(s->line, (int32_t)e);
+    meshd_free(count), meshd_free(first);
     return bucket(s, s->segs, s->nsegs, 2, &s->sstart, &s->seg, run);
 }
 
@@ -477,6 +497,7 @@ static void surface_free(surface *s)
     meshd_free(s->sstart);
     meshd_free(s->seg);
     meshd_free(s->segs);
+    meshd_free(s->line);
 }
 
 /* The point of triangle abc nearest p, with its barycentric coordinates (Ericson 2005). */
@@ -1065,8 +1086,9 @@ static double ring_quality(const hm *m, const int32_t *hs, int k, const double *
  * two neighbours there, projected back onto the input's features, where that raises the
  * smallest angle of its triangles. Moved with the others and unguarded, they made fandisk's
  * worst triangles (4.5 degrees against 18.4); never moved, the boundary's triangles were
- * face's worst (15 of its 18 under 32 degrees touched the boundary). A projection landing
- * farther from the middle than a quarter of the span went to another line: not taken. */
+ * face's worst (15 of its 18 under 32 degrees touched the boundary). A projection onto
+ * another of the input's lines than the vertex's own (near a corner where two meet), or
+ * farther from the middle than a quarter of the span, is not taken. */
 static void slide_features(hm *m, const surface *s, const meshd_isotropic_options *o)
 {
     for (int32_t v = 0; v < (int32_t)m->nv; v++) {
@@ -1079,8 +1101,9 @@ static void slide_features(hm *m, const surface *s, const meshd_isotropic_option
         const double *pa = m->p + 3 * ends[0], *pb = m->p + 3 * ends[1];
         double mid[3], q[3], old[3], kappa = 0;
         for (int c = 0; c < 3; c++) mid[c] = 0.5 * (pa[c] + pb[c]);
-        int32_t hint = m->hint[v];
+        int32_t own = m->hint[v], hint = own;
         if (!nearest(s, mid, true, q, &kappa, &hint) || meshd_dist3(q, mid) > 0.25 * meshd_dist3(pa, pb)) continue;
+        if (own >= 0 && (size_t)own < s->nsegs && s->line[hint] != s->line[own]) continue;
         double n0[3 * MAX_RING], n1[3 * MAX_RING];
         double before = ring_quality(m, hs, k, NULL, n0);
         double *p = m->p + 3 * v;
@@ -1135,7 +1158,7 @@ static void round_vertex(hm *m, const surface *s, const meshd_isotropic_options 
         double target[3], q[3], kappa = 0;
         for (int a = 0; a < 3; a++) target[a] = old[a] + t * d[a];
         int32_t hint = m->hint[v];
-        if (!nearest(s, target, false, q, &kappa, &hint)) return;
+        if (!nearest(s, target, false, q, &kappa, &hint)) break;
         memcpy(m->p + 3 * v, q, sizeof q);
         if (ring_quality(m, hs, k, n0, n1) > before) {
             m->hint[v] = hint;
