@@ -30,10 +30,15 @@ typedef struct meshd_adjacency {
 } meshd_adjacency;
 
 /* The slot of neighbour j in the adjacency row of vertex i (rows are ascending): j's index
- * in neighbor[], or start[i + 1] when j is not a neighbour of i. O(log valence). */
+ * in neighbor[], or start[i + 1] when j is not a neighbour of i. O(log valence); a scan
+ * for the usual short row (a mesh's rows hold about 6), whose branches predict better. */
 static inline uint32_t meshd_adjacency_slot(const meshd_adjacency *a, int32_t i, int32_t j)
 {
     uint32_t lo = a->start[i], hi = a->start[i + 1];
+    if (hi - lo <= 12) {
+        while (lo < hi && a->neighbor[lo] < j) lo++;
+        return lo < hi && a->neighbor[lo] == j ? lo : hi;
+    }
     while (lo < hi) {
         uint32_t mid = lo + (hi - lo) / 2;
         if (a->neighbor[mid] < j) lo = mid + 1; else hi = mid;

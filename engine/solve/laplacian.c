@@ -124,6 +124,27 @@ static double mollification(const meshd_mesh *m, const double *x)
     return m->face_count ? fmax(mollification_margin(sum, m->face_count) - min_slack, 0) : 0;
 }
 
+/* The cotangents of the corners of triangle (a, b, c), cot[0] at a, as meshd_cot_at gives
+ * them (0 for a degenerate corner) but with the face's cross product and its square root
+ * once for the three corners instead of once each: a third of the cost of rebuilding the
+ * weights every explicit step. Equal to meshd_cot_at's up to rounding. */
+static inline void face_cots(const double *a, const double *b, const double *c, double cot[3])
+{
+    double ux = b[0] - a[0], uy = b[1] - a[1], uz = b[2] - a[2]; /* a -> b */
+    double vx = c[0] - a[0], vy = c[1] - a[1], vz = c[2] - a[2]; /* a -> c */
+    double wx = c[0] - b[0], wy = c[1] - b[1], wz = c[2] - b[2]; /* b -> c */
+    double nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
+    double n2 = nx * nx + ny * ny + nz * nz, n = sqrt(n2);
+    double lu = ux * ux + uy * uy + uz * uz, lv = vx * vx + vy * vy + vz * vz, lw = wx * wx + wy * wy + wz * wz;
+    double da = ux * vx + uy * vy + uz * vz;    /* at a: (b - a) . (c - a) */
+    double db = -(ux * wx + uy * wy + uz * wz); /* at b: (a - b) . (c - b) */
+    double dc = vx * wx + vy * wy + vz * wz;    /* at c: (a - c) . (b - c) */
+    /* meshd_cot_at's guard |cross| > 1e-15 |s||t|, squared */
+    cot[0] = n2 > 1e-30 * lu * lv ? da / n : 0.0;
+    cot[1] = n2 > 1e-30 * lu * lw ? db / n : 0.0;
+    cot[2] = n2 > 1e-30 * lv * lw ? dc / n : 0.0;
+}
+
 meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjacency *adj,
                                           const meshd_laplacian_options *o, double *w,
                                           meshd_run *run)
@@ -142,15 +163,17 @@ meshd_status meshd_laplacian_edge_weights(const meshd_mesh *m, const meshd_adjac
         for (size_t f = 0; f < nf; f++) {
             if ((f & 4095) == 0 && (st = meshd_run_poll(run, f, nf))) return st;
             const int32_t *t = m->faces + 3 * f;
-            double len[3]; /* len[k]: the side facing corner k */
+            double len[3], cot[3]; /* len[k]: the side facing corner k; cot[k]: corner k's */
             if (o->mollify)
                 for (int k = 0; k < 3; k++)
                     len[k] = meshd_dist3(x + 3 * (size_t)t[(k + 1) % 3], x + 3 * (size_t)t[(k + 2) % 3]) + eps;
+            else
+                face_cots(x + 3 * (size_t)t[0], x + 3 * (size_t)t[1], x + 3 * (size_t)t[2], cot);
             for (int k = 0; k < 3; k++) {
-                /* the corner at l faces the edge (i, j) */
-                int32_t i = t[k], j = t[(k + 1) % 3], l = t[(k + 2) % 3];
+                /* the corner k + 2 faces the edge (i, j) */
+                int32_t i = t[k], j = t[(k + 1) % 3];
                 double c = 0.5 * (o->mollify ? meshd_cot_of_sides(len[(k + 2) % 3], len[k], len[(k + 1) % 3])
-                                             : meshd_cot_at(x + 3 * (size_t)l, x + 3 * (size_t)i, x + 3 * (size_t)j));
+                                             : cot[(k + 2) % 3]);
                 if (each && !(c > 0)) c = 0;
                 const uint32_t *cs = o->corner_slots ? o->corner_slots + 6 * f + 2 * k : NULL;
                 w[cs ? cs[0] : meshd_adjacency_slot(adj, i, j)] += c;
