@@ -153,6 +153,7 @@ meshd_status meshd_smooth(const meshd_mesh *in, const meshd_smooth_params *p, me
                 if (p->fix_boundary && !fixed[v]) fixed[v] = true, nfixed++;
             }
     s.fixed = nfixed ? fixed : NULL;
+    s.adj = adj; /* built once for every method */
     double volume_before = meshd_mesh_volume(in, NULL);
     double t1 = meshd_now();
 

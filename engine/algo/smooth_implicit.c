@@ -219,7 +219,8 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
     meshd_run_scope scope = meshd_run_enter(run);
     meshd_status st = MESHD_OK;
     struct fairing fw = {.m = m, .x = s->x, .nv = nv};
-    meshd_adjacency *adj = NULL;
+    meshd_adjacency *own_adj = NULL;
+    const meshd_adjacency *adj = s->adj;
     meshd_sparse *a = NULL;
     meshd_cholesky *ch = NULL;
     double *backup = NULL, *sol = NULL;
@@ -228,7 +229,8 @@ meshd_status meshd_smooth_implicit(meshd_smooth_state *s, const meshd_smooth_par
     bool closed = true, rescaled = true;
 
     step_stage(&scope, "implicit fairing: setup", 0, p->iterations, 0, 0.1);
-    if ((st = meshd_adjacency_build(m, &adj, run))) goto done;
+    if (!adj && (st = meshd_adjacency_build(m, &own_adj, run))) goto done;
+    if (!adj) adj = own_adj;
     fw.adj = adj;
     fw.index = meshd_malloc_array(nv, sizeof(int32_t));
     fw.mass = meshd_malloc_array(nv, sizeof(double));
@@ -369,7 +371,7 @@ done:
     meshd_laplacian_edges_free(&fw.frozen);
     meshd_sparse_free(a);
     meshd_cholesky_free(ch);
-    meshd_adjacency_free(adj);
+    meshd_adjacency_free(own_adj);
     meshd_free(fw.index);
     meshd_free(fw.mass);
     meshd_free(fw.b);

@@ -97,7 +97,8 @@ meshd_status meshd_smooth_lmo(meshd_smooth_state *s, const meshd_smooth_params *
     meshd_status st = MESHD_OK;
     const meshd_mesh *m = s->mesh;
     size_t nv = m->vertex_count;
-    meshd_adjacency *adj = NULL;
+    meshd_adjacency *own_adj = NULL;
+    const meshd_adjacency *adj = s->adj;
     double *wl = NULL, *wc = NULL, *d = NULL, *xw = NULL, *rhs = NULL, *sol = NULL;
     int32_t *col = NULL;
     size_t *row_vertex = NULL;
@@ -117,7 +118,8 @@ meshd_status meshd_smooth_lmo(meshd_smooth_state *s, const meshd_smooth_params *
 
     t0 = meshd_now();
     meshd_run_substage(&scope, "lmo assemble", 0, 0.15);
-    if ((st = meshd_adjacency_build(m, &adj, run))) goto done;
+    if (!adj && (st = meshd_adjacency_build(m, &own_adj, run))) goto done;
+    if (!adj) adj = own_adj;
     size_t slots = adj->start[nv];
     if (!(wl = meshd_malloc_array(slots ? slots : 1, sizeof *wl)) ||
         (shape && !(wc = meshd_malloc_array(slots ? slots : 1, sizeof *wc))) ||
@@ -261,6 +263,6 @@ done:
     meshd_free(d);
     meshd_free(wc);
     meshd_free(wl);
-    meshd_adjacency_free(adj);
+    meshd_adjacency_free(own_adj);
     return st;
 }
