@@ -46,7 +46,9 @@ def grid_obj(n):
 
 
 OCTAHEDRON = open(os.path.join(os.path.dirname(__file__), "..", "data", "octahedron.obj"), "rb").read()
-LONG_JOB = {"operation": "smooth", "params": {"method": "implicit", "iterations": 40}}
+# long enough to be killed mid-run and to send several progress events (pulses at most 4/s):
+# 40 steps lasted under a second once the factorizations got 3x faster
+LONG_JOB = {"operation": "smooth", "params": {"method": "implicit", "iterations": 120}}
 
 
 def upload(client, body):
