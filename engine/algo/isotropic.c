@@ -467,25 +467,25 @@ static meshd_status surface_build(surface *s, const meshd_mesh *in, const hm *m,
             s->segs[2 * s->nsegs + 1] = m->to[h];
             s->nsegs++;
         }
-    /* the lines: segments joined where a vertex has exactly two of them (not at corners) */
-    int32_t *count = meshd_calloc(in->vertex_count + 1, sizeof *count);
+    /* the lines: segments joined at their vertices but at corners (mark_features flagged
+     * the vertices where features do not continue; the half-edge mesh still has the input's
+     * vertices) */
     int32_t *first = meshd_malloc_array(in->vertex_count + 1, sizeof *first);
     s->line = meshd_malloc_array(s->nsegs + 1, sizeof *s->line);
-    if (!count || !first || !s->line) {
-        meshd_free(count), meshd_free(first);
+    if (!first || !s->line) {
+        meshd_free(first);
         return meshd_fail(run, MESHD_E_NOMEM, "remesh: out of memory for the feature lines");
     }
-    for (size_t e = 0; e < 2 * s->nsegs; e++) count[s->segs[e]]++;
     for (size_t v = 0; v < in->vertex_count; v++) first[v] = -1;
     for (size_t e = 0; e < s->nsegs; e++) s->line[e] = (int32_t)e;
     for (size_t e = 0; e < 2 * s->nsegs; e++) {
         int32_t v = s->segs[e];
-        if (count[v] != 2) continue;
+        if (m->vflag[v] & V_CORNER) continue;
         if (first[v] < 0) first[v] = (int32_t)(e / 2);
         else meshd_uf_union(s->line, first[v], (int32_t)(e / 2));
     }
     for (size_t e = 0; e < s->nsegs; e++) s->line[e] = meshd_uf_find(s->line, (int32_t)e);
-    meshd_free(count), meshd_free(first);
+    meshd_free(first);
     return bucket(s, s->segs, s->nsegs, 2, &s->sstart, &s->seg, run);
 }
 
@@ -1082,6 +1082,24 @@ static double ring_quality(const hm *m, const int32_t *hs, int k, const double *
     return sine;
 }
 
+/* Put v at q (projected there from input element hint, at curvature kappa) if that raises
+ * the smallest angle of its triangles (hs, k; before and n0 from ring_quality) and turns
+ * none over; else leave it where it was. Returns whether it moved. */
+static bool move_if_rounder(hm *m, const meshd_isotropic_options *o, int32_t v, const int32_t *hs, int k,
+                            double before, const double *n0, const double *q, int32_t hint, double kappa)
+{
+    double old[3], n1[3 * MAX_RING], *p = m->p + 3 * v;
+    memcpy(old, p, sizeof old);
+    memcpy(p, q, sizeof old);
+    if (ring_quality(m, hs, k, n0, n1) <= before) {
+        memcpy(p, old, sizeof old);
+        return false;
+    }
+    m->hint[v] = hint;
+    if (o->adaptive) m->len[v] = length_at(o, kappa);
+    return true;
+}
+
 /* Feature vertices slide along their lines, one at a time: each towards the middle of its
  * two neighbours there, projected back onto the input's features, where that raises the
  * smallest angle of its triangles. Moved with the others and unguarded, they made fandisk's
@@ -1099,22 +1117,14 @@ static void slide_features(hm *m, const surface *s, const meshd_isotropic_option
             if (m->feat[hs[i]]) ends[ne < 2 ? ne : 1] = m->to[hs[i]], ne++;
         if (ne != 2) continue;
         const double *pa = m->p + 3 * ends[0], *pb = m->p + 3 * ends[1];
-        double mid[3], q[3], old[3], kappa = 0;
+        double mid[3], q[3], kappa = 0;
         for (int c = 0; c < 3; c++) mid[c] = 0.5 * (pa[c] + pb[c]);
         int32_t own = m->hint[v], hint = own;
         if (!nearest(s, mid, true, q, &kappa, &hint) || meshd_dist3(q, mid) > 0.25 * meshd_dist3(pa, pb)) continue;
         if (own >= 0 && (size_t)own < s->nsegs && s->line[hint] != s->line[own]) continue;
-        double n0[3 * MAX_RING], n1[3 * MAX_RING];
+        double n0[3 * MAX_RING];
         double before = ring_quality(m, hs, k, NULL, n0);
-        double *p = m->p + 3 * v;
-        memcpy(old, p, sizeof old);
-        memcpy(p, q, sizeof q);
-        if (ring_quality(m, hs, k, n0, n1) <= before) {
-            memcpy(p, old, sizeof old);
-            continue;
-        }
-        m->hint[v] = hint;
-        if (o->adaptive) m->len[v] = length_at(o, kappa);
+        move_if_rounder(m, o, v, hs, k, before, n0, q, hint, kappa);
     }
 }
 
@@ -1122,13 +1132,13 @@ static void slide_features(hm *m, const surface *s, const meshd_isotropic_option
  * make each of its triangles equilateral on its far edge (in the tangent plane, projected
  * back onto the input), where that raises the smallest angle of its triangles. The last
  * word's flips cannot reach a triangle whose short edge is its only flippable one (face's
- * worst, 28 degrees, sat on its boundary beside such edges). */
-static void round_vertex(hm *m, const surface *s, const meshd_isotropic_options *o, int32_t v)
+ * worst, 28 degrees, sat on its boundary beside such edges). Returns whether it moved. */
+static bool round_vertex(hm *m, const surface *s, const meshd_isotropic_options *o, int32_t v)
 {
-    if (m->vflag[v] & (V_DEAD | V_CORNER | V_FEATURE)) return;
+    if (m->vflag[v] & (V_DEAD | V_CORNER | V_FEATURE)) return false;
     int32_t hs[MAX_RING];
     int k = ring(m, v, hs);
-    if (k < 3) return;
+    if (k < 3) return false;
     double n[3], c[3] = {0, 0, 0};
     vertex_normal(m, hs, k, n);
     const double *p = m->p + 3 * v;
@@ -1142,31 +1152,26 @@ static void round_vertex(hm *m, const surface *s, const meshd_isotropic_options 
         meshd_sub3(toward, p, x);
         if (meshd_dot3(side, toward) < 0)
             for (int a = 0; a < 3; a++) side[a] = -side[a];
-        if (meshd_normalize3(side)) return;
+        if (meshd_normalize3(side)) return false;
         double h = 0.5 * sqrt(3.0) * sqrt(meshd_dot3(e, e));
         for (int a = 0; a < 3; a++) apex[a] = 0.5 * (x[a] + y[a]) + h * side[a], c[a] += apex[a] / k;
     }
-    double d[3], old[3];
+    double d[3], from_p[3];
     meshd_sub3(d, c, p);
     double dn = meshd_dot3(d, n);
     for (int a = 0; a < 3; a++) d[a] -= dn * n[a];
-    double n0[3 * MAX_RING], n1[3 * MAX_RING];
+    double n0[3 * MAX_RING];
     double before = ring_quality(m, hs, k, NULL, n0);
-    memcpy(old, p, sizeof old);
+    memcpy(from_p, p, sizeof from_p);
     /* the whole way, else half, else a quarter */
     for (double t = 1; t > 0.2; t /= 2) {
         double target[3], q[3], kappa = 0;
-        for (int a = 0; a < 3; a++) target[a] = old[a] + t * d[a];
+        for (int a = 0; a < 3; a++) target[a] = from_p[a] + t * d[a];
         int32_t hint = m->hint[v];
-        if (!nearest(s, target, false, q, &kappa, &hint)) break;
-        memcpy(m->p + 3 * v, q, sizeof q);
-        if (ring_quality(m, hs, k, n0, n1) > before) {
-            m->hint[v] = hint;
-            if (o->adaptive) m->len[v] = length_at(o, kappa);
-            return;
-        }
+        if (!nearest(s, target, false, q, &kappa, &hint)) return false;
+        if (move_if_rounder(m, o, v, hs, k, before, n0, q, hint, kappa)) return true;
     }
-    memcpy(m->p + 3 * v, old, sizeof old);
+    return false;
 }
 
 /* round_vertex on the free vertices of every triangle under 30 degrees; the moves made. */
@@ -1176,13 +1181,7 @@ static size_t round_small_angles(hm *m, const surface *s, const meshd_isotropic_
     for (size_t f = 0; f < m->nf; f++) {
         int32_t h = m->fh[f];
         if (h < 0 || face_min_sine(m, h) >= 0.5) continue;
-        for (int i = 0; i < 3; i++, h = m->next[h]) {
-            double before[3];
-            int32_t v = m->to[h];
-            memcpy(before, m->p + 3 * v, sizeof before);
-            round_vertex(m, s, o, v);
-            moved += memcmp(before, m->p + 3 * v, sizeof before) != 0;
-        }
+        for (int i = 0; i < 3; i++, h = m->next[h]) moved += round_vertex(m, s, o, m->to[h]);
     }
     return moved;
 }
