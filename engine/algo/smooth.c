@@ -160,7 +160,7 @@ meshd_status meshd_smooth(const meshd_mesh *in, const meshd_smooth_params *p, me
     meshd_run_stage(run, "smooth", 0.05, 1.0);
     switch (p->method) {
     case MESHD_SMOOTH_LAPLACIAN:
-    case MESHD_SMOOTH_TAUBIN: st = meshd_smooth_explicit(&s, p, adj, run); break;
+    case MESHD_SMOOTH_TAUBIN: st = meshd_smooth_explicit(&s, p, run); break;
     case MESHD_SMOOTH_IMPLICIT: st = meshd_smooth_implicit(&s, p, run); break;
     case MESHD_SMOOTH_LMO: st = meshd_smooth_lmo(&s, p, run); break;
     }

@@ -60,8 +60,9 @@ static meshd_status robust_step(meshd_smooth_state *s, double factor, double *lx
 }
 
 meshd_status meshd_smooth_explicit(meshd_smooth_state *s, const meshd_smooth_params *p,
-                                   const meshd_adjacency *adj, meshd_run *run)
+                                   meshd_run *run)
 {
+    const meshd_adjacency *adj = s->adj;
     size_t nv = s->mesh->vertex_count, slots = adj->start[nv];
     double *lx = meshd_malloc_array(nv ? nv : 1, 3 * sizeof(double));
     double *w = meshd_malloc_array((slots > nv ? slots : nv) + 1, sizeof(double));

@@ -16,11 +16,12 @@
 /* The mu of a Taubin step: p->mu, or from the pass band when it is 0. */
 double meshd_smooth_taubin_mu(const meshd_smooth_params *p);
 
-/* Explicit steps on s->x (p->method laplacian or taubin; p checked). Sets the stat "mu"
+/* Explicit steps on s->x (p->method laplacian or taubin; p checked; s->adj set, as
+ * meshd_smooth does). Sets the stat "mu"
  * (taubin). Returns MESHD_OK, MESHD_E_SOLVER (positions diverged: non-finite),
  * MESHD_E_NOMEM, MESHD_E_CANCELED, MESHD_E_TIMEOUT. */
 meshd_status meshd_smooth_explicit(meshd_smooth_state *s, const meshd_smooth_params *p,
-                                   const meshd_adjacency *adj, meshd_run *run)
+                                   meshd_run *run)
     __attribute__((warn_unused_result));
 
 #endif

@@ -38,7 +38,7 @@ typedef struct meshd_smooth_state {
     const meshd_mesh *mesh;   /* the input (connectivity and original positions) */
     double *x;                /* current positions, 3 * vertex_count, updated in place */
     const bool *fixed;        /* vertex_count, or NULL */
-    const meshd_adjacency *adj; /* the input's, or NULL (the method builds its own) */
+    const meshd_adjacency *adj; /* the input's (NULL: implicit and lmo build their own) */
     meshd_stats *stats;       /* may be NULL */
     double mean_edge;         /* of the input */
     double solver_time;       /* seconds in CHOLMOD (analyze + factorize + solve), summed */
