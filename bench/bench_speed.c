@@ -22,7 +22,7 @@
 
 typedef struct row {
     const char *label, *mesh, *op;
-    const char *params[3];   /* NAME=VALUE */
+    const char *params[3][2]; /* name, value */
     double target_ms;
     const char *anchor;      /* program in ANCHOR_DIR, or NULL */
     const char *anchor_op;   /* its operation; for cgal_remesh, NULL (isotropic to 25k) */
@@ -30,20 +30,22 @@ typedef struct row {
 } row;
 
 static const row rows[] = {
-    {"curvature, cotan, all fields", "stanford-bunny", "curvature", {"method=cotan"}, 10, NULL, NULL, NULL},
-    {"curvature, jet fit", "stanford-bunny", "curvature", {"method=fit"}, 20, NULL, NULL, NULL},
-    {"10 explicit cotan steps", "stanford-bunny", "smooth", {"method=laplacian", "weights=cotan", "iterations=10"},
-     15, "openmesh_smooth", "explicit_cotan", "OpenMesh (normal component)"},
-    {"10 explicit uniform steps", "stanford-bunny", "smooth", {"method=laplacian", "weights=uniform", "iterations=10"},
-     8, "openmesh_smooth", "explicit_uniform", "OpenMesh"},
-    {"one implicit fairing step", "stanford-bunny", "smooth", {"method=implicit", "iterations=1"}, 50, "cgal_ops",
-     "implicit_step", "CGAL smooth_shape"},
-    {"harmonic map", "face", "parameterize", {"method=harmonic"}, 40, "cgal_ops", "harmonic", "CGAL DCM"},
-    {"LSCM", "face", "parameterize", {"method=lscm"}, 80, "cgal_ops", "lscm", "CGAL LSCM"},
-    {"ABF++", "face", "parameterize", {"method=abf"}, 300, NULL, NULL, NULL},
-    {"remesh to 25k vertices", "face", "remesh", {"target_vertices=25000"}, 300, "cgal_remesh", NULL,
+    {"curvature, cotan, all fields", "stanford-bunny", "curvature", {{"method", "cotan"}}, 10, NULL, NULL, NULL},
+    {"curvature, jet fit", "stanford-bunny", "curvature", {{"method", "fit"}}, 20, NULL, NULL, NULL},
+    {"10 explicit cotan steps", "stanford-bunny", "smooth",
+     {{"method", "laplacian"}, {"weights", "cotan"}, {"iterations", "10"}}, 15, "openmesh_smooth", "explicit_cotan",
+     "OpenMesh (normal component)"},
+    {"10 explicit uniform steps", "stanford-bunny", "smooth",
+     {{"method", "laplacian"}, {"weights", "uniform"}, {"iterations", "10"}}, 8, "openmesh_smooth", "explicit_uniform",
+     "OpenMesh"},
+    {"one implicit fairing step", "stanford-bunny", "smooth", {{"method", "implicit"}, {"iterations", "1"}}, 50,
+     "cgal_ops", "implicit_step", "CGAL smooth_shape"},
+    {"harmonic map", "face", "parameterize", {{"method", "harmonic"}}, 40, "cgal_ops", "harmonic", "CGAL DCM"},
+    {"LSCM", "face", "parameterize", {{"method", "lscm"}}, 80, "cgal_ops", "lscm", "CGAL LSCM"},
+    {"ABF++", "face", "parameterize", {{"method", "abf"}}, 300, NULL, NULL, NULL},
+    {"remesh to 25k vertices", "face", "remesh", {{"target_vertices", "25000"}}, 300, "cgal_remesh", NULL,
      "CGAL isotropic"},
-    {"remesh to 25k vertices", "stanford-bunny", "remesh", {"target_vertices=25000"}, 350, "cgal_remesh", NULL,
+    {"remesh to 25k vertices", "stanford-bunny", "remesh", {{"target_vertices", "25000"}}, 350, "cgal_remesh", NULL,
      "CGAL isotropic"},
 };
 
@@ -58,11 +60,8 @@ static double meshd_ms(const meshd_mesh *m, const row *r)
     meshd_run run;
     meshd_run_init(&run);
     meshd_params_init(&p, op);
-    for (int i = 0; i < 3 && r->params[i]; i++) {
-        char name[64];
-        const char *eq = strchr(r->params[i], '=');
-        snprintf(name, sizeof name, "%.*s", (int)(eq - r->params[i]), r->params[i]);
-        if (meshd_params_set_text(&p, name, eq + 1, &run)) {
+    for (int i = 0; i < 3 && r->params[i][0]; i++) {
+        if (meshd_params_set_text(&p, r->params[i][0], r->params[i][1], &run)) {
             fprintf(stderr, "bench_speed: %s\n", run.message);
             exit(1);
         }
@@ -90,7 +89,6 @@ static double anchor_ms(const char *dir, const row *r, const char *path, const m
     if (access(prog, X_OK)) return -1;
     if (r->anchor_op) {
         snprintf(cmd, sizeof cmd, "'%s' %s '%s'", prog, r->anchor_op, path);
-        if (!strcmp(r->anchor, "openmesh_smooth")) snprintf(cmd, sizeof cmd, "'%s' '%s'", prog, path);
     } else {
         /* isotropic remeshing at the edge length of an equilateral mesh of 25k vertices
          * (2N triangles of area sqrt(3)/4 L^2), 10 iterations, features at 60 degrees */

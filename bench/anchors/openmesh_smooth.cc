@@ -5,8 +5,8 @@
 // is private: the cotan row moves vertices along their normals). Only the benchmarks link
 // OpenMesh.
 //
-// usage: openmesh_smooth MESH.obj   (prints "openmesh explicit_uniform MS" and
-//                                     "openmesh explicit_cotan MS")
+// usage: openmesh_smooth explicit_uniform|explicit_cotan MESH.obj
+//        (prints "openmesh OPERATION MS", as cgal_ops does)
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <OpenMesh/Tools/Smoother/JacobiLaplaceSmootherT.hh>
@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <vector>
 
 typedef OpenMesh::TriMesh_ArrayKernelT<> Mesh;
@@ -37,16 +38,16 @@ static double run(const Mesh &input, bool cotan)
 
 int main(int argc, char **argv)
 {
-    if (argc != 2) {
-        std::fprintf(stderr, "usage: openmesh_smooth MESH.obj\n");
+    bool uniform = argc == 3 && !std::strcmp(argv[1], "explicit_uniform");
+    if (argc != 3 || (!uniform && std::strcmp(argv[1], "explicit_cotan"))) {
+        std::fprintf(stderr, "usage: openmesh_smooth explicit_uniform|explicit_cotan MESH.obj\n");
         return 2;
     }
     Mesh mesh;
-    if (!OpenMesh::IO::read_mesh(mesh, argv[1])) {
-        std::fprintf(stderr, "openmesh_smooth: cannot read %s\n", argv[1]);
+    if (!OpenMesh::IO::read_mesh(mesh, argv[2])) {
+        std::fprintf(stderr, "openmesh_smooth: cannot read %s\n", argv[2]);
         return 1;
     }
-    std::printf("openmesh explicit_uniform %.2f\n", run(mesh, false));
-    std::printf("openmesh explicit_cotan %.2f\n", run(mesh, true));
+    std::printf("openmesh %s %.2f\n", argv[1], run(mesh, !uniform));
     return 0;
 }
