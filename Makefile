@@ -141,21 +141,10 @@ bench: $(BENCH_BIN) $(MESHD) $(ANCHORS)
 	@MESHD=$(MESHD) ./bench/http.sh $(BUILD)
 	@python3 bench/cluster.py $(MESHD) $${MESHD_SHARED_MESHES:-../shared/meshes}
 
-# The anchors: other libraries on the same meshes, in the benchmarks only (never in meshd);
-# CGAL's heat method, header-only over Eigen (the bench set of tools/deps.sh)
-$(BUILD)/bench/cgal_heat: bench/anchors/cgal_heat.cc
-	@MESHD_DEPS=bench ./tools/deps.sh
-	@mkdir -p $(dir $@)
-	$(CXX) -std=c++17 -O2 -DNDEBUG -DCGAL_EIGEN3_ENABLED -I/usr/include/eigen3 $< -o $@ -lgmp -lmpfr
-
-# CGAL's isotropic remeshing (bench_isotropic's anchor), the same way
-$(BUILD)/bench/cgal_remesh: bench/anchors/cgal_remesh.cc
-	@MESHD_DEPS=bench ./tools/deps.sh
-	@mkdir -p $(dir $@)
-	$(CXX) -std=c++17 -O2 -DNDEBUG $< -o $@ -lgmp -lmpfr
-
-# CGAL's implicit smoothing and parameterizers (bench_speed's anchors), the same way
-$(BUILD)/bench/cgal_ops: bench/anchors/cgal_ops.cc
+# The anchors: other libraries on the same meshes, in the benchmarks only (never in meshd).
+# CGAL's heat method, isotropic remeshing, implicit smoothing and parameterizers:
+# header-only CGAL over Eigen (the bench set of tools/deps.sh)
+$(BUILD)/bench/cgal_%: bench/anchors/cgal_%.cc
 	@MESHD_DEPS=bench ./tools/deps.sh
 	@mkdir -p $(dir $@)
 	$(CXX) -std=c++17 -O2 -DNDEBUG -DCGAL_EIGEN3_ENABLED -I/usr/include/eigen3 $< -o $@ -lgmp -lmpfr
